@@ -1,0 +1,30 @@
+# The two commands a fresh machine needs: `make demo` and `make test` (both set up first).
+SHELL := /bin/bash
+ENV := source scripts/env.sh
+DEMO_ARGS ?=
+PYTEST_ARGS ?=
+
+.PHONY: setup build demo test unit lint bench study clean
+
+setup:
+	@bash scripts/setup.sh
+
+build: setup
+
+demo: setup
+	@$(ENV) && python -m mm_sim_bridge.demo $(DEMO_ARGS)
+
+lint: setup
+	@$(ENV) && ruff check src tests
+
+test: setup
+	@$(ENV) && ruff check src tests && python -m pytest $(PYTEST_ARGS)
+
+unit: setup
+	@$(ENV) && python -m pytest src $(PYTEST_ARGS)
+
+bench: setup
+	@$(ENV) && python bench/run_all.py
+
+clean:
+	rm -rf build install log .stamps

@@ -1,0 +1,29 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>mm_sim_bridge</name>
+  <version>0.1.0</version>
+  <description>PyBullet mobile-manipulator simulator node closing the loop over DDS, plus MCAP recording, replay, reporting and the demo.</description>
+  <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>smc_core</exec_depend>
+  <exec_depend>smc_arm_controller</exec_depend>
+  <exec_depend>smc_platform_controller</exec_depend>
+  <exec_depend>mm_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,81 @@
+"""Scalar functions shared by every sliding-mode law of the suite (one definition each).
+
+All functions accept floats or numpy arrays and broadcast; none of them can produce NaN from
+finite input (fractional powers are written as ``sign(x) * |x|**a``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+
+def sgn(x: ArrayLike) -> np.ndarray | float:
+    """Signum with ``sgn(0) = 0``: the discontinuous switching function of eq. (11)."""
+    return np.sign(x)
+
+
+def sat(x: ArrayLike) -> np.ndarray | float:
+    """Unit saturation ``sat(x) = clip(x, -1, 1)``; ``sat(s / phi)`` is the boundary-layer
+    substitute of ``sgn(s)`` (linear inside ``|s| < phi``)."""
+    return np.clip(x, -1.0, 1.0)
+
+
+def switching(s: ArrayLike, phi: float) -> np.ndarray | float:
+    """``sgn(s)`` when ``phi == 0``, else the boundary-layer ``sat(s / phi)``."""
+    if phi <= 0.0:
+        return sgn(s)
+    return sat(np.asarray(s) / phi)
+
+
+def sig(x: ArrayLike, a: float) -> np.ndarray | float:
+    """Signed power ``sig(x)^a = sign(x) |x|^a`` (Feng, Yu, Man 2002): real and finite for
+    every finite ``x`` and every ``a > 0``, including at ``x = 0``."""
+    x = np.asarray(x, dtype=float)
+    return np.sign(x) * np.abs(x) ** a
+
+
+def wrap_angle(a: ArrayLike) -> np.ndarray | float:
+    """Wrap an angle to ``(-pi, pi]``."""
+    w = np.mod(np.asarray(a, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    # np.mod maps +pi to -pi: move that end to +pi so the interval is (-pi, pi].
+    return np.where(w <= -math.pi, w + 2.0 * math.pi, w)
+
+
+def clamp(x: ArrayLike, limit: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Clamp ``x`` to ``[-limit, limit]`` element-wise; returns ``(clamped, saturated_flags)``.
+
+    A non-finite ``x`` is replaced by 0 and flagged, so a clamped value is always finite.
+    """
+    x = np.asarray(x, dtype=float)
+    limit = np.asarray(limit, dtype=float)
+    finite = np.isfinite(x)
+    safe = np.where(finite, x, 0.0)
+    out = np.clip(safe, -limit, limit)
+    return out, (out != safe) | ~finite
+
+
+def rate_limit(x: ArrayLike, previous: ArrayLike,
+               max_step: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Limit the change of ``x`` from ``previous`` to ``max_step`` (an acceleration limit times
+    the control period); returns ``(limited, limited_flags)``. ``max_step = inf`` disables it."""
+    x = np.asarray(x, dtype=float)
+    previous = np.asarray(previous, dtype=float)
+    out = np.clip(x, previous - max_step, previous + max_step)
+    return out, out != x
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Yaw (rotation about z) of a quaternion, normalised first; ``nan`` for a zero quaternion."""
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not n > 0.0 or not math.isfinite(n):
+        return math.nan
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:
+    """Quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` about z."""
+    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)

@@ -1,0 +1,82 @@
+"""Declare :class:`~smc_core.params.ParamSpec` parameters on an rclpy node (the thin ROS side).
+
+Each spec becomes a parameter with a descriptor (description, numeric range, constraint text,
+read-only flag). Every change is checked by the spec and then by the node's own
+``on_change(values)`` hook, which builds the new controller configuration; a change that fails
+either is rejected with the reason, so the node keeps running with its previous values.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from smc_core.params import ParamSpec
+
+OnChange = Callable[[dict[str, Any]], str | None]
+
+
+def _descriptor(spec: ParamSpec, name: str) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=name, description=spec.description, read_only=spec.read_only)
+    d.additional_constraints = spec.constraint_text()
+    if spec.kind is float and (spec.lo is not None or spec.hi is not None):
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.lo if spec.lo is not None else -sys.float_info.max),
+            to_value=float(spec.hi if spec.hi is not None else sys.float_info.max),
+            step=0.0)]
+    elif spec.kind is int and (spec.lo is not None or spec.hi is not None):
+        d.integer_range = [IntegerRange(
+            from_value=int(spec.lo if spec.lo is not None else -(2**63)),
+            to_value=int(spec.hi if spec.hi is not None else 2**63 - 1),
+            step=1)]
+    return d
+
+
+class ParameterBinder:
+    """Declares specs on ``node``, keeps their current values and validates every change."""
+
+    def __init__(self, node: Node, specs: Iterable[tuple[str, ParamSpec]], on_change: OnChange):
+        self._node = node
+        self._specs: dict[str, ParamSpec] = {}
+        self._on_change = on_change
+        self.values: dict[str, Any] = {}
+        for name, spec in specs:
+            self._specs[name] = spec
+            value = node.declare_parameter(name, spec.default, _descriptor(spec, name)).value
+            self.values[name] = list(value) if isinstance(value, list | tuple) else value
+        err = self.check(self.values)
+        if err:
+            raise ValueError(f"invalid parameters: {err}")
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def check(self, values: dict[str, Any]) -> str | None:
+        for name, value in values.items():
+            spec = self._specs.get(name)
+            if spec is not None:
+                err = spec.validate(value)
+                if err:
+                    return err
+        return self._on_change(values)
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        proposed = dict(self.values)
+        for p in params:
+            if p.name in self._specs:
+                v = p.value
+                proposed[p.name] = list(v) if isinstance(v, list | tuple) else v
+        err = self.check(proposed)
+        if err:
+            self._node.get_logger().warn(f"parameter change rejected: {err}")
+            return SetParametersResult(successful=False, reason=err)
+        self.values = proposed
+        return SetParametersResult(successful=True)

@@ -1,0 +1,139 @@
+"""Declarative parameter specifications (pure Python, no rclpy).
+
+A :class:`ParamSpec` carries a parameter's default, description and constraints. The control
+laws publish their specs, the nodes declare them to ROS with descriptors and ranges
+(:mod:`smc_core.node_params`) and the offline tools validate CLI input with the same specs, so
+each constraint is written once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+Check = Callable[[Any], str | None]
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: name, default, human description and constraints.
+
+    ``lo``/``hi`` bound a number (or every element of a number array), ``choices`` enumerates
+    the allowed strings, ``length`` fixes an array's size, ``check`` adds a custom rule that
+    returns an error message or ``None``.
+    """
+
+    name: str
+    default: Any
+    description: str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[str, ...] | None = None
+    length: int | None = None
+    min_length: int | None = None
+    check: Check | None = field(default=None, compare=False)
+    read_only: bool = False
+
+    @property
+    def kind(self) -> type:
+        """Python type of the value (bool, int, float, str or list)."""
+        return type(self.default)
+
+    def constraint_text(self) -> str:
+        parts: list[str] = []
+        if self.lo is not None or self.hi is not None:
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            parts.append(f"in [{lo}, {hi}]")
+        if self.choices:
+            parts.append("one of " + ", ".join(self.choices))
+        if self.length is not None:
+            parts.append(f"{self.length} elements")
+        if self.min_length is not None:
+            parts.append(f"at least {self.min_length} elements")
+        return "; ".join(parts)
+
+    def validate(self, value: Any) -> str | None:
+        """Return why ``value`` is invalid for this parameter, or ``None`` if it is valid."""
+        err = _check_type(self, value)
+        if err:
+            return err
+        items = list(value) if isinstance(value, list | tuple) else [value]
+        is_seq = isinstance(value, list | tuple)
+        if self.length is not None and is_seq and len(items) != self.length:
+            return f"{self.name} needs {self.length} elements, got {len(items)}"
+        if self.min_length is not None and len(items) < self.min_length:
+            return f"{self.name} needs at least {self.min_length} elements, got {len(items)}"
+        for v in items:
+            if isinstance(v, float) and not math.isfinite(v):
+                return f"{self.name} must be finite, got {v}"
+            if isinstance(v, int | float) and not isinstance(v, bool):
+                if self.lo is not None and v < self.lo:
+                    return f"{self.name} = {v} is below its minimum {self.lo:g}"
+                if self.hi is not None and v > self.hi:
+                    return f"{self.name} = {v} is above its maximum {self.hi:g}"
+            if self.choices is not None and v not in self.choices:
+                return f"{self.name} = {v!r} is not one of {', '.join(self.choices)}"
+        if self.check is not None:
+            return self.check(value)
+        return None
+
+
+def _check_type(spec: ParamSpec, value: Any) -> str | None:
+    kind = spec.kind
+    if kind is float:
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+    elif kind is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif kind is list:
+        ok = isinstance(value, list | tuple)
+        if ok and spec.default:
+            elem = type(spec.default[0])
+            if elem is float:
+                ok = all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+            else:
+                ok = all(isinstance(v, elem) for v in value)
+    else:
+        ok = isinstance(value, kind)
+    if not ok:
+        return f"{spec.name} must be {kind.__name__}, got {type(value).__name__} {value!r}"
+    return None
+
+
+def validate_all(specs: Iterable[ParamSpec], values: Mapping[str, Any]) -> str | None:
+    """First error among ``values`` checked against ``specs`` (unknown names are ignored)."""
+    by_name = {s.name: s for s in specs}
+    for name, value in values.items():
+        spec = by_name.get(name)
+        if spec is not None:
+            err = spec.validate(value)
+            if err:
+                return err
+    return None
+
+
+def defaults(specs: Iterable[ParamSpec], prefix: str = "") -> dict[str, Any]:
+    """``{prefix + name: default}`` for ``specs``."""
+    return {prefix + s.name: s.default for s in specs}
+
+
+def odd_positive_int(name: str) -> Check:
+    """A check for an odd positive integer (the exponents p, q of a terminal surface)."""
+
+    def check(v: Any) -> str | None:
+        if v <= 0 or v % 2 == 0:
+            return f"{name} must be an odd positive integer, got {v}"
+        return None
+
+    return check
+
+
+def markdown_table(specs: Iterable[ParamSpec], prefix: str = "") -> str:
+    """A markdown table of the parameters (for the README)."""
+    rows = ["| parameter | default | constraint | description |", "|---|---|---|---|"]
+    for s in specs:
+        rows.append(f"| `{prefix}{s.name}` | `{s.default}` | {s.constraint_text()} "
+                    f"| {s.description} |")
+    return "\n".join(rows)

@@ -1,0 +1,215 @@
+"""Helpers for integration tests over real DDS: processes under test and an in-process probe.
+
+* :class:`ProcessGroup` / :class:`RosProcess` start an installed executable
+  (``install/<pkg>/lib/<pkg>/<exe>``, as ``ros2 run`` would) with parameters and remappings,
+  and stop it cleanly: SIGINT, then SIGTERM, then SIGKILL, each with a deadline.
+* :class:`Probe` is an rclpy node in the test process that publishes, collects messages, and
+  waits for publishers/subscribers/first messages with deadlines (never fixed sleeps).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+def executable(package: str, name: str) -> Path:
+    """Path of an installed executable of ``package`` (what ``ros2 run package name`` runs)."""
+    from ament_index_python.packages import get_package_prefix
+
+    path = Path(get_package_prefix(package)) / "lib" / package / name
+    if not path.exists():
+        raise FileNotFoundError(f"{package} has no executable {name} at {path}")
+    return path
+
+
+def write_params_file(path: Path, params: Mapping[str, Any], node: str = "/**") -> Path:
+    """A ROS 2 parameters YAML file giving ``params`` to ``node`` (default: every node)."""
+    path.write_text(yaml.safe_dump({node: {"ros__parameters": dict(params)}}))
+    return path
+
+
+class RosProcess:
+    """One executable under test, started with ``--ros-args``; output goes to ``log_path``."""
+
+    def __init__(self, cmd: list[str], log_path: Path, env: Mapping[str, str] | None = None):
+        self.cmd = cmd
+        self.log_path = log_path
+        self._log = open(log_path, "wb")
+        full_env = dict(os.environ)
+        if env:
+            full_env.update(env)
+        self.popen = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
+                                      env=full_env, start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def signal(self, sig: int) -> None:
+        if self.alive():
+            self.popen.send_signal(sig)
+
+    def kill(self) -> None:
+        """SIGKILL, no clean-up (fault injection)."""
+        self.signal(signal.SIGKILL)
+        self.popen.wait(10)
+        self._log.close()
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            if not self.alive():
+                break
+            self.popen.send_signal(sig)
+            try:
+                self.popen.wait(wait)
+            except subprocess.TimeoutExpired:
+                continue
+        rc = self.popen.wait(5.0)
+        if not self._log.closed:
+            self._log.close()
+        return rc
+
+    def wait(self, timeout: float) -> int:
+        return self.popen.wait(timeout)
+
+
+class ProcessGroup:
+    """Starts executables for one test and stops them all at its end."""
+
+    def __init__(self, tmp_path: Path):
+        self.tmp_path = tmp_path
+        self.processes: list[RosProcess] = []
+
+    def start(self, package: str, name: str, *, params: Mapping[str, Any] | None = None,
+              remap: Mapping[str, str] | None = None, args: Iterable[str] = (),
+              ros_args: bool = True, node_name: str | None = None,
+              env: Mapping[str, str] | None = None) -> RosProcess:
+        exe = executable(package, name)
+        cmd = [str(exe), *args]
+        if ros_args:
+            cmd.append("--ros-args")
+            if node_name:
+                cmd += ["-r", f"__node:={node_name}"]
+            if params:
+                pfile = write_params_file(
+                    self.tmp_path / f"{name}_{len(self.processes)}_params.yaml", params)
+                cmd += ["--params-file", str(pfile)]
+            for src, dst in (remap or {}).items():
+                cmd += ["-r", f"{src}:={dst}"]
+        proc = RosProcess(cmd, self.tmp_path / f"{name}_{len(self.processes)}.log", env)
+        self.processes.append(proc)
+        return proc
+
+    def start_command(self, cmd: list[str], label: str,
+                      env: Mapping[str, str] | None = None) -> RosProcess:
+        """Start an arbitrary command (a helper script) under the same supervision."""
+        proc = RosProcess(cmd, self.tmp_path / f"{label}_{len(self.processes)}.log", env)
+        self.processes.append(proc)
+        return proc
+
+    def stop_all(self) -> None:
+        for p in reversed(self.processes):
+            if p.alive():
+                p.stop()
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, spin: Callable[[float], None],
+               what: str = "condition") -> None:
+    """Spin until ``predicate()`` holds; raise ``TimeoutError`` naming ``what`` at the deadline."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout:.1f} s waiting for {what}")
+        spin(0.02)
+
+
+class Probe:
+    """An rclpy node (own context) inside the test process."""
+
+    def __init__(self, name: str = "test_probe"):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.received: dict[str, list[Any]] = {}
+        self._publishers: dict[str, Any] = {}
+
+    # -- plumbing --------------------------------------------------------------------------
+    def spin(self, duration: float = 0.02) -> None:
+        end = time.monotonic() + duration
+        while True:
+            remaining = end - time.monotonic()
+            self.executor.spin_once(timeout_sec=max(0.0, min(remaining, 0.01)))
+            if remaining <= 0:
+                break
+
+    def wait_until(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        wait_until(predicate, timeout, self.spin, what)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.context)
+
+    # -- topics ----------------------------------------------------------------------------
+    def subscribe(self, topic: str, msg_type: type, *, raw: bool = False,
+                  qos: Any = None) -> list[Any]:
+        """Collect every message on ``topic`` into the returned list (also ``received[topic]``)."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        box = self.received.setdefault(topic, [])
+        profile = qos or QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(msg_type, topic, box.append, profile, raw=raw)
+        return box
+
+    def publisher(self, topic: str, msg_type: type, qos: Any = None) -> Any:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        if topic not in self._publishers:
+            profile = qos or QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            self._publishers[topic] = self.node.create_publisher(msg_type, topic, profile)
+        return self._publishers[topic]
+
+    def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 20.0) -> None:
+        self.wait_until(lambda: self.node.count_publishers(topic) >= count, timeout,
+                        f"{count} publisher(s) on {topic}")
+
+    def wait_for_subscribers(self, topic: str, count: int = 1, timeout: float = 20.0) -> None:
+        self.wait_until(lambda: self.node.count_subscribers(topic) >= count, timeout,
+                        f"{count} subscriber(s) on {topic}")
+
+    def wait_for_messages(self, topic: str, count: int = 1, timeout: float = 20.0) -> list[Any]:
+        box = self.received[topic]
+        self.wait_until(lambda: len(box) >= count, timeout, f"{count} message(s) on {topic}")
+        return box
+
+    def wait_for_service(self, srv_type: type, name: str, timeout: float = 20.0) -> Any:
+        client = self.node.create_client(srv_type, name)
+        self.wait_until(client.service_is_ready, timeout, f"service {name}")
+        return client
+
+    def call(self, client: Any, request: Any, timeout: float = 20.0) -> Any:
+        future = client.call_async(request)
+        self.wait_until(future.done, timeout, f"reply from {client.srv_name}")
+        return future.result()
