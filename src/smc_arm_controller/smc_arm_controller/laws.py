@@ -1,0 +1,256 @@
+"""Arm control laws, each a named variant with its own parameters (no rclpy).
+
+Every law computes the joint torque from the state ``(q, q')`` and the desired motion
+``(q_d, q_d', q_d'')``, clamps it to the per-joint torque limits and returns an
+:class:`ArmLawOutput` with the sliding variable, the error and the saturation flags.
+
+* ``paper``  eqs. (31)-(38) exactly as printed: ``tau = g + R (q_d'' - C e' + eta xi)``,
+  ``s = e' + C e``, ``eta_ij = eta+_ij`` if ``xi_j s_i < 0`` and ``eta-_ij = -eta+_ij`` if
+  ``xi_j s_i > 0`` (0 when the product is 0).
+* ``ntsm``   non-singular terminal sliding mode (Feng, Yu, Man 2002):
+  ``s = e + (1/beta) sig(e')^(p/q)``, with the equivalent control and a reaching term, so it
+  also converges from rest; optional boundary layer.
+* ``linear`` the paper's surface ``s = e' + C e`` with a proper reaching law
+  (``-K sat(s/phi) - Ks s`` or super-twisting) and model compensation of ``M xi``.
+* ``ctc``    computed-torque PD baseline ``tau = R (q_d'' - Kd e' - Kp e) + M xi + g``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from smc_arm_controller.model import ArmModel, xi
+from smc_core.functions import clamp, sig, switching
+from smc_core.params import ParamSpec, odd_positive_int
+
+N_JOINTS = 3
+
+#: eta+ of eq. (37), row-major 3x6.
+ETA_PLUS_PAPER: tuple[float, ...] = (
+    0.0, 12.0, 0.8, 0.0, 0.0, 0.0,
+    0.4, 0.0, 0.0, 0.04, 0.045, 0.02,
+    1.5, 0.0, 0.0, 0.88, 0.07, 0.04,
+)
+
+
+@dataclass
+class ArmLawOutput:
+    """One control step: clamped torque, raw torque, flags and the law's diagnostics."""
+
+    tau: np.ndarray
+    tau_raw: np.ndarray
+    saturated: np.ndarray
+    s: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+
+
+def _vec3(name: str, default: float, description: str, lo: float, hi: float) -> ParamSpec:
+    return ParamSpec(name, [default] * N_JOINTS, description, lo=lo, hi=hi, length=N_JOINTS)
+
+
+class ArmLaw:
+    """Base class: parameters from :attr:`SPECS`, torque clamping, common bookkeeping."""
+
+    name: ClassVar[str] = ""
+    SPECS: ClassVar[tuple[ParamSpec, ...]] = ()
+
+    def __init__(self, model: ArmModel, torque_limits: np.ndarray, **params: Any):
+        specs = {s.name: s for s in self.SPECS}
+        unknown = set(params) - set(specs)
+        if unknown:
+            raise ValueError(f"law {self.name} has no parameter(s) {', '.join(sorted(unknown))}")
+        values = {s.name: s.default for s in self.SPECS}
+        values.update(params)
+        for key, value in values.items():
+            err = specs[key].validate(value)
+            if err:
+                raise ValueError(err)
+        self.model = model
+        self.torque_limits = np.asarray(torque_limits, dtype=float)
+        self.params = values
+        self.configure(**values)
+
+    def configure(self, **values: Any) -> None:
+        """Store the law's own parameters (validated); raise ValueError on a bad combination."""
+
+    def reset(self) -> None:
+        """Forget internal state (integrators); called on a reference or time reset."""
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
+               ddq_d: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """The law's unclamped torque and sliding variable."""
+        raise NotImplementedError
+
+    def compute(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
+                ddq_d: np.ndarray, dt: float = 1e-3) -> ArmLawOutput:
+        q = np.asarray(q, dtype=float)
+        dq = np.asarray(dq, dtype=float)
+        tau_raw, s = self.torque(q, dq, q_d, dq_d, ddq_d, dt)
+        tau, saturated = clamp(tau_raw, self.torque_limits)
+        return ArmLawOutput(tau=tau, tau_raw=tau_raw, saturated=saturated, s=s,
+                            e=q - q_d, e_dot=dq - dq_d)
+
+
+class PaperLaw(ArmLaw):
+    """Eqs. (31)-(38) exactly as printed (the reaching rate vanishes with ``xi``)."""
+
+    name = "paper"
+    SPECS = (
+        _vec3("C", 15.0, "diagonal of the surface gain C of s = e' + C e (eq. 33)", 0.0, 1e4),
+        ParamSpec("eta_plus", list(ETA_PLUS_PAPER),
+                  "eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38)",
+                  lo=0.0, hi=1e4, length=3 * 6),
+    )
+
+    def configure(self, C: list[float], eta_plus: list[float]) -> None:
+        self.C = np.asarray(C, dtype=float)
+        self.eta_plus = np.asarray(eta_plus, dtype=float).reshape(3, 6)
+
+    def gains(self, s: np.ndarray, xi_v: np.ndarray) -> np.ndarray:
+        """Switching gains of eq. (34): ``eta_ij = -eta+_ij sgn(xi_j s_i)``."""
+        return -self.eta_plus * np.sign(np.outer(s, xi_v))
+
+    def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
+        e, e_dot = q - q_d, dq - dq_d
+        s = e_dot + self.C * e                                   # (33)
+        xi_v = xi(dq)
+        eta = self.gains(s, xi_v)                                # (34), (37)-(38)
+        tau = self.model.g(q) + self.model.R(q) @ (ddq_d - self.C * e_dot + eta @ xi_v)  # (31)
+        return tau, s
+
+
+def _check_pq(values: dict[str, Any]) -> None:
+    p, q = values["p"], values["q"]
+    if not 1.0 < p / q < 2.0:
+        raise ValueError(f"ntsm needs 1 < p/q < 2, got p = {p}, q = {q}")
+
+
+class NtsmLaw(ArmLaw):
+    """Non-singular terminal sliding mode, Feng, Yu & Man (2002), with a reaching term.
+
+    Surface ``s = e + (1/beta) sig(e')^(p/q)``. With
+    ``e''* = -beta (q/p) sig(e')^(2 - p/q) - K sw(s) - Ks s`` and
+    ``tau = R (q_d'' + e''*) + M xi + g`` the closed loop gives
+    ``s' = (p / (q beta)) |e'|^(p/q - 1) (-K sw(s) - Ks s)``: ``s s' <= 0``; ``e' = 0`` with
+    ``s != 0`` is not an equilibrium (``e'' = -K sw(s) - Ks s != 0``), so the surface is
+    reached in finite time from rest, and on it ``e`` reaches 0 in finite time. No negative
+    power of ``e'`` appears (non-singular); ``sig`` keeps every power real.
+    """
+
+    name = "ntsm"
+    SPECS = (
+        _vec3("beta", 10.0, "surface gain beta of s = e + (1/beta) sig(e')^(p/q)", 1e-3, 1e4),
+        ParamSpec("p", 5, "numerator of the exponent p/q (odd, 1 < p/q < 2)", lo=1, hi=99,
+                  check=odd_positive_int("p")),
+        ParamSpec("q", 3, "denominator of the exponent p/q (odd)", lo=1, hi=99,
+                  check=odd_positive_int("q")),
+        _vec3("K", 60.0, "switching (reaching) gain K [rad/s^2]", 0.0, 1e5),
+        _vec3("Ks", 20.0, "proportional reaching gain Ks [rad/s^2 per rad of s]", 0.0, 1e5),
+        ParamSpec("phi", 0.01, "boundary-layer width of sat(s/phi); 0 = pure sgn(s)",
+                  lo=0.0, hi=10.0),
+    )
+
+    def configure(self, beta, p, q, K, Ks, phi) -> None:
+        _check_pq({"p": p, "q": q})
+        self.beta = np.asarray(beta, dtype=float)
+        self.pq = p / q
+        self.K = np.asarray(K, dtype=float)
+        self.Ks = np.asarray(Ks, dtype=float)
+        self.phi = float(phi)
+
+    def surface(self, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
+        return e + sig(e_dot, self.pq) / self.beta
+
+    def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
+        e, e_dot = q - q_d, dq - dq_d
+        s = self.surface(e, e_dot)
+        dde = (-self.beta / self.pq * sig(e_dot, 2.0 - self.pq)
+               - self.K * switching(s, self.phi) - self.Ks * s)
+        m = self.model
+        tau = m.R(q) @ (ddq_d + dde) + m.M(q) @ xi(dq) + m.g(q)
+        return tau, s
+
+
+class LinearLaw(ArmLaw):
+    """The paper's surface ``s = e' + C e`` with a reaching law that does not vanish at rest.
+
+    ``reaching = "sat"``: ``e''* = -C e' - K sat(s/phi) - Ks s`` (``s' = -K sat - Ks s``).
+    ``reaching = "super_twisting"``: ``e''* = -C e' - k1 sig(s)^(1/2) + w``,
+    ``w' = -k2 sgn(s)`` (second-order sliding, continuous command).
+    """
+
+    name = "linear"
+    SPECS = (
+        _vec3("C", 15.0, "diagonal of the surface gain C of s = e' + C e", 0.0, 1e4),
+        ParamSpec("reaching", "super_twisting", "reaching law",
+                  choices=("sat", "super_twisting")),
+        _vec3("K", 60.0, "switching gain K of -K sat(s/phi) [rad/s^2]", 0.0, 1e5),
+        _vec3("Ks", 20.0, "proportional reaching gain Ks [1/s]", 0.0, 1e5),
+        ParamSpec("phi", 0.05, "boundary-layer width of sat(s/phi); 0 = pure sgn(s)",
+                  lo=0.0, hi=10.0),
+        _vec3("k1", 30.0, "super-twisting gain k1 of -k1 sig(s)^(1/2)", 0.0, 1e5),
+        _vec3("k2", 200.0, "super-twisting gain k2 of w' = -k2 sgn(s)", 0.0, 1e5),
+    )
+
+    def configure(self, C, reaching, K, Ks, phi, k1, k2) -> None:
+        self.C = np.asarray(C, dtype=float)
+        self.reaching = reaching
+        self.K = np.asarray(K, dtype=float)
+        self.Ks = np.asarray(Ks, dtype=float)
+        self.phi = float(phi)
+        self.k1 = np.asarray(k1, dtype=float)
+        self.k2 = np.asarray(k2, dtype=float)
+        self.w = np.zeros(N_JOINTS)
+
+    def reset(self) -> None:
+        self.w = np.zeros(N_JOINTS)
+
+    def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
+        e, e_dot = q - q_d, dq - dq_d
+        s = e_dot + self.C * e
+        if self.reaching == "super_twisting":
+            v = -self.k1 * sig(s, 0.5) + self.w
+            self.w = self.w - self.k2 * np.sign(s) * dt
+        else:
+            v = -self.K * switching(s, self.phi) - self.Ks * s
+        m = self.model
+        tau = m.R(q) @ (ddq_d - self.C * e_dot + v) + m.M(q) @ xi(dq) + m.g(q)
+        return tau, s
+
+
+class CtcLaw(ArmLaw):
+    """Computed-torque PD baseline; ``s`` reported as ``e' + (Kp/Kd) e`` for comparison."""
+
+    name = "ctc"
+    SPECS = (
+        _vec3("kp", 400.0, "proportional gain Kp [1/s^2]", 0.0, 1e6),
+        _vec3("kd", 40.0, "derivative gain Kd [1/s]", 1e-6, 1e4),
+    )
+
+    def configure(self, kp, kd) -> None:
+        self.kp = np.asarray(kp, dtype=float)
+        self.kd = np.asarray(kd, dtype=float)
+
+    def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
+        e, e_dot = q - q_d, dq - dq_d
+        m = self.model
+        tau = m.R(q) @ (ddq_d - self.kd * e_dot - self.kp * e) + m.M(q) @ xi(dq) + m.g(q)
+        return tau, e_dot + self.kp / self.kd * e
+
+
+LAWS: dict[str, type[ArmLaw]] = {c.name: c for c in (PaperLaw, NtsmLaw, LinearLaw, CtcLaw)}
+
+#: Default per-joint torque limits [N m].
+DEFAULT_TORQUE_LIMITS = (200.0, 200.0, 100.0)
+
+
+def make_law(name: str, model: ArmModel | None = None,
+             torque_limits: Any = DEFAULT_TORQUE_LIMITS, **params: Any) -> ArmLaw:
+    """Build the law ``name`` with its parameters (validated; raises ValueError)."""
+    if name not in LAWS:
+        raise ValueError(f"unknown arm law {name!r}; choose one of {', '.join(LAWS)}")
+    return LAWS[name](model or ArmModel(), torque_limits, **params)

@@ -1,0 +1,59 @@
+"""References: analytic derivatives and the C1 cubic trajectory."""
+
+import numpy as np
+import pytest
+
+from smc_arm_controller.reference import JointTrajectory, PaperReference, Setpoint
+
+
+def _fd_check(ref, ts, h=1e-6, tol=1e-5):
+    for t in ts:
+        _q0, dq0, ddq0 = ref.sample(t)
+        qp, dqp, _ = ref.sample(t + h)
+        qm, dqm, _ = ref.sample(t - h)
+        np.testing.assert_allclose((qp - qm) / (2 * h), dq0, atol=tol)
+        np.testing.assert_allclose((dqp - dqm) / (2 * h), ddq0, atol=tol * 100)
+
+
+def test_paper_reference_values_and_derivatives():
+    q, dq, _ddq = PaperReference().sample(0.0)
+    np.testing.assert_allclose(q, [0, 1, 0])
+    np.testing.assert_allclose(dq, [1, 0, 1])
+    _fd_check(PaperReference(), np.linspace(0.1, 5, 13))
+
+
+def test_setpoint():
+    q, dq, ddq = Setpoint([0.1, 0.2, 0.3]).sample(12.0)
+    np.testing.assert_allclose(q, [0.1, 0.2, 0.3])
+    assert not dq.any() and not ddq.any()
+
+
+def test_trajectory_interpolates_waypoints_and_is_c1():
+    times = [0.0, 1.0, 2.5, 4.0]
+    pos = [[0, 0, 0], [1, -1, 0.5], [0.5, 0.2, 1.0], [0, 0, 0]]
+    traj = JointTrajectory(times, pos)
+    for t, p in zip(times, pos, strict=True):
+        np.testing.assert_allclose(traj.sample(t)[0], p, atol=1e-12)
+    # velocity continuous across interior knots, derivatives consistent inside segments
+    for tk in times[1:-1]:
+        np.testing.assert_allclose(traj.sample(tk - 1e-9)[1], traj.sample(tk + 1e-9)[1],
+                                   atol=1e-6)
+    _fd_check(traj, [0.3, 0.7, 1.4, 2.0, 3.1, 3.9])
+    # ends: zero velocity, held after the last point
+    np.testing.assert_allclose(traj.sample(0.0)[1], 0)
+    q, dq, _ = traj.sample(10.0)
+    np.testing.assert_allclose(q, pos[-1])
+    assert not dq.any()
+
+
+def test_trajectory_uses_given_velocities():
+    traj = JointTrajectory([0.0, 1.0], [[0, 0, 0], [1, 1, 1]], [[0, 0, 0], [2, 2, 2]])
+    np.testing.assert_allclose(traj.sample(1.0 - 1e-9)[1], [2, 2, 2], atol=1e-6)
+
+
+@pytest.mark.parametrize("times,pos", [([0, 0], [[0, 0, 0], [1, 1, 1]]),
+                                       ([0, 1], [[0, 0, 0]]),
+                                       ([0, float("nan")], [[0, 0, 0], [1, 1, 1]])])
+def test_trajectory_rejects_bad_input(times, pos):
+    with pytest.raises(ValueError):
+        JointTrajectory(times, pos)
