@@ -213,3 +213,23 @@ class Probe:
         future = client.call_async(request)
         self.wait_until(future.done, timeout, f"reply from {client.srv_name}")
         return future.result()
+
+    # -- parameters ------------------------------------------------------------------------
+    def set_parameters(self, node: str, values: Mapping[str, Any], timeout: float = 20.0):
+        """Set parameters of a remote node through its ``set_parameters`` service; returns the
+        list of ``SetParametersResult`` (one per value)."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        client = self.wait_for_service(SetParameters, f"{node}/set_parameters", timeout)
+        req = SetParameters.Request(
+            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+        return self.call(client, req, timeout).results
+
+    def get_parameters(self, node: str, names: Iterable[str], timeout: float = 20.0) -> list:
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        client = self.wait_for_service(GetParameters, f"{node}/get_parameters", timeout)
+        res = self.call(client, GetParameters.Request(names=list(names)), timeout)
+        return [parameter_value_to_python(v) for v in res.values]

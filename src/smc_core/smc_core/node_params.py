@@ -8,6 +8,7 @@ either is rejected with the reason, so the node keeps running with its previous 
 
 from __future__ import annotations
 
+import array
 import sys
 from collections.abc import Callable, Iterable
 from typing import Any
@@ -42,6 +43,13 @@ def _descriptor(spec: ParamSpec, name: str) -> ParameterDescriptor:
     return d
 
 
+def to_python(value: Any) -> Any:
+    """Parameter values as plain Python: arrays (``array.array``, tuples) become lists."""
+    if isinstance(value, list | tuple | array.array):
+        return list(value)
+    return value
+
+
 class ParameterBinder:
     """Declares specs on ``node``, keeps their current values and validates every change."""
 
@@ -53,7 +61,7 @@ class ParameterBinder:
         for name, spec in specs:
             self._specs[name] = spec
             value = node.declare_parameter(name, spec.default, _descriptor(spec, name)).value
-            self.values[name] = list(value) if isinstance(value, list | tuple) else value
+            self.values[name] = to_python(value)
         err = self.check(self.values)
         if err:
             raise ValueError(f"invalid parameters: {err}")
@@ -72,8 +80,7 @@ class ParameterBinder:
         proposed = dict(self.values)
         for p in params:
             if p.name in self._specs:
-                v = p.value
-                proposed[p.name] = list(v) if isinstance(v, list | tuple) else v
+                proposed[p.name] = to_python(p.value)
         err = self.check(proposed)
         if err:
             self._node.get_logger().warn(f"parameter change rejected: {err}")

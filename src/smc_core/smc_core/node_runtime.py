@@ -1,0 +1,68 @@
+"""Running an rclpy node as an executable: init, fastest executor, clean shutdown.
+
+SIGINT and SIGTERM both end the spin cleanly (rclpy's signal handlers), after which the node
+gets a chance to publish a last safe command through ``on_shutdown``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+
+#: Reliable, keep-last QoS for commands and states (ros2_controllers' default).
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
+
+def make_executor():
+    """The single-threaded executor.
+
+    ``rclpy.experimental.EventsExecutor`` (rclpy 7.1.x) was measured here to busy-loop at
+    100 % CPU in ``spin()`` and to ignore SIGINT/SIGTERM, so it is not used.
+    """
+    return SingleThreadedExecutor()
+
+
+def stamp_seconds(stamp) -> float:
+    """A ``builtin_interfaces/Time`` as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_from_seconds(t: float):
+    """Float seconds as a ``builtin_interfaces/Time``."""
+    return Time(nanoseconds=int(round(t * 1e9))).to_msg()
+
+
+def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
+             executor_factory: Callable[[], object] = make_executor) -> int:
+    """Create the node with ``factory`` and spin it until SIGINT/SIGTERM; returns an exit code.
+
+    A ``ValueError`` from the factory (invalid parameters) is reported in one line, exit 2.
+    """
+    rclpy.init(args=sys.argv if argv is None else argv)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = executor_factory()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f"[FATAL] {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            on_shutdown = getattr(node, "on_shutdown", None)
+            if on_shutdown is not None and rclpy.ok():
+                on_shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,122 @@
+"""arm_controller as a process over real DDS: its commands equal the core's for the same state."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from mm_interfaces.msg import SlidingModeState
+from smc_arm_controller.laws import make_law
+from smc_arm_controller.reference import PaperReference
+
+JOINTS = ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
+CMD = "/effort_controller/commands"
+
+
+def joint_state(t: float, names, q, dq) -> JointState:
+    m = JointState(name=list(names), position=[float(v) for v in q],
+                   velocity=[float(v) for v in dq], effort=[0.0] * len(names))
+    m.header.stamp.sec = int(t)
+    m.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
+    return m
+
+
+@pytest.fixture
+def arm(procs, probe):
+    def start(**params):
+        proc = procs.start("smc_arm_controller", "arm_controller", params=params)
+        cmds = probe.subscribe(CMD, Float64MultiArray)
+        states = probe.subscribe("/arm_controller/state", SlidingModeState)
+        pub = probe.publisher("/joint_states", JointState)
+        probe.wait_for_subscribers("/joint_states", timeout=30.0)
+        probe.wait_for_publishers(CMD, timeout=30.0)
+        probe.wait_for_publishers("/arm_controller/state", timeout=30.0)
+        return proc, pub, cmds, states
+    return start
+
+
+def exchange(probe, pub, cmds, msg, timeout=10.0):
+    n = len(cmds)
+    pub.publish(msg)
+    probe.wait_for_messages(CMD, n + 1, timeout)
+    return np.array(cmds[n].data)
+
+
+@pytest.mark.parametrize("law", ["ntsm", "paper", "ctc"])
+def test_command_equals_core_for_same_state(arm, probe, law):
+    proc, pub, cmds, states = arm(law=law)
+    rng = np.random.default_rng(3)
+    ref = PaperReference()
+    core = make_law(law)
+    t0 = 100.0
+    # Extra joints (wheels) and a shuffled order are handled by name.
+    names = ["wheel_left", "arm_joint_3", "arm_joint_1", "wheel_right", "arm_joint_2"]
+    for k, t in enumerate([t0, t0 + 0.25, t0 + 1.0]):
+        q, dq = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        order = [JOINTS.index(n) if n in JOINTS else None for n in names]
+        pos = [q[i] if i is not None else 9.0 for i in order]
+        vel = [dq[i] if i is not None else -9.0 for i in order]
+        got = exchange(probe, pub, cmds, joint_state(t, names, pos, vel))
+        expected = core.compute(q, dq, *ref.sample(t - t0)).tau
+        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
+        probe.wait_for_messages("/arm_controller/state", k + 1)
+    st = states[-1]
+    assert st.law == law and list(st.axis_names) == JOINTS
+    assert st.status == SlidingModeState.STATUS_OK
+    np.testing.assert_allclose(st.output, got)
+    assert st.header.stamp.sec == int(t0 + 1.0)
+    assert proc.alive()
+
+
+def test_invalid_state_gets_safe_effort_and_parameters_are_validated(arm, probe):
+    proc, pub, cmds, states = arm(law="ntsm", safe_effort="gravity")
+    from smc_arm_controller.model import ArmModel
+
+    q = np.array([0.1, 0.5, -0.2])
+    exchange(probe, pub, cmds, joint_state(1.0, JOINTS, q, [0, 0, 0]))
+    # NaN position: the gravity torque of the last valid state, flagged in ~/state.
+    got = exchange(probe, pub, cmds, joint_state(1.001, JOINTS, [np.nan, 0, 0], [0, 0, 0]))
+    np.testing.assert_allclose(got, ArmModel().g(q), atol=1e-12)
+    probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_INVALID_INPUT
+                                 for s in states), 10.0, "invalid-input state")
+    # Missing joint.
+    got = exchange(probe, pub, cmds, joint_state(1.002, JOINTS[:2], [0, 0], [0, 0]))
+    np.testing.assert_allclose(got, ArmModel().g(q), atol=1e-12)
+
+    res = probe.set_parameters("/arm_controller", {"ntsm.p": 4})
+    assert not res[0].successful and "odd" in res[0].reason
+    res = probe.set_parameters("/arm_controller", {"ntsm.p": 7})
+    assert not res[0].successful and "1 < p/q < 2" in res[0].reason
+    res = probe.set_parameters("/arm_controller", {"law": "fuzzy"})
+    assert not res[0].successful
+    res = probe.set_parameters("/arm_controller", {"ntsm.K": [80.0, 80.0, 80.0]})
+    assert res[0].successful
+    assert probe.get_parameters("/arm_controller", ["ntsm.K"])[0] == [80.0, 80.0, 80.0]
+    q2, dq2 = np.array([0.3, -0.2, 0.1]), np.array([0.2, 0.1, 0.0])
+    got = exchange(probe, pub, cmds, joint_state(1.5, JOINTS, q2, dq2))
+    expected = make_law("ntsm", K=[80.0] * 3).compute(q2, dq2, *PaperReference().sample(0.5)).tau
+    np.testing.assert_allclose(got, expected, rtol=1e-9)
+    assert proc.alive()
+
+
+def test_joint_trajectory_replaces_the_reference(arm, probe):
+    _proc, pub, cmds, states = arm(law="ctc")
+    q0 = np.array([0.0, 0.0, 0.0])
+    exchange(probe, pub, cmds, joint_state(10.0, JOINTS, q0, [0, 0, 0]))
+    traj = JointTrajectory(joint_names=["arm_joint_2", "arm_joint_1", "arm_joint_3"])
+    pt = JointTrajectoryPoint(positions=[0.4, 0.2, -0.6])
+    pt.time_from_start.sec = 2
+    traj.points = [pt]
+    traj.header.stamp.sec = 10
+    tpub = probe.publisher("/arm_controller/joint_trajectory", JointTrajectory)
+    probe.wait_for_subscribers("/arm_controller/joint_trajectory")
+    tpub.publish(traj)
+    # After the trajectory's end the desired position is its last point (in joints order).
+    probe.wait_until(lambda: (exchange(probe, pub, cmds, joint_state(13.0, JOINTS, q0, q0))
+                              is not None and
+                              np.allclose(states[-1].reference, [0.2, 0.4, -0.6])),
+                     10.0, "trajectory reference in ~/state")
+    np.testing.assert_allclose(states[-1].error, [-0.2, -0.4, 0.6])
