@@ -1,0 +1,85 @@
+"""Differential-drive kinematics (eqs. 1-8) and the Kanayama tracking error (eq. 9).
+
+Pose ``p = (x, y, theta)`` of the point M midway between the driven wheels. All functions
+broadcast over numpy arrays so a batch of robots can be simulated at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from smc_core.functions import wrap_angle
+
+
+@dataclass(frozen=True)
+class PlatformGeometry:
+    """Wheel radius ``rw`` and driven-wheel separation ``Ld`` [m] (the paper gives none:
+    these are the suite's documented choices, used by the controller and the simulator)."""
+
+    rw: float = 0.1
+    Ld: float = 0.5
+
+
+GEOMETRY = PlatformGeometry()
+
+
+def body_velocity(w1, w2, geometry: PlatformGeometry = GEOMETRY):
+    """Eqs. (1)-(6): wheel angular speeds (left ``w1``, right ``w2``) -> ``(v, omega)``."""
+    v1, v2 = geometry.rw * np.asarray(w1), geometry.rw * np.asarray(w2)   # (1)-(2)
+    return 0.5 * (v1 + v2), (v2 - v1) / geometry.Ld                       # (3)-(4)
+
+
+def wheel_speeds(v, omega, geometry: PlatformGeometry = GEOMETRY):
+    """Inverse of :func:`body_velocity` (eq. 7):
+    ``w1 = (v - omega Ld/2)/rw``, ``w2 = (v + omega Ld/2)/rw``."""
+    half = 0.5 * geometry.Ld * np.asarray(omega)
+    return (np.asarray(v) - half) / geometry.rw, (np.asarray(v) + half) / geometry.rw
+
+
+def pose_rate(theta, v, omega):
+    """Eqs. (5)-(8): ``(x', y', theta') = (v cos theta, v sin theta, omega)``."""
+    return v * np.cos(theta), v * np.sin(theta), omega
+
+
+def integrate_pose(x, y, theta, v, omega, dt: float):
+    """Exact integration of the unicycle over ``dt`` with constant ``(v, omega)`` (an arc)."""
+    omega = np.asarray(omega, dtype=float)
+    small = np.abs(omega * dt) < 1e-9
+    w_safe = np.where(small, 1.0, omega)
+    th1 = theta + omega * dt
+    x_arc = x + v / w_safe * (np.sin(th1) - np.sin(theta))
+    y_arc = y - v / w_safe * (np.cos(th1) - np.cos(theta))
+    mid = theta + 0.5 * omega * dt
+    x_lin = x + v * dt * np.cos(mid)
+    y_lin = y + v * dt * np.sin(mid)
+    return np.where(small, x_lin, x_arc), np.where(small, y_lin, y_arc), wrap_angle(th1)
+
+
+def kanayama_error(x_r, y_r, th_r, x, y, th):
+    """Eq. (9): the reference pose in the robot frame, ``(xe, ye, the)``, ``the`` wrapped to
+    (-pi, pi]."""
+    dx, dy = np.asarray(x_r) - x, np.asarray(y_r) - y
+    c, s = np.cos(th), np.sin(th)
+    return c * dx + s * dy, -s * dx + c * dy, wrap_angle(np.asarray(th_r) - th)
+
+
+def error_rate(xe, ye, the, v, omega, v_r, omega_r):
+    """Eq. (9), the error dynamics: ``xe' = ye omega - v + v_r cos the``,
+    ``ye' = -xe omega + v_r sin the``, ``the' = omega_r - omega``."""
+    return (ye * omega - v + v_r * np.cos(the), -xe * omega + v_r * np.sin(the),
+            omega_r - omega)
+
+
+def pose_from_error(x_r, y_r, th_r, xe, ye, the):
+    """The robot pose whose Kanayama error to the reference pose is ``(xe, ye, the)``."""
+    th = wrap_angle(np.asarray(th_r) - the)
+    c, s = np.cos(th), np.sin(th)
+    return x_r - (c * xe - s * ye), y_r - (s * xe + c * ye), th
+
+
+def reference_from_error(x, y, th, xe, ye, the):
+    """The reference pose that has Kanayama error ``(xe, ye, the)`` to the robot pose."""
+    c, s = np.cos(th), np.sin(th)
+    return x + c * xe - s * ye, y + s * xe + c * ye, wrap_angle(np.asarray(th) + the)

@@ -1,0 +1,188 @@
+"""Platform control laws, each a named variant with its own parameters (no rclpy).
+
+Inputs are the Kanayama error ``(xe, ye, the)`` of eq. (9) and the reference's feed-forward
+``(v_r, omega_r, v_r')``; every function broadcasts over numpy arrays. Every law saturates
+``v`` and ``omega`` (and optionally their rates) to the platform limits and reports it.
+
+* ``paper``    eqs. (10)-(12): ``s = the``, ``v = v_r cos the + k1 xe + (ye/xe) v_r sin the``,
+  ``omega = omega_r + k2 sgn(s)``. Undefined at ``xe = 0``: there the ``ye/xe`` term is left
+  out, the step is flagged singular, and the command stays finite and within the limits.
+* ``smc``      singularity-free SMC on the coupled surfaces ``s1 = xe``,
+  ``s2 = the + atan(ky v_r ye)``, with boundary layers (or pure ``sgn`` with ``phi = 0``).
+* ``kanayama`` Kanayama et al. (1990): ``v = v_r cos the + Kx xe``,
+  ``omega = omega_r + v_r (Ky ye + Kth sin the)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from smc_core.functions import clamp, rate_limit, sgn, switching
+from smc_core.params import ParamSpec
+
+
+@dataclass
+class PlatformLawOutput:
+    """One control step (arrays broadcast like the inputs)."""
+
+    v: np.ndarray
+    omega: np.ndarray
+    v_raw: np.ndarray
+    omega_raw: np.ndarray
+    sat_v: np.ndarray
+    sat_omega: np.ndarray
+    s: tuple[np.ndarray, ...]
+    singular: np.ndarray
+
+
+#: Limits shared by every law (saturation happens in one place, PlatformLaw.compute).
+LIMIT_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("v_max", 3.0, "|v| limit [m/s]", lo=0.0, hi=100.0),
+    ParamSpec("omega_max", 10.0, "|omega| limit [rad/s] (admits the paper's k2 = 8)",
+              lo=0.0, hi=1000.0),
+    ParamSpec("a_max", 0.0, "|dv/dt| limit [m/s^2]; 0 disables", lo=0.0, hi=1e4),
+    ParamSpec("alpha_max", 0.0, "|domega/dt| limit [rad/s^2]; 0 disables", lo=0.0, hi=1e5),
+)
+
+
+class PlatformLaw:
+    """Base class: parameter handling, saturation and rate limits."""
+
+    name: ClassVar[str] = ""
+    SPECS: ClassVar[tuple[ParamSpec, ...]] = ()
+    SLIDING_NAMES: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, limits: dict[str, float] | None = None, **params: Any):
+        specs = {s.name: s for s in self.SPECS}
+        unknown = set(params) - set(specs)
+        if unknown:
+            raise ValueError(f"law {self.name} has no parameter(s) {', '.join(sorted(unknown))}")
+        values = {s.name: s.default for s in self.SPECS} | params
+        lim = {s.name: s.default for s in LIMIT_SPECS} | (limits or {})
+        for spec in (*self.SPECS, *LIMIT_SPECS):
+            err = spec.validate(values.get(spec.name, lim.get(spec.name)))
+            if err:
+                raise ValueError(err)
+        self.params, self.limits = values, lim
+        for k, v in values.items():
+            setattr(self, k, v)
+        self._prev: tuple[np.ndarray, np.ndarray] | None = None
+
+    def reset(self) -> None:
+        self._prev = None
+
+    def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):
+        """``(v, omega, sliding variables, singular flags)`` before the limits."""
+        raise NotImplementedError
+
+    def compute(self, xe, ye, the, v_r, omega_r, v_r_dot=0.0, dt: float = 0.0
+                ) -> PlatformLawOutput:
+        v_raw, w_raw, s, singular = self.raw(np.asarray(xe, dtype=float),
+                                             np.asarray(ye, dtype=float),
+                                             np.asarray(the, dtype=float), v_r, omega_r, v_r_dot)
+        v, sat_v = clamp(v_raw, self.limits["v_max"])
+        w, sat_w = clamp(w_raw, self.limits["omega_max"])
+        if self._prev is not None and dt > 0.0:
+            if self.limits["a_max"] > 0.0:
+                v, lim_v = rate_limit(v, self._prev[0], self.limits["a_max"] * dt)
+                sat_v = sat_v | lim_v
+            if self.limits["alpha_max"] > 0.0:
+                w, lim_w = rate_limit(w, self._prev[1], self.limits["alpha_max"] * dt)
+                sat_w = sat_w | lim_w
+        self._prev = (v, w)
+        return PlatformLawOutput(v=v, omega=w, v_raw=v_raw, omega_raw=w_raw, sat_v=sat_v,
+                                 sat_omega=sat_w, s=s, singular=singular)
+
+
+class PaperLaw(PlatformLaw):
+    """Eqs. (10)-(12) exactly, with ``sgn``; flagged and finite where ``xe = 0``."""
+
+    name = "paper"
+    SPECS = (
+        ParamSpec("k1", 8.0, "gain k1 > 0 of k1 xe in v (eq. 12)", lo=1e-9, hi=1e4),
+        ParamSpec("k2", 8.0, "switching gain k2 > 0 of omega (eqs. 11-12)", lo=1e-9, hi=1e4),
+        ParamSpec("xe_eps", 1e-9, "|xe| below which ye/xe is undefined (term left out, "
+                  "step flagged singular) [m]", lo=0.0, hi=1.0),
+    )
+    SLIDING_NAMES = ("s",)
+
+    def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):
+        s = the                                                            # (10)
+        singular = np.abs(xe) <= self.xe_eps
+        ratio = np.divide(ye, xe, out=np.zeros(np.broadcast(xe, ye).shape), where=~singular)
+        v = v_r * np.cos(the) + self.k1 * xe + ratio * v_r * np.sin(the)   # (12)
+        omega = omega_r + self.k2 * sgn(s)                                 # (11)-(12)
+        return v, omega, (s,), singular
+
+
+class SmcLaw(PlatformLaw):
+    """Singularity-free sliding mode on ``s1 = xe``, ``s2 = the + atan(ky v_r ye)``.
+
+    With ``alpha = atan(ky v_r ye)``, ``a = d alpha/d ye``, ``b = d alpha/d v_r``::
+
+        omega = omega_r + a v_r sin(the) + b v_r' + Q2 s2 + P2 sw(s2 / phi2)
+        v     = ye omega + v_r cos(the) + Q1 s1 + P1 sw(s1 / phi1)
+
+    gives ``s1' = -Q1 s1 - P1 sw(s1)`` exactly and ``s2' = -Q2 s2 - P2 sw(s2) - a xe omega``.
+    The one coupling term left, ``a xe omega``, is bounded (``|a| <= ky |v_r|``, ``omega``
+    saturated) and vanishes exponentially with ``s1 = xe``; the law never divides (the exact
+    decoupling ``omega (1 + a xe) = ...`` would be singular at ``xe = -1/a``). On ``s = 0``:
+    ``the = -atan(ky v_r ye)`` so ``ye' = -v_r sin(atan(ky v_r ye))``, which drives ``ye`` to 0
+    for any ``v_r != 0``, straight lines (``omega_r = 0``) included.
+    """
+
+    name = "smc"
+    SPECS = (
+        ParamSpec("ky", 3.0, "lateral-error weight of s2 = the + atan(ky v_r ye) [1/m]",
+                  lo=1e-6, hi=1e3),
+        ParamSpec("Q1", 4.0, "proportional rate of s1 = xe [1/s]", lo=0.0, hi=1e4),
+        ParamSpec("P1", 0.5, "switching gain of s1 [m/s]", lo=0.0, hi=1e3),
+        ParamSpec("phi1", 0.05, "boundary layer of s1 [m]; 0 = pure sgn", lo=0.0, hi=10.0),
+        ParamSpec("Q2", 4.0, "proportional rate of s2 [1/s]", lo=0.0, hi=1e4),
+        ParamSpec("P2", 1.0, "switching gain of s2 [rad/s]", lo=0.0, hi=1e3),
+        ParamSpec("phi2", 0.05, "boundary layer of s2 [rad]; 0 = pure sgn", lo=0.0, hi=10.0),
+    )
+    SLIDING_NAMES = ("s1", "s2")
+
+    def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):
+        u = self.ky * v_r * ye
+        den = 1.0 + u * u
+        a = self.ky * v_r / den          # d alpha / d ye
+        b = self.ky * ye / den           # d alpha / d v_r
+        s1 = xe
+        s2 = the + np.arctan(u)
+        omega = (omega_r + a * v_r * np.sin(the) + b * v_r_dot
+                 + self.Q2 * s2 + self.P2 * switching(s2, self.phi2))
+        # v uses the omega actually sent, so s1' = -Q1 s1 - P1 sw(s1) holds after saturation.
+        w_sent = np.clip(omega, -self.limits["omega_max"], self.limits["omega_max"])
+        v = ye * w_sent + v_r * np.cos(the) + self.Q1 * s1 + self.P1 * switching(s1, self.phi1)
+        return v, omega, (s1, s2), np.zeros(np.shape(s1), dtype=bool)
+
+
+class KanayamaLaw(PlatformLaw):
+    """Kanayama, Kimura, Miyazaki, Noguchi (1990), the baseline most users know."""
+
+    name = "kanayama"
+    SPECS = (
+        ParamSpec("Kx", 10.0, "longitudinal gain [1/s]", lo=0.0, hi=1e4),
+        ParamSpec("Ky", 25.0, "lateral gain [1/m^2]", lo=0.0, hi=1e4),
+        ParamSpec("Kth", 10.0, "heading gain [1/m]", lo=0.0, hi=1e4),
+    )
+
+    def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):
+        v = v_r * np.cos(the) + self.Kx * xe
+        omega = omega_r + v_r * (self.Ky * ye + self.Kth * np.sin(the))
+        return v, omega, (), np.zeros(np.shape(v), dtype=bool)
+
+
+LAWS: dict[str, type[PlatformLaw]] = {c.name: c for c in (PaperLaw, SmcLaw, KanayamaLaw)}
+
+
+def make_law(name: str, limits: dict[str, float] | None = None, **params: Any) -> PlatformLaw:
+    """Build the law ``name`` (validated; raises ValueError)."""
+    if name not in LAWS:
+        raise ValueError(f"unknown platform law {name!r}; choose one of {', '.join(LAWS)}")
+    return LAWS[name](limits, **params)

@@ -1,0 +1,136 @@
+"""``ros2 run smc_platform_controller simulate``: offline closed-loop run of a platform law.
+
+Example::
+
+    simulate --law paper --duration 10 --dt 1e-3 --initial-error 1 0 1 --csv out.csv --plot out.png
+    simulate --compare      # the README table: every law from three initial errors
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from smc_core import metrics
+from smc_core.cli import markdown_rows, parse_assignments, write_csv
+from smc_platform_controller.laws import LAWS, make_law
+from smc_platform_controller.offline import (
+    PAPER_INITIAL_ERROR,
+    PlatformRun,
+    convergence_time,
+    simulate,
+)
+from smc_platform_controller.reference import make_reference
+
+COMPARE_ERRORS = (PAPER_INITIAL_ERROR, (-0.5, 1.0, -0.5), (2.0, -2.0, 3.0))
+
+
+def run_metrics(run: PlatformRun) -> dict[str, float]:
+    """Convergence time (|xe|,|ye| < 1e-3 m, |the| < 1e-3 rad), RMSE of the position error,
+    peak |v|, |omega|, total variation of omega per second (robot 0 of the batch)."""
+    return {
+        "t_conv": float(convergence_time(run)[0]),
+        "rmse_pos": float(np.sqrt(np.mean(run.xe[:, 0] ** 2 + run.ye[:, 0] ** 2))),
+        "rmse_the": float(np.sqrt(np.mean(run.the[:, 0] ** 2))),
+        "peak_v": float(np.abs(run.v[:, 0]).max()),
+        "peak_omega": float(np.abs(run.omega[:, 0]).max()),
+        "omega_tv": float(metrics.total_variation_rate(run.t, run.omega[:, 0])),
+        "singular_steps": int(run.singular[:, 0].sum()),
+    }
+
+
+def plot_run(run: PlatformRun, path: str, title: str) -> None:
+    """The paper's Figures 4-5 (x_r vs x and y_r vs y over time), the XY path, the errors."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 2, figsize=(11, 8))
+    ax[0, 0].plot(run.t, run.ref[:, 0], "r--", label="x_r")
+    ax[0, 0].plot(run.t, run.x[:, 0], "b", label="x")
+    ax[0, 0].set_title("Fig. 4: x tracking")
+    ax[0, 1].plot(run.t, run.ref[:, 1], "r--", label="y_r")
+    ax[0, 1].plot(run.t, run.y[:, 0], "b", label="y")
+    ax[0, 1].set_title("Fig. 5: y tracking")
+    ax[1, 0].plot(run.ref[:, 0], run.ref[:, 1], "r--", label="reference")
+    ax[1, 0].plot(run.x[:, 0], run.y[:, 0], "b", label="robot")
+    ax[1, 0].set_aspect("equal", adjustable="datalim")
+    ax[1, 0].set_title("XY path")
+    ax[1, 1].plot(run.t, run.xe[:, 0], label="xe")
+    ax[1, 1].plot(run.t, run.ye[:, 0], label="ye")
+    ax[1, 1].plot(run.t, run.the[:, 0], label="the")
+    ax[1, 1].set_title("Kanayama error")
+    for a in ax.flat:
+        a.grid(True)
+        a.legend(fontsize=8)
+    for a in (ax[0, 0], ax[0, 1], ax[1, 1]):
+        a.set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="simulate", description=__doc__.split("\n")[0])
+    ap.add_argument("--law", choices=list(LAWS), default="smc")
+    ap.add_argument("--reference", choices=["circle", "line", "figure_eight"], default="circle")
+    ap.add_argument("--v-r", type=float, default=1.0)
+    ap.add_argument("--omega-r", type=float, default=1.0)
+    ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--dt", type=float, default=1e-3)
+    ap.add_argument("--initial-error", type=float, nargs=3, default=list(PAPER_INITIAL_ERROR),
+                    metavar=("XE", "YE", "THE"))
+    ap.add_argument("--param", action="append", metavar="NAME=VALUE",
+                    help="law parameter (YAML value), repeatable")
+    ap.add_argument("--limit", action="append", metavar="NAME=VALUE",
+                    help="v_max, omega_max, a_max, alpha_max")
+    ap.add_argument("--csv", help="write t, x_r, y_r, th_r, x, y, th, xe, ye, the, v, omega")
+    ap.add_argument("--plot", help="write a PNG like the paper's Figures 4-5")
+    ap.add_argument("--compare", action="store_true",
+                    help="print a markdown table of every law from three initial errors")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        params = parse_assignments(args.param)
+        limits = parse_assignments(args.limit)
+        ref = make_reference(args.reference, 0.0, -1.0, 0.0, v_r=args.v_r, omega_r=args.omega_r)
+        cases = ([(law, e) for e in COMPARE_ERRORS for law in LAWS] if args.compare
+                 else [(args.law, tuple(args.initial_error))])
+        rows = []
+        for name, e0 in cases:
+            law = make_law(name, limits, **(params if name == args.law else {}))
+            run = simulate(law, ref, e0, duration=args.duration, dt=args.dt)
+            m = run_metrics(run)
+            rows.append([name, " ".join(f"{v:g}" for v in e0), m["t_conv"], m["rmse_pos"],
+                         m["rmse_the"], m["peak_v"], m["peak_omega"], m["omega_tv"],
+                         m["singular_steps"]])
+            if not args.compare and args.csv:
+                write_csv(args.csv, {
+                    "t": run.t, "x_r": run.ref[:, 0], "y_r": run.ref[:, 1],
+                    "th_r": run.ref[:, 2], "x": run.x[:, 0], "y": run.y[:, 0],
+                    "th": run.th[:, 0], "xe": run.xe[:, 0], "ye": run.ye[:, 0],
+                    "the": run.the[:, 0], "v": run.v[:, 0], "omega": run.omega[:, 0]})
+                print(f"wrote {args.csv}")
+            if not args.compare and args.plot:
+                plot_run(run, args.plot, f"platform law '{name}', {args.reference}, "
+                         f"initial error {list(e0)}")
+                print(f"wrote {args.plot}")
+    except ValueError as exc:
+        print(f"simulate: {exc}", file=sys.stderr)
+        return 2
+    print(markdown_rows(["law", "initial error", "t_conv [s]", "RMSE pos [m]", "RMSE the [rad]",
+                         "peak v [m/s]", "peak omega [rad/s]", "omega TV [rad/s^2]",
+                         "singular steps"], rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

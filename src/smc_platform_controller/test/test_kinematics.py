@@ -1,0 +1,77 @@
+"""Differential-drive kinematics and the Kanayama error."""
+
+import math
+
+import numpy as np
+import pytest
+
+from smc_platform_controller.kinematics import (
+    GEOMETRY,
+    body_velocity,
+    error_rate,
+    integrate_pose,
+    kanayama_error,
+    pose_from_error,
+    reference_from_error,
+    wheel_speeds,
+)
+
+
+@pytest.mark.parametrize("v,omega", [(0.5, 0.0), (0.0, 1.0), (1.0, -2.0), (-0.3, 0.7)])
+def test_wheel_speed_round_trip(v, omega):
+    w1, w2 = wheel_speeds(v, omega)
+    v2, omega2 = body_velocity(w1, w2)
+    assert v2 == pytest.approx(v) and omega2 == pytest.approx(omega)
+
+
+def test_wheel_speeds_hand_worked():
+    # rw = 0.1, Ld = 0.5: v = 1, omega = 2 -> rims 1 -/+ 0.5 -> 5 and 15 rad/s.
+    assert GEOMETRY.rw == 0.1 and GEOMETRY.Ld == 0.5
+    w1, w2 = wheel_speeds(1.0, 2.0)
+    assert (w1, w2) == (pytest.approx(5.0), pytest.approx(15.0))
+
+
+@pytest.mark.parametrize("ref,robot,expected", [
+    ((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),           # straight ahead
+    ((0.0, 1.0, 0.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)),           # to the left
+    ((0.0, 1.0, 0.0), (0.0, 0.0, math.pi / 2), (1.0, 0.0, -math.pi / 2)),  # ahead when facing +y
+    ((1.0, 1.0, 3.0), (1.0, 1.0, -3.0), (0.0, 0.0, 6.0 - 2 * math.pi)),  # wrapped heading
+    ((2.0, 0.0, math.pi), (0.0, 0.0, -math.pi), (-2.0, 0.0, 0.0)),  # facing away
+])
+def test_kanayama_error_hand_worked(ref, robot, expected):
+    got = kanayama_error(*ref, *robot)
+    np.testing.assert_allclose(got, expected, atol=1e-12)
+
+
+def test_error_angle_interval_is_half_open():
+    _, _, the = kanayama_error(0, 0, math.pi, 0, 0, 0)
+    assert the == pytest.approx(math.pi)
+    _, _, the = kanayama_error(0, 0, -math.pi, 0, 0, 0)
+    assert the == pytest.approx(math.pi)
+
+
+def test_pose_from_error_inverts_kanayama_error():
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        ref = rng.uniform(-3, 3, 3)
+        e = rng.uniform(-2, 2, 3)
+        robot = pose_from_error(*ref, *e)
+        np.testing.assert_allclose(kanayama_error(*ref, *robot), e, atol=1e-12)
+        np.testing.assert_allclose(reference_from_error(*robot, *e)[:2], ref[:2], atol=1e-12)
+
+
+def test_error_rate_matches_finite_difference_of_eq9():
+    ref, robot = np.array([1.0, 2.0, 0.3]), np.array([0.2, 1.5, -0.4])
+    v, omega, v_r, omega_r, h = 0.8, -0.6, 1.2, 0.5, 1e-6
+    e0 = np.array(kanayama_error(*ref, *robot))
+    ref1 = integrate_pose(*ref, v_r, omega_r, h)
+    robot1 = integrate_pose(*robot, v, omega, h)
+    fd = (np.array(kanayama_error(*ref1, *robot1)) - e0) / h
+    np.testing.assert_allclose(fd, error_rate(*e0, v, omega, v_r, omega_r), atol=1e-5)
+
+
+def test_integrate_pose_exact_arc():
+    x, y, th = integrate_pose(0.0, -1.0, 0.0, 1.0, 1.0, math.pi / 2)
+    np.testing.assert_allclose([x, y, th], [1.0, 0.0, math.pi / 2], atol=1e-12)
+    x, y, th = integrate_pose(0.0, 0.0, 0.0, 2.0, 0.0, 1.5)
+    np.testing.assert_allclose([x, y, th], [3.0, 0.0, 0.0], atol=1e-12)
