@@ -15,17 +15,14 @@ import math
 from typing import Any
 
 import numpy as np
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
-from mm_interfaces.msg import SlidingModeState
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import JointTrajectory, PaperReference, Reference, Setpoint
-from smc_core.node_params import ParameterBinder
+from smc_core.controller_node import SlidingModeControllerNode
 from smc_core.node_runtime import RELIABLE, run_node, stamp_seconds
 from smc_core.params import ParamSpec
 
@@ -49,51 +46,41 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("reference.setpoint", [0.0, 0.0, 0.0], "set-point [rad] for reference.type "
               "setpoint", lo=-100.0, hi=100.0, length=3),
     ParamSpec("decimation", 1, "compute on every N-th JointState", lo=1, hi=1000),
-    ParamSpec("state_timeout", 0.25, "joint states older than this [s, steady clock] trip "
-              "the watchdog", lo=1e-3, hi=3600.0),
     ParamSpec("safe_effort", "gravity", "command while the watchdog is tripped or input is "
               "invalid: gravity compensation at the last valid state, or zero",
               choices=("gravity", "zero")),
-    ParamSpec("publish_state", True, "publish ~/state (SlidingModeState) every step"),
 )
+
+SLIDING_NAMES = ("s1", "s2", "s3")
 
 LAW_SPECS: tuple[tuple[str, ParamSpec], ...] = tuple(
     (f"{name}.{spec.name}", spec) for name, cls in LAWS.items() for spec in cls.SPECS)
 
 
-class ArmControllerNode(Node):
+class ArmControllerNode(SlidingModeControllerNode):
     """Thin ROS wrapper around an :class:`ArmLaw`."""
 
     def __init__(self, **kwargs: Any):
-        super().__init__("arm_controller", **kwargs)
         self.model = ArmModel()
         self.law: ArmLaw | None = None
         self.reference: Reference = PaperReference()
         self._trajectory: JointTrajectory | None = None
         self._traj_start = 0.0
-        self._t0: float | None = None
-        self._last_stamp: float | None = None
         self._last_q: np.ndarray | None = None
-        self._last_arrival = None
         self._count = 0
-        self._watchdog_tripped = False
         self._index_cache: tuple[tuple[str, ...], list[int] | None] = ((), None)
-        self.binder = ParameterBinder(
-            self, [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS), self._apply)
+        super().__init__("arm_controller", [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS),
+                         **kwargs)
         self.cmd_pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands",
                                              RELIABLE)
-        self.state_pub = self.create_publisher(SlidingModeState, "~/state", RELIABLE)
         self.create_subscription(JointState, "/joint_states", self._on_state, RELIABLE)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
                                  self._on_trajectory, RELIABLE)
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.02, self._watchdog, clock=self._steady)
         self.get_logger().info(
-            f"arm_controller: law {self.binder.values['law']}, joints "
-            f"{self.binder.values['joints']}")
+            f"arm_controller: law {self.params['law']}, joints {self.params['joints']}")
 
     # -- parameters -----------------------------------------------------------------------------
-    def _apply(self, v: dict[str, Any]) -> str | None:
+    def apply_parameters(self, v: dict[str, Any]) -> str | None:
         """Build the law and reference from parameter values; install them if valid."""
         name = v["law"]
         params = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith(name + ".")}
@@ -106,15 +93,17 @@ class ArmControllerNode(Node):
         old = getattr(self, "binder", None)
         if old is not None and (old.values["reference.type"] != v["reference.type"]
                                 or old.values["reference.setpoint"] != v["reference.setpoint"]):
-            self._t0 = None  # a new reference starts now
+            self.step_clock.restart()  # a new reference starts now
         self.law, self.reference = law, ref
         self._joints = list(v["joints"])
         self._index_cache = ((), None)
         self._decimation = int(v["decimation"])
-        self._state_timeout = float(v["state_timeout"])
         self._safe_mode = v["safe_effort"]
-        self._publish_state = bool(v["publish_state"])
         return None
+
+    def on_time_reset(self) -> None:
+        self._trajectory = None
+        self.law.reset()
 
     # -- inputs ---------------------------------------------------------------------------------
     def _indices(self, names: tuple[str, ...]) -> list[int] | None:
@@ -142,12 +131,6 @@ class ArmControllerNode(Node):
             return f"JointState has non-finite values q={q.tolist()} dq={dq.tolist()}"
         return q, dq
 
-    def _stamp(self, msg: JointState) -> float:
-        t = stamp_seconds(msg.header.stamp)
-        if t == 0.0:
-            t = self.get_clock().now().nanoseconds * 1e-9
-        return t
-
     def _on_state(self, msg: JointState) -> None:
         try:
             self._count += 1
@@ -155,44 +138,30 @@ class ArmControllerNode(Node):
                 return
             parsed = self._parse(msg)
             if isinstance(parsed, str):
-                self._publish_safe(parsed, SlidingModeState.STATUS_INVALID_INPUT, msg.header)
+                self.reject_input(parsed, msg.header)
                 return
             q, dq = parsed
-            stamp = self._stamp(msg)
-            if self._last_stamp is not None and stamp < self._last_stamp:
-                self.get_logger().warning(
-                    f"joint-state time went backwards ({self._last_stamp:.3f} -> {stamp:.3f} s):"
-                    " resetting the reference time and the law's state",
-                    throttle_duration_sec=1.0)
-                self._t0 = None
-                self._trajectory = None
-                self.law.reset()
-            dt = (stamp - self._last_stamp) if self._last_stamp is not None else 0.0
-            if self._t0 is None:
-                self._t0 = stamp
-            self._last_stamp, self._last_q = stamp, q
-            self._last_arrival = self._steady.now()
-            if self._watchdog_tripped:
-                self.get_logger().info("fresh joint states: control resumed")
-                self._watchdog_tripped = False
+            t, dt = self.accept_input(msg.header)
+            self._last_q = q
             if self._trajectory is not None:
-                q_d, dq_d, ddq_d = self._trajectory.sample(stamp - self._traj_start)
+                q_d, dq_d, ddq_d = self._trajectory.sample(self.step_clock.last
+                                                           - self._traj_start)
             else:
-                q_d, dq_d, ddq_d = self.reference.sample(stamp - self._t0)
+                q_d, dq_d, ddq_d = self.reference.sample(t)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3)
             self.cmd_pub.publish(Float64MultiArray(data=out.tau.tolist()))
-            if self._publish_state:
-                self._publish_diag(msg.header, q_d, q, out.e, out.e_dot, out.s, out.tau,
-                                   out.tau_raw, out.saturated, SlidingModeState.STATUS_OK, "")
+            self.publish_state(msg.header, self.law.name, self._joints, q_d, q, out.e,
+                               out.e_dot, SLIDING_NAMES, out.s, self._joints, out.tau,
+                               out.tau_raw, out.saturated)
         except Exception as exc:
-            self._publish_safe(f"internal error: {exc!r}", SlidingModeState.STATUS_INVALID_INPUT,
-                               msg.header)
+            self.reject_input(f"internal error: {exc!r}", msg.header)
 
     def _on_trajectory(self, msg: JointTrajectoryMsg) -> None:
         try:
             if not msg.points:
                 self.get_logger().info("empty JointTrajectory: back to the parameter reference")
-                self._trajectory, self._t0 = None, None
+                self._trajectory = None
+                self.step_clock.restart()
                 return
             lookup = {n: i for i, n in enumerate(msg.joint_names)}
             if any(j not in lookup for j in self._joints) or len(lookup) != len(msg.joint_names):
@@ -204,12 +173,13 @@ class ArmControllerNode(Node):
             for p in msg.points:
                 if len(p.positions) != len(msg.joint_names):
                     raise ValueError("every point needs one position per joint")
-                times.append(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9)
+                times.append(stamp_seconds(p.time_from_start))
                 pos.append([p.positions[i] for i in idx])
                 if with_vel:
                     vel.append([p.velocities[i] for i in idx])
-            now = self._last_stamp if self._last_stamp is not None else \
-                self.get_clock().now().nanoseconds * 1e-9
+            now = self.step_clock.last
+            if now is None:
+                now = self.get_clock().now().nanoseconds * 1e-9
             start = stamp_seconds(msg.header.stamp) or now
             if times[0] > 0.0 and self._last_q is not None:
                 # Start from where the arm is, as joint_trajectory_controller does.
@@ -226,61 +196,25 @@ class ArmControllerNode(Node):
                                f"({times[-1]:.2f} s)")
 
     # -- safety ---------------------------------------------------------------------------------
-    def _safe_effort(self) -> np.ndarray:
+    def safe_effort(self) -> np.ndarray:
+        """Gravity compensation at the last valid state (clamped), or zero."""
         if self._safe_mode == "gravity" and self._last_q is not None and self.law is not None:
             return np.clip(self.model.g(self._last_q), -self.law.torque_limits,
                            self.law.torque_limits)
         return np.zeros(3)
 
-    def _publish_safe(self, reason: str, status: int, header) -> None:
-        self.get_logger().warning(f"{reason}: sending the safe effort ({self._safe_mode})",
-                                  throttle_duration_sec=1.0)
-        tau = self._safe_effort()
+    def send_safe(self, reason: str, status: int, header) -> None:
+        tau = self.safe_effort()
         self.cmd_pub.publish(Float64MultiArray(data=tau.tolist()))
-        if self._publish_state:
-            nan3 = np.full(3, math.nan)
-            self._publish_diag(header, nan3, nan3, nan3, nan3, nan3, tau, tau,
-                               np.zeros(3, dtype=bool), status, reason)
-
-    def _watchdog(self) -> None:
-        if self._last_arrival is None:
-            return  # nothing received yet: no command is sent before the first state
-        age = (self._steady.now() - self._last_arrival).nanoseconds * 1e-9
-        if age > self._state_timeout:
-            if not self._watchdog_tripped:
-                self.get_logger().warning(f"no joint states for {age:.3f} s: watchdog tripped")
-                self._watchdog_tripped = True
-            from std_msgs.msg import Header
-
-            header = Header()
-            header.stamp = self.get_clock().now().to_msg()
-            self._publish_safe(f"joint states stale ({age:.3f} s)",
-                               SlidingModeState.STATUS_WATCHDOG, header)
+        nan3 = np.full(3, math.nan)
+        self.publish_state(header, self.params["law"], self._joints, nan3, nan3, nan3, nan3,
+                           SLIDING_NAMES, nan3, self._joints, tau, tau, np.zeros(3, dtype=bool),
+                           status, reason)
 
     def on_shutdown(self) -> None:
         """Last command on the way out: the safe effort."""
-        if self._last_arrival is not None:
-            self.cmd_pub.publish(Float64MultiArray(data=self._safe_effort().tolist()))
-
-    # -- diagnostics ----------------------------------------------------------------------------
-    def _publish_diag(self, header, q_d, q, e, e_dot, s, tau, tau_raw, sat, status, message):
-        m = SlidingModeState()
-        m.header = header
-        m.law = self.binder.values["law"] if hasattr(self, "binder") else ""
-        m.axis_names = self._joints
-        m.reference = np.asarray(q_d, dtype=float).tolist()
-        m.feedback = np.asarray(q, dtype=float).tolist()
-        m.error = np.asarray(e, dtype=float).tolist()
-        m.error_dot = np.asarray(e_dot, dtype=float).tolist()
-        m.sliding_names = ["s1", "s2", "s3"]
-        m.sliding_variable = np.asarray(s, dtype=float).tolist()
-        m.output_names = self._joints
-        m.output = np.asarray(tau, dtype=float).tolist()
-        m.output_raw = np.asarray(tau_raw, dtype=float).tolist()
-        m.saturated = [bool(x) for x in sat]
-        m.status = status
-        m.message = message
-        self.state_pub.publish(m)
+        if self.watchdog.last_arrival is not None:
+            self.cmd_pub.publish(Float64MultiArray(data=self.safe_effort().tolist()))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,127 @@
+"""Base class of the two controller nodes: everything that is not the law's own conversion.
+
+It declares the parameters (:class:`~smc_core.node_params.ParameterBinder`), keeps the
+reference time (:class:`~smc_core.timing.StepClock`), runs the stale-input watchdog on the
+steady clock (so it also fires when a simulator and its ``/clock`` die), publishes ``~/state``
+(mm_interfaces/SlidingModeState) and routes every failure to the subclass's safe output.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_msgs.msg import Header
+
+from mm_interfaces.msg import SlidingModeState
+from smc_core.node_params import ParameterBinder
+from smc_core.node_runtime import RELIABLE, stamp_seconds
+from smc_core.params import ParamSpec
+from smc_core.timing import StepClock, Watchdog
+
+#: Parameters every controller node has.
+COMMON_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("state_timeout", 0.25, "state input older than this [s, steady clock] trips the "
+              "watchdog (safe output until fresh input arrives)", lo=1e-3, hi=3600.0),
+    ParamSpec("publish_state", True, "publish ~/state (SlidingModeState) every step"),
+)
+
+WATCHDOG_PERIOD = 0.02
+
+
+def _floats(values: Iterable[Any]) -> list[float]:
+    return [float(v) for v in values]
+
+
+class SlidingModeControllerNode(Node):
+    """Subclasses implement ``apply_parameters(values) -> error | None`` and
+    ``send_safe(reason, status, header)``."""
+
+    def __init__(self, name: str, specs: Sequence[tuple[str, ParamSpec]], **kwargs: Any):
+        super().__init__(name, **kwargs)
+        self.step_clock = StepClock()
+        self.watchdog = Watchdog(COMMON_SPECS[0].default)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.binder = ParameterBinder(
+            self, [(s.name, s) for s in COMMON_SPECS] + list(specs), self._apply_common)
+        self.state_pub = self.create_publisher(SlidingModeState, "~/state", RELIABLE)
+        self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
+
+    # -- parameters -------------------------------------------------------------------------
+    def _apply_common(self, values: dict[str, Any]) -> str | None:
+        err = self.apply_parameters(values)
+        if err is None:
+            self.watchdog.timeout = float(values["state_timeout"])
+            self.publish_state_enabled = bool(values["publish_state"])
+        return err
+
+    def apply_parameters(self, values: dict[str, Any]) -> str | None:
+        raise NotImplementedError
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return self.binder.values
+
+    # -- time -------------------------------------------------------------------------------
+    def steady_now(self) -> float:
+        return self._steady.now().nanoseconds * 1e-9
+
+    def stamp_of(self, header: Header) -> float:
+        """The input's stamp in seconds; the node clock (sim time if enabled) when unset."""
+        t = stamp_seconds(header.stamp)
+        return t if t != 0.0 else self.get_clock().now().nanoseconds * 1e-9
+
+    def accept_input(self, header: Header) -> tuple[float, float]:
+        """Feed the watchdog and advance the step clock; returns ``(t, dt)``. A stamp older
+        than the previous one restarts the reference time and calls :meth:`on_time_reset`."""
+        if self.watchdog.feed(self.steady_now()):
+            self.get_logger().info("fresh state input: control resumed")
+        stamp = self.stamp_of(header)
+        previous = self.step_clock.last
+        t, dt, backwards = self.step_clock.advance(stamp)
+        if backwards:
+            self.get_logger().warning(
+                f"input time went backwards ({previous:.3f} -> {stamp:.3f} s): reference time "
+                "and law state reset", throttle_duration_sec=1.0)
+            self.on_time_reset()
+        return t, dt
+
+    def on_time_reset(self) -> None:
+        """Hook: forget integrator states and streamed references."""
+
+    # -- safety -----------------------------------------------------------------------------
+    def send_safe(self, reason: str, status: int, header: Header) -> None:
+        raise NotImplementedError
+
+    def reject_input(self, reason: str, header: Header) -> None:
+        self.get_logger().warning(f"input rejected: {reason}; safe output sent",
+                                  throttle_duration_sec=1.0)
+        self.send_safe(reason, SlidingModeState.STATUS_INVALID_INPUT, header)
+
+    def _on_watchdog_timer(self) -> None:
+        was_tripped = self.watchdog.tripped
+        age = self.watchdog.check(self.steady_now())
+        if age is None:
+            return
+        reason = f"state input stale for {age:.3f} s (state_timeout {self.watchdog.timeout} s)"
+        if not was_tripped:
+            self.get_logger().warning(f"watchdog tripped: {reason}")
+        header = Header(stamp=self.get_clock().now().to_msg())
+        self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, header)
+
+    # -- diagnostics ------------------------------------------------------------------------
+    def publish_state(self, header: Header, law: str, axes: Sequence[str], reference,
+                      feedback, error, error_dot, sliding_names: Sequence[str], sliding,
+                      outputs: Sequence[str], output, output_raw, saturated,
+                      status: int = SlidingModeState.STATUS_OK, message: str = "") -> None:
+        if not self.publish_state_enabled:
+            return
+        m = SlidingModeState(
+            header=header, law=law, axis_names=list(axes), reference=_floats(reference),
+            feedback=_floats(feedback), error=_floats(error), error_dot=_floats(error_dot),
+            sliding_names=list(sliding_names), sliding_variable=_floats(sliding),
+            output_names=list(outputs), output=_floats(output), output_raw=_floats(output_raw),
+            saturated=[bool(x) for x in saturated], status=status, message=message)
+        self.state_pub.publish(m)

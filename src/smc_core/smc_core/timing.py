@@ -1,0 +1,64 @@
+"""Controller bookkeeping of time, shared by both controller nodes (pure Python).
+
+:class:`StepClock` turns input stamps into reference time and control period and detects
+time going backwards (a simulator reset or a bag replay), after which the controller resets.
+:class:`Watchdog` tells when the state input is stale by a monotonic clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class StepClock:
+    """Reference time ``t = stamp - t0`` from the first stamp after a (re)start."""
+
+    t0: float | None = None
+    last: float | None = None
+
+    def restart(self) -> None:
+        self.t0 = None
+        self.last = None
+
+    def advance(self, stamp: float) -> tuple[float, float, bool]:
+        """Accept a new input stamp; returns ``(t, dt, went_backwards)``.
+
+        ``dt`` is 0 for the first stamp after a restart. When ``stamp`` is older than the
+        previous one the clock restarts at ``stamp`` and ``went_backwards`` is true.
+        """
+        backwards = self.last is not None and stamp < self.last
+        if backwards:
+            self.restart()
+        dt = 0.0 if self.last is None else stamp - self.last
+        if self.t0 is None:
+            self.t0 = stamp
+        self.last = stamp
+        return stamp - self.t0, dt, backwards
+
+
+@dataclass
+class Watchdog:
+    """Stale-input detector on a monotonic clock (seconds)."""
+
+    timeout: float
+    last_arrival: float | None = None
+    tripped: bool = False
+
+    def feed(self, now: float) -> bool:
+        """Record a valid input; returns True if this ends a tripped period."""
+        self.last_arrival = now
+        was = self.tripped
+        self.tripped = False
+        return was
+
+    def check(self, now: float) -> float | None:
+        """Age of the input if it is stale (and the watchdog trips), else None. Nothing is
+        stale before the first input."""
+        if self.last_arrival is None:
+            return None
+        age = now - self.last_arrival
+        if age > self.timeout:
+            self.tripped = True
+            return age
+        return None

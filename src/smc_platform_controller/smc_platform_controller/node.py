@@ -1,0 +1,192 @@
+"""``platform_controller``: the platform's kinematic sliding-mode controller as a ROS 2 node.
+
+Subscribes ``/odom`` (nav_msgs/Odometry: pose of ``base_link``, the point M midway between
+the driven wheels), computes the law on every message and publishes ``/cmd_vel``
+(geometry_msgs/Twist, or TwistStamped with ``stamped: true`` as ros2_control's Jazzy
+diff_drive_controller expects) and ``~/state`` (mm_interfaces/SlidingModeState). Streamed
+``mm_interfaces/PlatformReference`` samples on ``~/reference`` replace the trajectory set by
+the parameters. The math lives in :mod:`smc_platform_controller.laws`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+
+from mm_interfaces.msg import PlatformReference as PlatformReferenceMsg
+from mm_interfaces.msg import SlidingModeState
+from smc_core.controller_node import SlidingModeControllerNode
+from smc_core.functions import yaw_from_quaternion
+from smc_core.node_runtime import RELIABLE, run_node
+from smc_core.params import ParamSpec
+from smc_platform_controller.kinematics import error_rate, kanayama_error, reference_from_error
+from smc_platform_controller.laws import LAWS, LIMIT_SPECS, PlatformLaw, make_law
+from smc_platform_controller.reference import PlatformReference, Streamed, make_reference
+
+AXES = ("x", "y", "theta")
+OUTPUTS = ("v", "omega")
+
+NODE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("law", "smc", "control law variant", choices=tuple(LAWS)),
+    ParamSpec("stamped", False, "publish geometry_msgs/TwistStamped instead of Twist",
+              read_only=True),
+    ParamSpec("frame_id", "base_link", "frame_id of TwistStamped commands"),
+    ParamSpec("reference.type", "circle", "trajectory until a streamed reference arrives",
+              choices=("circle", "line", "figure_eight")),
+    ParamSpec("reference.v_r", 1.0, "reference speed v_r of circle/line [m/s]",
+              lo=-10.0, hi=10.0),
+    ParamSpec("reference.omega_r", 1.0, "reference turn rate omega_r of the circle [rad/s]",
+              lo=-10.0, hi=10.0),
+    ParamSpec("reference.a", 2.0, "figure-eight half-width a [m]", lo=1e-3, hi=1e3),
+    ParamSpec("reference.w", 0.5, "figure-eight angular rate w [rad/s]", lo=1e-3, hi=10.0),
+    ParamSpec("initial_error", [0.0, 0.0, 0.0], "the reference starts at the robot's first "
+              "pose offset by this Kanayama error (xe [m], ye [m], the [rad])",
+              lo=-100.0, hi=100.0, length=3),
+)
+
+LAW_SPECS: tuple[tuple[str, ParamSpec], ...] = (
+    tuple((f"limits.{s.name}", s) for s in LIMIT_SPECS)
+    + tuple((f"{name}.{spec.name}", spec) for name, cls in LAWS.items() for spec in cls.SPECS))
+
+QUATERNION_TOLERANCE = 1e-3
+
+
+class PlatformControllerNode(SlidingModeControllerNode):
+    """Thin ROS wrapper around a :class:`PlatformLaw`."""
+
+    def __init__(self, **kwargs: Any):
+        self.law: PlatformLaw | None = None
+        self.reference: PlatformReference | None = None
+        self._streamed: Streamed | None = None
+        super().__init__("platform_controller",
+                         [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS), **kwargs)
+        self._stamped = bool(self.params["stamped"])
+        self.cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist,
+                                             "/cmd_vel", RELIABLE)
+        self.create_subscription(Odometry, "/odom", self._on_odom, RELIABLE)
+        self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
+                                 RELIABLE)
+        self.get_logger().info(
+            f"platform_controller: law {self.params['law']}, reference "
+            f"{self.params['reference.type']}, {'TwistStamped' if self._stamped else 'Twist'}")
+
+    # -- parameters -----------------------------------------------------------------------------
+    def apply_parameters(self, v: dict[str, Any]) -> str | None:
+        name = v["law"]
+        params = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith(name + ".")}
+        limits = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("limits.")}
+        try:
+            law = make_law(name, limits, **params)
+        except ValueError as exc:
+            return str(exc)
+        old = getattr(self, "binder", None)
+        ref_keys = [k for k in v if k.startswith("reference.") or k == "initial_error"]
+        if old is not None and any(old.values[k] != v[k] for k in ref_keys):
+            self.step_clock.restart()   # the new reference starts from the current pose
+            self.reference = None
+        self.law = law
+        self._ref_values = {k: v[k] for k in ref_keys}
+        return None
+
+    def on_time_reset(self) -> None:
+        self.reference = None
+        self._streamed = None
+        self.law.reset()
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def _parse(self, msg: Odometry) -> tuple[float, float, float] | str:
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        values = (p.x, p.y, o.x, o.y, o.z, o.w)
+        if not all(math.isfinite(x) for x in values):
+            return f"Odometry pose has non-finite values {values}"
+        norm = math.sqrt(o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w)
+        if norm < 1e-6:
+            return "Odometry orientation is a zero quaternion"
+        if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+            self.get_logger().warning(f"Odometry quaternion not normalized (|q| = {norm:.6f}): "
+                                      "normalized", throttle_duration_sec=1.0)
+        return p.x, p.y, yaw_from_quaternion(o.x, o.y, o.z, o.w)
+
+    def _make_reference(self, x: float, y: float, th: float) -> PlatformReference:
+        r = self._ref_values
+        x0, y0, th0 = reference_from_error(x, y, th, *r["initial_error"])
+        return make_reference(r["reference.type"], float(x0), float(y0), float(th0),
+                              v_r=r["reference.v_r"], omega_r=r["reference.omega_r"],
+                              a=r["reference.a"], w=r["reference.w"])
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            parsed = self._parse(msg)
+            if isinstance(parsed, str):
+                self.reject_input(parsed, msg.header)
+                return
+            x, y, th = parsed
+            t, dt = self.accept_input(msg.header)
+            if self.reference is None:
+                self.reference = self._make_reference(x, y, th)
+            if self._streamed is not None:
+                x_r, y_r, th_r, v_r, w_r, v_r_dot = self._streamed.sample(self.step_clock.last)
+            else:
+                x_r, y_r, th_r, v_r, w_r, v_r_dot = self.reference.sample(t)
+            xe, ye, the = kanayama_error(x_r, y_r, th_r, x, y, th)
+            out = self.law.compute(xe, ye, the, v_r, w_r, v_r_dot, dt)
+            v, w = float(out.v), float(out.omega)
+            self._send(v, w, msg.header)
+            singular = bool(out.singular)
+            status = SlidingModeState.STATUS_SINGULAR if singular else SlidingModeState.STATUS_OK
+            self.publish_state(
+                msg.header, self.law.name, AXES, (x_r, y_r, th_r), (x, y, th),
+                (xe, ye, the), error_rate(xe, ye, the, v, w, v_r, w_r), self.law.SLIDING_NAMES,
+                [float(s) for s in out.s], OUTPUTS, (v, w), (out.v_raw, out.omega_raw),
+                (out.sat_v, out.sat_omega), status,
+                "xe = 0: law (12) undefined, ye/xe term left out" if singular else "")
+        except Exception as exc:
+            self.reject_input(f"internal error: {exc!r}", msg.header)
+
+    def _on_reference(self, msg: PlatformReferenceMsg) -> None:
+        values = (msg.x, msg.y, msg.theta, msg.v, msg.omega, msg.v_dot)
+        if not all(math.isfinite(x) for x in values):
+            self.get_logger().error(f"PlatformReference rejected: non-finite values {values}",
+                                    throttle_duration_sec=1.0)
+            return
+        stamp = self.stamp_of(msg.header)
+        if self._streamed is None:
+            self.get_logger().info("following the streamed reference on ~/reference")
+        self._streamed = Streamed(*values, t_sample=stamp)
+
+    # -- outputs --------------------------------------------------------------------------------
+    def _send(self, v: float, w: float, header) -> None:
+        if self._stamped:
+            m = TwistStamped()
+            m.header.stamp = header.stamp
+            m.header.frame_id = self.params["frame_id"]
+            m.twist.linear.x, m.twist.angular.z = v, w
+        else:
+            m = Twist()
+            m.linear.x, m.angular.z = v, w
+        self.cmd_pub.publish(m)
+
+    def send_safe(self, reason: str, status: int, header) -> None:
+        """Zero velocity (the base brakes)."""
+        self._send(0.0, 0.0, header)
+        nan = (math.nan,) * 3
+        self.publish_state(header, self.params["law"], AXES, nan, nan, nan, nan,
+                           self.law.SLIDING_NAMES, [math.nan] * len(self.law.SLIDING_NAMES),
+                           OUTPUTS, (0.0, 0.0), (0.0, 0.0), (False, False), status, reason)
+
+    def on_shutdown(self) -> None:
+        if self.watchdog.last_arrival is not None:
+            from std_msgs.msg import Header
+
+            self._send(0.0, 0.0, Header(stamp=self.get_clock().now().to_msg()))
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(PlatformControllerNode, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

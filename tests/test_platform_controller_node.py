@@ -1,0 +1,136 @@
+"""platform_controller as a process over real DDS: cmd_vel equals the core's for the same state."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+
+from mm_interfaces.msg import PlatformReference, SlidingModeState
+from smc_core.functions import quaternion_from_yaw
+from smc_platform_controller.kinematics import kanayama_error, reference_from_error
+from smc_platform_controller.laws import make_law
+from smc_platform_controller.reference import make_reference
+
+
+def odom(t: float, x: float, y: float, th: float, quat=None) -> Odometry:
+    m = Odometry()
+    m.header.stamp.sec = int(t)
+    m.header.stamp.nanosec = round((t - int(t)) * 1e9)
+    m.header.frame_id, m.child_frame_id = "odom", "base_link"
+    m.pose.pose.position.x, m.pose.pose.position.y = x, y
+    q = quat or quaternion_from_yaw(th)
+    o = m.pose.pose.orientation
+    o.x, o.y, o.z, o.w = q
+    return m
+
+
+@pytest.fixture
+def platform(procs, probe):
+    def start(stamped=False, **params):
+        proc = procs.start("smc_platform_controller", "platform_controller",
+                           params={"stamped": stamped, **params})
+        cmds = probe.subscribe("/cmd_vel", TwistStamped if stamped else Twist)
+        states = probe.subscribe("/platform_controller/state", SlidingModeState)
+        pub = probe.publisher("/odom", Odometry)
+        probe.wait_for_subscribers("/odom", timeout=30.0)
+        probe.wait_for_publishers("/cmd_vel", timeout=30.0)
+        probe.wait_for_publishers("/platform_controller/state", timeout=30.0)
+        return proc, pub, cmds, states
+    return start
+
+
+def exchange(probe, pub, cmds, msg, timeout=10.0):
+    n = len(cmds)
+    pub.publish(msg)
+    probe.wait_for_messages("/cmd_vel", n + 1, timeout)
+    return cmds[n]
+
+
+def vw(cmd) -> tuple[float, float]:
+    tw = cmd.twist if isinstance(cmd, TwistStamped) else cmd
+    return tw.linear.x, tw.angular.z
+
+
+@pytest.mark.parametrize("stamped", [False, True])
+@pytest.mark.parametrize("law", ["smc", "paper", "kanayama"])
+def test_cmd_vel_equals_core_for_same_state(platform, probe, stamped, law):
+    e0 = [1.0, 0.0, 1.0]
+    proc, pub, cmds, states = platform(stamped=stamped, law=law, initial_error=e0)
+    p0 = (0.5, -0.25, 0.3)
+    x0, y0, th0 = reference_from_error(*p0, *e0)
+    ref = make_reference("circle", float(x0), float(y0), float(th0))
+    core = make_law(law)
+    rng = np.random.default_rng(5)
+    t0 = 50.0
+    for k, dt in enumerate([0.0, 0.4, 1.3]):
+        pose = p0 if k == 0 else (p0[0] + rng.uniform(-1, 1), p0[1] + rng.uniform(-1, 1),
+                                  rng.uniform(-3, 3))
+        cmd = exchange(probe, pub, cmds, odom(t0 + dt, *pose))
+        x_r, y_r, th_r, v_r, w_r, v_dot = ref.sample(dt)
+        e = kanayama_error(x_r, y_r, th_r, *pose)
+        if k == 0:
+            np.testing.assert_allclose(e, e0, atol=1e-12)
+        out = core.compute(*e, v_r, w_r, v_dot)
+        assert vw(cmd) == (pytest.approx(float(out.v), abs=1e-12),
+                           pytest.approx(float(out.omega), abs=1e-12))
+        if stamped:
+            assert cmd.header.stamp.sec == int(t0 + dt)
+            assert cmd.header.frame_id == "base_link"
+    probe.wait_for_messages("/platform_controller/state", 3)
+    st = states[-1]
+    assert st.law == law and list(st.axis_names) == ["x", "y", "theta"]
+    assert list(st.output) == list(vw(cmd))
+    assert proc.alive()
+
+
+def test_paper_law_singularity_flagged_on_the_wire(platform, probe):
+    proc, pub, cmds, states = platform(law="paper", initial_error=[0.0, 0.5, 0.5])
+    v, w = vw(exchange(probe, pub, cmds, odom(1.0, 0.0, 0.0, 0.0)))
+    assert math.isfinite(v) and abs(v) <= 3.0 and abs(w) <= 10.0
+    probe.wait_for_messages("/platform_controller/state", 1)
+    assert states[-1].status == SlidingModeState.STATUS_SINGULAR
+    assert "xe = 0" in states[-1].message
+
+
+def test_invalid_odometry_brakes_and_streamed_reference_is_followed(platform, probe):
+    proc, pub, cmds, states = platform(law="kanayama")
+    exchange(probe, pub, cmds, odom(1.0, 0.0, 0.0, 0.0))
+    bad = odom(1.01, float("nan"), 0.0, 0.0)
+    assert vw(exchange(probe, pub, cmds, bad)) == (0.0, 0.0)
+    zero_q = odom(1.02, 0.0, 0.0, 0.0, quat=(0.0, 0.0, 0.0, 0.0))
+    assert vw(exchange(probe, pub, cmds, zero_q)) == (0.0, 0.0)
+    probe.wait_until(lambda: sum(s.status == SlidingModeState.STATUS_INVALID_INPUT
+                                 for s in states) >= 2, 10.0, "two invalid-input states")
+    # A non-normalized quaternion is normalized, not rejected.
+    qx, qy, qz, qw = quaternion_from_yaw(0.2)
+    v, w = vw(exchange(probe, pub, cmds, odom(1.03, 0, 0, 0, quat=(0, 0, 2 * qz, 2 * qw))))
+    assert (v, w) != (0.0, 0.0)
+
+    rpub = probe.publisher("/platform_controller/reference", PlatformReference)
+    probe.wait_for_subscribers("/platform_controller/reference")
+    ref = PlatformReference(x=2.0, y=1.0, theta=0.5, v=0.3, omega=0.0, v_dot=0.0)
+    ref.header.stamp.sec = 2
+    rpub.publish(ref)
+    core = make_law("kanayama")
+
+    def matches() -> bool:
+        cmd = exchange(probe, pub, cmds, odom(2.0, 0.0, 0.0, 0.0))
+        e = kanayama_error(2.0, 1.0, 0.5, 0.0, 0.0, 0.0)
+        out = core.compute(*e, 0.3, 0.0, 0.0)
+        return np.allclose(vw(cmd), [float(out.v), float(out.omega)])
+    probe.wait_until(matches, 10.0, "command computed from the streamed reference")
+
+
+def test_runtime_parameter_validation(platform, probe):
+    proc, pub, cmds, states = platform(law="smc")
+    assert not probe.set_parameters("/platform_controller", {"smc.Q1": -1.0})[0].successful
+    res = probe.set_parameters("/platform_controller", {"limits.v_max": float("nan")})
+    assert not res[0].successful
+    assert not probe.set_parameters("/platform_controller", {"stamped": True})[0].successful
+    assert probe.set_parameters("/platform_controller", {"limits.v_max": 0.2})[0].successful
+    v, _ = vw(exchange(probe, pub, cmds, odom(1.0, 0.0, 0.0, 0.0)))
+    assert abs(v) <= 0.2
