@@ -33,8 +33,9 @@ def test_installed_config_files_load_and_name_every_declared_parameter():
 def test_nodes_start_with_their_installed_config(procs, probe):
     from ament_index_python.packages import get_package_share_directory
 
-    for pkg, node, topic in [("smc_arm_controller", "arm_controller", "/effort_controller/commands"),
-                             ("smc_platform_controller", "platform_controller", "/cmd_vel")]:
+    cases = [("smc_arm_controller", "arm_controller", "/effort_controller/commands"),
+             ("smc_platform_controller", "platform_controller", "/cmd_vel")]
+    for pkg, node, topic in cases:
         cfg = Path(get_package_share_directory(pkg)) / "config" / f"{node}.yaml"
         proc = procs.start(pkg, node, ros_args=False, args=["--ros-args", "--params-file",
                                                             str(cfg)])
