@@ -8,6 +8,7 @@ steady clock (so it also fires when a simulator and its ``/clock`` die), publish
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -19,7 +20,7 @@ from mm_interfaces.msg import SlidingModeState
 from smc_core.node_params import ParameterBinder
 from smc_core.node_runtime import RELIABLE, stamp_seconds
 from smc_core.params import ParamSpec
-from smc_core.timing import StepClock, Watchdog
+from smc_core.timing import LogThrottle, StepClock, Watchdog
 
 #: Parameters every controller node has.
 COMMON_SPECS: tuple[ParamSpec, ...] = (
@@ -42,6 +43,7 @@ class SlidingModeControllerNode(Node):
     def __init__(self, name: str, specs: Sequence[tuple[str, ParamSpec]], **kwargs: Any):
         super().__init__(name, **kwargs)
         self.step_clock = StepClock()
+        self._throttle = LogThrottle(1.0)
         self.watchdog = Watchdog(COMMON_SPECS[0].default)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.binder = ParameterBinder(
@@ -95,9 +97,13 @@ class SlidingModeControllerNode(Node):
     def send_safe(self, reason: str, status: int, header: Header) -> None:
         raise NotImplementedError
 
-    def reject_input(self, reason: str, header: Header) -> None:
-        self.get_logger().warning(f"input rejected: {reason}; safe output sent",
-                                  throttle_duration_sec=1.0)
+    def reject_input(self, reason: str, header: Header, kind: str = "") -> None:
+        """Log (one line per ``kind`` per second) and send the safe output."""
+        key = kind or re.sub(r"\[.*?\]|\(.*?\)|[-+]?\d[\d.e+-]*|nan|inf", "#", reason)
+        suppressed = self._throttle.allow(key, self.steady_now())
+        if suppressed is not None:
+            more = f" ({suppressed} more suppressed)" if suppressed else ""
+            self.get_logger().warning(f"input rejected: {reason}; safe output sent{more}")
         self.send_safe(reason, SlidingModeState.STATUS_INVALID_INPUT, header)
 
     def _on_watchdog_timer(self) -> None:

@@ -61,6 +61,8 @@ class ParameterBinder:
         for name, spec in specs:
             self._specs[name] = spec
             value = node.declare_parameter(name, spec.default, _descriptor(spec, name)).value
+            if value is None and spec.kind is list:
+                value = []   # a YAML "[]" override carries no element type: empty list
             self.values[name] = to_python(value)
         err = self.check(self.values)
         if err:
@@ -80,7 +82,10 @@ class ParameterBinder:
         proposed = dict(self.values)
         for p in params:
             if p.name in self._specs:
-                proposed[p.name] = to_python(p.value)
+                value = p.value
+                if value is None and self._specs[p.name].kind is list:
+                    value = []
+                proposed[p.name] = to_python(value)
         err = self.check(proposed)
         if err:
             self._node.get_logger().warn(f"parameter change rejected: {err}")

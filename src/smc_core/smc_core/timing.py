@@ -62,3 +62,22 @@ class Watchdog:
             self.tripped = True
             return age
         return None
+
+
+class LogThrottle:
+    """At most one log line per ``key`` per ``period`` seconds (monotonic clock), so each kind
+    of bad input gets its own rate-limited line; returns how many were suppressed."""
+
+    def __init__(self, period: float = 1.0):
+        self.period = period
+        self._last: dict[str, float] = {}
+        self._suppressed: dict[str, int] = {}
+
+    def allow(self, key: str, now: float) -> int | None:
+        """``None`` to suppress, else the number of lines suppressed since the last one."""
+        last = self._last.get(key)
+        if last is not None and now - last < self.period:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            return None
+        self._last[key] = now
+        return self._suppressed.pop(key, 0)

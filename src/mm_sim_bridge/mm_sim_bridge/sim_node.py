@@ -1,0 +1,332 @@
+"""``sim``: the PyBullet mobile manipulator as a ROS 2 node that closes the loop over DDS.
+
+Publishes ``/clock``, ``/odom`` (base_link in odom, twist in the body frame),
+``/joint_states`` (wheels and arm: position, velocity, effort) and ``/tf`` (when tf2_msgs is
+importable); subscribes ``/cmd_vel`` (Twist or TwistStamped) and
+``/effort_controller/commands`` (Float64MultiArray in ``arm_joints`` order). Services
+``~/reset`` (std_srvs/Trigger), ``~/pause`` (std_srvs/SetBool) and ``~/step``
+(std_srvs/Trigger, one control period while paused).
+
+In ``lockstep`` mode the node publishes the state for step k, waits until every expected
+command topic has delivered a message received after that publication (or
+``lockstep_timeout`` passes: counted, logged, and that topic is no longer waited for until it
+delivers again), then steps: the same inputs give the same run at any machine speed.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import TransformStamped, Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+from mm_sim_bridge.sim_params import SIM_SPECS
+from mm_sim_bridge.urdf import ARM_JOINTS
+from mm_sim_bridge.world import World, WorldConfig
+from smc_core.node_params import ParameterBinder
+from smc_core.node_runtime import RELIABLE, stamp_from_seconds
+from smc_core.timing import LogThrottle
+
+try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # pragma: no cover - depends on the installation
+    TFMessage = None
+
+CMD_VEL, EFFORT = "/cmd_vel", "/effort_controller/commands"
+EXIT_DIVERGED = 3
+
+
+class Command:
+    """Latest valid command of one topic, with the sim time it arrived at."""
+
+    def __init__(self) -> None:
+        self.value: np.ndarray | None = None
+        self.t_received = -math.inf
+        self.arrivals = 0
+        self.timed_out_logged = False
+
+    def fresh(self, t: float, timeout: float) -> bool:
+        return self.value is not None and t - self.t_received <= timeout
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs: Any):
+        super().__init__("sim", **kwargs)
+        self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._check)
+        p = self.binder.values
+        self.world = World(WorldConfig(
+            dt=p["dt"], gui=p["gui"], fixed_base=p["fixed_base"],
+            initial_pose=tuple(p["initial_pose"]), initial_arm=tuple(p["initial_arm"]),
+            payload=p["payload"], wheel_friction=p["wheel_friction"],
+            joint_viscous=p["joint_friction"], wheel_torque_limit=p["wheel_torque_limit"],
+            wheel_accel_limit=p["wheel_accel_limit"]))
+        self.rng = np.random.default_rng(p["seed"])
+        self._arm_order = [p["arm_joints"].index(n) for n in ARM_JOINTS]
+        self.commands = {CMD_VEL: Command(), EFFORT: Command()}
+        self.awaited = [t for t in p["lockstep_topics"]]
+        self.lockstep_timeouts = 0
+        self.steps = 0
+        self.paused = bool(p["start_paused"])
+        self._step_requests = 0
+        self.exit_code = 0
+        self._throttle = LogThrottle(1.0)
+        self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE)
+        self.js_pub = self.create_publisher(JointState, "/joint_states", RELIABLE)
+        self.odom_pub = self.create_publisher(Odometry, "/odom", RELIABLE)
+        self.tf_pub = (self.create_publisher(TFMessage, "/tf", RELIABLE)
+                       if TFMessage is not None else None)
+        twist_type = TwistStamped if p["cmd_vel_stamped"] else Twist
+        self.create_subscription(twist_type, CMD_VEL, self._on_cmd_vel, RELIABLE)
+        self.create_subscription(Float64MultiArray, EFFORT, self._on_effort, RELIABLE)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self.create_service(Trigger, "~/step", self._on_step)
+        self.get_logger().info(
+            f"sim: {p['mode']}, dt {p['dt']} s x {p['control_substeps']}, awaiting "
+            f"{self.awaited if p['mode'] == 'lockstep' else 'nothing'}")
+
+    # -- parameters -----------------------------------------------------------------------------
+    @staticmethod
+    def _check(values: dict[str, Any]) -> str | None:
+        if sorted(values["arm_joints"]) != sorted(ARM_JOINTS):
+            return f"arm_joints must be a permutation of {list(ARM_JOINTS)}"
+        unknown = set(values["lockstep_topics"]) - {CMD_VEL, EFFORT}
+        if unknown:
+            return f"lockstep_topics can only name {CMD_VEL} and {EFFORT}, not {sorted(unknown)}"
+        return None
+
+    @property
+    def p(self) -> dict[str, Any]:
+        return self.binder.values
+
+    # -- command inputs -------------------------------------------------------------------------
+    def _accept(self, topic: str, value: np.ndarray | None, reason: str = "",
+                kind: str = "") -> None:
+        cmd = self.commands[topic]
+        cmd.arrivals += 1   # an answer for lockstep even when rejected
+        if value is None:
+            suppressed = self._throttle.allow(f"{topic}:{kind}", time.monotonic())
+            if suppressed is not None:
+                more = f" ({suppressed} more suppressed)" if suppressed else ""
+                self.get_logger().warning(f"{topic} command rejected: {reason}{more}")
+            return
+        cmd.value, cmd.t_received = value, self.world.t
+        if cmd.timed_out_logged:
+            self.get_logger().info(f"{topic}: commands resumed")
+            cmd.timed_out_logged = False
+        if topic not in self.awaited and topic in self.p["lockstep_topics"]:
+            self.awaited.append(topic)
+
+    def _on_cmd_vel(self, msg) -> None:
+        tw = msg.twist if isinstance(msg, TwistStamped) else msg
+        v = np.array([tw.linear.x, tw.angular.z])
+        if not np.all(np.isfinite(v)):
+            self._accept(CMD_VEL, None, f"non-finite v/omega {v.tolist()}", "nonfinite")
+            return
+        self._accept(CMD_VEL, v)
+
+    def _on_effort(self, msg: Float64MultiArray) -> None:
+        data = np.asarray(msg.data, dtype=float)
+        if data.size != 3:
+            self._accept(EFFORT, None, f"expected 3 efforts ({self.p['arm_joints']}), got "
+                                       f"{data.size}", "length")
+            return
+        if not np.all(np.isfinite(data)):
+            self._accept(EFFORT, None, f"non-finite efforts {data.tolist()}", "nonfinite")
+            return
+        self._accept(EFFORT, data[self._arm_order])
+
+    # -- services -------------------------------------------------------------------------------
+    def _on_reset(self, req, res):
+        self.reset_world()
+        res.success, res.message = True, "world reset to the initial state (t = 0)"
+        return res
+
+    def reset_world(self) -> None:
+        self.world.reset()
+        for c in self.commands.values():
+            c.value, c.t_received = None, -math.inf
+        self.get_logger().info("reset: initial state restored, sim time 0")
+
+    def _on_pause(self, req, res):
+        self.paused = bool(req.data)
+        res.success, res.message = True, "paused" if self.paused else "running"
+        return res
+
+    def _on_step(self, req, res):
+        if not self.paused:
+            res.success, res.message = False, "not paused: ~/step only works while paused"
+        else:
+            self._step_requests += 1
+            res.success, res.message = True, "one control period queued"
+        return res
+
+    # -- outputs --------------------------------------------------------------------------------
+    def publish_state(self) -> None:
+        s = self.world.state()
+        stamp = stamp_from_seconds(s.t)
+        self.clock_pub.publish(Clock(clock=stamp))
+        js = JointState(name=list(s.joint_names))
+        js.header.stamp = stamp
+        q = s.q
+        if self.p["joint_noise"] > 0.0:
+            q = q + self.rng.normal(0.0, self.p["joint_noise"], q.shape)
+        js.position, js.velocity, js.effort = q.tolist(), s.dq.tolist(), s.effort.tolist()
+        self.js_pub.publish(js)
+        od = Odometry()
+        od.header.stamp = stamp
+        od.header.frame_id, od.child_frame_id = "odom", "base_link"
+        pose = od.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = s.position
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = s.orientation
+        tw = od.twist.twist
+        tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z = \
+            s.twist_body
+        self.odom_pub.publish(od)
+        if self.tf_pub is not None and self.p["publish_tf"]:
+            tf = TransformStamped()
+            tf.header = od.header
+            tf.child_frame_id = "base_link"
+            tr = tf.transform
+            tr.translation.x, tr.translation.y, tr.translation.z = s.position
+            tr.rotation = pose.orientation
+            self.tf_pub.publish(TFMessage(transforms=[tf]))
+
+    # -- stepping -------------------------------------------------------------------------------
+    def apply_commands(self) -> None:
+        t, timeout = self.world.t, self.p["command_timeout"]
+        vel, eff = self.commands[CMD_VEL], self.commands[EFFORT]
+        for topic, cmd in ((CMD_VEL, vel), (EFFORT, eff)):
+            if cmd.value is not None and not cmd.fresh(t, timeout) and not cmd.timed_out_logged:
+                self.get_logger().warning(
+                    f"{topic}: last command {t - cmd.t_received:.3f} s old (> command_timeout "
+                    f"{timeout} s): {'braking' if topic == CMD_VEL else 'arm idle'}")
+                cmd.timed_out_logged = True
+        if vel.fresh(t, timeout):
+            self.world.set_wheels(float(vel.value[0]), float(vel.value[1]))
+        else:
+            self.world.set_wheels(0.0, 0.0)
+        if eff.fresh(t, timeout):
+            tau = eff.value
+        elif self.p["arm_idle"] == "hold":
+            tau = self.world.hold_torque(np.asarray(self.p["initial_arm"], dtype=float))
+        else:
+            tau = np.zeros(3)
+        self.world.step(tau, self.p["control_substeps"])
+        self.steps += 1
+
+    def wait_for_controllers(self, executor) -> None:
+        """Lockstep start: until every awaited topic has a publisher (or startup_timeout)."""
+        deadline = time.monotonic() + self.p["startup_timeout"]
+        while rclpy.ok() and time.monotonic() < deadline:
+            if all(self.count_publishers(t) > 0 for t in self.awaited):
+                return
+            executor.spin_once(timeout_sec=0.01)
+        missing = [t for t in self.awaited if self.count_publishers(t) == 0]
+        if missing:
+            self.get_logger().warning(f"no publisher on {missing} after "
+                                      f"{self.p['startup_timeout']} s: starting anyway")
+
+    def wait_for_answers(self, executor, before: dict[str, int]) -> None:
+        deadline = time.monotonic() + self.p["lockstep_timeout"]
+        retry = time.monotonic() + 0.2
+        while rclpy.ok():
+            pending = [t for t in self.awaited if self.commands[t].arrivals <= before[t]]
+            if not pending:
+                return
+            now = time.monotonic()
+            if now > deadline:
+                self.lockstep_timeouts += 1
+                self.get_logger().warning(
+                    f"lockstep: no answer on {pending} within {self.p['lockstep_timeout']} s "
+                    f"at t = {self.world.t:.3f} s (timeout #{self.lockstep_timeouts}); not "
+                    "waiting for it until it delivers again")
+                for t in pending:
+                    self.awaited.remove(t)
+                return
+            if now > retry and all(self.commands[t].arrivals == 0 for t in pending):
+                # Start-up only: the first state may have gone out before the controllers'
+                # subscriptions matched. Publish the same state again.
+                self.publish_state()
+                retry = now + 0.2
+            executor.spin_once(timeout_sec=0.0005)
+
+    def run(self, executor) -> int:
+        lockstep = self.p["mode"] == "lockstep"
+        if lockstep:
+            self.wait_for_controllers(executor)
+        wall0, sim0 = time.monotonic(), self.world.t
+        period = self.p["dt"] * self.p["control_substeps"]
+        duration = self.p["duration"]
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.0)
+            if self.paused and self._step_requests == 0:
+                executor.spin_once(timeout_sec=0.01)
+                wall0, sim0 = time.monotonic(), self.world.t
+                continue
+            if self._step_requests:
+                self._step_requests -= 1
+            before = {t: c.arrivals for t, c in self.commands.items()}
+            self.publish_state()
+            if duration > 0.0 and self.world.t >= duration - 1e-9:
+                self.get_logger().info(f"duration {duration} s reached after {self.steps} "
+                                       f"steps ({self.lockstep_timeouts} lockstep timeouts)")
+                return 0
+            if lockstep:
+                self.wait_for_answers(executor, before)
+            else:
+                target = wall0 + (self.world.t + period - sim0) / self.p["real_time_factor"]
+                while rclpy.ok() and time.monotonic() < target:
+                    executor.spin_once(timeout_sec=max(0.0, min(target - time.monotonic(),
+                                                                0.001)))
+            self.apply_commands()
+            if not self.world.is_finite():
+                self.get_logger().error(
+                    f"physics state non-finite or exploding at t = {self.world.t:.4f} s")
+                if self.p["on_divergence"] == "reset":
+                    self.reset_world()
+                    wall0, sim0 = time.monotonic(), self.world.t
+                else:
+                    return EXIT_DIVERGED
+        return 0
+
+    def destroy_node(self) -> None:
+        self.world.close()
+        super().destroy_node()
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=sys.argv if argv is None else argv)
+    node = None
+    code = 0
+    try:
+        node = SimNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        code = node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f"[FATAL] {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

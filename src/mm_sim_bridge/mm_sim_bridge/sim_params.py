@@ -1,0 +1,63 @@
+"""Parameters of the ``sim`` node (pure specs; see :mod:`smc_core.params`)."""
+
+from __future__ import annotations
+
+from mm_sim_bridge.urdf import ARM_JOINTS
+from smc_core.params import ParamSpec
+
+SIM_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("mode", "lockstep", "lockstep: step k+1 only after every expected command "
+              "answered state k; realtime: step at wall-clock rate", choices=("lockstep",
+                                                                               "realtime"),
+              read_only=True),
+    ParamSpec("dt", 0.001, "physics time step [s]", lo=1e-5, hi=0.05, read_only=True),
+    ParamSpec("control_substeps", 1, "physics steps per control period (state published and "
+              "command applied once per period)", lo=1, hi=1000, read_only=True),
+    ParamSpec("real_time_factor", 1.0, "realtime mode: sim seconds per wall second",
+              lo=0.01, hi=100.0),
+    ParamSpec("gui", False, "open the PyBullet GUI (needs a display)", read_only=True),
+    ParamSpec("duration", 0.0, "stop by itself after this much sim time [s]; 0 = run until "
+              "stopped", lo=0.0, hi=1e6, read_only=True),
+    ParamSpec("initial_pose", [0.0, 0.0, 0.0], "initial base_link pose x [m], y [m], yaw "
+              "[rad] in odom", lo=-1e4, hi=1e4, length=3, read_only=True),
+    ParamSpec("initial_arm", [1.0, 0.9, 0.4], "initial arm configuration [rad] (the paper's "
+              "q(0))", lo=-100.0, hi=100.0, length=3, read_only=True),
+    ParamSpec("payload", 0.0, "point mass at the tip of link 3 [kg] (unknown to the "
+              "controllers)", lo=0.0, hi=100.0, read_only=True),
+    ParamSpec("wheel_friction", 1.0, "lateral friction coefficient of the wheels", lo=0.0,
+              hi=10.0, read_only=True),
+    ParamSpec("joint_friction", 0.0, "viscous friction of the arm joints [N m s/rad]",
+              lo=0.0, hi=1e3, read_only=True),
+    ParamSpec("wheel_torque_limit", 50.0, "wheel motor torque limit [N m]", lo=0.0, hi=1e4,
+              read_only=True),
+    ParamSpec("wheel_accel_limit", 10.0, "wheel motor acceleration limit [rad/s^2]",
+              lo=1e-3, hi=1e5, read_only=True),
+    ParamSpec("fixed_base", False, "weld the platform to the world (arm-only experiments)",
+              read_only=True),
+    ParamSpec("seed", 0, "seed of the sensor-noise generator", lo=0, hi=2**31 - 1,
+              read_only=True),
+    ParamSpec("joint_noise", 0.0, "std of Gaussian noise on published joint positions [rad]",
+              lo=0.0, hi=1.0, read_only=True),
+    ParamSpec("arm_joints", list(ARM_JOINTS), "order of the effort command's elements",
+              length=3, read_only=True),
+    ParamSpec("cmd_vel_stamped", False, "subscribe /cmd_vel as TwistStamped instead of Twist",
+              read_only=True),
+    ParamSpec("command_timeout", 0.5, "a command older than this [s of sim time] is replaced "
+              "by zero (brake, zero torque)", lo=1e-3, hi=1e4),
+    ParamSpec("arm_idle", "zero", "arm torque without a fresh effort command: zero (as "
+              "ros2_controllers) or hold (PD hold of the initial configuration, for "
+              "platform-only runs)", choices=("zero", "hold")),
+    ParamSpec("lockstep_topics", ["/cmd_vel", "/effort_controller/commands"], "command "
+              "topics lockstep waits for (a topic that times out is not waited for again "
+              "until it delivers)", min_length=0, read_only=True),
+    ParamSpec("lockstep_timeout", 1.0, "wall time [s] lockstep waits for commands before "
+              "stepping anyway (counted and logged)", lo=1e-3, hi=600.0),
+    ParamSpec("startup_timeout", 30.0, "wall time [s] to wait for the controllers to appear "
+              "before the first step (lockstep)", lo=0.0, hi=3600.0, read_only=True),
+    ParamSpec("on_divergence", "stop", "when the physics state becomes non-finite or explodes: "
+              "stop the node or reset the world", choices=("stop", "reset")),
+    ParamSpec("start_paused", False, "start paused (resume with ~/pause false, or ~/step)",
+              read_only=True),
+    ParamSpec("publish_tf", True, "publish odom->base_link on /tf when tf2_msgs is "
+              "importable"),
+)

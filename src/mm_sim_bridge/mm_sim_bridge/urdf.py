@@ -1,0 +1,122 @@
+"""URDF of the paper's mobile manipulator, generated from the suite's single definitions:
+the arm from :data:`smc_arm_controller.model.TABLE1`, the wheel radius and separation from
+:data:`smc_platform_controller.kinematics.GEOMETRY`, plus the platform choices below.
+
+Frames: ``base_link`` is the point M midway between the two driven front wheels, at axle
+height, x forward, z up. The chassis box extends backwards from the axle; two passive rear
+casters (frictionless spheres) carry its back. The arm stands on the chassis top:
+``arm_joint_1`` yaws about z, ``arm_joint_2`` and ``arm_joint_3`` pitch about the link x axes,
+all links upright at q = 0, each link's centroidal inertia ``diag(Ix, Iy, Iz)`` (Table 1).
+
+Run ``python -m mm_sim_bridge.urdf`` to print it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from smc_arm_controller.model import TABLE1, ArmParams
+from smc_platform_controller.kinematics import GEOMETRY, PlatformGeometry
+
+ARM_JOINTS = ("arm_joint_1", "arm_joint_2", "arm_joint_3")
+WHEEL_JOINTS = ("left_wheel_joint", "right_wheel_joint")
+
+
+@dataclass(frozen=True)
+class PlatformBody:
+    """Documented choices for what the paper leaves open."""
+
+    mass: float = 40.0               # chassis [kg]
+    length: float = 0.8              # chassis box along x [m], from the axle backwards
+    width: float = 0.4               # [m], inside the wheels
+    height: float = 0.2              # [m]
+    clearance: float = 0.02          # chassis bottom above the axle plane... below base_link
+    wheel_mass: float = 2.0          # [kg]
+    wheel_width: float = 0.05        # [m]
+    caster_radius: float = 0.05      # [m]
+    caster_x: float = -0.65          # caster centres [m] (behind the axle)
+    caster_y: float = 0.15
+    arm_mount_x: float = -0.3        # arm joint 1 axis position on the chassis [m]
+
+
+BODY = PlatformBody()
+
+
+def _inertial(mass: float, xyz: tuple[float, float, float], ixx: float, iyy: float,
+              izz: float) -> str:
+    return (f'<inertial><origin xyz="{xyz[0]:.9g} {xyz[1]:.9g} {xyz[2]:.9g}" rpy="0 0 0"/>'
+            f'<mass value="{mass:.9g}"/>'
+            f'<inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" izz="{izz:.9g}"/>'
+            '</inertial>')
+
+
+def _box_inertia(m: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    return m * (y * y + z * z) / 12, m * (x * x + z * z) / 12, m * (x * x + y * y) / 12
+
+
+def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
+               body: PlatformBody = BODY, payload: float = 0.0) -> str:
+    """The URDF text. ``payload`` [kg] is a point mass at the tip of link 3, merged into link 3
+    exactly as :meth:`ArmParams.with_payload` does for the analytic model."""
+    arm = arm.with_payload(payload)
+    rw, Ld = geometry.rw, geometry.Ld
+    b = body
+    top = b.height - b.clearance          # chassis top above base_link (which is at axle)
+    cx, cz = -b.length / 2, b.height / 2 - b.clearance
+    bi = _box_inertia(b.mass, b.length, b.width, b.height)
+    wi_axial = b.wheel_mass * rw * rw / 2
+    wi_other = b.wheel_mass * (3 * rw * rw + b.wheel_width ** 2) / 12
+    parts = ['<?xml version="1.0"?>', '<robot name="mm_smc_robot">',
+             '<material name="grey"><color rgba="0.6 0.6 0.6 1"/></material>',
+             '<material name="dark"><color rgba="0.15 0.15 0.15 1"/></material>',
+             '<material name="orange"><color rgba="1 0.5 0.1 1"/></material>']
+    # base_link: the chassis, frame at M; its centre of mass is behind the axle.
+    parts.append(
+        '<link name="base_link">'
+        + _inertial(b.mass, (cx, 0, cz), *bi)
+        + f'<visual><origin xyz="{cx} 0 {cz}"/><geometry><box size="{b.length} {b.width} '
+        f'{b.height}"/></geometry><material name="grey"/></visual>'
+        f'<collision><origin xyz="{cx} 0 {cz}"/><geometry><box size="{b.length} {b.width} '
+        f'{b.height}"/></geometry></collision></link>')
+    for name, side in (("left", 1.0), ("right", -1.0)):
+        parts.append(
+            f'<link name="{name}_wheel">'
+            + _inertial(b.wheel_mass, (0, 0, 0), wi_other, wi_axial, wi_other)
+            + f'<visual><origin rpy="1.5707963267948966 0 0"/><geometry><cylinder radius="{rw}" '
+            f'length="{b.wheel_width}"/></geometry><material name="dark"/></visual>'
+            # A sphere contact stays exactly under the axle (a cylinder's edge contacts jitter).
+            f'<collision><geometry><sphere radius="{rw}"/></geometry></collision></link>'
+            f'<joint name="{name}_wheel_joint" type="continuous"><parent link="base_link"/>'
+            f'<child link="{name}_wheel"/><origin xyz="0 {side * Ld / 2} 0"/>'
+            '<axis xyz="0 1 0"/><dynamics damping="0" friction="0"/></joint>')
+    for name, side in (("left", 1.0), ("right", -1.0)):
+        r = b.caster_radius
+        parts.append(
+            f'<link name="{name}_caster">' + _inertial(0.5, (0, 0, 0), *(0.4 * 0.5 * r * r,) * 3)
+            + f'<visual><geometry><sphere radius="{r}"/></geometry><material name="dark"/>'
+            f'</visual><collision><geometry><sphere radius="{r}"/></geometry></collision></link>'
+            f'<joint name="{name}_caster_joint" type="fixed"><parent link="base_link"/>'
+            f'<child link="{name}_caster"/><origin xyz="{b.caster_x} {side * b.caster_y} '
+            f'{r - rw}"/></joint>')
+    # The arm (Table 1). Link i's frame sits on joint i; its centroid is r_i up the link.
+    m, L, r = arm.m, arm.L, arm.r
+    link1_ixy = max(arm.Ix[0], 1e-4)
+    parents = ("base_link", "arm_link_1", "arm_link_2")
+    origins = (f"{b.arm_mount_x} 0 {top}", f"0 0 {L[0]}", f"0 0 {L[1]}")
+    axes = ("0 0 1", "1 0 0", "1 0 0")
+    for i in range(3):
+        ix = link1_ixy if i == 0 else arm.Ix[i]
+        iy = max(arm.Iy[0], 1e-4) if i == 0 else arm.Iy[i]
+        parts.append(
+            f'<link name="arm_link_{i + 1}">' + _inertial(m[i], (0, 0, r[i]), ix, iy, arm.Iz[i])
+            + f'<visual><origin xyz="0 0 {L[i] / 2}"/><geometry><cylinder radius="0.04" '
+            f'length="{L[i]}"/></geometry><material name="orange"/></visual></link>'
+            f'<joint name="{ARM_JOINTS[i]}" type="continuous"><parent link="{parents[i]}"/>'
+            f'<child link="arm_link_{i + 1}"/><origin xyz="{origins[i]}"/>'
+            f'<axis xyz="{axes[i]}"/><dynamics damping="0" friction="0"/></joint>')
+    parts.append("</robot>")
+    return "\n".join(parts) + "\n"
+
+
+if __name__ == "__main__":
+    print(robot_urdf(), end="")

@@ -1,0 +1,225 @@
+"""The PyBullet world of the mobile manipulator (no rclpy).
+
+Arm joints run in pure torque mode (default motors disabled, the torque re-applied every
+physics step); wheel joints are velocity motors with a torque limit driven from ``(v, omega)``
+through the inverse kinematics of eq. (7); the casters are frictionless spheres.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from mm_sim_bridge.urdf import ARM_JOINTS, WHEEL_JOINTS, robot_urdf
+from smc_core.functions import rate_limit
+from smc_platform_controller.kinematics import GEOMETRY, wheel_speeds
+
+
+@dataclass
+class WorldConfig:
+    dt: float = 1e-3
+    gui: bool = False
+    fixed_base: bool = False
+    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_arm: tuple[float, float, float] = (1.0, 0.9, 0.4)
+    payload: float = 0.0
+    wheel_friction: float = 1.0
+    joint_viscous: float = 0.0            # arm joint viscous friction [N m s/rad]
+    wheel_torque_limit: float = 50.0      # [N m]
+    wheel_accel_limit: float = 10.0       # wheel motor acceleration limit [rad/s^2]
+    hold_gains: tuple[float, float] = (400.0, 40.0)   # PD of the arm's "hold" idle mode
+    arm_hold_force: float = 500.0
+
+
+@dataclass
+class RobotState:
+    t: float
+    pose: tuple[float, float, float]              # base_link x, y, yaw in odom
+    position: tuple[float, float, float]          # base_link x, y, z
+    orientation: tuple[float, float, float, float]
+    twist_body: tuple[float, float, float, float, float, float]  # vx vy vz wx wy wz in base_link
+    joint_names: tuple[str, ...]
+    q: np.ndarray
+    dq: np.ndarray
+    effort: np.ndarray
+
+
+@dataclass
+class World:
+    config: WorldConfig = field(default_factory=WorldConfig)
+
+    def __post_init__(self) -> None:
+        c = self.config
+        self.client = pb.connect(pb.GUI if c.gui else pb.DIRECT)
+        self._urdf_dir = tempfile.TemporaryDirectory(prefix="mm_smc_urdf_")
+        self.urdf_path = Path(self._urdf_dir.name) / "mm_smc_robot.urdf"
+        self.urdf_path.write_text(robot_urdf(payload=c.payload))
+        self._build()
+
+    # -- construction ---------------------------------------------------------------------------
+    def _build(self) -> None:
+        c, cid = self.config, self.client
+        pb.resetSimulation(physicsClientId=cid)
+        pb.setGravity(0, 0, -9.8, physicsClientId=cid)
+        pb.setTimeStep(c.dt, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(numSolverIterations=50, physicsClientId=cid)
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
+        self.ground = pb.createMultiBody(0, plane, physicsClientId=cid)
+        pb.changeDynamics(self.ground, -1, lateralFriction=1.0, physicsClientId=cid)
+        x, y, yaw = c.initial_pose
+        self.robot = pb.loadURDF(
+            str(self.urdf_path), [x, y, GEOMETRY.rw], pb.getQuaternionFromEuler([0, 0, yaw]),
+            useFixedBase=c.fixed_base, flags=pb.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=cid)
+        self.joint_index: dict[str, int] = {}
+        self.link_index: dict[str, int] = {}
+        for j in range(pb.getNumJoints(self.robot, physicsClientId=cid)):
+            info = pb.getJointInfo(self.robot, j, physicsClientId=cid)
+            self.joint_index[info[1].decode()] = j
+            self.link_index[info[12].decode()] = j
+        self.arm_ids = [self.joint_index[n] for n in ARM_JOINTS]
+        self.wheel_ids = [self.joint_index[n] for n in WHEEL_JOINTS]
+        self.joint_names = WHEEL_JOINTS + ARM_JOINTS
+        for link in [-1, *range(pb.getNumJoints(self.robot, physicsClientId=cid))]:
+            pb.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
+                              jointDamping=0.0, physicsClientId=cid)
+        for w in self.wheel_ids:
+            pb.changeDynamics(self.robot, w, lateralFriction=c.wheel_friction,
+                              rollingFriction=0.0, spinningFriction=0.0, physicsClientId=cid)
+        for name in ("left_caster", "right_caster"):
+            pb.changeDynamics(self.robot, self.link_index[name], lateralFriction=0.0,
+                              rollingFriction=0.0, spinningFriction=0.0, physicsClientId=cid)
+        # Pure torque mode on the arm: disable the default velocity motors.
+        pb.setJointMotorControlArray(self.robot, self.arm_ids, pb.VELOCITY_CONTROL,
+                                     forces=[0.0] * 3, physicsClientId=cid)
+        for jid, q in zip(self.arm_ids, c.initial_arm, strict=True):
+            pb.resetJointState(self.robot, jid, q, 0.0, physicsClientId=cid)
+        dyn = pb.getDynamicsInfo(self.robot, -1, physicsClientId=cid)
+        self._com_in_link = (dyn[3], dyn[4])   # base inertial frame in the base_link frame
+        self.t = 0.0
+        self.tau = np.zeros(3)
+        self.wheel_targets = np.zeros(2)     # commanded wheel speeds
+        self.wheel_speeds = np.zeros(2)      # motor set-points after the acceleration limit
+        self._apply_wheels()
+
+    def reset(self) -> None:
+        """Back to the initial state (time 0)."""
+        self._build()
+
+    def close(self) -> None:
+        if pb.isConnected(self.client):
+            pb.disconnect(self.client)
+        self._urdf_dir.cleanup()
+
+    # -- commands -------------------------------------------------------------------------------
+    def set_wheels(self, v: float, omega: float) -> None:
+        """Wheel speed targets from ``(v, omega)`` by the inverse of eq. (7); the motors reach
+        them within ``wheel_accel_limit``."""
+        w1, w2 = wheel_speeds(v, omega)
+        self.wheel_targets = np.array([float(w1), float(w2)])
+
+    def _apply_wheels(self) -> None:
+        self.wheel_speeds, _ = rate_limit(self.wheel_targets, self.wheel_speeds,
+                                          self.config.wheel_accel_limit * self.config.dt)
+        pb.setJointMotorControlArray(
+            self.robot, self.wheel_ids, pb.VELOCITY_CONTROL,
+            targetVelocities=self.wheel_speeds.tolist(),
+            forces=[self.config.wheel_torque_limit] * 2, physicsClientId=self.client)
+
+    def hold_torque(self, q_hold: np.ndarray) -> np.ndarray:
+        """A stiff PD torque holding the arm at ``q_hold`` (the "hold" idle mode)."""
+        _, q, dq = self._arm_state()
+        kp, kd = self.config.hold_gains
+        tau = kp * (q_hold - q) - kd * dq
+        limit = self.config.arm_hold_force
+        return np.clip(tau, -limit, limit) + self.gravity_torque(q)
+
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
+        from smc_arm_controller.model import TABLE1, ArmModel
+
+        return ArmModel(TABLE1.with_payload(self.config.payload)).g(q)
+
+    def step(self, tau: np.ndarray, substeps: int = 1) -> None:
+        """Advance ``substeps`` physics steps with the arm torque ``tau`` (re-applied every
+        step) and the current wheel targets."""
+        self.tau = np.asarray(tau, dtype=float)
+        for _ in range(substeps):
+            applied = self.tau
+            if self.config.joint_viscous > 0.0:
+                _, _, dq = self._arm_state()
+                applied = applied - self.config.joint_viscous * dq
+            pb.setJointMotorControlArray(self.robot, self.arm_ids, pb.TORQUE_CONTROL,
+                                         forces=applied.tolist(), physicsClientId=self.client)
+            self._apply_wheels()
+            pb.stepSimulation(physicsClientId=self.client)
+            self.t += self.config.dt
+
+    # -- state ----------------------------------------------------------------------------------
+    def _arm_state(self):
+        states = pb.getJointStates(self.robot, self.arm_ids, physicsClientId=self.client)
+        return states, np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def base_link_pose(self) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+        """Pose of the base_link frame (not of the centre of mass) in the world/odom frame."""
+        com_pos, com_orn = pb.getBasePositionAndOrientation(self.robot,
+                                                            physicsClientId=self.client)
+        inv_pos, inv_orn = pb.invertTransform(*self._com_in_link)
+        pos, orn = pb.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
+        return np.array(pos), orn
+
+    def state(self) -> RobotState:
+        cid = self.client
+        pos, orn = self.base_link_pose()
+        com_pos, _ = pb.getBasePositionAndOrientation(self.robot, physicsClientId=cid)
+        lin, ang = pb.getBaseVelocity(self.robot, physicsClientId=cid)
+        lin, ang = np.array(lin), np.array(ang)
+        v_link = lin + np.cross(ang, pos - np.array(com_pos))
+        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        v_body, w_body = rot.T @ v_link, rot.T @ ang
+        yaw = pb.getEulerFromQuaternion(orn)[2]
+        ids = self.wheel_ids + self.arm_ids
+        js = pb.getJointStates(self.robot, ids, physicsClientId=cid)
+        q = np.array([s[0] for s in js])
+        dq = np.array([s[1] for s in js])
+        effort = np.array([s[3] for s in js[:2]] + self.tau.tolist())
+        return RobotState(t=self.t, pose=(float(pos[0]), float(pos[1]), float(yaw)),
+                          position=tuple(float(v) for v in pos), orientation=tuple(orn),
+                          twist_body=(*map(float, v_body), *map(float, w_body)),
+                          joint_names=self.joint_names, q=q, dq=dq, effort=effort)
+
+    def is_finite(self) -> bool:
+        """False when the physics state is non-finite or exploding (|v| > 1e3)."""
+        s = self.state()
+        vals = np.concatenate([s.position, s.twist_body, s.q, s.dq])
+        return bool(np.all(np.isfinite(vals)) and np.abs(vals[3:]).max(initial=0.0) < 1e3
+                    and np.abs(s.dq).max() < 1e3)
+
+    # -- analysis (tests) -----------------------------------------------------------------------
+    def arm_mass_matrix(self, q_arm: np.ndarray) -> np.ndarray:
+        """PyBullet's joint-space inertia of the arm joints (fixed base, wheels at 0)."""
+        full = [0.0, 0.0, *map(float, q_arm)]
+        order = self._movable_order()
+        qs = [full[order.index(j)] for j in order]
+        M = np.array(pb.calculateMassMatrix(self.robot, qs, physicsClientId=self.client))
+        idx = [order.index(j) for j in self.arm_ids]
+        return M[np.ix_(idx, idx)]
+
+    def arm_gravity(self, q_arm: np.ndarray) -> np.ndarray:
+        """PyBullet's inverse dynamics at rest: the torques that hold the arm (= g(q))."""
+        order = self._movable_order()
+        pos = {self.wheel_ids[0]: 0.0, self.wheel_ids[1]: 0.0,
+               **dict(zip(self.arm_ids, map(float, q_arm), strict=True))}
+        qs = [pos[j] for j in order]
+        zeros = [0.0] * len(order)
+        tau = pb.calculateInverseDynamics(self.robot, qs, zeros, zeros,
+                                          physicsClientId=self.client)
+        return np.array([tau[order.index(j)] for j in self.arm_ids])
+
+    def _movable_order(self) -> list[int]:
+        return [j for j in range(pb.getNumJoints(self.robot, physicsClientId=self.client))
+                if pb.getJointInfo(self.robot, j, physicsClientId=self.client)[2]
+                != pb.JOINT_FIXED]

@@ -1,0 +1,178 @@
+"""The simulated robot: it IS the paper's arm, rolls straight, turns, and obeys commands."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from sim_helpers import resume, t_of, trigger
+from std_msgs.msg import Float64MultiArray
+
+from mm_sim_bridge.world import World, WorldConfig
+from smc_arm_controller.model import ArmModel
+from smc_core.functions import yaw_from_quaternion
+from smc_core.node_runtime import stamp_seconds
+
+BIG = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE,
+                 history=HistoryPolicy.KEEP_LAST)
+FREE_RUN = {"lockstep_topics": [], "start_paused": True, "command_timeout": 1000.0}
+
+
+@pytest.fixture(scope="module")
+def fixed_world():
+    w = World(WorldConfig(fixed_base=True))
+    yield w
+    w.close()
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_pybullet_arm_equals_core_model(fixed_world, seed):
+    q = np.random.default_rng(seed).uniform(-math.pi, math.pi, 3)
+    model = ArmModel()
+    R, g = model.R(q), model.g(q)
+    np.testing.assert_allclose(fixed_world.arm_mass_matrix(q), R, rtol=1e-6,
+                               atol=1e-6 * np.abs(R).max())
+    np.testing.assert_allclose(fixed_world.arm_gravity(q), g, rtol=1e-6,
+                               atol=1e-6 * max(1.0, np.abs(g).max()))
+
+
+def test_payload_in_the_urdf_matches_the_analytic_payload():
+    w = World(WorldConfig(fixed_base=True, payload=2.0))
+    try:
+        from smc_arm_controller.model import TABLE1
+        q = np.array([0.3, 0.8, -0.5])
+        model = ArmModel(TABLE1.with_payload(2.0))
+        np.testing.assert_allclose(w.arm_mass_matrix(q), model.R(q), rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(w.arm_gravity(q), model.g(q), rtol=1e-6, atol=1e-9)
+    finally:
+        w.close()
+
+
+def _drive(procs, probe, v, omega, duration):
+    sim = procs.start("mm_sim_bridge", "sim", params={**FREE_RUN, "arm_idle": "hold",
+                                                      "duration": duration})
+    odoms = probe.subscribe("/odom", Odometry, qos=BIG)
+    pub = probe.publisher("/cmd_vel", Twist)
+    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+    probe.wait_for_publishers("/odom", timeout=30.0)
+    cmd = Twist()
+    cmd.linear.x, cmd.angular.z = v, omega
+    pub.publish(cmd)
+    probe.spin(0.3)   # the reliable command is delivered before the sim runs
+    resume(probe)
+    probe.wait_until(lambda: odoms and t_of(odoms[-1]) >= duration - 1e-6, 60.0,
+                     "the end of the run")
+    assert sim.wait(30) == 0, sim.output()
+    return odoms
+
+
+def test_straight_line_speed_and_drift(procs, probe):
+    odoms = _drive(procs, probe, 0.5, 0.0, 5.0)
+    last = odoms[-1]
+    assert last.twist.twist.linear.x == pytest.approx(0.5, rel=0.02)
+    steady = [o for o in odoms if t_of(o) >= 1.0]
+    x = np.array([o.pose.pose.position.x for o in steady])
+    y = np.array([o.pose.pose.position.y for o in steady])
+    assert x[-1] - x[0] > 2.0
+    assert np.abs(y - y[0]).max() < 0.01
+    assert last.header.frame_id == "odom" and last.child_frame_id == "base_link"
+    # base_link (not the centre of mass) sits at the axle height, rw above the ground.
+    assert last.pose.pose.position.z == pytest.approx(0.1, abs=2e-3)
+
+
+def test_turn_rate(procs, probe):
+    odoms = _drive(procs, probe, 0.0, 1.0, 3.0)
+    w = [o.twist.twist.angular.z for o in odoms if t_of(o) >= 2.0]
+    assert np.mean(w) == pytest.approx(1.0, rel=0.02)
+    yaw = np.unwrap([yaw_from_quaternion(o.pose.pose.orientation.x, o.pose.pose.orientation.y,
+                                         o.pose.pose.orientation.z, o.pose.pose.orientation.w)
+                     for o in odoms])
+    t = np.array([t_of(o) for o in odoms])
+    rate = np.polyfit(t[t >= 2.0], yaw[t >= 2.0], 1)[0]
+    assert rate == pytest.approx(1.0, rel=0.02)
+
+
+def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
+    q0 = np.array([1.0, 0.9, 0.4])
+    sim = procs.start("mm_sim_bridge", "sim", params={**FREE_RUN, "fixed_base": True,
+                                                      "duration": 0.1})
+    states = probe.subscribe("/joint_states", JointState, qos=BIG)
+    pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
+    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
+    model = ArmModel()
+    tau1 = 5.0
+    g = model.g(q0)
+    pub.publish(Float64MultiArray(data=[tau1, g[1], g[2]]))   # hold joints 2, 3 up
+    probe.spin(0.3)
+    resume(probe)
+    probe.wait_until(lambda: states and t_of(states[-1]) >= 0.1 - 1e-6, 60.0, "end of run")
+    assert sim.wait(30) == 0
+    t = np.array([t_of(m) for m in states])
+    dq1 = np.array([m.velocity[m.name.index("arm_joint_1")] for m in states])
+    accel = np.polyfit(t[t > 0.001], dq1[t > 0.001], 1)[0]
+    assert accel == pytest.approx(tau1 / model.R(q0)[0, 0], rel=1e-3)
+    assert states[-1].effort[states[-1].name.index("arm_joint_1")] == pytest.approx(tau1)
+
+
+def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
+    sim = procs.start("mm_sim_bridge", "sim", params={
+        "lockstep_topics": [], "start_paused": True, "command_timeout": 0.3,
+        "mode": "realtime", "real_time_factor": 1.0})
+    clocks = probe.subscribe("/clock", Clock, qos=BIG)
+    states = probe.subscribe("/joint_states", JointState, qos=BIG)
+    odoms = probe.subscribe("/odom", Odometry, qos=BIG)
+    eff = probe.publisher("/effort_controller/commands", Float64MultiArray)
+    vel = probe.publisher("/cmd_vel", Twist)
+    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
+    for topic in ("/clock", "/joint_states", "/odom"):
+        probe.wait_for_publishers(topic, timeout=30.0)
+    # Paused: each ~/step publishes the state of one control period and advances it.
+    for _ in range(4):
+        assert trigger(probe, "/sim/step").success
+    probe.wait_until(lambda: len(states) >= 4 and len(odoms) >= 4 and len(clocks) >= 4, 20.0,
+                     "state after four steps")
+    probe.spin(0.2)
+    assert len(states) == 4   # paused: nothing more
+    for c, s, o in zip(clocks[:4], states[:4], odoms[:4], strict=True):
+        assert stamp_seconds(c.clock) == t_of(s) == t_of(o)
+    assert [round(t_of(s), 6) for s in states[:4]] == [0.0, 0.001, 0.002, 0.003]
+    assert list(states[0].name) == ["left_wheel_joint", "right_wheel_joint", "arm_joint_1",
+                                    "arm_joint_2", "arm_joint_3"]
+    np.testing.assert_allclose(states[0].position[2:], [1.0, 0.9, 0.4], atol=1e-12)
+
+    # Running in real time; a valid effort command is applied (seen as measured effort).
+    eff.publish(Float64MultiArray(data=[1.0, 2.0, 3.0]))
+    probe.spin(0.2)
+    resume(probe)
+    arm_effort = lambda: list(states[-1].effort[2:])  # noqa: E731
+    probe.wait_until(lambda: arm_effort() == [1.0, 2.0, 3.0], 10.0, "applied effort")
+    # Wrong length and NaN are rejected: the applied effort stays, the sim keeps running.
+    n = len(states)
+    eff.publish(Float64MultiArray(data=[1.0, 2.0]))
+    eff.publish(Float64MultiArray(data=[float("nan"), 0.0, 0.0]))
+    probe.wait_until(lambda: len(states) > n + 50, 10.0, "sim still running")
+    assert arm_effort() == [1.0, 2.0, 3.0] or arm_effort() == [0.0, 0.0, 0.0]
+    out = sim.output()
+    assert "expected 3 efforts" in out and "non-finite efforts" in out
+    # Command timeout: 0.3 s after the last valid command the torque is zero.
+    probe.wait_until(lambda: arm_effort() == [0.0, 0.0, 0.0], 10.0, "effort timeout")
+    # cmd_vel then brake after the timeout.
+    tw = Twist()
+    tw.linear.x = 0.5
+    vel.publish(tw)
+    probe.wait_until(lambda: odoms[-1].twist.twist.linear.x > 0.2, 10.0, "base moving")
+    probe.wait_until(lambda: abs(odoms[-1].twist.twist.linear.x) < 0.01, 10.0, "base braked")
+    assert "braking" in sim.output()
+    # Reset: back to t = 0 and the initial state.
+    assert trigger(probe, "/sim/reset").success
+    probe.wait_until(lambda: any(t_of(s) < 0.05 for s in states[n + 50:]), 10.0, "reset")
+    after = next(s for s in states[n + 50:] if t_of(s) < 0.05)
+    np.testing.assert_allclose(after.position[2:], [1.0, 0.9, 0.4], atol=0.05)
+    assert sim.alive()
