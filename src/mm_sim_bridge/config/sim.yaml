@@ -20,14 +20,14 @@ sim:
     initial_arm: [1.0, 0.9, 0.4]
     # point mass at the tip of link 3 [kg] (unknown to the controllers) (in [0, 100])
     payload: 0.0
-    # lateral friction coefficient of the wheels (in [0, 10])
-    wheel_friction: 1.0
+    # friction coefficient of the wheels (in [0, 10])
+    wheel_friction: 1.5
     # viscous friction of the arm joints [N m s/rad] (in [0, 1000])
     joint_friction: 0.0
     # wheel motor torque limit [N m] (in [0, 10000])
     wheel_torque_limit: 50.0
-    # wheel motor acceleration limit [rad/s^2] (in [0.001, 100000])
-    wheel_accel_limit: 10.0
+    # wheel motor acceleration limit [rad/s^2] (20: 2 m/s^2, below the wheels' slip limit) (in [0.001, 100000])
+    wheel_accel_limit: 20.0
     # weld the platform to the world (arm-only experiments)
     fixed_base: false
     # seed of the sensor-noise generator (in [0, 2.14748e+09])

@@ -35,7 +35,7 @@ from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.urdf import ARM_JOINTS
 from mm_sim_bridge.world import World, WorldConfig
 from smc_core.node_params import ParameterBinder
-from smc_core.node_runtime import RELIABLE, stamp_from_seconds
+from smc_core.node_runtime import RELIABLE, RELIABLE_PUB, stamp_from_seconds
 from smc_core.timing import LogThrottle
 
 try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
@@ -81,10 +81,10 @@ class SimNode(Node):
         self._step_requests = 0
         self.exit_code = 0
         self._throttle = LogThrottle(1.0)
-        self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE)
-        self.js_pub = self.create_publisher(JointState, "/joint_states", RELIABLE)
-        self.odom_pub = self.create_publisher(Odometry, "/odom", RELIABLE)
-        self.tf_pub = (self.create_publisher(TFMessage, "/tf", RELIABLE)
+        self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
+        self.js_pub = self.create_publisher(JointState, "/joint_states", RELIABLE_PUB)
+        self.odom_pub = self.create_publisher(Odometry, "/odom", RELIABLE_PUB)
+        self.tf_pub = (self.create_publisher(TFMessage, "/tf", RELIABLE_PUB)
                        if TFMessage is not None else None)
         twist_type = TwistStamped if p["cmd_vel_stamped"] else Twist
         self.create_subscription(twist_type, CMD_VEL, self._on_cmd_vel, RELIABLE)

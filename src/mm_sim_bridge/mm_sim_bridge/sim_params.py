@@ -24,13 +24,14 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               "q(0))", lo=-100.0, hi=100.0, length=3, read_only=True),
     ParamSpec("payload", 0.0, "point mass at the tip of link 3 [kg] (unknown to the "
               "controllers)", lo=0.0, hi=100.0, read_only=True),
-    ParamSpec("wheel_friction", 1.0, "lateral friction coefficient of the wheels", lo=0.0,
+    ParamSpec("wheel_friction", 1.5, "friction coefficient of the wheels", lo=0.0,
               hi=10.0, read_only=True),
     ParamSpec("joint_friction", 0.0, "viscous friction of the arm joints [N m s/rad]",
               lo=0.0, hi=1e3, read_only=True),
     ParamSpec("wheel_torque_limit", 50.0, "wheel motor torque limit [N m]", lo=0.0, hi=1e4,
               read_only=True),
-    ParamSpec("wheel_accel_limit", 10.0, "wheel motor acceleration limit [rad/s^2]",
+    ParamSpec("wheel_accel_limit", 20.0, "wheel motor acceleration limit [rad/s^2] (20: 2 m/s^2, "
+              "below the wheels' slip limit)",
               lo=1e-3, hi=1e5, read_only=True),
     ParamSpec("fixed_base", False, "weld the platform to the world (arm-only experiments)",
               read_only=True),

@@ -3,10 +3,11 @@ the arm from :data:`smc_arm_controller.model.TABLE1`, the wheel radius and separ
 :data:`smc_platform_controller.kinematics.GEOMETRY`, plus the platform choices below.
 
 Frames: ``base_link`` is the point M midway between the two driven front wheels, at axle
-height, x forward, z up. The chassis box extends backwards from the axle; two passive rear
-casters (frictionless spheres) carry its back. The arm stands on the chassis top:
-``arm_joint_1`` yaws about z, ``arm_joint_2`` and ``arm_joint_3`` pitch about the link x axes,
-all links upright at q = 0, each link's centroidal inertia ``diag(Ix, Iy, Iz)`` (Table 1).
+height, x forward, z up. The chassis box reaches a little ahead of the axle and mostly behind
+it; two passive rear casters (frictionless spheres) carry its back. The arm stands on the
+chassis top: ``arm_joint_1`` yaws about z, ``arm_joint_2`` and ``arm_joint_3`` pitch about
+the link x axes, all links upright at q = 0, each link's centroidal inertia
+``diag(Ix, Iy, Iz)`` (Table 1).
 
 Run ``python -m mm_sim_bridge.urdf`` to print it.
 """
@@ -27,16 +28,20 @@ class PlatformBody:
     """Documented choices for what the paper leaves open."""
 
     mass: float = 40.0               # chassis [kg]
-    length: float = 0.8              # chassis box along x [m], from the axle backwards
-    width: float = 0.4               # [m], inside the wheels
+    length: float = 0.8              # chassis box along x [m]
+    front: float = 0.25              # chassis front ahead of the axle [m]
+    width: float = 0.4               # [m], between the wheels
     height: float = 0.2              # [m]
-    clearance: float = 0.02          # chassis bottom above the axle plane... below base_link
+    clearance: float = 0.02          # chassis bottom below base_link (the axle) [m]
     wheel_mass: float = 2.0          # [kg]
     wheel_width: float = 0.05        # [m]
     caster_radius: float = 0.05      # [m]
-    caster_x: float = -0.65          # caster centres [m] (behind the axle)
+    caster_x: float = -0.5           # caster centres [m] (behind the axle)
     caster_y: float = 0.15
-    arm_mount_x: float = -0.3        # arm joint 1 axis position on the chassis [m]
+    arm_mount_x: float = -0.1        # arm joint 1 axis on the chassis top [m]
+    # With these numbers the centre of mass of the whole robot (arm upright) is about 0.13 m
+    # behind the axle, so the driven wheels carry about 75 % of the weight: enough traction
+    # for the yaw torques the controllers ask for (the casters carry no lateral force).
 
 
 BODY = PlatformBody()
@@ -62,7 +67,7 @@ def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
     rw, Ld = geometry.rw, geometry.Ld
     b = body
     top = b.height - b.clearance          # chassis top above base_link (which is at axle)
-    cx, cz = -b.length / 2, b.height / 2 - b.clearance
+    cx, cz = b.front - b.length / 2, b.height / 2 - b.clearance
     bi = _box_inertia(b.mass, b.length, b.width, b.height)
     wi_axial = b.wheel_mass * rw * rw / 2
     wi_other = b.wheel_mass * (3 * rw * rw + b.wheel_width ** 2) / 12

@@ -27,10 +27,10 @@ class WorldConfig:
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_arm: tuple[float, float, float] = (1.0, 0.9, 0.4)
     payload: float = 0.0
-    wheel_friction: float = 1.0
+    wheel_friction: float = 1.5
     joint_viscous: float = 0.0            # arm joint viscous friction [N m s/rad]
     wheel_torque_limit: float = 50.0      # [N m]
-    wheel_accel_limit: float = 10.0       # wheel motor acceleration limit [rad/s^2]
+    wheel_accel_limit: float = 20.0       # wheel motor acceleration limit [rad/s^2]
     hold_gains: tuple[float, float] = (400.0, 40.0)   # PD of the arm's "hold" idle mode
     arm_hold_force: float = 500.0
 

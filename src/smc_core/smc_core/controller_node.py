@@ -18,7 +18,7 @@ from std_msgs.msg import Header
 
 from mm_interfaces.msg import SlidingModeState
 from smc_core.node_params import ParameterBinder
-from smc_core.node_runtime import RELIABLE, stamp_seconds
+from smc_core.node_runtime import RELIABLE_PUB, stamp_seconds
 from smc_core.params import ParamSpec
 from smc_core.timing import LogThrottle, StepClock, Watchdog
 
@@ -48,7 +48,7 @@ class SlidingModeControllerNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.binder = ParameterBinder(
             self, [(s.name, s) for s in COMMON_SPECS] + list(specs), self._apply_common)
-        self.state_pub = self.create_publisher(SlidingModeState, "~/state", RELIABLE)
+        self.state_pub = self.create_publisher(SlidingModeState, "~/state", RELIABLE_PUB)
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
 
     # -- parameters -------------------------------------------------------------------------

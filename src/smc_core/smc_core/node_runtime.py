@@ -15,9 +15,16 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 
-#: Reliable, keep-last QoS for commands and states (ros2_controllers' default).
+#: Reliable, keep-last QoS for subscriptions to commands and states (ros2_controllers'
+#: default).
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
+#: The same for publishers, with a deep history: a reliable reader that falls behind for a
+#: while (a recorder, a plotting tool) still gets every sample instead of losing those the
+#: writer's history overwrote.
+RELIABLE_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                          history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
 
 def make_executor():

@@ -32,6 +32,8 @@ platform_controller:
     limits.a_max: 0.0
     # |domega/dt| limit [rad/s^2]; 0 disables (in [0, 100000])
     limits.alpha_max: 0.0
+    # |v omega| (centripetal acceleration) limit [m/s^2], enforced by reducing |omega|; 0 disables (in [0, 1000])
+    limits.lat_accel_max: 0.0
     # gain k1 > 0 of k1 xe in v (eq. 12) (in [1e-09, 10000])
     paper.k1: 8.0
     # switching gain k2 > 0 of omega (eqs. 11-12) (in [1e-09, 10000])
@@ -39,22 +41,22 @@ platform_controller:
     # |xe| below which ye/xe is undefined (term left out, step flagged singular) [m] (in [0, 1])
     paper.xe_eps: 1.0e-09
     # lateral-error weight of s2 = the + atan(ky v_r ye) [1/m] (in [1e-06, 1000])
-    smc.ky: 3.0
+    smc.ky: 2.0
     # proportional rate of s1 = xe [1/s] (in [0, 10000])
-    smc.Q1: 4.0
+    smc.Q1: 1.0
     # switching gain of s1 [m/s] (in [0, 1000])
     smc.P1: 0.5
     # boundary layer of s1 [m]; 0 = pure sgn (in [0, 10])
     smc.phi1: 0.05
     # proportional rate of s2 [1/s] (in [0, 10000])
-    smc.Q2: 4.0
+    smc.Q2: 2.0
     # switching gain of s2 [rad/s] (in [0, 1000])
-    smc.P2: 1.0
+    smc.P2: 0.5
     # boundary layer of s2 [rad]; 0 = pure sgn (in [0, 10])
     smc.phi2: 0.05
     # longitudinal gain [1/s] (in [0, 10000])
-    kanayama.Kx: 10.0
+    kanayama.Kx: 2.0
     # lateral gain [1/m^2] (in [0, 10000])
-    kanayama.Ky: 25.0
+    kanayama.Ky: 4.0
     # heading gain [1/m] (in [0, 10000])
-    kanayama.Kth: 10.0
+    kanayama.Kth: 4.0

@@ -45,6 +45,8 @@ LIMIT_SPECS: tuple[ParamSpec, ...] = (
               lo=0.0, hi=1000.0),
     ParamSpec("a_max", 0.0, "|dv/dt| limit [m/s^2]; 0 disables", lo=0.0, hi=1e4),
     ParamSpec("alpha_max", 0.0, "|domega/dt| limit [rad/s^2]; 0 disables", lo=0.0, hi=1e5),
+    ParamSpec("lat_accel_max", 0.0, "|v omega| (centripetal acceleration) limit [m/s^2], "
+              "enforced by reducing |omega|; 0 disables", lo=0.0, hi=1e3),
 )
 
 
@@ -84,7 +86,11 @@ class PlatformLaw:
                                              np.asarray(ye, dtype=float),
                                              np.asarray(the, dtype=float), v_r, omega_r, v_r_dot)
         v, sat_v = clamp(v_raw, self.limits["v_max"])
-        w, sat_w = clamp(w_raw, self.limits["omega_max"])
+        w_limit = self.limits["omega_max"]
+        if self.limits["lat_accel_max"] > 0.0:
+            w_limit = np.minimum(w_limit, self.limits["lat_accel_max"]
+                                 / np.maximum(np.abs(v), 1e-9))
+        w, sat_w = clamp(w_raw, w_limit)
         if self._prev is not None and dt > 0.0:
             if self.limits["a_max"] > 0.0:
                 v, lim_v = rate_limit(v, self._prev[0], self.limits["a_max"] * dt)
@@ -136,13 +142,13 @@ class SmcLaw(PlatformLaw):
 
     name = "smc"
     SPECS = (
-        ParamSpec("ky", 3.0, "lateral-error weight of s2 = the + atan(ky v_r ye) [1/m]",
+        ParamSpec("ky", 2.0, "lateral-error weight of s2 = the + atan(ky v_r ye) [1/m]",
                   lo=1e-6, hi=1e3),
-        ParamSpec("Q1", 4.0, "proportional rate of s1 = xe [1/s]", lo=0.0, hi=1e4),
+        ParamSpec("Q1", 1.0, "proportional rate of s1 = xe [1/s]", lo=0.0, hi=1e4),
         ParamSpec("P1", 0.5, "switching gain of s1 [m/s]", lo=0.0, hi=1e3),
         ParamSpec("phi1", 0.05, "boundary layer of s1 [m]; 0 = pure sgn", lo=0.0, hi=10.0),
-        ParamSpec("Q2", 4.0, "proportional rate of s2 [1/s]", lo=0.0, hi=1e4),
-        ParamSpec("P2", 1.0, "switching gain of s2 [rad/s]", lo=0.0, hi=1e3),
+        ParamSpec("Q2", 2.0, "proportional rate of s2 [1/s]", lo=0.0, hi=1e4),
+        ParamSpec("P2", 0.5, "switching gain of s2 [rad/s]", lo=0.0, hi=1e3),
         ParamSpec("phi2", 0.05, "boundary layer of s2 [rad]; 0 = pure sgn", lo=0.0, hi=10.0),
     )
     SLIDING_NAMES = ("s1", "s2")
@@ -167,9 +173,9 @@ class KanayamaLaw(PlatformLaw):
 
     name = "kanayama"
     SPECS = (
-        ParamSpec("Kx", 10.0, "longitudinal gain [1/s]", lo=0.0, hi=1e4),
-        ParamSpec("Ky", 25.0, "lateral gain [1/m^2]", lo=0.0, hi=1e4),
-        ParamSpec("Kth", 10.0, "heading gain [1/m]", lo=0.0, hi=1e4),
+        ParamSpec("Kx", 2.0, "longitudinal gain [1/s]", lo=0.0, hi=1e4),
+        ParamSpec("Ky", 4.0, "lateral gain [1/m^2]", lo=0.0, hi=1e4),
+        ParamSpec("Kth", 4.0, "heading gain [1/m]", lo=0.0, hi=1e4),
     )
 
     def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):

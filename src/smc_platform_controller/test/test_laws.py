@@ -91,6 +91,14 @@ def test_acceleration_limits():
     assert abs(float(out.omega)) == pytest.approx(0.02) and bool(out.sat_omega)
 
 
+def test_lateral_acceleration_limit():
+    law = make_law("kanayama", {"lat_accel_max": 2.0})
+    out = law.compute(0.5, 2.0, 1.0, 1.0, 1.0)
+    assert abs(float(out.v) * float(out.omega)) <= 2.0 + 1e-12 and bool(out.sat_omega)
+    free = make_law("kanayama").compute(0.5, 2.0, 1.0, 1.0, 1.0)
+    assert abs(float(free.v) * float(free.omega)) > 2.0
+
+
 def test_invalid_parameters_rejected():
     with pytest.raises(ValueError, match="k1"):
         make_law("paper", k1=-1.0)

@@ -1,0 +1,98 @@
+"""sim + platform_controller + arm_controller as three processes, lockstep over DDS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from sim_helpers import resume, t_of
+
+from mm_interfaces.msg import SlidingModeState
+from mm_sim_bridge import scenario
+
+BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
+                 history=HistoryPolicy.KEEP_LAST)
+
+
+def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
+             sim_params: dict | None = None):
+    arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
+    pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
+    joints = probe.subscribe("/joint_states", JointState, qos=BIG)
+    procs.start("smc_platform_controller", "platform_controller",
+                params=scenario.platform_params(platform_law))
+    procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params(arm_law))
+    probe.wait_for_publishers("/cmd_vel", timeout=30.0)
+    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
+    sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
+        duration, start_paused=True, **(sim_params or {})))
+    # Start once this probe sees the sim's publishers, so it records every step.
+    probe.wait_for_publishers("/joint_states", timeout=30.0)
+    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+    resume(probe)
+    probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")   # keeps spinning
+    rc = sim.wait(timeout=5.0)
+    assert rc == 0, sim.output()
+    def ok(states):
+        return [s for s in states if s.status == SlidingModeState.STATUS_OK]
+
+    probe.wait_until(lambda: ok(pf_states) and ok(arm_states)
+                     and t_of(ok(pf_states)[-1]) >= duration - 1e-6
+                     and t_of(ok(arm_states)[-1]) >= duration - 1e-6, 30.0,
+                     "final controller states")
+    assert "(0 lockstep timeouts)" in sim.output()
+    # After the sim stopped, both controllers' watchdogs trip (stale state input).
+    probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG
+                                 for s in pf_states + arm_states), 10.0, "watchdog states")
+    return sim, ok(arm_states), ok(pf_states), joints
+
+
+@pytest.mark.slow
+def test_closed_loop_tracks_the_paper_references(procs, probe):
+    duration = 5.0
+    sim, arm_states, pf_states, joints = run_loop(procs, probe, duration)
+    arm_last, pf_last = arm_states[-1], pf_states[-1]
+    assert arm_last.status == SlidingModeState.STATUS_OK == pf_last.status
+    e_arm = np.abs(np.array(arm_last.error))
+    xe, ye, the = np.abs(np.array(pf_last.error))
+    tail = [s for s in arm_states if t_of(s) >= duration - 1.0]
+    e_tail = np.abs(np.array([s.error for s in tail])).max(axis=0)
+    pf_tail = np.abs(np.array([s.error for s in pf_states if t_of(s) >= duration - 1.0]))
+    print(f"arm |e| final {e_arm}, last second max {e_tail}; platform final "
+          f"{(xe, ye, the)}, last second max {pf_tail.max(axis=0)}")
+    # Bounds (README, "Closed loop in the simulator"): the NTSM has converged (offline: below
+    # 1e-3 rad by 0.6 s) and holds every joint within 2e-3 rad over the last second despite
+    # the base's motion; the platform, slowed by its 1.5 m/s / 3 rad/s / 3 m/s^2 limits, is
+    # still converging (offline: about 4 s) and ends within 5 mm and 0.01 rad, shrinking.
+    assert e_tail.max() < 2e-3
+    assert max(xe, ye) < 5e-3 and the < 1e-2
+    assert max(xe, ye, the) < pf_tail[: len(pf_tail) // 2].max()
+
+
+def _by_stamp(joints) -> dict[float, tuple]:
+    out: dict[float, tuple] = {}
+    for m in joints:
+        out.setdefault(round(t_of(m), 6), (tuple(m.position), tuple(m.velocity)))
+    return out
+
+
+@pytest.mark.slow
+def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
+    from harness import ProcessGroup
+
+    runs = []
+    for k in range(2):
+        group = ProcessGroup(tmp_path / f"run{k}")
+        (tmp_path / f"run{k}").mkdir()
+        try:
+            _, _, _, joints = run_loop(group, probe, 1.0)
+            runs.append(_by_stamp(list(joints)))
+        finally:
+            group.stop_all()
+        probe.received.clear()
+        for sub in list(probe.node.subscriptions):
+            probe.node.destroy_subscription(sub)
+    a, b = runs
+    assert len(a) == 1001 and a.keys() == b.keys()
+    assert a == b   # bit-identical positions and velocities at every step
