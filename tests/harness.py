@@ -9,125 +9,25 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
 import time
 from collections.abc import Callable, Iterable, Mapping
-from pathlib import Path
 from typing import Any
 
-import yaml
+from mm_sim_bridge.procs import NodeProcess, ProcessGroup, executable, write_params_file
+
+__all__ = [
+    "NodeProcess",
+    "Probe",
+    "ProcessGroup",
+    "RosProcess",
+    "executable",
+    "wait_until",
+    "write_params_file",
+]
 
 
-def executable(package: str, name: str) -> Path:
-    """Path of an installed executable of ``package`` (what ``ros2 run package name`` runs)."""
-    from ament_index_python.packages import get_package_prefix
-
-    path = Path(get_package_prefix(package)) / "lib" / package / name
-    if not path.exists():
-        raise FileNotFoundError(f"{package} has no executable {name} at {path}")
-    return path
-
-
-def write_params_file(path: Path, params: Mapping[str, Any], node: str = "/**") -> Path:
-    """A ROS 2 parameters YAML file giving ``params`` to ``node`` (default: every node)."""
-    path.write_text(yaml.safe_dump({node: {"ros__parameters": dict(params)}}))
-    return path
-
-
-class RosProcess:
-    """One executable under test, started with ``--ros-args``; output goes to ``log_path``."""
-
-    def __init__(self, cmd: list[str], log_path: Path, env: Mapping[str, str] | None = None):
-        self.cmd = cmd
-        self.log_path = log_path
-        self._log = open(log_path, "wb")
-        full_env = dict(os.environ)
-        if env:
-            full_env.update(env)
-        self.popen = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
-                                      env=full_env, start_new_session=True)
-
-    @property
-    def pid(self) -> int:
-        return self.popen.pid
-
-    def alive(self) -> bool:
-        return self.popen.poll() is None
-
-    def output(self) -> str:
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text(errors="replace")
-
-    def signal(self, sig: int) -> None:
-        if self.alive():
-            self.popen.send_signal(sig)
-
-    def kill(self) -> None:
-        """SIGKILL, no clean-up (fault injection)."""
-        self.signal(signal.SIGKILL)
-        self.popen.wait(10)
-        self._log.close()
-
-    def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-            if not self.alive():
-                break
-            self.popen.send_signal(sig)
-            try:
-                self.popen.wait(wait)
-            except subprocess.TimeoutExpired:
-                continue
-        rc = self.popen.wait(5.0)
-        if not self._log.closed:
-            self._log.close()
-        return rc
-
-    def wait(self, timeout: float) -> int:
-        return self.popen.wait(timeout)
-
-
-class ProcessGroup:
-    """Starts executables for one test and stops them all at its end."""
-
-    def __init__(self, tmp_path: Path):
-        self.tmp_path = tmp_path
-        self.processes: list[RosProcess] = []
-
-    def start(self, package: str, name: str, *, params: Mapping[str, Any] | None = None,
-              remap: Mapping[str, str] | None = None, args: Iterable[str] = (),
-              ros_args: bool = True, node_name: str | None = None,
-              env: Mapping[str, str] | None = None) -> RosProcess:
-        exe = executable(package, name)
-        cmd = [str(exe), *args]
-        if ros_args:
-            cmd.append("--ros-args")
-            if node_name:
-                cmd += ["-r", f"__node:={node_name}"]
-            if params:
-                pfile = write_params_file(
-                    self.tmp_path / f"{name}_{len(self.processes)}_params.yaml", params)
-                cmd += ["--params-file", str(pfile)]
-            for src, dst in (remap or {}).items():
-                cmd += ["-r", f"{src}:={dst}"]
-        proc = RosProcess(cmd, self.tmp_path / f"{name}_{len(self.processes)}.log", env)
-        self.processes.append(proc)
-        return proc
-
-    def start_command(self, cmd: list[str], label: str,
-                      env: Mapping[str, str] | None = None) -> RosProcess:
-        """Start an arbitrary command (a helper script) under the same supervision."""
-        proc = RosProcess(cmd, self.tmp_path / f"{label}_{len(self.processes)}.log", env)
-        self.processes.append(proc)
-        return proc
-
-    def stop_all(self) -> None:
-        for p in reversed(self.processes):
-            if p.alive():
-                p.stop()
+# Process supervision is the suite's own (also used by ``demo``): one definition.
+RosProcess = NodeProcess
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, spin: Callable[[float], None],

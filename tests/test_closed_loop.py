@@ -84,7 +84,6 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     runs = []
     for k in range(2):
         group = ProcessGroup(tmp_path / f"run{k}")
-        (tmp_path / f"run{k}").mkdir()
         try:
             _, _, _, joints = run_loop(group, probe, 1.0)
             runs.append(_by_stamp(list(joints)))

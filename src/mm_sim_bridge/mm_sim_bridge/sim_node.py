@@ -80,6 +80,7 @@ class SimNode(Node):
         self.paused = bool(p["start_paused"])
         self._step_requests = 0
         self.exit_code = 0
+        self.published: dict[str, int] = {}
         self._throttle = LogThrottle(1.0)
         self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
         self.js_pub = self.create_publisher(JointState, "/joint_states", RELIABLE_PUB)
@@ -173,17 +174,21 @@ class SimNode(Node):
         return res
 
     # -- outputs --------------------------------------------------------------------------------
+    def _publish(self, pub, msg) -> None:
+        pub.publish(msg)
+        self.published[pub.topic_name] = self.published.get(pub.topic_name, 0) + 1
+
     def publish_state(self) -> None:
         s = self.world.state()
         stamp = stamp_from_seconds(s.t)
-        self.clock_pub.publish(Clock(clock=stamp))
+        self._publish(self.clock_pub, Clock(clock=stamp))
         js = JointState(name=list(s.joint_names))
         js.header.stamp = stamp
         q = s.q
         if self.p["joint_noise"] > 0.0:
             q = q + self.rng.normal(0.0, self.p["joint_noise"], q.shape)
         js.position, js.velocity, js.effort = q.tolist(), s.dq.tolist(), s.effort.tolist()
-        self.js_pub.publish(js)
+        self._publish(self.js_pub, js)
         od = Odometry()
         od.header.stamp = stamp
         od.header.frame_id, od.child_frame_id = "odom", "base_link"
@@ -194,7 +199,7 @@ class SimNode(Node):
         tw = od.twist.twist
         tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z = \
             s.twist_body
-        self.odom_pub.publish(od)
+        self._publish(self.odom_pub, od)
         if self.tf_pub is not None and self.p["publish_tf"]:
             tf = TransformStamped()
             tf.header = od.header
@@ -202,7 +207,7 @@ class SimNode(Node):
             tr = tf.transform
             tr.translation.x, tr.translation.y, tr.translation.z = s.position
             tr.rotation = pose.orientation
-            self.tf_pub.publish(TFMessage(transforms=[tf]))
+            self._publish(self.tf_pub, TFMessage(transforms=[tf]))
 
     # -- stepping -------------------------------------------------------------------------------
     def apply_commands(self) -> None:
@@ -303,6 +308,7 @@ class SimNode(Node):
         return 0
 
     def destroy_node(self) -> None:
+        print(f"sim: published {self.published}", flush=True)
         self.world.close()
         super().destroy_node()
 

@@ -149,7 +149,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             else:
                 q_d, dq_d, ddq_d = self.reference.sample(t)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3)
-            self.cmd_pub.publish(Float64MultiArray(data=out.tau.tolist()))
+            self.publish(self.cmd_pub, Float64MultiArray(data=out.tau.tolist()))
             self.publish_state(msg.header, self.law.name, self._joints, q_d, q, out.e,
                                out.e_dot, SLIDING_NAMES, out.s, self._joints, out.tau,
                                out.tau_raw, out.saturated)
@@ -205,7 +205,7 @@ class ArmControllerNode(SlidingModeControllerNode):
 
     def send_safe(self, reason: str, status: int, header) -> None:
         tau = self.safe_effort()
-        self.cmd_pub.publish(Float64MultiArray(data=tau.tolist()))
+        self.publish(self.cmd_pub, Float64MultiArray(data=tau.tolist()))
         nan3 = np.full(3, math.nan)
         self.publish_state(header, self.params["law"], self._joints, nan3, nan3, nan3, nan3,
                            SLIDING_NAMES, nan3, self._joints, tau, tau, np.zeros(3, dtype=bool),
@@ -214,7 +214,7 @@ class ArmControllerNode(SlidingModeControllerNode):
     def on_shutdown(self) -> None:
         """Last command on the way out: the safe effort."""
         if self.watchdog.last_arrival is not None:
-            self.cmd_pub.publish(Float64MultiArray(data=self.safe_effort().tolist()))
+            self.publish(self.cmd_pub, Float64MultiArray(data=self.safe_effort().tolist()))
 
 
 def main(argv: list[str] | None = None) -> int:

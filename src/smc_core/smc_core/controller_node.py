@@ -42,6 +42,7 @@ class SlidingModeControllerNode(Node):
 
     def __init__(self, name: str, specs: Sequence[tuple[str, ParamSpec]], **kwargs: Any):
         super().__init__(name, **kwargs)
+        self.published: dict[str, int] = {}
         self.step_clock = StepClock()
         self._throttle = LogThrottle(1.0)
         self.watchdog = Watchdog(COMMON_SPECS[0].default)
@@ -50,6 +51,15 @@ class SlidingModeControllerNode(Node):
             self, [(s.name, s) for s in COMMON_SPECS] + list(specs), self._apply_common)
         self.state_pub = self.create_publisher(SlidingModeState, "~/state", RELIABLE_PUB)
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
+
+    def publish(self, pub, msg) -> None:
+        """Publish and count (the counts are printed at exit, to check recordings)."""
+        pub.publish(msg)
+        self.published[pub.topic_name] = self.published.get(pub.topic_name, 0) + 1
+
+    def destroy_node(self) -> None:
+        print(f"{self.get_name()}: published {self.published}", flush=True)
+        super().destroy_node()
 
     # -- parameters -------------------------------------------------------------------------
     def _apply_common(self, values: dict[str, Any]) -> str | None:
@@ -130,4 +140,4 @@ class SlidingModeControllerNode(Node):
             sliding_names=list(sliding_names), sliding_variable=_floats(sliding),
             output_names=list(outputs), output=_floats(output), output_raw=_floats(output_raw),
             saturated=[bool(x) for x in saturated], status=status, message=message)
-        self.state_pub.publish(m)
+        self.publish(self.state_pub, m)

@@ -167,7 +167,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
         else:
             m = Twist()
             m.linear.x, m.angular.z = v, w
-        self.cmd_pub.publish(m)
+        self.publish(self.cmd_pub, m)
 
     def send_safe(self, reason: str, status: int, header) -> None:
         """Zero velocity (the base brakes)."""

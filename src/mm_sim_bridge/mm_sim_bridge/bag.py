@@ -1,0 +1,204 @@
+"""rosbag2-compatible MCAP files, as Jazzy's rosbag2_storage_mcap writes them (no rclpy).
+
+* profile ``ros2``; schemas named ``pkg/msg/Type`` with encoding ``ros2msg`` and the full
+  concatenated definition (the root ``.msg``, then every nested type after a line of 80 ``=``
+  and ``MSG: pkg/Type``); channels with message encoding ``cdr`` and the metadata
+  ``offered_qos_profiles`` (YAML, rosbag2 version 9 spelling) and ``topic_type_hash``;
+* a ``rosbag2`` metadata record whose ``serialized_metadata`` is the bag's metadata YAML;
+* chunked, indexed, with a Statistics record (the ``mcap`` writer's summary).
+
+Log time is the receive time; messages keep their own (sim-time) stamps.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+              "int32", "uint32", "int64", "uint64", "string", "wstring"}
+SEPARATOR = "=" * 80
+ROS_DISTRO = "jazzy"
+BAG_VERSION = 9
+
+
+def _msg_path(pkg: str, name: str) -> Path:
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory(pkg)) / "msg" / f"{name}.msg"
+
+
+def _nested_types(text: str, pkg: str) -> list[str]:
+    """``pkg/Type`` of every non-primitive field of a ``.msg`` text, in order."""
+    out: list[str] = []
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        parts = line.split()
+        if len(parts) < 2 or "=" in parts[1] or (len(parts) > 2 and parts[2].startswith("=")):
+            continue   # a constant
+        base = re.sub(r"\[.*\]$", "", parts[0])
+        base = re.sub(r"<=\d+$", "", base)
+        if base in PRIMITIVES:
+            continue
+        if base == "Header":
+            full = "std_msgs/Header"
+        elif "/" in base:
+            full = base.replace("/msg/", "/")
+        else:
+            full = f"{pkg}/{base}"
+        if full not in out:
+            out.append(full)
+    return out
+
+
+def message_definition(type_name: str) -> str:
+    """The concatenated ``ros2msg`` definition of ``pkg/msg/Type`` (as rosbag2 writes it)."""
+    pkg, _, name = type_name.split("/")
+    root = _msg_path(pkg, name).read_text()
+    seen: list[str] = []
+    queue = _nested_types(root, pkg)
+    texts: dict[str, str] = {}
+    while queue:
+        dep = queue.pop(0)
+        if dep in seen:
+            continue
+        seen.append(dep)
+        dpkg, dname = dep.split("/")
+        texts[dep] = _msg_path(dpkg, dname).read_text()
+        queue.extend(t for t in _nested_types(texts[dep], dpkg) if t not in seen)
+    parts = [root.rstrip("\n")]
+    for dep in seen:
+        parts.append(f"{SEPARATOR}\nMSG: {dep}\n{texts[dep].rstrip(chr(10))}")
+    return "\n".join(parts) + "\n"
+
+
+def _duration(ns: int) -> dict[str, int]:
+    return {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
+
+
+@dataclass
+class QosOffer:
+    """The parts of a publisher's QoS that rosbag2 records (enum names in lower case)."""
+
+    history: str = "keep_last"
+    depth: int = 10
+    reliability: str = "reliable"
+    durability: str = "volatile"
+    deadline_ns: int = 0x7FFFFFFFFFFFFFFF
+    lifespan_ns: int = 0x7FFFFFFFFFFFFFFF
+    liveliness: str = "automatic"
+    lease_ns: int = 0x7FFFFFFFFFFFFFFF
+    avoid_ros_namespace_conventions: bool = False
+
+    def as_yaml_node(self) -> dict[str, Any]:
+        return {"history": self.history, "depth": self.depth, "reliability": self.reliability,
+                "durability": self.durability, "deadline": _duration(self.deadline_ns),
+                "lifespan": _duration(self.lifespan_ns), "liveliness": self.liveliness,
+                "liveliness_lease_duration": _duration(self.lease_ns),
+                "avoid_ros_namespace_conventions": self.avoid_ros_namespace_conventions}
+
+
+def qos_yaml(offers: Iterable[QosOffer]) -> str:
+    return yaml.safe_dump([o.as_yaml_node() for o in offers], sort_keys=False)
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str                       # pkg/msg/Type
+    offers: list[QosOffer] = field(default_factory=list)
+    type_hash: str = ""
+    count: int = 0
+    channel_id: int = -1
+
+
+class BagWriter:
+    """An MCAP file in the rosbag2 layout. Refuses to overwrite unless ``overwrite``; opens the
+    file at construction so an unwritable path fails before recording starts."""
+
+    def __init__(self, path: str | os.PathLike, overwrite: bool = False,
+                 chunk_size: int = 256 * 1024, compression: str = "zstd"):
+        self.path = Path(path)
+        if self.path.exists() and not overwrite:
+            raise FileExistsError(f"{self.path} exists (use --overwrite to replace it)")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh: BinaryIO = open(self.path, "wb")
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE}[compression]
+        self._writer = Writer(self._fh, chunk_size=chunk_size, compression=comp)
+        self._writer.start(profile="ros2", library="mm_sim_bridge record")
+        self._schemas: dict[str, int] = {}
+        self.topics: dict[str, TopicInfo] = {}
+        self.first_ns: int | None = None
+        self.last_ns = 0
+        self.closed = False
+
+    def add_topic(self, info: TopicInfo) -> TopicInfo:
+        if info.name in self.topics:
+            return self.topics[info.name]
+        if info.type not in self._schemas:
+            self._schemas[info.type] = self._writer.register_schema(
+                name=info.type, encoding="ros2msg",
+                data=message_definition(info.type).encode())
+        info.channel_id = self._writer.register_channel(
+            topic=info.name, message_encoding="cdr", schema_id=self._schemas[info.type],
+            metadata={"offered_qos_profiles": qos_yaml(info.offers),
+                      "topic_type_hash": info.type_hash})
+        self.topics[info.name] = info
+        return info
+
+    def write(self, topic: str, data: bytes, log_ns: int, publish_ns: int | None = None) -> None:
+        info = self.topics[topic]
+        self._writer.add_message(channel_id=info.channel_id, log_time=log_ns, data=data,
+                                 publish_time=log_ns if publish_ns is None else publish_ns,
+                                 sequence=info.count)
+        info.count += 1
+        if self.first_ns is None:
+            self.first_ns = log_ns
+        self.last_ns = max(self.last_ns, log_ns)
+
+    def flush(self) -> None:
+        """Close the current chunk and push it to the file (survives a SIGKILL after this)."""
+        if not self.closed:
+            self._writer.flush()
+
+    def metadata(self) -> dict[str, Any]:
+        start = self.first_ns or 0
+        duration = max(0, self.last_ns - start)
+        total = sum(t.count for t in self.topics.values())
+        topics = [{"topic_metadata": {"name": t.name, "type": t.type,
+                                      "serialization_format": "cdr",
+                                      "offered_qos_profiles": [o.as_yaml_node()
+                                                               for o in t.offers],
+                                      "type_description_hash": t.type_hash},
+                   "message_count": t.count} for t in self.topics.values()]
+        return {"rosbag2_bagfile_information": {
+            "version": BAG_VERSION, "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": total, "topics_with_message_count": topics,
+            "compression_format": "", "compression_mode": "",
+            "relative_file_paths": [self.path.name],
+            "files": [{"path": self.path.name,
+                       "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": total}],
+            "custom_data": {}, "ros_distro": ROS_DISTRO}}
+
+    def close(self) -> None:
+        """Write the rosbag2 metadata record and the summary (statistics, indexes)."""
+        if self.closed:
+            return
+        self._writer.add_metadata("rosbag2", {
+            "serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False)})
+        self._writer.finish()
+        self._fh.close()
+        self.closed = True

@@ -1,0 +1,152 @@
+"""``ros2 run mm_sim_bridge demo``: the paper's scenario, closed over DDS, recorded and reported.
+
+Starts the recorder, ``platform_controller``, ``arm_controller`` and ``sim`` (lockstep) as
+separate processes, waits until every process sees the others, runs ``--duration`` seconds
+of sim time showing progress, stops everything cleanly, then prints the report and the paths
+of the bag and the plots. Exit code 1 if any process failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import sys
+import time
+from collections.abc import Sequence
+from datetime import datetime
+from pathlib import Path
+
+from mm_sim_bridge import scenario
+from mm_sim_bridge.procs import ProcessGroup, executable
+from mm_sim_bridge.record import SUITE_TOPICS
+from smc_arm_controller.laws import LAWS as ARM_LAWS
+from smc_platform_controller.laws import LAWS as PLATFORM_LAWS
+
+#: (topic, subscribers needed) before the sim may start: controllers and recorder matched.
+READY_SUBSCRIBERS = {"/joint_states": 2, "/odom": 2, "/clock": 1, "/cmd_vel": 2,
+                     "/effort_controller/commands": 2, "/arm_controller/state": 1,
+                     "/platform_controller/state": 1}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="demo", description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=float, default=5.0, help="sim seconds")
+    ap.add_argument("--platform-law", choices=list(PLATFORM_LAWS), default="smc")
+    ap.add_argument("--arm-law", choices=list(ARM_LAWS), default="ntsm")
+    ap.add_argument("--out", default="runs", help="directory for the bag, plots and logs")
+    ap.add_argument("--name", help="run name (default: demo-<date>-<time>)")
+    ap.add_argument("--startup-timeout", type=float, default=60.0)
+    return ap
+
+
+def _isolate_dds() -> None:
+    """Keep the demo's traffic on this host and off the default domain unless told."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if "ROS_DOMAIN_ID" not in os.environ:
+        os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(101, 199))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    _isolate_dds()
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+    from std_srvs.srv import SetBool
+
+    from mm_sim_bridge.report import analyse, format_tables, write_plots
+    from smc_core.node_runtime import stamp_seconds
+
+    name = args.name or datetime.now().strftime("demo-%Y%m%d-%H%M%S")
+    out = Path(args.out)
+    bag = out / f"{name}.mcap"
+    run_dir = out / name
+    group = ProcessGroup(run_dir / "logs")
+    print(f"demo: {name}: platform law '{args.platform_law}', arm law '{args.arm_law}', "
+          f"{args.duration} s of sim time (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']})",
+          flush=True)
+    executable("mm_sim_bridge", "sim")   # fail early if the workspace is not built
+    rclpy.init(args=["demo"])
+    node = rclpy.create_node("demo")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    sim_t = [0.0]
+    node.create_subscription(Clock, "/clock", lambda m: sim_t.__setitem__(
+        0, stamp_seconds(m.clock)), 10)
+    failed: list[str] = []
+    wall0 = time.monotonic()
+    try:
+        recorder = group.start("mm_sim_bridge", "record", ros_args=False,
+                               args=["-o", str(bag), *SUITE_TOPICS])
+        platform = group.start("smc_platform_controller", "platform_controller",
+                               params=scenario.platform_params(args.platform_law))
+        arm = group.start("smc_arm_controller", "arm_controller",
+                          params=scenario.arm_params(args.arm_law))
+        sim = group.start("mm_sim_bridge", "sim",
+                          params=scenario.sim_params(args.duration, start_paused=True))
+        deadline = time.monotonic() + args.startup_timeout
+        while any(node.count_subscribers(t) < n for t, n in READY_SUBSCRIBERS.items()):
+            executor.spin_once(timeout_sec=0.05)
+            dead = [p.log_path.stem for p in (recorder, platform, arm, sim) if not p.alive()]
+            if dead or time.monotonic() > deadline:
+                missing = {t: node.count_subscribers(t) for t in READY_SUBSCRIBERS}
+                raise RuntimeError(f"start-up failed (exited: {dead}; subscribers: {missing})")
+        client = node.create_client(SetBool, "/sim/pause")
+        while not client.service_is_ready():
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                raise RuntimeError("the sim's ~/pause service never appeared")
+        future = client.call_async(SetBool.Request(data=False))
+        while not future.done():
+            executor.spin_once(timeout_sec=0.05)
+        t_start, last_print = time.monotonic(), 0.0
+        while sim.alive():
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if now - last_print > 0.5:
+                wall = now - t_start
+                rtf = sim_t[0] / wall if wall > 0 else 0.0
+                print(f"\r  sim t = {sim_t[0]:6.2f} s / {args.duration:.2f} s   "
+                      f"(real-time factor {rtf:.2f})", end="", flush=True)
+                last_print = now
+        print(f"\r  sim t = {args.duration:6.2f} s / {args.duration:.2f} s   done in "
+              f"{time.monotonic() - t_start:.1f} s wall", flush=True)
+        if sim.wait(5.0) != 0:
+            failed.append(f"sim (exit {sim.popen.returncode})")
+    except RuntimeError as exc:
+        print(f"\ndemo: {exc}", file=sys.stderr)
+        failed.append("start-up")
+    finally:
+        # Publishers first, the recorder last (it drains what was delivered, then finishes).
+        for p in group.processes[1:][::-1]:
+            rc = p.stop() if p.alive() else p.popen.wait(5.0)
+            if rc != 0 and p.log_path.stem.split("_")[0] != "sim":
+                failed.append(f"{p.log_path.stem} (exit {rc})")
+        rc = group.processes[0].stop() if group.processes else 0
+        if rc != 0:
+            failed.append(f"record (exit {rc})")
+        node.destroy_node()
+        rclpy.try_shutdown()
+    for p in group.processes:
+        for line in p.output().splitlines():
+            if ("published" in line and ":" in line) or line.startswith("record: wrote"):
+                print(f"  {line.strip()}")
+    if bag.exists():
+        result, arrays = analyse(bag)
+        plots = write_plots(arrays, run_dir)
+        print()
+        print(format_tables(result))
+        print(f"\nbag:   {bag}")
+        for p in plots:
+            print(f"plot:  {p}")
+        print(f"logs:  {group.workdir}")
+    print(f"demo: total {time.monotonic() - wall0:.1f} s wall")
+    if failed:
+        print(f"demo: FAILED: {', '.join(failed)} (see {group.workdir})", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,170 @@
+"""``ros2 run mm_sim_bridge record -o runs/NAME.mcap [topics...]``: record to a rosbag2 MCAP.
+
+Raw (serialized CDR) subscriptions, no re-encoding; reliable QoS with a deep history so
+nothing is lost at the suite's rates. SIGINT or SIGTERM finishes the file (summary written);
+chunks are flushed every ``--flush-period`` seconds, so after a SIGKILL everything up to the
+last flush still reads back. A topic named but not (yet) published is picked up as soon as a
+publisher appears (its type comes from the graph).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from mm_sim_bridge.bag import BagWriter, QosOffer, TopicInfo
+
+#: Every topic of the suite with its type (recorded by default).
+SUITE_TOPICS: dict[str, str] = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/odom": "nav_msgs/msg/Odometry",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/cmd_vel": "geometry_msgs/msg/Twist",
+    "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
+    "/arm_controller/state": "mm_interfaces/msg/SlidingModeState",
+    "/platform_controller/state": "mm_interfaces/msg/SlidingModeState",
+    "/arm_controller/joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
+    "/platform_controller/reference": "mm_interfaces/msg/PlatformReference",
+}
+
+RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_LAST)
+
+
+def import_type(type_name: str):
+    """The Python class of ``pkg/msg/Type``."""
+    import importlib
+
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def _offer(info) -> QosOffer:
+    q = info.qos_profile
+    return QosOffer(history=q.history.name.lower(), depth=q.depth,
+                    reliability=q.reliability.name.lower(),
+                    durability=q.durability.name.lower(),
+                    deadline_ns=q.deadline.nanoseconds, lifespan_ns=q.lifespan.nanoseconds,
+                    liveliness=q.liveliness.name.lower(),
+                    lease_ns=q.liveliness_lease_duration.nanoseconds,
+                    avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions)
+
+
+class Recorder(Node):
+    def __init__(self, writer: BagWriter, topics: dict[str, str | None], flush_period: float):
+        super().__init__("recorder")
+        self.writer = writer
+        self.wanted = dict(topics)          # topic -> type (None: learn from the graph)
+        self.subscribed: set[str] = set()
+        self.received = 0
+        self._try_subscribe()
+        self.create_timer(0.2, self._try_subscribe)
+        self.create_timer(flush_period, self.writer.flush)
+
+    def _try_subscribe(self) -> None:
+        graph = dict(self.get_topic_names_and_types())
+        for topic, type_name in self.wanted.items():
+            if topic in self.subscribed:
+                continue
+            known = graph.get(topic)
+            if type_name is None:
+                if not known:
+                    continue
+                type_name = known[0]
+            elif known and type_name not in known:
+                # e.g. /cmd_vel published as TwistStamped: record what is published.
+                type_name = known[0]
+            try:
+                msg_type = import_type(type_name)
+            except (ImportError, AttributeError, ValueError) as exc:
+                self.get_logger().error(f"cannot record {topic}: type {type_name}: {exc}")
+                self.subscribed.add(topic)
+                continue
+            offers = [_offer(i) for i in self.get_publishers_info_by_topic(topic)]
+            type_hash = ""
+            if offers:
+                type_hash = str(self.get_publishers_info_by_topic(topic)[0].topic_type_hash)
+            self.writer.add_topic(TopicInfo(topic, type_name, offers or [QosOffer()], type_hash))
+            self.create_subscription(msg_type, topic,
+                                     lambda data, t=topic: self._on_message(t, data),
+                                     RECORD_QOS, raw=True)
+            self.subscribed.add(topic)
+            self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self.writer.write(topic, data, time.time_ns())
+        self.received += 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="record", description=__doc__.split("\n")[0])
+    ap.add_argument("topics", nargs="*", help="topics to record (default: the suite's)")
+    ap.add_argument("-o", "--output", required=True, help="bag file (.mcap)")
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    ap.add_argument("--flush-period", type=float, default=0.5,
+                    help="seconds between chunk flushes (bounds loss on SIGKILL)")
+    ap.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
+    ap.add_argument("--drain-timeout", type=float, default=5.0,
+                    help="on SIGINT/SIGTERM, seconds at most to take already-delivered "
+                         "messages before finishing the file")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    args = build_parser().parse_args(argv[:len(argv) - len(ros_args)])
+    try:
+        writer = BagWriter(args.output, overwrite=args.overwrite, compression=args.compression)
+    except (OSError, FileExistsError) as exc:
+        print(f"record: cannot write {args.output}: {exc}", file=sys.stderr)
+        return 2
+    topics = ({t: SUITE_TOPICS.get(t) for t in args.topics} if args.topics
+              else dict(SUITE_TOPICS))
+    # Own signal handling: on SIGINT/SIGTERM keep taking the messages already delivered to
+    # this process (drain) before the file is finished, so stopping loses nothing.
+    stop = {"requested": False}
+
+    def request_stop(signum, frame) -> None:
+        stop["requested"] = True
+
+    rclpy.init(args=["record", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    node = None
+    try:
+        node = Recorder(writer, topics, args.flush_period)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop["requested"]:
+            executor.spin_once(timeout_sec=0.1)
+        deadline = time.monotonic() + args.drain_timeout
+        last = (node.received, time.monotonic())
+        while time.monotonic() < deadline and time.monotonic() - last[1] < 0.3:
+            executor.spin_once(timeout_sec=0.05)
+            if node.received != last[0]:
+                last = (node.received, time.monotonic())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        writer.close()
+        counts = {t.name: t.count for t in writer.topics.values()}
+        print(f"record: wrote {sum(counts.values())} messages to {writer.path}: {counts}",
+              flush=True)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
