@@ -46,11 +46,12 @@ def read_messages(path: str | Path, topics: Sequence[str] | None = None
             fh.seek(0)
             reader = NonSeekingReader(fh, decoder_factories=[DecoderFactory()])
             items = []
-            try:
-                for item in reader.iter_decoded_messages(topics=topics):
+            try:   # file order (log-time order would read to the end before yielding)
+                for item in reader.iter_decoded_messages(topics=topics, log_time_order=False):
                     items.append(item)
-            except Exception:
+            except Exception:   # a truncated tail ends the readable part
                 pass
+            items.sort(key=lambda item: item[2].log_time)
     for _schema, channel, message, decoded in items:
         out.setdefault(channel.topic, []).append((message.log_time, decoded))
     return out

@@ -1,0 +1,240 @@
+"""The demo's bag is a rosbag2 MCAP that loses nothing; report, play and record behave."""
+
+from __future__ import annotations
+
+import ast
+import json
+import math
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray
+
+from harness import ProcessGroup
+from mm_sim_bridge.bag import SEPARATOR, BagWriter, QosOffer, TopicInfo
+from mm_sim_bridge.record import import_type
+from smc_core import metrics
+
+DURATION = 2.0
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    group = ProcessGroup(out / "proc")
+    proc = group.start("mm_sim_bridge", "demo", ros_args=False,
+                       args=["--duration", str(DURATION), "--out", str(out), "--name", "t"])
+    rc = proc.wait(timeout=240)
+    text = proc.output()
+    assert rc == 0, text
+    published: dict[str, int] = {}
+    for m in re.finditer(r"(?:sim|platform_controller|arm_controller): published (\{.*\})",
+                         text):
+        published.update(ast.literal_eval(m.group(1)))
+    return out / "t.mcap", published, text
+
+
+def test_demo_prints_report_and_paths(demo_run):
+    bag, _, text = demo_run
+    assert "### platform controller: law 'smc'" in text and "### arm controller: law 'ntsm'" in text
+    assert f"bag:   {bag}" in text
+    for png in ("platform.png", "arm.png"):
+        assert (bag.with_suffix("") / png).stat().st_size > 10_000
+
+
+def test_bag_layout_is_rosbag2_mcap(demo_run):
+    bag, _, _ = demo_run
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        assert header.profile == "ros2"
+        assert summary is not None and summary.statistics is not None
+        assert summary.chunk_indexes, "chunked"
+        assert summary.statistics.message_count > 0
+        for schema in summary.schemas.values():
+            assert schema.encoding == "ros2msg"
+            assert re.fullmatch(r"\w+/msg/\w+", schema.name)
+        by_name = {s.name: s.data.decode() for s in summary.schemas.values()}
+        state_def = by_name["mm_interfaces/msg/SlidingModeState"]
+        assert state_def.startswith("# Diagnostic state")
+        assert f"{SEPARATOR}\nMSG: std_msgs/Header\n" in state_def
+        assert f"{SEPARATOR}\nMSG: builtin_interfaces/Time\n" in state_def
+        for ch in summary.channels.values():
+            assert ch.message_encoding == "cdr"
+            offers = yaml.safe_load(ch.metadata["offered_qos_profiles"])
+            assert isinstance(offers, list) and offers
+            assert offers[0]["reliability"] in ("reliable", "best_effort")
+            assert "topic_type_hash" in ch.metadata
+        meta = [r for r in reader.iter_metadata() if r.name == "rosbag2"]
+        assert len(meta) == 1
+        info = yaml.safe_load(meta[0].metadata["serialized_metadata"])
+        info = info["rosbag2_bagfile_information"]
+        assert info["storage_identifier"] == "mcap" and info["version"] == 9
+        assert info["message_count"] == summary.statistics.message_count
+        counts = {t["topic_metadata"]["name"]: t["message_count"]
+                  for t in info["topics_with_message_count"]}
+        assert counts["/joint_states"] == summary.statistics.channel_message_counts[
+            next(c.id for c in summary.channels.values() if c.topic == "/joint_states")]
+
+
+def test_every_published_message_is_in_the_bag_and_decodes_both_ways(demo_run):
+    bag, published, _ = demo_run
+    assert published["/joint_states"] >= DURATION * 1000
+    decoded: dict[str, int] = {}
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        schemas = {s.id: s.name for s in reader.get_summary().schemas.values()}
+        for schema, channel, message, ros_msg in reader.iter_decoded_messages():
+            decoded[channel.topic] = decoded.get(channel.topic, 0) + 1
+            native = deserialize_message(message.data, import_type(schemas[schema.id]))
+            if hasattr(native, "header"):
+                assert native.header.stamp.sec == ros_msg.header.stamp.sec
+                assert native.header.stamp.nanosec == ros_msg.header.stamp.nanosec
+            if channel.topic == "/effort_controller/commands":
+                assert list(native.data) == list(ros_msg.data)
+    for topic, n in published.items():
+        assert decoded.get(topic, 0) == n, (topic, decoded.get(topic), n)
+
+
+def _own_metrics(bag: Path, topic: str, threshold: float) -> dict:
+    """The report's metrics computed independently from rclpy-deserialized messages."""
+    from mm_interfaces.msg import SlidingModeState
+
+    with open(bag, "rb") as fh:
+        msgs = [deserialize_message(m.data, SlidingModeState)
+                for _s, _c, m in make_reader(fh).iter_messages(topics=[topic])]
+    ok = [m for m in msgs if m.status == SlidingModeState.STATUS_OK]
+    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in ok])
+    e = np.array([m.error for m in ok])
+    u = np.array([m.output for m in ok])
+    return {"rmse": metrics.rmse(t, e), "iae": metrics.iae(t, e), "ise": metrics.ise(t, e),
+            "t_conv": metrics.time_to_below(t, e, threshold),
+            "chattering": metrics.total_variation_rate(t, u), "effort": metrics.effort(t, u),
+            "sat": np.mean(np.array([m.saturated for m in ok], dtype=float), axis=0),
+            "steps": len(ok)}
+
+
+def test_report_json_equals_metrics_computed_from_the_messages(demo_run):
+    bag, _, _ = demo_run
+    from harness import executable
+
+    out = subprocess.run([str(executable("mm_sim_bridge", "report")), str(bag), "--json",
+                          "--no-plots"], capture_output=True, text=True, check=True).stdout
+    report = json.loads(out)
+    for key, topic, thr in (("arm", "/arm_controller/state", 1e-3),
+                            ("platform", "/platform_controller/state", 1e-2)):
+        mine, r = _own_metrics(bag, topic, thr), report[key]
+        assert r["steps"] == mine["steps"]
+        if math.isnan(mine["t_conv"]):
+            assert r["t_conv"] is None   # not converged: JSON null
+        else:
+            assert r["t_conv"] == pytest.approx(mine["t_conv"])
+        for i, axis in enumerate(r["axes"].values()):
+            for name in ("rmse", "iae", "ise"):
+                assert axis[name] == pytest.approx(float(mine[name][i]), rel=1e-12)
+        for i, o in enumerate(r["outputs"].values()):
+            assert o["chattering"] == pytest.approx(float(mine["chattering"][i]), rel=1e-12)
+            assert o["effort"] == pytest.approx(float(mine["effort"][i]), rel=1e-12)
+            assert o["saturated_fraction"] == pytest.approx(float(mine["sat"][i]))
+    assert report["message_counts"]["/joint_states"] >= DURATION * 1000
+
+
+def _write_bag(path: Path, n: int, spacing_ns: int) -> None:
+    from rclpy.serialization import serialize_message
+
+    w = BagWriter(path)
+    w.add_topic(TopicInfo("/play_test", "std_msgs/msg/Float64MultiArray", [QosOffer()]))
+    for k in range(n):
+        w.write("/play_test", serialize_message(Float64MultiArray(data=[float(k)])),
+                1_000_000_000 + k * spacing_ns)
+    w.close()
+
+
+def test_play_republishes_in_order_with_original_spacing(procs, probe, tmp_path):
+    import time
+
+    bag = tmp_path / "play.mcap"
+    _write_bag(bag, 20, 50_000_000)
+    arrivals: list[tuple[float, float]] = []
+    probe.node.create_subscription(Float64MultiArray, "/play_test",
+                                   lambda m: arrivals.append((time.monotonic(), m.data[0])), 100)
+    player = procs.start("mm_sim_bridge", "play", ros_args=False,
+                         args=[str(bag), "--wait-subscribers", "20"])
+    probe.wait_until(lambda: len(arrivals) >= 20, 30.0, "20 replayed messages")
+    assert player.wait(30) == 0
+    assert [v for _, v in arrivals] == [float(k) for k in range(20)]
+    gaps = np.diff([t for t, _ in arrivals])
+    assert np.median(gaps) == pytest.approx(0.05, abs=0.01)
+    assert gaps.min() > 0.02 and gaps.max() < 0.15
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_during_recording_leaves_a_valid_summarized_file(procs, probe, tmp_path, sig):
+    bag = tmp_path / "rec.mcap"
+    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+                      args=["-o", str(bag), "/rec_test"])
+    pub = probe.publisher("/rec_test", Float64MultiArray)
+    probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
+    probe.wait_for_subscribers("/rec_test", timeout=30.0)
+    for k in range(300):
+        pub.publish(Float64MultiArray(data=[float(k)]))
+    probe.spin(0.2)
+    rec.signal(sig)
+    assert rec.wait(30) == 0
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count == 300
+        values = [m.data[0] for *_, m in reader.iter_decoded_messages()]
+    assert values == [float(k) for k in range(300)]
+
+
+def test_sigkill_leaves_readable_chunks_and_overwrite_is_refused(procs, probe, tmp_path):
+    from mm_sim_bridge.report import read_messages
+
+    bag = tmp_path / "killed.mcap"
+    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+                      args=["-o", str(bag), "--flush-period", "0.1", "/rec_test"])
+    pub = probe.publisher("/rec_test", Float64MultiArray)
+    probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
+    probe.wait_for_subscribers("/rec_test", timeout=30.0)
+    size0 = bag.stat().st_size
+    for k in range(200):
+        pub.publish(Float64MultiArray(data=[float(k)]))
+    probe.wait_until(lambda: bag.stat().st_size > size0 + 1000, 30.0, "a flushed chunk")
+    rec.kill()
+    msgs = read_messages(bag)["/rec_test"]
+    values = [m.data[0] for _, m in msgs]
+    assert values and values == [float(k) for k in range(len(values))]
+    # An existing bag is not overwritten.
+    again = procs.start("mm_sim_bridge", "record", ros_args=False, args=["-o", str(bag)])
+    assert again.wait(30) == 2
+    assert "exists" in again.output()
+    assert math.isfinite(bag.stat().st_size)
+
+
+def test_unwritable_output_fails_at_start(procs, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+                      args=["-o", str(blocker / "x.mcap")])
+    assert rec.wait(30) == 2
+    assert "cannot write" in rec.output()
+
+
+def test_recorder_cli_help_runs():
+    from harness import executable
+
+    r = subprocess.run([sys.executable, str(executable("mm_sim_bridge", "record")), "--help"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and "--overwrite" in r.stdout
