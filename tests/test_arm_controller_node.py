@@ -27,7 +27,9 @@ def joint_state(t: float, names, q, dq) -> JointState:
 @pytest.fixture
 def arm(procs, probe):
     def start(**params):
-        proc = procs.start("smc_arm_controller", "arm_controller", params=params)
+        # A long state_timeout: a slow exchange must not let a watchdog command in first.
+        proc = procs.start("smc_arm_controller", "arm_controller",
+                           params={"state_timeout": 60.0, **params})
         cmds = probe.subscribe(CMD, Float64MultiArray)
         states = probe.subscribe("/arm_controller/state", SlidingModeState)
         pub = probe.publisher("/joint_states", JointState)
@@ -120,3 +122,20 @@ def test_joint_trajectory_replaces_the_reference(arm, probe):
                               np.allclose(states[-1].reference, [0.2, 0.4, -0.6])),
                      10.0, "trajectory reference in ~/state")
     np.testing.assert_allclose(states[-1].error, [-0.2, -0.4, 0.6])
+
+
+def test_watchdog_sends_gravity_compensation_and_resumes(arm, probe):
+    from smc_arm_controller.model import ArmModel
+
+    _, pub, cmds, states = arm(law="ntsm", state_timeout=0.2, safe_effort="gravity")
+    q = np.array([0.2, 0.6, -0.3])
+    exchange(probe, pub, cmds, joint_state(1.0, JOINTS, q, [0, 0, 0]))
+    probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG for s in states),
+                     10.0, "watchdog state")
+    np.testing.assert_allclose(cmds[-1].data, ArmModel().g(q), atol=1e-12)
+    n = len(cmds)
+    pub.publish(joint_state(1.1, JOINTS, q, [0, 0, 0]))
+    expected = make_law("ntsm").compute(q, np.zeros(3), *PaperReference().sample(0.1)).tau
+    # Watchdog commands may still arrive before the answer; the answer must come.
+    probe.wait_until(lambda: any(np.allclose(c.data, expected, rtol=1e-9) for c in cmds[n:]),
+                     10.0, "the control law's answer after the watchdog")

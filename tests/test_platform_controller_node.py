@@ -32,7 +32,7 @@ def odom(t: float, x: float, y: float, th: float, quat=None) -> Odometry:
 def platform(procs, probe):
     def start(stamped=False, **params):
         proc = procs.start("smc_platform_controller", "platform_controller",
-                           params={"stamped": stamped, **params})
+                           params={"stamped": stamped, "state_timeout": 60.0, **params})
         cmds = probe.subscribe("/cmd_vel", TwistStamped if stamped else Twist)
         states = probe.subscribe("/platform_controller/state", SlidingModeState)
         pub = probe.publisher("/odom", Odometry)
@@ -134,3 +134,18 @@ def test_runtime_parameter_validation(platform, probe):
     assert probe.set_parameters("/platform_controller", {"limits.v_max": 0.2})[0].successful
     v, _ = vw(exchange(probe, pub, cmds, odom(1.0, 0.0, 0.0, 0.0)))
     assert abs(v) <= 0.2
+
+
+def test_watchdog_brakes_on_stale_odometry_and_resumes(platform, probe):
+    _, pub, cmds, states = platform(law="kanayama", state_timeout=0.2)
+    v, _ = vw(exchange(probe, pub, cmds, odom(1.0, 0.0, 0.0, 0.0)))
+    assert v != 0.0
+    probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG for s in states),
+                     10.0, "watchdog state")
+    probe.wait_until(lambda: vw(cmds[-1]) == (0.0, 0.0), 10.0, "zero command")
+    assert "stale" in next(s.message for s in states
+                           if s.status == SlidingModeState.STATUS_WATCHDOG)
+    n = len(cmds)
+    pub.publish(odom(1.1, 0.0, 0.0, 0.0))
+    probe.wait_until(lambda: any(vw(c)[0] != 0.0 for c in cmds[n:]), 10.0, "resumed command")
+    probe.wait_until(lambda: states[-1].status == SlidingModeState.STATUS_OK, 10.0, "resumed")
