@@ -90,7 +90,7 @@ def test_cmd_vel_equals_core_for_same_state(platform, probe, stamped, law):
 def test_paper_law_singularity_flagged_on_the_wire(platform, probe):
     proc, pub, cmds, states = platform(law="paper", initial_error=[0.0, 0.5, 0.5])
     v, w = vw(exchange(probe, pub, cmds, odom(1.0, 0.0, 0.0, 0.0)))
-    assert math.isfinite(v) and abs(v) <= 3.0 and abs(w) <= 10.0
+    assert math.isfinite(v) and abs(v) <= 2.0 and abs(w) <= 4.0
     probe.wait_for_messages("/platform_controller/state", 1)
     assert states[-1].status == SlidingModeState.STATUS_SINGULAR
     assert "xe = 0" in states[-1].message

@@ -25,9 +25,9 @@ platform_controller:
     # publish ~/state (SlidingModeState) every step
     publish_state: true
     # |v| limit [m/s] (in [0, 100])
-    limits.v_max: 3.0
-    # |omega| limit [rad/s] (admits the paper's k2 = 8) (in [0, 1000])
-    limits.omega_max: 10.0
+    limits.v_max: 2.0
+    # |omega| limit [rad/s] (the paper's k2 = 8 saturates here) (in [0, 1000])
+    limits.omega_max: 4.0
     # |dv/dt| limit [m/s^2]; 0 disables (in [0, 10000])
     limits.a_max: 0.0
     # |domega/dt| limit [rad/s^2]; 0 disables (in [0, 100000])

@@ -40,8 +40,8 @@ class PlatformLawOutput:
 
 #: Limits shared by every law (saturation happens in one place, PlatformLaw.compute).
 LIMIT_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("v_max", 3.0, "|v| limit [m/s]", lo=0.0, hi=100.0),
-    ParamSpec("omega_max", 10.0, "|omega| limit [rad/s] (admits the paper's k2 = 8)",
+    ParamSpec("v_max", 2.0, "|v| limit [m/s]", lo=0.0, hi=100.0),
+    ParamSpec("omega_max", 4.0, "|omega| limit [rad/s] (the paper's k2 = 8 saturates here)",
               lo=0.0, hi=1000.0),
     ParamSpec("a_max", 0.0, "|dv/dt| limit [m/s^2]; 0 disables", lo=0.0, hi=1e4),
     ParamSpec("alpha_max", 0.0, "|domega/dt| limit [rad/s^2]; 0 disables", lo=0.0, hi=1e5),

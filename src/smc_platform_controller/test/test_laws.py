@@ -43,7 +43,7 @@ def test_paper_law_flagged_finite_and_bounded_at_xe_zero(ye, the):
 
 def test_paper_law_near_zero_xe_is_saturated_not_infinite():
     out = make_law("paper").compute(1e-7, 1.0, 1.0, 1.0, 1.0)
-    assert float(out.v) == 3.0 and bool(out.sat_v) and not bool(out.singular)
+    assert float(out.v) == 2.0 and bool(out.sat_v) and not bool(out.singular)
 
 
 @pytest.mark.parametrize("reference", ["circle", "line", "figure_eight"])
@@ -54,7 +54,7 @@ def test_improved_laws_converge_from_every_grid_error_within_8s(reference, law):
     t_conv = convergence_time(run)
     assert not np.isnan(t_conv).any(), GRID[np.isnan(t_conv)]
     assert t_conv.max() < 8.0
-    assert np.all(np.abs(run.v) <= 3.0) and np.all(np.abs(run.omega) <= 10.0)
+    assert np.all(np.abs(run.v) <= 2.0) and np.all(np.abs(run.omega) <= 4.0)
     assert np.all(np.isfinite(run.v)) and np.all(np.isfinite(run.omega))
 
 
