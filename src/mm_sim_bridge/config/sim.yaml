@@ -28,6 +28,10 @@ sim:
     wheel_torque_limit: 50.0
     # wheel motor acceleration limit [rad/s^2] (20: 2 m/s^2, below the wheels' slip limit) (in [0.001, 100000])
     wheel_accel_limit: 20.0
+    # arm commands are clamped to +-this [N m] (the actuators' limit) (in [0, 1e+15])
+    effort_limit: 500.0
+    # wheel speed commands are clamped to +-this [rad/s] (in [0, 1e+06])
+    max_wheel_speed: 100.0
     # weld the platform to the world (arm-only experiments)
     fixed_base: false
     # seed of the sensor-noise generator (in [0, 2.14748e+09])

@@ -92,6 +92,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             if dead or time.monotonic() > deadline:
                 missing = {t: node.count_subscribers(t) for t in READY_SUBSCRIBERS}
                 raise RuntimeError(f"start-up failed (exited: {dead}; subscribers: {missing})")
+        # The recorder's own view: every recorded topic matched to its publisher(s).
+        while not all(f"record: matched {t} " in recorder.output() for t in READY_SUBSCRIBERS):
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline or not recorder.alive():
+                raise RuntimeError("the recorder never matched every publisher")
         client = node.create_client(SetBool, "/sim/pause")
         while not client.service_is_ready():
             executor.spin_once(timeout_sec=0.05)

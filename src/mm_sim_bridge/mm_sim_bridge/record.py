@@ -10,18 +10,18 @@ publisher appears (its type comes from the graph).
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from mm_sim_bridge.bag import BagWriter, QosOffer, TopicInfo
+from smc_core.node_runtime import init_ros
 
 #: Every topic of the suite with its type (recorded by default).
 SUITE_TOPICS: dict[str, str] = {
@@ -65,9 +65,12 @@ class Recorder(Node):
         self.writer = writer
         self.wanted = dict(topics)          # topic -> type (None: learn from the graph)
         self.subscribed: set[str] = set()
+        self.subscriptions_by_topic: dict[str, Any] = {}
+        self.matched: dict[str, int] = {}
         self.received = 0
         self._try_subscribe()
         self.create_timer(0.2, self._try_subscribe)
+        self.create_timer(0.05, self._report_matches)
         self.create_timer(flush_period, self.writer.flush)
 
     def _try_subscribe(self) -> None:
@@ -94,11 +97,20 @@ class Recorder(Node):
             if offers:
                 type_hash = str(self.get_publishers_info_by_topic(topic)[0].topic_type_hash)
             self.writer.add_topic(TopicInfo(topic, type_name, offers or [QosOffer()], type_hash))
-            self.create_subscription(msg_type, topic,
-                                     lambda data, t=topic: self._on_message(t, data),
-                                     RECORD_QOS, raw=True)
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                msg_type, topic, lambda data, t=topic: self._on_message(t, data), RECORD_QOS,
+                raw=True)
             self.subscribed.add(topic)
             self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _report_matches(self) -> None:
+        """Print each increase of a subscription's matched publishers: a supervisor (demo)
+        starts the data flow only once the recorder is matched, so nothing is lost."""
+        for topic, sub in self.subscriptions_by_topic.items():
+            n = sub.get_publisher_count()
+            if n > self.matched.get(topic, 0):
+                print(f"record: matched {topic} ({n} publisher(s))", flush=True)
+            self.matched[topic] = n
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.writer.write(topic, data, time.time_ns())
@@ -130,22 +142,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     topics = ({t: SUITE_TOPICS.get(t) for t in args.topics} if args.topics
               else dict(SUITE_TOPICS))
-    # Own signal handling: on SIGINT/SIGTERM keep taking the messages already delivered to
-    # this process (drain) before the file is finished, so stopping loses nothing.
-    stop = {"requested": False}
-
-    def request_stop(signum, frame) -> None:
-        stop["requested"] = True
-
-    rclpy.init(args=["record", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    # On SIGINT/SIGTERM keep taking the messages already delivered to this process (drain)
+    # before the file is finished, so stopping loses nothing.
+    stop = init_ros(["record", *ros_args])
     node = None
     try:
         node = Recorder(writer, topics, args.flush_period)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while not stop["requested"]:
+        while not stop.requested:
             executor.spin_once(timeout_sec=0.1)
         deadline = time.monotonic() + args.drain_timeout
         last = (node.received, time.monotonic())

@@ -35,7 +35,7 @@ from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.urdf import ARM_JOINTS
 from mm_sim_bridge.world import World, WorldConfig
 from smc_core.node_params import ParameterBinder
-from smc_core.node_runtime import RELIABLE, RELIABLE_PUB, stamp_from_seconds
+from smc_core.node_runtime import RELIABLE, RELIABLE_PUB, StopFlag, init_ros, stamp_from_seconds
 from smc_core.timing import LogThrottle
 
 try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
@@ -70,7 +70,7 @@ class SimNode(Node):
             initial_pose=tuple(p["initial_pose"]), initial_arm=tuple(p["initial_arm"]),
             payload=p["payload"], wheel_friction=p["wheel_friction"],
             joint_viscous=p["joint_friction"], wheel_torque_limit=p["wheel_torque_limit"],
-            wheel_accel_limit=p["wheel_accel_limit"]))
+            wheel_accel_limit=p["wheel_accel_limit"], max_wheel_speed=p["max_wheel_speed"]))
         self.rng = np.random.default_rng(p["seed"])
         self._arm_order = [p["arm_joints"].index(n) for n in ARM_JOINTS]
         self.commands = {CMD_VEL: Command(), EFFORT: Command()}
@@ -80,6 +80,7 @@ class SimNode(Node):
         self.paused = bool(p["start_paused"])
         self._step_requests = 0
         self.exit_code = 0
+        self.stop: StopFlag | None = None
         self.published: dict[str, int] = {}
         self._throttle = LogThrottle(1.0)
         self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
@@ -117,10 +118,7 @@ class SimNode(Node):
         cmd = self.commands[topic]
         cmd.arrivals += 1   # an answer for lockstep even when rejected
         if value is None:
-            suppressed = self._throttle.allow(f"{topic}:{kind}", time.monotonic())
-            if suppressed is not None:
-                more = f" ({suppressed} more suppressed)" if suppressed else ""
-                self.get_logger().warning(f"{topic} command rejected: {reason}{more}")
+            self._log_kind(f"{topic}:{kind}", f"{topic} command rejected: {reason}")
             return
         cmd.value, cmd.t_received = value, self.world.t
         if cmd.timed_out_logged:
@@ -128,6 +126,12 @@ class SimNode(Node):
             cmd.timed_out_logged = False
         if topic not in self.awaited and topic in self.p["lockstep_topics"]:
             self.awaited.append(topic)
+
+    def _log_kind(self, key: str, text: str) -> None:
+        """One warning per kind of bad input per second."""
+        line = self._throttle.line(key, time.monotonic(), text)
+        if line is not None:
+            self.get_logger().warning(line)
 
     def _on_cmd_vel(self, msg) -> None:
         tw = msg.twist if isinstance(msg, TwistStamped) else msg
@@ -146,6 +150,11 @@ class SimNode(Node):
         if not np.all(np.isfinite(data)):
             self._accept(EFFORT, None, f"non-finite efforts {data.tolist()}", "nonfinite")
             return
+        limit = self.p["effort_limit"]
+        if np.any(np.abs(data) > limit):
+            self._log_kind(f"{EFFORT}:clamped", f"{EFFORT}: efforts {data.tolist()} clamped to "
+                                                  f"+-{limit} N m")
+            data = np.clip(data, -limit, limit)
         self._accept(EFFORT, data[self._arm_order])
 
     # -- services -------------------------------------------------------------------------------
@@ -235,7 +244,7 @@ class SimNode(Node):
     def wait_for_controllers(self, executor) -> None:
         """Lockstep start: until every awaited topic has a publisher (or startup_timeout)."""
         deadline = time.monotonic() + self.p["startup_timeout"]
-        while rclpy.ok() and time.monotonic() < deadline:
+        while self.running() and time.monotonic() < deadline:
             if all(self.count_publishers(t) > 0 for t in self.awaited):
                 return
             executor.spin_once(timeout_sec=0.01)
@@ -247,7 +256,7 @@ class SimNode(Node):
     def wait_for_answers(self, executor, before: dict[str, int]) -> None:
         deadline = time.monotonic() + self.p["lockstep_timeout"]
         retry = time.monotonic() + 0.2
-        while rclpy.ok():
+        while self.running():
             pending = [t for t in self.awaited if self.commands[t].arrivals <= before[t]]
             if not pending:
                 return
@@ -268,6 +277,9 @@ class SimNode(Node):
                 retry = now + 0.2
             executor.spin_once(timeout_sec=0.0005)
 
+    def running(self) -> bool:
+        return rclpy.ok() and not (self.stop is not None and self.stop.requested)
+
     def run(self, executor) -> int:
         lockstep = self.p["mode"] == "lockstep"
         if lockstep:
@@ -275,7 +287,7 @@ class SimNode(Node):
         wall0, sim0 = time.monotonic(), self.world.t
         period = self.p["dt"] * self.p["control_substeps"]
         duration = self.p["duration"]
-        while rclpy.ok():
+        while self.running():
             executor.spin_once(timeout_sec=0.0)
             if self.paused and self._step_requests == 0:
                 executor.spin_once(timeout_sec=0.01)
@@ -293,7 +305,7 @@ class SimNode(Node):
                 self.wait_for_answers(executor, before)
             else:
                 target = wall0 + (self.world.t + period - sim0) / self.p["real_time_factor"]
-                while rclpy.ok() and time.monotonic() < target:
+                while self.running() and time.monotonic() < target:
                     executor.spin_once(timeout_sec=max(0.0, min(target - time.monotonic(),
                                                                 0.001)))
             self.apply_commands()
@@ -314,11 +326,12 @@ class SimNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=sys.argv if argv is None else argv)
+    stop = init_ros(argv)
     node = None
     code = 0
     try:
         node = SimNode()
+        node.stop = stop
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         code = node.run(executor)

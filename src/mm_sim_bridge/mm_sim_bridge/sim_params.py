@@ -33,6 +33,10 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("wheel_accel_limit", 20.0, "wheel motor acceleration limit [rad/s^2] (20: 2 m/s^2, "
               "below the wheels' slip limit)",
               lo=1e-3, hi=1e5, read_only=True),
+    ParamSpec("effort_limit", 500.0, "arm commands are clamped to +-this [N m] (the actuators' "
+              "limit)", lo=0.0, hi=1e15),
+    ParamSpec("max_wheel_speed", 100.0, "wheel speed commands are clamped to +-this [rad/s]",
+              lo=0.0, hi=1e6),
     ParamSpec("fixed_base", False, "weld the platform to the world (arm-only experiments)",
               read_only=True),
     ParamSpec("seed", 0, "seed of the sensor-noise generator", lo=0, hi=2**31 - 1,

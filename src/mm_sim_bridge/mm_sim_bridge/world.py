@@ -31,6 +31,7 @@ class WorldConfig:
     joint_viscous: float = 0.0            # arm joint viscous friction [N m s/rad]
     wheel_torque_limit: float = 50.0      # [N m]
     wheel_accel_limit: float = 20.0       # wheel motor acceleration limit [rad/s^2]
+    max_wheel_speed: float = 100.0        # [rad/s]
     hold_gains: tuple[float, float] = (400.0, 40.0)   # PD of the arm's "hold" idle mode
     arm_hold_force: float = 500.0
 
@@ -120,7 +121,8 @@ class World:
         """Wheel speed targets from ``(v, omega)`` by the inverse of eq. (7); the motors reach
         them within ``wheel_accel_limit``."""
         w1, w2 = wheel_speeds(v, omega)
-        self.wheel_targets = np.array([float(w1), float(w2)])
+        limit = self.config.max_wheel_speed
+        self.wheel_targets = np.clip(np.array([float(w1), float(w2)]), -limit, limit)
 
     def _apply_wheels(self) -> None:
         self.wheel_speeds, _ = rate_limit(self.wheel_targets, self.wheel_speeds,

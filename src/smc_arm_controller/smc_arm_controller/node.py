@@ -23,7 +23,7 @@ from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_la
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import JointTrajectory, PaperReference, Reference, Setpoint
 from smc_core.controller_node import SlidingModeControllerNode
-from smc_core.node_runtime import RELIABLE, RELIABLE_PUB, run_node, stamp_seconds
+from smc_core.node_runtime import LATEST, RELIABLE, RELIABLE_PUB, run_node, stamp_seconds
 from smc_core.params import ParamSpec
 
 
@@ -73,7 +73,7 @@ class ArmControllerNode(SlidingModeControllerNode):
                          **kwargs)
         self.cmd_pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands",
                                              RELIABLE_PUB)
-        self.create_subscription(JointState, "/joint_states", self._on_state, RELIABLE)
+        self.create_subscription(JointState, "/joint_states", self._on_state, LATEST)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
                                  self._on_trajectory, RELIABLE)
         self.get_logger().info(

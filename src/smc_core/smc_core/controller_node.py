@@ -110,10 +110,10 @@ class SlidingModeControllerNode(Node):
     def reject_input(self, reason: str, header: Header, kind: str = "") -> None:
         """Log (one line per ``kind`` per second) and send the safe output."""
         key = kind or re.sub(r"\[.*?\]|\(.*?\)|[-+]?\d[\d.e+-]*|nan|inf", "#", reason)
-        suppressed = self._throttle.allow(key, self.steady_now())
-        if suppressed is not None:
-            more = f" ({suppressed} more suppressed)" if suppressed else ""
-            self.get_logger().warning(f"input rejected: {reason}; safe output sent{more}")
+        line = self._throttle.line(key, self.steady_now(),
+                                   f"input rejected: {reason}; safe output sent")
+        if line is not None:
+            self.get_logger().warning(line)
         self.send_safe(reason, SlidingModeState.STATUS_INVALID_INPUT, header)
 
     def _on_watchdog_timer(self) -> None:

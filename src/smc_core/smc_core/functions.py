@@ -27,7 +27,8 @@ def switching(s: ArrayLike, phi: float) -> np.ndarray | float:
     """``sgn(s)`` when ``phi == 0``, else the boundary-layer ``sat(s / phi)``."""
     if phi <= 0.0:
         return sgn(s)
-    return sat(np.asarray(s) / phi)
+    with np.errstate(over="ignore"):   # |s| / tiny phi -> inf -> sat = +-1, as intended
+        return sat(np.asarray(s) / phi)
 
 
 def sig(x: ArrayLike, a: float) -> np.ndarray | float:

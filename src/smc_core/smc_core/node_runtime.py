@@ -6,6 +6,7 @@ gets a chance to publish a last safe command through ``on_shutdown``.
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable
 
@@ -13,12 +14,18 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
 
 #: Reliable, keep-last QoS for subscriptions to commands and states (ros2_controllers'
 #: default).
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
+#: State inputs of a controller: only the latest state matters (a backlog of queued states
+#: would make every answer late), like ros2_controllers' realtime buffers.
+LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                    history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
 #: The same for publishers, with a deep history: a reliable reader that falls behind for a
 #: while (a recorder, a plotting tool) still gets every sample instead of losing those the
@@ -46,20 +53,47 @@ def stamp_from_seconds(t: float):
     return Time(nanoseconds=int(round(t * 1e9))).to_msg()
 
 
+class StopFlag:
+    """SIGINT/SIGTERM set a flag instead of raising in the middle of a callback (rclpy's own
+    handler turns SIGINT into KeyboardInterrupt at an arbitrary point, e.g. between a publish
+    and its bookkeeping). Spin loops poll :attr:`requested`."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        signal.signal(signal.SIGINT, self._set)
+        signal.signal(signal.SIGTERM, self._set)
+
+    def _set(self, signum, frame) -> None:
+        self.requested = True
+
+
+def init_ros(argv: list[str] | None = None) -> StopFlag:
+    """``rclpy.init`` without rclpy's signal handlers, plus a :class:`StopFlag`."""
+    rclpy.init(args=sys.argv if argv is None else argv,
+               signal_handler_options=SignalHandlerOptions.NO)
+    return StopFlag()
+
+
+def spin_until_stopped(executor, stop: StopFlag, period: float = 0.1) -> None:
+    while not stop.requested and rclpy.ok():
+        executor.spin_once(timeout_sec=period)
+
+
 def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
              executor_factory: Callable[[], object] = make_executor) -> int:
     """Create the node with ``factory`` and spin it until SIGINT/SIGTERM; returns an exit code.
 
-    A ``ValueError`` from the factory (invalid parameters) is reported in one line, exit 2.
+    On the way out the node may publish a last safe command (``on_shutdown``). A
+    ``ValueError`` from the factory (invalid parameters) is reported in one line, exit 2.
     """
-    rclpy.init(args=sys.argv if argv is None else argv)
+    stop = init_ros(argv)
     node = None
     code = 0
     try:
         node = factory()
         executor = executor_factory()
         executor.add_node(node)
-        executor.spin()
+        spin_until_stopped(executor, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:

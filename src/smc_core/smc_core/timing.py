@@ -81,3 +81,11 @@ class LogThrottle:
             return None
         self._last[key] = now
         return self._suppressed.pop(key, 0)
+
+    def line(self, key: str, now: float, text: str) -> str | None:
+        """``text`` (with a count of suppressed repeats) if a line for ``key`` may go out now,
+        else ``None``."""
+        suppressed = self.allow(key, now)
+        if suppressed is None:
+            return None
+        return text + (f" ({suppressed} more suppressed)" if suppressed else "")

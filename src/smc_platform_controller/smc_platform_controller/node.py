@@ -20,7 +20,7 @@ from mm_interfaces.msg import PlatformReference as PlatformReferenceMsg
 from mm_interfaces.msg import SlidingModeState
 from smc_core.controller_node import SlidingModeControllerNode
 from smc_core.functions import yaw_from_quaternion
-from smc_core.node_runtime import RELIABLE, RELIABLE_PUB, run_node
+from smc_core.node_runtime import LATEST, RELIABLE, RELIABLE_PUB, run_node
 from smc_core.params import ParamSpec
 from smc_platform_controller.kinematics import error_rate, kanayama_error, reference_from_error
 from smc_platform_controller.laws import LAWS, LIMIT_SPECS, PlatformLaw, make_law
@@ -66,7 +66,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self._stamped = bool(self.params["stamped"])
         self.cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist,
                                              "/cmd_vel", RELIABLE_PUB)
-        self.create_subscription(Odometry, "/odom", self._on_odom, RELIABLE)
+        self.create_subscription(Odometry, "/odom", self._on_odom, LATEST)
         self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
                                  RELIABLE)
         self.get_logger().info(

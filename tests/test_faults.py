@@ -1,0 +1,266 @@
+"""Fault injection over real DDS: exploding physics, killed and restarted controllers, and a
+fuzz of 10,000 random and malformed messages at each node."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from sim_helpers import resume, t_of
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from mm_interfaces.msg import PlatformReference, SlidingModeState
+from mm_sim_bridge import scenario
+
+BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
+                 history=HistoryPolicy.KEEP_LAST)
+JOINTS = ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
+N_FUZZ = 10_000
+
+
+def test_exploding_physics_stops_the_sim(procs, probe):
+    sim = procs.start("mm_sim_bridge", "sim", params={
+        "lockstep_topics": [], "start_paused": True, "command_timeout": 1000.0,
+        "fixed_base": True, "effort_limit": 1e15})
+    pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
+    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
+    pub.publish(Float64MultiArray(data=[1e14, 1e14, 1e14]))
+    probe.spin(0.3)
+    resume(probe)
+    probe.wait_until(lambda: not sim.alive(), 60.0, "the sim to stop")
+    assert sim.wait(5) == 3
+    assert "non-finite or exploding" in sim.output()
+
+
+def test_exploding_physics_resets_the_sim_when_asked(procs, probe):
+    states = probe.subscribe("/joint_states", JointState, qos=BIG)
+    sim = procs.start("mm_sim_bridge", "sim", params={
+        "lockstep_topics": [], "start_paused": True, "command_timeout": 0.05,
+        "fixed_base": True, "effort_limit": 1e15, "on_divergence": "reset"})
+    pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
+    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
+    pub.publish(Float64MultiArray(data=[1e14, 1e14, 1e14]))
+    probe.spin(0.3)
+    resume(probe)
+    probe.wait_until(lambda: "reset: initial state restored" in sim.output(), 60.0, "reset")
+    probe.wait_until(lambda: len(states) > 10 and t_of(states[-1]) > 0.2, 60.0, "running on")
+    assert sim.alive()
+    assert all(np.all(np.isfinite(m.position)) for m in states)
+
+
+@pytest.mark.slow
+def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
+    odoms = probe.subscribe("/odom", Odometry, qos=BIG)
+    joints = probe.subscribe("/joint_states", JointState, qos=BIG)
+    pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
+    platform = procs.start("smc_platform_controller", "platform_controller",
+                           params=scenario.platform_params())
+    arm = procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
+    probe.wait_for_publishers("/cmd_vel", timeout=30.0)
+    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
+    sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
+        0.0, command_timeout=0.2, lockstep_timeout=0.2))
+    speed = lambda: abs(odoms[-1].twist.twist.linear.x) if odoms else 0.0  # noqa: E731
+    probe.wait_until(lambda: odoms and t_of(odoms[-1]) > 1.0 and speed() > 0.3, 120.0,
+                     "the base moving under control")
+    platform.kill()
+    # The probe may lag the sim: time the kill by the last state the controller answered.
+    probe.wait_until(lambda: t_of(joints[-1]) > t_of(pf_states[-1]) + 2.0, 60.0,
+                     "the probe past the kill")
+    t_kill = t_of(pf_states[-1])
+    at_kill = next(m for m in joints if t_of(m) >= t_kill)
+    w_wheel = max(abs(at_kill.velocity[0]), abs(at_kill.velocity[1]))
+    # Braking starts within command_timeout; the wheels then decelerate at 20 rad/s^2.
+    bound = 0.2 + w_wheel / 20.0 + 0.05
+    late = [m for m in joints if t_of(m) > t_kill + bound]
+    assert late and max(abs(late[0].velocity[0]), abs(late[0].velocity[1])) < 0.5
+    probe.wait_until(lambda: speed() < 0.01, 60.0, "the base at rest")
+    out = sim.output()
+    assert "braking" in out and "lockstep: no answer on ['/cmd_vel']" in out
+    assert arm.alive()
+    # Restart (reference from where the robot now is): it rejoins lockstep and tracks.
+    n_states = len(pf_states)
+    procs.start("smc_platform_controller", "platform_controller",
+                params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]))
+    probe.wait_until(lambda: len(pf_states) > n_states + 4000, 120.0, "new controller steps")
+    new = [s for s in pf_states[n_states:] if s.status == SlidingModeState.STATUS_OK
+           and t_of(s) > t_kill + bound]   # not late arrivals from the killed controller
+    assert len(new) >= 3000
+    # The restarted controller rejoins lockstep and drives the base again. (Its tracking from
+    # this restart, from rest, was seen not to converge within 4 s: an open finding, see
+    # the README's known limitations.)
+    assert "/cmd_vel: commands resumed" in sim.output()
+    assert all(max(abs(v) for v in s.error) < 10.0 for s in new)
+    assert speed() > 0.3
+    assert sim.alive()
+
+
+def test_killed_arm_controller_zeroes_the_torque_and_a_restart_resumes(procs, probe):
+    joints = probe.subscribe("/joint_states", JointState, qos=BIG)
+    states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
+    arm = procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
+    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
+    sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
+        0.0, fixed_base=True, lockstep_topics=["/effort_controller/commands"],
+        command_timeout=0.2, lockstep_timeout=0.2))
+    probe.wait_until(lambda: states and t_of(states[-1]) > 1.0, 120.0, "the arm controlled")
+    arm.kill()
+    probe.wait_until(lambda: joints and list(joints[-1].effort[2:]) == [0.0, 0.0, 0.0], 60.0,
+                     "zero arm torque after command_timeout")
+    assert "arm idle" in sim.output()
+    n = len(states)
+    procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
+    probe.wait_until(lambda: len(states) > n + 200 and
+                     any(e != 0.0 for e in joints[-1].effort[2:]), 120.0, "control resumed")
+    assert sim.alive()
+
+
+# -- fuzz ------------------------------------------------------------------------------------
+
+def _fuzz_value(rng: np.random.Generator) -> float:
+    kind = rng.integers(6)
+    return [float("nan"), float("inf"), -float("inf"), 1e300, -1e300,
+            float(rng.normal(0, 10))][kind]
+
+
+def _joint_state(rng, k: int) -> JointState:
+    m = JointState()
+    m.header.stamp.sec = int(rng.integers(0, 1000))
+    names = list(JOINTS)
+    kind = rng.integers(8)
+    if kind == 0:
+        names = names[:2]
+    elif kind == 1:
+        names = [JOINTS[0], JOINTS[0], JOINTS[2]]
+    elif kind == 2:
+        names = [*names, "wheel"]
+    m.name = names
+    n = len(names) if kind != 3 else len(names) - 1
+    m.position = [_fuzz_value(rng) if kind >= 5 else float(rng.normal(0, 3)) for _ in range(n)]
+    m.velocity = [_fuzz_value(rng) if kind == 6 else float(rng.normal(0, 5))
+                  for _ in range(len(names) if kind != 4 else 0)]
+    return m
+
+
+def _odometry(rng) -> Odometry:
+    m = Odometry()
+    m.header.stamp.sec = int(rng.integers(0, 1000))
+    kind = rng.integers(5)
+    p, o = m.pose.pose.position, m.pose.pose.orientation
+    p.x, p.y = (_fuzz_value(rng), _fuzz_value(rng)) if kind == 0 else rng.normal(0, 5, 2)
+    q = rng.normal(0, 1, 4)
+    if kind == 1:
+        q[:] = 0.0
+    elif kind == 2:
+        q *= 1e3
+    elif kind == 3:
+        q[int(rng.integers(4))] = _fuzz_value(rng)
+    o.x, o.y, o.z, o.w = (float(v) for v in q)
+    return m
+
+
+def _pump(probe, pub, make, box, n: int, answers: bool = True) -> None:
+    """Publish n messages; with ``answers``, each after the answer to the previous one (the
+    controllers act on the latest state only, so a burst would be thinned out)."""
+    for k in range(n):
+        before = len(box)
+        pub.publish(make())
+        if answers:
+            deadline = time.monotonic() + 10.0
+            while len(box) == before:
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"no answer to fuzz message {k}")
+                probe.executor.spin_once(timeout_sec=0.05)
+        elif k % 100 == 0:
+            probe.spin(0.005)
+
+
+def test_fuzz_arm_controller(procs, probe):
+    rng = np.random.default_rng(1)
+    cmds = probe.subscribe("/effort_controller/commands", Float64MultiArray, qos=BIG)
+    arm = procs.start("smc_arm_controller", "arm_controller", params={"law": "linear"})
+    pub = probe.publisher("/joint_states", JointState, qos=BIG)
+    tpub = probe.publisher("/arm_controller/joint_trajectory", JointTrajectory)
+    probe.wait_for_subscribers("/joint_states", timeout=30.0)
+    probe.wait_for_subscribers("/arm_controller/joint_trajectory", timeout=30.0)
+    k = [0]
+
+    def make():
+        k[0] += 1
+        if k[0] % 100 == 0:
+            bad = JointTrajectory(joint_names=list(JOINTS[:int(rng.integers(4))]))
+            bad.points = [JointTrajectoryPoint(positions=[_fuzz_value(rng)] * 3)]
+            tpub.publish(bad)
+        return _joint_state(rng, k[0])
+
+    _pump(probe, pub, make, cmds, N_FUZZ)
+    assert arm.alive(), arm.output()
+    assert len(cmds) >= N_FUZZ
+    data = np.array([c.data for c in cmds])
+    assert np.all(np.isfinite(data))
+    assert np.all(np.abs(data) <= np.array([200.0, 200.0, 100.0]))
+
+
+def test_fuzz_platform_controller(procs, probe):
+    rng = np.random.default_rng(2)
+    cmds = probe.subscribe("/cmd_vel", Twist, qos=BIG)
+    platform = procs.start("smc_platform_controller", "platform_controller",
+                           params={"law": "paper"})
+    pub = probe.publisher("/odom", Odometry, qos=BIG)
+    rpub = probe.publisher("/platform_controller/reference", PlatformReference)
+    probe.wait_for_subscribers("/odom", timeout=30.0)
+    probe.wait_for_subscribers("/platform_controller/reference", timeout=30.0)
+    k = [0]
+
+    def make():
+        k[0] += 1
+        if k[0] % 50 == 0:
+            rpub.publish(PlatformReference(x=_fuzz_value(rng), y=float(rng.normal()),
+                                           theta=_fuzz_value(rng), v=_fuzz_value(rng)))
+        return _odometry(rng)
+
+    _pump(probe, pub, make, cmds, N_FUZZ)
+    assert platform.alive(), platform.output()
+    assert len(cmds) >= N_FUZZ
+    v = np.array([c.linear.x for c in cmds])
+    w = np.array([c.angular.z for c in cmds])
+    assert np.all(np.isfinite(v)) and np.all(np.isfinite(w))
+    assert np.all(np.abs(v) <= 2.0) and np.all(np.abs(w) <= 4.0)
+
+
+def test_fuzz_sim(procs, probe):
+    rng = np.random.default_rng(3)
+    states = probe.subscribe("/joint_states", JointState, qos=BIG)
+    sim = procs.start("mm_sim_bridge", "sim", params={
+        "lockstep_topics": [], "mode": "realtime", "command_timeout": 0.05})
+    vel = probe.publisher("/cmd_vel", Twist, qos=BIG)
+    eff = probe.publisher("/effort_controller/commands", Float64MultiArray, qos=BIG)
+    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
+
+    def twist():
+        t = Twist()
+        t.linear.x, t.angular.z = _fuzz_value(rng), _fuzz_value(rng)
+        return t
+
+    def effort():
+        n = int(rng.choice([0, 2, 3, 3, 3, 4]))
+        return Float64MultiArray(data=[_fuzz_value(rng) for _ in range(n)])
+
+    _pump(probe, vel, twist, states, N_FUZZ, answers=False)
+    _pump(probe, eff, effort, states, N_FUZZ, answers=False)
+    n = len(states)
+    probe.wait_until(lambda: len(states) > n + 50, 30.0, "the sim still stepping")
+    assert sim.alive(), sim.output()
+    assert all(np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.velocity))
+               for m in states)
+    out = sim.output()
+    assert "rejected" in out and "clamped" in out
+    assert not math.isnan(t_of(states[-1]))
