@@ -15,10 +15,10 @@ demo: setup
 	@$(ENV) && python -m mm_sim_bridge.demo $(DEMO_ARGS)
 
 lint: setup
-	@$(ENV) && ruff check src tests
+	@$(ENV) && ruff check src tests bench
 
 test: setup
-	@$(ENV) && ruff check src tests && python -m pytest $(PYTEST_ARGS)
+	@$(ENV) && ruff check src tests bench && python -m pytest $(PYTEST_ARGS)
 
 unit: setup
 	@$(ENV) && python -m pytest src $(PYTEST_ARGS)

@@ -35,7 +35,14 @@ from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.urdf import ARM_JOINTS
 from mm_sim_bridge.world import World, WorldConfig
 from smc_core.node_params import ParameterBinder
-from smc_core.node_runtime import RELIABLE, RELIABLE_PUB, StopFlag, init_ros, stamp_from_seconds
+from smc_core.node_runtime import (
+    RELIABLE,
+    RELIABLE_PUB,
+    StopFlag,
+    flush_publishers,
+    init_ros,
+    stamp_from_seconds,
+)
 from smc_core.timing import LogThrottle
 
 try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
@@ -81,6 +88,11 @@ class SimNode(Node):
         self._step_requests = 0
         self.exit_code = 0
         self.stop: StopFlag | None = None
+        # Realtime-mode latency: state publication -> first command arrival after it.
+        self._t_published = 0.0
+        self._answered: set[str] = set()
+        self.latencies: list[float] = []
+        self.missed_periods = 0
         self.published: dict[str, int] = {}
         self._throttle = LogThrottle(1.0)
         self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
@@ -117,6 +129,9 @@ class SimNode(Node):
                 kind: str = "") -> None:
         cmd = self.commands[topic]
         cmd.arrivals += 1   # an answer for lockstep even when rejected
+        if topic not in self._answered:
+            self._answered.add(topic)
+            self.latencies.append(time.monotonic() - self._t_published)
         if value is None:
             self._log_kind(f"{topic}:{kind}", f"{topic} command rejected: {reason}")
             return
@@ -188,6 +203,10 @@ class SimNode(Node):
         self.published[pub.topic_name] = self.published.get(pub.topic_name, 0) + 1
 
     def publish_state(self) -> None:
+        if self.steps and self.p["mode"] == "realtime":
+            self.missed_periods += len(set(self.p["lockstep_topics"]) - self._answered)
+        self._answered = set()
+        self._t_published = time.monotonic()
         s = self.world.state()
         stamp = stamp_from_seconds(s.t)
         self._publish(self.clock_pub, Clock(clock=stamp))
@@ -285,6 +304,7 @@ class SimNode(Node):
         if lockstep:
             self.wait_for_controllers(executor)
         wall0, sim0 = time.monotonic(), self.world.t
+        wall_start = wall0
         period = self.p["dt"] * self.p["control_substeps"]
         duration = self.p["duration"]
         while self.running():
@@ -292,14 +312,19 @@ class SimNode(Node):
             if self.paused and self._step_requests == 0:
                 executor.spin_once(timeout_sec=0.01)
                 wall0, sim0 = time.monotonic(), self.world.t
+                if self.steps == 0:
+                    wall_start = wall0   # the real-time factor counts from the first step
                 continue
             if self._step_requests:
                 self._step_requests -= 1
             before = {t: c.arrivals for t, c in self.commands.items()}
             self.publish_state()
             if duration > 0.0 and self.world.t >= duration - 1e-9:
-                self.get_logger().info(f"duration {duration} s reached after {self.steps} "
-                                       f"steps ({self.lockstep_timeouts} lockstep timeouts)")
+                wall = time.monotonic() - wall_start
+                self.get_logger().info(
+                    f"duration {duration} s reached after {self.steps} steps "
+                    f"({self.lockstep_timeouts} lockstep timeouts) in {wall:.2f} s wall: "
+                    f"real-time factor {self.world.t / wall:.3f}")
                 return 0
             if lockstep:
                 self.wait_for_answers(executor, before)
@@ -320,7 +345,14 @@ class SimNode(Node):
         return 0
 
     def destroy_node(self) -> None:
+        flush_publishers(self)
         print(f"sim: published {self.published}", flush=True)
+        if self.p["mode"] == "realtime" and self.latencies:
+            lat = np.array(self.latencies) * 1e6
+            print(f"sim: command latency us p50 {np.percentile(lat, 50):.0f} p99 "
+                  f"{np.percentile(lat, 99):.0f} max {lat.max():.0f}; missed periods "
+                  f"{self.missed_periods} of {self.steps * len(self.p['lockstep_topics'])}",
+                  flush=True)
         self.world.close()
         super().destroy_node()
 

@@ -18,7 +18,7 @@ from std_msgs.msg import Header
 
 from mm_interfaces.msg import SlidingModeState
 from smc_core.node_params import ParameterBinder
-from smc_core.node_runtime import RELIABLE_PUB, stamp_seconds
+from smc_core.node_runtime import RELIABLE_PUB, flush_publishers, stamp_seconds
 from smc_core.params import ParamSpec
 from smc_core.timing import LogThrottle, StepClock, Watchdog
 
@@ -58,6 +58,7 @@ class SlidingModeControllerNode(Node):
         self.published[pub.topic_name] = self.published.get(pub.topic_name, 0) + 1
 
     def destroy_node(self) -> None:
+        flush_publishers(self)
         print(f"{self.get_name()}: published {self.published}", flush=True)
         super().destroy_node()
 

@@ -53,6 +53,18 @@ def stamp_from_seconds(t: float):
     return Time(nanoseconds=int(round(t * 1e9))).to_msg()
 
 
+def flush_publishers(node: Node, timeout: float = 2.0) -> None:
+    """Wait until every reliable reader has acknowledged what ``node`` published, so the last
+    messages of a stopping process (its final safe command) are not lost with it."""
+    from rclpy.duration import Duration
+
+    for pub in list(node.publishers):
+        try:
+            pub.wait_for_all_acked(Duration(seconds=timeout))
+        except Exception:
+            pass
+
+
 class StopFlag:
     """SIGINT/SIGTERM set a flag instead of raising in the middle of a callback (rclpy's own
     handler turns SIGINT into KeyboardInterrupt at an arbitrary point, e.g. between a publish

@@ -1,0 +1,231 @@
+"""``make bench``: the suite's speed figures, each with its baseline measured in the same run.
+
+Not part of ``make test`` (timings belong here, not in tests). Prints:
+1. control-law step time (median, p99 us) per law, and the ratio to raw math doing the same
+   algebra;
+2. offline simulators: simulated seconds per wall second;
+3. the closed loop over DDS (sim + both controllers, lockstep, 1 kHz, 5 s): real-time factor,
+   and the ratio to a raw rclpy two-process ping-pong measured here (the floor for a Python
+   loop over DDS);
+4. realtime mode at 1 kHz: state-to-command latency and missed control periods.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import random
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(120, 200)))
+
+
+def timeit(fn, n: int = 3000) -> tuple[float, float]:
+    for _ in range(200):
+        fn()
+    ts = np.empty(n)
+    for i in range(n):
+        t0 = time.perf_counter_ns()
+        fn()
+        ts[i] = time.perf_counter_ns() - t0
+    return float(np.median(ts) / 1e3), float(np.percentile(ts, 99) / 1e3)
+
+
+def raw_ntsm(q, dq, qd, dqd, ddqd):
+    """The NTSM algebra with plain math (Table 1 numbers), no classes or numpy."""
+    s2, s23, c3, s3 = math.sin(q[1]), math.sin(q[1] + q[2]), math.cos(q[2]), math.sin(q[2])
+    r11 = 0.6 + 1.35 * s2 * s2 + 0.1 * s23 * s23 + 0.4 * s2 * s23
+    r22, r23, r33 = 1.7 + 0.4 * c3, 0.2 + 0.2 * c3, 0.2
+    m12 = 1.35 * math.sin(2 * q[1]) + 0.1 * math.sin(2 * (q[1] + q[2])) + 0.4 * math.sin(
+        2 * q[1] + q[2])
+    m13 = 0.1 * math.sin(2 * (q[1] + q[2])) + 0.4 * s2 * math.cos(q[1] + q[2])
+    a, b, c = dq
+    mxi = (m12 * a * b + m13 * a * c, -m12 / 2 * a * a - 0.4 * s3 * b * c - 0.2 * s3 * c * c,
+           -m13 / 2 * a * a + 0.2 * s3 * b * b)
+    g = (0.0, -39.2 * s2 - 4.9 * s23, -4.9 * s23)
+    acc = []
+    for i in range(3):
+        e, de = q[i] - qd[i], dq[i] - dqd[i]
+        sg = math.copysign(abs(de) ** (5 / 3), de)
+        s = e + sg / 10.0
+        sat = max(-1.0, min(1.0, s / 0.01))
+        acc.append(ddqd[i] - 10.0 * 0.6 * math.copysign(abs(de) ** (1 / 3), de) - 60 * sat
+                   - 20 * s)
+    tau = (r11 * acc[0] + mxi[0] + g[0], r22 * acc[1] + r23 * acc[2] + mxi[1] + g[1],
+           r23 * acc[1] + r33 * acc[2] + mxi[2] + g[2])
+    return [max(-lim, min(lim, t)) for t, lim in zip(tau, (200.0, 200.0, 100.0), strict=True)]
+
+
+def raw_smc(xe, ye, the, v_r, w_r):
+    u = 2.0 * v_r * ye
+    den = 1 + u * u
+    s2 = the + math.atan(u)
+    w = w_r + 2.0 * v_r / den * v_r * math.sin(the) + 2.0 * s2 + 0.5 * max(-1, min(1, s2 / .05))
+    w = max(-4.0, min(4.0, w))
+    v = ye * w + v_r * math.cos(the) + xe + 0.5 * max(-1, min(1, xe / 0.05))
+    return max(-2.0, min(2.0, v)), w
+
+
+def bench_laws() -> None:
+    from smc_arm_controller.laws import LAWS as ARM
+    from smc_arm_controller.laws import make_law as make_arm
+    from smc_platform_controller.laws import LAWS as PF
+    from smc_platform_controller.laws import make_law as make_pf
+
+    rng = np.random.default_rng(0)
+    q, dq, qd, dqd, ddqd = (rng.normal(size=3) for _ in range(5))
+    raw = timeit(lambda: raw_ntsm(q, dq, qd, dqd, ddqd))
+    print("\n1. control-law step time (this process, one core)")
+    print(f"   raw math baseline, arm NTSM algebra: median {raw[0]:.1f} us, p99 {raw[1]:.1f} us")
+    for name in ARM:
+        law = make_arm(name)
+        med, p99 = timeit(lambda law=law: law.compute(q, dq, qd, dqd, ddqd, 1e-3))
+        print(f"   arm {name:8s} median {med:6.1f} us  p99 {p99:6.1f} us  ratio to raw "
+              f"{med / raw[0]:.1f}  (target <= 30 us median)")
+    rawp = timeit(lambda: raw_smc(0.3, -0.2, 0.4, 1.0, 1.0))
+    print(f"   raw math baseline, platform SMC algebra: median {rawp[0]:.1f} us")
+    for name in PF:
+        law = make_pf(name)
+        med, p99 = timeit(lambda law=law: law.compute(0.3, -0.2, 0.4, 1.0, 1.0, 0.0, 1e-3))
+        print(f"   platform {name:8s} median {med:6.1f} us  p99 {p99:6.1f} us  ratio to raw "
+              f"{med / rawp[0]:.1f}  (target <= 10 us median)")
+
+
+def bench_offline() -> None:
+    from mm_sim_bridge.world import World, WorldConfig
+    from smc_arm_controller.laws import make_law as make_arm
+    from smc_arm_controller.offline import simulate as sim_arm
+    from smc_arm_controller.reference import PaperReference
+    from smc_platform_controller.laws import make_law as make_pf
+    from smc_platform_controller.offline import simulate as sim_pf
+    from smc_platform_controller.reference import make_reference
+
+    print("\n2. offline simulators (simulated seconds per wall second)")
+    t0 = time.perf_counter()
+    sim_arm(make_arm("ntsm"), PaperReference(), duration=1.0, dt=1e-4)
+    print(f"   arm simulate, RK4 dt 1e-4:            {1.0 / (time.perf_counter() - t0):.2f}")
+    t0 = time.perf_counter()
+    sim_arm(make_arm("ntsm"), PaperReference(), duration=2.0, dt=1e-3)
+    print(f"   arm simulate, RK4 dt 1e-3:            {2.0 / (time.perf_counter() - t0):.2f}")
+    t0 = time.perf_counter()
+    sim_pf(make_pf("smc"), make_reference("circle", 0, -1, 0), (1, 0, 1), duration=10.0)
+    print(f"   platform simulate, dt 1e-3:           {10.0 / (time.perf_counter() - t0):.2f}")
+    w = World(WorldConfig())
+    t0 = time.perf_counter()
+    for _ in range(5000):
+        w.step(np.zeros(3))
+    dt_w = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(1000):
+        w.state()
+    st = (time.perf_counter() - t0) / 1000
+    w.close()
+    print(f"   PyBullet robot stepping, dt 1e-3:     {5.0 / dt_w:.2f}  ({5000 / dt_w:.0f} steps/s;"
+          f" reading the state {st * 1e6:.0f} us)")
+
+
+def _exe(pkg: str, name: str) -> str:
+    from mm_sim_bridge.procs import executable
+
+    return str(executable(pkg, name))
+
+
+def bench_pingpong(n: int = 3000) -> float:
+    """Round trips per second, JointState out and Float64MultiArray back, two processes."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    ponger = subprocess.Popen([sys.executable, str(Path(__file__).parent / "ponger.py")])
+    rclpy.init()
+    node = rclpy.create_node("pinger")
+    box = []
+    node.create_subscription(Float64MultiArray, "/bench_pong", box.append, 10)
+    pub = node.create_publisher(JointState, "/bench_ping", 10)
+    deadline = time.monotonic() + 30
+    while (node.count_subscribers("/bench_ping") < 1 or node.count_publishers("/bench_pong") < 1
+           ) and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    msg = JointState(name=["a", "b", "c"], position=[0.1, 0.2, 0.3], velocity=[0.0] * 3)
+    for _ in range(50):   # warm-up (and matching)
+        n0 = len(box)
+        pub.publish(msg)
+        t_end = time.monotonic() + 1.0
+        while len(box) == n0 and time.monotonic() < t_end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+    lat = []
+    for _ in range(n):
+        n0 = len(box)
+        t0 = time.perf_counter()
+        pub.publish(msg)
+        while len(box) == n0:
+            rclpy.spin_once(node, timeout_sec=0.01)
+        lat.append(time.perf_counter() - t0)
+    node.destroy_node()
+    rclpy.shutdown()
+    ponger.terminate()
+    ponger.wait(10)
+    lat_us = np.array(lat) * 1e6
+    rate = 1e6 / float(np.mean(lat_us))
+    print(f"   raw rclpy ping-pong: p50 {np.percentile(lat_us, 50):.0f} us, p99 "
+          f"{np.percentile(lat_us, 99):.0f} us, {rate:.0f} round trips/s")
+    return rate
+
+
+def run_loop(mode: str, duration: float) -> tuple[float, str]:
+    from mm_sim_bridge import scenario
+    from mm_sim_bridge.procs import ProcessGroup
+
+    with tempfile.TemporaryDirectory() as tmp:
+        g = ProcessGroup(Path(tmp))
+        g.start("smc_platform_controller", "platform_controller",
+                params=scenario.platform_params())
+        g.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
+        time.sleep(3.0)   # benchmark warm-up (discovery); not a test
+        t0 = time.monotonic()
+        sim = g.start("mm_sim_bridge", "sim", params=scenario.sim_params(duration, mode=mode))
+        sim.wait(600)
+        wall = time.monotonic() - t0
+        out = sim.output()
+        g.stop_all()
+    return wall, out
+
+
+def bench_loop(pingpong_rate: float) -> None:
+    print("\n3. closed loop over DDS: sim + platform_controller + arm_controller, lockstep, "
+          "1 kHz, 5 s")
+    wall, out = run_loop("lockstep", 5.0)
+    m = re.search(r"real-time factor ([0-9.]+)", out)
+    rtf = float(m.group(1)) if m else 5.0 / wall
+    print(f"   real-time factor {rtf:.2f} (target >= 1.0, stretch 2.0); the ping-pong floor "
+          f"allows {pingpong_rate / 1000:.2f}: ratio {rtf / (pingpong_rate / 1000):.2f}")
+    print("\n4. realtime mode at 1 kHz (the sim keeps wall-clock pace)")
+    wall, out = run_loop("realtime", 5.0)
+    lat = re.search(r"sim: command latency.*", out)
+    print(f"   {lat.group(0) if lat else 'no latency line'} (targets: p99 < 1 ms, < 0.1 % "
+          "missed)")
+
+
+def main() -> int:
+    print(f"bench on {platform.node()}: {os.cpu_count()} cores, {platform.processor() or ''} "
+          f"Python {platform.python_version()}")
+    bench_laws()
+    bench_offline()
+    print("\n3a. DDS floor")
+    rate = bench_pingpong()
+    bench_loop(rate)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
