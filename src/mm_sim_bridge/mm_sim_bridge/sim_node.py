@@ -16,7 +16,6 @@ delivers again), then steps: the same inputs give the same run at any machine sp
 from __future__ import annotations
 
 import math
-import sys
 import time
 from typing import Any
 
@@ -24,7 +23,6 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import TransformStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -40,7 +38,7 @@ from smc_core.node_runtime import (
     RELIABLE_PUB,
     StopFlag,
     flush_publishers,
-    init_ros,
+    run_node,
     stamp_from_seconds,
 )
 from smc_core.timing import LogThrottle
@@ -299,7 +297,8 @@ class SimNode(Node):
     def running(self) -> bool:
         return rclpy.ok() and not (self.stop is not None and self.stop.requested)
 
-    def run(self, executor) -> int:
+    def run(self, executor, stop: StopFlag | None = None) -> int:
+        self.stop = stop
         lockstep = self.p["mode"] == "lockstep"
         if lockstep:
             self.wait_for_controllers(executor)
@@ -358,25 +357,7 @@ class SimNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    stop = init_ros(argv)
-    node = None
-    code = 0
-    try:
-        node = SimNode()
-        node.stop = stop
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        code = node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f"[FATAL] {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(SimNode, argv, spin=lambda node, executor, stop: node.run(executor, stop))
 
 
 if __name__ == "__main__":

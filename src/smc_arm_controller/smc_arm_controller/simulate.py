@@ -19,7 +19,7 @@ from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, make_law
 from smc_arm_controller.offline import PAPER_Q0, ArmRun, Plant, simulate
 from smc_arm_controller.reference import PaperReference
 from smc_core import metrics
-from smc_core.cli import markdown_rows, parse_assignments, write_csv
+from smc_core.cli import add_run_arguments, markdown_rows, parse_assignments, write_csv
 
 
 def run_metrics(run: ArmRun, threshold: float = 1e-3) -> dict[str, float]:
@@ -68,8 +68,8 @@ def plot_run(run: ArmRun, path: str, title: str) -> None:
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="simulate", description=__doc__.split("\n")[0])
     ap.add_argument("--law", choices=list(LAWS), default="ntsm")
-    ap.add_argument("--duration", type=float, default=5.0)
-    ap.add_argument("--dt", type=float, default=1e-4, help="integration step [s]")
+    add_run_arguments(ap, 5.0, 1e-4, "write t, q_d, q, q', e, s, tau per step",
+                      "write a PNG like the paper's Figures 6-8")
     ap.add_argument("--control-dt", type=float, default=None,
                     help="control period [s] (zero-order hold; default: --dt)")
     ap.add_argument("--q0", type=float, nargs=3, default=list(PAPER_Q0))
@@ -80,12 +80,6 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--disturbance", type=float, nargs="+", default=[0.0],
                     help="constant external torque [N m] (one value or three)")
     ap.add_argument("--torque-limits", type=float, nargs=3, default=list(DEFAULT_TORQUE_LIMITS))
-    ap.add_argument("--param", action="append", metavar="NAME=VALUE",
-                    help="law parameter (YAML value), repeatable")
-    ap.add_argument("--csv", help="write t, q_d, q, q', e, s, tau per step")
-    ap.add_argument("--plot", help="write a PNG like the paper's Figures 6-8")
-    ap.add_argument("--compare", action="store_true",
-                    help="print a markdown table of every law on this scenario")
     return ap
 
 

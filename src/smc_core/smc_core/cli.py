@@ -27,6 +27,18 @@ def parse_assignments(items: Sequence[str] | None) -> dict[str, Any]:
     return out
 
 
+def add_run_arguments(ap, duration: float, dt: float, csv_help: str, plot_help: str) -> None:
+    """The arguments both offline simulators share."""
+    ap.add_argument("--duration", type=float, default=duration, help="simulated time [s]")
+    ap.add_argument("--dt", type=float, default=dt, help="integration step [s]")
+    ap.add_argument("--param", action="append", metavar="NAME=VALUE",
+                    help="law parameter (YAML value), repeatable")
+    ap.add_argument("--csv", help=csv_help)
+    ap.add_argument("--plot", help=plot_help)
+    ap.add_argument("--compare", action="store_true",
+                    help="print a markdown table of every law on this scenario")
+
+
 def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
     """Write equal-length columns (1-D arrays, or 2-D arrays expanded as ``name_1..n``)."""
     names: list[str] = []

@@ -92,11 +92,14 @@ def spin_until_stopped(executor, stop: StopFlag, period: float = 0.1) -> None:
 
 
 def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
-             executor_factory: Callable[[], object] = make_executor) -> int:
+             executor_factory: Callable[[], object] = make_executor,
+             spin: Callable[[Node, object, StopFlag], int] | None = None) -> int:
     """Create the node with ``factory`` and spin it until SIGINT/SIGTERM; returns an exit code.
 
-    On the way out the node may publish a last safe command (``on_shutdown``). A
-    ``ValueError`` from the factory (invalid parameters) is reported in one line, exit 2.
+    ``spin(node, executor, stop)`` replaces the default loop (the simulator drives its own);
+    its return value is the exit code. On the way out the node may publish a last safe command
+    (``on_shutdown``). A ``ValueError`` from the factory (invalid parameters) is reported in one
+    line, exit 2.
     """
     stop = init_ros(argv)
     node = None
@@ -105,7 +108,10 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
         node = factory()
         executor = executor_factory()
         executor.add_node(node)
-        spin_until_stopped(executor, stop)
+        if spin is None:
+            spin_until_stopped(executor, stop)
+        else:
+            code = spin(node, executor, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:

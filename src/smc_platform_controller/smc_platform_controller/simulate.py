@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from smc_core import metrics
-from smc_core.cli import markdown_rows, parse_assignments, write_csv
+from smc_core.cli import add_run_arguments, markdown_rows, parse_assignments, write_csv
 from smc_platform_controller.laws import LAWS, make_law
 from smc_platform_controller.offline import (
     PAPER_INITIAL_ERROR,
@@ -81,18 +81,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--reference", choices=["circle", "line", "figure_eight"], default="circle")
     ap.add_argument("--v-r", type=float, default=1.0)
     ap.add_argument("--omega-r", type=float, default=1.0)
-    ap.add_argument("--duration", type=float, default=10.0)
-    ap.add_argument("--dt", type=float, default=1e-3)
+    add_run_arguments(ap, 10.0, 1e-3, "write t, x_r, y_r, th_r, x, y, th, xe, ye, the, v, "
+                      "omega", "write a PNG like the paper's Figures 4-5")
     ap.add_argument("--initial-error", type=float, nargs=3, default=list(PAPER_INITIAL_ERROR),
                     metavar=("XE", "YE", "THE"))
-    ap.add_argument("--param", action="append", metavar="NAME=VALUE",
-                    help="law parameter (YAML value), repeatable")
     ap.add_argument("--limit", action="append", metavar="NAME=VALUE",
-                    help="v_max, omega_max, a_max, alpha_max")
-    ap.add_argument("--csv", help="write t, x_r, y_r, th_r, x, y, th, xe, ye, the, v, omega")
-    ap.add_argument("--plot", help="write a PNG like the paper's Figures 4-5")
-    ap.add_argument("--compare", action="store_true",
-                    help="print a markdown table of every law from three initial errors")
+                    help="v_max, omega_max, a_max, alpha_max, lat_accel_max")
     return ap
 
 
