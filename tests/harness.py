@@ -97,8 +97,16 @@ class Probe:
                         f"{count} publisher(s) on {topic}")
 
     def wait_for_subscribers(self, topic: str, count: int = 1, timeout: float = 20.0) -> None:
-        self.wait_until(lambda: self.node.count_subscribers(topic) >= count, timeout,
-                        f"{count} subscriber(s) on {topic}")
+        """Until ``count`` subscribers exist; when this probe publishes on ``topic``, until its
+        own writer has *matched* them (the graph shows a subscriber before the match is
+        complete, and a message published in between is lost)."""
+        pub = self._publishers.get(topic)
+        if pub is not None:
+            self.wait_until(lambda: pub.get_subscription_count() >= count, timeout,
+                            f"{count} matched subscriber(s) on {topic}")
+        else:
+            self.wait_until(lambda: self.node.count_subscribers(topic) >= count, timeout,
+                            f"{count} subscriber(s) on {topic}")
 
     def wait_for_messages(self, topic: str, count: int = 1, timeout: float = 20.0) -> list[Any]:
         box = self.received[topic]

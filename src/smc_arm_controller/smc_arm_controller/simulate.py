@@ -19,7 +19,14 @@ from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, make_law
 from smc_arm_controller.offline import PAPER_Q0, ArmRun, Plant, simulate
 from smc_arm_controller.reference import PaperReference
 from smc_core import metrics
-from smc_core.cli import add_run_arguments, markdown_rows, parse_assignments, write_csv
+from smc_core.cli import (
+    add_run_arguments,
+    markdown_rows,
+    parse_assignments,
+    pyplot,
+    save_figure,
+    write_csv,
+)
 
 
 def run_metrics(run: ArmRun, threshold: float = 1e-3) -> dict[str, float]:
@@ -35,11 +42,7 @@ def run_metrics(run: ArmRun, threshold: float = 1e-3) -> dict[str, float]:
 
 def plot_run(run: ArmRun, path: str, title: str) -> None:
     """Figures 6-8 of the paper (desired vs achieved per joint) plus errors and torques."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     for j in range(3):
         ax = axes[j, 0]
@@ -59,10 +62,7 @@ def plot_run(run: ArmRun, path: str, title: str) -> None:
         ax.grid(True)
     axes[2, 0].set_xlabel("t [s]")
     axes[2, 1].set_xlabel("t [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path, title)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -27,6 +27,24 @@ def parse_assignments(items: Sequence[str] | None) -> dict[str, Any]:
     return out
 
 
+def pyplot():
+    """matplotlib's pyplot on the non-interactive Agg backend (headless machines)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: str | Path, title: str) -> None:
+    """Title, lay out, write the PNG and free the figure."""
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    pyplot().close(fig)
+
+
 def add_run_arguments(ap, duration: float, dt: float, csv_help: str, plot_help: str) -> None:
     """The arguments both offline simulators share."""
     ap.add_argument("--duration", type=float, default=duration, help="simulated time [s]")

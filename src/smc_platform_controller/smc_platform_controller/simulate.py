@@ -15,7 +15,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from smc_core import metrics
-from smc_core.cli import add_run_arguments, markdown_rows, parse_assignments, write_csv
+from smc_core.cli import (
+    add_run_arguments,
+    markdown_rows,
+    parse_assignments,
+    pyplot,
+    save_figure,
+    write_csv,
+)
 from smc_platform_controller.laws import LAWS, make_law
 from smc_platform_controller.offline import (
     PAPER_INITIAL_ERROR,
@@ -44,11 +51,7 @@ def run_metrics(run: PlatformRun) -> dict[str, float]:
 
 def plot_run(run: PlatformRun, path: str, title: str) -> None:
     """The paper's Figures 4-5 (x_r vs x and y_r vs y over time), the XY path, the errors."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(2, 2, figsize=(11, 8))
     ax[0, 0].plot(run.t, run.ref[:, 0], "r--", label="x_r")
     ax[0, 0].plot(run.t, run.x[:, 0], "b", label="x")
@@ -69,10 +72,7 @@ def plot_run(run: PlatformRun, path: str, title: str) -> None:
         a.legend(fontsize=8)
     for a in (ax[0, 0], ax[0, 1], ax[1, 1]):
         a.set_xlabel("t [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path, title)
 
 
 def build_parser() -> argparse.ArgumentParser:
