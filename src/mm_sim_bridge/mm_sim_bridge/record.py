@@ -92,10 +92,9 @@ class Recorder(Node):
                 self.get_logger().error(f"cannot record {topic}: type {type_name}: {exc}")
                 self.subscribed.add(topic)
                 continue
-            offers = [_offer(i) for i in self.get_publishers_info_by_topic(topic)]
-            type_hash = ""
-            if offers:
-                type_hash = str(self.get_publishers_info_by_topic(topic)[0].topic_type_hash)
+            infos = self.get_publishers_info_by_topic(topic)
+            offers = [_offer(i) for i in infos]
+            type_hash = str(infos[0].topic_type_hash) if infos else ""
             self.writer.add_topic(TopicInfo(topic, type_name, offers or [QosOffer()], type_hash))
             self.subscriptions_by_topic[topic] = self.create_subscription(
                 msg_type, topic, lambda data, t=topic: self._on_message(t, data), RECORD_QOS,

@@ -84,7 +84,6 @@ class SimNode(Node):
         self.steps = 0
         self.paused = bool(p["start_paused"])
         self._step_requests = 0
-        self.exit_code = 0
         self.stop: StopFlag | None = None
         # Realtime-mode latency: state publication -> first command arrival after it.
         self._t_published = 0.0

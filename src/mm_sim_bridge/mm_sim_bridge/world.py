@@ -15,6 +15,7 @@ import numpy as np
 import pybullet as pb
 
 from mm_sim_bridge.urdf import ARM_JOINTS, WHEEL_JOINTS, robot_urdf
+from smc_arm_controller.model import TABLE1, ArmModel
 from smc_core.functions import rate_limit
 from smc_platform_controller.kinematics import GEOMETRY, wheel_speeds
 
@@ -99,6 +100,8 @@ class World:
                                      forces=[0.0] * 3, physicsClientId=cid)
         for jid, q in zip(self.arm_ids, c.initial_arm, strict=True):
             pb.resetJointState(self.robot, jid, q, 0.0, physicsClientId=cid)
+        # The analytic model of the simulated arm (payload included), for the hold torque.
+        self._arm_model = ArmModel(TABLE1.with_payload(c.payload))
         dyn = pb.getDynamicsInfo(self.robot, -1, physicsClientId=cid)
         self._com_in_link = (dyn[3], dyn[4])   # base inertial frame in the base_link frame
         self.t = 0.0
@@ -141,9 +144,7 @@ class World:
         return np.clip(tau, -limit, limit) + self.gravity_torque(q)
 
     def gravity_torque(self, q: np.ndarray) -> np.ndarray:
-        from smc_arm_controller.model import TABLE1, ArmModel
-
-        return ArmModel(TABLE1.with_payload(self.config.payload)).g(q)
+        return self._arm_model.g(q)
 
     def step(self, tau: np.ndarray, substeps: int = 1) -> None:
         """Advance ``substeps`` physics steps with the arm torque ``tau`` (re-applied every

@@ -9,7 +9,7 @@ each constraint is written once.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -102,23 +102,6 @@ def _check_type(spec: ParamSpec, value: Any) -> str | None:
     return None
 
 
-def validate_all(specs: Iterable[ParamSpec], values: Mapping[str, Any]) -> str | None:
-    """First error among ``values`` checked against ``specs`` (unknown names are ignored)."""
-    by_name = {s.name: s for s in specs}
-    for name, value in values.items():
-        spec = by_name.get(name)
-        if spec is not None:
-            err = spec.validate(value)
-            if err:
-                return err
-    return None
-
-
-def defaults(specs: Iterable[ParamSpec], prefix: str = "") -> dict[str, Any]:
-    """``{prefix + name: default}`` for ``specs``."""
-    return {prefix + s.name: s.default for s in specs}
-
-
 def odd_positive_int(name: str) -> Check:
     """A check for an odd positive integer (the exponents p, q of a terminal surface)."""
 
@@ -128,12 +111,3 @@ def odd_positive_int(name: str) -> Check:
         return None
 
     return check
-
-
-def markdown_table(specs: Iterable[ParamSpec], prefix: str = "") -> str:
-    """A markdown table of the parameters (for the README)."""
-    rows = ["| parameter | default | constraint | description |", "|---|---|---|---|"]
-    for s in specs:
-        rows.append(f"| `{prefix}{s.name}` | `{s.default}` | {s.constraint_text()} "
-                    f"| {s.description} |")
-    return "\n".join(rows)
