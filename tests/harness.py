@@ -55,6 +55,7 @@ class Probe:
         self.executor.add_node(self.node)
         self.received: dict[str, list[Any]] = {}
         self._publishers: dict[str, Any] = {}
+        self._subscriptions: dict[str, Any] = {}
 
     # -- plumbing --------------------------------------------------------------------------
     def spin(self, duration: float = 0.02) -> None:
@@ -81,7 +82,8 @@ class Probe:
 
         box = self.received.setdefault(topic, [])
         profile = qos or QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(msg_type, topic, box.append, profile, raw=raw)
+        self._subscriptions[topic] = self.node.create_subscription(msg_type, topic, box.append,
+                                                                   profile, raw=raw)
         return box
 
     def publisher(self, topic: str, msg_type: type, qos: Any = None) -> Any:
@@ -93,8 +95,15 @@ class Probe:
         return self._publishers[topic]
 
     def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 20.0) -> None:
-        self.wait_until(lambda: self.node.count_publishers(topic) >= count, timeout,
-                        f"{count} publisher(s) on {topic}")
+        """Until ``count`` publishers exist; when this probe subscribes to ``topic``, until its
+        own reader has *matched* them (else the first messages can be missed)."""
+        sub = self._subscriptions.get(topic)
+        if sub is not None:
+            self.wait_until(lambda: sub.get_publisher_count() >= count, timeout,
+                            f"{count} matched publisher(s) on {topic}")
+        else:
+            self.wait_until(lambda: self.node.count_publishers(topic) >= count, timeout,
+                            f"{count} publisher(s) on {topic}")
 
     def wait_for_subscribers(self, topic: str, count: int = 1, timeout: float = 20.0) -> None:
         """Until ``count`` subscribers exist; when this probe publishes on ``topic``, until its
