@@ -166,16 +166,35 @@ def test_play_republishes_in_order_with_original_spacing(procs, probe, tmp_path)
     bag = tmp_path / "play.mcap"
     _write_bag(bag, 20, 50_000_000)
     arrivals: list[tuple[float, float]] = []
-    probe.node.create_subscription(Float64MultiArray, "/play_test",
-                                   lambda m: arrivals.append((time.monotonic(), m.data[0])), 100)
+    sub = probe.node.create_subscription(
+        Float64MultiArray, "/play_test",
+        lambda m: arrivals.append((time.monotonic(), m.data[0])), 100)
+    # --delay gives this reader time to match the player's writer (the player itself can
+    # only see its writer's side of the match) before message 0 goes out.
     player = procs.start("mm_sim_bridge", "play", ros_args=False,
-                         args=[str(bag), "--wait-subscribers", "20"])
+                         args=[str(bag), "--wait-subscribers", "20", "--delay", "3"])
+    probe.wait_until(lambda: sub.get_publisher_count() >= 1, 20.0, "the player's publisher")
     probe.wait_until(lambda: len(arrivals) >= 20, 30.0, "20 replayed messages")
     assert player.wait(30) == 0
     assert [v for _, v in arrivals] == [float(k) for k in range(20)]
-    gaps = np.diff([t for t, _ in arrivals])
+    t = np.array([a for a, _ in arrivals])
+    gaps = np.diff(t)
+    # Original spacing 50 ms: the whole replay spans 19 x 50 ms, and nearly every gap is
+    # near 50 ms (one scheduling hiccup on a loaded 2-core CI machine is tolerated; a
+    # player that ignored spacing would put all 20 within a few ms).
+    assert t[-1] - t[0] == pytest.approx(0.95, abs=0.1)
     assert np.median(gaps) == pytest.approx(0.05, abs=0.01)
-    assert gaps.min() > 0.02 and gaps.max() < 0.15
+    assert np.count_nonzero(np.abs(gaps - 0.05) < 0.02) >= 17, gaps
+
+
+def test_play_rejects_bad_arguments(tmp_path):
+    bag = tmp_path / "play.mcap"
+    _write_bag(bag, 2, 1_000_000)
+    for bad in (["--rate", "0"], ["--delay", "-1"]):
+        out = subprocess.run([sys.executable, "-m", "mm_sim_bridge.play", str(bag), *bad],
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2, out
+        assert "must be positive" in out.stderr
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

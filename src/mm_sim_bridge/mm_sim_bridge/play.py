@@ -3,7 +3,9 @@
 Republishes the recorded serialized messages (no re-encoding) with their original spacing
 (log time, scaled by ``--rate``), ``/clock`` included, so controllers can run against recorded
 data (start them with ``use_sim_time:=true``). Before starting it waits up to
-``--wait-subscribers`` seconds for a subscriber on every replayed topic.
+``--wait-subscribers`` seconds for a subscriber on every replayed topic, then ``--delay``
+seconds more (as ``ros2 bag play --delay``) so that the subscribers' side of the discovery
+completes too: without it the first messages can arrive late, in a burst.
 """
 
 from __future__ import annotations
@@ -45,9 +47,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--topics", nargs="+", help="replay only these topics")
     ap.add_argument("--wait-subscribers", type=float, default=2.0,
                     help="seconds to wait for subscribers before starting")
+    ap.add_argument("--delay", type=float, default=0.0,
+                    help="seconds to sleep (spinning) after the subscribers matched")
     args = ap.parse_args(argv[:len(argv) - len(ros_args)])
-    if args.rate <= 0:
-        print("play: --rate must be positive", file=sys.stderr)
+    if args.rate <= 0 or args.delay < 0 or args.wait_subscribers < 0:
+        print("play: --rate must be positive, --delay and --wait-subscribers not negative",
+              file=sys.stderr)
         return 2
     try:
         channels, msgs = read_raw(args.bag, args.topics)
@@ -64,6 +69,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         deadline = time.monotonic() + args.wait_subscribers
         while time.monotonic() < deadline and not all(p.get_subscription_count() > 0
                                                       for p in pubs.values()):
+            executor.spin_once(timeout_sec=0.01)
+        missing = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
+        if missing:
+            print(f"play: no subscriber yet on {', '.join(missing)}; playing anyway", flush=True)
+        settle = time.monotonic() + args.delay
+        while time.monotonic() < settle:
             executor.spin_once(timeout_sec=0.01)
         print(f"play: {len(msgs)} messages on {len(pubs)} topics at rate {args.rate}",
               flush=True)
