@@ -62,7 +62,11 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
     platform = procs.start("smc_platform_controller", "platform_controller",
                            params=scenario.platform_params())
-    arm = procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
+    # The arm holds a set-point: the paper's arm reference (t cos t on joint 3) swings link 3
+    # ever wider, and from t ~ 4 s its reaction makes the wheels slip (README, known
+    # limitations); this test is about the platform controller's kill and restart.
+    arm = procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params(
+        **{"reference.type": "setpoint", "reference.setpoint": [1.0, 0.9, 0.4]}))
     probe.wait_for_publishers("/cmd_vel", timeout=30.0)
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
@@ -89,16 +93,19 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     n_states = len(pf_states)
     procs.start("smc_platform_controller", "platform_controller",
                 params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]))
-    probe.wait_until(lambda: len(pf_states) > n_states + 4000, 120.0, "new controller steps")
+    probe.wait_until(lambda: len(pf_states) > n_states + 5000, 120.0, "new controller steps")
     new = [s for s in pf_states[n_states:] if s.status == SlidingModeState.STATUS_OK
            and t_of(s) > t_kill + bound]   # not late arrivals from the killed controller
-    assert len(new) >= 3000
-    # The restarted controller rejoins lockstep and drives the base again. (Its tracking from
-    # this restart, from rest, was seen not to converge within 4 s: an open finding, see
-    # the README's known limitations.)
+    assert len(new) >= 4500
     assert "/cmd_vel: commands resumed" in sim.output()
-    assert all(max(abs(v) for v in s.error) < 10.0 for s in new)
-    assert speed() > 0.3
+    # The restarted controller tracks its new circle (started at the robot's pose, the robot
+    # at rest): the error grows while the wheels spin up, then converges (about 2.5 s here).
+    e = np.array([s.error for s in new])
+    assert np.abs(e[:1000]).max() > 0.1          # it did start from behind the reference
+    t_new = np.array([t_of(s) for s in new])
+    last = e[t_new > t_new[-1] - 1.0]
+    assert len(last) >= 900 and np.abs(last).max() < 0.05, np.abs(last).max(axis=0)
+    assert speed() > 0.5
     assert sim.alive()
 
 
