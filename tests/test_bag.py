@@ -5,10 +5,12 @@ from __future__ import annotations
 import ast
 import json
 import math
+import os
 import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -161,8 +163,6 @@ def _write_bag(path: Path, n: int, spacing_ns: int) -> None:
 
 
 def test_play_republishes_in_order_with_original_spacing(procs, probe, tmp_path):
-    import time
-
     bag = tmp_path / "play.mcap"
     _write_bag(bag, 20, 50_000_000)
     arrivals: list[tuple[float, float]] = []
@@ -249,6 +249,92 @@ def test_unwritable_output_fails_at_start(procs, tmp_path):
                       args=["-o", str(blocker / "x.mcap")])
     assert rec.wait(30) == 2
     assert "cannot write" in rec.output()
+
+
+def test_full_disk_fails_at_start(procs, tmp_path):
+    # /dev/full: every write fails with ENOSPC, as on a full disk. The first write (the MCAP
+    # header) is flushed at start, so recording never begins.
+    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+                      args=["-o", "/dev/full", "--overwrite", "--min-free", "0", "/rec_test"])
+    assert rec.wait(30) == 2
+    assert "cannot write /dev/full" in rec.output() and "No space left" in rec.output()
+    # Less free space than --min-free: refused before the file is created.
+    bag = tmp_path / "nospace.mcap"
+    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+                      args=["-o", str(bag), "--min-free", "1e12", "/rec_test"])
+    assert rec.wait(30) == 2
+    assert "MiB free (< --min-free 1e+12 MiB)" in rec.output()
+    assert not bag.exists()
+
+
+def _record_until_it_stops(procs, probe, bag: Path, args: list[str], prefix: list[str],
+                           fill=None) -> tuple[object, int]:
+    """Start a recorder on /rec_test and publish 8 kB messages until it exits."""
+    from harness import executable
+
+    cmd = [*prefix, str(executable("mm_sim_bridge", "record")), "-o", str(bag),
+           "--flush-period", "0.1", "--compression", "none", *args, "/rec_test"]
+    rec = procs.start_command(cmd, "record")
+    pub = probe.publisher("/rec_test", Float64MultiArray)
+    probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
+    probe.wait_for_subscribers("/rec_test", timeout=30.0)
+    sent = 0
+    payload = [0.0] * 1000
+    deadline = time.monotonic() + 60.0
+    while rec.alive() and time.monotonic() < deadline:
+        payload[0] = float(sent)
+        pub.publish(Float64MultiArray(data=payload))
+        sent += 1
+        if sent == 50 and fill is not None:
+            fill()
+        probe.spin(0.002)
+    assert rec.wait(30) == 1, rec.output()
+    return rec, sent
+
+
+def test_disk_filling_mid_run_stops_with_an_error_and_keeps_the_chunks(procs, probe, tmp_path):
+    from mm_sim_bridge.report import read_messages
+
+    # A 400 kB file-size limit stands in for a disk that fills during the run: the write
+    # fails (EFBIG, as ENOSPC would), the recorder says so and exits 1; what it flushed before
+    # reads back in order.
+    bag = tmp_path / "full.mcap"
+    rec, sent = _record_until_it_stops(procs, probe, bag, ["--min-free", "0"],
+                                       ["prlimit", "--fsize=400000"])
+    out = rec.output()
+    assert "stopped early: writing" in out and "File too large" in out, out
+    values = [m.data[0] for _, m in read_messages(bag)["/rec_test"]]
+    assert 10 < len(values) < sent
+    assert values == [float(k) for k in range(len(values))]
+
+
+def test_free_space_falling_below_min_free_finishes_the_file(procs, probe, tmp_path):
+    from mm_sim_bridge.record import free_mib
+    from mm_sim_bridge.report import read_messages
+
+    # Start with 30 MiB to spare above --min-free, then another writer takes 120 MiB of the
+    # same file system: the recorder finishes a complete file (summary) and exits 1.
+    bag = tmp_path / "low.mcap"
+    min_free = free_mib(bag) - 30.0
+    hog = tmp_path / "hog.bin"
+
+    def fill() -> None:
+        with open(hog, "wb") as fh:
+            for _ in range(120):
+                fh.write(b"\0" * (1 << 20))
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    rec, sent = _record_until_it_stops(procs, probe, bag, ["--min-free", f"{min_free:.0f}"],
+                                       [], fill)
+    hog.unlink()
+    assert "fell to" in rec.output() and "finishing the file" in rec.output()
+    with open(bag, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None            # finished: summary and statistics written
+    values = [m.data[0] for _, m in read_messages(bag)["/rec_test"]]
+    assert summary.statistics.message_count == len(values) >= 50
+    assert values == [float(k) for k in range(len(values))]
 
 
 def test_recorder_cli_help_runs():

@@ -136,6 +136,11 @@ class BagWriter:
                 "none": CompressionType.NONE}[compression]
         self._writer = Writer(self._fh, chunk_size=chunk_size, compression=comp)
         self._writer.start(profile="ros2", library="mm_sim_bridge record")
+        try:
+            self._fh.flush()   # a full disk (ENOSPC) or a size limit shows here, not mid-run
+        except OSError:
+            self._fh.close()
+            raise
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicInfo] = {}
         self.first_ns: int | None = None
@@ -197,8 +202,15 @@ class BagWriter:
         """Write the rosbag2 metadata record and the summary (statistics, indexes)."""
         if self.closed:
             return
-        self._writer.add_metadata("rosbag2", {
-            "serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False)})
-        self._writer.finish()
-        self._fh.close()
         self.closed = True
+        try:
+            self._writer.add_metadata("rosbag2", {
+                "serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False)})
+            self._writer.finish()
+        except BaseException:
+            try:
+                self._fh.close()
+            except OSError:
+                pass   # finish()'s own error is the one raised
+            raise
+        self._fh.close()   # its flush error (a full disk) propagates

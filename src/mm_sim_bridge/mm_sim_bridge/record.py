@@ -5,11 +5,18 @@ nothing is lost at the suite's rates. SIGINT or SIGTERM finishes the file (summa
 chunks are flushed every ``--flush-period`` seconds, so after a SIGKILL everything up to the
 last flush still reads back. A topic named but not (yet) published is picked up as soon as a
 publisher appears (its type comes from the graph).
+
+Disk space: with less than ``--min-free`` MiB free on the output's file system, or when the
+first write fails (a full disk), it exits with status 2 before recording anything. When free
+space falls below ``--min-free`` during the run it finishes the file (summary written) and
+exits with status 1; a write error mid-run (the disk filled anyway) stops it the same way,
+with the error and the number of messages that could not be written. Never silently.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -59,10 +66,24 @@ def _offer(info) -> QosOffer:
                     avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions)
 
 
+MIB = 1024 * 1024
+
+
+def free_mib(path) -> float:
+    """Free space [MiB] on the file system holding ``path`` (its directory)."""
+    from pathlib import Path
+
+    return shutil.disk_usage(Path(path).resolve().parent).free / MIB
+
+
 class Recorder(Node):
-    def __init__(self, writer: BagWriter, topics: dict[str, str | None], flush_period: float):
+    def __init__(self, writer: BagWriter, topics: dict[str, str | None], flush_period: float,
+                 min_free: float = 0.0):
         super().__init__("recorder")
         self.writer = writer
+        self.min_free = min_free
+        self.failure: str | None = None     # why recording stopped early, if it did
+        self.lost = 0                       # messages received after the failure
         self.wanted = dict(topics)          # topic -> type (None: learn from the graph)
         self.subscribed: set[str] = set()
         self.subscriptions_by_topic: dict[str, Any] = {}
@@ -71,7 +92,7 @@ class Recorder(Node):
         self._try_subscribe()
         self.create_timer(0.2, self._try_subscribe)
         self.create_timer(0.05, self._report_matches)
-        self.create_timer(flush_period, self.writer.flush)
+        self.create_timer(flush_period, self._flush)
 
     def _try_subscribe(self) -> None:
         graph = dict(self.get_topic_names_and_types())
@@ -111,9 +132,35 @@ class Recorder(Node):
                 print(f"record: matched {topic} ({n} publisher(s))", flush=True)
             self.matched[topic] = n
 
+    def _fail(self, why: str) -> None:
+        if self.failure is None:
+            self.failure = why
+            self.get_logger().error(f"record: {why}: stopping")
+
+    def _flush(self) -> None:
+        if self.failure is not None:
+            return
+        try:
+            self.writer.flush()
+        except OSError as exc:
+            self._fail(f"writing {self.writer.path} failed: {exc}")
+            return
+        if self.min_free > 0.0:
+            free = free_mib(self.writer.path)
+            if free < self.min_free:
+                self._fail(f"free space on {self.writer.path.parent} fell to {free:.0f} MiB "
+                           f"(< --min-free {self.min_free:g} MiB); finishing the file")
+
     def _on_message(self, topic: str, data: bytes) -> None:
-        self.writer.write(topic, data, time.time_ns())
         self.received += 1
+        if self.failure is not None:
+            self.lost += 1
+            return
+        try:
+            self.writer.write(topic, data, time.time_ns())
+        except OSError as exc:
+            self.lost += 1
+            self._fail(f"writing {self.writer.path} failed: {exc}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -124,6 +171,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--flush-period", type=float, default=0.5,
                     help="seconds between chunk flushes (bounds loss on SIGKILL)")
     ap.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
+    ap.add_argument("--min-free", type=float, default=64.0, metavar="MIB",
+                    help="refuse to start with less free space than this [MiB]; stop "
+                         "(finishing the file) when free space falls below it (0: off)")
     ap.add_argument("--drain-timeout", type=float, default=5.0,
                     help="on SIGINT/SIGTERM, seconds at most to take already-delivered "
                          "messages before finishing the file")
@@ -134,6 +184,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
     args = build_parser().parse_args(argv[:len(argv) - len(ros_args)])
+    if args.min_free > 0.0:
+        try:
+            free = free_mib(args.output)
+        except OSError:
+            free = None   # no such directory yet: BagWriter creates it (or reports why not)
+        if free is not None and free < args.min_free:
+            print(f"record: cannot write {args.output}: only {free:.0f} MiB free "
+                  f"(< --min-free {args.min_free:g} MiB)", file=sys.stderr)
+            return 2
     try:
         writer = BagWriter(args.output, overwrite=args.overwrite, compression=args.compression)
     except (OSError, FileExistsError) as exc:
@@ -145,29 +204,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     # before the file is finished, so stopping loses nothing.
     stop = init_ros(["record", *ros_args])
     node = None
+    status = 0
     try:
-        node = Recorder(writer, topics, args.flush_period)
+        node = Recorder(writer, topics, args.flush_period, args.min_free)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while not stop.requested:
+        while not stop.requested and node.failure is None:
             executor.spin_once(timeout_sec=0.1)
         deadline = time.monotonic() + args.drain_timeout
         last = (node.received, time.monotonic())
-        while time.monotonic() < deadline and time.monotonic() - last[1] < 0.3:
+        while (node.failure is None and time.monotonic() < deadline
+               and time.monotonic() - last[1] < 0.3):
             executor.spin_once(timeout_sec=0.05)
             if node.received != last[0]:
                 last = (node.received, time.monotonic())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        writer.close()
+        try:
+            writer.close()
+        except OSError as exc:
+            status = 1
+            print(f"record: could not finish {writer.path}: {exc}; the chunks flushed before "
+                  "still read back", file=sys.stderr, flush=True)
         counts = {t.name: t.count for t in writer.topics.values()}
         print(f"record: wrote {sum(counts.values())} messages to {writer.path}: {counts}",
               flush=True)
         if node is not None:
+            if node.failure is not None:
+                status = 1
+                print(f"record: stopped early: {node.failure}; {node.lost} message(s) "
+                      "received after that were not written", file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return status
 
 
 if __name__ == "__main__":
