@@ -139,3 +139,28 @@ def test_watchdog_sends_gravity_compensation_and_resumes(arm, probe):
     # Watchdog commands may still arrive before the answer; the answer must come.
     probe.wait_until(lambda: any(np.allclose(c.data, expected, rtol=1e-9) for c in cmds[n:]),
                      10.0, "the control law's answer after the watchdog")
+
+
+def test_runtime_gain_change_keeps_the_integrator_and_takes_effect_next_step(arm, probe):
+    proc, pub, cmds, states = arm(law="linear", **{"reference.type": "setpoint",
+                                                   "reference.setpoint": [0.2, 0.4, -0.1]})
+    core = make_law("linear")
+    q, dq = np.array([0.5, 0.1, 0.3]), np.array([0.1, -0.2, 0.0])
+    q_d = np.array([0.2, 0.4, -0.1])
+    msgs = [joint_state(5.0 + 1e-3 * k, JOINTS, q, dq) for k in range(40)]
+    secs = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs]
+    got, expected = [], []
+    for k, msg in enumerate(msgs):
+        if k == 20:
+            res = probe.set_parameters("/arm_controller", {"linear.k1": [40.0, 40.0, 40.0]})
+            assert res[0].successful, res[0].reason
+            new = make_law("linear", k1=[40.0, 40.0, 40.0])
+            new.continue_from(core)
+            core = new
+        got.append(exchange(probe, pub, cmds, msg))
+        dt = secs[k] - secs[k - 1] if k else 1e-3
+        expected.append(core.compute(q, dq, q_d, np.zeros(3), np.zeros(3), dt).tau)
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
+    assert not np.allclose(got[20], got[19])   # the new gain acts at the next step
+    assert np.any(core.w != 0)                 # ... with 20 steps of integrator carried over
+    assert proc.alive()

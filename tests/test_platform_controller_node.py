@@ -149,3 +149,43 @@ def test_watchdog_brakes_on_stale_odometry_and_resumes(platform, probe):
     pub.publish(odom(1.1, 0.0, 0.0, 0.0))
     probe.wait_until(lambda: any(vw(c)[0] != 0.0 for c in cmds[n:]), 10.0, "resumed command")
     probe.wait_until(lambda: states[-1].status == SlidingModeState.STATUS_OK, 10.0, "resumed")
+
+
+def test_runtime_change_takes_effect_next_step_within_the_rate_limits(platform, probe):
+    """A law switch mid-run: the next command is the new law's, rate-limited against the
+    last one sent (|dv| <= a_max dt, |domega| <= alpha_max dt through the switch)."""
+    lim = {"v_max": 10.0, "omega_max": 20.0, "a_max": 2.0, "alpha_max": 5.0}
+    e0 = [0.5, 0.2, 0.1]
+    proc, pub, cmds, states = platform(law="kanayama", initial_error=e0,
+                                       **{f"limits.{k}": v for k, v in lim.items()})
+    p0 = (0.3, 0.1, 0.2)
+    ref = make_reference("circle", *map(float, reference_from_error(*p0, *e0)))
+    core = make_law("kanayama", lim)
+    stamps = [odom(10.0 + 0.01 * k, *p0) for k in range(60)]
+    secs = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in stamps]
+    sent, expected, kanayama_only = [], [], make_law("kanayama", lim)
+    for k, msg in enumerate(stamps):
+        if k == 30:
+            res = probe.set_parameters("/platform_controller", {"law": "smc", "smc.Q1": 5.0})
+            assert res[0].successful, res[0].reason
+            new = make_law("smc", lim, Q1=5.0)
+            new.continue_from(core)
+            core = new
+        sent.append(vw(exchange(probe, pub, cmds, msg)))
+        x_r, y_r, th_r, v_r, w_r, v_dot = ref.sample(secs[k] - secs[0])
+        e = kanayama_error(x_r, y_r, th_r, *p0)
+        dt = secs[k] - secs[k - 1] if k else 0.0
+        out = core.compute(*e, v_r, w_r, v_dot, dt)
+        expected.append((float(out.v), float(out.omega)))
+        other = kanayama_only.compute(*e, v_r, w_r, v_dot, dt)
+        if k == 30:
+            switched_raw = float(out.v_raw)
+            stayed = (float(other.v), float(other.omega))
+    np.testing.assert_allclose(sent, expected, atol=1e-9)
+    d = np.abs(np.diff(np.array(sent), axis=0))
+    assert d[:, 0].max() <= 2.0 * 0.01 + 1e-9 and d[:, 1].max() <= 5.0 * 0.01 + 1e-9
+    # The switch took effect at once (not the old law's command) and asked for far more than
+    # the rate limit let through.
+    assert not np.allclose(sent[30], stayed, atol=1e-6)
+    assert abs(switched_raw - sent[29][0]) > 0.1
+    assert proc.alive()

@@ -80,6 +80,10 @@ class ArmLaw:
     def reset(self) -> None:
         """Forget internal state (integrators); called on a reference or time reset."""
 
+    def continue_from(self, old: ArmLaw) -> None:
+        """Take over ``old``'s internal state where it means the same here (a runtime change
+        of gains keeps the super-twisting integrator, so the torque does not jump)."""
+
     def torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
                ddq_d: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The law's unclamped torque and sliding variable."""
@@ -208,6 +212,10 @@ class LinearLaw(ArmLaw):
 
     def reset(self) -> None:
         self.w = np.zeros(N_JOINTS)
+
+    def continue_from(self, old: ArmLaw) -> None:
+        if isinstance(old, LinearLaw) and old.reaching == self.reaching == "super_twisting":
+            self.w = old.w.copy()
 
     def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
         e, e_dot = q - q_d, dq - dq_d

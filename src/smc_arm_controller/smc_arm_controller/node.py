@@ -94,6 +94,8 @@ class ArmControllerNode(SlidingModeControllerNode):
         if old is not None and (old.values["reference.type"] != v["reference.type"]
                                 or old.values["reference.setpoint"] != v["reference.setpoint"]):
             self.step_clock.restart()  # a new reference starts now
+        elif getattr(self, "law", None) is not None:
+            law.continue_from(self.law)
         self.law, self.reference = law, ref
         self._joints = list(v["joints"])
         self._index_cache = ((), None)

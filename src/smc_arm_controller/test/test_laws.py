@@ -122,6 +122,25 @@ def test_super_twisting_state_resets():
     assert np.all(law.w == 0)
 
 
+def test_a_gain_change_keeps_the_super_twisting_integrator():
+    old = make_law("linear")
+    args = (np.array([0.5, -0.3, 0.2]), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    for _ in range(50):
+        before = old.compute(*args, dt=1e-3)
+    new = make_law("linear", k1=[31.0, 31.0, 31.0])
+    new.continue_from(old)
+    np.testing.assert_array_equal(new.w, old.w)
+    after = new.compute(*args, dt=1e-3)
+    # The carried integrator is in the torque: it differs from a fresh law's by R(q) w.
+    fresh = make_law("linear", k1=[31.0, 31.0, 31.0]).compute(*args, dt=1e-3)
+    np.testing.assert_allclose(after.tau - fresh.tau, old.model.R(args[0]) @ old.w, atol=1e-9)
+    # ... and the step at the change is the k1 change's alone, well below a fresh start's.
+    assert np.abs(after.tau - before.tau).max() < 0.5 * np.abs(fresh.tau - before.tau).max()
+    # Another law starts with its own (empty) state.
+    ntsm = make_law("ntsm")
+    ntsm.continue_from(old)
+
+
 def test_model_mismatch_changes_the_plant_not_the_controller():
     plant = Plant(payload=2.0, inertia_scale=1.3)
     q = np.array([0.0, 0.5, 0.5])

@@ -76,6 +76,12 @@ class PlatformLaw:
     def reset(self) -> None:
         self._prev = None
 
+    def continue_from(self, old: PlatformLaw) -> None:
+        """Take over ``old``'s last command, so a runtime parameter change (gains, limits or
+        another law) is rate-limited against what was being sent: no jump beyond
+        ``a_max``/``alpha_max`` at the switch."""
+        self._prev = old._prev
+
     def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):
         """``(v, omega, sliding variables, singular flags)`` before the limits."""
         raise NotImplementedError
@@ -98,6 +104,9 @@ class PlatformLaw:
             if self.limits["alpha_max"] > 0.0:
                 w, lim_w = rate_limit(w, self._prev[1], self.limits["alpha_max"] * dt)
                 sat_w = sat_w | lim_w
+            # v_max/omega_max stay hard limits: a limit lowered at runtime holds at once.
+            v, _ = clamp(v, self.limits["v_max"])
+            w, _ = clamp(w, w_limit)
         self._prev = (v, w)
         return PlatformLawOutput(v=v, omega=w, v_raw=v_raw, omega_raw=w_raw, sat_v=sat_v,
                                  sat_omega=sat_w, s=s, singular=singular)

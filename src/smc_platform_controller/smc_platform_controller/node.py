@@ -87,6 +87,8 @@ class PlatformControllerNode(SlidingModeControllerNode):
         if old is not None and any(old.values[k] != v[k] for k in ref_keys):
             self.step_clock.restart()   # the new reference starts from the current pose
             self.reference = None
+        if self.law is not None:
+            law.continue_from(self.law)
         self.law = law
         self._ref_values = {k: v[k] for k in ref_keys}
         return None

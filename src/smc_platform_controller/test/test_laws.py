@@ -91,6 +91,31 @@ def test_acceleration_limits():
     assert abs(float(out.omega)) == pytest.approx(0.02) and bool(out.sat_omega)
 
 
+def test_a_parameter_change_continues_within_the_rate_limits():
+    limits = {"a_max": 2.0, "alpha_max": 5.0, "v_max": 10.0, "omega_max": 20.0}
+    old = make_law("kanayama", limits)
+    for _ in range(200):   # settle at the commanded speed
+        prev = old.compute(0.5, 0.2, 0.1, 1.0, 1.0, dt=0.01)
+    new = make_law("smc", limits, Q1=5.0)
+    new.continue_from(old)
+    out = new.compute(0.5, 0.2, 0.1, 1.0, 1.0, dt=0.01)
+    assert abs(float(out.v - prev.v)) <= 0.02 + 1e-12
+    assert abs(float(out.omega - prev.omega)) <= 0.05 + 1e-12
+    assert float(out.v_raw) != pytest.approx(float(prev.v), abs=0.1)   # a real jump asked
+    fresh = make_law("smc", limits, Q1=5.0).compute(0.5, 0.2, 0.1, 1.0, 1.0, dt=0.01)
+    assert abs(float(fresh.v - prev.v)) > 0.02   # what happened without continue_from
+
+
+def test_a_lowered_speed_limit_holds_at_once_despite_the_rate_limit():
+    old = make_law("kanayama", {"a_max": 1.0})
+    for _ in range(300):
+        old.compute(1.0, 0.0, 0.0, 1.5, 0.0, dt=0.01)
+    new = make_law("kanayama", {"a_max": 1.0, "v_max": 0.2})
+    new.continue_from(old)
+    out = new.compute(1.0, 0.0, 0.0, 1.5, 0.0, dt=0.01)
+    assert float(out.v) == pytest.approx(0.2) and bool(out.sat_v)
+
+
 def test_lateral_acceleration_limit():
     law = make_law("kanayama", {"lat_accel_max": 2.0})
     out = law.compute(0.5, 2.0, 1.0, 1.0, 1.0)
