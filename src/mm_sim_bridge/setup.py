@@ -26,6 +26,7 @@ setup(
             'report=mm_sim_bridge.report:main',
             'play=mm_sim_bridge.play:main',
             'demo=mm_sim_bridge.demo:main',
+            'study=mm_sim_bridge.study:main',
         ],
     },
 )

@@ -7,6 +7,7 @@ hold at ``control_dt`` and the plant is integrated by classic RK4 at ``dt``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,10 +57,24 @@ class ArmRun:
     saturated: np.ndarray
 
 
+#: A sensor model: ``(q, dq) -> (q, dq)`` as the controller measures them.
+Measure = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def gaussian_sensor(q_std: float, dq_std: float, seed: int) -> Measure:
+    """Additive white Gaussian measurement noise (the same sequence for the same seed)."""
+    rng = np.random.default_rng(seed)
+
+    def measure(q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q + q_std * rng.standard_normal(3), dq + dq_std * rng.standard_normal(3)
+    return measure
+
+
 def simulate(law: ArmLaw, reference: Reference, plant: Plant | None = None,
              q0=PAPER_Q0, dq0=(0.0, 0.0, 0.0), duration: float = 5.0, dt: float = 1e-4,
-             control_dt: float | None = None) -> ArmRun:
-    """Run ``law`` against ``plant`` tracking ``reference`` for ``duration`` seconds."""
+             control_dt: float | None = None, measure: Measure | None = None) -> ArmRun:
+    """Run ``law`` against ``plant`` tracking ``reference`` for ``duration`` seconds; the law
+    sees the state through ``measure`` (exact when None). The run records the true state."""
     plant = plant or Plant()
     control_dt = dt if control_dt is None else control_dt
     sub = max(1, round(control_dt / dt))
@@ -77,9 +92,10 @@ def simulate(law: ArmLaw, reference: Reference, plant: Plant | None = None,
     for k in range(n + 1):
         t = t_arr[k]
         q_d, dq_d, ddq_d = reference.sample(t)
-        out = law.compute(x[:3], x[3:], q_d, dq_d, ddq_d, dt * sub)
+        q_m, dq_m = (x[:3], x[3:]) if measure is None else measure(x[:3], x[3:])
+        out = law.compute(q_m, dq_m, q_d, dq_d, ddq_d, dt * sub)
         rows["q_d"][k], rows["q"][k], rows["dq"][k] = q_d, x[:3], x[3:]
-        rows["e"][k], rows["s"][k], rows["tau"][k] = out.e, out.s, out.tau
+        rows["e"][k], rows["s"][k], rows["tau"][k] = x[:3] - q_d, out.s, out.tau
         sat_rows[k] = out.saturated
         if k == n:
             break

@@ -6,16 +6,57 @@ and the robustness study use.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from smc_core.functions import wrap_angle
 from smc_platform_controller.kinematics import integrate_pose, kanayama_error, pose_from_error
 from smc_platform_controller.laws import PlatformLaw
 from smc_platform_controller.reference import PlatformReference, sample_many
 
 #: The paper's initial error is garbled ("[10 1 0]"); this is the suite's reading of it.
 PAPER_INITIAL_ERROR = (1.0, 0.0, 1.0)
+
+
+@dataclass
+class PlatformMismatch:
+    """What the kinematic law does not know, per robot of the batch (one row each).
+
+    ``slip``: the fractions of ``v`` and ``omega`` lost at the wheels (0 = none);
+    ``push_time``/``push``: at that time the robot's pose jumps by ``(dx, dy, dth)`` (a push);
+    ``noise_std``: standard deviations of the measured ``x, y, theta`` (white, ``seed``).
+    """
+
+    slip: np.ndarray | None = None
+    push_time: np.ndarray | None = None
+    push: np.ndarray | None = None
+    noise_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    seed: int = 0
+    rng: np.random.Generator = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.rng = np.random.default_rng(self.seed)
+
+    def measured(self, x, y, th):
+        if not any(self.noise_std):
+            return x, y, th
+        sx, sy, st = self.noise_std
+        n = np.shape(x)
+        return (x + sx * self.rng.standard_normal(n), y + sy * self.rng.standard_normal(n),
+                wrap_angle(th + st * self.rng.standard_normal(n)))
+
+    def actual(self, v, omega):
+        if self.slip is None:
+            return v, omega
+        return v * (1.0 - self.slip[:, 0]), omega * (1.0 - self.slip[:, 1])
+
+    def pushed(self, x, y, th, t0: float, t1: float):
+        if self.push_time is None or self.push is None:
+            return x, y, th
+        now = (self.push_time > t0) & (self.push_time <= t1)
+        return (x + now * self.push[:, 0], y + now * self.push[:, 1],
+                wrap_angle(th + now * self.push[:, 2]))
 
 
 @dataclass
@@ -37,8 +78,11 @@ class PlatformRun:
 
 
 def simulate(law: PlatformLaw, reference: PlatformReference, initial_error=PAPER_INITIAL_ERROR,
-             duration: float = 10.0, dt: float = 1e-3) -> PlatformRun:
-    """Track ``reference`` from robots placed at ``initial_error`` (shape (3,) or (N, 3))."""
+             duration: float = 10.0, dt: float = 1e-3,
+             mismatch: PlatformMismatch | None = None) -> PlatformRun:
+    """Track ``reference`` from robots placed at ``initial_error`` (shape (3,) or (N, 3)); with
+    ``mismatch`` the law sees noisy poses and the robots slip and get pushed (the run records
+    the true poses and errors)."""
     e0 = np.atleast_2d(np.asarray(initial_error, dtype=float))
     n = round(duration / dt)
     t = np.arange(n + 1) * dt
@@ -51,13 +95,21 @@ def simulate(law: PlatformLaw, reference: PlatformReference, initial_error=PAPER
     for k in range(n + 1):
         x_r, y_r, th_r, v_r, w_r, v_r_dot = ref[k]
         xe, ye, the = kanayama_error(x_r, y_r, th_r, x, y, th)
-        cmd = law.compute(xe, ye, the, v_r, w_r, v_r_dot, dt)
+        if mismatch is None:
+            cmd = law.compute(xe, ye, the, v_r, w_r, v_r_dot, dt)
+        else:
+            cmd = law.compute(*kanayama_error(x_r, y_r, th_r, *mismatch.measured(x, y, th)),
+                              v_r, w_r, v_r_dot, dt)
         for name, val in (("x", x), ("y", y), ("th", th), ("xe", xe), ("ye", ye),
                           ("the", the), ("v", cmd.v), ("omega", cmd.omega)):
             out[name][k] = val
         flags["singular"][k] = cmd.singular
         flags["saturated"][k] = cmd.sat_v | cmd.sat_omega
-        x, y, th = integrate_pose(x, y, th, cmd.v, cmd.omega, dt)
+        if mismatch is None:
+            x, y, th = integrate_pose(x, y, th, cmd.v, cmd.omega, dt)
+        else:
+            x, y, th = integrate_pose(x, y, th, *mismatch.actual(cmd.v, cmd.omega), dt)
+            x, y, th = mismatch.pushed(x, y, th, t[k], t[k] + dt)
     return PlatformRun(t=t, ref=ref, **out, **flags)
 
 

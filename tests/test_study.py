@@ -1,0 +1,132 @@
+"""The robustness study: its statistics, its draws, the mismatch hooks of the offline
+simulators, and a small-N run of the installed ``study`` command."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from harness import executable
+from mm_sim_bridge import study
+from smc_arm_controller.laws import make_law as make_arm
+from smc_arm_controller.model import TABLE1
+from smc_arm_controller.offline import gaussian_sensor
+from smc_arm_controller.offline import simulate as simulate_arm
+from smc_arm_controller.reference import Setpoint
+from smc_platform_controller.laws import make_law as make_platform
+from smc_platform_controller.offline import PlatformMismatch
+from smc_platform_controller.offline import simulate as simulate_platform
+from smc_platform_controller.reference import make_reference
+
+
+def test_mean_ci_brackets_the_mean_and_shrinks_with_n():
+    rng = np.random.default_rng(0)
+    small = study.mean_ci(rng.normal(2.0, 1.0, 10))
+    large = study.mean_ci(rng.normal(2.0, 1.0, 1000))
+    for m, lo, hi in (small, large):
+        assert lo < m < hi
+    assert large[2] - large[1] < 0.3 * (small[2] - small[1])
+    assert large[1] < 2.0 < large[2]
+    assert study.mean_ci([3.0, 3.0]) == (3.0, 3.0, 3.0)
+    assert all(np.isnan(study.mean_ci([float("nan")])))
+
+
+def test_draws_are_reproducible_per_seed_and_span_the_documented_ranges():
+    a = study.draws("arm", "payload", 50, seed=7)
+    assert a == study.draws("arm", "payload", 50, seed=7)
+    assert a != study.draws("arm", "payload", 50, seed=8)
+    payloads = [d["payload"] for d in a]
+    m3 = TABLE1.m[2]
+    assert 0.0 <= min(payloads) < 0.2 * m3 and 0.8 * m3 < max(payloads) <= m3
+    scales = [d["inertia_scale"] for d in study.draws("arm", "inertia", 50, seed=7)]
+    assert 0.7 <= min(scales) < 0.8 and 1.2 < max(scales) <= 1.3
+    combined = study.draws("arm", "all", 3, seed=7)[0]
+    assert {"payload", "inertia_scale", "viscous", "coulomb", "disturbance",
+            "noise"} <= set(combined)
+    assert study.draws("robot", "nominal", 2, seed=1) == [{}, {}]
+
+
+def test_arm_sensor_noise_reaches_the_law_but_the_run_records_the_true_error():
+    law = make_arm("ctc")
+    exact = simulate_arm(law, Setpoint([0.5, 0.5, 0.5]), duration=0.5, dt=1e-3)
+    noisy = simulate_arm(make_arm("ctc"), Setpoint([0.5, 0.5, 0.5]), duration=0.5, dt=1e-3,
+                         measure=gaussian_sensor(1e-2, 1e-1, seed=3))
+    np.testing.assert_allclose(noisy.e, noisy.q - noisy.q_d)
+    assert np.abs(noisy.tau - exact.tau).max() > 1.0      # the law saw the noise
+    again = simulate_arm(make_arm("ctc"), Setpoint([0.5, 0.5, 0.5]), duration=0.5, dt=1e-3,
+                         measure=gaussian_sensor(1e-2, 1e-1, seed=3))
+    np.testing.assert_array_equal(again.tau, noisy.tau)   # seeded
+
+
+def test_platform_mismatch_slip_push_and_noise():
+    ref = make_reference("line", 0.0, 0.0, 0.0)
+    e0 = np.zeros((2, 3))
+    # From zero error on a line the law sends the feed-forward v_r; the robot losing half of
+    # it falls behind (the feedback only partly makes up for it).
+    free = simulate_platform(make_platform("kanayama"), ref, e0, duration=1.0)
+    slip = PlatformMismatch(slip=np.array([[0.0, 0.0], [0.5, 0.0]]))
+    slipped = simulate_platform(make_platform("kanayama"), ref, e0, duration=1.0,
+                                mismatch=slip)
+    assert slipped.x[-1, 0] == pytest.approx(free.x[-1, 0])
+    assert slipped.x[-1, 1] < free.x[-1, 1] - 0.05        # the slipping robot falls behind
+    push = PlatformMismatch(push_time=np.array([0.5, np.inf]),
+                            push=np.array([[0.0, 0.3, 0.0], [0.0, 0.3, 0.0]]))
+    pushed = simulate_platform(make_platform("kanayama"), ref, e0, duration=1.0,
+                               mismatch=push)
+    k = int(0.5 / 1e-3) + 1
+    assert pushed.y[k, 0] == pytest.approx(0.3, abs=1e-3) and pushed.y[k, 1] == 0.0
+    noisy = simulate_platform(make_platform("kanayama"), ref, e0, duration=0.2,
+                              mismatch=PlatformMismatch(noise_std=(0.01, 0.01, 0.01), seed=1))
+    assert np.abs(noisy.omega - free.omega[: noisy.omega.shape[0]]).max() > 1e-3
+
+
+def test_small_study_produces_the_table_and_the_improved_laws_beat_the_paper(tmp_path):
+    out = tmp_path / "study"
+    r = subprocess.run([sys.executable, str(executable("mm_sim_bridge", "study")), "--n", "1",
+                        "--conditions", "nominal", "payload", "--duration", "4",
+                        "--jobs", "2", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "study [" in r.stderr and "8/8" not in r.stdout   # the progress bar is on stderr
+    md = (out / "study.md").read_text()
+    assert md in r.stdout
+    for suite in ("arm", "platform", "robot"):
+        assert f"## {suite}" in md
+        assert (out / f"study_{suite}.png").stat().st_size > 10_000
+        for law in study.LAWS[suite]:
+            assert re.search(rf"^\| nominal \| {re.escape(law)} \|", md, re.M), law
+    result = json.loads((out / "study.json").read_text())
+    for suite in ("arm", "platform", "robot"):
+        nominal = result["suites"][suite]["summary"]["nominal"]
+        paper = nominal[study.PAPER[suite]]
+        for law in study.IMPROVED[suite]:
+            better = nominal[law]
+            assert better["diverged"] == 0
+            # On the robot the base's RMSE is mostly the 1 m start-up transient at the wheels'
+            # acceleration limit, the same for every law: better, not by much.
+            margin = 1.0 if suite == "robot" else 0.9
+            assert better["rmse"][0] < margin * paper["rmse"][0], (suite, law)
+            if suite != "robot":
+                # The improved laws converge where the paper's never do, and chatter less.
+                assert better["converged"] == 1 and paper["converged"] == 0, (suite, law)
+            if suite == "robot":
+                assert better["rmse_arm"][0] < 0.5 * paper["rmse_arm"][0]
+    # The platform paper law's sgn(the) switches at the control rate; the SMC's does not.
+    pf = result["suites"]["platform"]["summary"]["nominal"]
+    assert pf["smc"]["chattering"][0] < 0.01 * pf["paper"]["chattering"][0]
+    # Payload: every law ran on the same draw.
+    d = result["suites"]["arm"]["draws"]["payload"]
+    assert len(d) == 1 and 0.0 <= d[0]["payload"] <= TABLE1.m[2]
+
+
+def test_study_rejects_bad_arguments():
+    exe = str(executable("mm_sim_bridge", "study"))
+    for bad in (["--n", "0"], ["--conditions", "meteor"]):
+        r = subprocess.run([sys.executable, exe, *bad], capture_output=True, text=True,
+                           timeout=60)
+        assert r.returncode == 2 and "study:" in r.stderr
