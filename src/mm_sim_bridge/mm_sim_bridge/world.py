@@ -105,6 +105,7 @@ class World:
         dyn = pb.getDynamicsInfo(self.robot, -1, physicsClientId=cid)
         self._com_in_link = (dyn[3], dyn[4])   # base inertial frame in the base_link frame
         self.t = 0.0
+        self._state: RobotState | None = None
         self.tau = np.zeros(3)
         self.wheel_targets = np.zeros(2)     # commanded wheel speeds
         self.wheel_speeds = np.zeros(2)      # motor set-points after the acceleration limit
@@ -160,6 +161,7 @@ class World:
             self._apply_wheels()
             pb.stepSimulation(physicsClientId=self.client)
             self.t += self.config.dt
+        self._state = None
 
     # -- state ----------------------------------------------------------------------------------
     def _arm_state(self):
@@ -175,6 +177,13 @@ class World:
         return np.array(pos), orn
 
     def state(self) -> RobotState:
+        """The robot's state now (computed once per physics step, then cached)."""
+        if self._state is not None and self._state.t == self.t:
+            return self._state
+        self._state = self._read_state()
+        return self._state
+
+    def _read_state(self) -> RobotState:
         cid = self.client
         pos, orn = self.base_link_pose()
         com_pos, _ = pb.getBasePositionAndOrientation(self.robot, physicsClientId=cid)

@@ -27,6 +27,7 @@ from smc_core.functions import clamp, sig, switching
 from smc_core.params import ParamSpec, odd_positive_int
 
 N_JOINTS = 3
+_ZERO3 = np.zeros(N_JOINTS)
 
 #: eta+ of eq. (37), row-major 3x6.
 ETA_PLUS_PAPER: tuple[float, ...] = (
@@ -123,7 +124,8 @@ class PaperLaw(ArmLaw):
         s = e_dot + self.C * e                                   # (33)
         xi_v = xi(dq)
         eta = self.gains(s, xi_v)                                # (34), (37)-(38)
-        tau = self.model.g(q) + self.model.R(q) @ (ddq_d - self.C * e_dot + eta @ xi_v)  # (31)
+        # (31): tau = g + R (q_d'' - C e' + eta xi), i.e. the inverse dynamics at q' = 0.
+        tau = self.model.inverse_dynamics(q, _ZERO3, ddq_d - self.C * e_dot + eta @ xi_v)
         return tau, s
 
 
@@ -175,7 +177,7 @@ class NtsmLaw(ArmLaw):
         dde = (-self.beta / self.pq * sig(e_dot, 2.0 - self.pq)
                - self.K * switching(s, self.phi) - self.Ks * s)
         m = self.model
-        tau = m.R(q) @ (ddq_d + dde) + m.M(q) @ xi(dq) + m.g(q)
+        tau = m.inverse_dynamics(q, dq, ddq_d + dde)
         return tau, s
 
 
@@ -226,7 +228,7 @@ class LinearLaw(ArmLaw):
         else:
             v = -self.K * switching(s, self.phi) - self.Ks * s
         m = self.model
-        tau = m.R(q) @ (ddq_d - self.C * e_dot + v) + m.M(q) @ xi(dq) + m.g(q)
+        tau = m.inverse_dynamics(q, dq, ddq_d - self.C * e_dot + v)
         return tau, s
 
 
@@ -246,7 +248,7 @@ class CtcLaw(ArmLaw):
     def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
         e, e_dot = q - q_d, dq - dq_d
         m = self.model
-        tau = m.R(q) @ (ddq_d - self.kd * e_dot - self.kp * e) + m.M(q) @ xi(dq) + m.g(q)
+        tau = m.inverse_dynamics(q, dq, ddq_d - self.kd * e_dot - self.kp * e)
         return tau, e_dot + self.kp / self.kd * e
 
 

@@ -144,10 +144,46 @@ class ArmModel:
         s23 = math.sin(q2 + q3)
         return np.array([0.0, -self._g2 * math.sin(q2) - self._g3 * s23, -self._g3 * s23])
 
+    # -- the control-rate path: the same terms in scalar arithmetic ---------------------------
+    def _terms(self, q, qd) -> tuple[float, float, float, float, float, float, float, float]:
+        """``r11, r22, r23, r33`` and ``h + g`` (``h = M(q) xi = C(q, q') q'``) as floats.
+
+        ``h`` written out from the four non-zero derivatives of ``R`` (see :meth:`dR`):
+        ``h1 = q1'(A q2' + B q3')``, ``h2 = -A q1'^2/2 - b s3 (q2' q3' + q3'^2/2)``,
+        ``h3 = -B q1'^2/2 + b s3 q2'^2/2`` with ``A = dr11/dq2``, ``B = dr11/dq3``,
+        ``b s3 = -dr22/dq3``. :meth:`M` and :meth:`C` stay the reference (and the tests
+        check that the two agree).
+        """
+        q2, q3 = float(q[1]), float(q[2])
+        a, b, c = float(qd[0]), float(qd[1]), float(qd[2])
+        s2, c2 = math.sin(q2), math.cos(q2)
+        s23, c23 = math.sin(q2 + q3), math.cos(q2 + q3)
+        c3, s3 = math.cos(q3), math.sin(q3)
+        r11 = self._r11_0 + self._a2 * s2 * s2 + self._a3 * s23 * s23 + self._b * s2 * s23
+        r22 = self._r22_0 + self._b * c3
+        r23 = self._r23_0 + 0.5 * self._b * c3
+        B = 2.0 * self._a3 * s23 * c23 + self._b * s2 * c23
+        A = 2.0 * self._a2 * s2 * c2 + B + self._b * c2 * s23
+        bs3 = self._b * s3
+        h1 = a * (A * b + B * c)
+        h2 = -0.5 * A * a * a - bs3 * (b * c + 0.5 * c * c) - self._g2 * s2 - self._g3 * s23
+        h3 = -0.5 * B * a * a + 0.5 * bs3 * b * b - self._g3 * s23
+        return r11, r22, r23, self._r23_0, h1, h2, h3, 0.0
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """``tau = R(q) q'' + M(q) xi + g(q)`` (eq. 13) at the cost of a few scalar operations
+        (what every law evaluates once per control step)."""
+        r11, r22, r23, r33, h1, h2, h3, _ = self._terms(q, qd)
+        u1, u2, u3 = float(qdd[0]), float(qdd[1]), float(qdd[2])
+        return np.array([r11 * u1 + h1, r22 * u2 + r23 * u3 + h2, r23 * u2 + r33 * u3 + h3])
+
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Joint accelerations ``q'' = R^-1 (tau - M xi - g)`` from eq. (13)."""
-        rhs = np.asarray(tau, dtype=float) - self.M(q) @ xi(qd) - self.g(q)
-        return np.linalg.solve(self.R(q), rhs)
+        """Joint accelerations ``q'' = R^-1 (tau - M xi - g)`` from eq. (13); ``R`` is block
+        diagonal (``r12 = r13 = 0``), so a scalar and a 2x2 solve."""
+        r11, r22, r23, r33, h1, h2, h3, _ = self._terms(q, qd)
+        b1, b2, b3 = float(tau[0]) - h1, float(tau[1]) - h2, float(tau[2]) - h3
+        det = r22 * r33 - r23 * r23
+        return np.array([b1 / r11, (r33 * b2 - r23 * b3) / det, (r22 * b3 - r23 * b2) / det])
 
 
 def xi(qd: np.ndarray) -> np.ndarray:

@@ -73,6 +73,22 @@ def test_forward_dynamics_inverts_eq13():
     np.testing.assert_allclose(model.R(q) @ qdd + model.M(q) @ xi(qd) + model.g(q), tau)
 
 
+@pytest.mark.parametrize("params", [TABLE1, TABLE1.with_payload(3.0).with_inertia_scale(1.3)])
+def test_scalar_control_path_equals_the_matrix_model(params):
+    """inverse_dynamics/forward_dynamics (scalar arithmetic, the control-rate path) agree with
+    R, M xi and g (the reference built from the Christoffel symbols) on random states."""
+    model = ArmModel(params)
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        q, qd, qdd = (rng.uniform(-4, 4, 3) for _ in range(3))
+        ref = model.R(q) @ qdd + model.M(q) @ xi(qd) + model.g(q)
+        np.testing.assert_allclose(model.inverse_dynamics(q, qd, qdd), ref, rtol=1e-12,
+                                   atol=1e-10)
+        np.testing.assert_allclose(model.forward_dynamics(q, qd, ref), qdd, rtol=1e-9,
+                                   atol=1e-9)
+        np.testing.assert_allclose(model.C(q, qd) @ qd, model.M(q) @ xi(qd), atol=1e-10)
+
+
 def test_energy_is_conserved_without_torque():
     """Free motion (tau = 0): kinetic + potential energy stays constant (validates M and g)."""
     from smc_arm_controller.laws import ArmLaw

@@ -1,7 +1,9 @@
 """Scalar functions shared by every sliding-mode law of the suite (one definition each).
 
 All functions accept floats or numpy arrays and broadcast; none of them can produce NaN from
-finite input (fractional powers are written as ``sign(x) * |x|**a``).
+finite input (fractional powers are written as ``sign(x) * |x|**a``). A Python float (or
+numpy float64) argument takes a plain-``math`` path that returns floats: the same function,
+an order of magnitude cheaper per call, which is what a controller node calls at 1 kHz.
 """
 
 from __future__ import annotations
@@ -14,12 +16,16 @@ from numpy.typing import ArrayLike
 
 def sgn(x: ArrayLike) -> np.ndarray | float:
     """Signum with ``sgn(0) = 0``: the discontinuous switching function of eq. (11)."""
+    if isinstance(x, float):
+        return math.copysign(1.0, x) if x != 0.0 and x == x else (x if x != x else 0.0)
     return np.sign(x)
 
 
 def sat(x: ArrayLike) -> np.ndarray | float:
     """Unit saturation ``sat(x) = clip(x, -1, 1)``; ``sat(s / phi)`` is the boundary-layer
     substitute of ``sgn(s)`` (linear inside ``|s| < phi``)."""
+    if isinstance(x, float):
+        return x if x != x else (-1.0 if x < -1.0 else (1.0 if x > 1.0 else float(x)))
     return np.clip(x, -1.0, 1.0)
 
 
@@ -27,8 +33,22 @@ def switching(s: ArrayLike, phi: float) -> np.ndarray | float:
     """``sgn(s)`` when ``phi == 0``, else the boundary-layer ``sat(s / phi)``."""
     if phi <= 0.0:
         return sgn(s)
+    if isinstance(s, float):
+        return sat(float(s) / phi)
     with np.errstate(over="ignore"):   # |s| / tiny phi -> inf -> sat = +-1, as intended
         return sat(np.asarray(s) / phi)
+
+
+def sin(x: ArrayLike) -> np.ndarray | float:
+    return math.sin(x) if isinstance(x, float) else np.sin(x)
+
+
+def cos(x: ArrayLike) -> np.ndarray | float:
+    return math.cos(x) if isinstance(x, float) else np.cos(x)
+
+
+def atan(x: ArrayLike) -> np.ndarray | float:
+    return math.atan(x) if isinstance(x, float) else np.arctan(x)
 
 
 def sig(x: ArrayLike, a: float) -> np.ndarray | float:
@@ -40,6 +60,9 @@ def sig(x: ArrayLike, a: float) -> np.ndarray | float:
 
 def wrap_angle(a: ArrayLike) -> np.ndarray | float:
     """Wrap an angle to ``(-pi, pi]``."""
+    if isinstance(a, float):
+        w = (a + math.pi) % (2.0 * math.pi) - math.pi
+        return w + 2.0 * math.pi if w <= -math.pi else w
     w = np.mod(np.asarray(a, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
     # np.mod maps +pi to -pi: move that end to +pi so the interval is (-pi, pi].
     return np.where(w <= -math.pi, w + 2.0 * math.pi, w)
@@ -50,6 +73,11 @@ def clamp(x: ArrayLike, limit: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
 
     A non-finite ``x`` is replaced by 0 and flagged, so a clamped value is always finite.
     """
+    if isinstance(x, float) and isinstance(limit, (float, int)):
+        if not math.isfinite(x):
+            return 0.0, True
+        out = -limit if x < -limit else (limit if x > limit else float(x))
+        return out, out != x
     x = np.asarray(x, dtype=float)
     limit = np.asarray(limit, dtype=float)
     finite = np.isfinite(x)
@@ -62,6 +90,11 @@ def rate_limit(x: ArrayLike, previous: ArrayLike,
                max_step: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Limit the change of ``x`` from ``previous`` to ``max_step`` (an acceleration limit times
     the control period); returns ``(limited, limited_flags)``. ``max_step = inf`` disables it."""
+    if (isinstance(x, float) and isinstance(previous, float)
+            and isinstance(max_step, (float, int))):
+        lo, hi = previous - max_step, previous + max_step
+        out = lo if x < lo else (hi if x > hi else float(x))
+        return out, out != x
     x = np.asarray(x, dtype=float)
     previous = np.asarray(previous, dtype=float)
     out = np.clip(x, previous - max_step, previous + max_step)

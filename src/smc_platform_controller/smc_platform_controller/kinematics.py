@@ -6,11 +6,12 @@ broadcast over numpy arrays so a batch of robots can be simulated at once.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from smc_core.functions import wrap_angle
+from smc_core.functions import cos, sin, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,14 @@ def pose_rate(theta, v, omega):
 
 def integrate_pose(x, y, theta, v, omega, dt: float):
     """Exact integration of the unicycle over ``dt`` with constant ``(v, omega)`` (an arc)."""
+    if all(isinstance(a, float) for a in (x, y, theta, v, omega)):
+        th1 = theta + omega * dt
+        if abs(omega * dt) < 1e-9:
+            mid = theta + 0.5 * omega * dt
+            return x + v * dt * math.cos(mid), y + v * dt * math.sin(mid), wrap_angle(th1)
+        r = v / omega
+        return (x + r * (math.sin(th1) - math.sin(theta)),
+                y - r * (math.cos(th1) - math.cos(theta)), wrap_angle(th1))
     omega = np.asarray(omega, dtype=float)
     small = np.abs(omega * dt) < 1e-9
     w_safe = np.where(small, 1.0, omega)
@@ -60,6 +69,10 @@ def integrate_pose(x, y, theta, v, omega, dt: float):
 def kanayama_error(x_r, y_r, th_r, x, y, th):
     """Eq. (9): the reference pose in the robot frame, ``(xe, ye, the)``, ``the`` wrapped to
     (-pi, pi]."""
+    if all(isinstance(a, float) for a in (x_r, y_r, th_r, x, y, th)):
+        dx, dy = x_r - x, y_r - y
+        c, s = math.cos(th), math.sin(th)
+        return c * dx + s * dy, -s * dx + c * dy, wrap_angle(float(th_r - th))
     dx, dy = np.asarray(x_r) - x, np.asarray(y_r) - y
     c, s = np.cos(th), np.sin(th)
     return c * dx + s * dy, -s * dx + c * dy, wrap_angle(np.asarray(th_r) - th)
@@ -68,8 +81,7 @@ def kanayama_error(x_r, y_r, th_r, x, y, th):
 def error_rate(xe, ye, the, v, omega, v_r, omega_r):
     """Eq. (9), the error dynamics: ``xe' = ye omega - v + v_r cos the``,
     ``ye' = -xe omega + v_r sin the``, ``the' = omega_r - omega``."""
-    return (ye * omega - v + v_r * np.cos(the), -xe * omega + v_r * np.sin(the),
-            omega_r - omega)
+    return (ye * omega - v + v_r * cos(the), -xe * omega + v_r * sin(the), omega_r - omega)
 
 
 def pose_from_error(x_r, y_r, th_r, xe, ye, the):

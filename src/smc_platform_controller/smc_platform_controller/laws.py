@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from smc_core.functions import clamp, rate_limit, sgn, switching
+from smc_core.functions import atan, clamp, cos, rate_limit, sgn, sin, switching
 from smc_core.params import ParamSpec
 
 
@@ -48,6 +48,10 @@ LIMIT_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("lat_accel_max", 0.0, "|v omega| (centripetal acceleration) limit [m/s^2], "
               "enforced by reducing |omega|; 0 disables", lo=0.0, hi=1e3),
 )
+
+
+def _no_flags(like):
+    return False if isinstance(like, float) else np.zeros(np.shape(like), dtype=bool)
 
 
 class PlatformLaw:
@@ -88,14 +92,19 @@ class PlatformLaw:
 
     def compute(self, xe, ye, the, v_r, omega_r, v_r_dot=0.0, dt: float = 0.0
                 ) -> PlatformLawOutput:
-        v_raw, w_raw, s, singular = self.raw(np.asarray(xe, dtype=float),
-                                             np.asarray(ye, dtype=float),
-                                             np.asarray(the, dtype=float), v_r, omega_r, v_r_dot)
+        scalar = all(isinstance(a, float) for a in (xe, ye, the, v_r, omega_r, v_r_dot))
+        if scalar:   # one robot (the node): plain floats all the way
+            xe, ye, the = float(xe), float(ye), float(the)
+            v_r, omega_r, v_r_dot = float(v_r), float(omega_r), float(v_r_dot)
+        else:        # a batch (offline simulator, study)
+            xe, ye, the = (np.asarray(a, dtype=float) for a in (xe, ye, the))
+        v_raw, w_raw, s, singular = self.raw(xe, ye, the, v_r, omega_r, v_r_dot)
         v, sat_v = clamp(v_raw, self.limits["v_max"])
-        w_limit = self.limits["omega_max"]
-        if self.limits["lat_accel_max"] > 0.0:
-            w_limit = np.minimum(w_limit, self.limits["lat_accel_max"]
-                                 / np.maximum(np.abs(v), 1e-9))
+        w_limit = float(self.limits["omega_max"])
+        lat = self.limits["lat_accel_max"]
+        if lat > 0.0:
+            w_limit = (min(w_limit, lat / max(abs(v), 1e-9)) if scalar
+                       else np.minimum(w_limit, lat / np.maximum(np.abs(v), 1e-9)))
         w, sat_w = clamp(w_raw, w_limit)
         if self._prev is not None and dt > 0.0:
             if self.limits["a_max"] > 0.0:
@@ -126,9 +135,13 @@ class PaperLaw(PlatformLaw):
 
     def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):
         s = the                                                            # (10)
-        singular = np.abs(xe) <= self.xe_eps
-        ratio = np.divide(ye, xe, out=np.zeros(np.broadcast(xe, ye).shape), where=~singular)
-        v = v_r * np.cos(the) + self.k1 * xe + ratio * v_r * np.sin(the)   # (12)
+        singular = abs(xe) <= self.xe_eps
+        if isinstance(xe, float):
+            ratio = 0.0 if singular else ye / xe
+        else:
+            ratio = np.divide(ye, xe, out=np.zeros(np.broadcast(xe, ye).shape),
+                              where=~singular)
+        v = v_r * cos(the) + self.k1 * xe + ratio * v_r * sin(the)         # (12)
         omega = omega_r + self.k2 * sgn(s)                                 # (11)-(12)
         return v, omega, (s,), singular
 
@@ -168,13 +181,13 @@ class SmcLaw(PlatformLaw):
         a = self.ky * v_r / den          # d alpha / d ye
         b = self.ky * ye / den           # d alpha / d v_r
         s1 = xe
-        s2 = the + np.arctan(u)
-        omega = (omega_r + a * v_r * np.sin(the) + b * v_r_dot
+        s2 = the + atan(u)
+        omega = (omega_r + a * v_r * sin(the) + b * v_r_dot
                  + self.Q2 * s2 + self.P2 * switching(s2, self.phi2))
         # v uses the omega actually sent, so s1' = -Q1 s1 - P1 sw(s1) holds after saturation.
-        w_sent = np.clip(omega, -self.limits["omega_max"], self.limits["omega_max"])
-        v = ye * w_sent + v_r * np.cos(the) + self.Q1 * s1 + self.P1 * switching(s1, self.phi1)
-        return v, omega, (s1, s2), np.zeros(np.shape(s1), dtype=bool)
+        w_sent, _ = clamp(omega, self.limits["omega_max"])
+        v = ye * w_sent + v_r * cos(the) + self.Q1 * s1 + self.P1 * switching(s1, self.phi1)
+        return v, omega, (s1, s2), _no_flags(s1)
 
 
 class KanayamaLaw(PlatformLaw):
@@ -188,9 +201,9 @@ class KanayamaLaw(PlatformLaw):
     )
 
     def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):
-        v = v_r * np.cos(the) + self.Kx * xe
-        omega = omega_r + v_r * (self.Ky * ye + self.Kth * np.sin(the))
-        return v, omega, (), np.zeros(np.shape(v), dtype=bool)
+        v = v_r * cos(the) + self.Kx * xe
+        omega = omega_r + v_r * (self.Ky * ye + self.Kth * sin(the))
+        return v, omega, (), _no_flags(v)
 
 
 LAWS: dict[str, type[PlatformLaw]] = {c.name: c for c in (PaperLaw, SmcLaw, KanayamaLaw)}

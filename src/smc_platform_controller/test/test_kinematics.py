@@ -75,3 +75,27 @@ def test_integrate_pose_exact_arc():
     np.testing.assert_allclose([x, y, th], [1.0, 0.0, math.pi / 2], atol=1e-12)
     x, y, th = integrate_pose(0.0, 0.0, 0.0, 2.0, 0.0, 1.5)
     np.testing.assert_allclose([x, y, th], [3.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_float_path_of_the_kinematics_equals_the_array_path():
+    """The node calls these with floats (math path), the offline batches with arrays."""
+    from smc_platform_controller.kinematics import error_rate, integrate_pose, kanayama_error
+
+    rng = np.random.default_rng(9)
+    args = rng.uniform(-4, 4, (6, 200))
+    batch = kanayama_error(*args)
+    for j in range(200):
+        one = kanayama_error(*map(float, args[:, j]))
+        assert all(isinstance(v, float) for v in one)
+        np.testing.assert_allclose(one, [b[j] for b in batch], rtol=1e-13, atol=1e-13)
+    x, y, th, v = rng.uniform(-3, 3, (4, 200))
+    omega = np.concatenate([rng.uniform(-3, 3, 150), np.zeros(25), np.full(25, 1e-12)])
+    batch = integrate_pose(x, y, th, v, omega, 0.01)
+    for j in range(200):
+        one = integrate_pose(float(x[j]), float(y[j]), float(th[j]), float(v[j]),
+                             float(omega[j]), 0.01)
+        np.testing.assert_allclose(one, [b[j] for b in batch], rtol=1e-12, atol=1e-12)
+    e = error_rate(*args[:5], 1.0, 0.5)
+    for j in range(5):
+        np.testing.assert_allclose(error_rate(*map(float, args[:5, j]), 1.0, 0.5),
+                                   [c[j] for c in e], rtol=1e-13)
