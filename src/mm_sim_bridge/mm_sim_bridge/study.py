@@ -117,7 +117,7 @@ def _robot_draws() -> dict[str, Draw]:
         "payload": lambda r: {"payload": _u(r, 0.0, TABLE1.m[2])},
         "friction": lambda r: {"joint_viscous": _u(r, 0.0, 2.0)},
         "wheel_slip": lambda r: {"wheel_friction": _u(r, 0.4, 0.8)},
-        "push": lambda r: {"push_time": _u(r, 1.5, 3.0), "push_force": _u(r, 100.0, 300.0),
+        "push": lambda r: {"push_time": _u(r, 1.5, 3.0), "push_force": _u(r, 1000.0, 2000.0),
                            "push_angle": _u(r, -math.pi, math.pi)},
         "noise": lambda r: {"noise": [1e-3, 1e-2, 2e-3, 5e-3],
                             "noise_seed": int(r.integers(2**31))},
