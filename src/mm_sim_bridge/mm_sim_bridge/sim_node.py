@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from array import array
 from typing import Any
 
 import numpy as np
@@ -36,6 +37,7 @@ from smc_core.node_params import ParameterBinder
 from smc_core.node_runtime import (
     RELIABLE,
     RELIABLE_PUB,
+    PublishCounter,
     StopFlag,
     flush_publishers,
     run_node,
@@ -90,7 +92,8 @@ class SimNode(Node):
         self._answered: set[str] = set()
         self.latencies: list[float] = []
         self.missed_periods = 0
-        self.published: dict[str, int] = {}
+        self._counter = PublishCounter()
+        self._msgs: tuple[Clock, JointState, Odometry] | None = None
         self._throttle = LogThrottle(1.0)
         self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
         self.js_pub = self.create_publisher(JointState, "/joint_states", RELIABLE_PUB)
@@ -196,8 +199,11 @@ class SimNode(Node):
 
     # -- outputs --------------------------------------------------------------------------------
     def _publish(self, pub, msg) -> None:
-        pub.publish(msg)
-        self.published[pub.topic_name] = self.published.get(pub.topic_name, 0) + 1
+        self._counter.publish(pub, msg)
+
+    @property
+    def published(self) -> dict[str, int]:
+        return self._counter.counts
 
     def publish_state(self) -> None:
         if self.steps and self.p["mode"] == "realtime":
@@ -206,17 +212,22 @@ class SimNode(Node):
         self._t_published = time.monotonic()
         s = self.world.state()
         stamp = stamp_from_seconds(s.t)
-        self._publish(self.clock_pub, Clock(clock=stamp))
-        js = JointState(name=list(s.joint_names))
+        # The message objects are built once and refilled (publish serializes them at once);
+        # float64[] fields take array('d'), rosidl's fast path.
+        if self._msgs is None:
+            od = Odometry()
+            od.header.frame_id, od.child_frame_id = "odom", "base_link"
+            self._msgs = (Clock(), JointState(name=list(s.joint_names)), od)
+        clock, js, od = self._msgs
+        clock.clock = stamp
+        self._publish(self.clock_pub, clock)
         js.header.stamp = stamp
         q = s.q
         if self.p["joint_noise"] > 0.0:
             q = q + self.rng.normal(0.0, self.p["joint_noise"], q.shape)
-        js.position, js.velocity, js.effort = q.tolist(), s.dq.tolist(), s.effort.tolist()
+        js.position, js.velocity, js.effort = array("d", q), array("d", s.dq), array("d", s.effort)
         self._publish(self.js_pub, js)
-        od = Odometry()
         od.header.stamp = stamp
-        od.header.frame_id, od.child_frame_id = "odom", "base_link"
         pose = od.pose.pose
         pose.position.x, pose.position.y, pose.position.z = s.position
         o = pose.orientation

@@ -9,6 +9,7 @@ steady clock (so it also fires when a simulator and its ``/clock`` die), publish
 from __future__ import annotations
 
 import re
+from array import array
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -18,7 +19,12 @@ from std_msgs.msg import Header
 
 from mm_interfaces.msg import SlidingModeState
 from smc_core.node_params import ParameterBinder
-from smc_core.node_runtime import RELIABLE_PUB, flush_publishers, stamp_seconds
+from smc_core.node_runtime import (
+    RELIABLE_PUB,
+    PublishCounter,
+    flush_publishers,
+    stamp_seconds,
+)
 from smc_core.params import ParamSpec
 from smc_core.timing import LogThrottle, StepClock, Watchdog
 
@@ -32,8 +38,10 @@ COMMON_SPECS: tuple[ParamSpec, ...] = (
 WATCHDOG_PERIOD = 0.02
 
 
-def _floats(values: Iterable[Any]) -> list[float]:
-    return [float(v) for v in values]
+def _floats(values: Iterable[Any]) -> array:
+    """A float64[] field value: ``array('d')`` takes rosidl's fast path (no per-element
+    checks in the setter, a buffer copy at publish)."""
+    return array("d", values)
 
 
 class SlidingModeControllerNode(Node):
@@ -42,7 +50,8 @@ class SlidingModeControllerNode(Node):
 
     def __init__(self, name: str, specs: Sequence[tuple[str, ParamSpec]], **kwargs: Any):
         super().__init__(name, **kwargs)
-        self.published: dict[str, int] = {}
+        self._counter = PublishCounter()
+        self._state_msg = SlidingModeState()
         self.step_clock = StepClock()
         self._throttle = LogThrottle(1.0)
         self.watchdog = Watchdog(COMMON_SPECS[0].default)
@@ -54,8 +63,11 @@ class SlidingModeControllerNode(Node):
 
     def publish(self, pub, msg) -> None:
         """Publish and count (the counts are printed at exit, to check recordings)."""
-        pub.publish(msg)
-        self.published[pub.topic_name] = self.published.get(pub.topic_name, 0) + 1
+        self._counter.publish(pub, msg)
+
+    @property
+    def published(self) -> dict[str, int]:
+        return self._counter.counts
 
     def destroy_node(self) -> None:
         flush_publishers(self)
@@ -135,10 +147,20 @@ class SlidingModeControllerNode(Node):
                       status: int = SlidingModeState.STATUS_OK, message: str = "") -> None:
         if not self.publish_state_enabled:
             return
-        m = SlidingModeState(
-            header=header, law=law, axis_names=list(axes), reference=_floats(reference),
-            feedback=_floats(feedback), error=_floats(error), error_dot=_floats(error_dot),
-            sliding_names=list(sliding_names), sliding_variable=_floats(sliding),
-            output_names=list(outputs), output=_floats(output), output_raw=_floats(output_raw),
-            saturated=[bool(x) for x in saturated], status=status, message=message)
+        # One message object, refilled every step (publish serializes it at once); the name
+        # fields are only re-set when they change.
+        m = self._state_msg
+        m.header = header
+        if m.law != law:
+            m.law = law
+        for field, names in (("axis_names", axes), ("sliding_names", sliding_names),
+                             ("output_names", outputs)):
+            if getattr(m, field) != list(names):
+                setattr(m, field, list(names))
+        m.reference, m.feedback = _floats(reference), _floats(feedback)
+        m.error, m.error_dot = _floats(error), _floats(error_dot)
+        m.sliding_variable, m.output = _floats(sliding), _floats(output)
+        m.output_raw = _floats(output_raw)
+        m.saturated = [bool(x) for x in saturated]
+        m.status, m.message = status, message
         self.publish(self.state_pub, m)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import signal
 import sys
 from collections.abc import Callable
+from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -63,6 +64,21 @@ def flush_publishers(node: Node, timeout: float = 2.0) -> None:
             pub.wait_for_all_acked(Duration(seconds=timeout))
         except Exception:
             pass
+
+
+class PublishCounter:
+    """Publish and count per topic (nodes print the counts at exit, to check recordings)."""
+
+    def __init__(self) -> None:
+        self.counts: dict[str, int] = {}
+        self._names: dict[Any, str] = {}
+
+    def publish(self, pub, msg) -> None:
+        pub.publish(msg)
+        name = self._names.get(pub)
+        if name is None:   # Publisher.topic_name calls into rcl: look it up once
+            name = self._names[pub] = pub.topic_name
+        self.counts[name] = self.counts.get(name, 0) + 1
 
 
 class StopFlag:
