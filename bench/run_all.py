@@ -127,7 +127,7 @@ def bench_offline() -> None:
     dt_w = time.perf_counter() - t0
     t0 = time.perf_counter()
     for _ in range(1000):
-        w.state()
+        w._read_state()
     st = (time.perf_counter() - t0) / 1000
     w.close()
     print(f"   PyBullet robot stepping, dt 1e-3:     {5.0 / dt_w:.2f}  ({5000 / dt_w:.0f} steps/s;"
@@ -146,39 +146,45 @@ def bench_pingpong(n: int = 3000) -> float:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
+    from smc_core.node_runtime import make_executor
+
     ponger = subprocess.Popen([sys.executable, str(Path(__file__).parent / "ponger.py")])
     rclpy.init()
     node = rclpy.create_node("pinger")
+    executor = make_executor()   # the suite's executor, in both processes: a fair floor
+    executor.add_node(node)
     box = []
     node.create_subscription(Float64MultiArray, "/bench_pong", box.append, 10)
     pub = node.create_publisher(JointState, "/bench_ping", 10)
     deadline = time.monotonic() + 30
     while (node.count_subscribers("/bench_ping") < 1 or node.count_publishers("/bench_pong") < 1
            ) and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.05)
     msg = JointState(name=["a", "b", "c"], position=[0.1, 0.2, 0.3], velocity=[0.0] * 3)
     for _ in range(50):   # warm-up (and matching)
         n0 = len(box)
         pub.publish(msg)
         t_end = time.monotonic() + 1.0
         while len(box) == n0 and time.monotonic() < t_end:
-            rclpy.spin_once(node, timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.01)
     lat = []
     for _ in range(n):
         n0 = len(box)
         t0 = time.perf_counter()
         pub.publish(msg)
         while len(box) == n0:
-            rclpy.spin_once(node, timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.01)
         lat.append(time.perf_counter() - t0)
+    executor.shutdown()
     node.destroy_node()
     rclpy.shutdown()
     ponger.terminate()
     ponger.wait(10)
     lat_us = np.array(lat) * 1e6
     rate = 1e6 / float(np.mean(lat_us))
-    print(f"   raw rclpy ping-pong: p50 {np.percentile(lat_us, 50):.0f} us, p99 "
-          f"{np.percentile(lat_us, 99):.0f} us, {rate:.0f} round trips/s")
+    print(f"   raw rclpy ping-pong ({type(executor).__name__}): p50 "
+          f"{np.percentile(lat_us, 50):.0f} us, p99 {np.percentile(lat_us, 99):.0f} us, "
+          f"{rate:.0f} round trips/s")
     return rate
 
 

@@ -317,7 +317,11 @@ class SimNode(Node):
         period = self.p["dt"] * self.p["control_substeps"]
         duration = self.p["duration"]
         while self.running():
-            executor.spin_once(timeout_sec=0.0)
+            # Services and parameters are served while waiting for the commands (lockstep) or
+            # for the next period (realtime); this extra pass keeps them served when every
+            # period overruns. (An idle spin_once costs about 0.1 ms: not on every step.)
+            if self.steps % 50 == 0:
+                executor.spin_once(timeout_sec=0.0)
             if self.paused and self._step_requests == 0:
                 executor.spin_once(timeout_sec=0.01)
                 wall0, sim0 = time.monotonic(), self.world.t

@@ -35,12 +35,29 @@ RELIABLE_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                           history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
 
-def make_executor():
-    """The single-threaded executor.
+#: ``MM_SMC_EXECUTOR=single`` forces rclpy's SingleThreadedExecutor.
+EXECUTOR_ENV = "MM_SMC_EXECUTOR"
 
-    ``rclpy.experimental.EventsExecutor`` (rclpy 7.1.x) was measured here to busy-loop at
-    100 % CPU in ``spin()`` and to ignore SIGINT/SIGTERM, so it is not used.
+
+def make_executor():
+    """The fastest executor the installed rclpy has: ``rclpy.experimental.EventsExecutor``
+    (rclpy >= 7.1, Jazzy), else the SingleThreadedExecutor.
+
+    Every loop of the suite calls ``spin_once(timeout)`` and checks a :class:`StopFlag`
+    between calls: the EventsExecutor's ``spin()`` was measured here (7.1.x) to busy-loop and
+    to ignore SIGINT/SIGTERM, its ``spin_once`` does neither. Measured on this machine, a
+    message in and out of a node costs about 20 us with it against 140 us with the
+    SingleThreadedExecutor, which rebuilds its wait set on every call.
     """
+    import os
+
+    if os.environ.get(EXECUTOR_ENV, "events") != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor()
+        except ImportError:
+            pass
     return SingleThreadedExecutor()
 
 
