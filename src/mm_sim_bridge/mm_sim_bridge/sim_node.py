@@ -219,8 +219,6 @@ class SimNode(Node):
             od.header.frame_id, od.child_frame_id = "odom", "base_link"
             self._msgs = (Clock(), JointState(name=list(s.joint_names)), od)
         clock, js, od = self._msgs
-        clock.clock = stamp
-        self._publish(self.clock_pub, clock)
         js.header.stamp = stamp
         q = s.q
         if self.p["joint_noise"] > 0.0:
@@ -236,6 +234,9 @@ class SimNode(Node):
         tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z = \
             s.twist_body
         self._publish(self.odom_pub, od)
+        # /clock after the two state messages: the controllers' inputs go out first.
+        clock.clock = stamp
+        self._publish(self.clock_pub, clock)
         if self.tf_pub is not None and self.p["publish_tf"]:
             tf = TransformStamped()
             tf.header = od.header
