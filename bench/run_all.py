@@ -76,6 +76,39 @@ def raw_smc(xe, ye, the, v_r, w_r):
     return max(-2.0, min(2.0, v)), w
 
 
+def raw_ntsm_numpy(q, dq, qd, dqd, ddqd):
+    """The same NTSM algebra written the plain numpy way (arrays, matrix products)."""
+    s2, s23, c3, s3 = np.sin(q[1]), np.sin(q[1] + q[2]), np.cos(q[2]), np.sin(q[2])
+    R = np.array([[0.6 + 1.35 * s2**2 + 0.1 * s23**2 + 0.4 * s2 * s23, 0.0, 0.0],
+                  [0.0, 1.7 + 0.4 * c3, 0.2 + 0.2 * c3], [0.0, 0.2 + 0.2 * c3, 0.2]])
+    m12 = (1.35 * np.sin(2 * q[1]) + 0.1 * np.sin(2 * (q[1] + q[2]))
+           + 0.4 * np.sin(2 * q[1] + q[2]))
+    m13 = 0.1 * np.sin(2 * (q[1] + q[2])) + 0.4 * s2 * np.cos(q[1] + q[2])
+    M = np.array([[0.0, m12, m13, 0.0, 0.0, 0.0],
+                  [-m12 / 2, 0.0, 0.0, 0.0, -0.4 * s3, -0.2 * s3],
+                  [-m13 / 2, 0.0, 0.0, 0.2 * s3, 0.0, 0.0]])
+    a, b, c = dq
+    xi = np.array([a * a, a * b, a * c, b * b, b * c, c * c])
+    g = np.array([0.0, -39.2 * s2 - 4.9 * s23, -4.9 * s23])
+    e, de = q - qd, dq - dqd
+    s = e + np.sign(de) * np.abs(de) ** (5 / 3) / 10.0
+    acc = (ddqd - 6.0 * np.sign(de) * np.abs(de) ** (1 / 3) - 60 * np.clip(s / 0.01, -1, 1)
+           - 20 * s)
+    return np.clip(R @ acc + M @ xi + g, -np.array([200.0, 200.0, 100.0]),
+                   np.array([200.0, 200.0, 100.0]))
+
+
+def raw_smc_numpy(xe, ye, the, v_r, w_r):
+    xe, ye, the = np.float64(xe), np.float64(ye), np.float64(the)
+    u = 2.0 * v_r * ye
+    den = 1 + u * u
+    s2 = the + np.arctan(u)
+    w = w_r + 2.0 * v_r / den * v_r * np.sin(the) + 2.0 * s2 + 0.5 * np.clip(s2 / .05, -1, 1)
+    w = np.clip(w, -4.0, 4.0)
+    v = ye * w + v_r * np.cos(the) + xe + 0.5 * np.clip(xe / 0.05, -1, 1)
+    return np.clip(v, -2.0, 2.0), w
+
+
 def bench_laws() -> None:
     from smc_arm_controller.laws import LAWS as ARM
     from smc_arm_controller.laws import make_law as make_arm
@@ -85,20 +118,27 @@ def bench_laws() -> None:
     rng = np.random.default_rng(0)
     q, dq, qd, dqd, ddqd = (rng.normal(size=3) for _ in range(5))
     raw = timeit(lambda: raw_ntsm(q, dq, qd, dqd, ddqd))
+    raw_np = timeit(lambda: raw_ntsm_numpy(q, dq, qd, dqd, ddqd))
+    np.testing.assert_allclose(raw_ntsm(q, dq, qd, dqd, ddqd), raw_ntsm_numpy(q, dq, qd, dqd,
+                                                                               ddqd))
     print("\n1. control-law step time (this process, one core)")
-    print(f"   raw math baseline, arm NTSM algebra: median {raw[0]:.1f} us, p99 {raw[1]:.1f} us")
+    print(f"   raw baselines, arm NTSM algebra: numpy median {raw_np[0]:.1f} us (p99 "
+          f"{raw_np[1]:.1f}), plain math median {raw[0]:.1f} us (p99 {raw[1]:.1f})")
     for name in ARM:
         law = make_arm(name)
         med, p99 = timeit(lambda law=law: law.compute(q, dq, qd, dqd, ddqd, 1e-3))
-        print(f"   arm {name:8s} median {med:6.1f} us  p99 {p99:6.1f} us  ratio to raw "
-              f"{med / raw[0]:.1f}  (target <= 30 us median)")
+        print(f"   arm {name:8s} median {med:6.1f} us  p99 {p99:6.1f} us  ratio to raw numpy "
+              f"{med / raw_np[0]:.2f}, to plain math {med / raw[0]:.1f}  (target <= 30 us)")
     rawp = timeit(lambda: raw_smc(0.3, -0.2, 0.4, 1.0, 1.0))
-    print(f"   raw math baseline, platform SMC algebra: median {rawp[0]:.1f} us")
+    rawp_np = timeit(lambda: raw_smc_numpy(0.3, -0.2, 0.4, 1.0, 1.0))
+    print(f"   raw baselines, platform SMC algebra: numpy median {rawp_np[0]:.1f} us, plain "
+          f"math median {rawp[0]:.1f} us")
     for name in PF:
         law = make_pf(name)
         med, p99 = timeit(lambda law=law: law.compute(0.3, -0.2, 0.4, 1.0, 1.0, 0.0, 1e-3))
         print(f"   platform {name:8s} median {med:6.1f} us  p99 {p99:6.1f} us  ratio to raw "
-              f"{med / rawp[0]:.1f}  (target <= 10 us median)")
+              f"numpy {med / rawp_np[0]:.2f}, to plain math {med / rawp[0]:.1f}  "
+              "(target <= 10 us)")
 
 
 def bench_offline() -> None:

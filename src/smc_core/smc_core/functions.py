@@ -26,7 +26,7 @@ def sat(x: ArrayLike) -> np.ndarray | float:
     substitute of ``sgn(s)`` (linear inside ``|s| < phi``)."""
     if isinstance(x, float):
         return x if x != x else (-1.0 if x < -1.0 else (1.0 if x > 1.0 else float(x)))
-    return np.clip(x, -1.0, 1.0)
+    return np.minimum(np.maximum(x, -1.0), 1.0)   # ufuncs: np.clip's wrapper costs more
 
 
 def switching(s: ArrayLike, phi: float) -> np.ndarray | float:
@@ -82,7 +82,7 @@ def clamp(x: ArrayLike, limit: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     limit = np.asarray(limit, dtype=float)
     finite = np.isfinite(x)
     safe = np.where(finite, x, 0.0)
-    out = np.clip(safe, -limit, limit)
+    out = np.minimum(np.maximum(safe, -limit), limit)
     return out, (out != safe) | ~finite
 
 
@@ -97,7 +97,7 @@ def rate_limit(x: ArrayLike, previous: ArrayLike,
         return out, out != x
     x = np.asarray(x, dtype=float)
     previous = np.asarray(previous, dtype=float)
-    out = np.clip(x, previous - max_step, previous + max_step)
+    out = np.minimum(np.maximum(x, previous - max_step), previous + max_step)
     return out, out != x
 
 
