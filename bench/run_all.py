@@ -180,6 +180,12 @@ def _exe(pkg: str, name: str) -> str:
     return str(executable(pkg, name))
 
 
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def bench_pingpong(n: int = 3000) -> float:
     """Round trips per second, JointState out and Float64MultiArray back, two processes."""
     import rclpy
@@ -208,6 +214,7 @@ def bench_pingpong(n: int = 3000) -> float:
         while len(box) == n0 and time.monotonic() < t_end:
             executor.spin_once(timeout_sec=0.01)
     lat = []
+    cpu0, own0 = _cpu_seconds(ponger.pid), time.process_time()
     for _ in range(n):
         n0 = len(box)
         t0 = time.perf_counter()
@@ -215,6 +222,8 @@ def bench_pingpong(n: int = 3000) -> float:
         while len(box) == n0:
             executor.spin_once(timeout_sec=0.01)
         lat.append(time.perf_counter() - t0)
+    cpu_pong = (_cpu_seconds(ponger.pid) - cpu0) / n
+    cpu_ping = (time.process_time() - own0) / n
     executor.shutdown()
     node.destroy_node()
     rclpy.shutdown()
@@ -225,38 +234,49 @@ def bench_pingpong(n: int = 3000) -> float:
     print(f"   raw rclpy ping-pong ({type(executor).__name__}): p50 "
           f"{np.percentile(lat_us, 50):.0f} us, p99 {np.percentile(lat_us, 99):.0f} us, "
           f"{rate:.0f} round trips/s")
+    print(f"   CPU per message taken and answered: echo process {cpu_pong * 1e6:.0f} us, "
+          f"pinger {cpu_ping * 1e6:.0f} us (the per-message floor of any rclpy node here)")
     return rate
 
 
-def run_loop(mode: str, duration: float) -> tuple[float, str]:
+def run_loop(mode: str, duration: float) -> tuple[float, str, dict[str, float]]:
+    """Run the closed loop; returns wall time, the sim's output and each controller's CPU
+    seconds spent during the run."""
     from mm_sim_bridge import scenario
     from mm_sim_bridge.procs import ProcessGroup
 
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
-        g.start("smc_platform_controller", "platform_controller",
-                params=scenario.platform_params())
-        g.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
+        ctrl = {"platform_controller": g.start("smc_platform_controller", "platform_controller",
+                                               params=scenario.platform_params()),
+                "arm_controller": g.start("smc_arm_controller", "arm_controller",
+                                          params=scenario.arm_params())}
         time.sleep(3.0)   # benchmark warm-up (discovery); not a test
+        cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
         t0 = time.monotonic()
         sim = g.start("mm_sim_bridge", "sim", params=scenario.sim_params(duration, mode=mode))
         sim.wait(600)
         wall = time.monotonic() - t0
+        cpu = {n: _cpu_seconds(p.pid) - cpu0[n] for n, p in ctrl.items()}
         out = sim.output()
         g.stop_all()
-    return wall, out
+    return wall, out, cpu
 
 
 def bench_loop(pingpong_rate: float) -> None:
     print("\n3. closed loop over DDS: sim + platform_controller + arm_controller, lockstep, "
           "1 kHz, 5 s")
-    wall, out = run_loop("lockstep", 5.0)
+    wall, out, cpu = run_loop("lockstep", 5.0)
     m = re.search(r"real-time factor ([0-9.]+)", out)
     rtf = float(m.group(1)) if m else 5.0 / wall
     print(f"   real-time factor {rtf:.2f} (target >= 1.0, stretch 2.0); the ping-pong floor "
           f"allows {pingpong_rate / 1000:.2f}: ratio {rtf / (pingpong_rate / 1000):.2f}")
+    steps = 5000
+    print("   CPU per control step: " + ", ".join(
+        f"{n} {c / steps * 1e6:.0f} us" for n, c in cpu.items())
+        + f"; wall per step {1e3 / rtf:.0f} us on {os.cpu_count()} cores")
     print("\n4. realtime mode at 1 kHz (the sim keeps wall-clock pace)")
-    wall, out = run_loop("realtime", 5.0)
+    wall, out, _ = run_loop("realtime", 5.0)
     lat = re.search(r"sim: command latency.*", out)
     print(f"   {lat.group(0) if lat else 'no latency line'} (targets: p99 < 1 ms, < 0.1 % "
           "missed)")
