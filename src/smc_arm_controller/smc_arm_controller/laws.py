@@ -85,19 +85,21 @@ class ArmLaw:
         """Take over ``old``'s internal state where it means the same here (a runtime change
         of gains keeps the super-twisting integrator, so the torque does not jump)."""
 
-    def torque(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
+    def torque(self, q: np.ndarray, dq: np.ndarray, e: np.ndarray, e_dot: np.ndarray,
                ddq_d: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """The law's unclamped torque and sliding variable."""
+        """The law's unclamped torque and sliding variable from the state, the tracking error
+        ``e = q - q_d``, ``e' = q' - q_d'`` and the desired acceleration."""
         raise NotImplementedError
 
     def compute(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
                 ddq_d: np.ndarray, dt: float = 1e-3) -> ArmLawOutput:
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
-        tau_raw, s = self.torque(q, dq, q_d, dq_d, ddq_d, dt)
+        e, e_dot = q - q_d, dq - dq_d
+        tau_raw, s = self.torque(q, dq, e, e_dot, ddq_d, dt)
         tau, saturated = clamp(tau_raw, self.torque_limits)
         return ArmLawOutput(tau=tau, tau_raw=tau_raw, saturated=saturated, s=s,
-                            e=q - q_d, e_dot=dq - dq_d)
+                            e=e, e_dot=e_dot)
 
 
 class PaperLaw(ArmLaw):
@@ -119,8 +121,7 @@ class PaperLaw(ArmLaw):
         """Switching gains of eq. (34): ``eta_ij = -eta+_ij sgn(xi_j s_i)``."""
         return -self.eta_plus * np.sign(np.outer(s, xi_v))
 
-    def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
-        e, e_dot = q - q_d, dq - dq_d
+    def torque(self, q, dq, e, e_dot, ddq_d, dt):
         s = e_dot + self.C * e                                   # (33)
         xi_v = xi(dq)
         eta = self.gains(s, xi_v)                                # (34), (37)-(38)
@@ -171,8 +172,7 @@ class NtsmLaw(ArmLaw):
     def surface(self, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
         return e + sig(e_dot, self.pq) / self.beta
 
-    def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
-        e, e_dot = q - q_d, dq - dq_d
+    def torque(self, q, dq, e, e_dot, ddq_d, dt):
         s = self.surface(e, e_dot)
         dde = (-self.beta / self.pq * sig(e_dot, 2.0 - self.pq)
                - self.K * switching(s, self.phi) - self.Ks * s)
@@ -219,8 +219,7 @@ class LinearLaw(ArmLaw):
         if isinstance(old, LinearLaw) and old.reaching == self.reaching == "super_twisting":
             self.w = old.w.copy()
 
-    def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
-        e, e_dot = q - q_d, dq - dq_d
+    def torque(self, q, dq, e, e_dot, ddq_d, dt):
         s = e_dot + self.C * e
         if self.reaching == "super_twisting":
             v = -self.k1 * sig(s, 0.5) + self.w
@@ -245,8 +244,7 @@ class CtcLaw(ArmLaw):
         self.kp = np.asarray(kp, dtype=float)
         self.kd = np.asarray(kd, dtype=float)
 
-    def torque(self, q, dq, q_d, dq_d, ddq_d, dt):
-        e, e_dot = q - q_d, dq - dq_d
+    def torque(self, q, dq, e, e_dot, ddq_d, dt):
         m = self.model
         tau = m.inverse_dynamics(q, dq, ddq_d - self.kd * e_dot - self.kp * e)
         return tau, e_dot + self.kp / self.kd * e
