@@ -235,9 +235,11 @@ class SimNode(Node):
             s.twist_body
         self._publish(self.odom_pub, od)
         # /clock after the two state messages: the controllers' inputs go out first.
-        clock.clock = stamp
-        self._publish(self.clock_pub, clock)
-        if self.tf_pub is not None and self.p["publish_tf"]:
+        if self.clock_pub.get_subscription_count() > 0:   # use_sim_time nodes, recorders
+            clock.clock = stamp
+            self._publish(self.clock_pub, clock)
+        if (self.tf_pub is not None and self.p["publish_tf"]
+                and self.tf_pub.get_subscription_count() > 0):
             tf = TransformStamped()
             tf.header = od.header
             tf.child_frame_id = "base_link"
