@@ -164,3 +164,37 @@ def test_runtime_gain_change_keeps_the_integrator_and_takes_effect_next_step(arm
     assert not np.allclose(got[20], got[19])   # the new gain acts at the next step
     assert np.any(core.w != 0)                 # ... with 20 steps of integrator carried over
     assert proc.alive()
+
+
+def test_time_going_backwards_restarts_the_reference_and_the_law(arm, probe):
+    """A sim reset or a bag replay: the stamps jump back, the controller restarts its
+    reference time and its law state (the super-twisting integrator) and says so."""
+    proc, pub, cmds, states = arm(law="linear")
+    ref = PaperReference()
+    q, dq = np.array([0.3, 0.2, 0.1]), np.array([0.1, 0.0, -0.1])
+    for k in range(20):
+        exchange(probe, pub, cmds, joint_state(100.0 + 1e-3 * k, JOINTS, q, dq))
+    got = exchange(probe, pub, cmds, joint_state(1.0, JOINTS, q, dq))
+    fresh = make_law("linear").compute(q, dq, *ref.sample(0.0), 1e-3).tau
+    np.testing.assert_allclose(got, fresh, rtol=1e-9, atol=1e-9)
+    probe.wait_until(lambda: "input time went backwards (100.019 -> 1.000 s)" in proc.output(),
+                     10.0, "the warning")
+    later = exchange(probe, pub, cmds, joint_state(1.5, JOINTS, q, dq))
+    law = make_law("linear")
+    law.compute(q, dq, *ref.sample(0.0), 1e-3)
+    np.testing.assert_allclose(later, law.compute(q, dq, *ref.sample(0.5), 0.5).tau,
+                               rtol=1e-9, atol=1e-9)
+
+
+def test_a_zero_first_stamp_then_set_stamps_is_a_silent_start(arm, probe):
+    """A simulator's first state is stamped t = 0, which reads as 'unset' (the node clock is
+    used); the next, t = 1 ms, is earlier than that: a restart, not a warning."""
+    proc, pub, cmds, states = arm(law="ctc")
+    ref = PaperReference()
+    q, dq = np.array([0.3, 0.2, 0.1]), np.zeros(3)
+    for t in (0.0, 0.001, 0.002):
+        got = exchange(probe, pub, cmds, joint_state(t, JOINTS, q, dq))
+    # The reference time restarted at the first set stamp (0.001): 0.002 is t = 0.001.
+    np.testing.assert_allclose(got, make_law("ctc").compute(q, dq, *ref.sample(0.001)).tau,
+                               rtol=1e-9, atol=1e-9)
+    assert "went backwards" not in proc.output()

@@ -52,6 +52,7 @@ class SlidingModeControllerNode(Node):
     def __init__(self, name: str, specs: Sequence[tuple[str, ParamSpec]], **kwargs: Any):
         super().__init__(name, **kwargs)
         self._counter = PublishCounter()
+        self._stamp_substituted = False
         self._state_msg = SlidingModeState()
         self.step_clock = StepClock()
         self._throttle = LogThrottle(1.0)
@@ -106,11 +107,16 @@ class SlidingModeControllerNode(Node):
             self.get_logger().info("fresh state input: control resumed")
         stamp = self.stamp_of(header)
         previous = self.step_clock.last
+        substituted = self._stamp_substituted
+        self._stamp_substituted = stamp_seconds(header.stamp) == 0.0
         t, dt, backwards = self.step_clock.advance(stamp)
         if backwards:
-            self.get_logger().warning(
-                f"input time went backwards ({previous:.3f} -> {stamp:.3f} s): reference time "
-                "and law state reset", throttle_duration_sec=1.0)
+            if not substituted:
+                self.get_logger().warning(
+                    f"input time went backwards ({previous:.3f} -> {stamp:.3f} s): reference "
+                    "time and law state reset", throttle_duration_sec=1.0)
+            # (After a zero stamp, taken as unset and replaced by the node clock, the first
+            # set stamp is earlier: a simulator's t = 0 followed by t = dt. Silent restart.)
             self.on_time_reset()
         return t, dt
 

@@ -71,14 +71,22 @@ def stamp_from_seconds(t: float):
     return Time(nanoseconds=int(round(t * 1e9))).to_msg()
 
 
-def flush_publishers(node: Node, timeout: float = 2.0) -> None:
+def flush_publishers(node: Node, timeout: float = 0.5) -> None:
     """Wait until every reliable reader has acknowledged what ``node`` published, so the last
-    messages of a stopping process (its final safe command) are not lost with it."""
+    messages of a stopping process (its final safe command) are not lost with it. ``timeout``
+    bounds the whole wait: a live reader acknowledges within milliseconds, a reader whose
+    process has just exited stays matched for seconds and never will."""
+    import time
+
     from rclpy.duration import Duration
 
+    deadline = time.monotonic() + timeout
     for pub in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            break
         try:
-            pub.wait_for_all_acked(Duration(seconds=timeout))
+            pub.wait_for_all_acked(Duration(seconds=left))
         except Exception:
             pass
 
