@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import os
 import random
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -123,7 +124,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"\ndemo: {exc}", file=sys.stderr)
         failed.append("start-up")
     finally:
-        # Publishers first, the recorder last (it drains what was delivered, then finishes).
+        # Publishers first, all at once (a controller stopped after the other would send
+        # watchdog commands meanwhile), the recorder last: it drains, then finishes the file.
+        for p in group.processes[1:]:
+            if p.alive():
+                p.signal(signal.SIGINT)
         for p in group.processes[1:][::-1]:
             rc = p.stop() if p.alive() else p.popen.wait(5.0)
             if rc != 0 and p.log_path.stem.split("_")[0] != "sim":

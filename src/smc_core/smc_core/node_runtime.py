@@ -111,12 +111,28 @@ class StopFlag:
     handler turns SIGINT into KeyboardInterrupt at an arbitrary point, e.g. between a publish
     and its bookkeeping). Spin loops poll :attr:`requested`."""
 
+    #: A signal this long after the first one means the graceful stop is stuck: the process
+    #: then ends with the signal's default action (as a supervisor escalating SIGINT ->
+    #: SIGTERM expects). Repeats within this time are part of the same stop.
+    FORCE_AFTER = 2.0
+
     def __init__(self) -> None:
         self.requested = False
+        self._first: float | None = None
         signal.signal(signal.SIGINT, self._set)
         signal.signal(signal.SIGTERM, self._set)
 
     def _set(self, signum, frame) -> None:
+        import os
+        import time
+
+        now = time.monotonic()
+        if self._first is not None and now - self._first > self.FORCE_AFTER:
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+            return
+        if self._first is None:
+            self._first = now
         self.requested = True
 
 
@@ -144,6 +160,7 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
     """
     stop = init_ros(argv)
     node = None
+    executor = None
     code = 0
     try:
         node = factory()
@@ -163,6 +180,8 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
             on_shutdown = getattr(node, "on_shutdown", None)
             if on_shutdown is not None and rclpy.ok():
                 on_shutdown()
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)   # before the node it serves goes away
             node.destroy_node()
         rclpy.try_shutdown()
     return code
