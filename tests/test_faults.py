@@ -72,8 +72,8 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
         0.0, command_timeout=0.2, lockstep_timeout=0.2))
     speed = lambda: abs(odoms[-1].twist.twist.linear.x) if odoms else 0.0  # noqa: E731
-    probe.wait_until(lambda: odoms and t_of(odoms[-1]) > 1.0 and speed() > 0.3, 120.0,
-                     "the base moving under control")
+    probe.wait_until(lambda: odoms and pf_states and t_of(odoms[-1]) > 1.0 and speed() > 0.3,
+                     120.0, "the base moving under control (and its states arriving)")
     platform.kill()
     # The probe may lag the sim: time the kill by the last state the controller answered.
     probe.wait_until(lambda: t_of(joints[-1]) > t_of(pf_states[-1]) + 2.0, 60.0,

@@ -18,7 +18,7 @@ arm_controller:
     safe_effort: "gravity"
     # state input older than this [s, steady clock] trips the watchdog (safe output until fresh input arrives) (in [0.001, 3600])
     state_timeout: 0.25
-    # publish ~/state (SlidingModeState) every step while someone subscribes to it
+    # publish ~/state (SlidingModeState) every step
     publish_state: true
     # diagonal of the surface gain C of s = e' + C e (eq. 33) (in [0, 10000]; 3 elements)
     paper.C: [15.0, 15.0, 15.0]

@@ -32,8 +32,7 @@ from smc_core.timing import LogThrottle, StepClock, Watchdog
 COMMON_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("state_timeout", 0.25, "state input older than this [s, steady clock] trips the "
               "watchdog (safe output until fresh input arrives)", lo=1e-3, hi=3600.0),
-    ParamSpec("publish_state", True, "publish ~/state (SlidingModeState) every step while "
-              "someone subscribes to it"),
+    ParamSpec("publish_state", True, "publish ~/state (SlidingModeState) every step"),
 )
 
 WATCHDOG_PERIOD = 0.02
@@ -152,8 +151,8 @@ class SlidingModeControllerNode(Node):
                       feedback, error, error_dot, sliding_names: Sequence[str], sliding,
                       outputs: Sequence[str], output, output_raw, saturated,
                       status: int = SlidingModeState.STATUS_OK, message: str = "") -> None:
-        if not self.publish_state_enabled or self.state_pub.get_subscription_count() == 0:
-            return   # nobody listens (checking costs 1 us, building and sending about 60)
+        if not self.publish_state_enabled:
+            return
         # One message object, refilled every step (publish serializes it at once); the name
         # fields are only re-set when they change.
         m = self._state_msg

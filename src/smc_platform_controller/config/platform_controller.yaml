@@ -22,7 +22,7 @@ platform_controller:
     initial_error: [0.0, 0.0, 0.0]
     # state input older than this [s, steady clock] trips the watchdog (safe output until fresh input arrives) (in [0.001, 3600])
     state_timeout: 0.25
-    # publish ~/state (SlidingModeState) every step while someone subscribes to it
+    # publish ~/state (SlidingModeState) every step
     publish_state: true
     # |v| limit [m/s] (in [0, 100])
     limits.v_max: 2.0
