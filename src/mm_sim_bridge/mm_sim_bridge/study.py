@@ -175,15 +175,10 @@ def platform_batch(law: str, batch: list[dict[str, Any]], duration: float, dt: f
                    ) -> list[dict[str, float]]:
     """All the draws of a condition as one vectorised batch of robots."""
     from smc_platform_controller.laws import make_law
-    from smc_platform_controller.offline import (
-        PAPER_INITIAL_ERROR,
-        PlatformMismatch,
-        convergence_time,
-        simulate,
-    )
+    from smc_platform_controller.offline import PAPER_INITIAL_ERROR, PlatformMismatch, simulate
     from smc_platform_controller.reference import make_reference
+    from smc_platform_controller.simulate import batch_metrics
 
-    n = len(batch)
     e0 = np.array([d.get("e0", PAPER_INITIAL_ERROR) for d in batch], dtype=float)
     slip = np.array([d.get("slip", [0.0, 0.0]) for d in batch], dtype=float)
     push_t = np.array([d.get("push_time", np.inf) for d in batch], dtype=float)
@@ -193,18 +188,11 @@ def platform_batch(law: str, batch: list[dict[str, Any]], duration: float, dt: f
                                 seed=int(batch[0].get("noise_seed", 0)))
     run = simulate(make_law(law), make_reference("circle", 0.0, 0.0, 0.0), e0,
                    duration=duration, dt=dt, mismatch=mismatch)
-    t_conv = convergence_time(run, PLATFORM_TOL, PLATFORM_TOL)
-    out = []
-    for j in range(n):
-        pos = np.sqrt(np.mean(run.xe[:, j] ** 2 + run.ye[:, j] ** 2))
-        u = np.stack([run.v[:, j], run.omega[:, j]], axis=1)
-        out.append({"diverged": 0.0, "rmse": float(pos),
-                    "rmse_th": float(np.sqrt(np.mean(run.the[:, j] ** 2))),
-                    "t_conv": float(t_conv[j]),
-                    "peak": float(np.abs(run.omega[:, j]).max()),
-                    "effort": float(metrics.effort(run.t, u).sum()),
-                    "chattering": float(metrics.total_variation_rate(run.t, run.omega[:, j]))})
-    return out
+    m = batch_metrics(run, PLATFORM_TOL, PLATFORM_TOL)
+    columns = {"rmse": "rmse_pos", "rmse_th": "rmse_the", "t_conv": "t_conv",
+               "peak": "peak_omega", "effort": "effort", "chattering": "omega_tv"}
+    return [{"diverged": 0.0, **{k: float(m[src][j]) for k, src in columns.items()}}
+            for j in range(len(batch))]
 
 
 def robot_trial(pair: str, draw: dict[str, Any], duration: float, dt: float

@@ -35,18 +35,30 @@ from smc_platform_controller.reference import make_reference
 COMPARE_ERRORS = (PAPER_INITIAL_ERROR, (-0.5, 1.0, -0.5), (2.0, -2.0, 3.0))
 
 
-def run_metrics(run: PlatformRun) -> dict[str, float]:
-    """Convergence time (|xe|,|ye| < 1e-3 m, |the| < 1e-3 rad), RMSE of the position error,
-    peak |v|, |omega|, total variation of omega per second (robot 0 of the batch)."""
+def batch_metrics(run: PlatformRun, pos_tol: float = 1e-3, ang_tol: float = 1e-3
+                  ) -> dict[str, np.ndarray]:
+    """Per robot of the batch: convergence time (|xe|, |ye| < pos_tol, |the| < ang_tol), RMSE
+    of the position error and of the heading error, peak |v|, |omega|, total variation of
+    omega per second, effort (integral of v^2 + omega^2) and singular steps."""
     return {
-        "t_conv": float(convergence_time(run)[0]),
-        "rmse_pos": float(np.sqrt(np.mean(run.xe[:, 0] ** 2 + run.ye[:, 0] ** 2))),
-        "rmse_the": float(np.sqrt(np.mean(run.the[:, 0] ** 2))),
-        "peak_v": float(np.abs(run.v[:, 0]).max()),
-        "peak_omega": float(np.abs(run.omega[:, 0]).max()),
-        "omega_tv": float(metrics.total_variation_rate(run.t, run.omega[:, 0])),
-        "singular_steps": int(run.singular[:, 0].sum()),
+        "t_conv": convergence_time(run, pos_tol, ang_tol),
+        "rmse_pos": np.sqrt(np.mean(run.xe**2 + run.ye**2, axis=0)),
+        "rmse_the": np.sqrt(np.mean(run.the**2, axis=0)),
+        "peak_v": np.abs(run.v).max(axis=0),
+        "peak_omega": np.abs(run.omega).max(axis=0),
+        "omega_tv": metrics.total_variation_rate(run.t, run.omega),
+        "effort": metrics.effort(run.t, run.v) + metrics.effort(run.t, run.omega),
+        "singular_steps": run.singular.sum(axis=0),
     }
+
+
+def run_metrics(run: PlatformRun) -> dict[str, float]:
+    """:func:`batch_metrics` of robot 0 (without the effort), as plain numbers."""
+    m = batch_metrics(run)
+    return {"t_conv": float(m["t_conv"][0]), "rmse_pos": float(m["rmse_pos"][0]),
+            "rmse_the": float(m["rmse_the"][0]), "peak_v": float(m["peak_v"][0]),
+            "peak_omega": float(m["peak_omega"][0]), "omega_tv": float(m["omega_tv"][0]),
+            "singular_steps": int(m["singular_steps"][0])}
 
 
 def plot_run(run: PlatformRun, path: str, title: str) -> None:
