@@ -198,13 +198,6 @@ class SimNode(Node):
         return res
 
     # -- outputs --------------------------------------------------------------------------------
-    def _publish(self, pub, msg) -> None:
-        self._counter.publish(pub, msg)
-
-    @property
-    def published(self) -> dict[str, int]:
-        return self._counter.counts
-
     def publish_state(self) -> None:
         if self.steps and self.p["mode"] == "realtime":
             self.missed_periods += len(set(self.p["lockstep_topics"]) - self._answered)
@@ -224,7 +217,7 @@ class SimNode(Node):
         if self.p["joint_noise"] > 0.0:
             q = q + self.rng.normal(0.0, self.p["joint_noise"], q.shape)
         js.position, js.velocity, js.effort = array("d", q), array("d", s.dq), array("d", s.effort)
-        self._publish(self.js_pub, js)
+        self._counter.publish(self.js_pub, js)
         od.header.stamp = stamp
         pose = od.pose.pose
         pose.position.x, pose.position.y, pose.position.z = s.position
@@ -233,11 +226,11 @@ class SimNode(Node):
         tw = od.twist.twist
         tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z = \
             s.twist_body
-        self._publish(self.odom_pub, od)
+        self._counter.publish(self.odom_pub, od)
         # /clock after the two state messages: the controllers' inputs go out first.
         if self.clock_pub.get_subscription_count() > 0:   # use_sim_time nodes, recorders
             clock.clock = stamp
-            self._publish(self.clock_pub, clock)
+            self._counter.publish(self.clock_pub, clock)
         if (self.tf_pub is not None and self.p["publish_tf"]
                 and self.tf_pub.get_subscription_count() > 0):
             tf = TransformStamped()
@@ -246,7 +239,7 @@ class SimNode(Node):
             tr = tf.transform
             tr.translation.x, tr.translation.y, tr.translation.z = s.position
             tr.rotation = pose.orientation
-            self._publish(self.tf_pub, TFMessage(transforms=[tf]))
+            self._counter.publish(self.tf_pub, TFMessage(transforms=[tf]))
 
     # -- stepping -------------------------------------------------------------------------------
     def apply_commands(self) -> None:
@@ -362,7 +355,7 @@ class SimNode(Node):
 
     def destroy_node(self) -> None:
         flush_publishers(self)
-        print(f"sim: published {self.published}", flush=True)
+        print(f"sim: published {self._counter.counts}", flush=True)
         if self.p["mode"] == "realtime" and self.latencies:
             lat = np.array(self.latencies) * 1e6
             print(f"sim: command latency us p50 {np.percentile(lat, 50):.0f} p99 "

@@ -221,6 +221,7 @@ def robot_trial(pair: str, draw: dict[str, Any], duration: float, dt: float
             x, y, th, *scenario.PLATFORM_INITIAL_ERROR)))
         rng = np.random.default_rng(draw.get("noise_seed", 0))
         sq, sdq, sp, sth = draw.get("noise", (0.0, 0.0, 0.0, 0.0))
+        noisy = any((sq, sdq, sp, sth))
         t_push = draw.get("push_time", math.inf)
         force = draw.get("push_force", 0.0) * np.array(
             [math.cos(draw.get("push_angle", 0.0)), math.sin(draw.get("push_angle", 0.0)), 0.0])
@@ -233,19 +234,19 @@ def robot_trial(pair: str, draw: dict[str, Any], duration: float, dt: float
             q, dq = st.q[2:], st.dq[2:]
             x, y, th = st.pose
             q_d, dq_d, ddq_d = arm_ref.sample(t[k])
-            if sq or sdq:
+            x_r, y_r, th_r, v_r, w_r, v_dot = pf_ref.sample(t[k])
+            error = kanayama_error(x_r, y_r, th_r, x, y, th)   # the true one, recorded
+            if noisy:
                 q_m = q + sq * rng.standard_normal(3)
                 dq_m = dq + sdq * rng.standard_normal(3)
                 x_m, y_m = x + sp * rng.standard_normal(), y + sp * rng.standard_normal()
                 th_m = th + sth * rng.standard_normal()
+                measured = kanayama_error(x_r, y_r, th_r, x_m, y_m, th_m)
             else:
-                q_m, dq_m, x_m, y_m, th_m = q, dq, x, y, th
+                q_m, dq_m, measured = q, dq, error
             a = arm_law.compute(q_m, dq_m, q_d, dq_d, ddq_d, dt)
-            x_r, y_r, th_r, v_r, w_r, v_dot = pf_ref.sample(t[k])
-            p = pf_law.compute(*kanayama_error(x_r, y_r, th_r, x_m, y_m, th_m),
-                               v_r, w_r, v_dot, dt)
-            xe, ye, _ = kanayama_error(x_r, y_r, th_r, x, y, th)
-            e_arm[k], e_pf[k], tau[k], omega[k] = q - q_d, (xe, ye), a.tau, float(p.omega)
+            p = pf_law.compute(*measured, v_r, w_r, v_dot, dt)
+            e_arm[k], e_pf[k], tau[k], omega[k] = q - q_d, error[:2], a.tau, float(p.omega)
             world.set_wheels(float(p.v), float(p.omega))
             if t_push <= t[k] < t_push + 0.1:
                 pb.applyExternalForce(world.robot, -1, force.tolist(), [0.0, 0.0, 0.0],

@@ -66,13 +66,9 @@ class SlidingModeControllerNode(Node):
         """Publish and count (the counts are printed at exit, to check recordings)."""
         self._counter.publish(pub, msg)
 
-    @property
-    def published(self) -> dict[str, int]:
-        return self._counter.counts
-
     def destroy_node(self) -> None:
         flush_publishers(self)
-        print(f"{self.get_name()}: published {self.published}", flush=True)
+        print(f"{self.get_name()}: published {self._counter.counts}", flush=True)
         super().destroy_node()
 
     # -- parameters -------------------------------------------------------------------------

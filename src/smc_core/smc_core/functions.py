@@ -80,10 +80,10 @@ def clamp(x: ArrayLike, limit: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         return out, out != x
     x = np.asarray(x, dtype=float)
     limit = np.asarray(limit, dtype=float)
-    if np.isfinite(x).all():   # the common case, fewer operations
+    finite = np.isfinite(x)
+    if finite.all():   # the common case, fewer operations
         out = np.minimum(np.maximum(x, -limit), limit)
         return out, out != x
-    finite = np.isfinite(x)
     safe = np.where(finite, x, 0.0)
     out = np.minimum(np.maximum(safe, -limit), limit)
     return out, (out != safe) | ~finite
