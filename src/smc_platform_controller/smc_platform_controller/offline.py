@@ -38,8 +38,12 @@ class PlatformMismatch:
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.seed)
 
+    @property
+    def noisy(self) -> bool:
+        return any(self.noise_std)
+
     def measured(self, x, y, th):
-        if not any(self.noise_std):
+        if not self.noisy:
             return x, y, th
         sx, sy, st = self.noise_std
         n = np.shape(x)
@@ -83,6 +87,7 @@ def simulate(law: PlatformLaw, reference: PlatformReference, initial_error=PAPER
     """Track ``reference`` from robots placed at ``initial_error`` (shape (3,) or (N, 3)); with
     ``mismatch`` the law sees noisy poses and the robots slip and get pushed (the run records
     the true poses and errors)."""
+    mismatch = mismatch or PlatformMismatch()   # none: every hook passes through
     e0 = np.atleast_2d(np.asarray(initial_error, dtype=float))
     n = round(duration / dt)
     t = np.arange(n + 1) * dt
@@ -95,21 +100,16 @@ def simulate(law: PlatformLaw, reference: PlatformReference, initial_error=PAPER
     for k in range(n + 1):
         x_r, y_r, th_r, v_r, w_r, v_r_dot = ref[k]
         xe, ye, the = kanayama_error(x_r, y_r, th_r, x, y, th)
-        if mismatch is None:
-            cmd = law.compute(xe, ye, the, v_r, w_r, v_r_dot, dt)
-        else:
-            cmd = law.compute(*kanayama_error(x_r, y_r, th_r, *mismatch.measured(x, y, th)),
-                              v_r, w_r, v_r_dot, dt)
+        seen = (kanayama_error(x_r, y_r, th_r, *mismatch.measured(x, y, th))
+                if mismatch.noisy else (xe, ye, the))
+        cmd = law.compute(*seen, v_r, w_r, v_r_dot, dt)
         for name, val in (("x", x), ("y", y), ("th", th), ("xe", xe), ("ye", ye),
                           ("the", the), ("v", cmd.v), ("omega", cmd.omega)):
             out[name][k] = val
         flags["singular"][k] = cmd.singular
         flags["saturated"][k] = cmd.sat_v | cmd.sat_omega
-        if mismatch is None:
-            x, y, th = integrate_pose(x, y, th, cmd.v, cmd.omega, dt)
-        else:
-            x, y, th = integrate_pose(x, y, th, *mismatch.actual(cmd.v, cmd.omega), dt)
-            x, y, th = mismatch.pushed(x, y, th, t[k], t[k] + dt)
+        x, y, th = integrate_pose(x, y, th, *mismatch.actual(cmd.v, cmd.omega), dt)
+        x, y, th = mismatch.pushed(x, y, th, t[k], t[k] + dt)
     return PlatformRun(t=t, ref=ref, **out, **flags)
 
 
