@@ -104,6 +104,27 @@ def test_invalid_state_gets_safe_effort_and_parameters_are_validated(arm, probe)
     assert proc.alive()
 
 
+def test_undecodable_bytes_get_the_safe_effort(arm, probe):
+    from rclpy.serialization import serialize_message
+
+    from smc_arm_controller.model import ArmModel
+
+    proc, pub, cmds, states = arm(law="ntsm", safe_effort="gravity")
+    q = np.array([0.4, -0.3, 0.2])
+    exchange(probe, pub, cmds, joint_state(1.0, JOINTS, q, [0, 0, 0]))
+    valid = serialize_message(joint_state(1.1, JOINTS, q, [0, 0, 0]))
+    for garbage in (valid[:-30], valid[:4] + b"\xff" * (len(valid) - 4), b"\x01"):
+        got = exchange(probe, pub, cmds, garbage)
+        np.testing.assert_allclose(got, ArmModel().g(q), atol=1e-12)
+        probe.wait_until(lambda: states[-1].status == SlidingModeState.STATUS_INVALID_INPUT,
+                         10.0, "an invalid-input state")
+        assert "JointState" in states[-1].message
+    # and a valid message after them is controlled again
+    got = exchange(probe, pub, cmds, joint_state(1.2, JOINTS, q, [0, 0, 0]))
+    assert not np.allclose(got, ArmModel().g(q))
+    assert proc.alive()
+
+
 def test_joint_trajectory_replaces_the_reference(arm, probe):
     _proc, pub, cmds, states = arm(law="ctc")
     q0 = np.array([0.0, 0.0, 0.0])

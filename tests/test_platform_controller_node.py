@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -123,6 +124,52 @@ def test_invalid_odometry_brakes_and_streamed_reference_is_followed(platform, pr
         out = core.compute(*e, 0.3, 0.0, 0.0)
         return np.allclose(vw(cmd), [float(out.v), float(out.omega)])
     probe.wait_until(matches, 10.0, "command computed from the streamed reference")
+
+
+def odom_big_endian(t: float, x: float, y: float, th: float) -> bytes:
+    """nav_msgs/Odometry in big-endian CDR (as another middleware or machine may send it),
+    written field by field."""
+    out = bytearray(b"\x00\x00\x00\x00")
+
+    def put(fmt: str, *values, align: int) -> None:
+        out.extend(bytes((-(len(out) - 4)) % align))
+        out.extend(struct.pack(">" + fmt, *values))
+
+    def text(s: str) -> None:
+        b = s.encode() + b"\x00"
+        put("I", len(b), align=4)
+        out.extend(b)
+
+    put("iI", int(t), round((t - int(t)) * 1e9), align=4)
+    text("odom")
+    text("base_link")
+    put("7d", x, y, 0.0, *quaternion_from_yaw(th), align=8)
+    put("36d", *([0.0] * 36), align=8)
+    put("6d", *([0.0] * 6), align=8)
+    put("36d", *([0.0] * 36), align=8)
+    return bytes(out)
+
+
+def test_other_encodings_are_read_and_garbage_brakes(platform, probe):
+    """The per-step input is read from its bytes: a big-endian Odometry gives the same
+    result as the usual little-endian one; bytes that are no Odometry are rejected with the
+    reason, and the base brakes."""
+    proc, pub, cmds, states = platform(law="kanayama")
+    exchange(probe, pub, cmds, odom(1.0, 0.0, 0.0, 0.0))
+    for k, pose in enumerate([(0.2, -0.1, 0.3), (-1.5, 2.25, -2.0)]):
+        for j, msg in enumerate([odom(1.1 + k * 0.2, *pose),
+                                 odom_big_endian(1.2 + k * 0.2, *pose)]):
+            assert vw(exchange(probe, pub, cmds, msg)) != (0.0, 0.0)
+            probe.wait_until(lambda n=2 + 2 * k + j: len(states) >= n, 10.0, "its state")
+            assert states[-1].status == SlidingModeState.STATUS_OK
+            np.testing.assert_allclose(states[-1].feedback, pose, rtol=0, atol=1e-12)
+    good = bytes(odom_big_endian(2.0, 0.0, 0.0, 0.0))
+    for garbage in (b"\x00\x01\x00\x00" + good[4:40], b"\x13\x37" * 30, b"\x00"):
+        assert vw(exchange(probe, pub, cmds, garbage)) == (0.0, 0.0)
+        probe.wait_until(lambda: states[-1].status == SlidingModeState.STATUS_INVALID_INPUT,
+                         10.0, "an invalid-input state")
+        assert "Odometry" in states[-1].message and "bytes" in states[-1].message
+    assert proc.alive()
 
 
 def test_runtime_parameter_validation(platform, probe):

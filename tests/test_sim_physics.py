@@ -54,6 +54,50 @@ def test_payload_in_the_urdf_matches_the_analytic_payload():
         w.close()
 
 
+def test_state_read_matches_the_matrix_formulas():
+    """The per-step state read (plain floats) against the matrix formulas: base_link velocity
+    v_com + omega x (p_link - p_com), rotated into the body frame by R^T."""
+    import pybullet as pb
+
+    w = World(WorldConfig())
+    try:
+        w.set_wheels(1.0, 2.0)
+        for k in range(400):
+            w.step(np.array([5.0 * math.sin(k / 50), -3.0, 2.0]))
+        s = w._read_state()
+        cid = w.client
+        com, _ = pb.getBasePositionAndOrientation(w.robot, physicsClientId=cid)
+        lin, ang = (np.array(v) for v in pb.getBaseVelocity(w.robot, physicsClientId=cid))
+        pos = np.array(s.position)
+        rot = np.array(pb.getMatrixFromQuaternion(s.orientation)).reshape(3, 3)
+        v_link = lin + np.cross(ang, pos - np.array(com))
+        np.testing.assert_allclose(s.twist_body, np.r_[rot.T @ v_link, rot.T @ ang],
+                                   rtol=1e-12, atol=1e-12)
+        assert abs(s.twist_body[0]) > 0.1 and abs(s.twist_body[5]) > 0.1   # it moved
+        assert s.pose[2] == pytest.approx(pb.getEulerFromQuaternion(s.orientation)[2])
+        assert w.is_finite()
+    finally:
+        w.close()
+
+
+def test_long_drives_are_not_divergence_but_a_spinning_arm_is():
+    import pybullet as pb
+
+    w = World(WorldConfig(fixed_base=True))
+    try:
+        pb.resetJointState(w.robot, w.wheel_ids[0], 5000.0, 10.0, physicsClientId=w.client)
+        w.step(np.zeros(3))
+        assert w.is_finite()   # a wheel 5000 rad on (about 800 turns): a long drive
+        pb.resetJointState(w.robot, w.arm_ids[1], 2000.0, 0.0, physicsClientId=w.client)
+        w.step(np.zeros(3))
+        assert not w.is_finite()
+        pb.resetJointState(w.robot, w.arm_ids[1], 0.0, math.nan, physicsClientId=w.client)
+        w.step(np.zeros(3))
+        assert not w.is_finite()
+    finally:
+        w.close()
+
+
 def _drive(procs, probe, v, omega, duration):
     sim = procs.start("mm_sim_bridge", "sim", params={**FREE_RUN, "arm_idle": "hold",
                                                       "duration": duration})

@@ -11,13 +11,15 @@ In ``lockstep`` mode the node publishes the state for step k, waits until every 
 command topic has delivered a message received after that publication (or
 ``lockstep_timeout`` passes: counted, logged, and that topic is no longer waited for until it
 delivers again), then steps: the same inputs give the same run at any machine speed.
+
+The per-step messages are written and read as bytes through :mod:`smc_core.wire`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from array import array
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -33,12 +35,14 @@ from std_srvs.srv import SetBool, Trigger
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.urdf import ARM_JOINTS
 from mm_sim_bridge.world import World, WorldConfig
+from smc_core import wire
 from smc_core.node_params import ParameterBinder
 from smc_core.node_runtime import (
     RELIABLE,
     RELIABLE_PUB,
     PublishCounter,
     StopFlag,
+    create_wire_subscription,
     flush_publishers,
     run_node,
     stamp_from_seconds,
@@ -58,7 +62,7 @@ class Command:
     """Latest valid command of one topic, with the sim time it arrived at."""
 
     def __init__(self) -> None:
-        self.value: np.ndarray | None = None
+        self.value: Sequence[float] | None = None
         self.t_received = -math.inf
         self.arrivals = 0
         self.timed_out_logged = False
@@ -93,16 +97,20 @@ class SimNode(Node):
         self.latencies: list[float] = []
         self.missed_periods = 0
         self._counter = PublishCounter()
-        self._msgs: tuple[Clock, JointState, Odometry] | None = None
         self._throttle = LogThrottle(1.0)
         self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
         self.js_pub = self.create_publisher(JointState, "/joint_states", RELIABLE_PUB)
         self.odom_pub = self.create_publisher(Odometry, "/odom", RELIABLE_PUB)
         self.tf_pub = (self.create_publisher(TFMessage, "/tf", RELIABLE_PUB)
                        if TFMessage is not None else None)
-        twist_type = TwistStamped if p["cmd_vel_stamped"] else Twist
-        self.create_subscription(twist_type, CMD_VEL, self._on_cmd_vel, RELIABLE)
-        self.create_subscription(Float64MultiArray, EFFORT, self._on_effort, RELIABLE)
+        stamped = p["cmd_vel_stamped"]
+        create_wire_subscription(
+            self, TwistStamped if stamped else Twist, CMD_VEL,
+            wire.decode_twist_stamped if stamped else wire.decode_twist, self._on_cmd_vel,
+            RELIABLE, lambda reason: self._accept(CMD_VEL, None, reason, "undecodable"))
+        create_wire_subscription(
+            self, Float64MultiArray, EFFORT, wire.decode_float64_multi_array, self._on_effort,
+            RELIABLE, lambda reason: self._accept(EFFORT, None, reason, "undecodable"))
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(Trigger, "~/step", self._on_step)
@@ -125,7 +133,7 @@ class SimNode(Node):
         return self.binder.values
 
     # -- command inputs -------------------------------------------------------------------------
-    def _accept(self, topic: str, value: np.ndarray | None, reason: str = "",
+    def _accept(self, topic: str, value: Sequence[float] | None, reason: str = "",
                 kind: str = "") -> None:
         cmd = self.commands[topic]
         cmd.arrivals += 1   # an answer for lockstep even when rejected
@@ -148,29 +156,27 @@ class SimNode(Node):
         if line is not None:
             self.get_logger().warning(line)
 
-    def _on_cmd_vel(self, msg) -> None:
-        tw = msg.twist if isinstance(msg, TwistStamped) else msg
-        v = np.array([tw.linear.x, tw.angular.z])
-        if not np.all(np.isfinite(v)):
-            self._accept(CMD_VEL, None, f"non-finite v/omega {v.tolist()}", "nonfinite")
+    def _on_cmd_vel(self, msg: wire.TwistView) -> None:
+        v = (msg.linear[0], msg.angular[2])
+        if not (math.isfinite(v[0]) and math.isfinite(v[1])):
+            self._accept(CMD_VEL, None, f"non-finite v/omega {list(v)}", "nonfinite")
             return
         self._accept(CMD_VEL, v)
 
-    def _on_effort(self, msg: Float64MultiArray) -> None:
-        data = np.asarray(msg.data, dtype=float)
-        if data.size != 3:
+    def _on_effort(self, data: tuple[float, ...]) -> None:
+        if len(data) != 3:
             self._accept(EFFORT, None, f"expected 3 efforts ({self.p['arm_joints']}), got "
-                                       f"{data.size}", "length")
+                                       f"{len(data)}", "length")
             return
-        if not np.all(np.isfinite(data)):
-            self._accept(EFFORT, None, f"non-finite efforts {data.tolist()}", "nonfinite")
+        if not all(map(math.isfinite, data)):
+            self._accept(EFFORT, None, f"non-finite efforts {list(data)}", "nonfinite")
             return
         limit = self.p["effort_limit"]
-        if np.any(np.abs(data) > limit):
-            self._log_kind(f"{EFFORT}:clamped", f"{EFFORT}: efforts {data.tolist()} clamped to "
+        if not all(-limit <= x <= limit for x in data):
+            self._log_kind(f"{EFFORT}:clamped", f"{EFFORT}: efforts {list(data)} clamped to "
                                                   f"+-{limit} N m")
-            data = np.clip(data, -limit, limit)
-        self._accept(EFFORT, data[self._arm_order])
+            data = tuple(min(max(x, -limit), limit) for x in data)
+        self._accept(EFFORT, [data[i] for i in self._arm_order])
 
     # -- services -------------------------------------------------------------------------------
     def _on_reset(self, req, res):
@@ -204,41 +210,27 @@ class SimNode(Node):
         self._answered = set()
         self._t_published = time.monotonic()
         s = self.world.state()
-        stamp = stamp_from_seconds(s.t)
-        # The message objects are built once and refilled (publish serializes them at once);
-        # float64[] fields take array('d'), rosidl's fast path.
-        if self._msgs is None:
-            od = Odometry()
-            od.header.frame_id, od.child_frame_id = "odom", "base_link"
-            self._msgs = (Clock(), JointState(name=list(s.joint_names)), od)
-        clock, js, od = self._msgs
-        js.header.stamp = stamp
+        sec, nanosec = wire.split_seconds(s.t)
         q = s.q
         if self.p["joint_noise"] > 0.0:
             q = q + self.rng.normal(0.0, self.p["joint_noise"], q.shape)
-        js.position, js.velocity, js.effort = array("d", q), array("d", s.dq), array("d", s.effort)
-        self._counter.publish(self.js_pub, js)
-        od.header.stamp = stamp
-        pose = od.pose.pose
-        pose.position.x, pose.position.y, pose.position.z = s.position
-        o = pose.orientation
-        o.x, o.y, o.z, o.w = s.orientation
-        tw = od.twist.twist
-        tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z = \
-            s.twist_body
-        self._counter.publish(self.odom_pub, od)
+        self._counter.publish(self.js_pub, wire.encode_joint_state(
+            sec, nanosec, "", s.joint_names, q.tolist(), s.dq.tolist(), s.effort.tolist()))
+        self._counter.publish(self.odom_pub, wire.encode_odometry(
+            sec, nanosec, "odom", "base_link", s.position, s.orientation, s.twist_body[:3],
+            s.twist_body[3:]))
         # /clock after the two state messages: the controllers' inputs go out first.
         if self.clock_pub.get_subscription_count() > 0:   # use_sim_time nodes, recorders
-            clock.clock = stamp
-            self._counter.publish(self.clock_pub, clock)
+            self._counter.publish(self.clock_pub, wire.encode_clock(sec, nanosec))
         if (self.tf_pub is not None and self.p["publish_tf"]
                 and self.tf_pub.get_subscription_count() > 0):
             tf = TransformStamped()
-            tf.header = od.header
+            tf.header.stamp, tf.header.frame_id = stamp_from_seconds(s.t), "odom"
             tf.child_frame_id = "base_link"
             tr = tf.transform
             tr.translation.x, tr.translation.y, tr.translation.z = s.position
-            tr.rotation = pose.orientation
+            r = tr.rotation
+            r.x, r.y, r.z, r.w = s.orientation
             self._counter.publish(self.tf_pub, TFMessage(transforms=[tf]))
 
     # -- stepping -------------------------------------------------------------------------------
@@ -298,7 +290,9 @@ class SimNode(Node):
                 # subscriptions matched. Publish the same state again.
                 self.publish_state()
                 retry = now + 0.2
-            executor.spin_once(timeout_sec=0.0005)
+            # spin_once returns as soon as it has run a callback: the timeout only bounds how
+            # late the deadline and stop checks above come.
+            executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - now)))
 
     def running(self) -> bool:
         return rclpy.ok() and not (self.stop is not None and self.stop.requested)

@@ -7,6 +7,7 @@ through the inverse kinematics of eq. (7); the casters are frictionless spheres.
 
 from __future__ import annotations
 
+import math
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,7 +17,7 @@ import pybullet as pb
 
 from mm_sim_bridge.urdf import ARM_JOINTS, WHEEL_JOINTS, robot_urdf
 from smc_arm_controller.model import TABLE1, ArmModel
-from smc_core.functions import rate_limit
+from smc_core.functions import clamp, rate_limit
 from smc_platform_controller.kinematics import GEOMETRY, wheel_speeds
 
 
@@ -103,12 +104,14 @@ class World:
         # The analytic model of the simulated arm (payload included), for the hold torque.
         self._arm_model = ArmModel(TABLE1.with_payload(c.payload))
         dyn = pb.getDynamicsInfo(self.robot, -1, physicsClientId=cid)
-        self._com_in_link = (dyn[3], dyn[4])   # base inertial frame in the base_link frame
+        # base_link in the base's inertial (centre of mass) frame: the inverse of that frame
+        # in base_link, computed once.
+        self._link_in_com = pb.invertTransform(dyn[3], dyn[4])
         self.t = 0.0
         self._state: RobotState | None = None
         self.tau = np.zeros(3)
-        self.wheel_targets = np.zeros(2)     # commanded wheel speeds
-        self.wheel_speeds = np.zeros(2)      # motor set-points after the acceleration limit
+        self.wheel_targets = [0.0, 0.0]     # commanded wheel speeds
+        self.wheel_speeds = [0.0, 0.0]      # motor set-points after the acceleration limit
         self._apply_wheels()
 
     def reset(self) -> None:
@@ -124,16 +127,17 @@ class World:
     def set_wheels(self, v: float, omega: float) -> None:
         """Wheel speed targets from ``(v, omega)`` by the inverse of eq. (7); the motors reach
         them within ``wheel_accel_limit``."""
-        w1, w2 = wheel_speeds(v, omega)
+        w1, w2 = wheel_speeds(float(v), float(omega))
         limit = self.config.max_wheel_speed
-        self.wheel_targets = np.clip(np.array([float(w1), float(w2)]), -limit, limit)
+        self.wheel_targets = [clamp(float(w1), limit)[0], clamp(float(w2), limit)[0]]
 
     def _apply_wheels(self) -> None:
-        self.wheel_speeds, _ = rate_limit(self.wheel_targets, self.wheel_speeds,
-                                          self.config.wheel_accel_limit * self.config.dt)
+        step = self.config.wheel_accel_limit * self.config.dt
+        self.wheel_speeds = [rate_limit(float(x), float(p), step)[0]
+                             for x, p in zip(self.wheel_targets, self.wheel_speeds, strict=True)]
         pb.setJointMotorControlArray(
             self.robot, self.wheel_ids, pb.VELOCITY_CONTROL,
-            targetVelocities=self.wheel_speeds.tolist(),
+            targetVelocities=self.wheel_speeds,
             forces=[self.config.wheel_torque_limit] * 2, physicsClientId=self.client)
 
     def hold_torque(self, q_hold: np.ndarray) -> np.ndarray:
@@ -172,8 +176,7 @@ class World:
         """Pose of the base_link frame (not of the centre of mass) in the world/odom frame."""
         com_pos, com_orn = pb.getBasePositionAndOrientation(self.robot,
                                                             physicsClientId=self.client)
-        inv_pos, inv_orn = pb.invertTransform(*self._com_in_link)
-        pos, orn = pb.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
+        pos, orn = pb.multiplyTransforms(com_pos, com_orn, *self._link_in_com)
         return np.array(pos), orn
 
     def state(self) -> RobotState:
@@ -184,31 +187,41 @@ class World:
         return self._state
 
     def _read_state(self) -> RobotState:
+        # Plain floats (no numpy) for the per-step part: this runs at every control step.
         cid = self.client
-        pos, orn = self.base_link_pose()
-        com_pos, _ = pb.getBasePositionAndOrientation(self.robot, physicsClientId=cid)
+        com_pos, com_orn = pb.getBasePositionAndOrientation(self.robot, physicsClientId=cid)
+        pos, orn = pb.multiplyTransforms(com_pos, com_orn, *self._link_in_com)
         lin, ang = pb.getBaseVelocity(self.robot, physicsClientId=cid)
-        lin, ang = np.array(lin), np.array(ang)
-        v_link = lin + np.cross(ang, pos - np.array(com_pos))
-        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        v_body, w_body = rot.T @ v_link, rot.T @ ang
+        # Velocity of the base_link origin: v_com + omega x (p_link - p_com).
+        rx, ry, rz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
+        vx = lin[0] + ang[1] * rz - ang[2] * ry
+        vy = lin[1] + ang[2] * rx - ang[0] * rz
+        vz = lin[2] + ang[0] * ry - ang[1] * rx
+        r = pb.getMatrixFromQuaternion(orn)   # row-major R (body -> world): body = R^T world
+        twist = (r[0] * vx + r[3] * vy + r[6] * vz, r[1] * vx + r[4] * vy + r[7] * vz,
+                 r[2] * vx + r[5] * vy + r[8] * vz,
+                 r[0] * ang[0] + r[3] * ang[1] + r[6] * ang[2],
+                 r[1] * ang[0] + r[4] * ang[1] + r[7] * ang[2],
+                 r[2] * ang[0] + r[5] * ang[1] + r[8] * ang[2])
         yaw = pb.getEulerFromQuaternion(orn)[2]
-        ids = self.wheel_ids + self.arm_ids
-        js = pb.getJointStates(self.robot, ids, physicsClientId=cid)
-        q = np.array([s[0] for s in js])
-        dq = np.array([s[1] for s in js])
-        effort = np.array([s[3] for s in js[:2]] + self.tau.tolist())
-        return RobotState(t=self.t, pose=(float(pos[0]), float(pos[1]), float(yaw)),
-                          position=tuple(float(v) for v in pos), orientation=tuple(orn),
-                          twist_body=(*map(float, v_body), *map(float, w_body)),
-                          joint_names=self.joint_names, q=q, dq=dq, effort=effort)
+        js = pb.getJointStates(self.robot, self.wheel_ids + self.arm_ids, physicsClientId=cid)
+        return RobotState(t=self.t, pose=(pos[0], pos[1], yaw), position=tuple(pos),
+                          orientation=tuple(orn), twist_body=twist,
+                          joint_names=self.joint_names, q=np.array([s[0] for s in js]),
+                          dq=np.array([s[1] for s in js]),
+                          effort=np.array([js[0][3], js[1][3], *self.tau.tolist()]))
 
     def is_finite(self) -> bool:
-        """False when the physics state is non-finite or exploding (|v| > 1e3)."""
+        """False when the physics state is non-finite or exploding: a velocity or an arm angle
+        above 1e3 (PyBullet caps joint speeds at 100 rad/s, so a blown-up arm shows as a joint
+        spinning on without bound). The wheel angles and the base position are only checked
+        for finiteness: they grow without bound on a long drive."""
         s = self.state()
-        vals = np.concatenate([s.position, s.twist_body, s.q, s.dq])
-        return bool(np.all(np.isfinite(vals)) and np.abs(vals[3:]).max(initial=0.0) < 1e3
-                    and np.abs(s.dq).max() < 1e3)
+        q = s.q.tolist()
+        n_wheels = len(self.wheel_ids)
+        return (all(map(math.isfinite, (*s.position, *s.orientation, *q[:n_wheels])))
+                and all(-1e3 < v < 1e3 for v in (*s.twist_body, *q[n_wheels:],
+                                                 *s.dq.tolist())))   # False for nan too
 
     # -- analysis (tests) -----------------------------------------------------------------------
     def arm_mass_matrix(self, q_arm: np.ndarray) -> np.ndarray:

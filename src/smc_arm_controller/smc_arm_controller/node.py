@@ -6,7 +6,8 @@ on every message (event driven, optionally decimated) and publishes
 JointGroupEffortController convention) and ``~/state`` (mm_interfaces/SlidingModeState).
 A ``trajectory_msgs/JointTrajectory`` on ``~/joint_trajectory`` replaces the reference set by
 the parameters, as joint_trajectory_controller does. The math lives in
-:mod:`smc_arm_controller.laws`; this module only converts messages and parameters.
+:mod:`smc_arm_controller.laws`; this module only converts messages and parameters (the
+per-step ones as bytes, through :mod:`smc_core.wire`).
 """
 
 from __future__ import annotations
@@ -22,8 +23,16 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import JointTrajectory, PaperReference, Reference, Setpoint
+from smc_core import wire
 from smc_core.controller_node import SlidingModeControllerNode
-from smc_core.node_runtime import LATEST, RELIABLE, RELIABLE_PUB, run_node, stamp_seconds
+from smc_core.node_runtime import (
+    LATEST,
+    RELIABLE,
+    RELIABLE_PUB,
+    create_wire_subscription,
+    run_node,
+    stamp_seconds,
+)
 from smc_core.params import ParamSpec
 
 
@@ -73,7 +82,8 @@ class ArmControllerNode(SlidingModeControllerNode):
                          **kwargs)
         self.cmd_pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands",
                                              RELIABLE_PUB)
-        self.create_subscription(JointState, "/joint_states", self._on_state, LATEST)
+        create_wire_subscription(self, JointState, "/joint_states", wire.decode_joint_state,
+                                 self._on_state, LATEST, self.on_undecodable)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
                                  self._on_trajectory, RELIABLE)
         self.get_logger().info(
@@ -116,7 +126,7 @@ class ArmControllerNode(SlidingModeControllerNode):
                                  else idx)
         return self._index_cache[1]
 
-    def _parse(self, msg: JointState) -> tuple[np.ndarray, np.ndarray] | str:
+    def _parse(self, msg: wire.JointStateView) -> tuple[np.ndarray, np.ndarray] | str:
         names = tuple(msg.name)
         idx = self._indices(names)
         if idx is None:
@@ -127,13 +137,14 @@ class ArmControllerNode(SlidingModeControllerNode):
         if len(msg.position) != len(names) or len(msg.velocity) != len(names):
             return (f"JointState has {len(names)} names but {len(msg.position)} positions and "
                     f"{len(msg.velocity)} velocities")
-        q = np.array([msg.position[i] for i in idx])
-        dq = np.array([msg.velocity[i] for i in idx])
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
-            return f"JointState has non-finite values q={q.tolist()} dq={dq.tolist()}"
-        return q, dq
+        position, velocity = msg.position, msg.velocity
+        q = [position[i] for i in idx]
+        dq = [velocity[i] for i in idx]
+        if not all(map(math.isfinite, q + dq)):
+            return f"JointState has non-finite values q={q} dq={dq}"
+        return np.array(q), np.array(dq)
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, msg: wire.JointStateView) -> None:
         try:
             self._count += 1
             if self._count % self._decimation:
@@ -151,7 +162,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             else:
                 q_d, dq_d, ddq_d = self.reference.sample(t)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3)
-            self.publish(self.cmd_pub, Float64MultiArray(data=out.tau.tolist()))
+            self.publish(self.cmd_pub, wire.encode_float64_multi_array(out.tau.tolist()))
             self.publish_state(msg.header, self.law.name, self._joints, q_d, q, out.e,
                                out.e_dot, SLIDING_NAMES, out.s, self._joints, out.tau,
                                out.tau_raw, out.saturated)
@@ -207,7 +218,7 @@ class ArmControllerNode(SlidingModeControllerNode):
 
     def send_safe(self, reason: str, status: int, header) -> None:
         tau = self.safe_effort()
-        self.publish(self.cmd_pub, Float64MultiArray(data=tau.tolist()))
+        self.publish(self.cmd_pub, wire.encode_float64_multi_array(tau.tolist()))
         nan3 = np.full(3, math.nan)
         self.publish_state(header, self.params["law"], self._joints, nan3, nan3, nan3, nan3,
                            SLIDING_NAMES, nan3, self._joints, tau, tau, np.zeros(3, dtype=bool),
@@ -216,7 +227,8 @@ class ArmControllerNode(SlidingModeControllerNode):
     def on_shutdown(self) -> None:
         """Last command on the way out: the safe effort."""
         if self.watchdog.last_arrival is not None:
-            self.publish(self.cmd_pub, Float64MultiArray(data=self.safe_effort().tolist()))
+            self.publish(self.cmd_pub,
+                         wire.encode_float64_multi_array(self.safe_effort().tolist()))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,20 +4,24 @@ It declares the parameters (:class:`~smc_core.node_params.ParameterBinder`), kee
 reference time (:class:`~smc_core.timing.StepClock`), runs the stale-input watchdog on the
 steady clock (so it also fires when a simulator and its ``/clock`` die), publishes ``~/state``
 (mm_interfaces/SlidingModeState) and routes every failure to the subclass's safe output.
+
+The per-step messages are read and written as bytes through :mod:`smc_core.wire` (headers
+here are its ``Header`` views or rclpy Headers alike: only ``stamp.sec``, ``stamp.nanosec``
+and ``frame_id`` are read).
 """
 
 from __future__ import annotations
 
 import re
-from array import array
-from collections.abc import Iterable, Sequence
+import time
+from collections.abc import Sequence
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from std_msgs.msg import Header
 
 from mm_interfaces.msg import SlidingModeState
+from smc_core import wire
 from smc_core.node_params import ParameterBinder
 from smc_core.node_runtime import (
     RELIABLE_PUB,
@@ -38,12 +42,6 @@ COMMON_SPECS: tuple[ParamSpec, ...] = (
 WATCHDOG_PERIOD = 0.02
 
 
-def _floats(values: Iterable[Any]) -> array:
-    """A float64[] field value: ``array('d')`` takes rosidl's fast path (no per-element
-    checks in the setter, a buffer copy at publish)."""
-    return array("d", values)
-
-
 class SlidingModeControllerNode(Node):
     """Subclasses implement ``apply_parameters(values) -> error | None`` and
     ``send_safe(reason, status, header)``."""
@@ -52,7 +50,6 @@ class SlidingModeControllerNode(Node):
         super().__init__(name, **kwargs)
         self._counter = PublishCounter()
         self._stamp_substituted = False
-        self._state_msg = SlidingModeState()
         self.step_clock = StepClock()
         self._throttle = LogThrottle(1.0)
         self.watchdog = Watchdog(COMMON_SPECS[0].default)
@@ -87,15 +84,23 @@ class SlidingModeControllerNode(Node):
         return self.binder.values
 
     # -- time -------------------------------------------------------------------------------
-    def steady_now(self) -> float:
-        return self._steady.now().nanoseconds * 1e-9
+    @staticmethod
+    def steady_now() -> float:
+        """Steady time [s]: CLOCK_MONOTONIC, the clock of rcl's steady time (read directly:
+        an rclpy ``Clock.now()`` costs about 80 times more)."""
+        return time.monotonic()
 
-    def stamp_of(self, header: Header) -> float:
+    def now_header(self) -> wire.Header:
+        """A header stamped with the node clock now (for outputs not caused by an input)."""
+        sec, nanosec = self.get_clock().now().seconds_nanoseconds()
+        return wire.Header(wire.Time(sec, nanosec))
+
+    def stamp_of(self, header: wire.Header) -> float:
         """The input's stamp in seconds; the node clock (sim time if enabled) when unset."""
         t = stamp_seconds(header.stamp)
         return t if t != 0.0 else self.get_clock().now().nanoseconds * 1e-9
 
-    def accept_input(self, header: Header) -> tuple[float, float]:
+    def accept_input(self, header: wire.Header) -> tuple[float, float]:
         """Feed the watchdog and advance the step clock; returns ``(t, dt)``. A stamp older
         than the previous one restarts the reference time and calls :meth:`on_time_reset`."""
         if self.watchdog.feed(self.steady_now()):
@@ -119,10 +124,10 @@ class SlidingModeControllerNode(Node):
         """Hook: forget integrator states and streamed references."""
 
     # -- safety -----------------------------------------------------------------------------
-    def send_safe(self, reason: str, status: int, header: Header) -> None:
+    def send_safe(self, reason: str, status: int, header: wire.Header) -> None:
         raise NotImplementedError
 
-    def reject_input(self, reason: str, header: Header, kind: str = "") -> None:
+    def reject_input(self, reason: str, header: wire.Header, kind: str = "") -> None:
         """Log (one line per ``kind`` per second) and send the safe output."""
         key = kind or re.sub(r"\[.*?\]|\(.*?\)|[-+]?\d[\d.e+-]*|nan|inf", "#", reason)
         line = self._throttle.line(key, self.steady_now(),
@@ -139,30 +144,21 @@ class SlidingModeControllerNode(Node):
         reason = f"state input stale for {age:.3f} s (state_timeout {self.watchdog.timeout} s)"
         if not was_tripped:
             self.get_logger().warning(f"watchdog tripped: {reason}")
-        header = Header(stamp=self.get_clock().now().to_msg())
-        self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, header)
+        self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, self.now_header())
+
+    def on_undecodable(self, reason: str) -> None:
+        """Bytes on the state topic that are no valid message: safe output."""
+        self.reject_input(reason, self.now_header(), kind="undecodable")
 
     # -- diagnostics ------------------------------------------------------------------------
-    def publish_state(self, header: Header, law: str, axes: Sequence[str], reference,
+    def publish_state(self, header: wire.Header, law: str, axes: Sequence[str], reference,
                       feedback, error, error_dot, sliding_names: Sequence[str], sliding,
                       outputs: Sequence[str], output, output_raw, saturated,
                       status: int = SlidingModeState.STATUS_OK, message: str = "") -> None:
         if not self.publish_state_enabled:
             return
-        # One message object, refilled every step (publish serializes it at once); the name
-        # fields are only re-set when they change.
-        m = self._state_msg
-        m.header = header
-        if m.law != law:
-            m.law = law
-        for field, names in (("axis_names", axes), ("sliding_names", sliding_names),
-                             ("output_names", outputs)):
-            if getattr(m, field) != list(names):
-                setattr(m, field, list(names))
-        m.reference, m.feedback = _floats(reference), _floats(feedback)
-        m.error, m.error_dot = _floats(error), _floats(error_dot)
-        m.sliding_variable, m.output = _floats(sliding), _floats(output)
-        m.output_raw = _floats(output_raw)
-        m.saturated = [bool(x) for x in saturated]
-        m.status, m.message = status, message
-        self.publish(self.state_pub, m)
+        stamp = header.stamp
+        self._counter.publish(self.state_pub, wire.encode_sliding_mode_state(
+            stamp.sec, stamp.nanosec, header.frame_id, law, axes, reference, feedback, error,
+            error_dot, sliding_names, sliding, outputs, output, output_raw, saturated, status,
+            message))

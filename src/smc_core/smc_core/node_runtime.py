@@ -91,6 +91,35 @@ def flush_publishers(node: Node, timeout: float = 0.5) -> None:
             pass
 
 
+def create_wire_subscription(node: Node, msg_type: type, topic: str,
+                             decode: Callable[[bytes], Any], callback: Callable[[Any], None],
+                             qos: QoSProfile, on_error: Callable[[str], None]):
+    """Subscribe to ``topic`` as serialized bytes and hand ``callback`` the
+    :mod:`smc_core.wire` view ``decode`` makes of them (the per-step path: no rclpy message
+    conversion). Another encapsulation than plain CDR LE goes through rclpy's deserializer
+    to the same view; bytes that are no valid ``msg_type`` go to ``on_error`` with the
+    reason."""
+    from rclpy.serialization import deserialize_message
+
+    from smc_core.wire import UnsupportedEncodingError, WireError, view_of
+
+    def take(data: bytes) -> None:
+        try:
+            view = decode(data)
+        except UnsupportedEncodingError:
+            try:
+                view = view_of(deserialize_message(data, msg_type))
+            except Exception as exc:
+                on_error(f"undecodable {msg_type.__name__} ({len(data)} bytes): {exc}")
+                return
+        except WireError as exc:
+            on_error(f"malformed {msg_type.__name__} ({len(data)} bytes): {exc}")
+            return
+        callback(view)
+
+    return node.create_subscription(msg_type, topic, take, qos, raw=True)
+
+
 class PublishCounter:
     """Publish and count per topic (nodes print the counts at exit, to check recordings)."""
 

@@ -5,7 +5,8 @@ the driven wheels), computes the law on every message and publishes ``/cmd_vel``
 (geometry_msgs/Twist, or TwistStamped with ``stamped: true`` as ros2_control's Jazzy
 diff_drive_controller expects) and ``~/state`` (mm_interfaces/SlidingModeState). Streamed
 ``mm_interfaces/PlatformReference`` samples on ``~/reference`` replace the trajectory set by
-the parameters. The math lives in :mod:`smc_platform_controller.laws`.
+the parameters. The math lives in :mod:`smc_platform_controller.laws`; the per-step messages
+are read and written as bytes through :mod:`smc_core.wire`.
 """
 
 from __future__ import annotations
@@ -18,9 +19,16 @@ from nav_msgs.msg import Odometry
 
 from mm_interfaces.msg import PlatformReference as PlatformReferenceMsg
 from mm_interfaces.msg import SlidingModeState
+from smc_core import wire
 from smc_core.controller_node import SlidingModeControllerNode
 from smc_core.functions import yaw_from_quaternion
-from smc_core.node_runtime import LATEST, RELIABLE, RELIABLE_PUB, run_node
+from smc_core.node_runtime import (
+    LATEST,
+    RELIABLE,
+    RELIABLE_PUB,
+    create_wire_subscription,
+    run_node,
+)
 from smc_core.params import ParamSpec
 from smc_platform_controller.kinematics import error_rate, kanayama_error, reference_from_error
 from smc_platform_controller.laws import LAWS, LIMIT_SPECS, PlatformLaw, make_law
@@ -66,7 +74,8 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self._stamped = bool(self.params["stamped"])
         self.cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist,
                                              "/cmd_vel", RELIABLE_PUB)
-        self.create_subscription(Odometry, "/odom", self._on_odom, LATEST)
+        create_wire_subscription(self, Odometry, "/odom", wire.decode_odometry, self._on_odom,
+                                 LATEST, self.on_undecodable)
         self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
                                  RELIABLE)
         self.get_logger().info(
@@ -99,18 +108,18 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self.law.reset()
 
     # -- inputs ---------------------------------------------------------------------------------
-    def _parse(self, msg: Odometry) -> tuple[float, float, float] | str:
-        p, o = msg.pose.pose.position, msg.pose.pose.orientation
-        values = (p.x, p.y, o.x, o.y, o.z, o.w)
-        if not all(math.isfinite(x) for x in values):
+    def _parse(self, msg: wire.OdometryView) -> tuple[float, float, float] | str:
+        (x, y, _), (ox, oy, oz, ow) = msg.position, msg.orientation
+        values = (x, y, ox, oy, oz, ow)
+        if not all(math.isfinite(v) for v in values):
             return f"Odometry pose has non-finite values {values}"
-        norm = math.sqrt(o.x * o.x + o.y * o.y + o.z * o.z + o.w * o.w)
+        norm = math.sqrt(ox * ox + oy * oy + oz * oz + ow * ow)
         if norm < 1e-6:
             return "Odometry orientation is a zero quaternion"
         if abs(norm - 1.0) > QUATERNION_TOLERANCE:
             self.get_logger().warning(f"Odometry quaternion not normalized (|q| = {norm:.6f}): "
                                       "normalized", throttle_duration_sec=1.0)
-        return p.x, p.y, yaw_from_quaternion(o.x, o.y, o.z, o.w)
+        return x, y, yaw_from_quaternion(ox, oy, oz, ow)
 
     def _make_reference(self, x: float, y: float, th: float) -> PlatformReference:
         r = self._ref_values
@@ -119,7 +128,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
                               v_r=r["reference.v_r"], omega_r=r["reference.omega_r"],
                               a=r["reference.a"], w=r["reference.w"])
 
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, msg: wire.OdometryView) -> None:
         try:
             parsed = self._parse(msg)
             if isinstance(parsed, str):
@@ -160,15 +169,12 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self._streamed = Streamed(*values, t_sample=stamp)
 
     # -- outputs --------------------------------------------------------------------------------
-    def _send(self, v: float, w: float, header) -> None:
+    def _send(self, v: float, w: float, header: wire.Header) -> None:
         if self._stamped:
-            m = TwistStamped()
-            m.header.stamp = header.stamp
-            m.header.frame_id = self.params["frame_id"]
-            m.twist.linear.x, m.twist.angular.z = v, w
+            m = wire.encode_twist_stamped(header.stamp.sec, header.stamp.nanosec,
+                                          self.params["frame_id"], v, w)
         else:
-            m = Twist()
-            m.linear.x, m.angular.z = v, w
+            m = wire.encode_twist(v, w)
         self.publish(self.cmd_pub, m)
 
     def send_safe(self, reason: str, status: int, header) -> None:
@@ -181,9 +187,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
 
     def on_shutdown(self) -> None:
         if self.watchdog.last_arrival is not None:
-            from std_msgs.msg import Header
-
-            self._send(0.0, 0.0, Header(stamp=self.get_clock().now().to_msg()))
+            self._send(0.0, 0.0, self.now_header())
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,267 @@
+"""smc_core.wire against rclpy's own serializer: every encoder's bytes deserialize to the same
+message, every decoder reads rclpy's bytes to the same values, on random messages covering
+every alignment; broken bytes raise WireError, never anything else."""
+
+from __future__ import annotations
+
+import math
+import random
+import string
+
+import pytest
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+
+from mm_interfaces.msg import SlidingModeState
+from smc_core import wire
+
+N = 200
+
+
+def _name(rng: random.Random) -> str:
+    alphabet = string.ascii_letters + "_/" + "éß中"
+    return "".join(rng.choice(alphabet) for _ in range(rng.randint(0, 9)))
+
+
+def _float(rng: random.Random) -> float:
+    r = rng.random()
+    if r < 0.05:
+        return rng.choice([math.nan, math.inf, -math.inf, -0.0, 5e-324])
+    return rng.uniform(-1e3, 1e3) * 10.0 ** rng.randint(-8, 8)
+
+
+def _floats(rng: random.Random, n: int | None = None) -> list[float]:
+    return [_float(rng) for _ in range(rng.randint(0, 5) if n is None else n)]
+
+
+def _same(a, b) -> bool:
+    a, b = list(a), list(b)
+    return len(a) == len(b) and all(
+        (math.isnan(x) and math.isnan(y)) or (x == y and math.copysign(1, x) == math.copysign(1, y))
+        for x, y in zip(a, b, strict=True))
+
+
+def _stamp(rng: random.Random) -> tuple[int, int]:
+    return rng.randint(-2**31, 2**31 - 1), rng.randint(0, 2**32 - 1)
+
+
+def test_joint_state_both_ways():
+    for seed in range(N):
+        _joint_state_both_ways(random.Random(seed))
+
+
+def _joint_state_both_ways(rng: random.Random) -> None:
+    sec, nsec = _stamp(rng)
+    frame = _name(rng)
+    names = [_name(rng) for _ in range(rng.randint(0, 6))]
+    pos, vel, eff = _floats(rng), _floats(rng), _floats(rng)
+    back = deserialize_message(wire.encode_joint_state(sec, nsec, frame, names, pos, vel, eff),
+                               JointState)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec) == (sec, nsec)
+    assert back.header.frame_id == frame and list(back.name) == names
+    assert _same(back.position, pos) and _same(back.velocity, vel) and _same(back.effort, eff)
+
+    msg = JointState(name=names, position=pos, velocity=vel, effort=eff)
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nsec, frame
+    view = wire.decode_joint_state(serialize_message(msg))
+    assert (view.header.stamp.sec, view.header.stamp.nanosec, view.header.frame_id) == (
+        sec, nsec, frame)
+    assert list(view.name) == names
+    assert _same(view.position, pos) and _same(view.velocity, vel) and _same(view.effort, eff)
+
+
+def test_odometry_both_ways():
+    for seed in range(N):
+        _odometry_both_ways(random.Random(seed))
+
+
+def _odometry_both_ways(rng: random.Random) -> None:
+    sec, nsec = _stamp(rng)
+    frame, child = _name(rng), _name(rng)
+    p, o, lin, ang = _floats(rng, 3), _floats(rng, 4), _floats(rng, 3), _floats(rng, 3)
+    back = deserialize_message(wire.encode_odometry(sec, nsec, frame, child, p, o, lin, ang),
+                               Odometry)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec) == (sec, nsec)
+    assert (back.header.frame_id, back.child_frame_id) == (frame, child)
+    bp, bo = back.pose.pose.position, back.pose.pose.orientation
+    bl, ba = back.twist.twist.linear, back.twist.twist.angular
+    assert _same((bp.x, bp.y, bp.z), p) and _same((bo.x, bo.y, bo.z, bo.w), o)
+    assert _same((bl.x, bl.y, bl.z), lin) and _same((ba.x, ba.y, ba.z), ang)
+    assert not any(back.pose.covariance) and not any(back.twist.covariance)
+
+    msg = Odometry(child_frame_id=child)
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nsec, frame
+    pp, po = msg.pose.pose.position, msg.pose.pose.orientation
+    pp.x, pp.y, pp.z = p
+    po.x, po.y, po.z, po.w = o
+    tl, ta = msg.twist.twist.linear, msg.twist.twist.angular
+    tl.x, tl.y, tl.z = lin
+    ta.x, ta.y, ta.z = ang
+    msg.pose.covariance = [rng.random() for _ in range(36)]   # read past, not mistaken
+    msg.twist.covariance = [rng.random() for _ in range(36)]
+    for view in (wire.decode_odometry(serialize_message(msg)), wire.view_of(msg)):
+        assert (view.header.stamp.sec, view.header.stamp.nanosec) == (sec, nsec)
+        assert (view.header.frame_id, view.child_frame_id) == (frame, child)
+        assert _same(view.position, p) and _same(view.orientation, o)
+        assert _same(view.linear, lin) and _same(view.angular, ang)
+
+
+def test_twists_both_ways():
+    for seed in range(N):
+        _twists_both_ways(random.Random(seed))
+
+
+def _twists_both_ways(rng: random.Random) -> None:
+    sec, nsec = _stamp(rng)
+    frame = _name(rng)
+    v, w = _float(rng), _float(rng)
+    back = deserialize_message(wire.encode_twist(v, w), Twist)
+    assert _same((back.linear.x, back.angular.z), (v, w))
+    assert (back.linear.y, back.linear.z, back.angular.x, back.angular.y) == (0, 0, 0, 0)
+    back = deserialize_message(wire.encode_twist_stamped(sec, nsec, frame, v, w), TwistStamped)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == (
+        sec, nsec, frame)
+    assert _same((back.twist.linear.x, back.twist.angular.z), (v, w))
+
+    lin, ang = _floats(rng, 3), _floats(rng, 3)
+    tw = Twist()
+    tw.linear.x, tw.linear.y, tw.linear.z = lin
+    tw.angular.x, tw.angular.y, tw.angular.z = ang
+    ts = TwistStamped(twist=tw)
+    ts.header.stamp.sec, ts.header.stamp.nanosec, ts.header.frame_id = sec, nsec, frame
+    for view in (wire.decode_twist(serialize_message(tw)), wire.view_of(tw)):
+        assert view.header is None and _same(view.linear, lin) and _same(view.angular, ang)
+    for view in (wire.decode_twist_stamped(serialize_message(ts)), wire.view_of(ts)):
+        assert (view.header.stamp.sec, view.header.stamp.nanosec, view.header.frame_id) == (
+            sec, nsec, frame)
+        assert _same(view.linear, lin) and _same(view.angular, ang)
+
+
+def test_float64_multi_array_both_ways():
+    for seed in range(N):
+        _float64_multi_array_both_ways(random.Random(seed))
+
+
+def _float64_multi_array_both_ways(rng: random.Random) -> None:
+    data = _floats(rng)
+    back = deserialize_message(wire.encode_float64_multi_array(data), Float64MultiArray)
+    assert _same(back.data, data) and not back.layout.dim and back.layout.data_offset == 0
+    msg = Float64MultiArray(data=data)
+    msg.layout.dim = [MultiArrayDimension(label=_name(rng), size=rng.randint(0, 9),
+                                          stride=rng.randint(0, 9))
+                      for _ in range(rng.randint(0, 3))]
+    msg.layout.data_offset = rng.randint(0, 5)
+    assert _same(wire.decode_float64_multi_array(serialize_message(msg)), data)
+    assert _same(wire.view_of(msg), data)
+
+
+def test_sliding_mode_state_encodes_like_rclpy():
+    for seed in range(N):
+        _sliding_mode_state_encodes_like_rclpy(random.Random(seed))
+
+
+def _sliding_mode_state_encodes_like_rclpy(rng: random.Random) -> None:
+    sec, nsec = _stamp(rng)
+    fields = dict(law=_name(rng), axis_names=[_name(rng) for _ in range(rng.randint(0, 3))],
+                  reference=_floats(rng), feedback=_floats(rng), error=_floats(rng),
+                  error_dot=_floats(rng), sliding_names=[_name(rng) for _ in range(2)],
+                  sliding_variable=_floats(rng),
+                  output_names=[_name(rng) for _ in range(rng.randint(0, 3))],
+                  output=_floats(rng), output_raw=_floats(rng),
+                  saturated=[rng.random() < 0.5 for _ in range(rng.randint(0, 4))],
+                  status=rng.randint(0, 255), message=_name(rng) * rng.randint(0, 3))
+    frame = _name(rng)
+    back = deserialize_message(wire.encode_sliding_mode_state(sec, nsec, frame, **fields),
+                               SlidingModeState)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == (
+        sec, nsec, frame)
+    for key, value in fields.items():
+        got = getattr(back, key)
+        if isinstance(value, list) and value and isinstance(value[0], float):
+            assert _same(got, value), key
+        elif isinstance(value, list):
+            assert list(got) == value, key
+        else:
+            assert got == value, key
+
+
+def test_repeated_names_are_reused_only_when_their_bytes_repeat():
+    def js(names, x, frame=""):
+        m = JointState(name=names, position=[x] * len(names), velocity=[x] * len(names))
+        m.header.frame_id = frame
+        return serialize_message(m)
+
+    first = wire.decode_joint_state(js(["ab", "c"], 1.0))
+    again = wire.decode_joint_state(js(["ab", "c"], 2.0))
+    assert again.name is first.name and again.name == ("ab", "c")
+    assert again.position == (2.0, 2.0)
+    for names in (["ab", "d"], ["ab", "cd"], ["ab"], ["ab", "c", "e"], []):
+        assert wire.decode_joint_state(js(names, 3.0)).name == tuple(names)
+    # the same names after a longer frame_id start elsewhere: decoded, not mistaken
+    assert wire.decode_joint_state(js(["ab", "c"], 1.0, "odom")).name == ("ab", "c")
+    assert wire.decode_joint_state(js(["x", "y"], 1.0, "odom")).name == ("x", "y")
+
+
+def test_clock_and_seconds():
+    from rosgraph_msgs.msg import Clock
+
+    for t, expected in ((0.0, (0, 0)), (1.5, (1, 500_000_000)), (2.000000001, (2, 1)),
+                        (-0.25, (-1, 750_000_000)), (123456.9999999999, (123457, 0))):
+        assert wire.split_seconds(t) == expected, t
+        back = deserialize_message(wire.encode_clock(*expected), Clock)
+        assert (back.clock.sec, back.clock.nanosec) == expected
+
+
+VALID = {
+    "joint_state": (wire.decode_joint_state,
+                    serialize_message(JointState(name=["a", "bb"], position=[1.0, 2.0],
+                                                 velocity=[3.0], effort=[]))),
+    "odometry": (wire.decode_odometry, serialize_message(Odometry(child_frame_id="base"))),
+    "twist": (wire.decode_twist, serialize_message(Twist())),
+    "twist_stamped": (wire.decode_twist_stamped, serialize_message(TwistStamped())),
+    "float64_multi_array": (wire.decode_float64_multi_array, serialize_message(
+        Float64MultiArray(data=[1.0, 2.0], layout=MultiArrayLayout(
+            dim=[MultiArrayDimension(label="x")])))),
+}
+
+
+@pytest.mark.parametrize("kind", VALID)
+def test_every_truncation_raises_wire_error(kind):
+    decode, data = VALID[kind]
+    decoded = []
+    for n in range(len(data) + 1):
+        try:
+            decode(data[:n])
+            decoded.append(n)
+        except wire.WireError:
+            pass
+    # Only the serializer's trailing padding (to a multiple of 8) may be cut off.
+    assert decoded == list(range(decoded[0], len(data) + 1)) and len(data) - decoded[0] < 8
+
+
+@pytest.mark.parametrize("kind", VALID)
+def test_corrupted_bytes_decode_or_raise_wire_error(kind):
+    decode, data = VALID[kind]
+    rng = random.Random(kind)
+    for _ in range(300):
+        b = bytearray(data)
+        for _ in range(rng.randint(1, 4)):
+            b[rng.randrange(4, len(b))] = rng.randrange(256)
+        try:
+            decode(bytes(b))
+        except wire.WireError:
+            pass
+
+
+def test_other_encapsulations_are_left_to_rclpy():
+    data = serialize_message(Twist())
+    with pytest.raises(wire.UnsupportedEncodingError):
+        wire.decode_twist(b"\x00\x00\x00\x00" + data[4:])   # CDR big endian
+    with pytest.raises(wire.UnsupportedEncodingError):
+        wire.decode_twist(b"\x00\x07\x00\x00" + data[4:])   # XCDR2 little endian
+    with pytest.raises(wire.WireError) as info:
+        wire.decode_twist(b"\x7f\x01\x00\x00" + data[4:])
+    assert not isinstance(info.value, wire.UnsupportedEncodingError)
