@@ -220,3 +220,46 @@ def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     after = next(s for s in states[n + 50:] if t_of(s) < 0.05)
     np.testing.assert_allclose(after.position[2:], [1.0, 0.9, 0.4], atol=0.05)
     assert sim.alive()
+
+
+def test_realtime_accounting_matches_stamped_answers_to_their_state(procs, probe):
+    """A stamped cmd_vel answering the state of two periods ago: every period missed, with
+    its true latency (about two periods); the unstamped effort answered at once: on time."""
+    import re
+
+    from geometry_msgs.msg import TwistStamped
+
+    sim = procs.start("mm_sim_bridge", "sim", params={
+        "mode": "realtime", "dt": 0.01, "duration": 2.0, "cmd_vel_stamped": True,
+        "start_paused": True, "command_timeout": 1000.0})
+    vel = probe.publisher("/cmd_vel", TwistStamped)
+    eff = probe.publisher("/effort_controller/commands", Float64MultiArray)
+    seen: list = []
+
+    def on_odom(m: Odometry) -> None:
+        seen.append(m.header.stamp)
+        if len(seen) > 2:
+            cmd = TwistStamped()
+            cmd.header.stamp = seen[-3]
+            vel.publish(cmd)
+
+    probe.node.create_subscription(Odometry, "/odom", on_odom, 100)
+    probe.node.create_subscription(
+        JointState, "/joint_states",
+        lambda m: eff.publish(Float64MultiArray(data=[0.0, 0.0, 0.0])), 100)
+    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
+    probe.wait_for_publishers("/odom", timeout=30.0)
+    probe.wait_for_publishers("/joint_states", timeout=30.0)
+    resume(probe)
+    probe.wait_until(lambda: not sim.alive(), 60.0, "the end of the run")
+    out = sim.output()
+    m = re.search(r"/cmd_vel \(matched by stamp\) p50 (\d+) p99 \d+ max \d+, missed (\d+) of "
+                  r"(\d+); /effort_controller/commands \(unstamped: first after each state\) "
+                  r"p50 (\d+) p99 \d+ max \d+, missed (\d+) of (\d+)", out)
+    assert m, out
+    vel_p50, vel_missed, periods, eff_p50, eff_missed, _ = map(int, m.groups())
+    assert periods == 200
+    assert vel_missed == periods   # never the answer to its own period's state
+    assert 19_000 < vel_p50 < 30_000   # two periods of 10 ms and a little
+    assert eff_p50 < 9_000 and eff_missed < periods // 4

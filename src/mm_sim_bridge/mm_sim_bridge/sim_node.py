@@ -32,6 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from mm_sim_bridge.latency import CommandLatency
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.urdf import ARM_JOINTS
 from mm_sim_bridge.world import World, WorldConfig
@@ -91,11 +92,8 @@ class SimNode(Node):
         self.paused = bool(p["start_paused"])
         self._step_requests = 0
         self.stop: StopFlag | None = None
-        # Realtime-mode latency: state publication -> first command arrival after it.
-        self._t_published = 0.0
-        self._answered: set[str] = set()
-        self.latencies: list[float] = []
-        self.missed_periods = 0
+        # Realtime mode: state publication -> arrival of the command answering it.
+        self.latency = CommandLatency(p["lockstep_topics"])
         self._counter = PublishCounter()
         self._throttle = LogThrottle(1.0)
         self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
@@ -134,15 +132,15 @@ class SimNode(Node):
 
     # -- command inputs -------------------------------------------------------------------------
     def _accept(self, topic: str, value: Sequence[float] | None, reason: str = "",
-                kind: str = "") -> None:
+                kind: str = "", header: wire.Header | None = None) -> None:
         cmd = self.commands[topic]
         cmd.arrivals += 1   # an answer for lockstep even when rejected
-        if topic not in self._answered:
-            self._answered.add(topic)
-            self.latencies.append(time.monotonic() - self._t_published)
         if value is None:
             self._log_kind(f"{topic}:{kind}", f"{topic} command rejected: {reason}")
             return
+        self.latency.answered(
+            topic, None if header is None else (header.stamp.sec, header.stamp.nanosec),
+            time.monotonic())
         cmd.value, cmd.t_received = value, self.world.t
         if cmd.timed_out_logged:
             self.get_logger().info(f"{topic}: commands resumed")
@@ -161,7 +159,7 @@ class SimNode(Node):
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
             self._accept(CMD_VEL, None, f"non-finite v/omega {list(v)}", "nonfinite")
             return
-        self._accept(CMD_VEL, v)
+        self._accept(CMD_VEL, v, header=msg.header)
 
     def _on_effort(self, data: tuple[float, ...]) -> None:
         if len(data) != 3:
@@ -205,12 +203,9 @@ class SimNode(Node):
 
     # -- outputs --------------------------------------------------------------------------------
     def publish_state(self) -> None:
-        if self.steps and self.p["mode"] == "realtime":
-            self.missed_periods += len(set(self.p["lockstep_topics"]) - self._answered)
-        self._answered = set()
-        self._t_published = time.monotonic()
         s = self.world.state()
         sec, nanosec = wire.split_seconds(s.t)
+        self.latency.published((sec, nanosec), time.monotonic())
         q = s.q
         if self.p["joint_noise"] > 0.0:
             q = q + self.rng.normal(0.0, self.p["joint_noise"], q.shape)
@@ -336,6 +331,7 @@ class SimNode(Node):
                 while self.running() and time.monotonic() < target:
                     executor.spin_once(timeout_sec=max(0.0, min(target - time.monotonic(),
                                                                 0.001)))
+                self.latency.period_end()
             self.apply_commands()
             if not self.world.is_finite():
                 self.get_logger().error(
@@ -350,12 +346,8 @@ class SimNode(Node):
     def destroy_node(self) -> None:
         flush_publishers(self)
         print(f"sim: published {self._counter.counts}", flush=True)
-        if self.p["mode"] == "realtime" and self.latencies:
-            lat = np.array(self.latencies) * 1e6
-            print(f"sim: command latency us p50 {np.percentile(lat, 50):.0f} p99 "
-                  f"{np.percentile(lat, 99):.0f} max {lat.max():.0f}; missed periods "
-                  f"{self.missed_periods} of {self.steps * len(self.p['lockstep_topics'])}",
-                  flush=True)
+        if self.p["mode"] == "realtime" and self.latency.periods:
+            print(f"sim: {self.latency.summary()}", flush=True)
         self.world.close()
         super().destroy_node()
 
