@@ -76,7 +76,7 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
                      120.0, "the base moving under control (and its states arriving)")
     platform.kill()
     # The probe may lag the sim: time the kill by the last state the controller answered.
-    probe.wait_until(lambda: t_of(joints[-1]) > t_of(pf_states[-1]) + 2.0, 60.0,
+    probe.wait_until(lambda: joints and t_of(joints[-1]) > t_of(pf_states[-1]) + 2.0, 60.0,
                      "the probe past the kill")
     t_kill = t_of(pf_states[-1])
     at_kill = next(m for m in joints if t_of(m) >= t_kill)
