@@ -4,9 +4,10 @@ Not part of ``make test`` (timings belong here, not in tests). Prints:
 1. control-law step time (median, p99 us) per law, and the ratio to raw math doing the same
    algebra;
 2. offline simulators: simulated seconds per wall second;
-3. the closed loop over DDS (sim + both controllers, lockstep, 1 kHz, 5 s): real-time factor,
-   and the ratio to a raw rclpy two-process ping-pong measured here (the floor for a Python
-   loop over DDS);
+3. the closed loop over DDS (sim + both controllers, lockstep, 1 kHz, 5 s, three runs):
+   real-time factor, and the ratio to a raw rclpy two-process ping-pong measured here (the
+   floor for a Python loop over DDS; with message objects and with serialized bytes, as the
+   suite's nodes exchange them);
 4. realtime mode at 1 kHz: state-to-command latency and missed control periods.
 """
 
@@ -22,6 +23,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -186,27 +188,32 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def bench_pingpong(n: int = 3000) -> float:
-    """Round trips per second, JointState out and Float64MultiArray back, two processes."""
+def bench_pingpong(raw: bool, n: int = 3000) -> float:
+    """Round trips per second, JointState out and Float64MultiArray back, two processes; with
+    ``raw`` both sides handle serialized bytes."""
     import rclpy
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
     from smc_core.node_runtime import make_executor
 
-    ponger = subprocess.Popen([sys.executable, str(Path(__file__).parent / "ponger.py")])
+    ponger = subprocess.Popen([sys.executable, str(Path(__file__).parent / "ponger.py")]
+                              + (["raw"] if raw else []))
     rclpy.init()
     node = rclpy.create_node("pinger")
     executor = make_executor()   # the suite's executor, in both processes: a fair floor
     executor.add_node(node)
     box = []
-    node.create_subscription(Float64MultiArray, "/bench_pong", box.append, 10)
+    node.create_subscription(Float64MultiArray, "/bench_pong", box.append, 10, raw=raw)
     pub = node.create_publisher(JointState, "/bench_ping", 10)
     deadline = time.monotonic() + 30
     while (node.count_subscribers("/bench_ping") < 1 or node.count_publishers("/bench_pong") < 1
            ) and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
     msg = JointState(name=["a", "b", "c"], position=[0.1, 0.2, 0.3], velocity=[0.0] * 3)
+    if raw:
+        msg = serialize_message(msg)
     for _ in range(50):   # warm-up (and matching)
         n0 = len(box)
         pub.publish(msg)
@@ -231,54 +238,67 @@ def bench_pingpong(n: int = 3000) -> float:
     ponger.wait(10)
     lat_us = np.array(lat) * 1e6
     rate = 1e6 / float(np.mean(lat_us))
-    print(f"   raw rclpy ping-pong ({type(executor).__name__}): p50 "
+    kind = "serialized bytes" if raw else "message objects"
+    print(f"   rclpy ping-pong, {kind} ({type(executor).__name__}): p50 "
           f"{np.percentile(lat_us, 50):.0f} us, p99 {np.percentile(lat_us, 99):.0f} us, "
-          f"{rate:.0f} round trips/s")
-    print(f"   CPU per message taken and answered: echo process {cpu_pong * 1e6:.0f} us, "
-          f"pinger {cpu_ping * 1e6:.0f} us (the per-message floor of any rclpy node here)")
+          f"{rate:.0f} round trips/s; CPU per message taken and answered: echo "
+          f"{cpu_pong * 1e6:.0f} us, pinger {cpu_ping * 1e6:.0f} us")
     return rate
 
 
-def run_loop(mode: str, duration: float) -> tuple[float, str, dict[str, float]]:
-    """Run the closed loop; returns wall time, the sim's output and each controller's CPU
-    seconds spent during the run."""
+def run_loop(mode: str, duration: float, **sim_extra: Any) -> tuple[str, dict[str, float]]:
+    """Run the closed loop; returns the sim's output and each process's CPU seconds spent
+    during the run (the sim's since its start, read just before it exits)."""
     from mm_sim_bridge import scenario
     from mm_sim_bridge.procs import ProcessGroup
 
+    stamped = bool(sim_extra.get("cmd_vel_stamped"))
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
-        ctrl = {"platform_controller": g.start("smc_platform_controller", "platform_controller",
-                                               params=scenario.platform_params()),
+        ctrl = {"platform_controller": g.start(
+                    "smc_platform_controller", "platform_controller",
+                    params=scenario.platform_params(stamped=stamped)),
                 "arm_controller": g.start("smc_arm_controller", "arm_controller",
                                           params=scenario.arm_params())}
         time.sleep(3.0)   # benchmark warm-up (discovery); not a test
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
-        t0 = time.monotonic()
-        sim = g.start("mm_sim_bridge", "sim", params=scenario.sim_params(duration, mode=mode))
+        sim = g.start("mm_sim_bridge", "sim",
+                      params=scenario.sim_params(duration, mode=mode, **sim_extra))
+        sim_cpu = 0.0
+        while sim.alive():   # the sim's CPU, sampled until it exits
+            try:
+                sim_cpu = _cpu_seconds(sim.pid)
+            except (FileNotFoundError, ProcessLookupError):
+                break
+            time.sleep(0.05)
         sim.wait(600)
-        wall = time.monotonic() - t0
         cpu = {n: _cpu_seconds(p.pid) - cpu0[n] for n, p in ctrl.items()}
+        cpu["sim (incl. start-up)"] = sim_cpu
         out = sim.output()
         g.stop_all()
-    return wall, out, cpu
+    return out, cpu
 
 
-def bench_loop(pingpong_rate: float) -> None:
-    print("\n3. closed loop over DDS: sim + platform_controller + arm_controller, lockstep, "
-          "1 kHz, 5 s")
-    wall, out, cpu = run_loop("lockstep", 5.0)
-    m = re.search(r"real-time factor ([0-9.]+)", out)
-    rtf = float(m.group(1)) if m else 5.0 / wall
-    print(f"   real-time factor {rtf:.2f} (target >= 1.0, stretch 2.0); the ping-pong floor "
-          f"allows {pingpong_rate / 1000:.2f}: ratio {rtf / (pingpong_rate / 1000):.2f}")
-    steps = 5000
-    print("   CPU per control step: " + ", ".join(
-        f"{n} {c / steps * 1e6:.0f} us" for n, c in cpu.items())
-        + f"; wall per step {1e3 / rtf:.0f} us on {os.cpu_count()} cores")
-    print("\n4. realtime mode at 1 kHz (the sim keeps wall-clock pace)")
-    wall, out, _ = run_loop("realtime", 5.0)
+def bench_loop(pingpong_rate: float, runs: int = 3) -> None:
+    print(f"\n3. closed loop over DDS: sim + platform_controller + arm_controller, lockstep, "
+          f"1 kHz, 5 s; {runs} runs (this VM's speed drifts between runs)")
+    rtfs = []
+    for k in range(runs):
+        out, cpu = run_loop("lockstep", 5.0)
+        m = re.search(r"real-time factor ([0-9.]+)", out)
+        rtf = float(m.group(1)) if m else float("nan")
+        rtfs.append(rtf)
+        print(f"   run {k + 1}: real-time factor {rtf:.2f}; CPU per control step: " + ", ".join(
+            f"{n} {c / 5000 * 1e6:.0f} us" for n, c in cpu.items())
+            + f"; wall per step {1e3 / rtf:.0f} us on {os.cpu_count()} cores")
+    med = float(np.median(rtfs))
+    print(f"   median real-time factor {med:.2f} (target >= 1.0, stretch 2.0); the ping-pong "
+          f"floor allows {pingpong_rate / 1000:.2f}: ratio {med / (pingpong_rate / 1000):.2f}")
+    print("\n4. realtime mode at 1 kHz (the sim keeps wall-clock pace; cmd_vel stamped, so its "
+          "latency is matched to its state)")
+    out, _ = run_loop("realtime", 5.0, cmd_vel_stamped=True)
     lat = re.search(r"sim: command latency.*", out)
-    print(f"   {lat.group(0) if lat else 'no latency line'} (targets: p99 < 1 ms, < 0.1 % "
+    print(f"   {lat.group(0) if lat else 'no latency line'}\n   (targets: p99 < 1 ms, < 0.1 % "
           "missed)")
 
 
@@ -288,7 +308,8 @@ def main() -> int:
     bench_laws()
     bench_offline()
     print("\n3a. DDS floor")
-    rate = bench_pingpong()
+    bench_pingpong(raw=False)
+    rate = bench_pingpong(raw=True)
     bench_loop(rate)
     return 0
 

@@ -289,6 +289,14 @@ class SimNode(Node):
             # late the deadline and stop checks above come.
             executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - now)))
 
+    def take_arrived(self, executor, limit: int = 8) -> None:
+        """Run the callbacks of commands that have already arrived (at most ``limit``)."""
+        for _ in range(limit):
+            n = sum(c.arrivals for c in self.commands.values())
+            executor.spin_once(timeout_sec=0.0)
+            if sum(c.arrivals for c in self.commands.values()) == n:
+                return
+
     def running(self) -> bool:
         return rclpy.ok() and not (self.stop is not None and self.stop.requested)
 
@@ -328,6 +336,8 @@ class SimNode(Node):
                 self.wait_for_answers(executor, before)
             else:
                 target = wall0 + (self.world.t + period - sim0) / self.p["real_time_factor"]
+                if time.monotonic() >= target:
+                    self.take_arrived(executor)   # overrun: still step with the newest
                 while self.running() and time.monotonic() < target:
                     executor.spin_once(timeout_sec=max(0.0, min(target - time.monotonic(),
                                                                 0.001)))
