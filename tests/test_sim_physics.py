@@ -259,7 +259,7 @@ def test_realtime_accounting_matches_stamped_answers_to_their_state(procs, probe
                   r"p50 (\d+) p99 \d+ max \d+, missed (\d+) of (\d+)", out)
     assert m, out
     vel_p50, vel_missed, periods, eff_p50, eff_missed, _ = map(int, m.groups())
-    assert periods == 200
+    assert 190 <= periods <= 198   # from the first answer on both topics (state 3 or so)
     assert vel_missed == periods   # never the answer to its own period's state
     assert 19_000 < vel_p50 < 30_000   # two periods of 10 ms and a little
     assert eff_p50 < 9_000 and eff_missed < periods // 4

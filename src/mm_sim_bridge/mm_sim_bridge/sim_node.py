@@ -32,7 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from mm_sim_bridge.latency import CommandLatency
+from mm_sim_bridge.realtime import CommandLatency, deadline
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.urdf import ARM_JOINTS
 from mm_sim_bridge.world import World, WorldConfig
@@ -94,6 +94,7 @@ class SimNode(Node):
         self.stop: StopFlag | None = None
         # Realtime mode: state publication -> arrival of the command answering it.
         self.latency = CommandLatency(p["lockstep_topics"])
+        self.overruns, self.dropped = 0, 0.0
         self._counter = PublishCounter()
         self._throttle = LogThrottle(1.0)
         self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
@@ -289,14 +290,6 @@ class SimNode(Node):
             # late the deadline and stop checks above come.
             executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - now)))
 
-    def take_arrived(self, executor, limit: int = 8) -> None:
-        """Run the callbacks of commands that have already arrived (at most ``limit``)."""
-        for _ in range(limit):
-            n = sum(c.arrivals for c in self.commands.values())
-            executor.spin_once(timeout_sec=0.0)
-            if sum(c.arrivals for c in self.commands.values()) == n:
-                return
-
     def running(self) -> bool:
         return rclpy.ok() and not (self.stop is not None and self.stop.requested)
 
@@ -335,9 +328,14 @@ class SimNode(Node):
             if lockstep:
                 self.wait_for_answers(executor, before)
             else:
-                target = wall0 + (self.world.t + period - sim0) / self.p["real_time_factor"]
-                if time.monotonic() >= target:
-                    self.take_arrived(executor)   # overrun: still step with the newest
+                period_wall = period / self.p["real_time_factor"]
+                target, dropped = deadline(
+                    wall0 + (self.world.t + period - sim0) / self.p["real_time_factor"],
+                    time.monotonic(), period_wall)
+                if dropped:   # the sim overran: no short periods to catch up
+                    wall0 += dropped
+                    self.overruns += 1
+                    self.dropped += dropped
                 while self.running() and time.monotonic() < target:
                     executor.spin_once(timeout_sec=max(0.0, min(target - time.monotonic(),
                                                                 0.001)))
@@ -358,6 +356,9 @@ class SimNode(Node):
         print(f"sim: published {self._counter.counts}", flush=True)
         if self.p["mode"] == "realtime" and self.latency.periods:
             print(f"sim: {self.latency.summary()}", flush=True)
+            print(f"sim: {self.overruns} overruns (the sim itself later than a period end; "
+                  f"{self.dropped * 1e3:.1f} ms of wall time dropped, not caught up)",
+                  flush=True)
         self.world.close()
         super().destroy_node()
 

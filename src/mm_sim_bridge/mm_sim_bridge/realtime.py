@@ -1,5 +1,13 @@
-"""Realtime-mode accounting: which state each command answers, how late, and which control
-periods stepped without the answer to their own state (no rclpy).
+"""Realtime mode (no rclpy): the wall-clock pacing, and the accounting of which state each
+command answers, how late, and which control periods stepped without the answer to their own
+state.
+
+Pacing (:func:`deadline`): the sim publishes the state of a period and steps at the period's
+end with the newest commands. When the sim itself overruns (the period's end has passed by
+the time its state is out: a slow physics step, a stall), it does not catch up by running the
+next periods short, which would leave the controllers less than a period to answer: it drops
+the lost time (the deadline becomes a full period from now) and counts the overrun. Sim time
+then lags wall time by the dropped total, which the real-time factor shows.
 
 A command with a stamp (TwistStamped: the platform controller copies its input's stamp)
 names the state it was computed from, so its latency is exact: the wall time from that
@@ -11,6 +19,9 @@ command stamped for exact figures).
 
 A period counts as missed for a topic when the sim steps (end of the period) and the topic's
 latest accepted command does not answer the state published at the start of that period.
+Periods are counted once the loop has closed (every topic has answered once): before that the
+controllers are still discovering the sim, which says nothing about their speed; those
+periods are reported apart.
 """
 
 from __future__ import annotations
@@ -27,6 +38,15 @@ Stamp = tuple[int, int]
 HISTORY = 256
 
 
+def deadline(target: float, now: float, period: float) -> tuple[float, float]:
+    """The end of the current period, its state published at ``now``, on a schedule whose end
+    was ``target``; returns ``(deadline, dropped)``: ``target`` and 0 on schedule, else a full
+    ``period`` from now and the time dropped."""
+    if now < target:
+        return target, 0.0
+    return now + period, now + period - target
+
+
 class CommandLatency:
     def __init__(self, topics: Iterable[str]) -> None:
         self.topics = list(topics)
@@ -39,6 +59,7 @@ class CommandLatency:
         self.missed: dict[str, int] = {t: 0 for t in self.topics}
         self.stamped: dict[str, bool] = {t: False for t in self.topics}
         self.periods = 0
+        self.periods_before_closed = 0
 
     def published(self, stamp: Stamp, now: float) -> None:
         """A state with ``stamp`` went out at wall time ``now``."""
@@ -70,6 +91,9 @@ class CommandLatency:
     def period_end(self) -> None:
         """The sim steps now: count the topics whose command does not answer this period's
         state."""
+        if any(o is None for o in self.origin.values()):
+            self.periods_before_closed += 1
+            return
         self.periods += 1
         for t in self.topics:
             if self.origin[t] != self.current:
@@ -85,4 +109,5 @@ class CommandLatency:
             parts.append(f"{t} ({how}) {figures}, missed {self.missed[t]} of {self.periods}")
         total = sum(self.missed.values())
         return (f"command latency us {'; '.join(parts)}; missed periods {total} of "
-                f"{self.periods * len(self.topics)}")
+                f"{self.periods * len(self.topics)} (counted from the first answer on every "
+                f"topic, after {self.periods_before_closed} periods)")
