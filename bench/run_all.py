@@ -8,7 +8,8 @@ Not part of ``make test`` (timings belong here, not in tests). Prints:
    real-time factor, and the ratio to a raw rclpy two-process ping-pong measured here (the
    floor for a Python loop over DDS; with message objects and with serialized bytes, as the
    suite's nodes exchange them);
-4. realtime mode at 1 kHz: state-to-command latency and missed control periods.
+4. realtime mode at 1 kHz (and 500, 250 Hz): state-to-command latency and missed control
+   periods.
 """
 
 from __future__ import annotations
@@ -246,8 +247,10 @@ def bench_pingpong(raw: bool, n: int = 3000) -> float:
     return rate
 
 
-def run_loop(mode: str, duration: float, **sim_extra: Any) -> tuple[str, dict[str, float]]:
-    """Run the closed loop; returns the sim's output and each process's CPU seconds spent
+def run_loop(mode: str, duration: float, echo: bool = False,
+             **sim_extra: Any) -> tuple[str, dict[str, float]]:
+    """Run the closed loop (with ``echo``, against controllers that do no work:
+    ``echo_controllers.py``); returns the sim's output and each process's CPU seconds spent
     during the run (the sim's since its start, read just before it exits)."""
     from mm_sim_bridge import scenario
     from mm_sim_bridge.procs import ProcessGroup
@@ -255,11 +258,17 @@ def run_loop(mode: str, duration: float, **sim_extra: Any) -> tuple[str, dict[st
     stamped = bool(sim_extra.get("cmd_vel_stamped"))
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
-        ctrl = {"platform_controller": g.start(
-                    "smc_platform_controller", "platform_controller",
-                    params=scenario.platform_params(stamped=stamped)),
-                "arm_controller": g.start("smc_arm_controller", "arm_controller",
-                                          params=scenario.arm_params())}
+        if echo:
+            script = str(Path(__file__).parent / "echo_controllers.py")
+            ctrl = {f"echo_{k}": g.start_command([sys.executable, script, k], f"echo_{k}")
+                    for k in ("platform", "arm")}
+            sim_extra = {**sim_extra, "cmd_vel_stamped": True}
+        else:
+            ctrl = {"platform_controller": g.start(
+                        "smc_platform_controller", "platform_controller",
+                        params=scenario.platform_params(stamped=stamped)),
+                    "arm_controller": g.start("smc_arm_controller", "arm_controller",
+                                              params=scenario.arm_params())}
         time.sleep(3.0)   # benchmark warm-up (discovery); not a test
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
         sim = g.start("mm_sim_bridge", "sim",
@@ -292,14 +301,32 @@ def bench_loop(pingpong_rate: float, runs: int = 3) -> None:
             f"{n} {c / 5000 * 1e6:.0f} us" for n, c in cpu.items())
             + f"; wall per step {1e3 / rtf:.0f} us on {os.cpu_count()} cores")
     med = float(np.median(rtfs))
-    print(f"   median real-time factor {med:.2f} (target >= 1.0, stretch 2.0); the ping-pong "
-          f"floor allows {pingpong_rate / 1000:.2f}: ratio {med / (pingpong_rate / 1000):.2f}")
-    print("\n4. realtime mode at 1 kHz (the sim keeps wall-clock pace; cmd_vel stamped, so its "
-          "latency is matched to its state)")
-    out, _ = run_loop("realtime", 5.0, cmd_vel_stamped=True)
+    out, cpu = run_loop("lockstep", 5.0, echo=True)
+    m = re.search(r"real-time factor ([0-9.]+)", out)
+    floor = float(m.group(1)) if m else float("nan")
+    print(f"   the same loop with controllers that do no work (bench/echo_controllers.py): "
+          f"real-time factor {floor:.2f}; CPU per step: " + ", ".join(
+              f"{n} {c / 5000 * 1e6:.0f} us" for n, c in cpu.items()))
+    print(f"   median real-time factor {med:.2f} (target >= 1.0, stretch 2.0): ratio to the "
+          f"loop with idle controllers {med / floor:.2f}; the ping-pong floor allows "
+          f"{pingpong_rate / 1000:.2f}: ratio {med / (pingpong_rate / 1000):.2f}")
+    print("\n4. realtime mode (the sim keeps wall-clock pace; cmd_vel stamped, so its latency is "
+          "matched to its state), 10 s at 1 kHz (the target) and at 500 and 250 Hz")
+    for substeps in (1, 2, 4):
+        out, _ = run_loop("realtime", 10.0, cmd_vel_stamped=True, control_substeps=substeps)
+        lat = re.search(r"sim: command latency.*", out)
+        over = re.search(r"sim: (\d+ overruns.*)", out)
+        print(f"   {1000 // substeps} Hz: {lat.group(0)[5:] if lat else 'no latency line'}")
+        print(f"      {over.group(1) if over else ''}")
+    print("   the floor: the same sim at 1 kHz against two controllers that do no work "
+          "(bench/echo_controllers.py: bytes in, a fixed answer out)")
+    out, cpu = run_loop("realtime", 10.0, echo=True)
     lat = re.search(r"sim: command latency.*", out)
-    print(f"   {lat.group(0) if lat else 'no latency line'}\n   (targets: p99 < 1 ms, < 0.1 % "
-          "missed)")
+    over = re.search(r"sim: (\d+ overruns.*)", out)
+    print(f"   1000 Hz, echo: {lat.group(0)[5:] if lat else 'no latency line'}")
+    print(f"      {over.group(1) if over else ''}; CPU per period: " + ", ".join(
+        f"{n} {c / 10000 * 1e6:.0f} us" for n, c in cpu.items()))
+    print("   (targets at 1 kHz: p99 < 1 ms, < 0.1 % missed)")
 
 
 def main() -> int:
