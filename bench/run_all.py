@@ -251,7 +251,7 @@ def run_loop(mode: str, duration: float, echo: bool = False,
              **sim_extra: Any) -> tuple[str, dict[str, float]]:
     """Run the closed loop (with ``echo``, against controllers that do no work:
     ``echo_controllers.py``); returns the sim's output and each process's CPU seconds spent
-    during the run (the sim's since its start, read just before it exits)."""
+    during the run (the sim's from its first step, as it reports it)."""
     from mm_sim_bridge import scenario
     from mm_sim_bridge.procs import ProcessGroup
 
@@ -273,17 +273,13 @@ def run_loop(mode: str, duration: float, echo: bool = False,
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
         sim = g.start("mm_sim_bridge", "sim",
                       params=scenario.sim_params(duration, mode=mode, **sim_extra))
-        sim_cpu = 0.0
-        while sim.alive():   # the sim's CPU, sampled until it exits
-            try:
-                sim_cpu = _cpu_seconds(sim.pid)
-            except (FileNotFoundError, ProcessLookupError):
-                break
-            time.sleep(0.05)
         sim.wait(600)
         cpu = {n: _cpu_seconds(p.pid) - cpu0[n] for n, p in ctrl.items()}
-        cpu["sim (incl. start-up)"] = sim_cpu
         out = sim.output()
+        m = re.search(r"CPU (\d+) us per step", out)   # the sim's own, from its first step
+        steps = re.search(r"after (\d+) steps", out)
+        if m and steps:
+            cpu["sim"] = int(m.group(1)) * 1e-6 * int(steps.group(1))
         g.stop_all()
     return out, cpu
 

@@ -299,7 +299,7 @@ class SimNode(Node):
         if lockstep:
             self.wait_for_controllers(executor)
         wall0, sim0 = time.monotonic(), self.world.t
-        wall_start = wall0
+        wall_start, cpu_start = wall0, time.process_time()
         period = self.p["dt"] * self.p["control_substeps"]
         duration = self.p["duration"]
         while self.running():
@@ -311,8 +311,8 @@ class SimNode(Node):
             if self.paused and self._step_requests == 0:
                 executor.spin_once(timeout_sec=0.01)
                 wall0, sim0 = time.monotonic(), self.world.t
-                if self.steps == 0:
-                    wall_start = wall0   # the real-time factor counts from the first step
+                if self.steps == 0:   # the real-time factor counts from the first step
+                    wall_start, cpu_start = wall0, time.process_time()
                 continue
             if self._step_requests:
                 self._step_requests -= 1
@@ -320,10 +320,12 @@ class SimNode(Node):
             self.publish_state()
             if duration > 0.0 and self.world.t >= duration - 1e-9:
                 wall = time.monotonic() - wall_start
+                cpu = (time.process_time() - cpu_start) / max(self.steps, 1)
                 self.get_logger().info(
                     f"duration {duration} s reached after {self.steps} steps "
                     f"({self.lockstep_timeouts} lockstep timeouts) in {wall:.2f} s wall: "
-                    f"real-time factor {self.world.t / wall:.3f}")
+                    f"real-time factor {self.world.t / wall:.3f}, CPU {cpu * 1e6:.0f} us per "
+                    "step")
                 return 0
             if lockstep:
                 self.wait_for_answers(executor, before)
