@@ -46,7 +46,6 @@ from smc_core.node_runtime import (
     create_wire_subscription,
     flush_publishers,
     run_node,
-    stamp_from_seconds,
 )
 from smc_core.timing import LogThrottle
 
@@ -221,7 +220,8 @@ class SimNode(Node):
         if (self.tf_pub is not None and self.p["publish_tf"]
                 and self.tf_pub.get_subscription_count() > 0):
             tf = TransformStamped()
-            tf.header.stamp, tf.header.frame_id = stamp_from_seconds(s.t), "odom"
+            tf.header.stamp.sec, tf.header.stamp.nanosec = sec, nanosec
+            tf.header.frame_id = "odom"
             tf.child_frame_id = "base_link"
             tr = tf.transform
             tr.translation.x, tr.translation.y, tr.translation.z = s.position

@@ -16,7 +16,6 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rclpy.time import Time
 
 #: Reliable, keep-last QoS for subscriptions to commands and states (ros2_controllers'
 #: default).
@@ -64,11 +63,6 @@ def make_executor():
 def stamp_seconds(stamp) -> float:
     """A ``builtin_interfaces/Time`` as float seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
-
-
-def stamp_from_seconds(t: float):
-    """Float seconds as a ``builtin_interfaces/Time``."""
-    return Time(nanoseconds=int(round(t * 1e9))).to_msg()
 
 
 def flush_publishers(node: Node, timeout: float = 0.5) -> None:
