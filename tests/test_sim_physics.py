@@ -201,10 +201,14 @@ def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     n = len(states)
     eff.publish(Float64MultiArray(data=[1.0, 2.0]))
     eff.publish(Float64MultiArray(data=[float("nan"), 0.0, 0.0]))
+    eff.publish(b"\x00\x01\x00\x00\x05\x00\x00\x00")   # bytes that are no Float64MultiArray
+    vel.publish(b"\x00\x01\x00\x00" + bytes(20))            # a Twist cut short
     probe.wait_until(lambda: len(states) > n + 50, 10.0, "sim still running")
     assert arm_effort() == [1.0, 2.0, 3.0] or arm_effort() == [0.0, 0.0, 0.0]
+    probe.wait_until(lambda: "malformed Twist" in sim.output(), 10.0, "the rejection logged")
     out = sim.output()
     assert "expected 3 efforts" in out and "non-finite efforts" in out
+    assert "/effort_controller/commands command rejected: malformed Float64MultiArray" in out
     # Command timeout: 0.3 s after the last valid command the torque is zero.
     probe.wait_until(lambda: arm_effort() == [0.0, 0.0, 0.0], 10.0, "effort timeout")
     # cmd_vel then brake after the timeout.
