@@ -93,6 +93,7 @@ class SimNode(Node):
         self.stop: StopFlag | None = None
         # Realtime mode: state publication -> arrival of the command answering it.
         self.latency = CommandLatency(p["lockstep_topics"])
+        self._realtime = p["mode"] == "realtime"   # read-only parameter
         self.overruns, self.dropped = 0, 0.0
         self._counter = PublishCounter()
         self._throttle = LogThrottle(1.0)
@@ -138,9 +139,10 @@ class SimNode(Node):
         if value is None:
             self._log_kind(f"{topic}:{kind}", f"{topic} command rejected: {reason}")
             return
-        self.latency.answered(
-            topic, None if header is None else (header.stamp.sec, header.stamp.nanosec),
-            time.monotonic())
+        if self._realtime:
+            self.latency.answered(
+                topic, None if header is None else (header.stamp.sec, header.stamp.nanosec),
+                time.monotonic())
         cmd.value, cmd.t_received = value, self.world.t
         if cmd.timed_out_logged:
             self.get_logger().info(f"{topic}: commands resumed")
@@ -205,7 +207,8 @@ class SimNode(Node):
     def publish_state(self) -> None:
         s = self.world.state()
         sec, nanosec = wire.split_seconds(s.t)
-        self.latency.published((sec, nanosec), time.monotonic())
+        if self._realtime:
+            self.latency.published((sec, nanosec), time.monotonic())
         q = s.q
         if self.p["joint_noise"] > 0.0:
             q = q + self.rng.normal(0.0, self.p["joint_noise"], q.shape)
