@@ -89,10 +89,16 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     out = sim.output()
     assert "braking" in out and "lockstep: no answer on ['/cmd_vel']" in out
     assert arm.alive()
-    # Restart (reference from where the robot now is): it rejoins lockstep and tracks.
+    # Restart (reference from where the robot now is): it rejoins lockstep and tracks. The sim
+    # is paused until the probe has matched the new controller's ~/state, so that none of its
+    # first states (the spin-up, checked below) go out before.
+    resume(probe, paused=True)
+    known = probe.publisher_gids("/platform_controller/state")
     n_states = len(pf_states)
     procs.start("smc_platform_controller", "platform_controller",
                 params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]))
+    probe.wait_for_new_publisher("/platform_controller/state", known, timeout=30.0)
+    resume(probe)
     probe.wait_until(lambda: len(pf_states) > n_states + 5000, 120.0, "new controller steps")
     new = [s for s in pf_states[n_states:] if s.status == SlidingModeState.STATUS_OK
            and t_of(s) > t_kill + bound]   # not late arrivals from the killed controller
@@ -101,7 +107,8 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     # The restarted controller tracks its new circle (started at the robot's pose, the robot
     # at rest): the error grows while the wheels spin up, then converges (about 2.5 s here).
     e = np.array([s.error for s in new])
-    assert np.abs(e[:1000]).max() > 0.1          # it did start from behind the reference
+    assert np.abs(e[0]).max() < 1e-9              # its reference starts at the robot's pose
+    assert np.abs(e[:1000]).max() > 0.1          # and the robot falls behind while spinning up
     t_new = np.array([t_of(s) for s in new])
     last = e[t_new > t_new[-1] - 1.0]
     assert len(last) >= 900 and np.abs(last).max() < 0.05, np.abs(last).max(axis=0)
