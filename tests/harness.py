@@ -105,6 +105,13 @@ class Probe:
             self.wait_until(lambda: self.node.count_publishers(topic) >= count, timeout,
                             f"{count} publisher(s) on {topic}")
 
+    def wait_for_output_match(self, proc, topics: list[str], timeout: float = 30.0) -> None:
+        """Until the controller process ``proc`` logs that each of its output ``topics`` has
+        matched this probe's reader (the writer's side of the match, which the probe cannot
+        see: without it the first outputs may go to nobody)."""
+        self.wait_until(lambda: all(f"{t}: 1 subscriber(s)" in proc.output() for t in topics),
+                        timeout, f"{topics} matched by the process under test")
+
     def publisher_gids(self, topic: str) -> set[bytes]:
         """The endpoint GIDs of the publishers the graph lists on ``topic``."""
         return {bytes(i.endpoint_gid) for i in self.node.get_publishers_info_by_topic(topic)}

@@ -36,6 +36,7 @@ def arm(procs, probe):
         probe.wait_for_subscribers("/joint_states", timeout=30.0)
         probe.wait_for_publishers(CMD, timeout=30.0)
         probe.wait_for_publishers("/arm_controller/state", timeout=30.0)
+        probe.wait_for_output_match(proc, [CMD, "/arm_controller/state"])
         return proc, pub, cmds, states
     return start
 

@@ -40,6 +40,7 @@ def platform(procs, probe):
         probe.wait_for_subscribers("/odom", timeout=30.0)
         probe.wait_for_publishers("/cmd_vel", timeout=30.0)
         probe.wait_for_publishers("/platform_controller/state", timeout=30.0)
+        probe.wait_for_output_match(proc, ["/cmd_vel", "/platform_controller/state"])
         return proc, pub, cmds, states
     return start
 

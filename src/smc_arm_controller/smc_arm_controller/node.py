@@ -28,7 +28,6 @@ from smc_core.controller_node import SlidingModeControllerNode
 from smc_core.node_runtime import (
     LATEST,
     RELIABLE,
-    RELIABLE_PUB,
     create_wire_subscription,
     run_node,
     stamp_seconds,
@@ -80,8 +79,8 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._index_cache: tuple[tuple[str, ...], list[int] | None] = ((), None)
         super().__init__("arm_controller", [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS),
                          **kwargs)
-        self.cmd_pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands",
-                                             RELIABLE_PUB)
+        self.cmd_pub = self.create_output_publisher(Float64MultiArray,
+                                                    "/effort_controller/commands")
         create_wire_subscription(self, JointState, "/joint_states", wire.decode_joint_state,
                                  self._on_state, LATEST, self.on_undecodable)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 
 from mm_interfaces.msg import SlidingModeState
@@ -56,8 +57,23 @@ class SlidingModeControllerNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.binder = ParameterBinder(
             self, [(s.name, s) for s in COMMON_SPECS] + list(specs), self._apply_common)
-        self.state_pub = self.create_publisher(SlidingModeState, "~/state", RELIABLE_PUB)
+        self.state_pub = self.create_output_publisher(SlidingModeState, "~/state")
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
+
+    def create_output_publisher(self, msg_type: type, topic: str):
+        """A reliable output publisher (deep history) that logs each change of its matched
+        subscriber count: an operator sees the consumer (a simulator, a robot's controller,
+        a recorder) connect and go, and a test knows its first message will be delivered (a
+        reader can see a writer before that writer has matched it)."""
+        pub = None
+
+        def matched(status) -> None:
+            self.get_logger().info(f"{pub.topic_name if pub else topic}: "
+                                   f"{status.current_count} subscriber(s)")
+
+        pub = self.create_publisher(msg_type, topic, RELIABLE_PUB,
+                                    event_callbacks=PublisherEventCallbacks(matched=matched))
+        return pub
 
     def publish(self, pub, msg) -> None:
         """Publish and count (the counts are printed at exit, to check recordings)."""

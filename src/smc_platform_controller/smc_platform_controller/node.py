@@ -25,7 +25,6 @@ from smc_core.functions import yaw_from_quaternion
 from smc_core.node_runtime import (
     LATEST,
     RELIABLE,
-    RELIABLE_PUB,
     create_wire_subscription,
     run_node,
 )
@@ -72,8 +71,8 @@ class PlatformControllerNode(SlidingModeControllerNode):
         super().__init__("platform_controller",
                          [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS), **kwargs)
         self._stamped = bool(self.params["stamped"])
-        self.cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist,
-                                             "/cmd_vel", RELIABLE_PUB)
+        self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
+                                                    "/cmd_vel")
         create_wire_subscription(self, Odometry, "/odom", wire.decode_odometry, self._on_odom,
                                  LATEST, self.on_undecodable)
         self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
