@@ -112,22 +112,6 @@ class Probe:
         self.wait_until(lambda: all(f"{t}: 1 subscriber(s)" in proc.output() for t in topics),
                         timeout, f"{topics} matched by the process under test")
 
-    def publisher_gids(self, topic: str) -> set[bytes]:
-        """The endpoint GIDs of the publishers the graph lists on ``topic``."""
-        return {bytes(i.endpoint_gid) for i in self.node.get_publishers_info_by_topic(topic)}
-
-    def wait_for_new_publisher(self, topic: str, known: set[bytes],
-                               timeout: float = 20.0) -> None:
-        """Until a publisher not in ``known`` is listed on ``topic`` and this probe's reader
-        has matched every listed one (a killed process's writer may stay listed for a while:
-        counting alone cannot tell the new one from it)."""
-        sub = self._subscriptions[topic]
-
-        def matched_new() -> bool:
-            gids = self.publisher_gids(topic)
-            return bool(gids - known) and sub.get_publisher_count() >= len(gids)
-        self.wait_until(matched_new, timeout, f"a new matched publisher on {topic}")
-
     def wait_for_subscribers(self, topic: str, count: int = 1, timeout: float = 20.0) -> None:
         """Until ``count`` subscribers exist; when this probe publishes on ``topic``, until its
         own writer has *matched* them (the graph shows a subscriber before the match is

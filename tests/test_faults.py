@@ -93,11 +93,10 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     # is paused until the probe has matched the new controller's ~/state, so that none of its
     # first states (the spin-up, checked below) go out before.
     resume(probe, paused=True)
-    known = probe.publisher_gids("/platform_controller/state")
     n_states = len(pf_states)
-    procs.start("smc_platform_controller", "platform_controller",
-                params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]))
-    probe.wait_for_new_publisher("/platform_controller/state", known, timeout=30.0)
+    restarted = procs.start("smc_platform_controller", "platform_controller",
+                            params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]))
+    probe.wait_for_output_match(restarted, ["/platform_controller/state"])
     resume(probe)
     probe.wait_until(lambda: len(pf_states) > n_states + 5000, 120.0, "new controller steps")
     new = [s for s in pf_states[n_states:] if s.status == SlidingModeState.STATUS_OK
