@@ -128,8 +128,15 @@ def test_killed_arm_controller_zeroes_the_torque_and_a_restart_resumes(procs, pr
     probe.wait_until(lambda: joints and list(joints[-1].effort[2:]) == [0.0, 0.0, 0.0], 60.0,
                      "zero arm torque after command_timeout")
     assert "arm idle" in sim.output()
+    # Restart with the sim paused until the new controller's outputs are matched (by the sim
+    # and by the probe), as in the platform test: alone, the sim free-runs at several kHz and
+    # the idle arm swings freely; the restart is about the controller, not about that.
+    resume(probe, paused=True)
     n = len(states)
-    procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
+    restarted = procs.start("smc_arm_controller", "arm_controller",
+                            params=scenario.arm_params())
+    probe.wait_for_output_match(restarted, ["/effort_controller/commands", "/arm_controller/state"])
+    resume(probe)
     probe.wait_until(lambda: len(states) > n + 200 and
                      any(e != 0.0 for e in joints[-1].effort[2:]), 120.0, "control resumed")
     assert sim.alive()
