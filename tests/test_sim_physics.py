@@ -153,13 +153,26 @@ def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
     tau1 = 5.0
     g = model.g(q0)
     pub.publish(Float64MultiArray(data=[tau1, g[1], g[2]]))   # hold joints 2, 3 up
-    probe.spin(0.3)
+    probe.wait_for_publishers("/joint_states", timeout=30.0)
+    # Paused: one ~/step at a time until a state shows the torque applied (a first message can
+    # take a moment more when one side of a match comes late); the fit starts from there.
+    effort1 = lambda: states[-1].effort[states[-1].name.index("arm_joint_1")]  # noqa: E731
+
+    def step_shows_torque() -> bool:
+        n = len(states)
+        assert trigger(probe, "/sim/step").success
+        probe.wait_until(lambda: len(states) > n, 10.0, "the stepped state")
+        return effort1() == tau1
+    probe.wait_until(step_shows_torque, 30.0, "the torque applied")
+    t_applied = t_of(states[-1])
     resume(probe)
     probe.wait_until(lambda: states and t_of(states[-1]) >= 0.1 - 1e-6, 60.0, "end of run")
     assert sim.wait(30) == 0
     t = np.array([t_of(m) for m in states])
     dq1 = np.array([m.velocity[m.name.index("arm_joint_1")] for m in states])
-    accel = np.polyfit(t[t > 0.001], dq1[t > 0.001], 1)[0]
+    after = t > t_applied + 0.001
+    assert after.sum() > 80
+    accel = np.polyfit(t[after], dq1[after], 1)[0]
     assert accel == pytest.approx(tau1 / model.R(q0)[0, 0], rel=1e-3)
     assert states[-1].effort[states[-1].name.index("arm_joint_1")] == pytest.approx(tau1)
 
