@@ -108,7 +108,16 @@ def _drive(procs, probe, v, omega, duration):
     cmd = Twist()
     cmd.linear.x, cmd.angular.z = v, omega
     pub.publish(cmd)
-    probe.spin(0.3)   # the reliable command is delivered before the sim runs
+
+    # Paused: one ~/step at a time until the base starts to move (the command has arrived:
+    # a first message can take a moment more when one side of a match comes late).
+    def step_moves() -> bool:
+        n = len(odoms)
+        assert trigger(probe, "/sim/step").success
+        probe.wait_until(lambda: len(odoms) > n, 10.0, "the stepped state")
+        tw = odoms[-1].twist.twist
+        return abs(tw.linear.x) + abs(tw.angular.z) > 1e-4   # at rest: contact jitter only
+    probe.wait_until(step_moves, 30.0, "the base starting to move")
     resume(probe)
     probe.wait_until(lambda: odoms and t_of(odoms[-1]) >= duration - 1e-6, 60.0,
                      "the end of the run")
