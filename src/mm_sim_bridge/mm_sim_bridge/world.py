@@ -172,13 +172,6 @@ class World:
         states = pb.getJointStates(self.robot, self.arm_ids, physicsClientId=self.client)
         return states, np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
-    def base_link_pose(self) -> tuple[np.ndarray, tuple[float, float, float, float]]:
-        """Pose of the base_link frame (not of the centre of mass) in the world/odom frame."""
-        com_pos, com_orn = pb.getBasePositionAndOrientation(self.robot,
-                                                            physicsClientId=self.client)
-        pos, orn = pb.multiplyTransforms(com_pos, com_orn, *self._link_in_com)
-        return np.array(pos), orn
-
     def state(self) -> RobotState:
         """The robot's state now (computed once per physics step, then cached)."""
         if self._state is not None and self._state.t == self.t:
