@@ -14,27 +14,26 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from smc_core import wire
-from smc_core.node_runtime import LATEST, RELIABLE_PUB, make_executor
+from smc_core.node_runtime import LATEST, RELIABLE_PUB, run_node
 
-rclpy.init()
-node = rclpy.create_node(f"echo_{sys.argv[1]}")
-if sys.argv[1] == "platform":
-    pub = node.create_publisher(TwistStamped, "/cmd_vel", RELIABLE_PUB)
-    tail = wire.encode_twist_stamped(0, 0, "", 0.0, 0.0)[12:]   # frame_id "" and the twist
 
-    def answer(data: bytes) -> None:
-        pub.publish(data[:12] + tail)   # encapsulation + the odometry's stamp
+def make_node():
+    node = rclpy.create_node(f"echo_{sys.argv[1]}")
+    if sys.argv[1] == "platform":
+        pub = node.create_publisher(TwistStamped, "/cmd_vel", RELIABLE_PUB)
+        tail = wire.encode_twist_stamped(0, 0, "", 0.0, 0.0)[12:]   # frame_id "" and the twist
 
-    node.create_subscription(Odometry, "/odom", answer, LATEST, raw=True)
-else:
-    pub = node.create_publisher(Float64MultiArray, "/effort_controller/commands", RELIABLE_PUB)
-    zeros = wire.encode_float64_multi_array([0.0, 0.0, 0.0])
-    node.create_subscription(JointState, "/joint_states", lambda data: pub.publish(zeros),
-                             LATEST, raw=True)
-executor = make_executor()
-executor.add_node(node)
-try:
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
-except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-    pass
+        def answer(data: bytes) -> None:
+            pub.publish(data[:12] + tail)   # encapsulation + the odometry's stamp
+
+        node.create_subscription(Odometry, "/odom", answer, LATEST, raw=True)
+    else:
+        pub = node.create_publisher(Float64MultiArray, "/effort_controller/commands",
+                                    RELIABLE_PUB)
+        zeros = wire.encode_float64_multi_array([0.0, 0.0, 0.0])
+        node.create_subscription(JointState, "/joint_states", lambda data: pub.publish(zeros),
+                                 LATEST, raw=True)
+    return node
+
+
+raise SystemExit(run_node(make_node, argv=[]))

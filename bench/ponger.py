@@ -11,23 +11,21 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from smc_core.node_runtime import make_executor
+from smc_core.node_runtime import run_node
 
-raw = sys.argv[1:] == ["raw"]
-rclpy.init()
-node = rclpy.create_node("ponger")
-pub = node.create_publisher(Float64MultiArray, "/bench_pong", 10)
-if raw:
-    answer = serialize_message(Float64MultiArray(data=[0.1, 0.2, 0.3]))
-    node.create_subscription(JointState, "/bench_ping", lambda b: pub.publish(answer), 10,
-                             raw=True)
-else:
-    node.create_subscription(JointState, "/bench_ping",
-                             lambda m: pub.publish(Float64MultiArray(data=list(m.position))), 10)
-executor = make_executor()
-executor.add_node(node)
-try:
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
-except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-    pass
+
+def make_node():
+    node = rclpy.create_node("ponger")
+    pub = node.create_publisher(Float64MultiArray, "/bench_pong", 10)
+    if sys.argv[1:] == ["raw"]:
+        answer = serialize_message(Float64MultiArray(data=[0.1, 0.2, 0.3]))
+        node.create_subscription(JointState, "/bench_ping", lambda b: pub.publish(answer), 10,
+                                 raw=True)
+    else:
+        node.create_subscription(
+            JointState, "/bench_ping",
+            lambda m: pub.publish(Float64MultiArray(data=list(m.position))), 10)
+    return node
+
+
+raise SystemExit(run_node(make_node, argv=[]))
