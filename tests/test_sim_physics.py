@@ -178,11 +178,21 @@ def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
     probe.wait_until(lambda: states and t_of(states[-1]) >= 0.1 - 1e-6, 60.0, "end of run")
     assert sim.wait(30) == 0
     t = np.array([t_of(m) for m in states])
-    dq1 = np.array([m.velocity[m.name.index("arm_joint_1")] for m in states])
+    joints = [f"arm_joint_{i}" for i in (1, 2, 3)]
+    q = np.array([[m.position[m.name.index(j)] for j in joints] for m in states])
+    dq = np.array([[m.velocity[m.name.index(j)] for j in joints] for m in states])
     after = t > t_applied + 0.001
     assert after.sum() > 80
-    accel = np.polyfit(t[after], dq1[after], 1)[0]
-    assert accel == pytest.approx(tau1 / model.R(q0)[0, 0], rel=1e-3)
+    accel = np.polyfit(t[after], dq[after, 0], 1)[0]
+    # Until the hold torques arrive, joints 2 and 3 sag a little (by how many steps depends on
+    # when the command lands), which changes r11: the prediction is eq. (13) along the
+    # recorded states, R(q)^-1 (tau - M xi - g) for joint 1 = (tau1 - h1(q, dq)) / r11(q).
+    tau = np.array([tau1, g[1], g[2]])
+    predicted = np.mean([model.forward_dynamics(qk, dqk, tau)[0]
+                         for qk, dqk in zip(q[after], dq[after], strict=True)])
+    assert accel == pytest.approx(predicted, rel=1e-3)
+    assert np.abs(q[after] - q0).max() < 0.05          # still the configuration of the name
+    assert predicted == pytest.approx(tau1 / model.R(q0)[0, 0], rel=1e-2)
     assert states[-1].effort[states[-1].name.index("arm_joint_1")] == pytest.approx(tau1)
 
 
