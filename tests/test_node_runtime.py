@@ -1,5 +1,6 @@
 """StopFlag: a signal stops the spin loop gracefully; one arriving long after the first (the
-graceful stop is stuck) ends the process with the signal's default action."""
+graceful stop is stuck) ends the process with the signal's default action; once the stop is
+done, a repeated SIGINT during the interpreter's exit no longer kills the process."""
 
 from __future__ import annotations
 
@@ -38,3 +39,46 @@ def test_a_late_second_signal_ends_a_stuck_stop():
     r = _run("stuck")
     assert r.returncode == -signal.SIGTERM, (r.returncode, r.stdout, r.stderr)
     assert "requested True" in r.stdout and "exited normally" not in r.stdout
+
+
+# A process whose interpreter exit takes a while (as DDS and PyBullet teardown do) and gets a
+# second SIGINT during it: Python has put back the default action by then.
+SLOW_EXIT = """
+import os, signal, subprocess, sys, time
+class SlowExit:
+    def __del__(self):
+        time.sleep(1.5)
+if sys.argv[1] == "run_node":
+    import rclpy
+    from smc_core.node_runtime import run_node
+    code = run_node(lambda: rclpy.create_node("slow_exit"), argv=[],
+                    spin=lambda node, executor, stop: 0)
+    assert code == 0
+else:
+    from smc_core.node_runtime import StopFlag
+    flag = StopFlag()
+    if sys.argv[1] == "finished":
+        flag.finish()
+subprocess.Popen(["sh", "-c", f"sleep 0.5; kill -INT {os.getpid()}"])
+print("main done", flush=True)
+slow = SlowExit()   # deleted in the module teardown, after the signal handlers are gone
+"""
+
+
+def _slow_exit(mode: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", SLOW_EXIT, mode], capture_output=True,
+                          text=True, timeout=60)
+
+
+def test_a_repeated_sigint_during_the_exit_kills_unless_the_stop_is_finished():
+    r = _slow_exit("unfinished")
+    assert r.returncode == -signal.SIGINT, (r.returncode, r.stderr)   # the hazard is real
+    r = _slow_exit("finished")
+    assert r.returncode == 0, (r.returncode, r.stderr)
+    assert "main done" in r.stdout
+
+
+def test_run_node_finishes_the_stop():
+    r = _slow_exit("run_node")
+    assert r.returncode == 0, (r.returncode, r.stderr)
+    assert "main done" in r.stdout

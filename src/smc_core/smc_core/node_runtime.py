@@ -158,6 +158,14 @@ class StopFlag:
             self._first = now
         self.requested = True
 
+    def finish(self) -> None:
+        """The graceful stop is done: ignore SIGINT from here on. Python's exit puts back the
+        default actions before it tears down the modules (DDS, PyBullet: tens of ms), so a
+        repeated SIGINT then (a second Ctrl-C, a supervisor repeating its stop request) would
+        kill a process that stopped cleanly, with -2 instead of its exit code. SIGTERM keeps
+        its default action: a supervisor's escalation still ends a stuck exit."""
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
 
 def init_ros(argv: list[str] | None = None) -> StopFlag:
     """``rclpy.init`` without rclpy's signal handlers, plus a :class:`StopFlag`."""
@@ -207,4 +215,5 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
                 executor.shutdown(timeout_sec=1.0)   # before the node it serves goes away
             node.destroy_node()
         rclpy.try_shutdown()
+        stop.finish()
     return code
