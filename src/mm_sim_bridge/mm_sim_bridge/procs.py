@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,7 @@ class NodeProcess:
             full_env.update(env)
         self.popen = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
                                       env=full_env, start_new_session=True)
+        self._interrupted_at: float | None = None   # when SIGINT was sent (the stop request)
 
     @property
     def pid(self) -> int:
@@ -61,6 +63,8 @@ class NodeProcess:
     def signal(self, sig: int) -> None:
         if self.alive():
             self.popen.send_signal(sig)
+            if sig == signal.SIGINT and self._interrupted_at is None:
+                self._interrupted_at = time.monotonic()
 
     def kill(self) -> None:
         """SIGKILL, no clean-up (fault injection)."""
@@ -69,13 +73,23 @@ class NodeProcess:
         self._log.close()
 
     def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+        """SIGINT, then SIGTERM, then SIGKILL; returns the exit code.
+
+        SIGINT is the stop request and is sent once: after an earlier :meth:`signal` (stopping
+        several processes at once) this only waits for the rest of ``timeout``. A repeated
+        SIGINT is not harmless: the nodes take a late one for a stuck stop, and one landing
+        during the interpreter's exit would end it with -2."""
+        if self._interrupted_at is None:
+            self.signal(signal.SIGINT)
+        waits = ((None, (self._interrupted_at or time.monotonic()) + timeout - time.monotonic()),
+                 (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0))
+        for sig, wait in waits:
             if not self.alive():
                 break
-            self.popen.send_signal(sig)
+            if sig is not None:
+                self.popen.send_signal(sig)
             try:
-                self.popen.wait(wait)
+                self.popen.wait(max(wait, 0.0))
             except subprocess.TimeoutExpired:
                 continue
         rc = self.popen.wait(5.0)
