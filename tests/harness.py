@@ -45,13 +45,14 @@ class Probe:
 
     def __init__(self, name: str = "test_probe"):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+
+        from smc_core.node_runtime import make_executor
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.received: dict[str, list[Any]] = {}
         self._publishers: dict[str, Any] = {}

@@ -38,9 +38,10 @@ RELIABLE_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 EXECUTOR_ENV = "MM_SMC_EXECUTOR"
 
 
-def make_executor():
-    """The fastest executor the installed rclpy has: ``rclpy.experimental.EventsExecutor``
-    (rclpy >= 7.1, Jazzy), else the SingleThreadedExecutor.
+def make_executor(context=None):
+    """The fastest executor the installed rclpy has (for ``context``, default the global one):
+    ``rclpy.experimental.EventsExecutor`` (rclpy >= 7.1, Jazzy), else the
+    SingleThreadedExecutor.
 
     Every loop of the suite calls ``spin_once(timeout)`` and checks a :class:`StopFlag`
     between calls: the EventsExecutor's ``spin()`` was measured here (7.1.x) to busy-loop and
@@ -54,10 +55,10 @@ def make_executor():
         try:
             from rclpy.experimental import EventsExecutor
 
-            return EventsExecutor()
+            return EventsExecutor(context=context)
         except ImportError:
             pass
-    return SingleThreadedExecutor()
+    return SingleThreadedExecutor(context=context)
 
 
 def stamp_seconds(stamp) -> float:
