@@ -210,6 +210,7 @@ def test_fuzz_arm_controller(procs, probe):
     tpub = probe.publisher("/arm_controller/joint_trajectory", JointTrajectory)
     probe.wait_for_subscribers("/joint_states", timeout=30.0)
     probe.wait_for_subscribers("/arm_controller/joint_trajectory", timeout=30.0)
+    probe.wait_for_output_match(arm, ["/effort_controller/commands"])   # else answer 0 is lost
     k = [0]
 
     def make():
@@ -237,6 +238,7 @@ def test_fuzz_platform_controller(procs, probe):
     rpub = probe.publisher("/platform_controller/reference", PlatformReference)
     probe.wait_for_subscribers("/odom", timeout=30.0)
     probe.wait_for_subscribers("/platform_controller/reference", timeout=30.0)
+    probe.wait_for_output_match(platform, ["/cmd_vel"])   # else answer 0 can go to nobody
     k = [0]
 
     def make():
