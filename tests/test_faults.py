@@ -101,18 +101,18 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     probe.wait_until(lambda: len(pf_states) > n_states + 5000, 120.0, "new controller steps")
     new = [s for s in pf_states[n_states:] if s.status == SlidingModeState.STATUS_OK
            and t_of(s) > t_kill + bound]   # not late arrivals from the killed controller
-    assert len(new) >= 4500
+    assert len(new) >= 4500, (len(new), len(pf_states) - n_states)
     assert "/cmd_vel: commands resumed" in sim.output()
     # The restarted controller tracks its new circle (started at the robot's pose, the robot
     # at rest): the error grows while the wheels spin up, then converges (about 2.5 s here).
     e = np.array([s.error for s in new])
-    assert np.abs(e[0]).max() < 1e-9              # its reference starts at the robot's pose
-    assert np.abs(e[:1000]).max() > 0.1          # and the robot falls behind while spinning up
+    assert np.abs(e[0]).max() < 1e-9, e[0]        # its reference starts at the robot's pose
+    assert np.abs(e[:1000]).max() > 0.1, np.abs(e[:1000]).max(axis=0)   # falls behind
     t_new = np.array([t_of(s) for s in new])
     last = e[t_new > t_new[-1] - 1.0]
     assert len(last) >= 900 and np.abs(last).max() < 0.05, np.abs(last).max(axis=0)
-    assert speed() > 0.5
-    assert sim.alive()
+    assert speed() > 0.5, speed()
+    assert sim.alive(), sim.output()
 
 
 def test_killed_arm_controller_zeroes_the_torque_and_a_restart_resumes(procs, probe):
