@@ -54,11 +54,11 @@ if sys.argv[1] == "run_node":
     code = run_node(lambda: rclpy.create_node("slow_exit"), argv=[],
                     spin=lambda node, executor, stop: 0)
     assert code == 0
-else:
+elif sys.argv[1] == "stopflag":
     from smc_core.node_runtime import StopFlag
-    flag = StopFlag()
-    if sys.argv[1] == "finished":
-        flag.finish()
+    flag = StopFlag()   # finishes the stop at exit by itself
+else:
+    signal.signal(signal.SIGINT, lambda *a: None)   # a plain Python handler
 subprocess.Popen(["sh", "-c", f"sleep 0.5; kill -INT {os.getpid()}"])
 print("main done", flush=True)
 slow = SlowExit()   # deleted in the module teardown, after the signal handlers are gone
@@ -71,9 +71,9 @@ def _slow_exit(mode: str) -> subprocess.CompletedProcess:
 
 
 def test_a_repeated_sigint_during_the_exit_kills_unless_the_stop_is_finished():
-    r = _slow_exit("unfinished")
+    r = _slow_exit("plain")
     assert r.returncode == -signal.SIGINT, (r.returncode, r.stderr)   # the hazard is real
-    r = _slow_exit("finished")
+    r = _slow_exit("stopflag")
     assert r.returncode == 0, (r.returncode, r.stderr)
     assert "main done" in r.stdout
 

@@ -237,7 +237,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                       "received after that were not written", file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
-        stop.finish()
     return status
 
 

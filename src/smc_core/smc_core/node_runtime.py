@@ -6,6 +6,7 @@ gets a chance to publish a last safe command through ``on_shutdown``.
 
 from __future__ import annotations
 
+import atexit
 import signal
 import sys
 from collections.abc import Callable
@@ -145,6 +146,7 @@ class StopFlag:
         self._first: float | None = None
         signal.signal(signal.SIGINT, self._set)
         signal.signal(signal.SIGTERM, self._set)
+        atexit.register(self.finish)   # atexit runs before Python drops the signal handlers
 
     def _set(self, signum, frame) -> None:
         import os
@@ -160,11 +162,12 @@ class StopFlag:
         self.requested = True
 
     def finish(self) -> None:
-        """The graceful stop is done: ignore SIGINT from here on. Python's exit puts back the
-        default actions before it tears down the modules (DDS, PyBullet: tens of ms), so a
-        repeated SIGINT then (a second Ctrl-C, a supervisor repeating its stop request) would
-        kill a process that stopped cleanly, with -2 instead of its exit code. SIGTERM keeps
-        its default action: a supervisor's escalation still ends a stuck exit."""
+        """The graceful stop is done: ignore SIGINT from here on (registered for the
+        interpreter's exit, so every process with a StopFlag gets it). Python's exit puts
+        back the default actions before it tears down the modules (DDS, PyBullet: tens of ms),
+        so a repeated SIGINT then (a second Ctrl-C, a supervisor repeating its stop request)
+        would kill a process that stopped cleanly, with -2 instead of its exit code. SIGTERM
+        keeps its default action: a supervisor's escalation still ends a stuck exit."""
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -216,5 +219,4 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
                 executor.shutdown(timeout_sec=1.0)   # before the node it serves goes away
             node.destroy_node()
         rclpy.try_shutdown()
-        stop.finish()
     return code
