@@ -6,6 +6,7 @@ import signal
 import sys
 import time
 
+from harness import wait_until
 from mm_sim_bridge.procs import NodeProcess
 
 # Counts the SIGINTs it gets during a 0.5 s graceful stop, then exits 0.
@@ -23,32 +24,30 @@ print(f"sigints {len(got)}", flush=True)
 
 
 def _wait_for(p: NodeProcess, text: str) -> None:
-    deadline = time.monotonic() + 30.0
-    while text not in p.output():
-        assert time.monotonic() < deadline and p.alive(), p.output()
-        time.sleep(0.01)
+    wait_until(lambda: text in p.output() or not p.alive(), 30.0, time.sleep, repr(text))
+    assert text in p.output(), p.output()
 
 
-def _start(tmp_path, name: str) -> NodeProcess:
-    p = NodeProcess([sys.executable, "-c", CHILD], tmp_path / f"{name}.log")
+def _start(procs, name: str) -> NodeProcess:
+    p = procs.start_command([sys.executable, "-c", CHILD], name)
     _wait_for(p, "ready")
     return p
 
 
-def test_stop_sends_sigint_once_after_an_earlier_signal(tmp_path):
-    p = _start(tmp_path, "signalled")
+def test_stop_sends_sigint_once_after_an_earlier_signal(procs):
+    p = _start(procs, "signalled")
     p.signal(signal.SIGINT)          # several processes asked to stop at once (demo)
     _wait_for(p, "stopping")         # a repeat now would be a second, separate signal
     assert p.stop(timeout=10.0) == 0
     assert "sigints 1" in p.output()
 
 
-def test_stop_alone_sends_sigint_and_escalates_after_the_timeout(tmp_path):
-    p = _start(tmp_path, "alone")
+def test_stop_alone_sends_sigint_and_escalates_after_the_timeout(procs):
+    p = _start(procs, "alone")
     t0 = time.monotonic()
     assert p.stop(timeout=10.0) == 0
     assert "sigints 1" in p.output() and time.monotonic() - t0 < 5.0
-    q = _start(tmp_path, "slow")
+    q = _start(procs, "slow")
     t0 = time.monotonic()
     assert q.stop(timeout=0.2) == -signal.SIGTERM   # still stopping after 0.2 s: SIGTERM
     assert 0.2 <= time.monotonic() - t0 < 5.0
