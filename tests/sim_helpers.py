@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from std_srvs.srv import SetBool, Trigger
 
 from smc_core.node_runtime import stamp_seconds
@@ -19,3 +22,16 @@ def trigger(probe, name: str):
 
 def t_of(msg) -> float:
     return stamp_seconds(msg.header.stamp)
+
+
+def step_until(probe, box: list[Any], done: Callable[[Any], bool], what: str,
+               timeout: float = 30.0) -> None:
+    """While the sim is paused: one ``~/step`` at a time until the newest message in ``box``
+    satisfies ``done`` (a command sent just before can take a moment more to arrive when one
+    side of a match comes late)."""
+    def step() -> bool:
+        n = len(box)
+        assert trigger(probe, "/sim/step").success
+        probe.wait_until(lambda: len(box) > n, 10.0, "the stepped state")
+        return done(box[-1])
+    probe.wait_until(step, timeout, what)

@@ -11,7 +11,7 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from sim_helpers import resume, t_of, trigger
+from sim_helpers import resume, step_until, t_of, trigger
 from std_msgs.msg import Float64MultiArray
 
 from mm_sim_bridge.world import World, WorldConfig
@@ -109,15 +109,10 @@ def _drive(procs, probe, v, omega, duration):
     cmd.linear.x, cmd.angular.z = v, omega
     pub.publish(cmd)
 
-    # Paused: one ~/step at a time until the base starts to move (the command has arrived:
-    # a first message can take a moment more when one side of a match comes late).
-    def step_moves() -> bool:
-        n = len(odoms)
-        assert trigger(probe, "/sim/step").success
-        probe.wait_until(lambda: len(odoms) > n, 10.0, "the stepped state")
-        tw = odoms[-1].twist.twist
-        return abs(tw.linear.x) + abs(tw.angular.z) > 1e-4   # at rest: contact jitter only
-    probe.wait_until(step_moves, 30.0, "the base starting to move")
+    def moving(o: Odometry) -> bool:   # at rest the twist is contact jitter only
+        return abs(o.twist.twist.linear.x) + abs(o.twist.twist.angular.z) > 1e-4
+    # Paused: step until the base starts to move (the command has arrived).
+    step_until(probe, odoms, moving, "the base starting to move")
     resume(probe)
     probe.wait_until(lambda: odoms and t_of(odoms[-1]) >= duration - 1e-6, 60.0,
                      "the end of the run")
@@ -163,16 +158,9 @@ def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
     g = model.g(q0)
     pub.publish(Float64MultiArray(data=[tau1, g[1], g[2]]))   # hold joints 2, 3 up
     probe.wait_for_publishers("/joint_states", timeout=30.0)
-    # Paused: one ~/step at a time until a state shows the torque applied (a first message can
-    # take a moment more when one side of a match comes late); the fit starts from there.
-    effort1 = lambda: states[-1].effort[states[-1].name.index("arm_joint_1")]  # noqa: E731
-
-    def step_shows_torque() -> bool:
-        n = len(states)
-        assert trigger(probe, "/sim/step").success
-        probe.wait_until(lambda: len(states) > n, 10.0, "the stepped state")
-        return effort1() == tau1
-    probe.wait_until(step_shows_torque, 30.0, "the torque applied")
+    # Paused: step until a state shows the torque applied; the fit starts from there.
+    step_until(probe, states, lambda m: m.effort[m.name.index("arm_joint_1")] == tau1,
+               "the torque applied")
     t_applied = t_of(states[-1])
     resume(probe)
     probe.wait_until(lambda: states and t_of(states[-1]) >= 0.1 - 1e-6, 60.0, "end of run")
