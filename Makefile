@@ -3,6 +3,7 @@ SHELL := /bin/bash
 ENV := source scripts/env.sh
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
+STUDY_ARGS ?=
 
 .PHONY: setup build demo test unit lint bench study clean
 
@@ -25,6 +26,9 @@ unit: setup
 
 bench: setup
 	@$(ENV) && python bench/run_all.py
+
+study: setup
+	@$(ENV) && python -m mm_sim_bridge.study $(STUDY_ARGS)
 
 clean:
 	rm -rf build install log .stamps

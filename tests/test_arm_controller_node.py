@@ -29,7 +29,8 @@ def arm(procs, probe):
     def start(**params):
         # A long state_timeout: a slow exchange must not let a watchdog command in first.
         proc = procs.start("smc_arm_controller", "arm_controller",
-                           params={"state_timeout": 60.0, **params})
+                           params={"state_timeout": 60.0, "reference.type": "paper",
+                                   **params})
         cmds = probe.subscribe(CMD, Float64MultiArray)
         states = probe.subscribe("/arm_controller/state", SlidingModeState)
         pub = probe.publisher("/joint_states", JointState)
@@ -208,15 +209,14 @@ def test_time_going_backwards_restarts_the_reference_and_the_law(arm, probe):
                                rtol=1e-9, atol=1e-9)
 
 
-def test_a_zero_first_stamp_then_set_stamps_is_a_silent_start(arm, probe):
-    """A simulator's first state is stamped t = 0, which reads as 'unset' (the node clock is
-    used); the next, t = 1 ms, is earlier than that: a restart, not a warning."""
+def test_a_first_stamp_zero_is_time_zero_not_a_reset(arm, probe):
+    """A simulator's first state is stamped t = 0 (one time base: zero is a time like any
+    other, not "unset"); t = 1 ms, 2 ms follow without a restart or a warning."""
     proc, pub, cmds, states = arm(law="ctc")
     ref = PaperReference()
     q, dq = np.array([0.3, 0.2, 0.1]), np.zeros(3)
     for t in (0.0, 0.001, 0.002):
         got = exchange(probe, pub, cmds, joint_state(t, JOINTS, q, dq))
-    # The reference time restarted at the first set stamp (0.001): 0.002 is t = 0.001.
-    np.testing.assert_allclose(got, make_law("ctc").compute(q, dq, *ref.sample(0.001)).tau,
+    np.testing.assert_allclose(got, make_law("ctc").compute(q, dq, *ref.sample(0.002)).tau,
                                rtol=1e-9, atol=1e-9)
     assert "went backwards" not in proc.output()

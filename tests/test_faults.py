@@ -23,12 +23,14 @@ BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)
 JOINTS = ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
 N_FUZZ = 10_000
+#: Without the default joint damping a 50 ms kick spins the arm on until it counts as exploded.
+UNDAMPED = {"joint_damping": 0.0, "joint_coulomb": 0.0}
 
 
 def test_exploding_physics_stops_the_sim(procs, probe):
     sim = procs.start("mm_sim_bridge", "sim", params={
         "lockstep_topics": [], "start_paused": True, "command_timeout": 1000.0,
-        "fixed_base": True, "effort_limit": 1e15})
+        "fixed_base": True, "effort_limit": 1e15, **UNDAMPED})
     pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
     probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
     pub.publish(Float64MultiArray(data=[1e14, 1e14, 1e14]))
@@ -43,7 +45,7 @@ def test_exploding_physics_resets_the_sim_when_asked(procs, probe):
     states = probe.subscribe("/joint_states", JointState, qos=BIG)
     sim = procs.start("mm_sim_bridge", "sim", params={
         "lockstep_topics": [], "start_paused": True, "command_timeout": 0.05,
-        "fixed_base": True, "effort_limit": 1e15, "on_divergence": "reset"})
+        "fixed_base": True, "effort_limit": 1e15, "on_divergence": "reset", **UNDAMPED})
     pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
     probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
     pub.publish(Float64MultiArray(data=[1e14, 1e14, 1e14]))
@@ -261,7 +263,8 @@ def test_fuzz_sim(procs, probe):
     rng = np.random.default_rng(3)
     states = probe.subscribe("/joint_states", JointState, qos=BIG)
     sim = procs.start("mm_sim_bridge", "sim", params={
-        "lockstep_topics": [], "mode": "realtime", "command_timeout": 0.05})
+        "lockstep_topics": [], "mode": "realtime", "command_timeout": 0.05,
+        "on_divergence": "reset"})   # random commands tip the robot over
     vel = probe.publisher("/cmd_vel", Twist, qos=BIG)
     eff = probe.publisher("/effort_controller/commands", Float64MultiArray, qos=BIG)
     probe.wait_for_subscribers("/cmd_vel", timeout=30.0)

@@ -33,7 +33,8 @@ def odom(t: float, x: float, y: float, th: float, quat=None) -> Odometry:
 def platform(procs, probe):
     def start(stamped=False, **params):
         proc = procs.start("smc_platform_controller", "platform_controller",
-                           params={"stamped": stamped, "state_timeout": 60.0, **params})
+                           params={"stamped": stamped, "state_timeout": 60.0,
+                                   "reference.type": "circle", **params})
         cmds = probe.subscribe("/cmd_vel", TwistStamped if stamped else Twist)
         states = probe.subscribe("/platform_controller/state", SlidingModeState)
         pub = probe.publisher("/odom", Odometry)
@@ -202,7 +203,8 @@ def test_watchdog_brakes_on_stale_odometry_and_resumes(platform, probe):
 def test_runtime_change_takes_effect_next_step_within_the_rate_limits(platform, probe):
     """A law switch mid-run: the next command is the new law's, rate-limited against the
     last one sent (|dv| <= a_max dt, |domega| <= alpha_max dt through the switch)."""
-    lim = {"v_max": 10.0, "omega_max": 20.0, "a_max": 2.0, "alpha_max": 5.0}
+    lim = {"v_max": 10.0, "omega_max": 20.0, "a_max": 2.0, "alpha_max": 5.0,
+           "lat_accel_max": 0.0}   # the rate limits alone (that limit cuts omega at once)
     e0 = [0.5, 0.2, 0.1]
     proc, pub, cmds, states = platform(law="kanayama", initial_error=e0,
                                        **{f"limits.{k}": v for k, v in lim.items()})

@@ -21,7 +21,8 @@ from smc_core.node_runtime import stamp_seconds
 
 BIG = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)
-FREE_RUN = {"lockstep_topics": [], "start_paused": True, "command_timeout": 1000.0}
+FREE_RUN = {"lockstep_topics": [], "start_paused": True, "command_timeout": 1000.0,
+            "joint_damping": 0.0, "joint_coulomb": 0.0}   # the model is frictionless
 
 
 @pytest.fixture(scope="module")

@@ -22,8 +22,10 @@ sim:
     payload: 0.0
     # friction coefficient of the wheels (in [0, 10])
     wheel_friction: 1.5
-    # viscous friction of the arm joints [N m s/rad] (in [0, 1000])
-    joint_friction: 0.0
+    # viscous damping of the arm joints [N m s/rad] (an idle arm settles; 0 for the paper's frictionless model) (in [0, 1000])
+    joint_damping: 0.5
+    # Coulomb friction of the arm joints [N m] (smoothed over 0.05 rad/s) (in [0, 1000])
+    joint_coulomb: 0.1
     # wheel motor torque limit [N m] (in [0, 10000])
     wheel_torque_limit: 50.0
     # wheel motor acceleration limit [rad/s^2] (20: 2 m/s^2, below the wheels' slip limit) (in [0.001, 100000])
@@ -46,13 +48,15 @@ sim:
     command_timeout: 0.5
     # arm torque without a fresh effort command: zero (as ros2_controllers) or hold (PD hold of the initial configuration, for platform-only runs) (one of zero, hold)
     arm_idle: "zero"
-    # command topics lockstep waits for (a topic that times out is not waited for again until it delivers) (at least 0 elements)
+    # command topics lockstep waits for, by their default or their remapped names (a topic that times out is not waited for again until it delivers) (at least 0 elements)
     lockstep_topics: ["/cmd_vel", "/effort_controller/commands"]
     # wall time [s] lockstep waits for commands before stepping anyway (counted and logged) (in [0.001, 600])
     lockstep_timeout: 1.0
     # wall time [s] to wait for the controllers to appear before the first step (lockstep) (in [0, 3600])
     startup_timeout: 30.0
-    # when the physics state becomes non-finite or explodes: stop the node or reset the world (one of stop, reset)
+    # a tilt of the base (roll and pitch together) beyond this [rad] is a tip-over: one error line, the base braked, then on_divergence (the default robot, arm at the paper's q(0), tips statically at 0.21 rad of forward pitch and 0.45 rad of roll) (in [0.01, 3.2])
+    tip_angle: 0.2
+    # when the physics state becomes non-finite, explodes or the base tips over: stop the node (exit 3) or reset the world (one of stop, reset)
     on_divergence: "stop"
     # start paused (resume with ~/pause false, or ~/step)
     start_paused: false

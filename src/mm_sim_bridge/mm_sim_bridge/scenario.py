@@ -1,10 +1,10 @@
 """The paper's scenario on the simulated robot: the parameters given to each node by the demo
 and the closed-loop tests (one definition).
 
-The platform controller's limits fit the simulated robot (``urdf.BODY``): with the arm's high
-centre of mass it tips above about 5 m/s^2 of lateral acceleration and its wheels slip above
-about 2 m/s^2, so the commands are held to ``|v| <= 1.5 m/s``, ``|omega| <= 3 rad/s`` and
-``|v omega| <= 3 m/s^2``. The paper's own gains (k2 = 8) then saturate at 3 rad/s.
+The nodes' defaults hold the robot still (reference ``hold``); this scenario asks for the
+paper's trajectories. The platform controller's default limits already fit the simulated
+robot (see ``smc_platform_controller.laws.LIMIT_SPECS``). The arm joints of the paper's model
+are frictionless, so the simulator's joint damping and friction are switched off here.
 """
 
 from __future__ import annotations
@@ -15,13 +15,10 @@ from typing import Any
 #: v_r = omega_r = 1 starting at the robot's pose offset by it.
 PLATFORM_INITIAL_ERROR = [1.0, 0.0, 1.0]
 
-ROBOT_LIMITS: dict[str, float] = {"limits.v_max": 1.5, "limits.omega_max": 3.0,
-                                  "limits.lat_accel_max": 3.0}
-
 
 def platform_params(law: str = "smc", **extra: Any) -> dict[str, Any]:
     return {"law": law, "initial_error": PLATFORM_INITIAL_ERROR, "reference.type": "circle",
-            **ROBOT_LIMITS, **extra}
+            **extra}
 
 
 def arm_params(law: str = "ntsm", **extra: Any) -> dict[str, Any]:
@@ -29,4 +26,5 @@ def arm_params(law: str = "ntsm", **extra: Any) -> dict[str, Any]:
 
 
 def sim_params(duration: float = 5.0, **extra: Any) -> dict[str, Any]:
-    return {"mode": "lockstep", "duration": duration, "initial_arm": [1.0, 0.9, 0.4], **extra}
+    return {"mode": "lockstep", "duration": duration, "initial_arm": [1.0, 0.9, 0.4],
+            "joint_damping": 0.0, "joint_coulomb": 0.0, **extra}

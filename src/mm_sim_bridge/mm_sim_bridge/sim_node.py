@@ -80,19 +80,22 @@ class SimNode(Node):
             dt=p["dt"], gui=p["gui"], fixed_base=p["fixed_base"],
             initial_pose=tuple(p["initial_pose"]), initial_arm=tuple(p["initial_arm"]),
             payload=p["payload"], wheel_friction=p["wheel_friction"],
-            joint_viscous=p["joint_friction"], wheel_torque_limit=p["wheel_torque_limit"],
+            joint_viscous=p["joint_damping"], joint_coulomb=p["joint_coulomb"],
+            wheel_torque_limit=p["wheel_torque_limit"],
             wheel_accel_limit=p["wheel_accel_limit"], max_wheel_speed=p["max_wheel_speed"]))
         self.rng = np.random.default_rng(p["seed"])
         self._arm_order = [p["arm_joints"].index(n) for n in ARM_JOINTS]
         self.commands = {CMD_VEL: Command(), EFFORT: Command()}
-        self.awaited = [t for t in p["lockstep_topics"]]
+        #: lockstep_topics by their default names (the keys of ``commands``).
+        self.lockstep = self._lockstep_keys(p["lockstep_topics"])
+        self.awaited = list(self.lockstep)
         self.lockstep_timeouts = 0
         self.steps = 0
         self.paused = bool(p["start_paused"])
         self._step_requests = 0
         self.stop: StopFlag | None = None
         # Realtime mode: state publication -> arrival of the command answering it.
-        self.latency = CommandLatency(p["lockstep_topics"])
+        self.latency = CommandLatency(self.lockstep)
         self._realtime = p["mode"] == "realtime"   # read-only parameter
         self.overruns, self.dropped = 0, 0.0
         self._counter = PublishCounter()
@@ -103,29 +106,53 @@ class SimNode(Node):
         self.tf_pub = (self.create_publisher(TFMessage, "/tf", RELIABLE_PUB)
                        if TFMessage is not None else None)
         stamped = p["cmd_vel_stamped"]
-        create_wire_subscription(
-            self, TwistStamped if stamped else Twist, CMD_VEL,
-            wire.decode_twist_stamped if stamped else wire.decode_twist, self._on_cmd_vel,
-            RELIABLE, lambda reason: self._accept(CMD_VEL, None, reason, "undecodable"))
-        create_wire_subscription(
-            self, Float64MultiArray, EFFORT, wire.decode_float64_multi_array, self._on_effort,
-            RELIABLE, lambda reason: self._accept(EFFORT, None, reason, "undecodable"))
+        subs = {
+            CMD_VEL: create_wire_subscription(
+                self, TwistStamped if stamped else Twist, CMD_VEL,
+                wire.decode_twist_stamped if stamped else wire.decode_twist, self._on_cmd_vel,
+                RELIABLE, lambda reason: self._accept(CMD_VEL, None, reason, "undecodable")),
+            EFFORT: create_wire_subscription(
+                self, Float64MultiArray, EFFORT, wire.decode_float64_multi_array,
+                self._on_effort, RELIABLE,
+                lambda reason: self._accept(EFFORT, None, reason, "undecodable")),
+        }
+        #: The command topics' names as subscribed (remappings applied), for checks and logs.
+        self.topic_names = {key: sub.topic_name for key, sub in subs.items()}
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(Trigger, "~/step", self._on_step)
         self.get_logger().info(
             f"sim: {p['mode']}, dt {p['dt']} s x {p['control_substeps']}, awaiting "
-            f"{self.awaited if p['mode'] == 'lockstep' else 'nothing'}")
+            f"{self._names(self.awaited) if p['mode'] == 'lockstep' else 'nothing'}")
 
     # -- parameters -----------------------------------------------------------------------------
-    @staticmethod
-    def _check(values: dict[str, Any]) -> str | None:
+    def _check(self, values: dict[str, Any]) -> str | None:
         if sorted(values["arm_joints"]) != sorted(ARM_JOINTS):
             return f"arm_joints must be a permutation of {list(ARM_JOINTS)}"
-        unknown = set(values["lockstep_topics"]) - {CMD_VEL, EFFORT}
-        if unknown:
-            return f"lockstep_topics can only name {CMD_VEL} and {EFFORT}, not {sorted(unknown)}"
+        try:
+            self._lockstep_keys(values["lockstep_topics"])
+        except ValueError as exc:
+            return str(exc)
         return None
+
+    def _lockstep_keys(self, topics: Sequence[str]) -> list[str]:
+        """``lockstep_topics`` as keys of :attr:`commands`: each entry is a command topic's
+        default name or its name after remapping."""
+        resolved = {self.resolve_topic_name(k): k for k in (CMD_VEL, EFFORT)}
+        keys = []
+        for t in topics:
+            key = t if t in (CMD_VEL, EFFORT) else resolved.get(self.resolve_topic_name(t))
+            if key is None:
+                names = sorted({CMD_VEL, EFFORT, *resolved})
+                raise ValueError(f"lockstep_topics = {list(topics)}: {t!r} is no command topic "
+                                 f"of the sim (one of {', '.join(names)})")
+            keys.append(key)
+        return keys
+
+    def _names(self, keys: Sequence[str]) -> list[str]:
+        """Command topics by the names they are subscribed under."""
+        names = getattr(self, "topic_names", {})
+        return [names.get(k, k) for k in keys]
 
     @property
     def p(self) -> dict[str, Any]:
@@ -137,7 +164,8 @@ class SimNode(Node):
         cmd = self.commands[topic]
         cmd.arrivals += 1   # an answer for lockstep even when rejected
         if value is None:
-            self._log_kind(f"{topic}:{kind}", f"{topic} command rejected: {reason}")
+            self._log_kind(f"{topic}:{kind}",
+                           f"{self.topic_names[topic]} command rejected: {reason}")
             return
         if self._realtime:
             self.latency.answered(
@@ -145,9 +173,9 @@ class SimNode(Node):
                 time.monotonic())
         cmd.value, cmd.t_received = value, self.world.t
         if cmd.timed_out_logged:
-            self.get_logger().info(f"{topic}: commands resumed")
+            self.get_logger().info(f"{self.topic_names[topic]}: commands resumed")
             cmd.timed_out_logged = False
-        if topic not in self.awaited and topic in self.p["lockstep_topics"]:
+        if topic not in self.awaited and topic in self.lockstep:
             self.awaited.append(topic)
 
     def _log_kind(self, key: str, text: str) -> None:
@@ -173,8 +201,8 @@ class SimNode(Node):
             return
         limit = self.p["effort_limit"]
         if not all(-limit <= x <= limit for x in data):
-            self._log_kind(f"{EFFORT}:clamped", f"{EFFORT}: efforts {list(data)} clamped to "
-                                                  f"+-{limit} N m")
+            self._log_kind(f"{EFFORT}:clamped", f"{self.topic_names[EFFORT]}: efforts "
+                                                  f"{list(data)} clamped to +-{limit} N m")
             data = tuple(min(max(x, -limit), limit) for x in data)
         self._accept(EFFORT, [data[i] for i in self._arm_order])
 
@@ -239,8 +267,9 @@ class SimNode(Node):
         for topic, cmd in ((CMD_VEL, vel), (EFFORT, eff)):
             if cmd.value is not None and not cmd.fresh(t, timeout) and not cmd.timed_out_logged:
                 self.get_logger().warning(
-                    f"{topic}: last command {t - cmd.t_received:.3f} s old (> command_timeout "
-                    f"{timeout} s): {'braking' if topic == CMD_VEL else 'arm idle'}")
+                    f"{self.topic_names[topic]}: last command {t - cmd.t_received:.3f} s old "
+                    f"(> command_timeout {timeout} s): "
+                    f"{'braking' if topic == CMD_VEL else 'arm idle'}")
                 cmd.timed_out_logged = True
         if vel.fresh(t, timeout):
             self.world.set_wheels(float(vel.value[0]), float(vel.value[1]))
@@ -259,10 +288,11 @@ class SimNode(Node):
         """Lockstep start: until every awaited topic has a publisher (or startup_timeout)."""
         deadline = time.monotonic() + self.p["startup_timeout"]
         while self.running() and time.monotonic() < deadline:
-            if all(self.count_publishers(t) > 0 for t in self.awaited):
+            if all(self.count_publishers(self.topic_names[t]) > 0 for t in self.awaited):
                 return
             executor.spin_once(timeout_sec=0.01)
-        missing = [t for t in self.awaited if self.count_publishers(t) == 0]
+        missing = [self.topic_names[t] for t in self.awaited
+                   if self.count_publishers(self.topic_names[t]) == 0]
         if missing:
             self.get_logger().warning(f"no publisher on {missing} after "
                                       f"{self.p['startup_timeout']} s: starting anyway")
@@ -278,7 +308,8 @@ class SimNode(Node):
             if now > deadline:
                 self.lockstep_timeouts += 1
                 self.get_logger().warning(
-                    f"lockstep: no answer on {pending} within {self.p['lockstep_timeout']} s "
+                    f"lockstep: no answer on {self._names(pending)} within "
+                    f"{self.p['lockstep_timeout']} s "
                     f"at t = {self.world.t:.3f} s (timeout #{self.lockstep_timeouts}); not "
                     "waiting for it until it delivers again")
                 for t in pending:
@@ -345,16 +376,38 @@ class SimNode(Node):
                     executor.spin_once(timeout_sec=max(0.0, min(target - time.monotonic(),
                                                                 0.001)))
                 self.latency.period_end()
-            self.apply_commands()
-            if not self.world.is_finite():
-                self.get_logger().error(
-                    f"physics state non-finite or exploding at t = {self.world.t:.4f} s")
-                if self.p["on_divergence"] == "reset":
-                    self.reset_world()
-                    wall0, sim0 = time.monotonic(), self.world.t
-                else:
-                    return EXIT_DIVERGED
+            code = self.advance()
+            if code is not None:
+                return code
+            if self.world.t == 0.0:   # reset on divergence
+                wall0, sim0 = time.monotonic(), self.world.t
         return 0
+
+    def advance(self) -> int | None:
+        """One control period: apply the commands, step, check the physics. A fault (a
+        non-finite or exploding state, a tip-over) is logged, the base braked, and then
+        ``on_divergence``: the world reset (returns None) or :data:`EXIT_DIVERGED`."""
+        self.apply_commands()
+        fault = self.physics_fault()
+        if fault is None:
+            return None
+        self.world.set_wheels(0.0, 0.0)
+        action = "resetting the world" if self.p["on_divergence"] == "reset" else "stopping"
+        self.get_logger().error(f"{fault} at t = {self.world.t:.4f} s: base braked, {action} "
+                                f"(on_divergence: {self.p['on_divergence']})")
+        if self.p["on_divergence"] == "reset":
+            self.reset_world()
+            return None
+        return EXIT_DIVERGED
+
+    def physics_fault(self) -> str | None:
+        if not self.world.is_finite():
+            return "physics state non-finite or exploding"
+        tilt = self.world.tilt()
+        if tilt > self.p["tip_angle"]:
+            return (f"tip-over: the base is tilted {tilt:.3f} rad (> tip_angle "
+                    f"{self.p['tip_angle']})")
+        return None
 
     def destroy_node(self) -> None:
         flush_publishers(self)

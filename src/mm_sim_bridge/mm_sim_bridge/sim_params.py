@@ -26,8 +26,11 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               "controllers)", lo=0.0, hi=100.0, read_only=True),
     ParamSpec("wheel_friction", 1.5, "friction coefficient of the wheels", lo=0.0,
               hi=10.0, read_only=True),
-    ParamSpec("joint_friction", 0.0, "viscous friction of the arm joints [N m s/rad]",
-              lo=0.0, hi=1e3, read_only=True),
+    ParamSpec("joint_damping", 0.5, "viscous damping of the arm joints [N m s/rad] (an idle "
+              "arm settles; 0 for the paper's frictionless model)", lo=0.0, hi=1e3,
+              read_only=True),
+    ParamSpec("joint_coulomb", 0.1, "Coulomb friction of the arm joints [N m] (smoothed over "
+              "0.05 rad/s)", lo=0.0, hi=1e3, read_only=True),
     ParamSpec("wheel_torque_limit", 50.0, "wheel motor torque limit [N m]", lo=0.0, hi=1e4,
               read_only=True),
     ParamSpec("wheel_accel_limit", 20.0, "wheel motor acceleration limit [rad/s^2] (20: 2 m/s^2, "
@@ -53,14 +56,20 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               "ros2_controllers) or hold (PD hold of the initial configuration, for "
               "platform-only runs)", choices=("zero", "hold")),
     ParamSpec("lockstep_topics", ["/cmd_vel", "/effort_controller/commands"], "command "
-              "topics lockstep waits for (a topic that times out is not waited for again "
-              "until it delivers)", min_length=0, read_only=True),
+              "topics lockstep waits for, by their default or their remapped names (a topic "
+              "that times out is not waited for again until it delivers)", min_length=0,
+              read_only=True),
     ParamSpec("lockstep_timeout", 1.0, "wall time [s] lockstep waits for commands before "
               "stepping anyway (counted and logged)", lo=1e-3, hi=600.0),
     ParamSpec("startup_timeout", 30.0, "wall time [s] to wait for the controllers to appear "
               "before the first step (lockstep)", lo=0.0, hi=3600.0, read_only=True),
-    ParamSpec("on_divergence", "stop", "when the physics state becomes non-finite or explodes: "
-              "stop the node or reset the world", choices=("stop", "reset")),
+    ParamSpec("tip_angle", 0.2, "a tilt of the base (roll and pitch together) beyond this "
+              "[rad] is a tip-over: one error line, the base braked, then on_divergence (the "
+              "default robot, arm at the paper's q(0), tips statically at 0.21 rad of forward "
+              "pitch and 0.45 rad of roll)", lo=0.01, hi=3.2),
+    ParamSpec("on_divergence", "stop", "when the physics state becomes non-finite, explodes "
+              "or the base tips over: stop the node (exit 3) or reset the world",
+              choices=("stop", "reset")),
     ParamSpec("start_paused", False, "start paused (resume with ~/pause false, or ~/step)",
               read_only=True),
     ParamSpec("publish_tf", True, "publish odom->base_link on /tf when tf2_msgs is "

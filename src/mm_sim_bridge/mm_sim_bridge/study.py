@@ -24,7 +24,6 @@ A progress bar goes to stderr.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -38,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from smc_core import metrics
+from smc_core.cli import ArgumentParser, nonnegative_int, positive_float, positive_int
 
 #: The laws of each suite (the paper's first, then the improved ones, then the baseline).
 ARM_LAWS = ("paper", "ntsm", "linear", "ctc")
@@ -49,6 +49,9 @@ IMPROVED = {"arm": ("ntsm", "linear"), "platform": ("smc",), "robot": ("smc+ntsm
 ARM_TOL = 1e-3        # rad: convergence threshold of max_j |e_j| (the paper's scale)
 PLATFORM_TOL = 1e-2   # m and rad
 ROBOT_ARM_TOL = 1e-2  # rad (PyBullet's contacts and the moving base shake the arm)
+#: The kinematic platform suite compares the laws on a unicycle, not on the robot: it keeps
+#: the wider bounds its tables in docs/study were computed with.
+KINEMATIC_LIMITS = {"v_max": 2.0, "omega_max": 4.0, "lat_accel_max": 0.0}
 
 
 @dataclass(frozen=True)
@@ -186,7 +189,7 @@ def platform_batch(law: str, batch: list[dict[str, Any]], duration: float, dt: f
     noise = tuple(batch[0].get("noise", (0.0, 0.0, 0.0)))
     mismatch = PlatformMismatch(slip=slip, push_time=push_t, push=push, noise_std=noise,
                                 seed=int(batch[0].get("noise_seed", 0)))
-    run = simulate(make_law(law), make_reference("circle", 0.0, 0.0, 0.0), e0,
+    run = simulate(make_law(law, KINEMATIC_LIMITS), make_reference("circle", 0.0, 0.0, 0.0), e0,
                    duration=duration, dt=dt, mismatch=mismatch)
     m = batch_metrics(run, PLATFORM_TOL, PLATFORM_TOL)
     columns = {"rmse": "rmse_pos", "rmse_th": "rmse_the", "t_conv": "t_conv",
@@ -213,8 +216,7 @@ def robot_trial(pair: str, draw: dict[str, Any], duration: float, dt: float
                               joint_viscous=draw.get("joint_viscous", 0.0),
                               wheel_friction=draw.get("wheel_friction", 1.5)))
     try:
-        limits = {k.split(".", 1)[1]: v for k, v in scenario.ROBOT_LIMITS.items()}
-        pf_law, arm_law = make_platform(pf_name, limits), make_arm(arm_name)
+        pf_law, arm_law = make_platform(pf_name), make_arm(arm_name)   # the robot's limits
         arm_ref = PaperReference()
         x, y, th = world.state().pose
         pf_ref = make_reference("circle", *map(float, reference_from_error(
@@ -473,25 +475,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if "--ros-args" in argv:
         argv = argv[:argv.index("--ros-args")]
-    ap = argparse.ArgumentParser(prog="study", description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, default=20, help="trials per condition")
-    ap.add_argument("--seed", type=int, default=1)
+    ap = ArgumentParser(prog="study", description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=positive_int, default=20, help="trials per condition")
+    ap.add_argument("--seed", type=nonnegative_int, default=1, help="seed of the draws")
     ap.add_argument("--suites", nargs="+", choices=list(CONDITIONS), default=list(CONDITIONS))
     ap.add_argument("--conditions", nargs="+", help="only these conditions (default: all)")
-    ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run")
-    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
+    ap.add_argument("--duration", type=positive_float, default=5.0,
+                    help="simulated seconds per run")
+    ap.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
     ap.add_argument("--out", default="runs/study", help="output directory")
     ap.add_argument("--no-plots", action="store_true")
     args = ap.parse_args(argv)
-    if args.n < 1 or args.duration <= 0 or args.jobs < 1:
-        print("study: --n and --jobs must be >= 1 and --duration positive", file=sys.stderr)
-        return 2
     known = {c for s in args.suites for c in CONDITIONS[s]()}
     unknown = set(args.conditions or ()) - known
     if unknown:
-        print(f"study: unknown condition(s) {sorted(unknown)}; known: {sorted(known)}",
-              file=sys.stderr)
-        return 2
+        ap.error(f"unknown condition(s) {sorted(unknown)}; known: {sorted(known)}")
     result = run_study(args.suites, args.n, args.seed, args.duration, args.conditions,
                        args.jobs)
     print(report(result, Path(args.out), plots=not args.no_plots))

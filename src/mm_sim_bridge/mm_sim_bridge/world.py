@@ -13,12 +13,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
+
+from mm_sim_bridge.quiet import quiet_stderr
+
+with quiet_stderr():   # pybullet prints its build time on import: noise before every message
+    import pybullet as pb
 
 from mm_sim_bridge.urdf import ARM_JOINTS, WHEEL_JOINTS, robot_urdf
 from smc_arm_controller.model import TABLE1, ArmModel
 from smc_core.functions import clamp, rate_limit
 from smc_platform_controller.kinematics import GEOMETRY, wheel_speeds
+
+#: Velocity over which the arm joints' Coulomb friction is smoothed (tanh) [rad/s].
+COULOMB_VELOCITY = 0.05
 
 
 @dataclass
@@ -31,6 +38,7 @@ class WorldConfig:
     payload: float = 0.0
     wheel_friction: float = 1.5
     joint_viscous: float = 0.0            # arm joint viscous friction [N m s/rad]
+    joint_coulomb: float = 0.0            # arm joint Coulomb friction [N m]
     wheel_torque_limit: float = 50.0      # [N m]
     wheel_accel_limit: float = 20.0       # wheel motor acceleration limit [rad/s^2]
     max_wheel_speed: float = 100.0        # [rad/s]
@@ -157,9 +165,11 @@ class World:
         self.tau = np.asarray(tau, dtype=float)
         for _ in range(substeps):
             applied = self.tau
-            if self.config.joint_viscous > 0.0:
+            c = self.config
+            if c.joint_viscous > 0.0 or c.joint_coulomb > 0.0:
                 _, _, dq = self._arm_state()
-                applied = applied - self.config.joint_viscous * dq
+                applied = (applied - c.joint_viscous * dq
+                           - c.joint_coulomb * np.tanh(dq / COULOMB_VELOCITY))
             pb.setJointMotorControlArray(self.robot, self.arm_ids, pb.TORQUE_CONTROL,
                                          forces=applied.tolist(), physicsClientId=self.client)
             self._apply_wheels()
@@ -203,6 +213,12 @@ class World:
                           joint_names=self.joint_names, q=np.array([s[0] for s in js]),
                           dq=np.array([s[1] for s in js]),
                           effort=np.array([js[0][3], js[1][3], *self.tau.tolist()]))
+
+    def tilt(self) -> float:
+        """The base's tilt from upright [rad]: the angle between its z axis and the
+        vertical (roll and pitch together)."""
+        r = pb.getMatrixFromQuaternion(self.state().orientation)
+        return math.acos(max(-1.0, min(1.0, r[8])))
 
     def is_finite(self) -> bool:
         """False when the physics state is non-finite or exploding: a velocity or an arm angle

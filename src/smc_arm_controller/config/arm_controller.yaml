@@ -8,8 +8,8 @@ arm_controller:
     law: "ntsm"
     # per-joint |tau| limits [N m] (in [0, 100000]; 3 elements)
     torque_limits: [200.0, 200.0, 100.0]
-    # reference until a JointTrajectory arrives: paper (sin t, cos t, t cos t) or setpoint (one of paper, setpoint)
-    reference.type: "paper"
+    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t) or setpoint (one of hold, paper, setpoint)
+    reference.type: "hold"
     # set-point [rad] for reference.type setpoint (in [-100, 100]; 3 elements)
     reference.setpoint: [0.0, 0.0, 0.0]
     # compute on every N-th JointState (in [1, 1000])
@@ -20,6 +20,8 @@ arm_controller:
     state_timeout: 0.25
     # publish ~/state (SlidingModeState) every step
     publish_state: true
+    # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
+    time_source: "stamp"
     # diagonal of the surface gain C of s = e' + C e (eq. 33) (in [0, 10000]; 3 elements)
     paper.C: [15.0, 15.0, 15.0]
     # eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38) (in [0, 10000]; 18 elements)

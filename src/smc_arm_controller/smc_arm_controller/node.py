@@ -22,7 +22,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law
 from smc_arm_controller.model import ArmModel
-from smc_arm_controller.reference import JointTrajectory, PaperReference, Reference, Setpoint
+from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_core import wire
 from smc_core.controller_node import SlidingModeControllerNode
 from smc_core.node_runtime import (
@@ -48,9 +48,10 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("law", "ntsm", "control law variant", choices=tuple(LAWS)),
     ParamSpec("torque_limits", list(DEFAULT_TORQUE_LIMITS), "per-joint |tau| limits [N m]",
               lo=0.0, hi=1e5, length=3),
-    ParamSpec("reference.type", "paper",
-              "reference until a JointTrajectory arrives: paper (sin t, cos t, t cos t) "
-              "or setpoint", choices=("paper", "setpoint")),
+    ParamSpec("reference.type", "hold",
+              "reference until a JointTrajectory arrives: hold (the joint positions of the "
+              "first state seen), paper (sin t, cos t, t cos t) or setpoint",
+              choices=tuple(REFERENCES)),
     ParamSpec("reference.setpoint", [0.0, 0.0, 0.0], "set-point [rad] for reference.type "
               "setpoint", lo=-100.0, hi=100.0, length=3),
     ParamSpec("decimation", 1, "compute on every N-th JointState", lo=1, hi=1000),
@@ -71,11 +72,12 @@ class ArmControllerNode(SlidingModeControllerNode):
     def __init__(self, **kwargs: Any):
         self.model = ArmModel()
         self.law: ArmLaw | None = None
-        self.reference: Reference = PaperReference()
+        self.reference: Reference | None = None   # built at the first state (REFERENCES)
         self._trajectory: JointTrajectory | None = None
         self._traj_start = 0.0
         self._last_q: np.ndarray | None = None
         self._count = 0
+        self._latest_names: tuple[str, ...] | None = None
         self._index_cache: tuple[tuple[str, ...], list[int] | None] = ((), None)
         super().__init__("arm_controller", [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS),
                          **kwargs)
@@ -97,15 +99,20 @@ class ArmControllerNode(SlidingModeControllerNode):
             law = make_law(name, self.model, v["torque_limits"], **params)
         except ValueError as exc:
             return str(exc)
-        ref = (PaperReference() if v["reference.type"] == "paper"
-               else Setpoint(v["reference.setpoint"]))
         old = getattr(self, "binder", None)
+        if old is not None and list(v["joints"]) != old.values["joints"]:
+            err = self._check_joints_against_latest(list(v["joints"]))
+            if err:
+                return err
         if old is not None and (old.values["reference.type"] != v["reference.type"]
-                                or old.values["reference.setpoint"] != v["reference.setpoint"]):
-            self.step_clock.restart()  # a new reference starts now
+                                or old.values["reference.setpoint"] != v["reference.setpoint"]
+                                or old.values["joints"] != v["joints"]):
+            self.step_clock.restart()  # a new reference starts now, from the next state
+            self.reference = None
         elif getattr(self, "law", None) is not None:
             law.continue_from(self.law)
-        self.law, self.reference = law, ref
+        self.law = law
+        self._ref_values = (v["reference.type"], list(v["reference.setpoint"]))
         self._joints = list(v["joints"])
         self._index_cache = ((), None)
         self._decimation = int(v["decimation"])
@@ -114,7 +121,19 @@ class ArmControllerNode(SlidingModeControllerNode):
 
     def on_time_reset(self) -> None:
         self._trajectory = None
+        self.reference = None
         self.law.reset()
+
+    def _check_joints_against_latest(self, joints: list[str]) -> str | None:
+        """A runtime change of ``joints`` must name joints of the latest JointState (a
+        wrong name would make every later state invalid)."""
+        if self._latest_names is None:
+            return None
+        missing = [j for j in joints if j not in self._latest_names]
+        if missing:
+            return (f"joints = {joints}: {missing} not in the latest JointState (joints "
+                    f"{list(self._latest_names)})")
+        return None
 
     # -- inputs ---------------------------------------------------------------------------------
     def _indices(self, names: tuple[str, ...]) -> list[int] | None:
@@ -127,6 +146,7 @@ class ArmControllerNode(SlidingModeControllerNode):
 
     def _parse(self, msg: wire.JointStateView) -> tuple[np.ndarray, np.ndarray] | str:
         names = tuple(msg.name)
+        self._latest_names = names
         idx = self._indices(names)
         if idx is None:
             missing = [j for j in self._joints if j not in names]
@@ -155,6 +175,9 @@ class ArmControllerNode(SlidingModeControllerNode):
             q, dq = parsed
             t, dt = self.accept_input(msg.header)
             self._last_q = q
+            if self.reference is None:
+                kind, setpoint = self._ref_values
+                self.reference = REFERENCES[kind](q.copy(), setpoint)
             if self._trajectory is not None:
                 q_d, dq_d, ddq_d = self._trajectory.sample(self.step_clock.last
                                                            - self._traj_start)

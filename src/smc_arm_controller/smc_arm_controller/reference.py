@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -102,3 +102,13 @@ class JointTrajectory(Reference):
         dq = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / h
         ddq = (e00 * p0 + e10 * m0 + e01 * p1 + e11 * m1) / (h * h)
         return q, dq, ddq
+
+
+#: Reference types by name: ``(q0, setpoint) -> Reference``, built at the first valid state
+#: after a (re)start, ``q0`` being that state's joint positions. ``hold`` (the node's default)
+#: keeps the arm where it is until it is given a trajectory.
+REFERENCES: dict[str, Callable[[np.ndarray, Sequence[float]], Reference]] = {
+    "hold": lambda q0, setpoint: Setpoint(q0),
+    "paper": lambda q0, setpoint: PaperReference(),
+    "setpoint": lambda q0, setpoint: Setpoint(setpoint),
+}

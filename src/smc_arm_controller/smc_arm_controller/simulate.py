@@ -9,7 +9,6 @@ Example::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 
@@ -20,9 +19,14 @@ from smc_arm_controller.offline import PAPER_Q0, ArmRun, Plant, simulate
 from smc_arm_controller.reference import PaperReference
 from smc_core import metrics
 from smc_core.cli import (
+    ArgumentParser,
     add_run_arguments,
+    fail,
+    finite_float,
+    law_assignments,
     markdown_rows,
-    parse_assignments,
+    nonnegative_float,
+    positive_float,
     pyplot,
     save_figure,
     write_csv,
@@ -65,28 +69,37 @@ def plot_run(run: ArmRun, path: str, title: str) -> None:
     save_figure(fig, path, title)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="simulate", description=__doc__.split("\n")[0])
+def build_parser() -> ArgumentParser:
+    ap = ArgumentParser(prog="simulate", description=__doc__.split("\n")[0])
     ap.add_argument("--law", choices=list(LAWS), default="ntsm")
     add_run_arguments(ap, 5.0, 1e-4, "write t, q_d, q, q', e, s, tau per step",
                       "write a PNG like the paper's Figures 6-8")
-    ap.add_argument("--control-dt", type=float, default=None,
+    ap.add_argument("--control-dt", type=positive_float, default=None,
                     help="control period [s] (zero-order hold; default: --dt)")
-    ap.add_argument("--q0", type=float, nargs=3, default=list(PAPER_Q0))
-    ap.add_argument("--payload", type=float, default=0.0, help="unmodelled mass at link 3 tip [kg]")
-    ap.add_argument("--inertia-scale", type=float, default=1.0)
-    ap.add_argument("--viscous", type=float, default=0.0, help="viscous friction [N m s/rad]")
-    ap.add_argument("--coulomb", type=float, default=0.0, help="Coulomb friction [N m]")
-    ap.add_argument("--disturbance", type=float, nargs="+", default=[0.0],
+    ap.add_argument("--q0", type=finite_float, nargs=3, default=list(PAPER_Q0),
+                    help="initial joint positions [rad]")
+    ap.add_argument("--payload", type=nonnegative_float, default=0.0,
+                    help="unmodelled mass at link 3 tip [kg]")
+    ap.add_argument("--inertia-scale", type=positive_float, default=1.0,
+                    help="the plant's inertias and masses times this (model mismatch)")
+    ap.add_argument("--viscous", type=nonnegative_float, default=0.0,
+                    help="viscous friction [N m s/rad]")
+    ap.add_argument("--coulomb", type=nonnegative_float, default=0.0,
+                    help="Coulomb friction [N m]")
+    ap.add_argument("--disturbance", type=finite_float, nargs="+", default=[0.0],
                     help="constant external torque [N m] (one value or three)")
-    ap.add_argument("--torque-limits", type=float, nargs=3, default=list(DEFAULT_TORQUE_LIMITS))
+    ap.add_argument("--torque-limits", type=nonnegative_float, nargs=3,
+                    default=list(DEFAULT_TORQUE_LIMITS), help="per-joint |tau| limits [N m]")
     return ap
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    if len(args.disturbance) not in (1, 3):
+        ap.error(f"--disturbance takes one value or three, got {len(args.disturbance)}")
     try:
-        params = parse_assignments(args.param)
+        params = law_assignments(args.param, args.law, LAWS[args.law].SPECS)
         plant = Plant(payload=args.payload, inertia_scale=args.inertia_scale,
                       viscous=args.viscous, coulomb=args.coulomb,
                       disturbance=np.resize(np.asarray(args.disturbance, dtype=float), 3))
@@ -107,9 +120,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if name == args.law and args.plot:
                 plot_run(run, args.plot, f"arm law '{name}'")
                 print(f"wrote {args.plot}")
-    except (ValueError, FloatingPointError) as exc:
-        print(f"simulate: {exc}", file=sys.stderr)
-        return 2
+    except (ValueError, FloatingPointError, OSError) as exc:
+        return fail("simulate", str(exc))
     print(markdown_rows(["law", "RMSE [rad]", "t(|e|<1e-3) [s]", "final max|e| [rad]",
                          "peak |tau| [N m]", "tau TV [N m/s]"], rows))
     return 0

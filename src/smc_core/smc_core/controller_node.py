@@ -38,9 +38,17 @@ COMMON_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("state_timeout", 0.25, "state input older than this [s, steady clock] trips the "
               "watchdog (safe output until fresh input arrives)", lo=1e-3, hi=3600.0),
     ParamSpec("publish_state", True, "publish ~/state (SlidingModeState) every step"),
+    ParamSpec("time_source", "stamp", "time of a state input: its header stamp (a stamp "
+              "going back, to 0 included, is a reset) or the node clock at arrival (for "
+              "drivers that do not stamp; sim time with use_sim_time)",
+              choices=("stamp", "clock"), read_only=True),
 )
 
 WATCHDOG_PERIOD = 0.02
+#: At most one "watchdog tripped" and one "control resumed" line per this many seconds.
+WATCHDOG_LOG_PERIOD = 5.0
+#: This many zero stamps in a row: the state input is taken to carry no stamps (warned once).
+UNSTAMPED_AFTER = 50
 
 
 class SlidingModeControllerNode(Node):
@@ -50,9 +58,11 @@ class SlidingModeControllerNode(Node):
     def __init__(self, name: str, specs: Sequence[tuple[str, ParamSpec]], **kwargs: Any):
         super().__init__(name, **kwargs)
         self._counter = PublishCounter()
-        self._stamp_substituted = False
+        self._last_header = wire.Header(wire.Time(0, 0))
+        self._zero_stamps = 0
         self.step_clock = StepClock()
-        self._throttle = LogThrottle(1.0)
+        self._throttle = LogThrottle(1.0)   # bad-input lines
+        self._watchdog_log = LogThrottle(WATCHDOG_LOG_PERIOD)
         self.watchdog = Watchdog(COMMON_SPECS[0].default)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.binder = ParameterBinder(
@@ -90,6 +100,7 @@ class SlidingModeControllerNode(Node):
         if err is None:
             self.watchdog.timeout = float(values["state_timeout"])
             self.publish_state_enabled = bool(values["publish_state"])
+            self._time_source = values["time_source"]
         return err
 
     def apply_parameters(self, values: dict[str, Any]) -> str | None:
@@ -106,33 +117,46 @@ class SlidingModeControllerNode(Node):
         an rclpy ``Clock.now()`` costs about 80 times more)."""
         return time.monotonic()
 
-    def now_header(self) -> wire.Header:
-        """A header stamped with the node clock now (for outputs not caused by an input)."""
-        sec, nanosec = self.get_clock().now().seconds_nanoseconds()
-        return wire.Header(wire.Time(sec, nanosec))
+    def last_header(self) -> wire.Header:
+        """The header of the latest state input (stamp and frame), for outputs not caused by
+        an input (the watchdog's): one topic, one clock. Zero before any input."""
+        return self._last_header
 
-    def stamp_of(self, header: wire.Header) -> float:
-        """The input's stamp in seconds; the node clock (sim time if enabled) when unset."""
+    def input_time(self, header: wire.Header) -> float:
+        """The time of a state input: its stamp (``time_source: stamp``, zero included, as a
+        simulator's first state after start or reset is stamped 0) or the node clock at
+        arrival (``time_source: clock``; sim time with ``use_sim_time``)."""
+        if self._time_source == "clock":
+            return self.get_clock().now().nanoseconds * 1e-9
         t = stamp_seconds(header.stamp)
-        return t if t != 0.0 else self.get_clock().now().nanoseconds * 1e-9
+        if t == 0.0:
+            self._zero_stamps += 1
+            if self._zero_stamps == UNSTAMPED_AFTER:
+                self.get_logger().warning(
+                    f"{UNSTAMPED_AFTER} state inputs in a row are stamped 0: the reference "
+                    "time does not advance (references hold still); stamp the state messages "
+                    "or set time_source: clock")
+        else:
+            self._zero_stamps = 0
+        return t
 
     def accept_input(self, header: wire.Header) -> tuple[float, float]:
-        """Feed the watchdog and advance the step clock; returns ``(t, dt)``. A stamp older
-        than the previous one restarts the reference time and calls :meth:`on_time_reset`."""
+        """Feed the watchdog and advance the step clock; returns ``(t, dt)``. A time older
+        than the previous one (a simulator reset, a bag replayed again) restarts the reference
+        time and calls :meth:`on_time_reset`, with one warning."""
         if self.watchdog.feed(self.steady_now()):
-            self.get_logger().info("fresh state input: control resumed")
-        stamp = self.stamp_of(header)
+            line = self._watchdog_log.line("watchdog-resumed", self.steady_now(),
+                                       "fresh state input: control resumed")
+            if line is not None:
+                self.get_logger().info(line)
+        self._last_header = header
+        stamp = self.input_time(header)
         previous = self.step_clock.last
-        substituted = self._stamp_substituted
-        self._stamp_substituted = stamp_seconds(header.stamp) == 0.0
         t, dt, backwards = self.step_clock.advance(stamp)
         if backwards:
-            if not substituted:
-                self.get_logger().warning(
-                    f"input time went backwards ({previous:.3f} -> {stamp:.3f} s): reference "
-                    "time and law state reset", throttle_duration_sec=1.0)
-            # (After a zero stamp, taken as unset and replaced by the node clock, the first
-            # set stamp is earlier: a simulator's t = 0 followed by t = dt. Silent restart.)
+            self.get_logger().warning(
+                f"input time went backwards ({previous:.3f} -> {stamp:.3f} s): reference "
+                "time and law state reset", throttle_duration_sec=1.0)
             self.on_time_reset()
         return t, dt
 
@@ -159,12 +183,17 @@ class SlidingModeControllerNode(Node):
             return
         reason = f"state input stale for {age:.3f} s (state_timeout {self.watchdog.timeout} s)"
         if not was_tripped:
-            self.get_logger().warning(f"watchdog tripped: {reason}")
-        self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, self.now_header())
+            # Rate-limited, with its resumption: a simulator stepped by hand while paused
+            # trips and resumes the watchdog at every step.
+            line = self._watchdog_log.line("watchdog-tripped", self.steady_now(),
+                                       f"watchdog tripped: {reason}; safe output sent")
+            if line is not None:
+                self.get_logger().warning(line)
+        self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, self.last_header())
 
     def on_undecodable(self, reason: str) -> None:
         """Bytes on the state topic that are no valid message: safe output."""
-        self.reject_input(reason, self.now_header(), kind="undecodable")
+        self.reject_input(reason, self.last_header(), kind="undecodable")
 
     # -- diagnostics ------------------------------------------------------------------------
     def publish_state(self, header: wire.Header, law: str, axes: Sequence[str], reference,

@@ -9,6 +9,7 @@ either is rejected with the reason, so the node keeps running with its previous 
 from __future__ import annotations
 
 import array
+import difflib
 import sys
 from collections.abc import Callable, Iterable
 from typing import Any
@@ -50,30 +51,60 @@ def to_python(value: Any) -> Any:
     return value
 
 
+#: Parameters rclpy itself declares or reads on every node: never reported as unknown.
+ROS_OWN_PARAMETERS = ("use_sim_time", "start_type_description_service")
+ROS_OWN_PREFIXES = ("qos_overrides.",)
+
+
 class ParameterBinder:
-    """Declares specs on ``node``, keeps their current values and validates every change."""
+    """Declares specs on ``node``, keeps their current values and validates every change.
+
+    Start-up values (``-p`` and ``--params-file`` overrides) are checked here, before rclpy
+    sees them: an int for a float parameter is taken as that float, and an invalid value
+    raises ``ValueError`` with one line per parameter naming the value and the constraint
+    (the node's runner turns it into exit code 2), instead of rclpy's own exception."""
 
     def __init__(self, node: Node, specs: Iterable[tuple[str, ParamSpec]], on_change: OnChange):
         self._node = node
         self._specs: dict[str, ParamSpec] = {}
         self._on_change = on_change
         self.values: dict[str, Any] = {}
+        overrides = getattr(node, "_parameter_overrides", {})
+        errors: list[str] = []
         for name, spec in specs:
             self._specs[name] = spec
-            value = node.declare_parameter(name, spec.default, _descriptor(spec, name)).value
-            if value is None and spec.kind is list:
-                value = []   # a YAML "[]" override carries no element type: empty list
-            self.values[name] = to_python(value)
+            value = spec.default
+            if name in overrides:
+                value = self._python(name, overrides[name].value)
+                err = spec.validate(value, name)
+                if err:
+                    errors.append(err)
+                    value = spec.default
+            node.declare_parameter(name, spec.default, _descriptor(spec, name),
+                                   ignore_override=True)
+            if value != spec.default:   # (an empty list has no type of its own to declare)
+                node.set_parameters([Parameter(
+                    name, Parameter.Type.from_parameter_value(spec.default), value)])
+            self.values[name] = value
+        if errors:
+            raise ValueError("invalid parameter(s): " + "; ".join(errors))
         err = self.check(self.values)
         if err:
             raise ValueError(f"invalid parameters: {err}")
         node.add_on_set_parameters_callback(self._on_set)
 
+    def _python(self, name: str, value: Any) -> Any:
+        spec = self._specs[name]
+        value = to_python(value)
+        if value is None and spec.kind is list:
+            return []   # a YAML "[]" override carries no element type: empty list
+        return spec.coerce(value)
+
     def check(self, values: dict[str, Any]) -> str | None:
         for name, value in values.items():
             spec = self._specs.get(name)
             if spec is not None:
-                err = spec.validate(value)
+                err = spec.validate(value, name)
                 if err:
                     return err
         return self._on_change(values)
@@ -82,13 +113,26 @@ class ParameterBinder:
         proposed = dict(self.values)
         for p in params:
             if p.name in self._specs:
-                value = p.value
-                if value is None and self._specs[p.name].kind is list:
-                    value = []
-                proposed[p.name] = to_python(value)
+                proposed[p.name] = self._python(p.name, p.value)
         err = self.check(proposed)
         if err:
             self._node.get_logger().warn(f"parameter change rejected: {err}")
             return SetParametersResult(successful=False, reason=err)
         self.values = proposed
         return SetParametersResult(successful=True)
+
+
+def unknown_overrides(node: Node) -> list[str]:
+    """One line per start-up override (``-p`` or this node's ``--params-file`` section) that
+    names no declared parameter, with the nearest declared name: a misspelt key would
+    otherwise leave the node silently on its default."""
+    overrides = getattr(node, "_parameter_overrides", {})
+    declared = [n for n in node._parameters if n not in ROS_OWN_PARAMETERS]
+    lines = []
+    for name in sorted(overrides):
+        if name in node._parameters or name.startswith(ROS_OWN_PREFIXES):
+            continue
+        near = difflib.get_close_matches(name, declared, n=1, cutoff=0.5)
+        hint = f"; did you mean '{near[0]}'?" if near else ""
+        lines.append(f"unknown parameter '{name}' ignored{hint}")
+    return lines

@@ -9,14 +9,17 @@ from __future__ import annotations
 import atexit
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+
+from smc_core.node_params import unknown_overrides
 
 #: Reliable, keep-last QoS for subscriptions to commands and states (ros2_controllers'
 #: default).
@@ -67,11 +70,17 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def flush_publishers(node: Node, timeout: float = 0.5) -> None:
-    """Wait until every reliable reader has acknowledged what ``node`` published, so the last
-    messages of a stopping process (its final safe command) are not lost with it. ``timeout``
-    bounds the whole wait: a live reader acknowledges within milliseconds, a reader whose
-    process has just exited stays matched for seconds and never will."""
+#: Seconds a stopping process waits at most for its readers' acknowledgements (all
+#: publishers together): long enough for a live recorder that is behind to take everything.
+FLUSH_TIMEOUT = 10.0
+
+
+def flush_publishers(node: Node, timeout: float = FLUSH_TIMEOUT) -> None:
+    """Wait until every reliable reader has acknowledged what ``node`` published, so nothing
+    a stopping process sent (its final safe command, the end of a run a recorder is still
+    taking) is lost with it. Returns as soon as all is acknowledged; ``timeout`` bounds the
+    whole wait for a reader that never will (one whose process was killed stays matched
+    until its lease runs out)."""
     import time
 
     from rclpy.duration import Duration
@@ -183,6 +192,60 @@ def spin_until_stopped(executor, stop: StopFlag, period: float = 0.1) -> None:
         executor.spin_once(timeout_sec=period)
 
 
+def params_files(argv: Sequence[str]) -> list[str]:
+    """The ``--params-file`` paths among the ``--ros-args`` of ``argv``."""
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
+
+
+def check_params_files(argv: Sequence[str]) -> str | None:
+    """Why a ``--params-file`` of ``argv`` cannot be used (missing, unreadable, not a YAML
+    map), or ``None``: said in one line before rclpy reports it with a traceback."""
+    import yaml
+
+    for path in params_files(argv):
+        try:
+            with open(path) as fh:
+                data = yaml.safe_load(fh)
+        except OSError as exc:
+            return f"--params-file {path}: {exc.strerror or exc}"
+        except yaml.YAMLError as exc:
+            return f"--params-file {path}: not valid YAML ({str(exc).splitlines()[0]})"
+        if not isinstance(data, dict):
+            return f"--params-file {path}: expected a map of node names, got {type(data).__name__}"
+    return None
+
+
+def params_file_warnings(node: Node, argv: Sequence[str]) -> list[str]:
+    """A line for each ``--params-file`` with no section for this node (a misspelt node name:
+    every parameter in it would be silently ignored), naming the nearest section."""
+    import difflib
+    import fnmatch
+
+    import yaml
+
+    names = {node.get_name(), node.get_fully_qualified_name(),
+             node.get_fully_qualified_name().lstrip("/")}
+    lines = []
+    for path in params_files(argv):
+        with open(path) as fh:
+            sections = [str(k) for k in (yaml.safe_load(fh) or {})]
+        if any(k in names or ("*" in k and any(fnmatch.fnmatch(n, k.replace("**", "*"))
+                                               for n in names)) for k in sections):
+            continue
+        near = difflib.get_close_matches(node.get_name(), [k.lstrip("/") for k in sections],
+                                         n=1, cutoff=0.5)
+        hint = f"; did you mean '{near[0]}'?" if near else ""
+        lines.append(f"--params-file {path} has no section for node '{node.get_name()}' "
+                     f"(sections: {', '.join(sections) or 'none'}): its parameters are "
+                     f"ignored{hint}")
+    return lines
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"
+
+
 def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
              executor_factory: Callable[[], object] = make_executor,
              spin: Callable[[Node, object, StopFlag], int] | None = None) -> int:
@@ -190,15 +253,28 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
 
     ``spin(node, executor, stop)`` replaces the default loop (the simulator drives its own);
     its return value is the exit code. On the way out the node may publish a last safe command
-    (``on_shutdown``). A ``ValueError`` from the factory (invalid parameters) is reported in one
-    line, exit 2.
+    (``on_shutdown``). Bad start-up input gets one line on stderr and exit code 2: a missing
+    or unreadable ``--params-file``, arguments rclpy cannot parse, an invalid parameter
+    (``ValueError`` from the factory). Unknown parameters get a warning each.
     """
-    stop = init_ros(argv)
+    args = list(sys.argv if argv is None else argv)
+    err = check_params_files(args)
+    if err:
+        print(f"[FATAL] {err}", file=sys.stderr)
+        return 2
+    try:
+        stop = init_ros(args)
+    except Exception as exc:   # rcl's argument parser: RCLError, with a long context dump
+        print(f"[FATAL] cannot start ROS with these arguments: {_one_line(exc)}",
+              file=sys.stderr)
+        return 2
     node = None
     executor = None
     code = 0
     try:
         node = factory()
+        for line in unknown_overrides(node) + params_file_warnings(node, args):
+            node.get_logger().warning(line)
         executor = executor_factory()
         executor.add_node(node)
         if spin is None:
@@ -209,6 +285,9 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
         pass
     except ValueError as exc:
         print(f"[FATAL] {exc}", file=sys.stderr)
+        code = 2
+    except RCLError as exc:   # e.g. a params file rcl cannot load for this node
+        print(f"[FATAL] {_one_line(exc)}", file=sys.stderr)
         code = 2
     finally:
         if node is not None:

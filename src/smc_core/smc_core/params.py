@@ -55,33 +55,50 @@ class ParamSpec:
             parts.append(f"at least {self.min_length} elements")
         return "; ".join(parts)
 
-    def validate(self, value: Any) -> str | None:
-        """Return why ``value`` is invalid for this parameter, or ``None`` if it is valid."""
-        err = _check_type(self, value)
+    def coerce(self, value: Any) -> Any:
+        """``value`` in this parameter's type where that loses nothing: an int (or a list of
+        ints) for a float parameter becomes a float (list), as a YAML file or ``-p x:=1``
+        gives it. Anything else is returned unchanged, for :meth:`validate` to judge."""
+        def num(v: Any) -> Any:
+            return float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+
+        if self.kind is float:
+            return num(value)
+        if self.kind is list and self.default and isinstance(self.default[0], float) \
+                and isinstance(value, list | tuple):
+            return [num(v) for v in value]
+        return value
+
+    def validate(self, value: Any, label: str | None = None) -> str | None:
+        """Return why ``value`` is invalid for this parameter, or ``None`` if it is valid.
+        The message names the parameter as ``label`` (default: its own name), the value and
+        the constraint it breaks."""
+        name = label or self.name
+        err = _check_type(self, value, name)
         if err:
             return err
         items = list(value) if isinstance(value, list | tuple) else [value]
         is_seq = isinstance(value, list | tuple)
         if self.length is not None and is_seq and len(items) != self.length:
-            return f"{self.name} needs {self.length} elements, got {len(items)}"
+            return f"{name} needs {self.length} elements, got {len(items)}: {value!r}"
         if self.min_length is not None and len(items) < self.min_length:
-            return f"{self.name} needs at least {self.min_length} elements, got {len(items)}"
+            return f"{name} needs at least {self.min_length} elements, got {len(items)}"
         for v in items:
             if isinstance(v, float) and not math.isfinite(v):
-                return f"{self.name} must be finite, got {v}"
+                return f"{name} must be finite, got {v}"
             if isinstance(v, int | float) and not isinstance(v, bool):
                 if self.lo is not None and v < self.lo:
-                    return f"{self.name} = {v} is below its minimum {self.lo:g}"
+                    return f"{name} = {v} is below its minimum {self.lo:g}"
                 if self.hi is not None and v > self.hi:
-                    return f"{self.name} = {v} is above its maximum {self.hi:g}"
+                    return f"{name} = {v} is above its maximum {self.hi:g}"
             if self.choices is not None and v not in self.choices:
-                return f"{self.name} = {v!r} is not one of {', '.join(self.choices)}"
+                return f"{name} = {v!r} is not one of {', '.join(self.choices)}"
         if self.check is not None:
             return self.check(value)
         return None
 
 
-def _check_type(spec: ParamSpec, value: Any) -> str | None:
+def _check_type(spec: ParamSpec, value: Any, name: str) -> str | None:
     kind = spec.kind
     if kind is float:
         ok = isinstance(value, int | float) and not isinstance(value, bool)
@@ -98,7 +115,10 @@ def _check_type(spec: ParamSpec, value: Any) -> str | None:
     else:
         ok = isinstance(value, kind)
     if not ok:
-        return f"{spec.name} must be {kind.__name__}, got {type(value).__name__} {value!r}"
+        want = kind.__name__
+        if kind is list and spec.default:
+            want = f"a list of {type(spec.default[0]).__name__}"
+        return f"{name} must be {want}, got {type(value).__name__} {value!r}"
     return None
 
 

@@ -8,8 +8,8 @@ platform_controller:
     stamped: false
     # frame_id of TwistStamped commands
     frame_id: "base_link"
-    # trajectory until a streamed reference arrives (one of circle, line, figure_eight)
-    reference.type: "circle"
+    # trajectory until a streamed reference arrives: hold (stand still at the first pose seen), circle, line or figure_eight (one of hold, circle, line, figure_eight)
+    reference.type: "hold"
     # reference speed v_r of circle/line [m/s] (in [-10, 10])
     reference.v_r: 1.0
     # reference turn rate omega_r of the circle [rad/s] (in [-10, 10])
@@ -24,16 +24,18 @@ platform_controller:
     state_timeout: 0.25
     # publish ~/state (SlidingModeState) every step
     publish_state: true
+    # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
+    time_source: "stamp"
     # |v| limit [m/s] (in [0, 100])
-    limits.v_max: 2.0
+    limits.v_max: 1.5
     # |omega| limit [rad/s] (the paper's k2 = 8 saturates here) (in [0, 1000])
-    limits.omega_max: 4.0
+    limits.omega_max: 3.0
     # |dv/dt| limit [m/s^2]; 0 disables (in [0, 10000])
     limits.a_max: 0.0
     # |domega/dt| limit [rad/s^2]; 0 disables (in [0, 100000])
     limits.alpha_max: 0.0
     # |v omega| (centripetal acceleration) limit [m/s^2], enforced by reducing |omega|; 0 disables (in [0, 1000])
-    limits.lat_accel_max: 0.0
+    limits.lat_accel_max: 3.0
     # gain k1 > 0 of k1 xe in v (eq. 12) (in [1e-09, 10000])
     paper.k1: 8.0
     # switching gain k2 > 0 of omega (eqs. 11-12) (in [1e-09, 10000])

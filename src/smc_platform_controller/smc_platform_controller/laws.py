@@ -39,13 +39,18 @@ class PlatformLawOutput:
 
 
 #: Limits shared by every law (saturation happens in one place, PlatformLaw.compute).
+#: The defaults fit the simulated paper robot (``mm_sim_bridge.urdf.BODY``): with the arm's
+#: high centre of mass it tips above about 5 m/s^2 of lateral acceleration and its wheels slip
+#: above about 2 m/s^2, so ``|v| <= 1.5 m/s``, ``|omega| <= 3 rad/s`` and
+#: ``|v omega| <= 3 m/s^2`` keep it upright and gripping (the paper's k2 = 8 saturates at
+#: 3 rad/s). A real robot's own bounds go here.
 LIMIT_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("v_max", 2.0, "|v| limit [m/s]", lo=0.0, hi=100.0),
-    ParamSpec("omega_max", 4.0, "|omega| limit [rad/s] (the paper's k2 = 8 saturates here)",
+    ParamSpec("v_max", 1.5, "|v| limit [m/s]", lo=0.0, hi=100.0),
+    ParamSpec("omega_max", 3.0, "|omega| limit [rad/s] (the paper's k2 = 8 saturates here)",
               lo=0.0, hi=1000.0),
     ParamSpec("a_max", 0.0, "|dv/dt| limit [m/s^2]; 0 disables", lo=0.0, hi=1e4),
     ParamSpec("alpha_max", 0.0, "|domega/dt| limit [rad/s^2]; 0 disables", lo=0.0, hi=1e5),
-    ParamSpec("lat_accel_max", 0.0, "|v omega| (centripetal acceleration) limit [m/s^2], "
+    ParamSpec("lat_accel_max", 3.0, "|v omega| (centripetal acceleration) limit [m/s^2], "
               "enforced by reducing |omega|; 0 disables", lo=0.0, hi=1e3),
 )
 

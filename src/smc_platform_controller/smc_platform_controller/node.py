@@ -27,11 +27,17 @@ from smc_core.node_runtime import (
     RELIABLE,
     create_wire_subscription,
     run_node,
+    stamp_seconds,
 )
 from smc_core.params import ParamSpec
 from smc_platform_controller.kinematics import error_rate, kanayama_error, reference_from_error
 from smc_platform_controller.laws import LAWS, LIMIT_SPECS, PlatformLaw, make_law
-from smc_platform_controller.reference import PlatformReference, Streamed, make_reference
+from smc_platform_controller.reference import (
+    REFERENCES,
+    PlatformReference,
+    Streamed,
+    make_reference,
+)
 
 AXES = ("x", "y", "theta")
 OUTPUTS = ("v", "omega")
@@ -41,8 +47,9 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("stamped", False, "publish geometry_msgs/TwistStamped instead of Twist",
               read_only=True),
     ParamSpec("frame_id", "base_link", "frame_id of TwistStamped commands"),
-    ParamSpec("reference.type", "circle", "trajectory until a streamed reference arrives",
-              choices=("circle", "line", "figure_eight")),
+    ParamSpec("reference.type", "hold", "trajectory until a streamed reference arrives: "
+              "hold (stand still at the first pose seen), circle, line or figure_eight",
+              choices=tuple(REFERENCES)),
     ParamSpec("reference.v_r", 1.0, "reference speed v_r of circle/line [m/s]",
               lo=-10.0, hi=10.0),
     ParamSpec("reference.omega_r", 1.0, "reference turn rate omega_r of the circle [rad/s]",
@@ -162,7 +169,8 @@ class PlatformControllerNode(SlidingModeControllerNode):
             self.get_logger().error(f"PlatformReference rejected: non-finite values {values}",
                                     throttle_duration_sec=1.0)
             return
-        stamp = self.stamp_of(msg.header)
+        # An unstamped sample is valid from the latest state's time (the input time base).
+        stamp = stamp_seconds(msg.header.stamp) or (self.step_clock.last or 0.0)
         if self._streamed is None:
             self.get_logger().info("following the streamed reference on ~/reference")
         self._streamed = Streamed(*values, t_sample=stamp)
@@ -186,7 +194,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
 
     def on_shutdown(self) -> None:
         if self.watchdog.last_arrival is not None:
-            self._send(0.0, 0.0, self.now_header())
+            self._send(0.0, 0.0, self.last_header())
 
 
 def main(argv: list[str] | None = None) -> int:

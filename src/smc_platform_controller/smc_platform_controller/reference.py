@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,16 +95,24 @@ class Streamed(PlatformReference):
         return float(x), float(y), float(th), self.v + self.v_dot * dt, self.omega, self.v_dot
 
 
+#: Reference types by name: ``(x0, y0, th0, v_r, omega_r, a, w) -> PlatformReference``.
+#: ``hold`` (the nodes' default) stands still at the start pose: a controller pointed at a
+#: robot keeps it where it is until it is given a trajectory.
+REFERENCES: dict[str, Callable[..., PlatformReference]] = {
+    "hold": lambda x0, y0, th0, v_r, omega_r, a, w: Arc(0.0, 0.0, x0, y0, th0, name="hold"),
+    "circle": lambda x0, y0, th0, v_r, omega_r, a, w: Arc(v_r, omega_r, x0, y0, th0,
+                                                          name="circle"),
+    "line": lambda x0, y0, th0, v_r, omega_r, a, w: Arc(v_r, 0.0, x0, y0, th0, name="line"),
+    "figure_eight": lambda x0, y0, th0, v_r, omega_r, a, w: FigureEight(a, w, x0, y0, th0),
+}
+
+
 def make_reference(kind: str, x0: float, y0: float, th0: float, v_r: float = 1.0,
                    omega_r: float = 1.0, a: float = 2.0, w: float = 0.5) -> PlatformReference:
-    """``circle``, ``line`` or ``figure_eight`` starting at ``(x0, y0, th0)``."""
-    if kind == "circle":
-        return Arc(v_r, omega_r, x0, y0, th0, name="circle")
-    if kind == "line":
-        return Arc(v_r, 0.0, x0, y0, th0, name="line")
-    if kind == "figure_eight":
-        return FigureEight(a, w, x0, y0, th0)
-    raise ValueError(f"unknown reference {kind!r}: circle, line or figure_eight")
+    """A reference of :data:`REFERENCES` starting at ``(x0, y0, th0)``."""
+    if kind not in REFERENCES:
+        raise ValueError(f"unknown reference {kind!r}: one of {', '.join(REFERENCES)}")
+    return REFERENCES[kind](x0, y0, th0, v_r, omega_r, a, w)
 
 
 def sample_many(ref: PlatformReference, t: np.ndarray) -> np.ndarray:

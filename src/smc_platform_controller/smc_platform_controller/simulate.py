@@ -8,7 +8,6 @@ Example::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 
@@ -16,14 +15,18 @@ import numpy as np
 
 from smc_core import metrics
 from smc_core.cli import (
+    ArgumentParser,
     add_run_arguments,
+    fail,
+    finite_float,
+    law_assignments,
     markdown_rows,
     parse_assignments,
     pyplot,
     save_figure,
     write_csv,
 )
-from smc_platform_controller.laws import LAWS, make_law
+from smc_platform_controller.laws import LAWS, LIMIT_SPECS, make_law
 from smc_platform_controller.offline import (
     PAPER_INITIAL_ERROR,
     PlatformRun,
@@ -87,26 +90,45 @@ def plot_run(run: PlatformRun, path: str, title: str) -> None:
     save_figure(fig, path, title)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="simulate", description=__doc__.split("\n")[0])
+def build_parser() -> ArgumentParser:
+    ap = ArgumentParser(prog="simulate", description=__doc__.split("\n")[0])
     ap.add_argument("--law", choices=list(LAWS), default="smc")
     ap.add_argument("--reference", choices=["circle", "line", "figure_eight"], default="circle")
-    ap.add_argument("--v-r", type=float, default=1.0)
-    ap.add_argument("--omega-r", type=float, default=1.0)
+    ap.add_argument("--v-r", type=finite_float, default=1.0, help="reference speed [m/s]")
+    ap.add_argument("--omega-r", type=finite_float, default=1.0,
+                    help="reference turn rate [rad/s]")
     add_run_arguments(ap, 10.0, 1e-3, "write t, x_r, y_r, th_r, x, y, th, xe, ye, the, v, "
                       "omega", "write a PNG like the paper's Figures 4-5")
-    ap.add_argument("--initial-error", type=float, nargs=3, default=list(PAPER_INITIAL_ERROR),
-                    metavar=("XE", "YE", "THE"))
+    ap.add_argument("--initial-error", type=finite_float, nargs=3,
+                    default=list(PAPER_INITIAL_ERROR), metavar=("XE", "YE", "THE"),
+                    help="initial Kanayama error [m, m, rad]")
     ap.add_argument("--limit", action="append", metavar="NAME=VALUE",
-                    help="v_max, omega_max, a_max, alpha_max, lat_accel_max")
+                    help="command limit (default: the node's): "
+                    + ", ".join(f"{s.name}={s.default:g}" for s in LIMIT_SPECS))
     return ap
+
+
+def parse_limits(items) -> dict:
+    """``--limit`` values (``NAME`` or ``limits.NAME``), each checked against its spec."""
+    specs = {s.name: s for s in LIMIT_SPECS}
+    out = {}
+    for name, value in parse_assignments(items).items():
+        short = name.removeprefix("limits.")
+        if short not in specs:
+            raise ValueError(f"--limit {name}: no such limit (one of {', '.join(specs)})")
+        value = specs[short].coerce(value)
+        err = specs[short].validate(value, f"--limit {name}")
+        if err:
+            raise ValueError(err)
+        out[short] = value
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        params = parse_assignments(args.param)
-        limits = parse_assignments(args.limit)
+        params = law_assignments(args.param, args.law, LAWS[args.law].SPECS)
+        limits = parse_limits(args.limit)
         ref = make_reference(args.reference, 0.0, -1.0, 0.0, v_r=args.v_r, omega_r=args.omega_r)
         cases = ([(law, e) for e in COMPARE_ERRORS for law in LAWS] if args.compare
                  else [(args.law, tuple(args.initial_error))])
@@ -129,9 +151,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 plot_run(run, args.plot, f"platform law '{name}', {args.reference}, "
                          f"initial error {list(e0)}")
                 print(f"wrote {args.plot}")
-    except ValueError as exc:
-        print(f"simulate: {exc}", file=sys.stderr)
-        return 2
+    except (ValueError, OSError) as exc:
+        return fail("simulate", str(exc))
     print(markdown_rows(["law", "initial error", "t_conv [s]", "RMSE pos [m]", "RMSE the [rad]",
                          "peak v [m/s]", "peak omega [rad/s]", "omega TV [rad/s^2]",
                          "singular steps"], rows))

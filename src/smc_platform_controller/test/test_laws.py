@@ -11,6 +11,16 @@ from smc_platform_controller.laws import LAWS, make_law
 from smc_platform_controller.offline import convergence_time, simulate
 from smc_platform_controller.reference import FigureEight, make_reference, sample_many
 
+#: The bounds these law tests were written for: the unicycle of the paper's study, not the
+#: simulated robot whose tighter bounds are the nodes' defaults.
+WIDE = {"v_max": 2.0, "omega_max": 4.0, "lat_accel_max": 0.0}
+
+
+def wide(name, limits=None, **params):
+    """``make_law`` with :data:`WIDE` under the given limits."""
+    return make_law(name, {**WIDE, **(limits or {})}, **params)
+
+
 GRID = np.array(list(itertools.product([-2.0, -1.0, 0.0, 1.0, 2.0], [-2.0, -1.0, 0.0, 1.0, 2.0],
                                        [-3.0, -1.5, 0.0, 1.5, 3.0])))
 
@@ -20,7 +30,7 @@ def test_paper_law_equals_eq12_where_defined(seed):
     rng = np.random.default_rng(seed)
     xe, ye, the = rng.uniform(0.1, 2) * rng.choice([-1, 1]), rng.uniform(-2, 2), rng.uniform(-3, 3)
     v_r, omega_r = rng.uniform(0.2, 1.5), rng.uniform(-1, 1)
-    law = make_law("paper", {"v_max": 100.0, "omega_max": 1000.0})
+    law = wide("paper", {"v_max": 100.0, "omega_max": 1000.0})
     out = law.compute(xe, ye, the, v_r, omega_r)
     v = v_r * math.cos(the) + 8.0 * xe + (ye / xe) * v_r * math.sin(the)
     omega = omega_r + 8.0 * math.copysign(1.0, the)
@@ -31,7 +41,7 @@ def test_paper_law_equals_eq12_where_defined(seed):
 
 @pytest.mark.parametrize("ye,the", [(1.0, 0.5), (-2.0, -3.0), (0.0, 0.0), (1e-3, 1.0)])
 def test_paper_law_flagged_finite_and_bounded_at_xe_zero(ye, the):
-    law = make_law("paper")
+    law = wide("paper")
     out = law.compute(0.0, ye, the, 1.0, 1.0)
     assert bool(out.singular)
     assert math.isfinite(float(out.v)) and math.isfinite(float(out.omega))
@@ -42,14 +52,14 @@ def test_paper_law_flagged_finite_and_bounded_at_xe_zero(ye, the):
 
 
 def test_paper_law_near_zero_xe_is_saturated_not_infinite():
-    out = make_law("paper").compute(1e-7, 1.0, 1.0, 1.0, 1.0)
+    out = wide("paper").compute(1e-7, 1.0, 1.0, 1.0, 1.0)
     assert float(out.v) == 2.0 and bool(out.sat_v) and not bool(out.singular)
 
 
 @pytest.mark.parametrize("reference", ["circle", "line", "figure_eight"])
 @pytest.mark.parametrize("law", ["smc", "kanayama"])
 def test_improved_laws_converge_from_every_grid_error_within_8s(reference, law):
-    run = simulate(make_law(law), make_reference(reference, 0.0, -1.0, 0.0), GRID,
+    run = simulate(wide(law), make_reference(reference, 0.0, -1.0, 0.0), GRID,
                    duration=8.0, dt=1e-3)
     t_conv = convergence_time(run)
     assert not np.isnan(t_conv).any(), GRID[np.isnan(t_conv)]
@@ -59,7 +69,7 @@ def test_improved_laws_converge_from_every_grid_error_within_8s(reference, law):
 
 
 def test_paper_law_does_not_converge_on_the_grid():
-    run = simulate(make_law("paper"), make_reference("circle", 0.0, -1.0, 0.0), GRID,
+    run = simulate(wide("paper"), make_reference("circle", 0.0, -1.0, 0.0), GRID,
                    duration=8.0, dt=1e-3)
     assert np.isnan(convergence_time(run)).all()
 
@@ -69,14 +79,14 @@ def test_smc_chatters_at_least_10x_less_than_paper(e0):
     ref = make_reference("circle", 0.0, -1.0, 0.0)
     tv = {}
     for law in ("paper", "smc"):
-        run = simulate(make_law(law), ref, e0, duration=10.0, dt=1e-3)
+        run = simulate(wide(law), ref, e0, duration=10.0, dt=1e-3)
         tv[law] = float(total_variation_rate(run.t, run.omega[:, 0]))
     assert tv["smc"] * 10.0 <= tv["paper"]
 
 
 @pytest.mark.parametrize("name", list(LAWS))
 def test_every_law_saturates_and_reports(name):
-    law = make_law(name, {"v_max": 0.5, "omega_max": 0.5})
+    law = wide(name, {"v_max": 0.5, "omega_max": 0.5})
     out = law.compute(np.array([2.0, -2.0]), np.array([2.0, 1.0]), np.array([1.0, -3.0]),
                       1.0, 1.0)
     assert np.all(np.abs(out.v) <= 0.5) and np.all(np.abs(out.omega) <= 0.5)
@@ -84,7 +94,7 @@ def test_every_law_saturates_and_reports(name):
 
 
 def test_acceleration_limits():
-    law = make_law("kanayama", {"a_max": 1.0, "alpha_max": 2.0})
+    law = wide("kanayama", {"a_max": 1.0, "alpha_max": 2.0})
     law.compute(0.0, 0.0, 0.0, 0.0, 0.0, dt=0.01)
     out = law.compute(2.0, 1.0, 1.0, 1.0, 1.0, dt=0.01)
     assert abs(float(out.v)) == pytest.approx(0.01) and bool(out.sat_v)
@@ -93,44 +103,44 @@ def test_acceleration_limits():
 
 def test_a_parameter_change_continues_within_the_rate_limits():
     limits = {"a_max": 2.0, "alpha_max": 5.0, "v_max": 10.0, "omega_max": 20.0}
-    old = make_law("kanayama", limits)
+    old = wide("kanayama", limits)
     for _ in range(200):   # settle at the commanded speed
         prev = old.compute(0.5, 0.2, 0.1, 1.0, 1.0, dt=0.01)
-    new = make_law("smc", limits, Q1=5.0)
+    new = wide("smc", limits, Q1=5.0)
     new.continue_from(old)
     out = new.compute(0.5, 0.2, 0.1, 1.0, 1.0, dt=0.01)
     assert abs(float(out.v - prev.v)) <= 0.02 + 1e-12
     assert abs(float(out.omega - prev.omega)) <= 0.05 + 1e-12
     assert float(out.v_raw) != pytest.approx(float(prev.v), abs=0.1)   # a real jump asked
-    fresh = make_law("smc", limits, Q1=5.0).compute(0.5, 0.2, 0.1, 1.0, 1.0, dt=0.01)
+    fresh = wide("smc", limits, Q1=5.0).compute(0.5, 0.2, 0.1, 1.0, 1.0, dt=0.01)
     assert abs(float(fresh.v - prev.v)) > 0.02   # what happened without continue_from
 
 
 def test_a_lowered_speed_limit_holds_at_once_despite_the_rate_limit():
-    old = make_law("kanayama", {"a_max": 1.0})
+    old = wide("kanayama", {"a_max": 1.0})
     for _ in range(300):
         old.compute(1.0, 0.0, 0.0, 1.5, 0.0, dt=0.01)
-    new = make_law("kanayama", {"a_max": 1.0, "v_max": 0.2})
+    new = wide("kanayama", {"a_max": 1.0, "v_max": 0.2})
     new.continue_from(old)
     out = new.compute(1.0, 0.0, 0.0, 1.5, 0.0, dt=0.01)
     assert float(out.v) == pytest.approx(0.2) and bool(out.sat_v)
 
 
 def test_lateral_acceleration_limit():
-    law = make_law("kanayama", {"lat_accel_max": 2.0})
+    law = wide("kanayama", {"lat_accel_max": 2.0})
     out = law.compute(0.5, 2.0, 1.0, 1.0, 1.0)
     assert abs(float(out.v) * float(out.omega)) <= 2.0 + 1e-12 and bool(out.sat_omega)
-    free = make_law("kanayama").compute(0.5, 2.0, 1.0, 1.0, 1.0)
+    free = wide("kanayama").compute(0.5, 2.0, 1.0, 1.0, 1.0)
     assert abs(float(free.v) * float(free.omega)) > 2.0
 
 
 def test_invalid_parameters_rejected():
     with pytest.raises(ValueError, match="k1"):
-        make_law("paper", k1=-1.0)
+        wide("paper", k1=-1.0)
     with pytest.raises(ValueError, match="no parameter"):
-        make_law("smc", k1=1.0)
+        wide("smc", k1=1.0)
     with pytest.raises(ValueError, match="v_max"):
-        make_law("smc", {"v_max": float("nan")})
+        wide("smc", {"v_max": float("nan")})
 
 
 def test_figure_eight_feed_forward_is_consistent():

@@ -1,0 +1,91 @@
+"""Node logic tested in-process, as ros2_controllers' ``TestableDiffDriveController`` does:
+construct a node with parameter overrides in its own rclpy context, feed it decoded inputs,
+capture what it would publish (topic -> list of messages) and what it logs, and drive its
+steady clock by hand. No middleware, no discovery, no race."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any
+
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+
+from smc_core import wire
+
+
+class LogRecorder:
+    """Stands in for a node's logger: keeps ``(level, text)`` lines."""
+
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def _log(self, level: str):
+        def log(text: str, **_kwargs: Any) -> bool:
+            self.lines.append((level, str(text)))
+            return True
+        return log
+
+    def __getattr__(self, level: str):
+        if level in ("debug", "info", "warning", "warn", "error", "fatal"):
+            return self._log("warning" if level == "warn" else level)
+        raise AttributeError(level)
+
+    def count(self, text: str, level: str | None = None) -> int:
+        return sum(text in t and (level is None or lv == level) for lv, t in self.lines)
+
+
+class TestableNode:
+    """A node of class ``cls`` built with ``params`` as start-up overrides (as ``-p`` would
+    give them); its outputs are captured, its steady clock is :attr:`now`."""
+
+    __test__ = False   # not a pytest test class
+
+    def __init__(self, cls: type, params: dict[str, Any] | None = None):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.log = LogRecorder()
+        self.now = 1000.0
+        overrides = [Parameter(k, value=v) for k, v in (params or {}).items()]
+        try:
+            self.node = cls(context=self.context, parameter_overrides=overrides)
+        except BaseException:
+            rclpy.shutdown(context=self.context)
+            raise
+        self.node.get_logger = lambda: self.log
+        self.node.steady_now = lambda: self.now
+        self.out: dict[str, list[Any]] = defaultdict(list)
+        self.node._counter.publish = self._capture
+
+    def _capture(self, pub, msg) -> None:
+        self.out[pub.topic_name].append(msg)
+
+    def decoded(self, topic: str, msg_type: type) -> list[Any]:
+        """The captured messages of ``topic`` as rclpy messages."""
+        return [deserialize_message(m, msg_type) if isinstance(m, bytes) else m
+                for m in self.out[topic]]
+
+    def set(self, **values: Any):
+        """Set parameters at run time (through the node's callbacks); the result."""
+        return self.node.set_parameters([Parameter(k, value=v) for k, v in values.items()])[0]
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def odom_view(t: float, x: float, y: float, th: float, frame: str = "odom"):
+    from smc_core.functions import quaternion_from_yaw
+
+    sec, nanosec = wire.split_seconds(t)
+    return wire.decode_odometry(wire.encode_odometry(
+        sec, nanosec, frame, "base_link", (x, y, 0.0), quaternion_from_yaw(th), (0.0,) * 3,
+        (0.0,) * 3))
+
+
+def joint_state_view(t: float, names, q, dq, frame: str = ""):
+    sec, nanosec = wire.split_seconds(t)
+    return wire.decode_joint_state(wire.encode_joint_state(
+        sec, nanosec, frame, list(names), [float(v) for v in q], [float(v) for v in dq],
+        [0.0] * len(names)))

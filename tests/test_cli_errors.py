@@ -1,0 +1,68 @@
+"""Every command-line tool answers a bad argument with one line on stderr and exit code 2,
+never a traceback; ``--help`` shows the defaults."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+SIM_P = "smc_platform_controller.simulate"
+SIM_A = "smc_arm_controller.simulate"
+
+CASES = [
+    (SIM_P, ["--dt", "0"], "--dt: 0 must be > 0"),
+    (SIM_P, ["--duration", "-1"], "--duration: -1 must be > 0"),
+    (SIM_P, ["--limit", "nosuch=1"], "--limit nosuch: no such limit"),
+    (SIM_P, ["--limit", "v_max=-1"], "--limit v_max = -1.0 is below its minimum 0"),
+    (SIM_P, ["--initial-error", "nan", "0", "0"], "'nan' is not finite"),
+    (SIM_P, ["--param", "ntsm.p=4"], "the law is 'smc', not 'ntsm'"),
+    (SIM_P, ["--plot", "/missing/dir/x.png"], "directory '/missing/dir' does not exist"),
+    (SIM_A, ["--payload", "-5"], "--payload: -5 must be >= 0"),
+    (SIM_A, ["--torque-limits", "-1", "-1", "-1"], "--torque-limits: -1 must be >= 0"),
+    (SIM_A, ["--control-dt", "0"], "--control-dt: 0 must be > 0"),
+    (SIM_A, ["--q0", "nan", "0", "0"], "'nan' is not finite"),
+    (SIM_A, ["--param", "ntsm.p=4"], "p must be an odd positive integer, got 4"),
+    (SIM_A, ["--param", "nosuch=1"], "law ntsm has no parameter 'nosuch'"),
+    (SIM_A, ["--disturbance", "1", "2"], "--disturbance takes one value or three"),
+    (SIM_A, ["--law", "fuzzy"], "invalid choice: 'fuzzy'"),
+    ("mm_sim_bridge.demo", ["--duration", "0"], "--duration: 0 must be > 0"),
+    ("mm_sim_bridge.demo", ["--duration", "-1"], "--duration: -1 must be > 0"),
+    ("mm_sim_bridge.demo", ["--name", "a/b"], "no file name"),
+    ("mm_sim_bridge.record", ["-o", "x.mcap", "--flush-period", "0"], "must be > 0"),
+    ("mm_sim_bridge.record", [], "the following arguments are required: -o/--output"),
+    ("mm_sim_bridge.play", ["/no/such.mcap"], "'/no/such.mcap' does not exist"),
+    ("mm_sim_bridge.play", ["{text}", "--rate", "0"], "--rate: 0 must be > 0"),
+    ("mm_sim_bridge.report", ["/no/such.mcap"], "'/no/such.mcap' does not exist"),
+    ("mm_sim_bridge.study", ["--n", "0"], "--n: 0 must be > 0"),
+    ("mm_sim_bridge.study", ["--conditions", "nosuch"], "unknown condition(s) ['nosuch']"),
+    ("mm_sim_bridge.study", ["--jobs", "two"], "'two' is not an integer"),
+]
+
+
+def test_every_cli_rejects_bad_arguments_in_one_line(tmp_path):
+    text = tmp_path / "notes.txt"
+    text.write_text("not a bag\n")
+    runs = []
+    for module, args, expected in CASES:
+        args = [a.replace("{text}", str(text)) for a in args]
+        runs.append((subprocess.Popen([sys.executable, "-m", module, *args], cwd=tmp_path,
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                      text=True), module, args, expected))
+    for proc, module, args, expected in runs:
+        out, err = proc.communicate(timeout=120)
+        lines = err.strip().splitlines()
+        assert proc.returncode == 2, (module, args, proc.returncode, out, err)
+        assert len(lines) == 1 and expected in lines[0], (module, args, err)
+        assert "Traceback" not in out + err, (module, args)
+
+
+@pytest.mark.parametrize("module", [SIM_P, SIM_A, "mm_sim_bridge.demo", "mm_sim_bridge.record",
+                                    "mm_sim_bridge.play", "mm_sim_bridge.report",
+                                    "mm_sim_bridge.study"])
+def test_help_shows_the_defaults(module):
+    r = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "(default:" in r.stdout

@@ -1,0 +1,188 @@
+"""Controller node logic in-process (no DDS): defaults, time resets, the watchdog's output,
+parameters at start and at run time."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Twist
+from inprocess import TestableNode, joint_state_view, odom_view
+from std_msgs.msg import Float64MultiArray
+
+from mm_interfaces.msg import SlidingModeState
+from smc_arm_controller.model import ArmModel
+from smc_arm_controller.node import ArmControllerNode
+from smc_core.node_params import unknown_overrides
+from smc_platform_controller.node import PlatformControllerNode
+
+JOINTS = ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
+PF_STATE, ARM_STATE = "/platform_controller/state", "/arm_controller/state"
+ARM_CMD = "/effort_controller/commands"
+
+
+@pytest.fixture
+def make():
+    nodes: list[TestableNode] = []
+
+    def build(cls, **params):
+        n = TestableNode(cls, params)
+        nodes.append(n)
+        return n
+
+    yield build
+    for n in nodes:
+        n.close()
+
+
+def twists(n: TestableNode) -> list[tuple[float, float]]:
+    return [(m.linear.x, m.angular.z) for m in n.decoded("/cmd_vel", Twist)]
+
+
+def efforts(n: TestableNode) -> np.ndarray:
+    return np.array([m.data for m in n.decoded(ARM_CMD, Float64MultiArray)])
+
+
+# -- defaults: hold what the robot is doing until given a reference (issue item 2) ----------
+def test_platform_defaults_hold_the_first_pose_seen(make):
+    n = make(PlatformControllerNode)
+    pose = (3.0, -2.0, 0.7)
+    for k in range(5):
+        n.node._on_odom(odom_view(10.0 + 0.01 * k, *pose))
+    assert twists(n) == [(0.0, 0.0)] * 5
+    st = n.decoded(PF_STATE, SlidingModeState)[-1]
+    np.testing.assert_allclose(st.reference, pose, atol=1e-12)
+    assert st.status == SlidingModeState.STATUS_OK
+    # Pushed back 0.2 m along its heading: it drives forward to the held pose, no faster than
+    # the default limit.
+    back = (pose[0] - 0.2 * math.cos(0.7), pose[1] - 0.2 * math.sin(0.7), 0.7)
+    n.node._on_odom(odom_view(10.1, *back))
+    v, w = twists(n)[-1]
+    assert 0.0 < v <= 1.5 and abs(w) < 1e-9
+
+
+def test_arm_defaults_hold_the_first_joint_positions_seen(make):
+    n = make(ArmControllerNode)
+    q0 = np.array([0.3, -0.6, 1.1])
+    for k in range(5):
+        n.node._on_state(joint_state_view(4.0 + 0.001 * k, JOINTS, q0, [0.0, 0.0, 0.0]))
+    st = n.decoded(ARM_STATE, SlidingModeState)[-1]
+    np.testing.assert_allclose(st.reference, q0, atol=1e-12)
+    # At rest on its reference the law asks for exactly the gravity torque.
+    np.testing.assert_allclose(efforts(n)[-1], ArmModel().g(q0), atol=1e-9)
+
+
+def test_paper_platform_limits_are_the_default_robots():
+    from smc_platform_controller.laws import LIMIT_SPECS
+
+    d = {s.name: s.default for s in LIMIT_SPECS}
+    assert (d["v_max"], d["omega_max"], d["lat_accel_max"]) == (1.5, 3.0, 3.0)
+
+
+# -- one time base: a stamp going back (to zero included) is a reset (item 3) ---------------
+def test_platform_reset_to_stamp_zero_restarts_the_reference_with_one_warning(make):
+    n = make(PlatformControllerNode, **{"reference.type": "circle",
+                                         "initial_error": [1.0, 0.0, 1.0]})
+    for k in range(3):
+        n.node._on_odom(odom_view(4.0 + 0.001 * k, 0.5 * k, 0.0, 0.0))
+    n.node._on_odom(odom_view(0.0, 0.0, 0.0, 0.0))   # a simulator reset: t = 0
+    n.node._on_odom(odom_view(0.001, 0.0, 0.0, 0.0))
+    assert n.log.count("went backwards", "warning") == 1
+    st = n.decoded(PF_STATE, SlidingModeState)
+    # The reference restarted at the pose after the reset, offset by the initial error.
+    np.testing.assert_allclose(st[-2].error, [1.0, 0.0, 1.0], atol=1e-12)
+    assert st[-2].header.stamp.sec == 0 and st[-2].header.stamp.nanosec == 0
+
+
+def test_arm_reset_to_stamp_zero_restarts_the_paper_reference(make):
+    n = make(ArmControllerNode, **{"reference.type": "paper"})
+    q = [1.0, 0.9, 0.4]
+    for k in range(3):
+        n.node._on_state(joint_state_view(3.0 + 0.001 * k, JOINTS, q, [0, 0, 0]))
+    n.node._on_state(joint_state_view(0.0, JOINTS, q, [0, 0, 0]))
+    st = n.decoded(ARM_STATE, SlidingModeState)[-1]
+    np.testing.assert_allclose(st.reference, [0.0, 1.0, 0.0], atol=1e-12)   # q_d(0)
+    assert n.log.count("went backwards") == 1
+    assert not any(st.saturated)
+
+
+def test_a_simulators_first_stamps_zero_then_dt_are_no_reset(make):
+    n = make(ArmControllerNode, **{"reference.type": "paper"})
+    for t in (0.0, 0.0, 0.001, 0.002):   # the first state may be published twice at start
+        n.node._on_state(joint_state_view(t, JOINTS, [0.0, 1.0, 0.0], [1.0, 0.0, 1.0]))
+    assert n.log.count("went backwards") == 0
+    st = n.decoded(ARM_STATE, SlidingModeState)[-1]
+    np.testing.assert_allclose(st.reference, [math.sin(0.002), math.cos(0.002),
+                                              0.002 * math.cos(0.002)], atol=1e-12)
+
+
+def test_unstamped_inputs_are_named_once(make):
+    n = make(PlatformControllerNode)
+    for _ in range(120):
+        n.node._on_odom(odom_view(0.0, 1.0, 2.0, 0.0))
+    assert n.log.count("stamped 0") == 1
+    assert twists(n)[-1] == (0.0, 0.0)
+
+
+# -- the watchdog's output: the input's clock, rate-limited lines (item 4) -------------------
+def test_watchdog_states_carry_the_last_inputs_stamp_and_frame(make):
+    n = make(PlatformControllerNode, state_timeout=0.25)
+    for k in range(6):   # a paused simulator stepped by hand: one state every 0.4 s
+        n.node._on_odom(odom_view(2.5 + 0.001 * k, 0.0, 0.0, 0.0))
+        n.now += 0.4
+        n.node._on_watchdog_timer()
+    states = n.decoded(PF_STATE, SlidingModeState)
+    trips = [s for s in states if s.status == SlidingModeState.STATUS_WATCHDOG]
+    assert len(trips) == 6
+    for k, s in enumerate(trips):
+        assert s.header.frame_id == "odom"
+        assert abs(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 - (2.5 + 0.001 * k)) < 1e-6
+    assert n.log.count("watchdog tripped") == 1 and n.log.count("control resumed") == 1
+    assert twists(n)[-1] == (0.0, 0.0)
+
+
+# -- runtime joints checked against the latest JointState (item 6) --------------------------
+def test_runtime_joints_change_is_checked_against_the_latest_joint_state(make):
+    n = make(ArmControllerNode)
+    names = ["wheel_l", *JOINTS, "wheel_r"]
+    n.node._on_state(joint_state_view(1.0, names, [0, 0.1, 0.2, 0.3, 0], [0] * 5))
+    res = n.set(joints=["a", "b", "c"])
+    assert not res.successful
+    assert "['a', 'b', 'c'] not in the latest JointState" in res.reason
+    assert n.node.params["joints"] == JOINTS
+    res = n.set(joints=["arm_joint_2", "arm_joint_1", "arm_joint_3"])
+    assert res.successful, res.reason
+    n.node._on_state(joint_state_view(1.001, names, [0, 0.1, 0.2, 0.3, 0], [0] * 5))
+    st = n.decoded(ARM_STATE, SlidingModeState)[-1]
+    assert st.status == SlidingModeState.STATUS_OK
+    np.testing.assert_allclose(st.feedback, [0.2, 0.1, 0.3])
+
+
+# -- parameters at start (item 7) -----------------------------------------------------------
+def test_an_int_for_a_double_is_taken_as_that_double(make):
+    n = make(PlatformControllerNode, **{"limits.v_max": 1})
+    assert n.node.params["limits.v_max"] == 1.0
+    assert isinstance(n.node.get_parameter("limits.v_max").value, float)
+    a = make(ArmControllerNode, torque_limits=[1, 2, 3])
+    assert a.node.params["torque_limits"] == [1.0, 2.0, 3.0]
+
+
+@pytest.mark.parametrize(("cls", "params", "text"), [
+    (PlatformControllerNode, {"limits.v_max": -1.0}, "limits.v_max = -1.0 is below its minimum 0"),
+    (PlatformControllerNode, {"reference.type": "spiral"}, "reference.type = 'spiral' is not one"),
+    (PlatformControllerNode, {"initial_error": [1.0, 2.0]}, "initial_error needs 3 elements"),
+    (ArmControllerNode, {"torque_limits": [1.0, 2.0]}, "torque_limits needs 3 elements"),
+    (ArmControllerNode, {"ntsm.phi": "wide"}, "ntsm.phi must be float, got str 'wide'"),
+])
+def test_an_invalid_start_up_value_names_the_parameter_and_its_constraint(cls, params, text):
+    with pytest.raises(ValueError, match="invalid parameter") as exc:
+        TestableNode(cls, params)
+    assert text in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_unknown_parameters_are_named_with_the_nearest_valid_one(make):
+    n = make(PlatformControllerNode, **{"limits.vmax": 1.0, "lawz": "smc", "use_sim_time": True})
+    lines = unknown_overrides(n.node)
+    assert lines == ["unknown parameter 'lawz' ignored; did you mean 'law'?",
+                     "unknown parameter 'limits.vmax' ignored; did you mean 'limits.v_max'?"]
