@@ -42,15 +42,15 @@ def demo_run(tmp_path_factory):
     for m in re.finditer(r"(?:sim|platform_controller|arm_controller): published (\{.*\})",
                          text):
         published.update(ast.literal_eval(m.group(1)))
-    return out / "t.mcap", published, text
+    return out / "t" / "t_0.mcap", published, text
 
 
 def test_demo_prints_report_and_paths(demo_run):
     bag, _, text = demo_run
     assert "### platform controller: law 'smc'" in text and "### arm controller: law 'ntsm'" in text
-    assert f"bag:   {bag}" in text
+    assert f"bag:   {bag.parent}" in text
     for png in ("platform.png", "arm.png"):
-        assert (bag.with_suffix("") / png).stat().st_size > 10_000
+        assert (bag.parent / png).stat().st_size > 10_000
 
 
 def test_bag_layout_is_rosbag2_mcap(demo_run):
@@ -78,9 +78,8 @@ def test_bag_layout_is_rosbag2_mcap(demo_run):
             assert offers[0]["reliability"] in ("reliable", "best_effort")
             assert "topic_type_hash" in ch.metadata
         meta = [r for r in reader.iter_metadata() if r.name == "rosbag2"]
-        assert len(meta) == 1
-        info = yaml.safe_load(meta[0].metadata["serialized_metadata"])
-        info = info["rosbag2_bagfile_information"]
+        assert len(meta) == 2   # at open and at close, as rosbag2 writes it
+        info = yaml.safe_load(meta[-1].metadata["serialized_metadata"])
         assert info["storage_identifier"] == "mcap" and info["version"] == 9
         assert info["message_count"] == summary.statistics.message_count
         counts = {t["topic_metadata"]["name"]: t["message_count"]
@@ -172,7 +171,7 @@ def test_play_republishes_in_order_with_original_spacing(procs, probe, tmp_path)
     # --delay gives this reader time to match the player's writer (the player itself can
     # only see its writer's side of the match) before message 0 goes out.
     player = procs.start("mm_sim_bridge", "play", ros_args=False,
-                         args=[str(bag), "--wait-subscribers", "20", "--delay", "3"])
+                         args=[str(bag), "--wait-subscribers", "/play_test", "--delay", "3"])
     probe.wait_until(lambda: sub.get_publisher_count() >= 1, 20.0, "the player's publisher")
     probe.wait_until(lambda: len(arrivals) >= 20, 30.0, "20 replayed messages")
     assert player.wait(30) == 0
@@ -190,11 +189,12 @@ def test_play_republishes_in_order_with_original_spacing(procs, probe, tmp_path)
 def test_play_rejects_bad_arguments(tmp_path):
     bag = tmp_path / "play.mcap"
     _write_bag(bag, 2, 1_000_000)
-    for bad in (["--rate", "0"], ["--delay", "-1"]):
+    for bad, why in ((["--rate", "0"], "--rate: 0 must be > 0"),
+                     (["--delay", "-1"], "--delay: -1 must be >= 0")):
         out = subprocess.run([sys.executable, "-m", "mm_sim_bridge.play", str(bag), *bad],
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 2, out
-        assert "must be positive" in out.stderr
+        assert why in out.stderr
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -254,10 +254,12 @@ def test_unwritable_output_fails_at_start(procs, tmp_path):
 def test_full_disk_fails_at_start(procs, tmp_path):
     # /dev/full: every write fails with ENOSPC, as on a full disk. The first write (the MCAP
     # header) is flushed at start, so recording never begins.
+    full = tmp_path / "full.mcap"
+    full.symlink_to("/dev/full")
     rec = procs.start("mm_sim_bridge", "record", ros_args=False,
-                      args=["-o", "/dev/full", "--overwrite", "--min-free", "0", "/rec_test"])
+                      args=["-o", str(full), "--overwrite", "--min-free", "0", "/rec_test"])
     assert rec.wait(30) == 2
-    assert "cannot write /dev/full" in rec.output() and "No space left" in rec.output()
+    assert f"cannot write {full}" in rec.output() and "No space left" in rec.output()
     # Less free space than --min-free: refused before the file is created.
     bag = tmp_path / "nospace.mcap"
     rec = procs.start("mm_sim_bridge", "record", ros_args=False,
@@ -343,3 +345,245 @@ def test_recorder_cli_help_runs():
     r = subprocess.run([sys.executable, str(executable("mm_sim_bridge", "record")), "--help"],
                        capture_output=True, text=True)
     assert r.returncode == 0 and "--overwrite" in r.stdout
+
+
+# -- rosbag2 Jazzy compatibility ---------------------------------------------------------------
+HISTORY = {"keep_last", "keep_all", "system_default", "unknown"}
+RELIABILITY = {"reliable", "best_effort", "system_default", "best_available", "unknown"}
+DURABILITY = {"volatile", "transient_local", "system_default", "best_available", "unknown"}
+LIVELINESS = {"automatic", "manual_by_topic", "system_default", "best_available", "unknown"}
+
+
+def _uint(v) -> int:
+    assert isinstance(v, int) and not isinstance(v, bool) and v >= 0, v
+    return v
+
+
+def _rmw_time(node) -> None:
+    assert set(node) == {"sec", "nsec"}
+    _uint(node["sec"]), _uint(node["nsec"])
+
+
+def _qos(node) -> None:
+    """``convert<rclcpp::QoS>::decode`` of rosbag2 Jazzy (qos.cpp), version 9: the policies
+    as strings (an int history would make it read the node as version 8)."""
+    assert node["history"] in HISTORY and node["reliability"] in RELIABILITY
+    assert node["durability"] in DURABILITY and node["liveliness"] in LIVELINESS
+    _uint(node["depth"])
+    for key in ("deadline", "lifespan", "liveliness_lease_duration"):
+        _rmw_time(node[key])
+    assert isinstance(node["avoid_ros_namespace_conventions"], bool)
+
+
+def decode_bag_metadata(node) -> dict:
+    """``convert<BagMetadata>::decode`` of rosbag2 Jazzy (yaml.hpp), field by field, with the
+    types yaml-cpp's ``as<T>`` accepts: what the MCAP storage plugin does with
+    ``serialized_metadata`` and ``ros2 bag info`` with ``metadata.yaml``."""
+    assert isinstance(node, dict)
+    assert node["version"] == 9
+    assert isinstance(node["storage_identifier"], str)
+    _uint(node["duration"]["nanoseconds"])
+    _uint(node["starting_time"]["nanoseconds_since_epoch"])
+    _uint(node["message_count"])
+    counts = {}
+    for t in node["topics_with_message_count"]:
+        tm = t["topic_metadata"]
+        for key in ("name", "type", "serialization_format", "type_description_hash"):
+            assert isinstance(tm[key], str), key
+        assert isinstance(tm["offered_qos_profiles"], list)
+        for q in tm["offered_qos_profiles"]:
+            _qos(q)
+        counts[tm["name"]] = _uint(t["message_count"])
+    assert all(isinstance(p, str) for p in node["relative_file_paths"])
+    assert isinstance(node["compression_format"], str)
+    assert isinstance(node["compression_mode"], str)
+    for f in node["files"]:
+        assert isinstance(f["path"], str)
+        _uint(f["starting_time"]["nanoseconds_since_epoch"])
+        _uint(f["duration"]["nanoseconds"]), _uint(f["message_count"])
+    assert isinstance(node["custom_data"], dict)
+    assert all(isinstance(k, str) and isinstance(v, str) for k, v in node["custom_data"].items())
+    assert isinstance(node["ros_distro"], str)
+    return counts
+
+
+def test_the_bag_metadata_decodes_as_rosbag2_jazzy_decodes_it(demo_run):
+    bag, published, _ = demo_run
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        records = [r.metadata["serialized_metadata"] for r in reader.iter_metadata()
+                   if r.name == "rosbag2"]
+    opened, closed = (yaml.safe_load(r) for r in records)
+    assert decode_bag_metadata(opened) == {} and opened["message_count"] == 0
+    counts = decode_bag_metadata(closed)
+    assert closed["message_count"] == summary.statistics.message_count
+    for ch in summary.channels.values():
+        assert counts[ch.topic] == summary.statistics.channel_message_counts[ch.id]
+    assert closed["relative_file_paths"] == ["t_0.mcap"]
+    # metadata.yaml: the same content under rosbag2_bagfile_information.
+    on_disk = yaml.safe_load((bag.parent / "metadata.yaml").read_text())
+    assert set(on_disk) == {"rosbag2_bagfile_information"}
+    assert on_disk["rosbag2_bagfile_information"] == closed
+    assert {t: n for t, n in counts.items() if t in published} == published
+
+
+def test_channels_carry_the_publishers_qos_type_hash_and_send_times(demo_run):
+    """The recorder subscribed before the nodes existed: QoS, hash and publish times still
+    come from the publishers."""
+    bag, _, _ = demo_run
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        for ch in summary.channels.values():
+            offers = yaml.safe_load(ch.metadata["offered_qos_profiles"])
+            for q in offers:
+                _qos(q)
+            # One publisher per topic, as the graph reports it (DDS does not carry a remote
+            # writer's history depth), not the recorder's placeholder.
+            assert len(offers) == 1 and offers[0]["reliability"] == "reliable", offers
+            assert offers[0] != QosOffer().as_yaml_node(), (ch.topic, offers)
+            assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", ch.metadata["topic_type_hash"]), ch
+        delays = [m.log_time - m.publish_time for _s, _c, m in reader.iter_messages()]
+    assert min(delays) >= 0 and max(delays) < 30e9
+    assert sum(d > 0 for d in delays) > 0.99 * len(delays)   # not a copy of the log time
+
+
+def test_rosbags_opens_the_bag_directory(demo_run):
+    from rosbags.rosbag2 import Reader
+
+    bag, published, _ = demo_run
+    with Reader(bag.parent) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        n = sum(1 for _ in reader.messages())
+    assert {t: counts[t] for t in published} == published
+    assert n == sum(counts.values())
+
+
+def test_the_demo_fails_loudly_when_the_bag_misses_messages():
+    from mm_sim_bridge.demo import missing_from_bag
+
+    nodes = ["sim: published {'/joint_states': 5, '/odom': 5, '/clock': 5}",
+             "platform_controller: published {'/cmd_vel': 5, '/platform_controller/state': 5}"]
+    full = ("record: wrote 25 messages to runs/x: {'/joint_states': 5, '/odom': 5, "
+            "'/clock': 5, '/cmd_vel': 5, '/platform_controller/state': 5}")
+    assert missing_from_bag(full, nodes) == {}
+    short = full.replace("'/cmd_vel': 5", "'/cmd_vel': 3")
+    assert missing_from_bag(short, nodes) == {"/cmd_vel": (3, 5)}
+    assert missing_from_bag("record: crashed", nodes)["/odom"] == (0, 5)
+
+
+# -- damaged and foreign files -------------------------------------------------------------------
+def _run(module: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_report_and_play_say_clearly_what_is_no_bag(tmp_path):
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    text = tmp_path / "notes.mcap"
+    text.write_text("these are my notes\n" * 50)
+    nodir = tmp_path / "nobag"
+    nodir.mkdir()
+    for path, why in ((empty, "is empty"), (text, "is not an MCAP file"),
+                      (nodir, "directory without a .mcap file")):
+        for module in ("mm_sim_bridge.report", "mm_sim_bridge.play"):
+            r = _run(module, str(path))
+            assert r.returncode == 2, (module, path, r.stdout, r.stderr)
+            assert why in r.stderr and "Traceback" not in r.stderr + r.stdout
+
+
+def test_a_half_bag_is_read_up_to_the_damage_with_a_warning(demo_run, tmp_path):
+    bag, _, _ = demo_run
+    half = tmp_path / "half.mcap"
+    data = bag.read_bytes()
+    half.write_bytes(data[:len(data) // 2])
+    r = _run("mm_sim_bridge.report", str(half), "--no-plots")
+    assert r.returncode == 0, r.stderr
+    assert "report: warning:" in r.stderr and "damaged or cut short" in r.stderr
+    assert f"of {len(data) // 2} bytes" in r.stderr and "Traceback" not in r.stderr
+    assert "### platform controller" in r.stdout
+    steps = int(re.search(r"platform controller: law 'smc', (\d+) steps", r.stdout).group(1))
+    assert 0.2 * DURATION * 1000 < steps < 0.8 * DURATION * 1000   # half a run, said so
+
+
+def test_report_exits_non_zero_without_controller_states(tmp_path):
+    bag = tmp_path / "other.mcap"
+    _write_bag(bag, 3, 1_000_000)
+    r = _run("mm_sim_bridge.report", str(bag), "--no-plots")
+    assert r.returncode == 1 and "holds no controller states" in r.stderr
+
+
+def test_play_of_a_sigkilled_recording_replays_everything_flushed(procs, probe, tmp_path):
+    from mm_sim_bridge.bag_read import read_bag
+
+    bag = tmp_path / "killed"
+    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+                      args=["-o", str(bag), "--flush-period", "0.1", "/rec_test"])
+    pub = probe.publisher("/rec_test", Float64MultiArray)
+    probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
+    probe.wait_for_subscribers("/rec_test", timeout=30.0)
+    mcap = bag / "killed_0.mcap"
+    size0 = mcap.stat().st_size
+    for k in range(300):
+        pub.publish(Float64MultiArray(data=[float(k)]))
+    probe.wait_until(lambda: mcap.stat().st_size > size0 + 2000, 30.0, "a flushed chunk")
+    rec.kill()
+    assert not (bag / "metadata.yaml").exists()   # never finished
+    contents = read_bag(bag)
+    assert contents.warnings
+    flushed = len(contents.messages)
+    assert flushed > 0
+    got: list[float] = []
+    probe.node.create_subscription(Float64MultiArray, "/rec_test",
+                                   lambda m: got.append(m.data[0]), 1000)
+    player = procs.start("mm_sim_bridge", "play", ros_args=False,
+                         args=[str(bag), "--wait-subscribers", "/rec_test", "--delay", "1"])
+    probe.wait_until(lambda: not player.alive(), 60.0, "the player to finish")
+    assert player.wait(5) == 0, player.output()
+    probe.wait_until(lambda: len(got) >= flushed, 10.0, "every flushed message")
+    assert got == [float(k) for k in range(flushed)]
+    assert "damaged or cut short" in player.output()
+
+
+def test_play_waits_for_the_subscribers_it_is_told_of(procs, probe, tmp_path):
+    bag = tmp_path / "wait.mcap"
+    _write_bag(bag, 5, 1_000_000)
+    player = procs.start("mm_sim_bridge", "play", ros_args=False,
+                         args=[str(bag), "--wait-subscribers", "/play_test=2",
+                               "--wait-timeout", "2"])
+    probe.node.create_subscription(Float64MultiArray, "/play_test", lambda m: None, 10)
+    assert player.wait(30) == 1
+    assert "still waiting for subscribers: /play_test (1 of 2)" in player.output()
+    r = _run("mm_sim_bridge.play", str(bag), "--wait-subscribers", "/nope")
+    assert r.returncode == 2 and "does not replay: /nope" in r.stderr
+
+
+def test_play_paced_by_the_bags_clock(procs, probe, tmp_path):
+    """A run recorded at a tenth of real time (10 ms of sim time per 100 ms received)
+    plays at its sim rate with --pace clock: ten times faster than --pace receive."""
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    bag = tmp_path / "clock.mcap"
+    w = BagWriter(bag)
+    w.add_topic(TopicInfo("/clock", "rosgraph_msgs/msg/Clock", [QosOffer()]))
+    w.add_topic(TopicInfo("/play_test", "std_msgs/msg/Float64MultiArray", [QosOffer()]))
+    for k in range(11):
+        c = Clock()
+        c.clock.nanosec = k * 10_000_000
+        w.write("/clock", serialize_message(c), 1_000_000_000 + k * 100_000_000)
+        w.write("/play_test", serialize_message(Float64MultiArray(data=[float(k)])),
+                1_000_000_001 + k * 100_000_000)
+    w.close()
+    arrivals: list[float] = []
+    sub = probe.node.create_subscription(Float64MultiArray, "/play_test",
+                                         lambda m: arrivals.append(time.monotonic()), 100)
+    player = procs.start("mm_sim_bridge", "play", ros_args=False,
+                         args=[str(bag), "--pace", "clock", "--wait-subscribers",
+                               "/play_test", "--delay", "2"])
+    probe.wait_until(lambda: sub.get_publisher_count() >= 1, 20.0, "the player's publisher")
+    probe.wait_until(lambda: len(arrivals) >= 11, 30.0, "11 replayed messages")
+    assert player.wait(30) == 0
+    assert arrivals[-1] - arrivals[0] == pytest.approx(0.1, abs=0.05)   # not 1.0 s

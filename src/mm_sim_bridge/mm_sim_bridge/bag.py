@@ -1,13 +1,20 @@
-"""rosbag2-compatible MCAP files, as Jazzy's rosbag2_storage_mcap writes them (no rclpy).
+"""rosbag2 bags as Jazzy's ``ros2 bag record -s mcap`` writes them (no rclpy).
 
-* profile ``ros2``; schemas named ``pkg/msg/Type`` with encoding ``ros2msg`` and the full
+* a bag directory ``NAME/`` holding ``NAME_0.mcap`` and, once the recording is finished,
+  ``metadata.yaml`` (the bag's metadata under ``rosbag2_bagfile_information:``); a path
+  ending in ``.mcap`` is written as that one bare file instead;
+* MCAP profile ``ros2``; schemas named ``pkg/msg/Type`` with encoding ``ros2msg`` and the full
   concatenated definition (the root ``.msg``, then every nested type after a line of 80 ``=``
   and ``MSG: pkg/Type``); channels with message encoding ``cdr`` and the metadata
-  ``offered_qos_profiles`` (YAML, rosbag2 version 9 spelling) and ``topic_type_hash``;
-* a ``rosbag2`` metadata record whose ``serialized_metadata`` is the bag's metadata YAML;
+  ``offered_qos_profiles`` (a YAML list of the publishers' QoS, version 9 spelling) and
+  ``topic_type_hash``;
+* a ``rosbag2`` metadata record whose ``serialized_metadata`` is the metadata as one YAML map
+  with the version 9 fields at top level (what the MCAP storage plugin decodes), written at
+  open and again at close, as rosbag2 does;
 * chunked, indexed, with a Statistics record (the ``mcap`` writer's summary).
 
-Log time is the receive time; messages keep their own (sim-time) stamps.
+Log time is the receive time, publish time the sender's; messages keep their own (sim-time)
+stamps.
 """
 
 from __future__ import annotations
@@ -122,30 +129,47 @@ class TopicInfo:
 
 
 class BagWriter:
-    """An MCAP file in the rosbag2 layout. Refuses to overwrite unless ``overwrite``; opens the
-    file at construction so an unwritable path fails before recording starts."""
+    """A rosbag2 bag (directory, or one ``.mcap`` file). Refuses to overwrite a bag unless
+    ``overwrite``; opens the file at construction so an unwritable path fails before
+    recording starts."""
 
     def __init__(self, path: str | os.PathLike, overwrite: bool = False,
                  chunk_size: int = 256 * 1024, compression: str = "zstd"):
-        self.path = Path(path)
-        if self.path.exists() and not overwrite:
-            raise FileExistsError(f"{self.path} exists (use --overwrite to replace it)")
+        target = Path(path)
+        if target.suffix == ".mcap":
+            self.directory: Path | None = None
+            self.path = target
+            existing = [target] if target.exists() else []
+        else:
+            self.directory = target
+            self.path = target / f"{target.name}_0.mcap"
+            existing = [f for f in (target / "metadata.yaml", self.path) if f.exists()]
+        if existing and not overwrite:
+            raise FileExistsError(f"a bag exists at {target} (use --overwrite to replace it)")
+        if self.directory is not None and (self.directory / "metadata.yaml").exists():
+            (self.directory / "metadata.yaml").unlink()   # rewritten when this one finishes
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh: BinaryIO = open(self.path, "wb")
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}[compression]
         self._writer = Writer(self._fh, chunk_size=chunk_size, compression=comp)
         self._writer.start(profile="ros2", library="mm_sim_bridge record")
-        try:
-            self._fh.flush()   # a full disk (ENOSPC) or a size limit shows here, not mid-run
-        except OSError:
-            self._fh.close()
-            raise
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicInfo] = {}
         self.first_ns: int | None = None
         self.last_ns = 0
         self.closed = False
+        self._write_metadata_record()
+        try:
+            self._fh.flush()   # a full disk (ENOSPC) or a size limit shows here, not mid-run
+        except OSError:
+            self._fh.close()
+            raise
+
+    @property
+    def bag_path(self) -> Path:
+        """What a reader opens: the bag directory, or the bare file."""
+        return self.directory or self.path
 
     def add_topic(self, info: TopicInfo) -> TopicInfo:
         if info.name in self.topics:
@@ -177,6 +201,7 @@ class BagWriter:
             self._writer.flush()
 
     def metadata(self) -> dict[str, Any]:
+        """The bag's metadata, rosbag2 version 9 (``BagMetadata`` as rosbag2 encodes it)."""
         start = self.first_ns or 0
         duration = max(0, self.last_ns - start)
         total = sum(t.count for t in self.topics.values())
@@ -186,7 +211,7 @@ class BagWriter:
                                                                for o in t.offers],
                                       "type_description_hash": t.type_hash},
                    "message_count": t.count} for t in self.topics.values()]
-        return {"rosbag2_bagfile_information": {
+        return {
             "version": BAG_VERSION, "storage_identifier": "mcap",
             "duration": {"nanoseconds": duration},
             "starting_time": {"nanoseconds_since_epoch": start},
@@ -196,16 +221,20 @@ class BagWriter:
             "files": [{"path": self.path.name,
                        "starting_time": {"nanoseconds_since_epoch": start},
                        "duration": {"nanoseconds": duration}, "message_count": total}],
-            "custom_data": {}, "ros_distro": ROS_DISTRO}}
+            "custom_data": {}, "ros_distro": ROS_DISTRO}
+
+    def _write_metadata_record(self) -> None:
+        self._writer.add_metadata("rosbag2", {
+            "serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False)})
 
     def close(self) -> None:
-        """Write the rosbag2 metadata record and the summary (statistics, indexes)."""
+        """Write the rosbag2 metadata record and the summary (statistics, indexes), then the
+        bag directory's ``metadata.yaml``."""
         if self.closed:
             return
         self.closed = True
         try:
-            self._writer.add_metadata("rosbag2", {
-                "serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False)})
+            self._write_metadata_record()
             self._writer.finish()
         except BaseException:
             try:
@@ -214,3 +243,6 @@ class BagWriter:
                 pass   # finish()'s own error is the one raised
             raise
         self._fh.close()   # its flush error (a full disk) propagates
+        if self.directory is not None:
+            (self.directory / "metadata.yaml").write_text(yaml.safe_dump(
+                {"rosbag2_bagfile_information": self.metadata()}, sort_keys=False))

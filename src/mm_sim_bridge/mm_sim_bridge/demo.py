@@ -3,17 +3,20 @@
 Starts the recorder, ``platform_controller``, ``arm_controller`` and ``sim`` (lockstep) as
 separate processes, waits until every process sees the others, runs ``--duration`` seconds
 of sim time showing progress, stops everything cleanly, then prints the report and the paths
-of the bag and the plots. Exit code 1 if any process failed.
+of the bag and the plots. Exit code 1 if any process failed or the bag does not hold every
+message the nodes say they published (per topic, both counts printed); 130 on Ctrl-C.
 """
 
 from __future__ import annotations
 
-import argparse
+import ast
 import os
 import random
+import re
 import signal
 import sys
 import time
+from argparse import ArgumentTypeError
 from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
@@ -22,6 +25,7 @@ from mm_sim_bridge import scenario
 from mm_sim_bridge.procs import ProcessGroup, executable
 from mm_sim_bridge.record import SUITE_TOPICS
 from smc_arm_controller.laws import LAWS as ARM_LAWS
+from smc_core.cli import ArgumentParser, positive_float
 from smc_platform_controller.laws import LAWS as PLATFORM_LAWS
 
 #: (topic, subscribers needed) before the sim may start: controllers and recorder matched.
@@ -30,15 +34,46 @@ READY_SUBSCRIBERS = {"/joint_states": 2, "/odom": 2, "/clock": 1, "/cmd_vel": 2,
                      "/platform_controller/state": 1}
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="demo", description=__doc__.split("\n")[0])
-    ap.add_argument("--duration", type=float, default=5.0, help="sim seconds")
+def build_parser() -> ArgumentParser:
+    ap = ArgumentParser(prog="demo", description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=positive_float, default=5.0, help="sim seconds")
     ap.add_argument("--platform-law", choices=list(PLATFORM_LAWS), default="smc")
     ap.add_argument("--arm-law", choices=list(ARM_LAWS), default="ntsm")
     ap.add_argument("--out", default="runs", help="directory for the bag, plots and logs")
-    ap.add_argument("--name", help="run name (default: demo-<date>-<time>)")
-    ap.add_argument("--startup-timeout", type=float, default=60.0)
+    ap.add_argument("--name", type=run_name, help="run name (default: demo-<date>-<time>)")
+    ap.add_argument("--startup-timeout", type=positive_float, default=60.0,
+                    help="wall seconds for every process to start and see the others")
     return ap
+
+
+def published_counts(outputs: Sequence[str]) -> dict[str, int]:
+    """Per topic, what the nodes say they published (their ``NAME: published {...}`` lines
+    at exit), summed over the nodes."""
+    total: dict[str, int] = {}
+    for text in outputs:
+        for m in re.finditer(r"^\w+: published (\{.*\})$", text, re.MULTILINE):
+            for topic, n in ast.literal_eval(m.group(1)).items():
+                total[topic] = total.get(topic, 0) + int(n)
+    return total
+
+
+def missing_from_bag(recorder_output: str, node_outputs: Sequence[str]
+                     ) -> dict[str, tuple[int, int]]:
+    """``{topic: (recorded, published)}`` for every recorded topic whose count in the bag
+    differs from what the nodes published (a recorder that never wrote its summary line
+    counts as having recorded nothing)."""
+    m = re.search(r"^record: wrote \d+ messages to .*?: (\{.*\})$", recorder_output,
+                  re.MULTILINE)
+    recorded = ast.literal_eval(m.group(1)) if m else {}
+    published = published_counts(node_outputs)
+    return {t: (recorded.get(t, 0), n) for t, n in sorted(published.items())
+            if t in SUITE_TOPICS and recorded.get(t, 0) != n}
+
+
+def run_name(text: str) -> str:
+    if not text or "/" in text or text in (".", ".."):
+        raise ArgumentTypeError(f"{text!r} is no file name (no '/')")
+    return text
 
 
 def _isolate_dds() -> None:
@@ -52,7 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     _isolate_dds()
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
     from std_srvs.srv import SetBool
 
@@ -61,8 +96,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     name = args.name or datetime.now().strftime("demo-%Y%m%d-%H%M%S")
     out = Path(args.out)
-    bag = out / f"{name}.mcap"
     run_dir = out / name
+    bag = run_dir   # a rosbag2 bag directory; the plots and logs go in beside the bag files
     group = ProcessGroup(run_dir / "logs")
     print(f"demo: {name}: platform law '{args.platform_law}', arm law '{args.arm_law}', "
           f"{args.duration} s of sim time (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']})",
@@ -76,6 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     node.create_subscription(Clock, "/clock", lambda m: sim_t.__setitem__(
         0, stamp_seconds(m.clock)), 10)
     failed: list[str] = []
+    interrupted = False
     wall0 = time.monotonic()
     try:
         recorder = group.start("mm_sim_bridge", "record", ros_args=False,
@@ -123,6 +159,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RuntimeError as exc:
         print(f"\ndemo: {exc}", file=sys.stderr)
         failed.append("start-up")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        # Ctrl-C reaches every process of the terminal's group: they stop by themselves and
+        # are stopped below as on a normal end; the report covers what was recorded.
+        print(f"\ndemo: interrupted at sim t = {sim_t[0]:.2f} s: stopping", flush=True)
+        interrupted = True
     finally:
         # Publishers first, all at once (a controller stopped after the other would send
         # watchdog commands meanwhile), the recorder last: it drains, then finishes the file.
@@ -142,7 +183,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         for line in p.output().splitlines():
             if ("published" in line and ":" in line) or line.startswith("record: wrote"):
                 print(f"  {line.strip()}")
-    if bag.exists():
+    lost = (missing_from_bag(group.processes[0].output(),
+                             [p.output() for p in group.processes[1:]])
+            if group.processes else {})
+    if lost:
+        failed.append("recording incomplete: " + ", ".join(
+            f"{t} {got} of {sent}" for t, (got, sent) in lost.items()))
+    if (bag / f"{bag.name}_0.mcap").exists():
         result, arrays = analyse(bag)
         plots = write_plots(arrays, run_dir)
         print()
@@ -152,6 +199,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"plot:  {p}")
         print(f"logs:  {group.workdir}")
     print(f"demo: total {time.monotonic() - wall0:.1f} s wall")
+    if interrupted:
+        print("demo: interrupted (exit 130)", file=sys.stderr)
+        return 130
     if failed:
         print(f"demo: FAILED: {', '.join(failed)} (see {group.workdir})", file=sys.stderr)
         return 1

@@ -1,100 +1,160 @@
-"""``ros2 run mm_sim_bridge play runs/NAME.mcap [--rate R] [--topics ...]``: replay a bag.
+"""``ros2 run mm_sim_bridge play runs/NAME [--rate R] [--topics ...]``: replay a bag.
 
-Republishes the recorded serialized messages (no re-encoding) with their original spacing
-(log time, scaled by ``--rate``), ``/clock`` included, so controllers can run against recorded
-data (start them with ``use_sim_time:=true``). Before starting it waits up to
-``--wait-subscribers`` seconds for a subscriber on every replayed topic, then ``--delay``
-seconds more (as ``ros2 bag play --delay``) so that the subscribers' side of the discovery
-completes too: without it the first messages can arrive late, in a burst.
+Republishes the recorded serialized messages (no re-encoding) of a bag directory or a bare
+``.mcap`` file (one cut short by a crash up to the damage, with a warning) with their original
+spacing, ``/clock`` included, so controllers can run against recorded data (start them with
+``use_sim_time:=true``). The spacing is the receive times (``--pace receive``) or the bag's
+sim time (``--pace clock``), scaled by ``--rate``. ``--wait-subscribers TOPIC[=N]`` waits
+for the subscribers it names (exit 1 after ``--wait-timeout``: nothing is played to nobody);
+``--delay`` waits a little longer (as ``ros2 bag play --delay``) so that the subscribers' side
+of the discovery completes too. At the end it waits until every matched reader has
+acknowledged what it was sent. SIGINT stops it (exit 130).
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from collections.abc import Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 
+from mm_sim_bridge.bag_read import NotABagError, read_bag
 from mm_sim_bridge.record import import_type
-from smc_core.node_runtime import RELIABLE_PUB
+from smc_core.cli import ArgumentParser, existing_file, fail, nonnegative_float, positive_float
+from smc_core.node_runtime import (
+    FLUSH_TIMEOUT,
+    RELIABLE_PUB,
+    flush_publishers,
+    init_ros,
+    make_executor,
+)
 
 
-def read_raw(path: str, topics: Sequence[str] | None):
-    """``(channels {topic: schema name}, [(log_ns, topic, bytes)])`` in log-time order."""
-    from mcap.reader import make_reader
+def clock_times(contents) -> list[int]:
+    """Each message's place on the bag's sim time: the latest ``/clock`` at or before it in
+    log-time order (the first ``/clock`` for the messages before it) [ns]."""
+    clocks = [m for m in contents.messages if m.topic == "/clock"]
+    if not clocks:
+        raise ValueError("--pace clock: the bag has no /clock messages")
+    decode = wire_clock_decoder()
+    current = decode(clocks[0].data)
+    out = []
+    for m in contents.messages:
+        if m.topic == "/clock":
+            current = decode(m.data)
+        out.append(current)
+    return out
 
-    with open(path, "rb") as fh:
-        reader = make_reader(fh)
-        summary = reader.get_summary()
-        schemas = summary.schemas if summary else {}
-        channels = {c.topic: schemas[c.schema_id].name
-                    for c in (summary.channels.values() if summary else [])
-                    if topics is None or c.topic in topics}
-        msgs = [(m.log_time, ch.topic, m.data)
-                for _s, ch, m in reader.iter_messages(topics=list(channels), log_time_order=True)]
-    return channels, msgs
+
+def wire_clock_decoder():
+    """``rosgraph_msgs/Clock`` bytes -> ns (plain CDR: 4 bytes encapsulation, sec, nanosec)."""
+    import struct
+
+    def decode(data: bytes) -> int:
+        sec, nanosec = struct.unpack_from("<iI", data, 4)
+        return sec * 1_000_000_000 + nanosec
+    return decode
+
+
+def parse_waits(items: Sequence[str] | None) -> dict[str, int]:
+    """``["/joint_states", "/odom=2"]`` -> ``{"/joint_states": 1, "/odom": 2}``."""
+    out: dict[str, int] = {}
+    for item in items or ():
+        topic, _, n = item.partition("=")
+        try:
+            count = int(n) if n else 1
+        except ValueError:
+            raise ValueError(f"--wait-subscribers {item}: the count must be an integer") from None
+        if not topic.startswith("/") or count < 1:
+            raise ValueError(f"--wait-subscribers {item}: expected /TOPIC or /TOPIC=N (N >= 1)")
+        out[topic] = count
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
-    ap = argparse.ArgumentParser(prog="play", description=__doc__.split("\n")[0])
-    ap.add_argument("bag")
-    ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    ap = ArgumentParser(prog="play", description=__doc__.split("\n")[0])
+    ap.add_argument("bag", type=existing_file,
+                    help="a bag directory (metadata.yaml and .mcap files) or a .mcap file")
+    ap.add_argument("--rate", type=positive_float, default=1.0, help="playback speed factor")
     ap.add_argument("--topics", nargs="+", help="replay only these topics")
-    ap.add_argument("--wait-subscribers", type=float, default=2.0,
-                    help="seconds to wait for subscribers before starting")
-    ap.add_argument("--delay", type=float, default=0.0,
+    ap.add_argument("--pace", choices=["receive", "clock"], default="receive",
+                    help="spacing of the messages: their receive times (log time) or the "
+                    "bag's /clock (sim time: a run recorded slower or faster than real time "
+                    "plays at its own sim rate)")
+    ap.add_argument("--wait-subscribers", nargs="+", metavar="TOPIC[=N]",
+                    help="before playing, wait until each TOPIC has N matched subscribers "
+                    "(default 1); without it, wait up to 2 s for one subscriber per topic")
+    ap.add_argument("--wait-timeout", type=positive_float, default=30.0,
+                    help="seconds --wait-subscribers waits; then exit 1 naming the missing")
+    ap.add_argument("--delay", type=nonnegative_float, default=0.0,
                     help="seconds to sleep (spinning) after the subscribers matched")
     args = ap.parse_args(argv[:len(argv) - len(ros_args)])
-    if args.rate <= 0 or args.delay < 0 or args.wait_subscribers < 0:
-        print("play: --rate must be positive, --delay and --wait-subscribers not negative",
-              file=sys.stderr)
-        return 2
     try:
-        channels, msgs = read_raw(args.bag, args.topics)
-    except (OSError, ValueError) as exc:
-        print(f"play: cannot read {args.bag}: {exc}", file=sys.stderr)
-        return 2
-    rclpy.init(args=["play", *ros_args])
+        waits = parse_waits(args.wait_subscribers)
+        contents = read_bag(args.bag, args.topics)
+        times = (clock_times(contents) if args.pace == "clock"
+                 else [m.log_ns for m in contents.messages])
+    except NotABagError as exc:
+        return fail("play", str(exc))
+    except ValueError as exc:
+        return fail("play", str(exc))
+    for line in contents.warnings:
+        print(f"play: warning: {line}", file=sys.stderr, flush=True)
+    unknown = sorted(set(waits) - set(contents.types))
+    if unknown:
+        return fail("play", f"--wait-subscribers names topics the bag does not replay: "
+                            f"{', '.join(unknown)}")
+    stop = init_ros(["play", *ros_args])
     node = rclpy.create_node("player")
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(node)
+    code = 0
     try:
         pubs = {t: node.create_publisher(import_type(ty), t, RELIABLE_PUB)
-                for t, ty in channels.items()}
-        deadline = time.monotonic() + args.wait_subscribers
-        while time.monotonic() < deadline and not all(p.get_subscription_count() > 0
-                                                      for p in pubs.values()):
+                for t, ty in contents.types.items()}
+        need = waits or {t: 1 for t in pubs}
+        deadline = time.monotonic() + (args.wait_timeout if waits else 2.0)
+        short = lambda: {t: n for t, n in need.items()  # noqa: E731
+                         if pubs[t].get_subscription_count() < n}
+        while short() and time.monotonic() < deadline and not stop.requested:
             executor.spin_once(timeout_sec=0.01)
-        missing = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
+        missing = short()
+        if missing and waits:
+            print(f"play: error: after {args.wait_timeout:g} s still waiting for subscribers: "
+                  + ", ".join(f"{t} ({pubs[t].get_subscription_count()} of {n})"
+                              for t, n in missing.items()), file=sys.stderr, flush=True)
+            return 1
         if missing:
             print(f"play: no subscriber yet on {', '.join(missing)}; playing anyway", flush=True)
         settle = time.monotonic() + args.delay
-        while time.monotonic() < settle:
+        while time.monotonic() < settle and not stop.requested:
             executor.spin_once(timeout_sec=0.01)
-        print(f"play: {len(msgs)} messages on {len(pubs)} topics at rate {args.rate}",
-              flush=True)
-        if msgs:
-            t0_bag, t0_wall = msgs[0][0], time.monotonic()
-            for log_ns, topic, data in msgs:
-                target = t0_wall + (log_ns - t0_bag) * 1e-9 / args.rate
-                while (now := time.monotonic()) < target:
+        pace = "sim time (/clock)" if args.pace == "clock" else "receive time"
+        print(f"play: {len(contents.messages)} messages on {len(pubs)} topics at rate "
+              f"{args.rate}, paced by {pace}", flush=True)
+        if contents.messages:
+            t0_bag, t0_wall = times[0], time.monotonic()
+            for m, t_ns in zip(contents.messages, times, strict=True):
+                target = t0_wall + (t_ns - t0_bag) * 1e-9 / args.rate
+                while (now := time.monotonic()) < target and not stop.requested:
                     executor.spin_once(timeout_sec=min(target - now, 0.005))
-                pubs[topic].publish(data)
-        # Let reliable deliveries complete before the publishers go away.
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
+                if stop.requested:
+                    code = 130
+                    break
+                pubs[m.topic].publish(m.data)
+        # Every matched reader acknowledges what it got before the publishers go away.
+        flush_publishers(node, timeout=FLUSH_TIMEOUT)
+    except ExternalShutdownException:
         pass
     finally:
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""``ros2 run mm_sim_bridge record -o runs/NAME.mcap [topics...]``: record to a rosbag2 MCAP.
+"""``ros2 run mm_sim_bridge record -o runs/NAME [topics...]``: record a rosbag2 bag (MCAP).
 
 Raw (serialized CDR) subscriptions, no re-encoding; reliable QoS with a deep history so
 nothing is lost at the suite's rates. SIGINT or SIGTERM finishes the file (summary written);
@@ -15,7 +15,6 @@ with the error and the number of messages that could not be written. Never silen
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import sys
 import time
@@ -28,6 +27,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from mm_sim_bridge.bag import BagWriter, QosOffer, TopicInfo
+from smc_core.cli import ArgumentParser, nonnegative_float, positive_float
 from smc_core.node_runtime import init_ros
 
 #: Every topic of the suite with its type (recorded by default).
@@ -87,6 +87,7 @@ class Recorder(Node):
         self.wanted = dict(topics)          # topic -> type (None: learn from the graph)
         self.subscribed: set[str] = set()
         self.subscriptions_by_topic: dict[str, Any] = {}
+        self.types: dict[str, str] = {}
         self.matched: dict[str, int] = {}
         self.received = 0
         self._try_subscribe()
@@ -113,15 +114,36 @@ class Recorder(Node):
                 self.get_logger().error(f"cannot record {topic}: type {type_name}: {exc}")
                 self.subscribed.add(topic)
                 continue
-            infos = self.get_publishers_info_by_topic(topic)
-            offers = [_offer(i) for i in infos]
-            type_hash = str(infos[0].topic_type_hash) if infos else ""
-            self.writer.add_topic(TopicInfo(topic, type_name, offers or [QosOffer()], type_hash))
+            self.types[topic] = type_name
             self.subscriptions_by_topic[topic] = self.create_subscription(
-                msg_type, topic, lambda data, t=topic: self._on_message(t, data), RECORD_QOS,
-                raw=True)
+                msg_type, topic, lambda data, info, t=topic: self._on_message(t, data, info),
+                RECORD_QOS, raw=True)
             self.subscribed.add(topic)
             self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _channel(self, topic: str) -> None:
+        """Register ``topic``'s channel at its first message, when its publishers are known:
+        their QoS and type hash go into the bag (a subscription made before any publisher
+        existed would otherwise record a default QoS and no hash)."""
+        infos = self.get_publishers_info_by_topic(topic)
+        offers = [_offer(i) for i in infos]
+        type_hash = str(infos[0].topic_type_hash) if infos else ""
+        self.writer.add_topic(TopicInfo(topic, self.types[topic], offers or [QosOffer()],
+                                        type_hash))
+
+    def drain(self) -> int:
+        """Take every message already delivered to the subscriptions, in one pass per topic
+        (much cheaper than one executor wake-up per message); returns how many."""
+        n = 0
+        for topic, sub in self.subscriptions_by_topic.items():
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                self._on_message(topic, taken[0], taken[1])
+                n += 1
+        return n
 
     def _report_matches(self) -> None:
         """Print each increase of a subscription's matched publishers: a supervisor (demo)
@@ -151,30 +173,35 @@ class Recorder(Node):
                 self._fail(f"free space on {self.writer.path.parent} fell to {free:.0f} MiB "
                            f"(< --min-free {self.min_free:g} MiB); finishing the file")
 
-    def _on_message(self, topic: str, data: bytes) -> None:
+    def _on_message(self, topic: str, data: bytes, info: dict[str, int]) -> None:
         self.received += 1
         if self.failure is not None:
             self.lost += 1
             return
         try:
-            self.writer.write(topic, data, time.time_ns())
+            if topic not in self.writer.topics:
+                self._channel(topic)
+            received = info.get("received_timestamp") or time.time_ns()
+            self.writer.write(topic, data, received, info.get("source_timestamp") or received)
         except OSError as exc:
             self.lost += 1
             self._fail(f"writing {self.writer.path} failed: {exc}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="record", description=__doc__.split("\n")[0])
+def build_parser() -> ArgumentParser:
+    ap = ArgumentParser(prog="record", description=__doc__.split("\n")[0])
     ap.add_argument("topics", nargs="*", help="topics to record (default: the suite's)")
-    ap.add_argument("-o", "--output", required=True, help="bag file (.mcap)")
-    ap.add_argument("--overwrite", action="store_true", help="replace an existing file")
-    ap.add_argument("--flush-period", type=float, default=0.5,
+    ap.add_argument("-o", "--output", required=True,
+                    help="bag directory (NAME/ with NAME_0.mcap and metadata.yaml, as ros2 bag "
+                    "record writes it), or a single file if it ends in .mcap")
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    ap.add_argument("--flush-period", type=positive_float, default=0.5,
                     help="seconds between chunk flushes (bounds loss on SIGKILL)")
     ap.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
-    ap.add_argument("--min-free", type=float, default=64.0, metavar="MIB",
+    ap.add_argument("--min-free", type=nonnegative_float, default=64.0, metavar="MIB",
                     help="refuse to start with less free space than this [MiB]; stop "
                          "(finishing the file) when free space falls below it (0: off)")
-    ap.add_argument("--drain-timeout", type=float, default=5.0,
+    ap.add_argument("--drain-timeout", type=nonnegative_float, default=5.0,
                     help="on SIGINT/SIGTERM, seconds at most to take already-delivered "
                          "messages before finishing the file")
     return ap
@@ -211,11 +238,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         executor.add_node(node)
         while not stop.requested and node.failure is None:
             executor.spin_once(timeout_sec=0.1)
+            node.drain()
         deadline = time.monotonic() + args.drain_timeout
         last = (node.received, time.monotonic())
         while (node.failure is None and time.monotonic() < deadline
                and time.monotonic() - last[1] < 0.3):
             executor.spin_once(timeout_sec=0.05)
+            node.drain()
             if node.received != last[0]:
                 last = (node.received, time.monotonic())
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -228,7 +257,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"record: could not finish {writer.path}: {exc}; the chunks flushed before "
                   "still read back", file=sys.stderr, flush=True)
         counts = {t.name: t.count for t in writer.topics.values()}
-        print(f"record: wrote {sum(counts.values())} messages to {writer.path}: {counts}",
+        print(f"record: wrote {sum(counts.values())} messages to {writer.bag_path}: {counts}",
               flush=True)
         if node is not None:
             if node.failure is not None:

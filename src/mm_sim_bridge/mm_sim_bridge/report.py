@@ -1,7 +1,8 @@
-"""``ros2 run mm_sim_bridge report runs/NAME.mcap [--out DIR] [--json]``: analyse a run.
+"""``ros2 run mm_sim_bridge report runs/NAME [--out DIR] [--json]``: analyse a run.
 
-Decodes the bag (any rosbag2 MCAP with the suite's topics; a file cut short by a crash is read
-chunk by chunk), prints a table per controller from its ``~/state`` messages and writes PNG
+Decodes the bag (a rosbag2 bag directory or a bare MCAP file with the suite's topics; a file
+cut short by a crash is read up to the damage, with a warning naming how much that was),
+prints a table per controller from its ``~/state`` messages and writes PNG
 plots: the paper's Figures 4-5 (x_r vs x, y_r vs y), 6-8 (each joint desired vs achieved), the
 XY path, errors, sliding variables and commands.
 
@@ -14,7 +15,6 @@ Metrics (per axis; computed from the steps with status OK, time from the state s
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -24,36 +24,29 @@ from typing import Any
 
 import numpy as np
 
+from mm_sim_bridge.bag_read import NotABagError
 from smc_core import metrics
+from smc_core.cli import ArgumentParser, existing_file, fail
 
 ARM_STATE, PLATFORM_STATE = "/arm_controller/state", "/platform_controller/state"
 THRESHOLDS = {"arm": 1e-3, "platform": 1e-2}
 STATUS_OK = 0
 
 
-def read_messages(path: str | Path, topics: Sequence[str] | None = None
-                  ) -> dict[str, list[tuple[int, Any]]]:
-    """``{topic: [(log_time_ns, decoded message), ...]}`` decoded with mcap_ros2."""
-    from mcap.reader import NonSeekingReader, make_reader
-    from mcap_ros2.decoder import DecoderFactory
+def read_messages(path: str | Path, topics: Sequence[str] | None = None,
+                  warnings: list[str] | None = None) -> dict[str, list[tuple[int, Any]]]:
+    """``{topic: [(log_time_ns, decoded message), ...]}`` of a bag directory or ``.mcap``
+    file (decoded with mcap_ros2); what a crash left is read up to the damage, with a line in
+    ``warnings``. Raises :class:`~mm_sim_bridge.bag_read.NotABagError`."""
+    from mm_sim_bridge.bag_read import decoder, read_bag
 
+    contents = read_bag(path, topics)
+    if warnings is not None:
+        warnings.extend(contents.warnings)
+    decoders = {t: decoder(contents, t) for t in contents.types}
     out: dict[str, list[tuple[int, Any]]] = {}
-    with open(path, "rb") as fh:
-        try:
-            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-            items = list(reader.iter_decoded_messages(topics=topics))
-        except Exception:
-            fh.seek(0)
-            reader = NonSeekingReader(fh, decoder_factories=[DecoderFactory()])
-            items = []
-            try:   # file order (log-time order would read to the end before yielding)
-                for item in reader.iter_decoded_messages(topics=topics, log_time_order=False):
-                    items.append(item)
-            except Exception:   # a truncated tail ends the readable part
-                pass
-            items.sort(key=lambda item: item[2].log_time)
-    for _schema, channel, message, decoded in items:
-        out.setdefault(channel.topic, []).append((message.log_time, decoded))
+    for m in contents.messages:
+        out.setdefault(m.topic, []).append((m.log_ns, decoders[m.topic](m.data)))
     return out
 
 
@@ -102,8 +95,10 @@ def controller_metrics(a: dict[str, Any], threshold: float) -> dict[str, Any]:
 
 
 def analyse(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
-    msgs = read_messages(path)
-    result: dict[str, Any] = {"bag": str(path),
+    """Metrics and arrays per controller; ``result["warnings"]`` names damaged files."""
+    warnings: list[str] = []
+    msgs = read_messages(path, warnings=warnings)
+    result: dict[str, Any] = {"bag": str(path), "warnings": warnings,
                               "message_counts": {k: len(v) for k, v in sorted(msgs.items())}}
     arrays: dict[str, dict[str, np.ndarray]] = {}
     for key, topic in (("arm", ARM_STATE), ("platform", PLATFORM_STATE)):
@@ -175,6 +170,12 @@ def write_plots(arrays: dict[str, dict[str, np.ndarray]], out_dir: str | Path) -
     return written
 
 
+def default_plot_dir(bag: str | Path) -> Path:
+    """Plots go into a bag directory, or beside a ``.mcap`` file (``NAME/``)."""
+    p = Path(bag)
+    return p if p.is_dir() else p.with_suffix("")
+
+
 def _json_safe(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): _json_safe(v) for k, v in obj.items()}
@@ -184,18 +185,25 @@ def _json_safe(obj: Any) -> Any:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="report", description=__doc__.split("\n")[0])
-    ap.add_argument("bag")
+    ap = ArgumentParser(prog="report", description=__doc__.split("\n")[0])
+    ap.add_argument("bag", type=existing_file,
+                    help="a bag directory (metadata.yaml and .mcap files) or a .mcap file")
     ap.add_argument("--out", help="directory for the PNG plots (default: next to the bag)")
     ap.add_argument("--json", action="store_true", help="print the metrics as JSON only")
     ap.add_argument("--no-plots", action="store_true")
     args = ap.parse_args(argv)
-    if not Path(args.bag).is_file():
-        print(f"report: no such bag {args.bag}", file=sys.stderr)
-        return 2
-    result, arrays = analyse(args.bag)
+    try:
+        result, arrays = analyse(args.bag)
+    except NotABagError as exc:
+        return fail("report", f"{exc}")
+    for line in result["warnings"]:
+        print(f"report: warning: {line}", file=sys.stderr)
+    if not arrays:
+        print(f"report: {args.bag} holds no controller states (topics: "
+              f"{', '.join(result['message_counts']) or 'none'})", file=sys.stderr)
+        return 1
     plots = [] if args.no_plots else write_plots(
-        arrays, args.out or Path(args.bag).with_suffix(""))
+        arrays, args.out or default_plot_dir(args.bag))
     result["plots"] = [str(p) for p in plots]
     if args.json:
         print(json.dumps(_json_safe(result), indent=2))
