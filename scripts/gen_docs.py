@@ -88,8 +88,12 @@ def main(check: bool) -> int:
             if not check:
                 path.write_text(text)
         pattern = re.compile(rf"(<!-- params:{node} -->\n).*?(\n<!-- /params -->)", re.S)
-        new_readme = pattern.sub(lambda m, s=specs: m.group(1) + render_table(s) + m.group(2),
-                                 new_readme)
+        new_readme, found = pattern.subn(
+            lambda m, s=specs: m.group(1) + render_table(s) + m.group(2), new_readme)
+        if found != 1:
+            print(f"README.md: {found} table markers <!-- params:{node} --> ... "
+                  "<!-- /params --> (one needed, with at least one line between)")
+            return 1
     if new_readme != readme:
         stale.append("README.md")
         if not check:

@@ -46,3 +46,27 @@ def procs(tmp_path):
         yield group
     finally:
         group.stop_all()
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``netns`` (two network namespaces) need root: where they cannot run they
+    are deselected, and the terminal summary says so and how to run them (never a silent
+    pass)."""
+    from netns import available
+
+    why = available()
+    if why is None:
+        return
+    kept = [i for i in items if i.get_closest_marker("netns") is None]
+    dropped = [i for i in items if i.get_closest_marker("netns") is not None]
+    if dropped:
+        config.hook.pytest_deselected(items=dropped)
+        items[:] = kept
+        config._mm_netns_note = (f"{len(dropped)} two-host network tests NOT RUN: {why} "
+                                 "(pytest -m netns as root runs them)")
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    note = getattr(config, "_mm_netns_note", None)
+    if note:
+        terminalreporter.write_line(note, yellow=True, bold=True)

@@ -35,7 +35,10 @@ def demo_run(tmp_path_factory):
     group = ProcessGroup(out / "proc")
     proc = group.start("mm_sim_bridge", "demo", ros_args=False,
                        args=["--duration", str(DURATION), "--out", str(out), "--name", "t"])
-    rc = proc.wait(timeout=240)
+    try:
+        rc = proc.wait(timeout=240)
+    finally:
+        group.stop_all()   # a hung demo stops its own processes on SIGINT
     text = proc.output()
     assert rc == 0, text
     published: dict[str, int] = {}

@@ -41,7 +41,7 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
                      and t_of(ok(pf_states)[-1]) >= duration - 1e-6
                      and t_of(ok(arm_states)[-1]) >= duration - 1e-6, 30.0,
                      "final controller states")
-    assert "(0 lockstep timeouts)" in sim.output()
+    assert "(0 lockstep timeouts," in sim.output()
     # After the sim stopped, both controllers' watchdogs trip (stale state input).
     probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG
                                  for s in pf_states + arm_states), 10.0, "watchdog states")

@@ -4,6 +4,7 @@ fuzz of 10,000 random and malformed messages at each node."""
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import numpy as np
@@ -12,7 +13,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from sim_helpers import resume, t_of
+from sim_helpers import publish_until, resume, t_of
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -33,10 +34,9 @@ def test_exploding_physics_stops_the_sim(procs, probe):
         "fixed_base": True, "effort_limit": 1e15, **UNDAMPED})
     pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
     probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
-    pub.publish(Float64MultiArray(data=[1e14, 1e14, 1e14]))
-    probe.spin(0.3)
     resume(probe)
-    probe.wait_until(lambda: not sim.alive(), 60.0, "the sim to stop")
+    publish_until(probe, pub, Float64MultiArray(data=[1e14, 1e14, 1e14]),
+                  lambda: not sim.alive(), "the sim to stop", timeout=60.0)
     assert sim.wait(5) == 3
     assert "non-finite or exploding" in sim.output()
 
@@ -48,10 +48,10 @@ def test_exploding_physics_resets_the_sim_when_asked(procs, probe):
         "fixed_base": True, "effort_limit": 1e15, "on_divergence": "reset", **UNDAMPED})
     pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
     probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
-    pub.publish(Float64MultiArray(data=[1e14, 1e14, 1e14]))
-    probe.spin(0.3)
     resume(probe)
-    probe.wait_until(lambda: "reset: initial state restored" in sim.output(), 60.0, "reset")
+    publish_until(probe, pub, Float64MultiArray(data=[1e14, 1e14, 1e14]),
+                  lambda: "reset: initial state restored" in sim.output(), "reset",
+                  timeout=60.0)
     probe.wait_until(lambda: len(states) > 10 and t_of(states[-1]) > 0.2, 60.0, "running on")
     assert sim.alive()
     assert all(np.all(np.isfinite(m.position)) for m in states)
@@ -83,13 +83,16 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     t_kill = t_of(pf_states[-1])
     at_kill = next(m for m in joints if t_of(m) >= t_kill)
     w_wheel = max(abs(at_kill.velocity[0]), abs(at_kill.velocity[1]))
-    # Braking starts within command_timeout; the wheels then decelerate at 20 rad/s^2.
-    bound = 0.2 + w_wheel / 20.0 + 0.05
+    # Braking starts within command_timeout; the wheels then decelerate at brake_accel_limit
+    # (10 rad/s^2).
+    bound = 0.2 + w_wheel / 10.0 + 0.05
     late = [m for m in joints if t_of(m) > t_kill + bound]
     assert late and max(abs(late[0].velocity[0]), abs(late[0].velocity[1])) < 0.5
     probe.wait_until(lambda: speed() < 0.01, 60.0, "the base at rest")
     out = sim.output()
-    assert "braking" in out and "lockstep: no answer on ['/cmd_vel']" in out
+    # (Another topic may be named in the same line: a busy machine can hold the arm
+    # controller's answer back past lockstep_timeout at the same moment.)
+    assert "braking" in out and re.search(r"lockstep: no answer on \[[^]]*'/cmd_vel'", out), out
     assert arm.alive()
     # Restart (reference from where the robot now is): it rejoins lockstep and tracks. The sim
     # is paused until the probe has matched the new controller's ~/state, so that none of its
@@ -124,7 +127,7 @@ def test_killed_arm_controller_zeroes_the_torque_and_a_restart_resumes(procs, pr
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
         0.0, fixed_base=True, lockstep_topics=["/effort_controller/commands"],
-        command_timeout=0.2, lockstep_timeout=0.2))
+        command_timeout=0.2, lockstep_timeout=0.2, arm_idle="zero"))
     probe.wait_until(lambda: states and t_of(states[-1]) > 1.0, 120.0, "the arm controlled")
     arm.kill()
     probe.wait_until(lambda: joints and list(joints[-1].effort[2:]) == [0.0, 0.0, 0.0], 60.0,
@@ -190,15 +193,21 @@ def _odometry(rng) -> Odometry:
 
 def _pump(probe, pub, make, box, n: int, answers: bool = True) -> None:
     """Publish n messages; with ``answers``, each after the answer to the previous one (the
-    controllers act on the latest state only, so a burst would be thinned out)."""
+    controllers act on the latest state only, best effort, so a burst would be thinned
+    out)."""
     for k in range(n):
         before = len(box)
-        pub.publish(make())
+        msg = make()
+        pub.publish(msg)
         if answers:
             deadline = time.monotonic() + 10.0
+            again = time.monotonic() + 1.0
             while len(box) == before:
                 if time.monotonic() > deadline:
                     raise TimeoutError(f"no answer to fuzz message {k}")
+                if time.monotonic() > again:   # best-effort input: a sample may be lost,
+                    pub.publish(msg)           # the sim would send its state again too
+                    again = time.monotonic() + 1.0
                 probe.executor.spin_once(timeout_sec=0.05)
         elif k % 100 == 0:
             probe.spin(0.005)

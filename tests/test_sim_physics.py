@@ -11,7 +11,7 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from sim_helpers import resume, step_until, t_of, trigger
+from sim_helpers import publish_until, resume, step_until, t_of, trigger
 from std_msgs.msg import Float64MultiArray
 
 from mm_sim_bridge.world import World, WorldConfig
@@ -108,12 +108,12 @@ def _drive(procs, probe, v, omega, duration):
     probe.wait_for_publishers("/odom", timeout=30.0)
     cmd = Twist()
     cmd.linear.x, cmd.angular.z = v, omega
-    pub.publish(cmd)
 
     def moving(o: Odometry) -> bool:   # at rest the twist is contact jitter only
         return abs(o.twist.twist.linear.x) + abs(o.twist.twist.angular.z) > 1e-4
     # Paused: step until the base starts to move (the command has arrived).
-    step_until(probe, odoms, moving, "the base starting to move")
+    step_until(probe, odoms, moving, "the base starting to move",
+               send=lambda: pub.publish(cmd))
     resume(probe)
     probe.wait_until(lambda: odoms and t_of(odoms[-1]) >= duration - 1e-6, 60.0,
                      "the end of the run")
@@ -157,11 +157,11 @@ def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
     model = ArmModel()
     tau1 = 5.0
     g = model.g(q0)
-    pub.publish(Float64MultiArray(data=[tau1, g[1], g[2]]))   # hold joints 2, 3 up
+    hold = Float64MultiArray(data=[tau1, g[1], g[2]])   # hold joints 2, 3 up
     probe.wait_for_publishers("/joint_states", timeout=30.0)
     # Paused: step until a state shows the torque applied; the fit starts from there.
     step_until(probe, states, lambda m: m.effort[m.name.index("arm_joint_1")] == tau1,
-               "the torque applied")
+               "the torque applied", send=lambda: pub.publish(hold))
     t_applied = t_of(states[-1])
     resume(probe)
     probe.wait_until(lambda: states and t_of(states[-1]) >= 0.1 - 1e-6, 60.0, "end of run")
@@ -188,7 +188,7 @@ def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
 def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     sim = procs.start("mm_sim_bridge", "sim", params={
         "lockstep_topics": [], "start_paused": True, "command_timeout": 0.3,
-        "mode": "realtime", "real_time_factor": 1.0})
+        "mode": "realtime", "real_time_factor": 1.0, "arm_idle": "zero"})
     clocks = probe.subscribe("/clock", Clock, qos=BIG)
     states = probe.subscribe("/joint_states", JointState, qos=BIG)
     odoms = probe.subscribe("/odom", Odometry, qos=BIG)
@@ -213,30 +213,28 @@ def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     np.testing.assert_allclose(states[0].position[2:], [1.0, 0.9, 0.4], atol=1e-12)
 
     # Running in real time; a valid effort command is applied (seen as measured effort).
-    eff.publish(Float64MultiArray(data=[1.0, 2.0, 3.0]))
-    probe.spin(0.2)
     resume(probe)
     arm_effort = lambda: list(states[-1].effort[2:])  # noqa: E731
-    probe.wait_until(lambda: arm_effort() == [1.0, 2.0, 3.0], 10.0, "applied effort")
+    publish_until(probe, eff, Float64MultiArray(data=[1.0, 2.0, 3.0]),
+                  lambda: arm_effort() == [1.0, 2.0, 3.0], "applied effort")
     # Wrong length and NaN are rejected: the applied effort stays, the sim keeps running.
     n = len(states)
-    eff.publish(Float64MultiArray(data=[1.0, 2.0]))
-    eff.publish(Float64MultiArray(data=[float("nan"), 0.0, 0.0]))
-    eff.publish(b"\x00\x01\x00\x00\x05\x00\x00\x00")   # bytes that are no Float64MultiArray
-    vel.publish(b"\x00\x01\x00\x00" + bytes(20))            # a Twist cut short
+    for pub, bad, logged in (
+            (eff, Float64MultiArray(data=[1.0, 2.0]), "expected 3 efforts"),
+            (eff, Float64MultiArray(data=[float("nan"), 0.0, 0.0]), "non-finite efforts"),
+            (eff, b"\x00\x01\x00\x00\x05\x00\x00\x00",   # bytes that are no Float64MultiArray
+             "/effort_controller/commands command rejected: malformed Float64MultiArray"),
+            (vel, b"\x00\x01\x00\x00" + bytes(20), "malformed Twist")):   # a Twist cut short
+        publish_until(probe, pub, bad, lambda t=logged: t in sim.output(), logged,
+                      period=0.1)
     probe.wait_until(lambda: len(states) > n + 50, 10.0, "sim still running")
     assert arm_effort() == [1.0, 2.0, 3.0] or arm_effort() == [0.0, 0.0, 0.0]
-    probe.wait_until(lambda: "malformed Twist" in sim.output(), 10.0, "the rejection logged")
-    out = sim.output()
-    assert "expected 3 efforts" in out and "non-finite efforts" in out
-    assert "/effort_controller/commands command rejected: malformed Float64MultiArray" in out
     # Command timeout: 0.3 s after the last valid command the torque is zero.
     probe.wait_until(lambda: arm_effort() == [0.0, 0.0, 0.0], 10.0, "effort timeout")
     # cmd_vel then brake after the timeout.
     tw = Twist()
     tw.linear.x = 0.5
-    vel.publish(tw)
-    probe.wait_until(lambda: odoms[-1].twist.twist.linear.x > 0.2, 10.0, "base moving")
+    publish_until(probe, vel, tw, lambda: odoms[-1].twist.twist.linear.x > 0.2, "base moving")
     probe.wait_until(lambda: abs(odoms[-1].twist.twist.linear.x) < 0.01, 10.0, "base braked")
     assert "braking" in sim.output()
     # Reset: back to t = 0 and the initial state.

@@ -30,6 +30,8 @@ sim:
     wheel_torque_limit: 50.0
     # wheel motor acceleration limit [rad/s^2] (20: 2 m/s^2, below the wheels' slip limit) (in [0.001, 100000])
     wheel_accel_limit: 20.0
+    # wheel deceleration limit [rad/s^2] when braking without a command (timeout, fault): 1 m/s^2; at 2 m/s^2 an emergency stop with the arm leaning forward pitches the default robot by 0.12 rad (in [0.001, 100000])
+    brake_accel_limit: 10.0
     # arm commands are clamped to +-this [N m] (the actuators' limit) (in [0, 1e+15])
     effort_limit: 500.0
     # wheel speed commands are clamped to +-this [rad/s] (in [0, 1e+06])
@@ -44,15 +46,17 @@ sim:
     arm_joints: ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
     # subscribe /cmd_vel as TwistStamped instead of Twist
     cmd_vel_stamped: false
-    # a command older than this [s of sim time] is replaced by zero (brake, zero torque) (in [0.001, 10000])
+    # a command older than this [s: sim time in lockstep, wall time in realtime] is replaced by the idle action (base braked, arm_idle) (in [0.001, 10000])
     command_timeout: 0.5
-    # arm torque without a fresh effort command: zero (as ros2_controllers) or hold (PD hold of the initial configuration, for platform-only runs) (one of zero, hold)
-    arm_idle: "zero"
+    # arm torque without a fresh effort command: hold (a stiff PD hold where the arm is when its commands stop, the initial configuration before any) or zero (as ros2_controllers' effort controllers) (one of hold, zero)
+    arm_idle: "hold"
     # command topics lockstep waits for, by their default or their remapped names (a topic that times out is not waited for again until it delivers) (at least 0 elements)
     lockstep_topics: ["/cmd_vel", "/effort_controller/commands"]
+    # wall time [s] after which lockstep publishes the same state again while an answer is missing (a lost sample over a lossy link) (in [0.001, 10])
+    lockstep_retry: 0.01
     # wall time [s] lockstep waits for commands before stepping anyway (counted and logged) (in [0.001, 600])
     lockstep_timeout: 1.0
-    # wall time [s] to wait for the controllers to appear before the first step (lockstep) (in [0, 3600])
+    # wall time [s] to wait for a publisher on every lockstep_topics command (both modes; realtime then also waits for their first answers) before the first step (in [0, 3600])
     startup_timeout: 30.0
     # a tilt of the base (roll and pitch together) beyond this [rad] is a tip-over: one error line, the base braked, then on_divergence (the default robot, arm at the paper's q(0), tips statically at 0.21 rad of forward pitch and 0.45 rad of roll) (in [0.01, 3.2])
     tip_angle: 0.2

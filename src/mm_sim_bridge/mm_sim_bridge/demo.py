@@ -139,9 +139,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() > deadline:
                 raise RuntimeError("the sim's ~/pause service never appeared")
-        future = client.call_async(SetBool.Request(data=False))
-        while not future.done():
-            executor.spin_once(timeout_sec=0.05)
+        # The response can be lost (rmw drops it when the server has not yet matched this
+        # client's reader): the sim stepping (its /clock moving) is the answer too, and
+        # without either the request is sent again.
+        while not sim_t[0] > 0.0:
+            future = client.call_async(SetBool.Request(data=False))
+            again = time.monotonic() + 2.0
+            while not future.done() and not sim_t[0] > 0.0 and time.monotonic() < again:
+                executor.spin_once(timeout_sec=0.05)
+            if future.done() or sim_t[0] > 0.0:
+                break
+            if time.monotonic() > deadline or not sim.alive():
+                raise RuntimeError("the sim did not resume (~/pause false unanswered)")
         t_start, last_print = time.monotonic(), 0.0
         while sim.alive():
             executor.spin_once(timeout_sec=0.05)

@@ -225,8 +225,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (OSError, FileExistsError) as exc:
         print(f"record: cannot write {args.output}: {exc}", file=sys.stderr)
         return 2
-    topics = ({t: SUITE_TOPICS.get(t) for t in args.topics} if args.topics
-              else dict(SUITE_TOPICS))
+    # Types come from the graph once a publisher appears (a guess made earlier would miss
+    # /cmd_vel published as TwistStamped, say).
+    topics = dict.fromkeys(args.topics or SUITE_TOPICS)
     # On SIGINT/SIGTERM keep taking the messages already delivered to this process (drain)
     # before the file is finished, so stopping loses nothing.
     stop = init_ros(["record", *ros_args])

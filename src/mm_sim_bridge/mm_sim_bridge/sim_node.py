@@ -39,7 +39,7 @@ from mm_sim_bridge.world import World, WorldConfig
 from smc_core import wire
 from smc_core.node_params import ParameterBinder
 from smc_core.node_runtime import (
-    RELIABLE,
+    LATEST,
     RELIABLE_PUB,
     PublishCounter,
     StopFlag,
@@ -82,6 +82,7 @@ class SimNode(Node):
             payload=p["payload"], wheel_friction=p["wheel_friction"],
             joint_viscous=p["joint_damping"], joint_coulomb=p["joint_coulomb"],
             wheel_torque_limit=p["wheel_torque_limit"],
+            brake_accel_limit=p["brake_accel_limit"],
             wheel_accel_limit=p["wheel_accel_limit"], max_wheel_speed=p["max_wheel_speed"]))
         self.rng = np.random.default_rng(p["seed"])
         self._arm_order = [p["arm_joints"].index(n) for n in ARM_JOINTS]
@@ -90,6 +91,9 @@ class SimNode(Node):
         self.lockstep = self._lockstep_keys(p["lockstep_topics"])
         self.awaited = list(self.lockstep)
         self.lockstep_timeouts = 0
+        self.retries = 0             # states published again (lockstep_retry)
+        self.stale_commands = 0      # stamped commands rejected as stale
+        self._hold_q: np.ndarray | None = np.asarray(p["initial_arm"], dtype=float)
         self.steps = 0
         self.paused = bool(p["start_paused"])
         self._step_requests = 0
@@ -110,10 +114,12 @@ class SimNode(Node):
             CMD_VEL: create_wire_subscription(
                 self, TwistStamped if stamped else Twist, CMD_VEL,
                 wire.decode_twist_stamped if stamped else wire.decode_twist, self._on_cmd_vel,
-                RELIABLE, lambda reason: self._accept(CMD_VEL, None, reason, "undecodable")),
+                LATEST, lambda reason: self._accept(CMD_VEL, None, reason, "undecodable"),
+                fix="set the sim's cmd_vel_stamped parameter to match the publisher (true "
+                    "for geometry_msgs/msg/TwistStamped)"),
             EFFORT: create_wire_subscription(
                 self, Float64MultiArray, EFFORT, wire.decode_float64_multi_array,
-                self._on_effort, RELIABLE,
+                self._on_effort, LATEST,
                 lambda reason: self._accept(EFFORT, None, reason, "undecodable")),
         }
         #: The command topics' names as subscribed (remappings applied), for checks and logs.
@@ -171,12 +177,34 @@ class SimNode(Node):
             self.latency.answered(
                 topic, None if header is None else (header.stamp.sec, header.stamp.nanosec),
                 time.monotonic())
-        cmd.value, cmd.t_received = value, self.world.t
+        if header is not None and topic == CMD_VEL and self._stale(header):
+            return
+        cmd.value, cmd.t_received = value, self.command_clock()
         if cmd.timed_out_logged:
             self.get_logger().info(f"{self.topic_names[topic]}: commands resumed")
             cmd.timed_out_logged = False
         if topic not in self.awaited and topic in self.lockstep:
             self.awaited.append(topic)
+
+    def command_clock(self) -> float:
+        """The clock of ``command_timeout``: sim time in lockstep (the loop waits for the
+        commands: a slow machine is no fault), the steady clock in realtime (as on a robot:
+        a lost link brakes the base within ``command_timeout`` of wall time, whatever the
+        sim's speed)."""
+        return time.monotonic() if self._realtime else self.world.t
+
+    def _stale(self, header: wire.Header) -> bool:
+        """A stamped command answering a state more than ``command_timeout`` (sim seconds)
+        older than the newest one published: rejected and counted (a reconnect must not
+        replay old commands)."""
+        stamp = header.stamp.sec + header.stamp.nanosec * 1e-9
+        if stamp <= 0.0 or self.world.t - stamp <= self.p["command_timeout"]:
+            return False
+        self.stale_commands += 1
+        self._log_kind("stale", f"{self.topic_names[CMD_VEL]}: a command answering the state "
+                                f"of t = {stamp:.3f} s arrived at t = {self.world.t:.3f} s: "
+                                "stale, rejected")
+        return True
 
     def _log_kind(self, key: str, text: str) -> None:
         """One warning per kind of bad input per second."""
@@ -214,6 +242,7 @@ class SimNode(Node):
 
     def reset_world(self) -> None:
         self.world.reset()
+        self._hold_q = np.asarray(self.p["initial_arm"], dtype=float)
         for c in self.commands.values():
             c.value, c.t_received = None, -math.inf
         self.get_logger().info("reset: initial state restored, sim time 0")
@@ -262,7 +291,7 @@ class SimNode(Node):
 
     # -- stepping -------------------------------------------------------------------------------
     def apply_commands(self) -> None:
-        t, timeout = self.world.t, self.p["command_timeout"]
+        t, timeout = self.command_clock(), self.p["command_timeout"]
         vel, eff = self.commands[CMD_VEL], self.commands[EFFORT]
         for topic, cmd in ((CMD_VEL, vel), (EFFORT, eff)):
             if cmd.value is not None and not cmd.fresh(t, timeout) and not cmd.timed_out_logged:
@@ -274,11 +303,14 @@ class SimNode(Node):
         if vel.fresh(t, timeout):
             self.world.set_wheels(float(vel.value[0]), float(vel.value[1]))
         else:
-            self.world.set_wheels(0.0, 0.0)
+            self.world.brake()
         if eff.fresh(t, timeout):
             tau = eff.value
+            self._hold_q = None
         elif self.p["arm_idle"] == "hold":
-            tau = self.world.hold_torque(np.asarray(self.p["initial_arm"], dtype=float))
+            if self._hold_q is None:   # hold where the arm is when its commands stop
+                self._hold_q = self.world.arm_positions()
+            tau = self.world.hold_torque(self._hold_q)
         else:
             tau = np.zeros(3)
         self.world.step(tau, self.p["control_substeps"])
@@ -298,8 +330,13 @@ class SimNode(Node):
                                       f"{self.p['startup_timeout']} s: starting anyway")
 
     def wait_for_answers(self, executor, before: dict[str, int]) -> None:
-        deadline = time.monotonic() + self.p["lockstep_timeout"]
-        retry = time.monotonic() + 0.2
+        """Until every awaited topic has answered the state just published; the first state
+        waits up to ``startup_timeout`` (the controllers may still be discovering the sim,
+        across a network that takes a while), every later one ``lockstep_timeout``."""
+        limit = (self.p["lockstep_timeout"] if self.steps
+                 else max(self.p["startup_timeout"], self.p["lockstep_timeout"]))
+        deadline = time.monotonic() + limit
+        retry = time.monotonic() + self.p["lockstep_retry"]
         while self.running():
             pending = [t for t in self.awaited if self.commands[t].arrivals <= before[t]]
             if not pending:
@@ -309,20 +346,32 @@ class SimNode(Node):
                 self.lockstep_timeouts += 1
                 self.get_logger().warning(
                     f"lockstep: no answer on {self._names(pending)} within "
-                    f"{self.p['lockstep_timeout']} s "
+                    f"{limit:g} s "
                     f"at t = {self.world.t:.3f} s (timeout #{self.lockstep_timeouts}); not "
                     "waiting for it until it delivers again")
                 for t in pending:
                     self.awaited.remove(t)
                 return
-            if now > retry and all(self.commands[t].arrivals == 0 for t in pending):
-                # Start-up only: the first state may have gone out before the controllers'
-                # subscriptions matched. Publish the same state again.
+            if now > retry:
+                # The state or its answer was lost (best effort: a lossy link, or the state
+                # went out before the controllers' subscriptions matched): the same state
+                # again. A controller answers a repeated state with the same command.
                 self.publish_state()
-                retry = now + 0.2
+                self.retries += 1
+                retry = now + self.p["lockstep_retry"]
             # spin_once returns as soon as it has run a callback: the timeout only bounds how
             # late the deadline and stop checks above come.
             executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - now)))
+
+    def close_the_loop(self, executor) -> None:
+        """Realtime start: the first state goes out (again and again) until every awaited
+        topic has answered it, so no period runs open-loop while the controllers are still
+        discovering the sim."""
+        before = {t: c.arrivals for t, c in self.commands.items()}
+        self.publish_state()
+        self.wait_for_answers(executor, before)
+        self.get_logger().info(f"realtime: loop closed on {self._names(self.awaited)}; "
+                               "stepping at wall-clock rate")
 
     def running(self) -> bool:
         return rclpy.ok() and not (self.stop is not None and self.stop.requested)
@@ -330,8 +379,13 @@ class SimNode(Node):
     def run(self, executor, stop: StopFlag | None = None) -> int:
         self.stop = stop
         lockstep = self.p["mode"] == "lockstep"
-        if lockstep:
+        if self.paused:
+            self.get_logger().info("start_paused: stepping starts on ~/pause false or ~/step, "
+                                   "without waiting for the controllers")
+        else:
             self.wait_for_controllers(executor)
+            if not lockstep and self.running():
+                self.close_the_loop(executor)
         wall0, sim0 = time.monotonic(), self.world.t
         wall_start, cpu_start = wall0, time.process_time()
         period = self.p["dt"] * self.p["control_substeps"]
@@ -357,7 +411,9 @@ class SimNode(Node):
                 cpu = (time.process_time() - cpu_start) / max(self.steps, 1)
                 self.get_logger().info(
                     f"duration {duration} s reached after {self.steps} steps "
-                    f"({self.lockstep_timeouts} lockstep timeouts) in {wall:.2f} s wall: "
+                    f"({self.lockstep_timeouts} lockstep timeouts, {self.retries} states sent "
+                    f"again, {self.stale_commands} stale commands rejected) in {wall:.2f} s "
+                    "wall: "
                     f"real-time factor {self.world.t / wall:.3f}, CPU {cpu * 1e6:.0f} us per "
                     "step")
                 return 0
@@ -391,7 +447,7 @@ class SimNode(Node):
         fault = self.physics_fault()
         if fault is None:
             return None
-        self.world.set_wheels(0.0, 0.0)
+        self.world.brake()
         action = "resetting the world" if self.p["on_divergence"] == "reset" else "stopping"
         self.get_logger().error(f"{fault} at t = {self.world.t:.4f} s: base braked, {action} "
                                 f"(on_divergence: {self.p['on_divergence']})")

@@ -36,6 +36,10 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("wheel_accel_limit", 20.0, "wheel motor acceleration limit [rad/s^2] (20: 2 m/s^2, "
               "below the wheels' slip limit)",
               lo=1e-3, hi=1e5, read_only=True),
+    ParamSpec("brake_accel_limit", 10.0, "wheel deceleration limit [rad/s^2] when braking "
+              "without a command (timeout, fault): 1 m/s^2; at 2 m/s^2 an emergency stop with "
+              "the arm leaning forward pitches the default robot by 0.12 rad",
+              lo=1e-3, hi=1e5, read_only=True),
     ParamSpec("effort_limit", 500.0, "arm commands are clamped to +-this [N m] (the actuators' "
               "limit)", lo=0.0, hi=1e15),
     ParamSpec("max_wheel_speed", 100.0, "wheel speed commands are clamped to +-this [rad/s]",
@@ -50,19 +54,25 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               length=3, read_only=True),
     ParamSpec("cmd_vel_stamped", False, "subscribe /cmd_vel as TwistStamped instead of Twist",
               read_only=True),
-    ParamSpec("command_timeout", 0.5, "a command older than this [s of sim time] is replaced "
-              "by zero (brake, zero torque)", lo=1e-3, hi=1e4),
-    ParamSpec("arm_idle", "zero", "arm torque without a fresh effort command: zero (as "
-              "ros2_controllers) or hold (PD hold of the initial configuration, for "
-              "platform-only runs)", choices=("zero", "hold")),
+    ParamSpec("command_timeout", 0.5, "a command older than this [s: sim time in lockstep, "
+              "wall time in realtime] is replaced by the idle action (base braked, arm_idle)",
+              lo=1e-3, hi=1e4),
+    ParamSpec("arm_idle", "hold", "arm torque without a fresh effort command: hold (a stiff "
+              "PD hold where the arm is when its commands stop, the initial configuration "
+              "before any) or zero (as ros2_controllers' effort controllers)",
+              choices=("hold", "zero")),
     ParamSpec("lockstep_topics", ["/cmd_vel", "/effort_controller/commands"], "command "
               "topics lockstep waits for, by their default or their remapped names (a topic "
               "that times out is not waited for again until it delivers)", min_length=0,
               read_only=True),
+    ParamSpec("lockstep_retry", 0.01, "wall time [s] after which lockstep publishes the same "
+              "state again while an answer is missing (a lost sample over a lossy link)",
+              lo=1e-3, hi=10.0),
     ParamSpec("lockstep_timeout", 1.0, "wall time [s] lockstep waits for commands before "
               "stepping anyway (counted and logged)", lo=1e-3, hi=600.0),
-    ParamSpec("startup_timeout", 30.0, "wall time [s] to wait for the controllers to appear "
-              "before the first step (lockstep)", lo=0.0, hi=3600.0, read_only=True),
+    ParamSpec("startup_timeout", 30.0, "wall time [s] to wait for a publisher on every "
+              "lockstep_topics command (both modes; realtime then also waits for their first "
+              "answers) before the first step", lo=0.0, hi=3600.0, read_only=True),
     ParamSpec("tip_angle", 0.2, "a tilt of the base (roll and pitch together) beyond this "
               "[rad] is a tip-over: one error line, the base braked, then on_divergence (the "
               "default robot, arm at the paper's q(0), tips statically at 0.21 rad of forward "

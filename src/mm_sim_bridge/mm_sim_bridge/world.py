@@ -41,6 +41,7 @@ class WorldConfig:
     joint_coulomb: float = 0.0            # arm joint Coulomb friction [N m]
     wheel_torque_limit: float = 50.0      # [N m]
     wheel_accel_limit: float = 20.0       # wheel motor acceleration limit [rad/s^2]
+    brake_accel_limit: float = 10.0       # ... while braking without a command [rad/s^2]
     max_wheel_speed: float = 100.0        # [rad/s]
     hold_gains: tuple[float, float] = (400.0, 40.0)   # PD of the arm's "hold" idle mode
     arm_hold_force: float = 500.0
@@ -120,6 +121,7 @@ class World:
         self.tau = np.zeros(3)
         self.wheel_targets = [0.0, 0.0]     # commanded wheel speeds
         self.wheel_speeds = [0.0, 0.0]      # motor set-points after the acceleration limit
+        self._accel_limit = c.wheel_accel_limit
         self._apply_wheels()
 
     def reset(self) -> None:
@@ -135,18 +137,29 @@ class World:
     def set_wheels(self, v: float, omega: float) -> None:
         """Wheel speed targets from ``(v, omega)`` by the inverse of eq. (7); the motors reach
         them within ``wheel_accel_limit``."""
+        self._accel_limit = self.config.wheel_accel_limit
         w1, w2 = wheel_speeds(float(v), float(omega))
         limit = self.config.max_wheel_speed
         self.wheel_targets = [clamp(float(w1), limit)[0], clamp(float(w2), limit)[0]]
 
+    def brake(self) -> None:
+        """Wheels to rest within ``brake_accel_limit`` (no command, a fault): gentler than a
+        commanded stop, as an emergency stop with the arm's high centre of mass must not pitch
+        the robot over its driven wheels."""
+        self.set_wheels(0.0, 0.0)
+        self._accel_limit = min(self.config.brake_accel_limit, self.config.wheel_accel_limit)
+
     def _apply_wheels(self) -> None:
-        step = self.config.wheel_accel_limit * self.config.dt
+        step = self._accel_limit * self.config.dt
         self.wheel_speeds = [rate_limit(float(x), float(p), step)[0]
                              for x, p in zip(self.wheel_targets, self.wheel_speeds, strict=True)]
         pb.setJointMotorControlArray(
             self.robot, self.wheel_ids, pb.VELOCITY_CONTROL,
             targetVelocities=self.wheel_speeds,
             forces=[self.config.wheel_torque_limit] * 2, physicsClientId=self.client)
+
+    def arm_positions(self) -> np.ndarray:
+        return self._arm_state()[1]
 
     def hold_torque(self, q_hold: np.ndarray) -> np.ndarray:
         """A stiff PD torque holding the arm at ``q_hold`` (the "hold" idle mode)."""

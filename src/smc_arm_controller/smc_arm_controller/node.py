@@ -26,6 +26,7 @@ from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_core import wire
 from smc_core.controller_node import SlidingModeControllerNode
 from smc_core.node_runtime import (
+    COMMAND_PUB,
     LATEST,
     RELIABLE,
     create_wire_subscription,
@@ -82,9 +83,10 @@ class ArmControllerNode(SlidingModeControllerNode):
         super().__init__("arm_controller", [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS),
                          **kwargs)
         self.cmd_pub = self.create_output_publisher(Float64MultiArray,
-                                                    "/effort_controller/commands")
+                                                    "/effort_controller/commands", COMMAND_PUB)
         create_wire_subscription(self, JointState, "/joint_states", wire.decode_joint_state,
-                                 self._on_state, LATEST, self.on_undecodable)
+                                 self._on_state, LATEST, self.on_undecodable,
+                                 on_repeat=self.on_repeat)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
                                  self._on_trajectory, RELIABLE)
         self.get_logger().info(
@@ -184,7 +186,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             else:
                 q_d, dq_d, ddq_d = self.reference.sample(t)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3)
-            self.publish(self.cmd_pub, wire.encode_float64_multi_array(out.tau.tolist()))
+            self.answer(wire.encode_float64_multi_array(out.tau.tolist()))
             self.publish_state(msg.header, self.law.name, self._joints, q_d, q, out.e,
                                out.e_dot, SLIDING_NAMES, out.s, self._joints, out.tau,
                                out.tau_raw, out.saturated)

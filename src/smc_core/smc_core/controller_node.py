@@ -20,6 +20,7 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from mm_interfaces.msg import SlidingModeState
 from smc_core import wire
@@ -59,6 +60,7 @@ class SlidingModeControllerNode(Node):
         super().__init__(name, **kwargs)
         self._counter = PublishCounter()
         self._last_header = wire.Header(wire.Time(0, 0))
+        self._answer: bytes | None = None   # the last computed command (see on_repeat)
         self._zero_stamps = 0
         self.step_clock = StepClock()
         self._throttle = LogThrottle(1.0)   # bad-input lines
@@ -70,24 +72,48 @@ class SlidingModeControllerNode(Node):
         self.state_pub = self.create_output_publisher(SlidingModeState, "~/state")
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
 
-    def create_output_publisher(self, msg_type: type, topic: str):
-        """A reliable output publisher (deep history) that logs each change of its matched
-        subscriber count: an operator sees the consumer (a simulator, a robot's controller,
-        a recorder) connect and go, and a test knows its first message will be delivered (a
-        reader can see a writer before that writer has matched it)."""
+    def create_output_publisher(self, msg_type: type, topic: str, qos=RELIABLE_PUB):
+        """A reliable output publisher (deep history; commands: :data:`COMMAND_PUB`, whose
+        samples expire) that logs each change of its matched subscriber count: an operator
+        sees the consumer (a simulator, a robot's controller, a recorder) connect and go,
+        and a test knows its first message will be delivered (a reader can see a writer
+        before that writer has matched it)."""
         pub = None
 
         def matched(status) -> None:
             self.get_logger().info(f"{pub.topic_name if pub else topic}: "
                                    f"{status.current_count} subscriber(s)")
 
-        pub = self.create_publisher(msg_type, topic, RELIABLE_PUB,
-                                    event_callbacks=PublisherEventCallbacks(matched=matched))
+        pub = self.create_publisher(msg_type, topic, qos,
+                                    event_callbacks=PublisherEventCallbacks(matched=matched),
+                                    qos_overriding_options=QoSOverridingOptions.with_default_policies())
         return pub
 
     def publish(self, pub, msg) -> None:
         """Publish and count (the counts are printed at exit, to check recordings)."""
         self._counter.publish(pub, msg)
+
+    def answer(self, msg: bytes) -> None:
+        """Publish the command computed from a state input, and keep it for a repeat."""
+        self._answer = msg
+        self._counter.publish(self.cmd_pub, msg)
+
+    def on_repeat(self) -> bool:
+        """The same state input again (a simulator republishing a state whose answer was
+        lost): the same command again, not a second step of the law at the same time.
+        False when there is no answer to repeat (the input was rejected): process it."""
+        if self._answer is None:
+            return False
+        self._feed_watchdog()
+        self._counter.publish(self.cmd_pub, self._answer)
+        return True
+
+    def _feed_watchdog(self) -> None:
+        if self.watchdog.feed(self.steady_now()):
+            line = self._watchdog_log.line("watchdog-resumed", self.steady_now(),
+                                           "fresh state input: control resumed")
+            if line is not None:
+                self.get_logger().info(line)
 
     def destroy_node(self) -> None:
         flush_publishers(self)
@@ -144,11 +170,7 @@ class SlidingModeControllerNode(Node):
         """Feed the watchdog and advance the step clock; returns ``(t, dt)``. A time older
         than the previous one (a simulator reset, a bag replayed again) restarts the reference
         time and calls :meth:`on_time_reset`, with one warning."""
-        if self.watchdog.feed(self.steady_now()):
-            line = self._watchdog_log.line("watchdog-resumed", self.steady_now(),
-                                       "fresh state input: control resumed")
-            if line is not None:
-                self.get_logger().info(line)
+        self._feed_watchdog()
         self._last_header = header
         stamp = self.input_time(header)
         previous = self.step_clock.last
@@ -174,6 +196,7 @@ class SlidingModeControllerNode(Node):
                                    f"input rejected: {reason}; safe output sent")
         if line is not None:
             self.get_logger().warning(line)
+        self._answer = None
         self.send_safe(reason, SlidingModeState.STATUS_INVALID_INPUT, header)
 
     def _on_watchdog_timer(self) -> None:
@@ -189,6 +212,7 @@ class SlidingModeControllerNode(Node):
                                        f"watchdog tripped: {reason}; safe output sent")
             if line is not None:
                 self.get_logger().warning(line)
+        self._answer = None
         self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, self.last_header())
 
     def on_undecodable(self, reason: str) -> None:

@@ -14,6 +14,8 @@ from typing import Any
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -21,21 +23,33 @@ from rclpy.signals import SignalHandlerOptions
 
 from smc_core.node_params import unknown_overrides
 
-#: Reliable, keep-last QoS for subscriptions to commands and states (ros2_controllers'
-#: default).
+#: References and trajectories (sporadic; each one matters): reliable, keep last 10
+#: (ros2_controllers' default).
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
-#: State inputs of a controller: only the latest state matters (a backlog of queued states
-#: would make every answer late), like ros2_controllers' realtime buffers.
-LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+#: Per-step inputs (a controller's state input, the sim's commands): the latest sample wins.
+#: Best effort matches reliable and best-effort (sensor-data) publishers alike and never
+#: waits for a repair: over a lossy link one lost sample would otherwise hold back every
+#: later one until the writer's next heartbeat, and a reconnect would deliver a burst of old
+#: samples. Depth 1: never a backlog (ros2_controllers' realtime buffers do the same).
+LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                     history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
-#: The same for publishers, with a deep history: a reliable reader that falls behind for a
-#: while (a recorder, a plotting tool) still gets every sample instead of losing those the
-#: writer's history overwrote.
+#: Per-step outputs (states, diagnostics): reliable with a deep history, so a reliable reader
+#: that falls behind for a while (a recorder, a plotting tool) still gets every sample.
 RELIABLE_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                           history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
+#: A command older than this is worth nothing [s]: it is dropped from the writer's history.
+COMMAND_LIFESPAN = 0.5
+
+#: Commands (``/cmd_vel``, efforts): as :data:`RELIABLE_PUB` (a recorder still takes every
+#: one), but each sample expires after :data:`COMMAND_LIFESPAN`, so a reliable reader (a
+#: robot's own controller) that reconnects after a partition never gets old commands.
+COMMAND_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE,
+                         lifespan=Duration(seconds=COMMAND_LIFESPAN))
 
 
 #: ``MM_SMC_EXECUTOR=single`` forces rclpy's SingleThreadedExecutor.
@@ -96,19 +110,57 @@ def flush_publishers(node: Node, timeout: float = FLUSH_TIMEOUT) -> None:
             pass
 
 
+def input_events(node: Node, topic: str, msg_type: type,
+                 fix: str = "") -> SubscriptionEventCallbacks:
+    """Event callbacks that say, in one warning each, when a publisher on ``topic`` cannot be
+    matched: an incompatible QoS (the policy named) or another message type (``fix`` says
+    what to change)."""
+    from rclpy.qos import qos_policy_name_from_kind
+
+    topic = node.resolve_topic_name(topic)   # as remapped
+    type_name = f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+
+    def qos(status) -> None:
+        policy = qos_policy_name_from_kind(status.last_policy_kind)
+        node.get_logger().warning(
+            f"{topic}: a publisher's QoS is incompatible with this subscription ({policy}; "
+            f"{status.total_count} so far): nothing from it arrives. Make them compatible, "
+            f"e.g. with the parameter qos_overrides.{topic}.subscription.{policy.lower()}")
+
+    def wrong_type(status) -> None:
+        node.get_logger().warning(
+            f"{topic}: a publisher offers another message type than {type_name} "
+            f"({status.total_count} so far): nothing from it arrives"
+            + (f"; {fix}" if fix else ""))
+
+    return SubscriptionEventCallbacks(incompatible_qos=qos, incompatible_type=wrong_type)
+
+
 def create_wire_subscription(node: Node, msg_type: type, topic: str,
                              decode: Callable[[bytes], Any], callback: Callable[[Any], None],
-                             qos: QoSProfile, on_error: Callable[[str], None]):
+                             qos: QoSProfile, on_error: Callable[[str], None],
+                             on_repeat: Callable[[], bool] | None = None, fix: str = ""):
     """Subscribe to ``topic`` as serialized bytes and hand ``callback`` the
     :mod:`smc_core.wire` view ``decode`` makes of them (the per-step path: no rclpy message
     conversion). Another encapsulation than plain CDR LE goes through rclpy's deserializer
     to the same view; bytes that are no valid ``msg_type`` go to ``on_error`` with the
-    reason."""
+    reason. With ``on_repeat``, a message identical to the previous one (a simulator
+    publishing the same state again because the answer was lost) goes there first; it is
+    processed as usual unless ``on_repeat()`` returns True (it answered).
+    The QoS can be overridden by parameters (``qos_overrides.<topic>.subscription.*``);
+    an unmatched publisher (QoS or type) is reported by :func:`input_events`."""
+    from rclpy.qos_overriding_options import QoSOverridingOptions
     from rclpy.serialization import deserialize_message
 
     from smc_core.wire import UnsupportedEncodingError, WireError, view_of
 
+    last = [b""]
+
     def take(data: bytes) -> None:
+        if on_repeat is not None:
+            if data == last[0] and on_repeat():
+                return
+            last[0] = data
         try:
             view = decode(data)
         except UnsupportedEncodingError:
@@ -122,7 +174,32 @@ def create_wire_subscription(node: Node, msg_type: type, topic: str,
             return
         callback(view)
 
-    return node.create_subscription(msg_type, topic, take, qos, raw=True)
+    sub = node.create_subscription(
+        msg_type, topic, take, qos, raw=True,
+        event_callbacks=input_events(node, topic, msg_type, fix),
+        qos_overriding_options=QoSOverridingOptions.with_default_policies())
+    watch_publisher_types(node, sub.topic_name, msg_type, fix)
+    return sub
+
+
+def watch_publisher_types(node: Node, topic: str, msg_type: type, fix: str = "",
+                          period: float = 1.0) -> None:
+    """Once a second, look in the graph for publishers of ``topic`` with another message
+    type (DDS matches nothing between them, and Fast DDS raises no event for it): one
+    warning per such publisher, naming it, its type and ``fix``."""
+    type_name = f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+    seen: set[tuple[str, str]] = set()
+
+    def check() -> None:
+        for info in node.get_publishers_info_by_topic(topic):
+            key = (f"{info.node_namespace.rstrip('/')}/{info.node_name}", info.topic_type)
+            if info.topic_type != type_name and key not in seen:
+                seen.add(key)
+                node.get_logger().warning(
+                    f"{topic}: {key[0]} publishes {info.topic_type}, this node subscribes "
+                    f"{type_name}: nothing from it arrives" + (f"; {fix}" if fix else ""))
+
+    node.create_timer(period, check)
 
 
 class PublishCounter:

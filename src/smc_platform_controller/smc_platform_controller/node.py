@@ -23,6 +23,7 @@ from smc_core import wire
 from smc_core.controller_node import SlidingModeControllerNode
 from smc_core.functions import yaw_from_quaternion
 from smc_core.node_runtime import (
+    COMMAND_PUB,
     LATEST,
     RELIABLE,
     create_wire_subscription,
@@ -79,9 +80,9 @@ class PlatformControllerNode(SlidingModeControllerNode):
                          [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS), **kwargs)
         self._stamped = bool(self.params["stamped"])
         self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
-                                                    "/cmd_vel")
+                                                    "/cmd_vel", COMMAND_PUB)
         create_wire_subscription(self, Odometry, "/odom", wire.decode_odometry, self._on_odom,
-                                 LATEST, self.on_undecodable)
+                                 LATEST, self.on_undecodable, on_repeat=self.on_repeat)
         self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
                                  RELIABLE)
         self.get_logger().info(
@@ -151,7 +152,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
             xe, ye, the = kanayama_error(x_r, y_r, th_r, x, y, th)
             out = self.law.compute(xe, ye, the, v_r, w_r, v_r_dot, dt)
             v, w = float(out.v), float(out.omega)
-            self._send(v, w, msg.header)
+            self.answer(self._command(v, w, msg.header))
             singular = bool(out.singular)
             status = SlidingModeState.STATUS_SINGULAR if singular else SlidingModeState.STATUS_OK
             self.publish_state(
@@ -176,13 +177,14 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self._streamed = Streamed(*values, t_sample=stamp)
 
     # -- outputs --------------------------------------------------------------------------------
-    def _send(self, v: float, w: float, header: wire.Header) -> None:
+    def _command(self, v: float, w: float, header: wire.Header) -> bytes:
         if self._stamped:
-            m = wire.encode_twist_stamped(header.stamp.sec, header.stamp.nanosec,
-                                          self.params["frame_id"], v, w)
-        else:
-            m = wire.encode_twist(v, w)
-        self.publish(self.cmd_pub, m)
+            return wire.encode_twist_stamped(header.stamp.sec, header.stamp.nanosec,
+                                             self.params["frame_id"], v, w)
+        return wire.encode_twist(v, w)
+
+    def _send(self, v: float, w: float, header: wire.Header) -> None:
+        self.publish(self.cmd_pub, self._command(v, w, header))
 
     def send_safe(self, reason: str, status: int, header) -> None:
         """Zero velocity (the base brakes)."""
