@@ -93,6 +93,15 @@ if [[ "$MODE" == wheels ]]; then
   fi
 fi
 
+# --- 3b. the two-host network tests (tests/test_network.py) need iptables, and root ------------
+if [[ "$(id -u)" == 0 ]] && ! command -v iptables >/dev/null && command -v apt-get >/dev/null; then
+  log "installing iptables (two-host network tests)"
+  if ! { apt-get install -y -qq iptables >/dev/null 2>&1 \
+         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq iptables >/dev/null 2>&1; }; }; then
+    log "could not install iptables: the two-host network tests will not run"
+  fi
+fi
+
 # --- 4. colcon build --------------------------------------------------------------------------
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh" --no-install

@@ -1,8 +1,8 @@
 """Session-wide DDS isolation for every integration test.
 
-Runs before any test module imports rclpy: each pytest session gets its own ROS_DOMAIN_ID and
-discovery stays on localhost, so parallel sessions (and other ROS users on the machine) never
-see each other's topics.
+Runs before any test module imports rclpy: each pytest session gets its own ROS_DOMAIN_ID
+(unless one is set) and discovery stays on localhost, so parallel sessions (and other ROS
+users on the machine) never see each other's topics.
 """
 
 from __future__ import annotations
@@ -12,7 +12,10 @@ import random
 
 import pytest
 
-_DOMAIN = str(random.SystemRandom().randint(1, 100) + (os.getpid() % 100))
+# A domain the user set is honoured (a random one could collide with someone else's on a
+# shared host); otherwise one of our own for this session.
+_DOMAIN = os.environ.get("ROS_DOMAIN_ID") or str(random.SystemRandom().randint(1, 100)
+                                                 + (os.getpid() % 100))
 os.environ["ROS_DOMAIN_ID"] = _DOMAIN
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
