@@ -86,6 +86,8 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     # Braking starts within command_timeout; the wheels then decelerate at brake_accel_limit
     # (10 rad/s^2).
     bound = 0.2 + w_wheel / 10.0 + 0.05
+    probe.wait_until(lambda: t_of(joints[-1]) > t_kill + bound + 0.01, 60.0,
+                     "the probe past the braking bound")
     late = [m for m in joints if t_of(m) > t_kill + bound]
     assert late and max(abs(late[0].velocity[0]), abs(late[0].velocity[1])) < 0.5
     probe.wait_until(lambda: speed() < 0.01, 60.0, "the base at rest")
