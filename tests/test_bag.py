@@ -221,15 +221,21 @@ def test_signal_during_recording_leaves_a_valid_summarized_file(procs, probe, tm
     assert values == [float(k) for k in range(300)]
 
 
+def _recording(procs, probe, bag: Path, *args: str):
+    """A recorder of /rec_test into ``bag``, subscribed and matched to the probe's publisher."""
+    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+                      args=["-o", str(bag), *args, "/rec_test"])
+    pub = probe.publisher("/rec_test", Float64MultiArray)
+    probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
+    probe.wait_for_subscribers("/rec_test", timeout=30.0)
+    return rec, pub
+
+
 def test_sigkill_leaves_readable_chunks_and_overwrite_is_refused(procs, probe, tmp_path):
     from mm_sim_bridge.report import read_messages
 
     bag = tmp_path / "killed.mcap"
-    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
-                      args=["-o", str(bag), "--flush-period", "0.1", "/rec_test"])
-    pub = probe.publisher("/rec_test", Float64MultiArray)
-    probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
-    probe.wait_for_subscribers("/rec_test", timeout=30.0)
+    rec, pub = _recording(procs, probe, bag, "--flush-period", "0.1")
     size0 = bag.stat().st_size
     for k in range(200):
         pub.publish(Float64MultiArray(data=[float(k)]))
@@ -522,11 +528,7 @@ def test_play_of_a_sigkilled_recording_replays_everything_flushed(procs, probe, 
     from mm_sim_bridge.bag_read import read_bag
 
     bag = tmp_path / "killed"
-    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
-                      args=["-o", str(bag), "--flush-period", "0.1", "/rec_test"])
-    pub = probe.publisher("/rec_test", Float64MultiArray)
-    probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
-    probe.wait_for_subscribers("/rec_test", timeout=30.0)
+    rec, pub = _recording(procs, probe, bag, "--flush-period", "0.1")
     mcap = bag / "killed_0.mcap"
     size0 = mcap.stat().st_size
     for k in range(300):

@@ -61,24 +61,22 @@ def nonnegative_float(text: str) -> float:
     return v
 
 
-def positive_int(text: str) -> int:
+def _integer(text: str, lo: int) -> int:
     try:
         v = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"{text} must be > 0")
+    if v < lo:
+        raise argparse.ArgumentTypeError(f"{text} must be {'> 0' if lo == 1 else '>= 0'}")
     return v
+
+
+def positive_int(text: str) -> int:
+    return _integer(text, 1)
 
 
 def nonnegative_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text} must be >= 0")
-    return v
+    return _integer(text, 0)
 
 
 def output_file(text: str) -> str:

@@ -42,7 +42,10 @@ RELIABLE_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                           history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
 #: A command older than this is worth nothing [s]: it is dropped from the writer's history.
-COMMAND_LIFESPAN = 0.5
+#: Twice the sim's default command_timeout: a recorder that falls that far behind on a
+#: loaded machine still takes every command (at 0.5 s one demo run in ten under heavy load
+#: lost 53 /cmd_vel samples).
+COMMAND_LIFESPAN = 1.0
 
 #: Commands (``/cmd_vel``, efforts): as :data:`RELIABLE_PUB` (a recorder still takes every
 #: one), but each sample expires after :data:`COMMAND_LIFESPAN`, so a reliable reader (a
