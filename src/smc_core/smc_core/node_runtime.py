@@ -113,6 +113,11 @@ def flush_publishers(node: Node, timeout: float = FLUSH_TIMEOUT) -> None:
             pass
 
 
+def ros_type_name(msg_type: type) -> str:
+    """``pkg/msg/Type`` of an rclpy message class (as the graph names it)."""
+    return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+
+
 def input_events(node: Node, topic: str, msg_type: type,
                  fix: str = "") -> SubscriptionEventCallbacks:
     """Event callbacks that say, in one warning each, when a publisher on ``topic`` cannot be
@@ -121,7 +126,7 @@ def input_events(node: Node, topic: str, msg_type: type,
     from rclpy.qos import qos_policy_name_from_kind
 
     topic = node.resolve_topic_name(topic)   # as remapped
-    type_name = f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+    type_name = ros_type_name(msg_type)
 
     def qos(status) -> None:
         policy = qos_policy_name_from_kind(status.last_policy_kind)
@@ -190,7 +195,7 @@ def watch_publisher_types(node: Node, topic: str, msg_type: type, fix: str = "",
     """Once a second, look in the graph for publishers of ``topic`` with another message
     type (DDS matches nothing between them, and Fast DDS raises no event for it): one
     warning per such publisher, naming it, its type and ``fix``."""
-    type_name = f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+    type_name = ros_type_name(msg_type)
     seen: set[tuple[str, str]] = set()
 
     def check() -> None:
