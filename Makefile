@@ -13,7 +13,7 @@ setup:
 build: setup
 
 demo: setup
-	@$(ENV) && python -m mm_sim_bridge.demo $(DEMO_ARGS)
+	@$(ENV) && python -m mm_bringup.demo $(DEMO_ARGS)
 
 lint: setup
 	@$(ENV) && ruff check src tests bench
@@ -28,7 +28,7 @@ bench: setup
 	@$(ENV) && python bench/run_all.py
 
 study: setup
-	@$(ENV) && python -m mm_sim_bridge.study $(STUDY_ARGS)
+	@$(ENV) && python -m mm_analysis.study $(STUDY_ARGS)
 
 clean:
 	rm -rf build install log .stamps

@@ -14,7 +14,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from smc_core import wire
-from smc_core.node_runtime import LATEST, RELIABLE_PUB, run_node
+from smc_ros.node_runtime import LATEST, RELIABLE_PUB, run_node
 
 
 def make_node():

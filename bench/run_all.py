@@ -178,7 +178,7 @@ def bench_offline() -> None:
 
 
 def _exe(pkg: str, name: str) -> str:
-    from mm_sim_bridge.procs import executable
+    from mm_bringup.procs import executable
 
     return str(executable(pkg, name))
 
@@ -197,7 +197,7 @@ def bench_pingpong(raw: bool, n: int = 3000) -> float:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from smc_core.node_runtime import make_executor
+    from smc_ros.node_runtime import make_executor
 
     ponger = subprocess.Popen([sys.executable, str(Path(__file__).parent / "ponger.py")]
                               + (["raw"] if raw else []))
@@ -252,8 +252,8 @@ def run_loop(mode: str, duration: float, echo: bool = False,
     """Run the closed loop (with ``echo``, against controllers that do no work:
     ``echo_controllers.py``); returns the sim's output and each process's CPU seconds spent
     during the run (the sim's from its first step, as it reports it)."""
-    from mm_sim_bridge import scenario
-    from mm_sim_bridge.procs import ProcessGroup
+    from mm_bringup import scenario
+    from mm_bringup.procs import ProcessGroup
 
     stamped = bool(sim_extra.get("cmd_vel_stamped"))
     with tempfile.TemporaryDirectory() as tmp:

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def node_specs():
     from smc_arm_controller.node import LAW_SPECS as ARM_LAW, NODE_SPECS as ARM_NODE
-    from smc_core.controller_node import COMMON_SPECS
+    from smc_ros.controller_node import COMMON_SPECS
     from smc_platform_controller.node import LAW_SPECS as PF_LAW, NODE_SPECS as PF_NODE
 
     common = [(s.name, s) for s in COMMON_SPECS]

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
-from mm_sim_bridge.procs import NodeProcess, ProcessGroup, executable, write_params_file
+from mm_bringup.procs import NodeProcess, ProcessGroup, executable, write_params_file
 
 __all__ = [
     "NodeProcess",
@@ -46,7 +46,7 @@ class Probe:
     def __init__(self, name: str = "test_probe"):
         import rclpy
 
-        from smc_core.node_runtime import make_executor
+        from smc_ros.node_runtime import make_executor
 
         self.rclpy = rclpy
         self.context = rclpy.Context()

@@ -6,9 +6,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 from std_srvs.srv import SetBool, Trigger
 
-from smc_core.node_runtime import stamp_seconds
+from smc_ros.node_runtime import stamp_seconds
 
 
 def resume(probe, paused: bool = False) -> None:
@@ -55,3 +56,37 @@ def step_until(probe, box: list[Any], done: Callable[[Any], bool], what: str,
         probe.wait_until(lambda: len(box) > n, 10.0, "the stepped state")
         return done(box[-1])
     probe.wait_until(step, timeout, what)
+
+
+# -- the simulated arm's dynamics, as PyBullet computes them (for model checks) ---------------
+def _movable(world) -> list[int]:
+    import pybullet as pb
+
+    cid = world.client
+    return [j for j in range(pb.getNumJoints(world.robot, physicsClientId=cid))
+            if pb.getJointInfo(world.robot, j, physicsClientId=cid)[2] != pb.JOINT_FIXED]
+
+
+def arm_mass_matrix(world, q_arm) -> np.ndarray:
+    """PyBullet's joint-space inertia of the arm joints (fixed base, other joints at 0)."""
+    import pybullet as pb
+
+    order = _movable(world)
+    pos = {j: 0.0 for j in order} | dict(zip(world.arm_ids, map(float, q_arm), strict=True))
+    M = np.array(pb.calculateMassMatrix(world.robot, [pos[j] for j in order],
+                                        physicsClientId=world.client))
+    idx = [order.index(j) for j in world.arm_ids]
+    return M[np.ix_(idx, idx)]
+
+
+def arm_gravity(world, q_arm) -> np.ndarray:
+    """PyBullet's inverse dynamics at rest: the torques that hold the arm (= g(q))."""
+    import pybullet as pb
+
+    order = _movable(world)
+    pos = {j: 0.0 for j in order} | dict(zip(world.arm_ids, map(float, q_arm), strict=True))
+    zeros = [0.0] * len(order)
+    tau = pb.calculateInverseDynamics(world.robot, [pos[j] for j in order], zeros, zeros,
+                                      physicsClientId=world.client)
+    return np.array([tau[order.index(j)] for j in world.arm_ids])
+

@@ -22,8 +22,8 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray
 
 from harness import ProcessGroup
-from mm_sim_bridge.bag import SEPARATOR, BagWriter, QosOffer, TopicInfo
-from mm_sim_bridge.record import import_type
+from mm_bag.record import import_type
+from mm_bag.writer import SEPARATOR, BagWriter, QosOffer, TopicInfo
 from smc_core import metrics
 
 DURATION = 2.0
@@ -33,7 +33,7 @@ DURATION = 2.0
 def demo_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
     group = ProcessGroup(out / "proc")
-    proc = group.start("mm_sim_bridge", "demo", ros_args=False,
+    proc = group.start("mm_bringup", "demo", ros_args=False,
                        args=["--duration", str(DURATION), "--out", str(out), "--name", "t"])
     try:
         rc = proc.wait(timeout=240)
@@ -132,7 +132,7 @@ def test_report_json_equals_metrics_computed_from_the_messages(demo_run):
     bag, _, _ = demo_run
     from harness import executable
 
-    out = subprocess.run([str(executable("mm_sim_bridge", "report")), str(bag), "--json",
+    out = subprocess.run([str(executable("mm_analysis", "report")), str(bag), "--json",
                           "--no-plots"], capture_output=True, text=True, check=True).stdout
     report = json.loads(out)
     for key, topic, thr in (("arm", "/arm_controller/state", 1e-3),
@@ -173,7 +173,7 @@ def test_play_republishes_in_order_with_original_spacing(procs, probe, tmp_path)
         lambda m: arrivals.append((time.monotonic(), m.data[0])), 100)
     # --delay gives this reader time to match the player's writer (the player itself can
     # only see its writer's side of the match) before message 0 goes out.
-    player = procs.start("mm_sim_bridge", "play", ros_args=False,
+    player = procs.start("mm_bag", "play", ros_args=False,
                          args=[str(bag), "--wait-subscribers", "/play_test", "--delay", "3"])
     probe.wait_until(lambda: sub.get_publisher_count() >= 1, 20.0, "the player's publisher")
     probe.wait_until(lambda: len(arrivals) >= 20, 30.0, "20 replayed messages")
@@ -194,7 +194,7 @@ def test_play_rejects_bad_arguments(tmp_path):
     _write_bag(bag, 2, 1_000_000)
     for bad, why in ((["--rate", "0"], "--rate: 0 must be > 0"),
                      (["--delay", "-1"], "--delay: -1 must be >= 0")):
-        out = subprocess.run([sys.executable, "-m", "mm_sim_bridge.play", str(bag), *bad],
+        out = subprocess.run([sys.executable, "-m", "mm_bag.play", str(bag), *bad],
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 2, out
         assert why in out.stderr
@@ -203,7 +203,7 @@ def test_play_rejects_bad_arguments(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_during_recording_leaves_a_valid_summarized_file(procs, probe, tmp_path, sig):
     bag = tmp_path / "rec.mcap"
-    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+    rec = procs.start("mm_bag", "record", ros_args=False,
                       args=["-o", str(bag), "/rec_test"])
     pub = probe.publisher("/rec_test", Float64MultiArray)
     probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
@@ -223,7 +223,7 @@ def test_signal_during_recording_leaves_a_valid_summarized_file(procs, probe, tm
 
 def _recording(procs, probe, bag: Path, *args: str):
     """A recorder of /rec_test into ``bag``, subscribed and matched to the probe's publisher."""
-    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+    rec = procs.start("mm_bag", "record", ros_args=False,
                       args=["-o", str(bag), *args, "/rec_test"])
     pub = probe.publisher("/rec_test", Float64MultiArray)
     probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
@@ -232,7 +232,7 @@ def _recording(procs, probe, bag: Path, *args: str):
 
 
 def test_sigkill_leaves_readable_chunks_and_overwrite_is_refused(procs, probe, tmp_path):
-    from mm_sim_bridge.report import read_messages
+    from mm_analysis.report import read_messages
 
     bag = tmp_path / "killed.mcap"
     rec, pub = _recording(procs, probe, bag, "--flush-period", "0.1")
@@ -245,7 +245,7 @@ def test_sigkill_leaves_readable_chunks_and_overwrite_is_refused(procs, probe, t
     values = [m.data[0] for _, m in msgs]
     assert values and values == [float(k) for k in range(len(values))]
     # An existing bag is not overwritten.
-    again = procs.start("mm_sim_bridge", "record", ros_args=False, args=["-o", str(bag)])
+    again = procs.start("mm_bag", "record", ros_args=False, args=["-o", str(bag)])
     assert again.wait(30) == 2
     assert "exists" in again.output()
     assert math.isfinite(bag.stat().st_size)
@@ -254,7 +254,7 @@ def test_sigkill_leaves_readable_chunks_and_overwrite_is_refused(procs, probe, t
 def test_unwritable_output_fails_at_start(procs, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
-    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+    rec = procs.start("mm_bag", "record", ros_args=False,
                       args=["-o", str(blocker / "x.mcap")])
     assert rec.wait(30) == 2
     assert "cannot write" in rec.output()
@@ -265,13 +265,13 @@ def test_full_disk_fails_at_start(procs, tmp_path):
     # header) is flushed at start, so recording never begins.
     full = tmp_path / "full.mcap"
     full.symlink_to("/dev/full")
-    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+    rec = procs.start("mm_bag", "record", ros_args=False,
                       args=["-o", str(full), "--overwrite", "--min-free", "0", "/rec_test"])
     assert rec.wait(30) == 2
     assert f"cannot write {full}" in rec.output() and "No space left" in rec.output()
     # Less free space than --min-free: refused before the file is created.
     bag = tmp_path / "nospace.mcap"
-    rec = procs.start("mm_sim_bridge", "record", ros_args=False,
+    rec = procs.start("mm_bag", "record", ros_args=False,
                       args=["-o", str(bag), "--min-free", "1e12", "/rec_test"])
     assert rec.wait(30) == 2
     assert "MiB free (< --min-free 1e+12 MiB)" in rec.output()
@@ -283,7 +283,7 @@ def _record_until_it_stops(procs, probe, bag: Path, args: list[str], prefix: lis
     """Start a recorder on /rec_test and publish 8 kB messages until it exits."""
     from harness import executable
 
-    cmd = [*prefix, str(executable("mm_sim_bridge", "record")), "-o", str(bag),
+    cmd = [*prefix, str(executable("mm_bag", "record")), "-o", str(bag),
            "--flush-period", "0.1", "--compression", "none", *args, "/rec_test"]
     rec = procs.start_command(cmd, "record")
     pub = probe.publisher("/rec_test", Float64MultiArray)
@@ -304,7 +304,7 @@ def _record_until_it_stops(procs, probe, bag: Path, args: list[str], prefix: lis
 
 
 def test_disk_filling_mid_run_stops_with_an_error_and_keeps_the_chunks(procs, probe, tmp_path):
-    from mm_sim_bridge.report import read_messages
+    from mm_analysis.report import read_messages
 
     # A 400 kB file-size limit stands in for a disk that fills during the run: the write
     # fails (EFBIG, as ENOSPC would), the recorder says so and exits 1; what it flushed before
@@ -320,8 +320,8 @@ def test_disk_filling_mid_run_stops_with_an_error_and_keeps_the_chunks(procs, pr
 
 
 def test_free_space_falling_below_min_free_finishes_the_file(procs, probe, tmp_path):
-    from mm_sim_bridge.record import free_mib
-    from mm_sim_bridge.report import read_messages
+    from mm_analysis.report import read_messages
+    from mm_bag.record import free_mib
 
     # Start with 30 MiB to spare above --min-free, then another writer takes 120 MiB of the
     # same file system: the recorder finishes a complete file (summary) and exits 1.
@@ -351,7 +351,7 @@ def test_free_space_falling_below_min_free_finishes_the_file(procs, probe, tmp_p
 def test_recorder_cli_help_runs():
     from harness import executable
 
-    r = subprocess.run([sys.executable, str(executable("mm_sim_bridge", "record")), "--help"],
+    r = subprocess.run([sys.executable, str(executable("mm_bag", "record")), "--help"],
                        capture_output=True, text=True)
     assert r.returncode == 0 and "--overwrite" in r.stdout
 
@@ -470,7 +470,7 @@ def test_rosbags_opens_the_bag_directory(demo_run):
 
 
 def test_the_demo_fails_loudly_when_the_bag_misses_messages():
-    from mm_sim_bridge.demo import missing_from_bag
+    from mm_bringup.demo import missing_from_bag
 
     nodes = ["sim: published {'/joint_states': 5, '/odom': 5, '/clock': 5}",
              "platform_controller: published {'/cmd_vel': 5, '/platform_controller/state': 5}"]
@@ -497,7 +497,7 @@ def test_report_and_play_say_clearly_what_is_no_bag(tmp_path):
     nodir.mkdir()
     for path, why in ((empty, "is empty"), (text, "is not an MCAP file"),
                       (nodir, "directory without a .mcap file")):
-        for module in ("mm_sim_bridge.report", "mm_sim_bridge.play"):
+        for module in ("mm_analysis.report", "mm_bag.play"):
             r = _run(module, str(path))
             assert r.returncode == 2, (module, path, r.stdout, r.stderr)
             assert why in r.stderr and "Traceback" not in r.stderr + r.stdout
@@ -508,7 +508,7 @@ def test_a_half_bag_is_read_up_to_the_damage_with_a_warning(demo_run, tmp_path):
     half = tmp_path / "half.mcap"
     data = bag.read_bytes()
     half.write_bytes(data[:len(data) // 2])
-    r = _run("mm_sim_bridge.report", str(half), "--no-plots")
+    r = _run("mm_analysis.report", str(half), "--no-plots")
     assert r.returncode == 0, r.stderr
     assert "report: warning:" in r.stderr and "damaged or cut short" in r.stderr
     assert f"of {len(data) // 2} bytes" in r.stderr and "Traceback" not in r.stderr
@@ -520,12 +520,12 @@ def test_a_half_bag_is_read_up_to_the_damage_with_a_warning(demo_run, tmp_path):
 def test_report_exits_non_zero_without_controller_states(tmp_path):
     bag = tmp_path / "other.mcap"
     _write_bag(bag, 3, 1_000_000)
-    r = _run("mm_sim_bridge.report", str(bag), "--no-plots")
+    r = _run("mm_analysis.report", str(bag), "--no-plots")
     assert r.returncode == 1 and "holds no controller states" in r.stderr
 
 
 def test_play_of_a_sigkilled_recording_replays_everything_flushed(procs, probe, tmp_path):
-    from mm_sim_bridge.bag_read import read_bag
+    from mm_bag.reader import read_bag
 
     bag = tmp_path / "killed"
     rec, pub = _recording(procs, probe, bag, "--flush-period", "0.1")
@@ -543,7 +543,7 @@ def test_play_of_a_sigkilled_recording_replays_everything_flushed(procs, probe, 
     got: list[float] = []
     probe.node.create_subscription(Float64MultiArray, "/rec_test",
                                    lambda m: got.append(m.data[0]), 1000)
-    player = procs.start("mm_sim_bridge", "play", ros_args=False,
+    player = procs.start("mm_bag", "play", ros_args=False,
                          args=[str(bag), "--wait-subscribers", "/rec_test", "--delay", "1"])
     probe.wait_until(lambda: not player.alive(), 60.0, "the player to finish")
     assert player.wait(5) == 0, player.output()
@@ -555,13 +555,13 @@ def test_play_of_a_sigkilled_recording_replays_everything_flushed(procs, probe, 
 def test_play_waits_for_the_subscribers_it_is_told_of(procs, probe, tmp_path):
     bag = tmp_path / "wait.mcap"
     _write_bag(bag, 5, 1_000_000)
-    player = procs.start("mm_sim_bridge", "play", ros_args=False,
+    player = procs.start("mm_bag", "play", ros_args=False,
                          args=[str(bag), "--wait-subscribers", "/play_test=2",
                                "--wait-timeout", "2"])
     probe.node.create_subscription(Float64MultiArray, "/play_test", lambda m: None, 10)
     assert player.wait(30) == 1
     assert "still waiting for subscribers: /play_test (1 of 2)" in player.output()
-    r = _run("mm_sim_bridge.play", str(bag), "--wait-subscribers", "/nope")
+    r = _run("mm_bag.play", str(bag), "--wait-subscribers", "/nope")
     assert r.returncode == 2 and "does not replay: /nope" in r.stderr
 
 
@@ -585,7 +585,7 @@ def test_play_paced_by_the_bags_clock(procs, probe, tmp_path):
     arrivals: list[float] = []
     sub = probe.node.create_subscription(Float64MultiArray, "/play_test",
                                          lambda m: arrivals.append(time.monotonic()), 100)
-    player = procs.start("mm_sim_bridge", "play", ros_args=False,
+    player = procs.start("mm_bag", "play", ros_args=False,
                          args=[str(bag), "--pace", "clock", "--wait-subscribers",
                                "/play_test", "--delay", "2"])
     probe.wait_until(lambda: sub.get_publisher_count() >= 1, 20.0, "the player's publisher")

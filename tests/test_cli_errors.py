@@ -27,17 +27,17 @@ CASES = [
     (SIM_A, ["--param", "nosuch=1"], "law ntsm has no parameter 'nosuch'"),
     (SIM_A, ["--disturbance", "1", "2"], "--disturbance takes one value or three"),
     (SIM_A, ["--law", "fuzzy"], "invalid choice: 'fuzzy'"),
-    ("mm_sim_bridge.demo", ["--duration", "0"], "--duration: 0 must be > 0"),
-    ("mm_sim_bridge.demo", ["--duration", "-1"], "--duration: -1 must be > 0"),
-    ("mm_sim_bridge.demo", ["--name", "a/b"], "no file name"),
-    ("mm_sim_bridge.record", ["-o", "x.mcap", "--flush-period", "0"], "must be > 0"),
-    ("mm_sim_bridge.record", [], "the following arguments are required: -o/--output"),
-    ("mm_sim_bridge.play", ["/no/such.mcap"], "'/no/such.mcap' does not exist"),
-    ("mm_sim_bridge.play", ["{text}", "--rate", "0"], "--rate: 0 must be > 0"),
-    ("mm_sim_bridge.report", ["/no/such.mcap"], "'/no/such.mcap' does not exist"),
-    ("mm_sim_bridge.study", ["--n", "0"], "--n: 0 must be > 0"),
-    ("mm_sim_bridge.study", ["--conditions", "nosuch"], "unknown condition(s) ['nosuch']"),
-    ("mm_sim_bridge.study", ["--jobs", "two"], "'two' is not an integer"),
+    ("mm_bringup.demo", ["--duration", "0"], "--duration: 0 must be > 0"),
+    ("mm_bringup.demo", ["--duration", "-1"], "--duration: -1 must be > 0"),
+    ("mm_bringup.demo", ["--name", "a/b"], "no file name"),
+    ("mm_bag.record", ["-o", "x.mcap", "--flush-period", "0"], "must be > 0"),
+    ("mm_bag.record", [], "the following arguments are required: -o/--output"),
+    ("mm_bag.play", ["/no/such.mcap"], "'/no/such.mcap' does not exist"),
+    ("mm_bag.play", ["{text}", "--rate", "0"], "--rate: 0 must be > 0"),
+    ("mm_analysis.report", ["/no/such.mcap"], "'/no/such.mcap' does not exist"),
+    ("mm_analysis.study", ["--n", "0"], "--n: 0 must be > 0"),
+    ("mm_analysis.study", ["--conditions", "nosuch"], "unknown condition(s) ['nosuch']"),
+    ("mm_analysis.study", ["--jobs", "two"], "'two' is not an integer"),
 ]
 
 
@@ -58,9 +58,9 @@ def test_every_cli_rejects_bad_arguments_in_one_line(tmp_path):
         assert "Traceback" not in out + err, (module, args)
 
 
-@pytest.mark.parametrize("module", [SIM_P, SIM_A, "mm_sim_bridge.demo", "mm_sim_bridge.record",
-                                    "mm_sim_bridge.play", "mm_sim_bridge.report",
-                                    "mm_sim_bridge.study"])
+@pytest.mark.parametrize("module", [SIM_P, SIM_A, "mm_bringup.demo", "mm_bag.record",
+                                    "mm_bag.play", "mm_analysis.report",
+                                    "mm_analysis.study"])
 def test_help_shows_the_defaults(module):
     r = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True,
                        timeout=60)

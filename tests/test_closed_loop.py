@@ -8,8 +8,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from sim_helpers import resume, t_of
 
+from mm_bringup import scenario
 from mm_interfaces.msg import SlidingModeState
-from mm_sim_bridge import scenario
 
 BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)

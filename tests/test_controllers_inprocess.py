@@ -14,8 +14,8 @@ from std_msgs.msg import Float64MultiArray
 from mm_interfaces.msg import SlidingModeState
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.node import ArmControllerNode
-from smc_core.node_params import unknown_overrides
 from smc_platform_controller.node import PlatformControllerNode
+from smc_ros.node_params import unknown_overrides
 
 JOINTS = ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
 PF_STATE, ARM_STATE = "/platform_controller/state", "/arm_controller/state"

@@ -17,8 +17,8 @@ from sim_helpers import publish_until, resume, t_of
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from mm_bringup import scenario
 from mm_interfaces.msg import PlatformReference, SlidingModeState
-from mm_sim_bridge import scenario
 
 BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)

@@ -16,8 +16,8 @@ import pytest
 from netns import TwoHosts
 
 from harness import ProcessGroup, executable, write_params_file
-from mm_sim_bridge import scenario
-from mm_sim_bridge.report import read_messages
+from mm_analysis.report import read_messages
+from mm_bringup import scenario
 
 pytestmark = [pytest.mark.netns, pytest.mark.slow]
 
@@ -50,7 +50,7 @@ class Run:
         return self.group.start_command(self.hosts.command(host, cmd), label, self.hosts.env())
 
     def recorder(self, host: str, bag: Path, topics: list[str]):
-        cmd = [str(executable("mm_sim_bridge", "record")), "-o", str(bag), *topics]
+        cmd = [str(executable("mm_bag", "record")), "-o", str(bag), *topics]
         return self.group.start_command(self.hosts.command(host, cmd), "record",
                                         self.hosts.env())
 

@@ -7,7 +7,7 @@ import sys
 import time
 
 from harness import wait_until
-from mm_sim_bridge.procs import NodeProcess
+from mm_bringup.procs import NodeProcess
 
 # Counts the SIGINTs it gets during a 0.5 s graceful stop, then exits 0.
 CHILD = """

@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from test_platform_controller_node import odom
 
-from mm_sim_bridge import scenario
+from mm_bringup import scenario
 from smc_arm_controller.node import ArmControllerNode
 
 JOINTS = ["arm_joint_1", "arm_joint_2", "arm_joint_3"]

@@ -19,9 +19,9 @@ from sim_helpers import t_of, trigger
 from std_msgs.msg import Float64MultiArray
 
 from harness import executable
+from mm_bringup import scenario
 from mm_interfaces.msg import SlidingModeState
-from mm_sim_bridge import scenario
-from smc_core.node_runtime import stamp_seconds
+from smc_ros.node_runtime import stamp_seconds
 
 BIG = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)
@@ -181,7 +181,7 @@ def test_no_parameters_at_all_keep_the_robot_still_and_upright_for_60_s(procs, p
             for m in odoms]
     assert max(tilt) < 0.02
     assert np.abs(pos - pos[0]).max() < 0.02
-    q0 = np.array([1.0, 0.9, 0.4])   # the sim's default initial arm, held from the start
+    q0 = np.zeros(3)   # the sim's default initial arm (upright), held from the start
     arm = np.array([[m.position[list(m.name).index(j)] for j in
                      ("arm_joint_1", "arm_joint_2", "arm_joint_3")] for m in joints])
     assert np.abs(arm - q0).max() < 1e-2

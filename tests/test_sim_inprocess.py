@@ -8,6 +8,7 @@ from inprocess import TestableNode
 
 from mm_sim_bridge.sim_node import EXIT_DIVERGED, SimNode
 from mm_sim_bridge.world import World, WorldConfig
+from smc_arm_controller.offline import PAPER_Q0
 
 
 def _push(world: World, force: float) -> None:
@@ -19,7 +20,7 @@ def _push(world: World, force: float) -> None:
 
 
 def test_a_side_push_that_tips_the_base_is_reported_and_the_base_braked():
-    n = TestableNode(SimNode, {"arm_idle": "hold"})
+    n = TestableNode(SimNode, {"arm_idle": "hold", "initial_arm": list(PAPER_Q0)})
     try:
         world = n.node.world
         n.node.commands["/cmd_vel"].value = (1.0, 0.0)   # driving when it is pushed
@@ -40,7 +41,8 @@ def test_a_side_push_that_tips_the_base_is_reported_and_the_base_braked():
 
 
 def test_normal_driving_is_no_tip_over_and_reset_is_the_other_choice():
-    n = TestableNode(SimNode, {"on_divergence": "reset", "arm_idle": "hold"})
+    n = TestableNode(SimNode, {"on_divergence": "reset", "arm_idle": "hold",
+                                  "initial_arm": list(PAPER_Q0)})
     try:
         world = n.node.world
         cmd = n.node.commands["/cmd_vel"]
@@ -62,12 +64,8 @@ def test_normal_driving_is_no_tip_over_and_reset_is_the_other_choice():
 def test_the_default_joint_damping_lets_an_idle_arm_settle():
     """An arm with no torque (no controller, arm_idle zero) falls and swings; the default
     damping and friction bring it to rest hanging down, where the undamped one swings on."""
-    from mm_sim_bridge.sim_params import SIM_SPECS
-
-    d = {s.name: s.default for s in SIM_SPECS}
-    damped = World(WorldConfig(joint_viscous=d["joint_damping"],
-                               joint_coulomb=d["joint_coulomb"]))
-    free = World(WorldConfig())
+    damped = World(WorldConfig(initial_arm=PAPER_Q0))   # the sim's default friction
+    free = World(WorldConfig(initial_arm=PAPER_Q0, joint_damping=0.0, joint_coulomb=0.0))
     try:
         for _ in range(60000):
             damped.step(np.zeros(3))

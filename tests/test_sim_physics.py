@@ -11,18 +11,28 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from sim_helpers import publish_until, resume, step_until, t_of, trigger
+from sim_helpers import (
+    arm_gravity,
+    arm_mass_matrix,
+    publish_until,
+    resume,
+    step_until,
+    t_of,
+    trigger,
+)
 from std_msgs.msg import Float64MultiArray
 
 from mm_sim_bridge.world import World, WorldConfig
 from smc_arm_controller.model import ArmModel
+from smc_arm_controller.offline import PAPER_Q0
 from smc_core.functions import yaw_from_quaternion
-from smc_core.node_runtime import stamp_seconds
+from smc_ros.node_runtime import stamp_seconds
 
 BIG = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)
 FREE_RUN = {"lockstep_topics": [], "start_paused": True, "command_timeout": 1000.0,
-            "joint_damping": 0.0, "joint_coulomb": 0.0}   # the model is frictionless
+            "joint_damping": 0.0, "joint_coulomb": 0.0,   # the model is frictionless
+            "initial_arm": list(PAPER_Q0)}
 
 
 @pytest.fixture(scope="module")
@@ -34,13 +44,28 @@ def fixed_world():
 
 @pytest.mark.parametrize("seed", range(10))
 def test_pybullet_arm_equals_core_model(fixed_world, seed):
+    import pybullet as pb
+
     q = np.random.default_rng(seed).uniform(-math.pi, math.pi, 3)
     model = ArmModel()
     R, g = model.R(q), model.g(q)
-    np.testing.assert_allclose(fixed_world.arm_mass_matrix(q), R, rtol=1e-6,
+    np.testing.assert_allclose(arm_mass_matrix(fixed_world, q), R, rtol=1e-6,
                                atol=1e-6 * np.abs(R).max())
-    np.testing.assert_allclose(fixed_world.arm_gravity(q), g, rtol=1e-6,
+    np.testing.assert_allclose(arm_gravity(fixed_world, q), g, rtol=1e-6,
                                atol=1e-6 * max(1.0, np.abs(g).max()))
+    # The hold mode's own gravity torque (from the links' masses, any URDF) agrees.
+    for jid, qi in zip(fixed_world.arm_ids, q, strict=True):
+        pb.resetJointState(fixed_world.robot, jid, qi, 0.0, physicsClientId=fixed_world.client)
+    np.testing.assert_allclose(fixed_world.reader.gravity_torque(), g, rtol=1e-6,
+                               atol=1e-6 * max(1.0, np.abs(g).max()))
+
+
+def test_wheel_geometry_is_read_from_the_urdf(fixed_world):
+    from smc_platform_controller.kinematics import GEOMETRY
+
+    assert fixed_world.body.wheel_radius == pytest.approx(GEOMETRY.rw, abs=1e-12)
+    assert fixed_world.body.wheel_separation == pytest.approx(GEOMETRY.Ld, abs=1e-12)
+    assert fixed_world.body.base_height == pytest.approx(GEOMETRY.rw, abs=1e-12)
 
 
 def test_payload_in_the_urdf_matches_the_analytic_payload():
@@ -49,8 +74,13 @@ def test_payload_in_the_urdf_matches_the_analytic_payload():
         from smc_arm_controller.model import TABLE1
         q = np.array([0.3, 0.8, -0.5])
         model = ArmModel(TABLE1.with_payload(2.0))
-        np.testing.assert_allclose(w.arm_mass_matrix(q), model.R(q), rtol=1e-6, atol=1e-9)
-        np.testing.assert_allclose(w.arm_gravity(q), model.g(q), rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(arm_mass_matrix(w, q), model.R(q), rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(arm_gravity(w, q), model.g(q), rtol=1e-6, atol=1e-9)
+        import pybullet as pb
+        for jid, qi in zip(w.arm_ids, q, strict=True):
+            pb.resetJointState(w.robot, jid, qi, 0.0, physicsClientId=w.client)
+        np.testing.assert_allclose(w.reader.gravity_torque(), model.g(q), rtol=1e-6,
+                                   atol=1e-9)
     finally:
         w.close()
 
@@ -60,12 +90,12 @@ def test_state_read_matches_the_matrix_formulas():
     v_com + omega x (p_link - p_com), rotated into the body frame by R^T."""
     import pybullet as pb
 
-    w = World(WorldConfig())
+    w = World(WorldConfig(initial_arm=PAPER_Q0))
     try:
         w.set_wheels(1.0, 2.0)
         for k in range(400):
             w.step(np.array([5.0 * math.sin(k / 50), -3.0, 2.0]))
-        s = w._read_state()
+        s = w.reader.read(w.t, w.tau)
         cid = w.client
         com, _ = pb.getBasePositionAndOrientation(w.robot, physicsClientId=cid)
         lin, ang = (np.array(v) for v in pb.getBaseVelocity(w.robot, physicsClientId=cid))
@@ -148,7 +178,7 @@ def test_turn_rate(procs, probe):
 
 
 def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
-    q0 = np.array([1.0, 0.9, 0.4])
+    q0 = np.array(PAPER_Q0)
     sim = procs.start("mm_sim_bridge", "sim", params={**FREE_RUN, "fixed_base": True,
                                                       "duration": 0.1})
     states = probe.subscribe("/joint_states", JointState, qos=BIG)
@@ -188,6 +218,7 @@ def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
 def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     sim = procs.start("mm_sim_bridge", "sim", params={
         "lockstep_topics": [], "start_paused": True, "command_timeout": 0.3,
+        "initial_arm": list(PAPER_Q0),
         "mode": "realtime", "real_time_factor": 1.0, "arm_idle": "zero"})
     clocks = probe.subscribe("/clock", Clock, qos=BIG)
     states = probe.subscribe("/joint_states", JointState, qos=BIG)
@@ -210,7 +241,7 @@ def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     assert [round(t_of(s), 6) for s in states[:4]] == [0.0, 0.001, 0.002, 0.003]
     assert list(states[0].name) == ["left_wheel_joint", "right_wheel_joint", "arm_joint_1",
                                     "arm_joint_2", "arm_joint_3"]
-    np.testing.assert_allclose(states[0].position[2:], [1.0, 0.9, 0.4], atol=1e-12)
+    np.testing.assert_allclose(states[0].position[2:], PAPER_Q0, atol=1e-12)
 
     # Running in real time; a valid effort command is applied (seen as measured effort).
     resume(probe)
@@ -241,7 +272,7 @@ def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     assert trigger(probe, "/sim/reset").success
     probe.wait_until(lambda: any(t_of(s) < 0.05 for s in states[n + 50:]), 10.0, "reset")
     after = next(s for s in states[n + 50:] if t_of(s) < 0.05)
-    np.testing.assert_allclose(after.position[2:], [1.0, 0.9, 0.4], atol=0.05)
+    np.testing.assert_allclose(after.position[2:], PAPER_Q0, atol=0.05)
     assert sim.alive()
 
 

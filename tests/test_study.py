@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from harness import executable
-from mm_sim_bridge import study
+from mm_analysis import study
 from smc_arm_controller.laws import make_law as make_arm
 from smc_arm_controller.model import TABLE1
 from smc_arm_controller.offline import gaussian_sensor
@@ -87,7 +87,7 @@ def test_platform_mismatch_slip_push_and_noise():
 
 def test_small_study_produces_the_table_and_the_improved_laws_beat_the_paper(tmp_path):
     out = tmp_path / "study"
-    r = subprocess.run([sys.executable, str(executable("mm_sim_bridge", "study")), "--n", "1",
+    r = subprocess.run([sys.executable, str(executable("mm_analysis", "study")), "--n", "1",
                         "--conditions", "nominal", "payload", "--duration", "4",
                         "--jobs", "2", "--out", str(out)],
                        capture_output=True, text=True, timeout=600)
@@ -125,7 +125,7 @@ def test_small_study_produces_the_table_and_the_improved_laws_beat_the_paper(tmp
 
 
 def test_study_rejects_bad_arguments():
-    exe = str(executable("mm_sim_bridge", "study"))
+    exe = str(executable("mm_analysis", "study"))
     for bad in (["--n", "0"], ["--conditions", "meteor"]):
         r = subprocess.run([sys.executable, exe, *bad], capture_output=True, text=True,
                            timeout=60)

@@ -3,7 +3,7 @@
 <package format="3">
   <name>mm_sim_bridge</name>
   <version>0.1.0</version>
-  <description>PyBullet mobile-manipulator simulator node closing the loop over DDS, plus MCAP recording, replay, reporting and the demo.</description>
+  <description>PyBullet simulator node of a mobile manipulator, closing the loop with the controllers over DDS (lockstep or real time).</description>
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -17,16 +17,11 @@ setup(
     zip_safe=True,
     maintainer='mm-smc maintainers',
     maintainer_email='maintainers@mm-smc.dev',
-    description='PyBullet mobile-manipulator simulator node closing the loop over DDS, plus MCAP recording, replay, reporting and the demo.',
+    description='PyBullet simulator node of a mobile manipulator, closing the loop with the controllers over DDS (lockstep or real time).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'sim=mm_sim_bridge.sim_node:main',
-            'record=mm_sim_bridge.record:main',
-            'report=mm_sim_bridge.report:main',
-            'play=mm_sim_bridge.play:main',
-            'demo=mm_sim_bridge.demo:main',
-            'study=mm_sim_bridge.study:main',
         ],
     },
 )

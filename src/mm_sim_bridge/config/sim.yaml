@@ -16,9 +16,9 @@ sim:
     duration: 0.0
     # initial base_link pose x [m], y [m], yaw [rad] in odom (in [-10000, 10000]; 3 elements)
     initial_pose: [0.0, 0.0, 0.0]
-    # initial arm configuration [rad] (the paper's q(0)) (in [-100, 100]; 3 elements)
-    initial_arm: [1.0, 0.9, 0.4]
-    # point mass at the tip of link 3 [kg] (unknown to the controllers) (in [0, 100])
+    # initial arm configuration [rad], one per arm joint in the robot's order; empty: all zero (the paper's arm upright) (in [-100, 100]; at least 0 elements)
+    initial_arm: []
+    # point mass [kg] at the robot's payload link (the paper robot: the tip of link 3), unknown to the controllers (in [0, 100])
     payload: 0.0
     # friction coefficient of the wheels (in [0, 10])
     wheel_friction: 1.5
@@ -42,7 +42,7 @@ sim:
     seed: 0
     # std of Gaussian noise on published joint positions [rad] (in [0, 1])
     joint_noise: 0.0
-    # order of the effort command's elements (3 elements)
+    # order of the effort command's elements (a permutation of the robot's arm joints)
     arm_joints: ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
     # subscribe /cmd_vel as TwistStamped instead of Twist
     cmd_vel_stamped: false

@@ -32,13 +32,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from mm_description.robots import PAPER_ROBOT
 from mm_sim_bridge.realtime import CommandLatency, deadline
 from mm_sim_bridge.sim_params import SIM_SPECS
-from mm_sim_bridge.urdf import ARM_JOINTS
 from mm_sim_bridge.world import World, WorldConfig
 from smc_core import wire
-from smc_core.node_params import ParameterBinder
-from smc_core.node_runtime import (
+from smc_core.timing import LogThrottle
+from smc_ros.node_params import ParameterBinder
+from smc_ros.node_runtime import (
     LATEST,
     RELIABLE_PUB,
     PublishCounter,
@@ -47,7 +48,6 @@ from smc_core.node_runtime import (
     flush_publishers,
     run_node,
 )
-from smc_core.timing import LogThrottle
 
 try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
     from tf2_msgs.msg import TFMessage
@@ -76,16 +76,9 @@ class SimNode(Node):
         super().__init__("sim", **kwargs)
         self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._check)
         p = self.binder.values
-        self.world = World(WorldConfig(
-            dt=p["dt"], gui=p["gui"], fixed_base=p["fixed_base"],
-            initial_pose=tuple(p["initial_pose"]), initial_arm=tuple(p["initial_arm"]),
-            payload=p["payload"], wheel_friction=p["wheel_friction"],
-            joint_viscous=p["joint_damping"], joint_coulomb=p["joint_coulomb"],
-            wheel_torque_limit=p["wheel_torque_limit"],
-            brake_accel_limit=p["brake_accel_limit"],
-            wheel_accel_limit=p["wheel_accel_limit"], max_wheel_speed=p["max_wheel_speed"]))
+        self.world = World(WorldConfig.from_params(p, robot=self.robot))
         self.rng = np.random.default_rng(p["seed"])
-        self._arm_order = [p["arm_joints"].index(n) for n in ARM_JOINTS]
+        self._arm_order = [p["arm_joints"].index(n) for n in self.robot.arm_joints]
         self.commands = {CMD_VEL: Command(), EFFORT: Command()}
         #: lockstep_topics by their default names (the keys of ``commands``).
         self.lockstep = self._lockstep_keys(p["lockstep_topics"])
@@ -93,7 +86,7 @@ class SimNode(Node):
         self.lockstep_timeouts = 0
         self.retries = 0             # states published again (lockstep_retry)
         self.stale_commands = 0      # stamped commands rejected as stale
-        self._hold_q: np.ndarray | None = np.asarray(p["initial_arm"], dtype=float)
+        self._hold_q: np.ndarray | None = self.world.arm_positions()
         self.steps = 0
         self.paused = bool(p["start_paused"])
         self._step_requests = 0
@@ -132,9 +125,16 @@ class SimNode(Node):
             f"{self._names(self.awaited) if p['mode'] == 'lockstep' else 'nothing'}")
 
     # -- parameters -----------------------------------------------------------------------------
+    #: The simulated robot.
+    robot = PAPER_ROBOT
+
     def _check(self, values: dict[str, Any]) -> str | None:
-        if sorted(values["arm_joints"]) != sorted(ARM_JOINTS):
-            return f"arm_joints must be a permutation of {list(ARM_JOINTS)}"
+        joints = self.robot.arm_joints
+        if sorted(values["arm_joints"]) != sorted(joints):
+            return f"arm_joints must be a permutation of {list(joints)}"
+        if values["initial_arm"] and len(values["initial_arm"]) != len(joints):
+            return (f"initial_arm has {len(values['initial_arm'])} elements for "
+                    f"{len(joints)} arm joints")
         try:
             self._lockstep_keys(values["lockstep_topics"])
         except ValueError as exc:
@@ -220,9 +220,9 @@ class SimNode(Node):
         self._accept(CMD_VEL, v, header=msg.header)
 
     def _on_effort(self, data: tuple[float, ...]) -> None:
-        if len(data) != 3:
-            self._accept(EFFORT, None, f"expected 3 efforts ({self.p['arm_joints']}), got "
-                                       f"{len(data)}", "length")
+        if len(data) != len(self._arm_order):
+            self._accept(EFFORT, None, f"expected {len(self._arm_order)} efforts "
+                                       f"({self.p['arm_joints']}), got {len(data)}", "length")
             return
         if not all(map(math.isfinite, data)):
             self._accept(EFFORT, None, f"non-finite efforts {list(data)}", "nonfinite")
@@ -242,7 +242,7 @@ class SimNode(Node):
 
     def reset_world(self) -> None:
         self.world.reset()
-        self._hold_q = np.asarray(self.p["initial_arm"], dtype=float)
+        self._hold_q = self.world.arm_positions()
         for c in self.commands.values():
             c.value, c.t_received = None, -math.inf
         self.get_logger().info("reset: initial state restored, sim time 0")
@@ -312,7 +312,7 @@ class SimNode(Node):
                 self._hold_q = self.world.arm_positions()
             tau = self.world.hold_torque(self._hold_q)
         else:
-            tau = np.zeros(3)
+            tau = np.zeros(len(self._arm_order))
         self.world.step(tau, self.p["control_substeps"])
         self.steps += 1
 

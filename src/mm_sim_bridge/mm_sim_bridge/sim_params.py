@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from mm_sim_bridge.urdf import ARM_JOINTS
+from mm_description.robots import PAPER_ROBOT
 from smc_core.params import ParamSpec
 
 SIM_SPECS: tuple[ParamSpec, ...] = (
@@ -20,10 +20,12 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               "stopped", lo=0.0, hi=1e6, read_only=True),
     ParamSpec("initial_pose", [0.0, 0.0, 0.0], "initial base_link pose x [m], y [m], yaw "
               "[rad] in odom", lo=-1e4, hi=1e4, length=3, read_only=True),
-    ParamSpec("initial_arm", [1.0, 0.9, 0.4], "initial arm configuration [rad] (the paper's "
-              "q(0))", lo=-100.0, hi=100.0, length=3, read_only=True),
-    ParamSpec("payload", 0.0, "point mass at the tip of link 3 [kg] (unknown to the "
-              "controllers)", lo=0.0, hi=100.0, read_only=True),
+    ParamSpec("initial_arm", [], "initial arm configuration [rad], one per arm joint in the "
+              "robot's order; empty: all zero (the paper's arm upright)", lo=-100.0,
+              hi=100.0, min_length=0, item=float, read_only=True),
+    ParamSpec("payload", 0.0, "point mass [kg] at the robot's payload link (the paper "
+              "robot: the tip of link 3), unknown to the controllers", lo=0.0, hi=100.0,
+              read_only=True),
     ParamSpec("wheel_friction", 1.5, "friction coefficient of the wheels", lo=0.0,
               hi=10.0, read_only=True),
     ParamSpec("joint_damping", 0.5, "viscous damping of the arm joints [N m s/rad] (an idle "
@@ -50,8 +52,8 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec("joint_noise", 0.0, "std of Gaussian noise on published joint positions [rad]",
               lo=0.0, hi=1.0, read_only=True),
-    ParamSpec("arm_joints", list(ARM_JOINTS), "order of the effort command's elements",
-              length=3, read_only=True),
+    ParamSpec("arm_joints", list(PAPER_ROBOT.arm_joints), "order of the effort command's "
+              "elements (a permutation of the robot's arm joints)", read_only=True),
     ParamSpec("cmd_vel_stamped", False, "subscribe /cmd_vel as TwistStamped instead of Twist",
               read_only=True),
     ParamSpec("command_timeout", 0.5, "a command older than this [s: sim time in lockstep, "

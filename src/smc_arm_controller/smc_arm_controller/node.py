@@ -24,8 +24,9 @@ from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_la
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_core import wire
-from smc_core.controller_node import SlidingModeControllerNode
-from smc_core.node_runtime import (
+from smc_core.params import ParamSpec
+from smc_ros.controller_node import SlidingModeControllerNode
+from smc_ros.node_runtime import (
     COMMAND_PUB,
     LATEST,
     RELIABLE,
@@ -33,7 +34,6 @@ from smc_core.node_runtime import (
     run_node,
     stamp_seconds,
 )
-from smc_core.params import ParamSpec
 
 
 def _unique_names(v: list[str]) -> str | None:

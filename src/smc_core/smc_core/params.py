@@ -2,7 +2,7 @@
 
 A :class:`ParamSpec` carries a parameter's default, description and constraints. The control
 laws publish their specs, the nodes declare them to ROS with descriptors and ranges
-(:mod:`smc_core.node_params`) and the offline tools validate CLI input with the same specs, so
+(:mod:`smc_ros.node_params`) and the offline tools validate CLI input with the same specs, so
 each constraint is written once.
 """
 
@@ -35,6 +35,14 @@ class ParamSpec:
     min_length: int | None = None
     check: Check | None = field(default=None, compare=False)
     read_only: bool = False
+    item: type | None = None   # element type of a list parameter whose default is empty
+
+    @property
+    def item_kind(self) -> type | None:
+        """Element type of a list parameter (from its default, else :attr:`item`)."""
+        if self.kind is not list:
+            return None
+        return type(self.default[0]) if self.default else self.item
 
     @property
     def kind(self) -> type:
@@ -64,8 +72,7 @@ class ParamSpec:
 
         if self.kind is float:
             return num(value)
-        if self.kind is list and self.default and isinstance(self.default[0], float) \
-                and isinstance(value, list | tuple):
+        if self.item_kind is float and isinstance(value, list | tuple):
             return [num(v) for v in value]
         return value
 
@@ -106,8 +113,8 @@ def _check_type(spec: ParamSpec, value: Any, name: str) -> str | None:
         ok = isinstance(value, int) and not isinstance(value, bool)
     elif kind is list:
         ok = isinstance(value, list | tuple)
-        if ok and spec.default:
-            elem = type(spec.default[0])
+        elem = spec.item_kind
+        if ok and elem is not None:
             if elem is float:
                 ok = all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
             else:
@@ -116,8 +123,8 @@ def _check_type(spec: ParamSpec, value: Any, name: str) -> str | None:
         ok = isinstance(value, kind)
     if not ok:
         want = kind.__name__
-        if kind is list and spec.default:
-            want = f"a list of {type(spec.default[0]).__name__}"
+        if kind is list and spec.item_kind is not None:
+            want = f"a list of {spec.item_kind.__name__}"
         return f"{name} must be {want}, got {type(value).__name__} {value!r}"
     return None
 

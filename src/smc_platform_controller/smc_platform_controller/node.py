@@ -20,16 +20,7 @@ from nav_msgs.msg import Odometry
 from mm_interfaces.msg import PlatformReference as PlatformReferenceMsg
 from mm_interfaces.msg import SlidingModeState
 from smc_core import wire
-from smc_core.controller_node import SlidingModeControllerNode
 from smc_core.functions import yaw_from_quaternion
-from smc_core.node_runtime import (
-    COMMAND_PUB,
-    LATEST,
-    RELIABLE,
-    create_wire_subscription,
-    run_node,
-    stamp_seconds,
-)
 from smc_core.params import ParamSpec
 from smc_platform_controller.kinematics import error_rate, kanayama_error, reference_from_error
 from smc_platform_controller.laws import LAWS, LIMIT_SPECS, PlatformLaw, make_law
@@ -38,6 +29,15 @@ from smc_platform_controller.reference import (
     PlatformReference,
     Streamed,
     make_reference,
+)
+from smc_ros.controller_node import SlidingModeControllerNode
+from smc_ros.node_runtime import (
+    COMMAND_PUB,
+    LATEST,
+    RELIABLE,
+    create_wire_subscription,
+    run_node,
+    stamp_seconds,
 )
 
 AXES = ("x", "y", "theta")

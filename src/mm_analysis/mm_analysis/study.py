@@ -1,4 +1,4 @@
-"""``ros2 run mm_sim_bridge study``: a Monte Carlo robustness study of every law.
+"""``ros2 run mm_analysis study``: a Monte Carlo robustness study of every law.
 
 Three suites, each a set of conditions (model mismatch and disturbances) with ``N`` random
 draws per condition; every law of a suite runs on the *same* draws (seeded per condition and
@@ -203,24 +203,26 @@ def robot_trial(pair: str, draw: dict[str, Any], duration: float, dt: float
     """One run of the PyBullet robot with both laws called in-process every ``dt``."""
     import pybullet as pb
 
-    from mm_sim_bridge import scenario
     from mm_sim_bridge.world import World, WorldConfig
     from smc_arm_controller.laws import make_law as make_arm
+    from smc_arm_controller.offline import PAPER_Q0
     from smc_arm_controller.reference import PaperReference
     from smc_platform_controller.kinematics import kanayama_error, reference_from_error
     from smc_platform_controller.laws import make_law as make_platform
+    from smc_platform_controller.offline import PAPER_INITIAL_ERROR
     from smc_platform_controller.reference import make_reference
 
     pf_name, arm_name = pair.split("+")
-    world = World(WorldConfig(dt=dt, payload=draw.get("payload", 0.0),
-                              joint_viscous=draw.get("joint_viscous", 0.0),
+    world = World(WorldConfig(dt=dt, payload=draw.get("payload", 0.0), initial_arm=PAPER_Q0,
+                              joint_damping=draw.get("joint_viscous", 0.0),
+                              joint_coulomb=0.0,
                               wheel_friction=draw.get("wheel_friction", 1.5)))
     try:
         pf_law, arm_law = make_platform(pf_name), make_arm(arm_name)   # the robot's limits
         arm_ref = PaperReference()
         x, y, th = world.state().pose
         pf_ref = make_reference("circle", *map(float, reference_from_error(
-            x, y, th, *scenario.PLATFORM_INITIAL_ERROR)))
+            x, y, th, *PAPER_INITIAL_ERROR)))
         rng = np.random.default_rng(draw.get("noise_seed", 0))
         sq, sdq, sp, sth = draw.get("noise", (0.0, 0.0, 0.0, 0.0))
         noisy = any((sq, sdq, sp, sth))

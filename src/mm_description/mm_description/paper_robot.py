@@ -9,18 +9,18 @@ chassis top: ``arm_joint_1`` yaws about z, ``arm_joint_2`` and ``arm_joint_3`` p
 the link x axes, all links upright at q = 0, each link's centroidal inertia
 ``diag(Ix, Iy, Iz)`` (Table 1).
 
-Run ``python -m mm_sim_bridge.urdf`` to print it.
+Run ``python -m mm_description.paper_robot`` to print it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from mm_description.robots import PAPER_ROBOT
 from smc_arm_controller.model import TABLE1, ArmParams
 from smc_platform_controller.kinematics import GEOMETRY, PlatformGeometry
 
-ARM_JOINTS = ("arm_joint_1", "arm_joint_2", "arm_joint_3")
-WHEEL_JOINTS = ("left_wheel_joint", "right_wheel_joint")
+ARM_JOINTS = PAPER_ROBOT.arm_joints
 
 
 @dataclass(frozen=True)
@@ -60,10 +60,8 @@ def _box_inertia(m: float, x: float, y: float, z: float) -> tuple[float, float, 
 
 
 def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
-               body: PlatformBody = BODY, payload: float = 0.0) -> str:
-    """The URDF text. ``payload`` [kg] is a point mass at the tip of link 3, merged into link 3
-    exactly as :meth:`ArmParams.with_payload` does for the analytic model."""
-    arm = arm.with_payload(payload)
+               body: PlatformBody = BODY) -> str:
+    """The URDF text."""
     rw, Ld = geometry.rw, geometry.Ld
     b = body
     top = b.height - b.clearance          # chassis top above base_link (which is at axle)
@@ -119,6 +117,11 @@ def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
             f'<joint name="{ARM_JOINTS[i]}" type="continuous"><parent link="{parents[i]}"/>'
             f'<child link="arm_link_{i + 1}"/><origin xyz="{origins[i]}"/>'
             f'<axis xyz="{axes[i]}"/><dynamics damping="0" friction="0"/></joint>')
+    parts.append(
+        f'<link name="{PAPER_ROBOT.payload_link}">' + _inertial(0.0, (0, 0, 0), 0.0, 0.0, 0.0)
+        + '</link>'
+        f'<joint name="arm_tip_joint" type="fixed"><parent link="arm_link_3"/>'
+        f'<child link="{PAPER_ROBOT.payload_link}"/><origin xyz="0 0 {L[2]}"/></joint>')
     parts.append("</robot>")
     return "\n".join(parts) + "\n"
 

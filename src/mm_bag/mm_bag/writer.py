@@ -153,7 +153,7 @@ class BagWriter:
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}[compression]
         self._writer = Writer(self._fh, chunk_size=chunk_size, compression=comp)
-        self._writer.start(profile="ros2", library="mm_sim_bridge record")
+        self._writer.start(profile="ros2", library="mm_bag record")
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicInfo] = {}
         self.first_ns: int | None = None

@@ -1,4 +1,4 @@
-"""``ros2 run mm_sim_bridge report runs/NAME [--out DIR] [--json]``: analyse a run.
+"""``ros2 run mm_analysis report runs/NAME [--out DIR] [--json]``: analyse a run.
 
 Decodes the bag (a rosbag2 bag directory or a bare MCAP file with the suite's topics; a file
 cut short by a crash is read up to the damage, with a warning naming how much that was),
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from mm_sim_bridge.bag_read import NotABagError
+from mm_bag.reader import NotABagError
 from smc_core import metrics
 from smc_core.cli import ArgumentParser, existing_file, fail
 
@@ -37,8 +37,8 @@ def read_messages(path: str | Path, topics: Sequence[str] | None = None,
                   warnings: list[str] | None = None) -> dict[str, list[tuple[int, Any]]]:
     """``{topic: [(log_time_ns, decoded message), ...]}`` of a bag directory or ``.mcap``
     file (decoded with mcap_ros2); what a crash left is read up to the damage, with a line in
-    ``warnings``. Raises :class:`~mm_sim_bridge.bag_read.NotABagError`."""
-    from mm_sim_bridge.bag_read import decoder, read_bag
+    ``warnings``. Raises :class:`~mm_bag.reader.NotABagError`."""
+    from mm_bag.reader import decoder, read_bag
 
     contents = read_bag(path, topics)
     if warnings is not None:

@@ -1,6 +1,6 @@
 """Base class of the two controller nodes: everything that is not the law's own conversion.
 
-It declares the parameters (:class:`~smc_core.node_params.ParameterBinder`), keeps the
+It declares the parameters (:class:`~smc_ros.node_params.ParameterBinder`), keeps the
 reference time (:class:`~smc_core.timing.StepClock`), runs the stale-input watchdog on the
 steady clock (so it also fires when a simulator and its ``/clock`` die), publishes ``~/state``
 (mm_interfaces/SlidingModeState) and routes every failure to the subclass's safe output.
@@ -24,15 +24,15 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from mm_interfaces.msg import SlidingModeState
 from smc_core import wire
-from smc_core.node_params import ParameterBinder
-from smc_core.node_runtime import (
+from smc_core.params import ParamSpec
+from smc_core.timing import LogThrottle, StepClock, Watchdog
+from smc_ros.node_params import ParameterBinder
+from smc_ros.node_runtime import (
     RELIABLE_PUB,
     PublishCounter,
     flush_publishers,
     stamp_seconds,
 )
-from smc_core.params import ParamSpec
-from smc_core.timing import LogThrottle, StepClock, Watchdog
 
 #: Parameters every controller node has.
 COMMON_SPECS: tuple[ParamSpec, ...] = (

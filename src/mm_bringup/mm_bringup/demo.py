@@ -1,4 +1,4 @@
-"""``ros2 run mm_sim_bridge demo``: the paper's scenario, closed over DDS, recorded and reported.
+"""``ros2 run mm_bringup demo``: the paper's scenario, closed over DDS, recorded and reported.
 
 Starts the recorder, ``platform_controller``, ``arm_controller`` and ``sim`` (lockstep) as
 separate processes, waits until every process sees the others, runs ``--duration`` seconds
@@ -21,9 +21,9 @@ from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
 
-from mm_sim_bridge import scenario
-from mm_sim_bridge.procs import ProcessGroup, executable
-from mm_sim_bridge.record import SUITE_TOPICS
+from mm_bag.record import SUITE_TOPICS
+from mm_bringup import scenario
+from mm_bringup.procs import ProcessGroup, executable
 from smc_arm_controller.laws import LAWS as ARM_LAWS
 from smc_core.cli import ArgumentParser, positive_float
 from smc_platform_controller.laws import LAWS as PLATFORM_LAWS
@@ -91,8 +91,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rosgraph_msgs.msg import Clock
     from std_srvs.srv import SetBool
 
-    from mm_sim_bridge.report import analyse, format_tables, write_plots
-    from smc_core.node_runtime import stamp_seconds
+    from mm_analysis.report import analyse, format_tables, write_plots
+    from smc_ros.node_runtime import stamp_seconds
 
     name = args.name or datetime.now().strftime("demo-%Y%m%d-%H%M%S")
     out = Path(args.out)
@@ -114,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupted = False
     wall0 = time.monotonic()
     try:
-        recorder = group.start("mm_sim_bridge", "record", ros_args=False,
+        recorder = group.start("mm_bag", "record", ros_args=False,
                                args=["-o", str(bag), *SUITE_TOPICS])
         platform = group.start("smc_platform_controller", "platform_controller",
                                params=scenario.platform_params(args.platform_law))

@@ -21,7 +21,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from smc_core.node_params import unknown_overrides
+from smc_ros.node_params import unknown_overrides
 
 #: References and trajectories (sporadic; each one matters): reliable, keep last 10
 #: (ros2_controllers' default).

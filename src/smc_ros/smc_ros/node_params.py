@@ -44,6 +44,18 @@ def _descriptor(spec: ParamSpec, name: str) -> ParameterDescriptor:
     return d
 
 
+_ARRAY_TYPES = {float: Parameter.Type.DOUBLE_ARRAY, int: Parameter.Type.INTEGER_ARRAY,
+                str: Parameter.Type.STRING_ARRAY, bool: Parameter.Type.BOOL_ARRAY}
+
+
+def _ros_type(spec: ParamSpec) -> Parameter.Type:
+    if spec.kind is list:
+        if spec.item_kind is None:
+            raise ValueError(f"{spec.name}: an empty list default needs ParamSpec.item")
+        return _ARRAY_TYPES[spec.item_kind]
+    return Parameter.Type.from_parameter_value(spec.default)
+
+
 def to_python(value: Any) -> Any:
     """Parameter values as plain Python: arrays (``array.array``, tuples) become lists."""
     if isinstance(value, list | tuple | array.array):
@@ -80,11 +92,17 @@ class ParameterBinder:
                 if err:
                     errors.append(err)
                     value = spec.default
-            node.declare_parameter(name, spec.default, _descriptor(spec, name),
-                                   ignore_override=True)
-            if value != spec.default:   # (an empty list has no type of its own to declare)
-                node.set_parameters([Parameter(
-                    name, Parameter.Type.from_parameter_value(spec.default), value)])
+            kind = _ros_type(spec)
+            if spec.kind is list and not spec.default:
+                # An empty list has no type of its own (rclpy would take a byte array).
+                node.declare_parameter(name, kind, _descriptor(spec, name),
+                                       ignore_override=True)
+                node.set_parameters([Parameter(name, kind, value)])
+            else:
+                node.declare_parameter(name, spec.default, _descriptor(spec, name),
+                                       ignore_override=True)
+                if value != spec.default:
+                    node.set_parameters([Parameter(name, kind, value)])
             self.values[name] = value
         if errors:
             raise ValueError("invalid parameter(s): " + "; ".join(errors))

@@ -11,9 +11,12 @@ from __future__ import annotations
 
 from typing import Any
 
-#: The paper's platform initial error (as read in NOTES.md), the reference circle
-#: v_r = omega_r = 1 starting at the robot's pose offset by it.
-PLATFORM_INITIAL_ERROR = [1.0, 0.0, 1.0]
+from smc_arm_controller.offline import PAPER_Q0
+from smc_platform_controller.offline import PAPER_INITIAL_ERROR
+
+#: The paper's platform initial error: the reference circle v_r = omega_r = 1 starts at the
+#: robot's pose offset by it.
+PLATFORM_INITIAL_ERROR = list(PAPER_INITIAL_ERROR)
 
 
 def platform_params(law: str = "smc", **extra: Any) -> dict[str, Any]:
@@ -26,5 +29,5 @@ def arm_params(law: str = "ntsm", **extra: Any) -> dict[str, Any]:
 
 
 def sim_params(duration: float = 5.0, **extra: Any) -> dict[str, Any]:
-    return {"mode": "lockstep", "duration": duration, "initial_arm": [1.0, 0.9, 0.4],
+    return {"mode": "lockstep", "duration": duration, "initial_arm": list(PAPER_Q0),
             "joint_damping": 0.0, "joint_coulomb": 0.0, **extra}

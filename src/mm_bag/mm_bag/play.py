@@ -1,4 +1,4 @@
-"""``ros2 run mm_sim_bridge play runs/NAME [--rate R] [--topics ...]``: replay a bag.
+"""``ros2 run mm_bag play runs/NAME [--rate R] [--topics ...]``: replay a bag.
 
 Republishes the recorded serialized messages (no re-encoding) of a bag directory or a bare
 ``.mcap`` file (one cut short by a crash up to the damage, with a warning) with their original
@@ -20,10 +20,10 @@ from collections.abc import Sequence
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from mm_sim_bridge.bag_read import NotABagError, read_bag
-from mm_sim_bridge.record import import_type
+from mm_bag.reader import NotABagError, read_bag
+from mm_bag.record import import_type
 from smc_core.cli import ArgumentParser, existing_file, fail, nonnegative_float, positive_float
-from smc_core.node_runtime import (
+from smc_ros.node_runtime import (
     FLUSH_TIMEOUT,
     RELIABLE_PUB,
     flush_publishers,

@@ -1,4 +1,4 @@
-"""``ros2 run mm_sim_bridge record -o runs/NAME [topics...]``: record a rosbag2 bag (MCAP).
+"""``ros2 run mm_bag record -o runs/NAME [topics...]``: record a rosbag2 bag (MCAP).
 
 Raw (serialized CDR) subscriptions, no re-encoding; reliable QoS with a deep history so
 nothing is lost at the suite's rates. SIGINT or SIGTERM finishes the file (summary written);
@@ -26,9 +26,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from mm_sim_bridge.bag import BagWriter, QosOffer, TopicInfo
+from mm_bag.writer import BagWriter, QosOffer, TopicInfo
 from smc_core.cli import ArgumentParser, nonnegative_float, positive_float
-from smc_core.node_runtime import init_ros
+from smc_ros.node_runtime import init_ros
 
 #: Every topic of the suite with its type (recorded by default).
 SUITE_TOPICS: dict[str, str] = {

@@ -1,0 +1,73 @@
+"""URDF text edits the simulator makes before loading a robot (no rclpy, no PyBullet).
+
+The robot is data: the simulator knows it only through its URDF and the names in its
+:class:`mm_description.robots.RobotSpec`.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+
+class DescriptionError(ValueError):
+    """The URDF cannot be used as asked (unparsable, a named link missing)."""
+
+
+def _floats(text: str | None, n: int) -> np.ndarray:
+    values = [float(v) for v in (text or " ".join(["0"] * n)).split()]
+    if len(values) != n:
+        raise DescriptionError(f"expected {n} numbers, got {text!r}")
+    return np.array(values)
+
+
+def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _shift(mass: float, d: np.ndarray) -> np.ndarray:
+    """Parallel-axis term of a mass ``d`` away from the new centre."""
+    return mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
+
+
+def with_point_mass(urdf: str, link: str, mass: float) -> str:
+    """``urdf`` with a point ``mass`` [kg] at the origin of ``link``'s frame, merged into that
+    link's inertial (new mass, centre of mass and inertia by the parallel-axis theorem)."""
+    if mass == 0.0:
+        return urdf
+    try:
+        root = ET.fromstring(urdf)
+    except ET.ParseError as exc:
+        raise DescriptionError(f"URDF does not parse: {exc}") from None
+    element = next((e for e in root.iter("link") if e.get("name") == link), None)
+    if element is None:
+        raise DescriptionError(f"payload link {link!r} is not in the URDF")
+    inertial = element.find("inertial")
+    m1, c1, inertia1 = 0.0, np.zeros(3), np.zeros((3, 3))
+    if inertial is not None:
+        origin = inertial.find("origin")
+        c1 = _floats(origin.get("xyz") if origin is not None else None, 3)
+        rot = _rpy_matrix(_floats(origin.get("rpy") if origin is not None else None, 3))
+        m1 = float(inertial.find("mass").get("value"))
+        i = inertial.find("inertia")
+        g = {k: float(i.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        local = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]],
+                          [g["ixz"], g["iyz"], g["izz"]]])
+        inertia1 = rot @ local @ rot.T
+        element.remove(inertial)
+    m = m1 + mass
+    c = m1 * c1 / m
+    inertia = inertia1 + _shift(m1, c1 - c) + _shift(mass, -c)
+    new = ET.Element("inertial")
+    ET.SubElement(new, "origin", xyz=" ".join(f"{v:.12g}" for v in c), rpy="0 0 0")
+    ET.SubElement(new, "mass", value=f"{m:.12g}")
+    ET.SubElement(new, "inertia", **{k: f"{inertia[a, b]:.12g}" for k, (a, b) in {
+        "ixx": (0, 0), "ixy": (0, 1), "ixz": (0, 2), "iyy": (1, 1), "iyz": (1, 2),
+        "izz": (2, 2)}.items()})
+    element.insert(0, new)
+    return ET.tostring(root, encoding="unicode")

@@ -1,0 +1,120 @@
+"""Reading the robot's state from PyBullet: the base_link pose and body twist, the joints, and
+the gravity torques of the arm joints (from the loaded links' masses, so for any URDF)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mm_sim_bridge.body import Body
+from mm_sim_bridge.quiet import quiet_stderr
+
+with quiet_stderr():
+    import pybullet as pb
+
+#: World gravity [m/s^2] (the paper's g = 9.8).
+GRAVITY = (0.0, 0.0, -9.8)
+
+
+@dataclass
+class RobotState:
+    t: float
+    pose: tuple[float, float, float]              # base_link x, y, yaw in odom
+    position: tuple[float, float, float]          # base_link x, y, z
+    orientation: tuple[float, float, float, float]
+    twist_body: tuple[float, float, float, float, float, float]  # vx vy vz wx wy wz in base_link
+    joint_names: tuple[str, ...]
+    q: np.ndarray
+    dq: np.ndarray
+    effort: np.ndarray
+
+
+class StateReader:
+    def __init__(self, body: Body, joint_names: tuple[str, ...]) -> None:
+        self.body, self.joint_names = body, joint_names
+        c, r = body.client, body.robot
+        self._ids = body.wheel_ids + body.arm_ids
+        n = pb.getNumJoints(r, physicsClientId=c)
+        info = [pb.getJointInfo(r, j, physicsClientId=c) for j in range(n)]
+        self._axis = {j: info[j][13] for j in body.arm_ids}
+        self._prismatic = {j: info[j][2] == pb.JOINT_PRISMATIC for j in body.arm_ids}
+        self._mass = [pb.getDynamicsInfo(r, j, physicsClientId=c)[0] for j in range(n)]
+        parent = [info[j][16] for j in range(n)]
+        # The links moved by each arm joint: its child link and everything below it.
+        self._subtree = {j: [k for k in range(n) if self._below(k, j, parent)]
+                         for j in body.arm_ids}
+
+    @staticmethod
+    def _below(k: int, j: int, parent: list[int]) -> bool:
+        while k != -1:
+            if k == j:
+                return True
+            k = parent[k]
+        return False
+
+    def read(self, t: float, tau: np.ndarray | None = None
+             ) -> RobotState:
+        # Plain floats (no numpy) for the per-step part: this runs at every control step.
+        b = self.body
+        cid = b.client
+        com_pos, com_orn = pb.getBasePositionAndOrientation(b.robot, physicsClientId=cid)
+        pos, orn = pb.multiplyTransforms(com_pos, com_orn, *b.link_in_com)
+        lin, ang = pb.getBaseVelocity(b.robot, physicsClientId=cid)
+        # Velocity of the base_link origin: v_com + omega x (p_link - p_com).
+        rx, ry, rz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
+        vx = lin[0] + ang[1] * rz - ang[2] * ry
+        vy = lin[1] + ang[2] * rx - ang[0] * rz
+        vz = lin[2] + ang[0] * ry - ang[1] * rx
+        r = pb.getMatrixFromQuaternion(orn)   # row-major R (body -> world): body = R^T world
+        twist = (r[0] * vx + r[3] * vy + r[6] * vz, r[1] * vx + r[4] * vy + r[7] * vz,
+                 r[2] * vx + r[5] * vy + r[8] * vz,
+                 r[0] * ang[0] + r[3] * ang[1] + r[6] * ang[2],
+                 r[1] * ang[0] + r[4] * ang[1] + r[7] * ang[2],
+                 r[2] * ang[0] + r[5] * ang[1] + r[8] * ang[2])
+        yaw = pb.getEulerFromQuaternion(orn)[2]
+        js = pb.getJointStates(b.robot, self._ids, physicsClientId=cid)
+        n_wheels = len(b.wheel_ids)
+        arm_effort = tau.tolist() if tau is not None else [0.0] * len(b.arm_ids)
+        return RobotState(t=t, pose=(pos[0], pos[1], yaw), position=tuple(pos),
+                          orientation=tuple(orn), twist_body=twist,
+                          joint_names=self.joint_names, q=np.array([s[0] for s in js]),
+                          dq=np.array([s[1] for s in js]),
+                          effort=np.array([*(s[3] for s in js[:n_wheels]), *arm_effort]))
+
+    def arm(self) -> tuple[np.ndarray, np.ndarray]:
+        """Arm joint positions and velocities."""
+        b = self.body
+        states = pb.getJointStates(b.robot, b.arm_ids, physicsClientId=b.client)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def gravity_torque(self) -> np.ndarray:
+        """The arm joint torques that balance gravity now, base attitude included:
+        ``tau_j = -a_j . sum_l (c_l - p_j) x m_l g`` over the links ``l`` joint ``j`` moves
+        (``a_j . sum_l m_l g`` for a prismatic joint), with the world gravity ``g``."""
+        b = self.body
+        c = b.client
+        links = sorted({k for ks in self._subtree.values() for k in ks})
+        states = dict(zip(links, pb.getLinkStates(b.robot, links, computeForwardKinematics=True,
+                                                  physicsClientId=c), strict=True))
+        g = np.array(GRAVITY)
+        tau = np.zeros(len(b.arm_ids))
+        for i, j in enumerate(b.arm_ids):
+            frame = states[j]
+            p_j = np.array(frame[4])
+            a_j = np.array(pb.getMatrixFromQuaternion(frame[5])).reshape(3, 3) @ self._axis[j]
+            force = sum((self._mass[k] * g for k in self._subtree[j]), np.zeros(3))
+            if self._prismatic[j]:
+                tau[i] = -a_j @ force
+                continue
+            moment = sum((np.cross(np.array(states[k][0]) - p_j, self._mass[k] * g)
+                          for k in self._subtree[j]), np.zeros(3))
+            tau[i] = -a_j @ moment
+        return tau
+
+    def tilt(self, state: RobotState) -> float:
+        """The base's tilt from upright [rad]: the angle between its z axis and the vertical
+        (roll and pitch together)."""
+        r = pb.getMatrixFromQuaternion(state.orientation)
+        return math.acos(max(-1.0, min(1.0, r[8])))

@@ -1,0 +1,49 @@
+"""The driven wheels of a differential-drive base: velocity motors with a torque limit,
+driven from a body velocity ``(v, omega)`` through the base's own geometry (read from its
+URDF), their set-points rate-limited."""
+
+from __future__ import annotations
+
+from mm_sim_bridge.body import Body
+from mm_sim_bridge.quiet import quiet_stderr
+from smc_core.functions import clamp, rate_limit
+
+with quiet_stderr():
+    import pybullet as pb
+
+
+class WheelMotors:
+    def __init__(self, body: Body, dt: float, torque_limit: float, accel_limit: float,
+                 brake_accel_limit: float, max_speed: float) -> None:
+        self.body, self.dt = body, dt
+        self.torque_limit, self.accel_limit = torque_limit, accel_limit
+        self.brake_accel_limit, self.max_speed = brake_accel_limit, max_speed
+        self.targets = [0.0, 0.0]     # commanded wheel speeds [rad/s]
+        self.speeds = [0.0, 0.0]      # motor set-points after the acceleration limit
+        self._limit = accel_limit
+
+    def set_velocity(self, v: float, omega: float) -> None:
+        """Targets ``(v -+ omega d/2) / r`` (left, right), clamped to ``max_speed``; the
+        motors reach them within ``accel_limit``."""
+        self._limit = self.accel_limit
+        half = 0.5 * self.body.wheel_separation * float(omega)
+        r = self.body.wheel_radius
+        self.targets = [clamp((float(v) - half) / r, self.max_speed)[0],
+                        clamp((float(v) + half) / r, self.max_speed)[0]]
+
+    def brake(self) -> None:
+        """To rest within ``brake_accel_limit`` (no command, a fault): gentler than a
+        commanded stop, as an emergency stop with the arm's high centre of mass must not pitch
+        the robot over its driven wheels."""
+        self.set_velocity(0.0, 0.0)
+        self._limit = min(self.brake_accel_limit, self.accel_limit)
+
+    def apply(self) -> None:
+        """One physics step of the set-points towards the targets."""
+        step = self._limit * self.dt
+        self.speeds = [rate_limit(float(x), float(p), step)[0]
+                       for x, p in zip(self.targets, self.speeds, strict=True)]
+        pb.setJointMotorControlArray(
+            self.body.robot, self.body.wheel_ids, pb.VELOCITY_CONTROL,
+            targetVelocities=self.speeds, forces=[self.torque_limit] * len(self.speeds),
+            physicsClientId=self.body.client)
