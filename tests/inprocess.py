@@ -66,6 +66,24 @@ class TestableNode:
         return [deserialize_message(m, msg_type) if isinstance(m, bytes) else m
                 for m in self.out[topic]]
 
+    def feed(self, topic: str, msg: Any) -> None:
+        """Deliver ``msg`` (a message, or bytes on a raw subscription) to the node's
+        subscription of ``topic``, as the executor would: a raw (wire) subscription gets the
+        serialized bytes and runs its whole decode path."""
+        from rclpy.serialization import serialize_message
+
+        subs = [s for s in self.node.subscriptions if s.topic_name == topic]
+        assert subs, f"{self.node.get_name()} has no subscription of {topic}"
+        sub = subs[0]
+        if sub.raw and not isinstance(msg, bytes):
+            msg = serialize_message(msg)
+        sub.callback(msg)
+
+    def watchdog(self, after: float) -> None:
+        """Let ``after`` seconds of steady time pass and run the watchdog timer once."""
+        self.now += after
+        self.node._on_watchdog_timer()
+
     def set(self, **values: Any):
         """Set parameters at run time (through the node's callbacks); the result."""
         return self.node.set_parameters([Parameter(k, value=v) for k, v in values.items()])[0]

@@ -7,6 +7,7 @@
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>mm_sim_bridge</exec_depend>
   <exec_depend>smc_core</exec_depend>
   <exec_depend>smc_arm_controller</exec_depend>
   <exec_depend>smc_platform_controller</exec_depend>

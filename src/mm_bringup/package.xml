@@ -7,12 +7,13 @@
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>smc_ros</exec_depend>
   <exec_depend>smc_core</exec_depend>
   <exec_depend>smc_arm_controller</exec_depend>
   <exec_depend>smc_platform_controller</exec_depend>
-  <exec_depend>mm_sim_bridge</exec_depend>
   <exec_depend>mm_bag</exec_depend>
   <exec_depend>mm_analysis</exec_depend>
+  <exec_depend>mm_sim_bridge</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -7,10 +7,9 @@
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>mm_description</exec_depend>
+  <exec_depend>smc_ros</exec_depend>
   <exec_depend>smc_core</exec_depend>
-  <exec_depend>smc_arm_controller</exec_depend>
-  <exec_depend>smc_platform_controller</exec_depend>
-  <exec_depend>mm_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

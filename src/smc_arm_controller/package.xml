@@ -7,8 +7,8 @@
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>smc_ros</exec_depend>
   <exec_depend>smc_core</exec_depend>
-  <exec_depend>mm_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>

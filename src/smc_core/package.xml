@@ -3,15 +3,11 @@
 <package format="3">
   <name>smc_core</name>
   <version>0.1.0</version>
-  <description>Shared sliding-mode primitives (sat, sig, angle wrap), metrics and parameter specifications for the mobile-manipulator SMC suite.</description>
+  <description>The rclpy-free single definitions of the mobile-manipulator SMC suite: sliding-mode primitives (sat, sig, angle wrap), metrics, parameter specifications, step clock and watchdog, the wire codec of the per-step messages.</description>
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>mm_interfaces</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

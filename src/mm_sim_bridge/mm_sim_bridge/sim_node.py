@@ -74,7 +74,7 @@ class Command:
 class SimNode(Node):
     def __init__(self, **kwargs: Any):
         super().__init__("sim", **kwargs)
-        self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._check)
+        self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._validate)
         p = self.binder.values
         self.world = World(WorldConfig.from_params(p, robot=self.robot))
         self.rng = np.random.default_rng(p["seed"])
@@ -128,18 +128,14 @@ class SimNode(Node):
     #: The simulated robot.
     robot = PAPER_ROBOT
 
-    def _check(self, values: dict[str, Any]) -> str | None:
+    def _validate(self, values: dict[str, Any], previous: dict[str, Any] | None) -> None:
         joints = self.robot.arm_joints
         if sorted(values["arm_joints"]) != sorted(joints):
-            return f"arm_joints must be a permutation of {list(joints)}"
+            raise ValueError(f"arm_joints must be a permutation of {list(joints)}")
         if values["initial_arm"] and len(values["initial_arm"]) != len(joints):
-            return (f"initial_arm has {len(values['initial_arm'])} elements for "
-                    f"{len(joints)} arm joints")
-        try:
-            self._lockstep_keys(values["lockstep_topics"])
-        except ValueError as exc:
-            return str(exc)
-        return None
+            raise ValueError(f"initial_arm has {len(values['initial_arm'])} elements for "
+                             f"{len(joints)} arm joints")
+        self._lockstep_keys(values["lockstep_topics"])
 
     def _lockstep_keys(self, topics: Sequence[str]) -> list[str]:
         """``lockstep_topics`` as keys of :attr:`commands`: each entry is a command topic's

@@ -62,6 +62,8 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
 )
 
 SLIDING_NAMES = ("s1", "s2", "s3")
+#: A change of any of these restarts the reference (and the law's state) at the next state.
+REFERENCE_KEYS = ("reference.type", "reference.setpoint", "joints")
 
 LAW_SPECS: tuple[tuple[str, ParamSpec], ...] = tuple(
     (f"{name}.{spec.name}", spec) for name, cls in LAWS.items() for spec in cls.SPECS)
@@ -71,6 +73,7 @@ class ArmControllerNode(SlidingModeControllerNode):
     """Thin ROS wrapper around an :class:`ArmLaw`."""
 
     def __init__(self, **kwargs: Any):
+        super().__init__("arm_controller", **kwargs)
         self.model = ArmModel()
         self.law: ArmLaw | None = None
         self.reference: Reference | None = None   # built at the first state (REFERENCES)
@@ -80,8 +83,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._count = 0
         self._latest_names: tuple[str, ...] | None = None
         self._index_cache: tuple[tuple[str, ...], list[int] | None] = ((), None)
-        super().__init__("arm_controller", [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS),
-                         **kwargs)
+        self.bind_parameters([(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS))
         self.cmd_pub = self.create_output_publisher(Float64MultiArray,
                                                     "/effort_controller/commands", COMMAND_PUB)
         create_wire_subscription(self, JointState, "/joint_states", wire.decode_joint_state,
@@ -93,25 +95,27 @@ class ArmControllerNode(SlidingModeControllerNode):
             f"arm_controller: law {self.params['law']}, joints {self.params['joints']}")
 
     # -- parameters -----------------------------------------------------------------------------
-    def apply_parameters(self, v: dict[str, Any]) -> str | None:
-        """Build the law and reference from parameter values; install them if valid."""
+    def validate_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None
+                            ) -> ArmLaw:
+        """The law the values ask for (not installed); a runtime ``joints`` change checked
+        against the latest JointState."""
         name = v["law"]
         params = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith(name + ".")}
-        try:
-            law = make_law(name, self.model, v["torque_limits"], **params)
-        except ValueError as exc:
-            return str(exc)
-        old = getattr(self, "binder", None)
-        if old is not None and list(v["joints"]) != old.values["joints"]:
+        law = make_law(name, self.model, v["torque_limits"], **params)
+        if previous is not None and list(v["joints"]) != previous["joints"]:
             err = self._check_joints_against_latest(list(v["joints"]))
             if err:
-                return err
-        if old is not None and (old.values["reference.type"] != v["reference.type"]
-                                or old.values["reference.setpoint"] != v["reference.setpoint"]
-                                or old.values["joints"] != v["joints"]):
+                raise ValueError(err)
+        return law
+
+    def install_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None,
+                           law: ArmLaw) -> None:
+        """The new law takes over at the next state: its integrator continues the old one's,
+        unless the reference or the joints changed (then the reference restarts)."""
+        if previous is not None and any(previous[k] != v[k] for k in REFERENCE_KEYS):
             self.step_clock.restart()  # a new reference starts now, from the next state
             self.reference = None
-        elif getattr(self, "law", None) is not None:
+        elif self.law is not None:
             law.continue_from(self.law)
         self.law = law
         self._ref_values = (v["reference.type"], list(v["reference.setpoint"]))
@@ -119,7 +123,6 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._index_cache = ((), None)
         self._decimation = int(v["decimation"])
         self._safe_mode = v["safe_effort"]
-        return None
 
     def on_time_reset(self) -> None:
         self._trajectory = None

@@ -73,11 +73,11 @@ class PlatformControllerNode(SlidingModeControllerNode):
     """Thin ROS wrapper around a :class:`PlatformLaw`."""
 
     def __init__(self, **kwargs: Any):
+        super().__init__("platform_controller", **kwargs)
         self.law: PlatformLaw | None = None
         self.reference: PlatformReference | None = None
         self._streamed: Streamed | None = None
-        super().__init__("platform_controller",
-                         [(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS), **kwargs)
+        self.bind_parameters([(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS))
         self._stamped = bool(self.params["stamped"])
         self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
                                                     "/cmd_vel", COMMAND_PUB)
@@ -90,24 +90,26 @@ class PlatformControllerNode(SlidingModeControllerNode):
             f"{self.params['reference.type']}, {'TwistStamped' if self._stamped else 'Twist'}")
 
     # -- parameters -----------------------------------------------------------------------------
-    def apply_parameters(self, v: dict[str, Any]) -> str | None:
+    def validate_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None
+                            ) -> PlatformLaw:
+        """The law the values ask for (not installed)."""
         name = v["law"]
         params = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith(name + ".")}
         limits = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("limits.")}
-        try:
-            law = make_law(name, limits, **params)
-        except ValueError as exc:
-            return str(exc)
-        old = getattr(self, "binder", None)
+        return make_law(name, limits, **params)
+
+    def install_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None,
+                           law: PlatformLaw) -> None:
+        """The new law takes over at the next odometry, continuing the old one's state; a
+        changed reference restarts from the current pose."""
         ref_keys = [k for k in v if k.startswith("reference.") or k == "initial_error"]
-        if old is not None and any(old.values[k] != v[k] for k in ref_keys):
+        if previous is not None and any(previous[k] != v[k] for k in ref_keys):
             self.step_clock.restart()   # the new reference starts from the current pose
             self.reference = None
         if self.law is not None:
             law.continue_from(self.law)
         self.law = law
         self._ref_values = {k: v[k] for k in ref_keys}
-        return None
 
     def on_time_reset(self) -> None:
         self.reference = None

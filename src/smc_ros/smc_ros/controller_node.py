@@ -53,10 +53,12 @@ UNSTAMPED_AFTER = 50
 
 
 class SlidingModeControllerNode(Node):
-    """Subclasses implement ``apply_parameters(values) -> error | None`` and
-    ``send_safe(reason, status, header)``."""
+    """Subclasses implement ``validate_parameters(values, previous) -> prepared`` (raising
+    ``ValueError``), ``install_parameters(values, previous, prepared)`` and
+    ``send_safe(reason, status, header)``, and call :meth:`bind_parameters` at the end of
+    their own construction."""
 
-    def __init__(self, name: str, specs: Sequence[tuple[str, ParamSpec]], **kwargs: Any):
+    def __init__(self, name: str, **kwargs: Any):
         super().__init__(name, **kwargs)
         self._counter = PublishCounter()
         self._last_header = wire.Header(wire.Time(0, 0))
@@ -67,8 +69,8 @@ class SlidingModeControllerNode(Node):
         self._watchdog_log = LogThrottle(WATCHDOG_LOG_PERIOD)
         self.watchdog = Watchdog(COMMON_SPECS[0].default)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.binder = ParameterBinder(
-            self, [(s.name, s) for s in COMMON_SPECS] + list(specs), self._apply_common)
+        self.publish_state_enabled = True
+        self._time_source = "stamp"
         self.state_pub = self.create_output_publisher(SlidingModeState, "~/state")
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
 
@@ -121,15 +123,27 @@ class SlidingModeControllerNode(Node):
         super().destroy_node()
 
     # -- parameters -------------------------------------------------------------------------
-    def _apply_common(self, values: dict[str, Any]) -> str | None:
-        err = self.apply_parameters(values)
-        if err is None:
-            self.watchdog.timeout = float(values["state_timeout"])
-            self.publish_state_enabled = bool(values["publish_state"])
-            self._time_source = values["time_source"]
-        return err
+    def bind_parameters(self, specs: Sequence[tuple[str, ParamSpec]]) -> None:
+        """Declare the common and the node's parameters, validate the start-up values and
+        install them (raises ``ValueError`` naming every invalid one)."""
+        self.binder = ParameterBinder(self, [(s.name, s) for s in COMMON_SPECS] + list(specs),
+                                      self.validate_parameters, self._install)
 
-    def apply_parameters(self, values: dict[str, Any]) -> str | None:
+    def _install(self, values: dict[str, Any], previous: dict[str, Any] | None,
+                 prepared: Any) -> None:
+        self.watchdog.timeout = float(values["state_timeout"])
+        self.publish_state_enabled = bool(values["publish_state"])
+        self._time_source = values["time_source"]
+        self.install_parameters(values, previous, prepared)
+
+    def validate_parameters(self, values: dict[str, Any], previous: dict[str, Any] | None
+                            ) -> Any:
+        """What a change needs (the candidate law), built without installing it; raises
+        ``ValueError`` with the reason to reject it. ``previous`` is None at start-up."""
+        raise NotImplementedError
+
+    def install_parameters(self, values: dict[str, Any], previous: dict[str, Any] | None,
+                           prepared: Any) -> None:
         raise NotImplementedError
 
     @property

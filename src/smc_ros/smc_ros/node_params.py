@@ -1,9 +1,11 @@
 """Declare :class:`~smc_core.params.ParamSpec` parameters on an rclpy node (the thin ROS side).
 
 Each spec becomes a parameter with a descriptor (description, numeric range, constraint text,
-read-only flag). Every change is checked by the spec and then by the node's own
-``on_change(values)`` hook, which builds the new controller configuration; a change that fails
-either is rejected with the reason, so the node keeps running with its previous values.
+read-only flag). A change is validated in rclpy's on-set callback: by the specs, then by the
+node's ``validate(candidate, previous)``, which builds what the change needs (a new law) or
+raises ``ValueError`` with the reason, so a rejected change leaves the node as it was. The
+side effects come after the set, in the post-set callback: ``install(values, previous,
+prepared)`` with what ``validate`` built (rclpy's and rclcpp's separation of the two).
 """
 
 from __future__ import annotations
@@ -25,7 +27,11 @@ from rclpy.parameter import Parameter
 
 from smc_core.params import ParamSpec
 
-OnChange = Callable[[dict[str, Any]], str | None]
+#: ``validate(candidate, previous)``: what the change needs, or ``ValueError`` (``previous``
+#: is None for the start-up values).
+Validate = Callable[[dict[str, Any], dict[str, Any] | None], Any]
+#: ``install(values, previous, prepared)``: the side effects of an accepted change.
+Install = Callable[[dict[str, Any], dict[str, Any] | None, Any], None]
 
 
 def _descriptor(spec: ParamSpec, name: str) -> ParameterDescriptor:
@@ -69,17 +75,21 @@ ROS_OWN_PREFIXES = ("qos_overrides.",)
 
 
 class ParameterBinder:
-    """Declares specs on ``node``, keeps their current values and validates every change.
+    """Declares specs on ``node``, keeps their current values, validates every change and
+    installs the accepted ones. Create it once the node holds everything ``install`` uses.
 
     Start-up values (``-p`` and ``--params-file`` overrides) are checked here, before rclpy
     sees them: an int for a float parameter is taken as that float, and an invalid value
     raises ``ValueError`` with one line per parameter naming the value and the constraint
     (the node's runner turns it into exit code 2), instead of rclpy's own exception."""
 
-    def __init__(self, node: Node, specs: Iterable[tuple[str, ParamSpec]], on_change: OnChange):
+    def __init__(self, node: Node, specs: Iterable[tuple[str, ParamSpec]],
+                 validate: Validate | None = None, install: Install | None = None):
         self._node = node
         self._specs: dict[str, ParamSpec] = {}
-        self._on_change = on_change
+        self._validate = validate
+        self._install = install
+        self._pending: tuple[dict[str, Any], Any] | None = None
         self.values: dict[str, Any] = {}
         overrides = getattr(node, "_parameter_overrides", {})
         errors: list[str] = []
@@ -106,10 +116,13 @@ class ParameterBinder:
             self.values[name] = value
         if errors:
             raise ValueError("invalid parameter(s): " + "; ".join(errors))
-        err = self.check(self.values)
+        err, prepared = self.check(self.values, None)
         if err:
             raise ValueError(f"invalid parameters: {err}")
+        if self._install is not None:
+            self._install(self.values, None, prepared)
         node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._post_set)
 
     def _python(self, name: str, value: Any) -> Any:
         spec = self._specs[name]
@@ -118,26 +131,47 @@ class ParameterBinder:
             return []   # a YAML "[]" override carries no element type: empty list
         return spec.coerce(value)
 
-    def check(self, values: dict[str, Any]) -> str | None:
+    def check(self, values: dict[str, Any], previous: dict[str, Any] | None
+              ) -> tuple[str | None, Any]:
+        """``(error, None)`` or ``(None, prepared)``: the specs, then ``validate``; nothing
+        is changed."""
         for name, value in values.items():
             spec = self._specs.get(name)
             if spec is not None:
                 err = spec.validate(value, name)
                 if err:
-                    return err
-        return self._on_change(values)
+                    return err, None
+        if self._validate is None:
+            return None, None
+        try:
+            return None, self._validate(values, previous)
+        except ValueError as exc:
+            return str(exc), None
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        ours = [p for p in params if p.name in self._specs]
+        if not ours:   # rclpy's own (use_sim_time...): nothing of ours to check or install
+            self._pending = None
+            return SetParametersResult(successful=True)
         proposed = dict(self.values)
-        for p in params:
-            if p.name in self._specs:
-                proposed[p.name] = self._python(p.name, p.value)
-        err = self.check(proposed)
+        for p in ours:
+            proposed[p.name] = self._python(p.name, p.value)
+        err, prepared = self.check(proposed, self.values)
         if err:
+            self._pending = None
             self._node.get_logger().warn(f"parameter change rejected: {err}")
             return SetParametersResult(successful=False, reason=err)
-        self.values = proposed
+        self._pending = (proposed, prepared)
         return SetParametersResult(successful=True)
+
+    def _post_set(self, params: list[Parameter]) -> None:
+        """The change is set: install what its validation built."""
+        if self._pending is None:
+            return
+        (values, prepared), self._pending = self._pending, None
+        previous, self.values = self.values, values
+        if self._install is not None:
+            self._install(values, previous, prepared)
 
 
 def unknown_overrides(node: Node) -> list[str]:

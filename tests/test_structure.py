@@ -1,0 +1,155 @@
+"""The layout: packages depend one way (the order the README writes down), their manifests
+name what they import, and every core that says it is rclpy-free imports with rclpy hidden."""
+
+from __future__ import annotations
+
+import ast
+import re
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src"
+
+#: The modules of each package that talk to ROS (rclpy); everything else in a package is its
+#: rclpy-free core. smc_ros is the node plumbing: all of it needs rclpy.
+NODE_MODULES = {
+    "smc_ros": "*",
+    "smc_platform_controller": {"node"},
+    "smc_arm_controller": {"node"},
+    "mm_sim_bridge": {"sim_node"},
+    "mm_bag": {"record", "play"},
+    "mm_bringup": {"demo"},
+}
+
+
+def layers() -> list[list[str]]:
+    """The dependency order from the README's architecture section, lowest first."""
+    text = (ROOT / "README.md").read_text()
+    m = re.search(r"^Dependency order, lowest first: (.+)$", text, re.M)
+    assert m, "README: no 'Dependency order, lowest first: ...' line"
+    return [[p.strip(" `") for p in layer.split(",")] for layer in m.group(1).split("→")]
+
+
+def python_packages() -> list[str]:
+    return sorted(p.parent.name for p in SRC.glob("*/setup.py"))
+
+
+def modules(pkg: str) -> list[Path]:
+    return sorted((SRC / pkg / pkg).rglob("*.py"))
+
+
+def imported_packages(path: Path, suite: set[str]) -> set[str]:
+    """Suite packages a module imports (module level and inside functions alike)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names = [node.module]
+        else:
+            continue
+        found |= {n.split(".")[0] for n in names} & suite
+    return found
+
+
+def started_packages(path: Path, suite: set[str]) -> set[str]:
+    """Suite packages whose executables a module starts (a package name as a string)."""
+    return {n.value for n in ast.walk(ast.parse(path.read_text(), str(path)))
+            if isinstance(n, ast.Constant) and n.value in suite}
+
+
+def exec_depends(pkg: str) -> set[str]:
+    root = ET.parse(SRC / pkg / "package.xml").getroot()
+    return {e.text for tag in ("exec_depend", "depend") for e in root.iter(tag)}
+
+
+def test_the_readme_order_names_every_package_once():
+    named = [p for layer in layers() for p in layer]
+    all_packages = sorted(p.parent.name for p in SRC.glob("*/package.xml"))
+    assert sorted(named) == all_packages
+    assert len(named) == len(set(named))
+
+
+def test_no_package_imports_one_above_or_beside_it():
+    level = {p: i for i, layer in enumerate(layers()) for p in layer}
+    suite = set(level)
+    wrong = []
+    for pkg in python_packages():
+        for path in modules(pkg):
+            for dep in imported_packages(path, suite) - {pkg}:
+                if level[dep] >= level[pkg]:
+                    wrong.append(f"{path.relative_to(SRC)} imports {dep} "
+                                 f"(layer {level[dep]} >= {level[pkg]})")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_every_imported_suite_package_is_an_exec_depend():
+    suite = {p for layer in layers() for p in layer}
+    missing = []
+    for pkg in python_packages():
+        deps = exec_depends(pkg)
+        used = set().union(*(imported_packages(p, suite) for p in modules(pkg))) - {pkg}
+        started = set().union(*(started_packages(p, suite) for p in modules(pkg))) - {pkg}
+        missing += [f"{pkg}: imports {d} without <exec_depend>" for d in sorted(used - deps)]
+        missing += [f"{pkg}: starts {d}'s executables without <exec_depend>"
+                    for d in sorted(started - deps)]
+        extra = sorted((deps & suite) - used - started)
+        missing += [f"{pkg}: <exec_depend>{d}</exec_depend> but never imports it" for d in extra]
+    assert not missing, "\n".join(missing)
+
+
+def core_modules() -> list[str]:
+    names = []
+    for pkg in python_packages():
+        nodes = NODE_MODULES.get(pkg, set())
+        if nodes == "*":
+            continue
+        for path in modules(pkg):
+            rel = path.relative_to(SRC / pkg).with_suffix("")
+            if rel.name == "__init__" or rel.name in nodes:
+                continue
+            names.append(".".join(rel.parts))
+    return names
+
+
+HIDE_RCLPY = """
+import importlib.abc, sys
+class Hide(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "rclpy" or name.startswith("rclpy."):
+            raise ImportError(f"rclpy is hidden: {name}")
+        return None
+sys.meta_path.insert(0, Hide())
+import importlib
+bad = []
+for name in sys.argv[1:]:
+    try:
+        importlib.import_module(name)
+    except ImportError as exc:
+        bad.append(f"{name}: {exc}")
+assert "rclpy" not in sys.modules
+print("\\n".join(bad))
+sys.exit(1 if bad else 0)
+"""
+
+
+def test_every_core_imports_with_rclpy_hidden():
+    names = core_modules()
+    assert "smc_core.wire" in names and "mm_sim_bridge.world" in names
+    assert "smc_arm_controller.node" not in names
+    r = subprocess.run([sys.executable, "-c", HIDE_RCLPY, *names], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("module", ["smc_arm_controller.node", "mm_bag.record"])
+def test_the_hiding_works(module):
+    """The check above can fail: a node module does not import with rclpy hidden."""
+    r = subprocess.run([sys.executable, "-c", HIDE_RCLPY, module], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 1 and "rclpy is hidden" in r.stdout
