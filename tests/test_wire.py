@@ -15,7 +15,6 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from mm_interfaces.msg import SlidingModeState
 from smc_core import wire
 
 N = 200
@@ -156,36 +155,6 @@ def _float64_multi_array_both_ways(rng: random.Random) -> None:
     msg.layout.data_offset = rng.randint(0, 5)
     assert _same(wire.decode_float64_multi_array(serialize_message(msg)), data)
     assert _same(wire.view_of(msg), data)
-
-
-def test_sliding_mode_state_encodes_like_rclpy():
-    for seed in range(N):
-        _sliding_mode_state_encodes_like_rclpy(random.Random(seed))
-
-
-def _sliding_mode_state_encodes_like_rclpy(rng: random.Random) -> None:
-    sec, nsec = _stamp(rng)
-    fields = dict(law=_name(rng), axis_names=[_name(rng) for _ in range(rng.randint(0, 3))],
-                  reference=_floats(rng), feedback=_floats(rng), error=_floats(rng),
-                  error_dot=_floats(rng), sliding_names=[_name(rng) for _ in range(2)],
-                  sliding_variable=_floats(rng),
-                  output_names=[_name(rng) for _ in range(rng.randint(0, 3))],
-                  output=_floats(rng), output_raw=_floats(rng),
-                  saturated=[rng.random() < 0.5 for _ in range(rng.randint(0, 4))],
-                  status=rng.randint(0, 255), message=_name(rng) * rng.randint(0, 3))
-    frame = _name(rng)
-    back = deserialize_message(wire.encode_sliding_mode_state(sec, nsec, frame, **fields),
-                               SlidingModeState)
-    assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == (
-        sec, nsec, frame)
-    for key, value in fields.items():
-        got = getattr(back, key)
-        if isinstance(value, list) and value and isinstance(value[0], float):
-            assert _same(got, value), key
-        elif isinstance(value, list):
-            assert list(got) == value, key
-        else:
-            assert got == value, key
 
 
 def test_repeated_names_are_reused_only_when_their_bytes_repeat():

@@ -167,7 +167,7 @@ def arm_trial(law: str, draw: dict[str, Any], duration: float, dt: float) -> dic
     except FloatingPointError:
         return {"diverged": 1.0}
     return {"diverged": 0.0,
-            "rmse": float(np.sqrt(np.mean(np.sum(run.e**2, axis=1)))),
+            "rmse": float(metrics.rms_norm(*run.e.T)),
             "t_conv": metrics.time_to_below(run.t, run.e, ARM_TOL),
             "peak": float(np.abs(run.tau).max()),
             "effort": float(metrics.effort(run.t, run.tau).sum()) / 1e6,
@@ -261,8 +261,8 @@ def robot_trial(pair: str, draw: dict[str, Any], duration: float, dt: float
     finally:
         world.close()
     return {"diverged": 0.0,
-            "rmse": float(np.sqrt(np.mean(np.sum(e_pf**2, axis=1)))),
-            "rmse_arm": float(np.sqrt(np.mean(np.sum(e_arm**2, axis=1)))),
+            "rmse": float(metrics.rms_norm(*e_pf.T)),
+            "rmse_arm": float(metrics.rms_norm(*e_arm.T)),
             "t_conv": metrics.time_to_below(t, e_arm, ROBOT_ARM_TOL),
             "peak": float(np.abs(tau).max()),
             "chattering": float(metrics.total_variation_rate(t, tau).sum()) / 1e3,

@@ -389,7 +389,7 @@ class SimNode(Node):
         while self.running():
             # Services and parameters are served while waiting for the commands (lockstep) or
             # for the next period (realtime); this extra pass keeps them served when every
-            # period overruns. (An idle spin_once costs about 0.1 ms: not on every step.)
+            # period overruns (every 50 steps: an idle spin_once is not free).
             if self.steps % 50 == 0:
                 executor.spin_once(timeout_sec=0.0)
             if self.paused and self._step_requests == 0:

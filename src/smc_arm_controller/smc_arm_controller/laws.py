@@ -18,12 +18,13 @@ Every law computes the joint torque from the state ``(q, q')`` and the desired m
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
 from smc_arm_controller.model import ArmModel, xi
 from smc_core.functions import clamp, sig, switching
+from smc_core.law import Law, make
 from smc_core.params import ParamSpec, odd_positive_int
 
 N_JOINTS = 3
@@ -53,40 +54,16 @@ def _vec3(name: str, default: float, description: str, lo: float, hi: float) -> 
     return ParamSpec(name, [default] * N_JOINTS, description, lo=lo, hi=hi, length=N_JOINTS)
 
 
-class ArmLaw:
-    """Base class: parameters from :attr:`SPECS`, torque clamping, common bookkeeping."""
-
-    name: ClassVar[str] = ""
-    SPECS: ClassVar[tuple[ParamSpec, ...]] = ()
+class ArmLaw(Law):
+    """Base of the arm laws: the model, torque clamping to the actuators' limits."""
 
     def __init__(self, model: ArmModel, torque_limits: np.ndarray, **params: Any):
-        specs = {s.name: s for s in self.SPECS}
-        unknown = set(params) - set(specs)
-        if unknown:
-            raise ValueError(f"law {self.name} has no parameter(s) {', '.join(sorted(unknown))}")
-        values = {s.name: s.default for s in self.SPECS}
-        values.update(params)
-        for key, value in values.items():
-            err = specs[key].validate(value)
-            if err:
-                raise ValueError(err)
         self.model = model
         self.torque_limits = np.asarray(torque_limits, dtype=float)
-        self.params = values
-        self.configure(**values)
+        super().__init__(**params)
 
-    def configure(self, **values: Any) -> None:
-        """Store the law's own parameters (validated); raise ValueError on a bad combination."""
-
-    def reset(self) -> None:
-        """Forget internal state (integrators); called on a reference or time reset."""
-
-    def continue_from(self, old: ArmLaw) -> None:
-        """Take over ``old``'s internal state where it means the same here (a runtime change
-        of gains keeps the super-twisting integrator, so the torque does not jump)."""
-
-    def torque(self, q: np.ndarray, dq: np.ndarray, e: np.ndarray, e_dot: np.ndarray,
-               ddq_d: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def raw(self, q: np.ndarray, dq: np.ndarray, e: np.ndarray, e_dot: np.ndarray,
+            ddq_d: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The law's unclamped torque and sliding variable from the state, the tracking error
         ``e = q - q_d``, ``e' = q' - q_d'`` and the desired acceleration."""
         raise NotImplementedError
@@ -96,7 +73,7 @@ class ArmLaw:
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
         e, e_dot = q - q_d, dq - dq_d
-        tau_raw, s = self.torque(q, dq, e, e_dot, ddq_d, dt)
+        tau_raw, s = self.raw(q, dq, e, e_dot, ddq_d, dt)
         tau, saturated = clamp(tau_raw, self.torque_limits)
         return ArmLawOutput(tau=tau, tau_raw=tau_raw, saturated=saturated, s=s,
                             e=e, e_dot=e_dot)
@@ -121,7 +98,7 @@ class PaperLaw(ArmLaw):
         """Switching gains of eq. (34): ``eta_ij = -eta+_ij sgn(xi_j s_i)``."""
         return -self.eta_plus * np.sign(np.outer(s, xi_v))
 
-    def torque(self, q, dq, e, e_dot, ddq_d, dt):
+    def raw(self, q, dq, e, e_dot, ddq_d, dt):
         s = e_dot + self.C * e                                   # (33)
         xi_v = xi(dq)
         eta = self.gains(s, xi_v)                                # (34), (37)-(38)
@@ -172,7 +149,7 @@ class NtsmLaw(ArmLaw):
     def surface(self, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
         return e + sig(e_dot, self.pq) / self.beta
 
-    def torque(self, q, dq, e, e_dot, ddq_d, dt):
+    def raw(self, q, dq, e, e_dot, ddq_d, dt):
         s = self.surface(e, e_dot)
         dde = (-self.beta / self.pq * sig(e_dot, 2.0 - self.pq)
                - self.K * switching(s, self.phi) - self.Ks * s)
@@ -219,7 +196,7 @@ class LinearLaw(ArmLaw):
         if isinstance(old, LinearLaw) and old.reaching == self.reaching == "super_twisting":
             self.w = old.w.copy()
 
-    def torque(self, q, dq, e, e_dot, ddq_d, dt):
+    def raw(self, q, dq, e, e_dot, ddq_d, dt):
         s = e_dot + self.C * e
         if self.reaching == "super_twisting":
             v = -self.k1 * sig(s, 0.5) + self.w
@@ -244,7 +221,7 @@ class CtcLaw(ArmLaw):
         self.kp = np.asarray(kp, dtype=float)
         self.kd = np.asarray(kd, dtype=float)
 
-    def torque(self, q, dq, e, e_dot, ddq_d, dt):
+    def raw(self, q, dq, e, e_dot, ddq_d, dt):
         m = self.model
         tau = m.inverse_dynamics(q, dq, ddq_d - self.kd * e_dot - self.kp * e)
         return tau, e_dot + self.kp / self.kd * e
@@ -259,6 +236,4 @@ DEFAULT_TORQUE_LIMITS = (200.0, 200.0, 100.0)
 def make_law(name: str, model: ArmModel | None = None,
              torque_limits: Any = DEFAULT_TORQUE_LIMITS, **params: Any) -> ArmLaw:
     """Build the law ``name`` with its parameters (validated; raises ValueError)."""
-    if name not in LAWS:
-        raise ValueError(f"unknown arm law {name!r}; choose one of {', '.join(LAWS)}")
-    return LAWS[name](model or ArmModel(), torque_limits, **params)
+    return make(LAWS, "arm", name, model or ArmModel(), torque_limits, **params)

@@ -20,12 +20,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
+from mm_interfaces.msg import SlidingModeState
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_core import wire
 from smc_core.params import ParamSpec
-from smc_ros.controller_node import SlidingModeControllerNode
+from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
 from smc_ros.node_runtime import (
     COMMAND_PUB,
     LATEST,
@@ -190,9 +191,12 @@ class ArmControllerNode(SlidingModeControllerNode):
                 q_d, dq_d, ddq_d = self.reference.sample(t)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3)
             self.answer(wire.encode_float64_multi_array(out.tau.tolist()))
-            self.publish_state(msg.header, self.law.name, self._joints, q_d, q, out.e,
-                               out.e_dot, SLIDING_NAMES, out.s, self._joints, out.tau,
-                               out.tau_raw, out.saturated)
+            self.publish_state(msg.header, SlidingModeState(
+                law=self.law.name, axis_names=self._joints, reference=floats(q_d),
+                feedback=floats(q), error=floats(out.e), error_dot=floats(out.e_dot),
+                sliding_names=SLIDING_NAMES, sliding_variable=floats(out.s),
+                output_names=self._joints, output=floats(out.tau),
+                output_raw=floats(out.tau_raw), saturated=bools(out.saturated)))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
 
@@ -246,10 +250,13 @@ class ArmControllerNode(SlidingModeControllerNode):
     def send_safe(self, reason: str, status: int, header) -> None:
         tau = self.safe_effort()
         self.publish(self.cmd_pub, wire.encode_float64_multi_array(tau.tolist()))
-        nan3 = np.full(3, math.nan)
-        self.publish_state(header, self.params["law"], self._joints, nan3, nan3, nan3, nan3,
-                           SLIDING_NAMES, nan3, self._joints, tau, tau, np.zeros(3, dtype=bool),
-                           status, reason)
+        nan = [math.nan] * len(self._joints)
+        self.publish_state(header, SlidingModeState(
+            law=self.params["law"], axis_names=self._joints, reference=nan, feedback=nan,
+            error=nan, error_dot=nan, sliding_names=SLIDING_NAMES,
+            sliding_variable=[math.nan] * len(SLIDING_NAMES), output_names=self._joints,
+            output=floats(tau), output_raw=floats(tau), saturated=[False] * len(tau),
+            status=status, message=reason))
 
     def on_shutdown(self) -> None:
         """Last command on the way out: the safe effort."""

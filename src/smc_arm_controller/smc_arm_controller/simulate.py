@@ -34,9 +34,9 @@ from smc_core.cli import (
 
 
 def run_metrics(run: ArmRun, threshold: float = 1e-3) -> dict[str, float]:
-    """RMSE (all joints), time to max |e| < threshold, peak |tau|, torque TV per second."""
+    """RMSE (of the error norm), time to max |e| < threshold, peak |tau|, torque TV per second."""
     return {
-        "rmse": float(np.sqrt(np.mean(run.e**2))),
+        "rmse": float(metrics.rms_norm(*run.e.T)),
         "t_conv": metrics.time_to_below(run.t, run.e, threshold),
         "peak_tau": float(np.abs(run.tau).max()),
         "tau_tv": float(metrics.total_variation_rate(run.t, run.tau).sum()),

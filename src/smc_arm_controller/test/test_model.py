@@ -98,7 +98,7 @@ def test_energy_is_conserved_without_torque():
     class Zero(ArmLaw):
         name = "zero"
 
-        def torque(self, q, dq, e, e_dot, ddq_d, dt):
+        def raw(self, q, dq, e, e_dot, ddq_d, dt):
             return np.zeros(3), np.zeros(3)
 
     model = ArmModel()

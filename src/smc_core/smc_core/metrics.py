@@ -13,10 +13,20 @@ def _integral(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.trapezoid(np.asarray(y, dtype=float), np.asarray(t, dtype=float), axis=0)
 
 
-def rmse(t: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """Root-mean-square of ``e`` over the run (sample mean), per column."""
+def rmse(t: np.ndarray | None, e: np.ndarray) -> np.ndarray:
+    """Root-mean-square of ``e`` over the run (sample mean), per column (per axis)."""
     e = np.asarray(e, dtype=float)
     return np.sqrt(np.mean(e**2, axis=0))
+
+
+def rms_norm(*components: np.ndarray) -> np.ndarray:
+    """Root-mean-square over the run of the error vector's Euclidean norm,
+    ``sqrt(mean_k |e_k|^2)``, which is the root-sum-square of the per-axis :func:`rmse`: the
+    one RMSE every summary table of the suite prints (per-axis tables print :func:`rmse`).
+
+    ``components`` are the error's axes, each sampled along axis 0 (any batch shape after
+    it); an ``(n, axes)`` array ``e`` is ``rms_norm(*e.T)``."""
+    return np.sqrt(sum(rmse(None, c) ** 2 for c in components))
 
 
 def iae(t: np.ndarray, e: np.ndarray) -> np.ndarray:

@@ -2,11 +2,9 @@
 
 Why: rclpy converts every message between its C and Python forms field by field, which is
 most of what a Python node spends per message here (an ``Odometry`` carries two 36-element
-covariances that become numpy arrays). Measured on the 2-core VM: an echo process taking an
-Odometry and answering a Float64MultiArray spends about 340 us CPU per message with message
-objects and 130-175 us with serialized bytes (``raw=True`` subscription, ``publish(bytes)``).
-So the 1 kHz topics (``/joint_states``, ``/odom``, ``/cmd_vel``, the effort commands and each
-controller's ``~/state``) are read and written here, straight from and to the bytes.
+covariances that become numpy arrays). So the per-step topics (``/joint_states``, ``/odom``,
+``/cmd_vel`` and the effort commands) are read and written here, straight from and to the
+bytes; ``make bench`` measures what that saves.
 
 Format: the ROS 2 default, plain CDR (XCDR1) little endian: a 4-byte encapsulation header
 ``00 01 00 00``, then the fields in declaration order, each primitive aligned to its size
@@ -325,15 +323,6 @@ class _Writer:
         if n:
             self.raw(struct.pack(f"<{n}d", *values), 8)
 
-    def bools(self, values: Sequence[bool]) -> None:
-        self.u32(len(values))
-        self.parts.append(bytes(1 if v else 0 for v in values))
-        self.pos += len(values)
-
-    def u8(self, n: int) -> None:
-        self.parts.append(bytes((n,)))
-        self.pos += 1
-
     def header(self, sec: int, nanosec: int, frame_id: str) -> None:
         self.time(sec, nanosec)
         self.string(frame_id)
@@ -396,29 +385,4 @@ def encode_float64_multi_array(data: Sequence[float]) -> bytes:
     w.u32(0)   # layout.dim: empty
     w.u32(0)   # layout.data_offset
     w.doubles(data)
-    return w.bytes()
-
-
-def encode_sliding_mode_state(sec: int, nanosec: int, frame_id: str, law: str,
-                              axis_names: Sequence[str], reference: Sequence[float],
-                              feedback: Sequence[float], error: Sequence[float],
-                              error_dot: Sequence[float], sliding_names: Sequence[str],
-                              sliding_variable: Sequence[float], output_names: Sequence[str],
-                              output: Sequence[float], output_raw: Sequence[float],
-                              saturated: Sequence[bool], status: int, message: str) -> bytes:
-    """mm_interfaces/SlidingModeState (field order of SlidingModeState.msg)."""
-    w = _Writer()
-    w.header(sec, nanosec, frame_id)
-    w.string(law)
-    w.strings(axis_names)
-    for values in (reference, feedback, error, error_dot):
-        w.doubles(values)
-    w.strings(sliding_names)
-    w.doubles(sliding_variable)
-    w.strings(output_names)
-    w.doubles(output)
-    w.doubles(output_raw)
-    w.bools(saturated)
-    w.u8(status)
-    w.string(message)
     return w.bytes()

@@ -21,6 +21,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from smc_core.functions import atan, clamp, cos, rate_limit, sgn, sin, switching
+from smc_core.law import Law, make
 from smc_core.params import ParamSpec
 
 
@@ -59,28 +60,20 @@ def _no_flags(like):
     return False if isinstance(like, float) else np.zeros(np.shape(like), dtype=bool)
 
 
-class PlatformLaw:
-    """Base class: parameter handling, saturation and rate limits."""
+class PlatformLaw(Law):
+    """Base of the platform laws: saturation and rate limits (:data:`LIMIT_SPECS`)."""
 
-    name: ClassVar[str] = ""
-    SPECS: ClassVar[tuple[ParamSpec, ...]] = ()
     SLIDING_NAMES: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, limits: dict[str, float] | None = None, **params: Any):
-        specs = {s.name: s for s in self.SPECS}
-        unknown = set(params) - set(specs)
-        if unknown:
-            raise ValueError(f"law {self.name} has no parameter(s) {', '.join(sorted(unknown))}")
-        values = {s.name: s.default for s in self.SPECS} | params
         lim = {s.name: s.default for s in LIMIT_SPECS} | (limits or {})
-        for spec in (*self.SPECS, *LIMIT_SPECS):
-            err = spec.validate(values.get(spec.name, lim.get(spec.name)))
+        for spec in LIMIT_SPECS:
+            err = spec.validate(lim[spec.name])
             if err:
                 raise ValueError(err)
-        self.params, self.limits = values, lim
-        for k, v in values.items():
-            setattr(self, k, v)
+        self.limits = lim
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        super().__init__(**params)
 
     def reset(self) -> None:
         self._prev = None
@@ -216,6 +209,4 @@ LAWS: dict[str, type[PlatformLaw]] = {c.name: c for c in (PaperLaw, SmcLaw, Kana
 
 def make_law(name: str, limits: dict[str, float] | None = None, **params: Any) -> PlatformLaw:
     """Build the law ``name`` (validated; raises ValueError)."""
-    if name not in LAWS:
-        raise ValueError(f"unknown platform law {name!r}; choose one of {', '.join(LAWS)}")
-    return LAWS[name](limits, **params)
+    return make(LAWS, "platform", name, limits, **params)

@@ -30,7 +30,7 @@ from smc_platform_controller.reference import (
     Streamed,
     make_reference,
 )
-from smc_ros.controller_node import SlidingModeControllerNode
+from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
 from smc_ros.node_runtime import (
     COMMAND_PUB,
     LATEST,
@@ -157,12 +157,15 @@ class PlatformControllerNode(SlidingModeControllerNode):
             self.answer(self._command(v, w, msg.header))
             singular = bool(out.singular)
             status = SlidingModeState.STATUS_SINGULAR if singular else SlidingModeState.STATUS_OK
-            self.publish_state(
-                msg.header, self.law.name, AXES, (x_r, y_r, th_r), (x, y, th),
-                (xe, ye, the), error_rate(xe, ye, the, v, w, v_r, w_r), self.law.SLIDING_NAMES,
-                [float(s) for s in out.s], OUTPUTS, (v, w), (out.v_raw, out.omega_raw),
-                (out.sat_v, out.sat_omega), status,
-                "xe = 0: law (12) undefined, ye/xe term left out" if singular else "")
+            self.publish_state(msg.header, SlidingModeState(
+                law=self.law.name, axis_names=AXES, reference=floats((x_r, y_r, th_r)),
+                feedback=[x, y, th], error=floats((xe, ye, the)),
+                error_dot=floats(error_rate(xe, ye, the, v, w, v_r, w_r)),
+                sliding_names=self.law.SLIDING_NAMES, sliding_variable=floats(out.s),
+                output_names=OUTPUTS, output=[v, w],
+                output_raw=floats((out.v_raw, out.omega_raw)),
+                saturated=bools((out.sat_v, out.sat_omega)), status=status,
+                message="xe = 0: law (12) undefined, ye/xe term left out" if singular else ""))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
 
@@ -191,10 +194,13 @@ class PlatformControllerNode(SlidingModeControllerNode):
     def send_safe(self, reason: str, status: int, header) -> None:
         """Zero velocity (the base brakes)."""
         self._send(0.0, 0.0, header)
-        nan = (math.nan,) * 3
-        self.publish_state(header, self.params["law"], AXES, nan, nan, nan, nan,
-                           self.law.SLIDING_NAMES, [math.nan] * len(self.law.SLIDING_NAMES),
-                           OUTPUTS, (0.0, 0.0), (0.0, 0.0), (False, False), status, reason)
+        nan = [math.nan] * 3
+        self.publish_state(header, SlidingModeState(
+            law=self.params["law"], axis_names=AXES, reference=nan, feedback=nan, error=nan,
+            error_dot=nan, sliding_names=self.law.SLIDING_NAMES,
+            sliding_variable=[math.nan] * len(self.law.SLIDING_NAMES), output_names=OUTPUTS,
+            output=[0.0, 0.0], output_raw=[0.0, 0.0], saturated=[False, False],
+            status=status, message=reason))
 
     def on_shutdown(self) -> None:
         if self.watchdog.last_arrival is not None:

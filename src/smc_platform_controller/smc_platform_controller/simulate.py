@@ -45,8 +45,8 @@ def batch_metrics(run: PlatformRun, pos_tol: float = 1e-3, ang_tol: float = 1e-3
     omega per second, effort (integral of v^2 + omega^2) and singular steps."""
     return {
         "t_conv": convergence_time(run, pos_tol, ang_tol),
-        "rmse_pos": np.sqrt(np.mean(run.xe**2 + run.ye**2, axis=0)),
-        "rmse_the": np.sqrt(np.mean(run.the**2, axis=0)),
+        "rmse_pos": metrics.rms_norm(run.xe, run.ye),
+        "rmse_the": metrics.rms_norm(run.the),
         "peak_v": np.abs(run.v).max(axis=0),
         "peak_omega": np.abs(run.omega).max(axis=0),
         "omega_tv": metrics.total_variation_rate(run.t, run.omega),

@@ -5,9 +5,9 @@ reference time (:class:`~smc_core.timing.StepClock`), runs the stale-input watch
 steady clock (so it also fires when a simulator and its ``/clock`` die), publishes ``~/state``
 (mm_interfaces/SlidingModeState) and routes every failure to the subclass's safe output.
 
-The per-step messages are read and written as bytes through :mod:`smc_core.wire` (headers
-here are its ``Header`` views or rclpy Headers alike: only ``stamp.sec``, ``stamp.nanosec``
-and ``frame_id`` are read).
+The per-step inputs and commands are read and written as bytes through :mod:`smc_core.wire`
+(headers here are its ``Header`` views or rclpy Headers alike: only ``stamp.sec``,
+``stamp.nanosec`` and ``frame_id`` are read); ``~/state`` is an ordinary message.
 """
 
 from __future__ import annotations
@@ -154,7 +154,7 @@ class SlidingModeControllerNode(Node):
     @staticmethod
     def steady_now() -> float:
         """Steady time [s]: CLOCK_MONOTONIC, the clock of rcl's steady time (read directly:
-        an rclpy ``Clock.now()`` costs about 80 times more)."""
+        an rclpy ``Clock.now()`` is much slower)."""
         return time.monotonic()
 
     def last_header(self) -> wire.Header:
@@ -234,14 +234,19 @@ class SlidingModeControllerNode(Node):
         self.reject_input(reason, self.last_header(), kind="undecodable")
 
     # -- diagnostics ------------------------------------------------------------------------
-    def publish_state(self, header: wire.Header, law: str, axes: Sequence[str], reference,
-                      feedback, error, error_dot, sliding_names: Sequence[str], sliding,
-                      outputs: Sequence[str], output, output_raw, saturated,
-                      status: int = SlidingModeState.STATUS_OK, message: str = "") -> None:
+    def publish_state(self, header: wire.Header, state: SlidingModeState) -> None:
+        """Publish ``state`` on ``~/state`` with the input's stamp and frame (when enabled)."""
         if not self.publish_state_enabled:
             return
-        stamp = header.stamp
-        self._counter.publish(self.state_pub, wire.encode_sliding_mode_state(
-            stamp.sec, stamp.nanosec, header.frame_id, law, axes, reference, feedback, error,
-            error_dot, sliding_names, sliding, outputs, output, output_raw, saturated, status,
-            message))
+        state.header.stamp.sec, state.header.stamp.nanosec = header.stamp.sec, header.stamp.nanosec
+        state.header.frame_id = header.frame_id
+        self._counter.publish(self.state_pub, state)
+
+
+def floats(values) -> list[float]:
+    """A numpy array or a sequence of numbers as a message's ``float64[]``."""
+    return [float(v) for v in values]
+
+
+def bools(values) -> list[bool]:
+    return [bool(v) for v in values]

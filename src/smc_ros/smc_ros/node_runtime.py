@@ -65,10 +65,10 @@ def make_executor(context=None):
     SingleThreadedExecutor.
 
     Every loop of the suite calls ``spin_once(timeout)`` and checks a :class:`StopFlag`
-    between calls: the EventsExecutor's ``spin()`` was measured here (7.1.x) to busy-loop and
-    to ignore SIGINT/SIGTERM, its ``spin_once`` does neither. Measured on this machine, a
-    message in and out of a node costs about 20 us with it against 140 us with the
-    SingleThreadedExecutor, which rebuilds its wait set on every call.
+    between calls: the EventsExecutor's ``spin()`` (rclpy 7.1) busy-loops and ignores
+    SIGINT/SIGTERM, its ``spin_once`` does neither. The SingleThreadedExecutor rebuilds its
+    wait set on every call; ``make bench`` prints what a message in and out of a node costs
+    with each.
     """
     import os
 

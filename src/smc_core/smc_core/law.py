@@ -1,0 +1,64 @@
+"""The base of every control law in the suite, arm and platform alike (no rclpy).
+
+A law declares its parameters as :class:`~smc_core.params.ParamSpec` (``SPECS``), gets them
+validated here, stores them in its ``configure`` hook, and computes its unlimited output in
+``raw``; the subsystem's base class (``ArmLaw``, ``PlatformLaw``) applies the limits. The
+laws of a subsystem sit in a registry (name -> class) that :func:`make` builds from.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from smc_core.params import ParamSpec
+
+
+class Law:
+    name: ClassVar[str] = ""
+    SPECS: ClassVar[tuple[ParamSpec, ...]] = ()
+
+    def __init__(self, **params: Any) -> None:
+        self.params = self.validated(params)
+        self.configure(**self.params)
+
+    @classmethod
+    def validated(cls, params: dict[str, Any]) -> dict[str, Any]:
+        """Every parameter of the law: the defaults with ``params`` over them, each checked
+        by its spec; raises ``ValueError`` naming the first bad or unknown one."""
+        specs = {s.name: s for s in cls.SPECS}
+        unknown = set(params) - set(specs)
+        if unknown:
+            raise ValueError(f"law {cls.name} has no parameter(s) {', '.join(sorted(unknown))}")
+        values = {s.name: s.default for s in cls.SPECS} | params
+        for key, value in values.items():
+            err = specs[key].validate(value)
+            if err:
+                raise ValueError(err)
+        return values
+
+    def configure(self, **values: Any) -> None:
+        """Store the law's own parameters (validated); raise ``ValueError`` on a bad
+        combination. Default: each becomes an attribute of the same name."""
+        for key, value in values.items():
+            setattr(self, key, value)
+
+    def reset(self) -> None:
+        """Forget internal state (integrators, the last command); called on a reference or
+        time reset."""
+
+    def continue_from(self, old: Law) -> None:
+        """Take over ``old``'s internal state where it means the same here (a runtime
+        parameter change must not make the output jump)."""
+
+    def raw(self, *args: Any) -> Any:
+        """The law's output before the subsystem's limits, with its sliding variables."""
+        raise NotImplementedError
+
+
+def make(registry: dict[str, type[Law]], kind: str, name: str, *args: Any,
+         **params: Any) -> Law:
+    """The law ``name`` of ``registry`` (``kind``: "arm", "platform", for the message) built
+    with ``args`` and its ``params`` (validated; raises ``ValueError``)."""
+    if name not in registry:
+        raise ValueError(f"unknown {kind} law {name!r}; choose one of {', '.join(registry)}")
+    return registry[name](*args, **params)
