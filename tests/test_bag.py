@@ -5,7 +5,6 @@ from __future__ import annotations
 import ast
 import json
 import math
-import os
 import re
 import signal
 import subprocess
@@ -278,13 +277,14 @@ def test_full_disk_fails_at_start(procs, tmp_path):
     assert not bag.exists()
 
 
-def _record_until_it_stops(procs, probe, bag: Path, args: list[str], prefix: list[str],
-                           fill=None) -> tuple[object, int]:
-    """Start a recorder on /rec_test and publish 8 kB messages until it exits."""
+def _record_until_it_stops(procs, probe, bag: Path, args: list[str],
+                           wrap=lambda cmd: cmd, fill=None) -> tuple[object, int]:
+    """Start a recorder on /rec_test (its command line through ``wrap``) and publish 8 kB
+    messages until it exits; ``fill()`` after the 50th."""
     from harness import executable
 
-    cmd = [*prefix, str(executable("mm_bag", "record")), "-o", str(bag),
-           "--flush-period", "0.1", "--compression", "none", *args, "/rec_test"]
+    cmd = wrap([str(executable("mm_bag", "record")), "-o", str(bag),
+                "--flush-period", "0.1", "--compression", "none", *args, "/rec_test"])
     rec = procs.start_command(cmd, "record")
     pub = probe.publisher("/rec_test", Float64MultiArray)
     probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
@@ -311,7 +311,7 @@ def test_disk_filling_mid_run_stops_with_an_error_and_keeps_the_chunks(procs, pr
     # reads back in order.
     bag = tmp_path / "full.mcap"
     rec, sent = _record_until_it_stops(procs, probe, bag, ["--min-free", "0"],
-                                       ["prlimit", "--fsize=400000"])
+                                       lambda cmd: ["prlimit", "--fsize=400000", *cmd])
     out = rec.output()
     assert "stopped early: writing" in out and "File too large" in out, out
     values = [m.data[0] for _, m in read_messages(bag)["/rec_test"]]
@@ -320,26 +320,28 @@ def test_disk_filling_mid_run_stops_with_an_error_and_keeps_the_chunks(procs, pr
 
 
 def test_free_space_falling_below_min_free_finishes_the_file(procs, probe, tmp_path):
+    """On a file system of its own (a 64 MiB tmpfs in a private mount namespace, so nothing
+    else on the machine changes its free space): the recorder starts with about 30 MiB above
+    --min-free, then another writer takes 40 MiB; the recorder finishes a complete file
+    (summary) and exits 1."""
+    import shlex
+
     from mm_analysis.report import read_messages
-    from mm_bag.record import free_mib
 
-    # Start with 30 MiB to spare above --min-free, then another writer takes 120 MiB of the
-    # same file system: the recorder finishes a complete file (summary) and exits 1.
-    bag = tmp_path / "low.mcap"
-    min_free = free_mib(bag) - 30.0
-    hog = tmp_path / "hog.bin"
+    fs, trigger, bag = tmp_path / "fs", tmp_path / "fill", tmp_path / "low.mcap"
+    fs.mkdir()
 
-    def fill() -> None:
-        with open(hog, "wb") as fh:
-            for _ in range(120):
-                fh.write(b"\0" * (1 << 20))
-            fh.flush()
-            os.fsync(fh.fileno())
+    def wrap(cmd: list[str]) -> list[str]:
+        inner = [c.replace(str(bag), str(fs / bag.name)) for c in cmd]
+        script = (f"mount -t tmpfs -o size=64m tmpfs {fs} || exit 9; "
+                  f"(while [ ! -e {trigger} ]; do sleep 0.02; done; "
+                  f"dd if=/dev/zero of={fs}/hog bs=1M count=40 2>/dev/null; sync) & "
+                  f"{shlex.join(inner)}; rc=$?; cp {fs / bag.name} {bag}; exit $rc")
+        return ["unshare", "--map-root-user", "--mount", "sh", "-c", script]
 
-    rec, sent = _record_until_it_stops(procs, probe, bag, ["--min-free", f"{min_free:.0f}"],
-                                       [], fill)
-    hog.unlink()
-    assert "fell to" in rec.output() and "finishing the file" in rec.output()
+    rec, sent = _record_until_it_stops(procs, probe, bag, ["--min-free", "34"], wrap,
+                                       trigger.touch)
+    assert "fell to" in rec.output() and "finishing the file" in rec.output(), rec.output()
     with open(bag, "rb") as fh:
         summary = make_reader(fh).get_summary()
     assert summary is not None            # finished: summary and statistics written

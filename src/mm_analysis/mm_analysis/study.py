@@ -38,13 +38,32 @@ import numpy as np
 
 from smc_core import metrics
 from smc_core.cli import ArgumentParser, nonnegative_int, positive_float, positive_int
+from smc_core.law import by_role
 
-#: The laws of each suite (the paper's first, then the improved ones, then the baseline).
-ARM_LAWS = ("paper", "ntsm", "linear", "ctc")
-PLATFORM_LAWS = ("paper", "smc", "kanayama")
-ROBOT_PAIRS = ("paper+paper", "smc+ntsm", "smc+linear", "kanayama+ctc")
-PAPER = {"arm": "paper", "platform": "paper", "robot": "paper+paper"}
-IMPROVED = {"arm": ("ntsm", "linear"), "platform": ("smc",), "robot": ("smc+ntsm", "smc+linear")}
+
+def _suite_laws() -> tuple[dict[str, tuple[str, ...]], dict[str, str],
+                           dict[str, tuple[str, ...]]]:
+    """Every law of each suite from the controllers' registries, by role: the paper's first,
+    then the improved ones, then the baseline; the robot pairs a platform law with an arm
+    law of the same role (every improved with every improved)."""
+    from smc_arm_controller.laws import LAWS as ARM
+    from smc_platform_controller.laws import LAWS as PLATFORM
+
+    roles = ("paper", "improved", "baseline")
+    laws: dict[str, tuple[str, ...]] = {}
+    for suite, registry in (("arm", ARM), ("platform", PLATFORM)):
+        laws[suite] = tuple(n for role in roles for n in by_role(registry, role))
+    laws["robot"] = tuple(f"{p}+{a}" for role in roles for p in by_role(PLATFORM, role)
+                          for a in by_role(ARM, role))
+    paper = {s: laws[s][0] for s in laws}
+    improved = {"arm": by_role(ARM, "improved"), "platform": by_role(PLATFORM, "improved"),
+                "robot": tuple(f"{p}+{a}" for p in by_role(PLATFORM, "improved")
+                               for a in by_role(ARM, "improved"))}
+    return laws, paper, improved
+
+
+#: The laws of each suite, the paper's law and the improved ones.
+LAWS, PAPER, IMPROVED = _suite_laws()
 
 ARM_TOL = 1e-3        # rad: convergence threshold of max_j |e_j| (the paper's scale)
 PLATFORM_TOL = 1e-2   # m and rad
@@ -139,8 +158,6 @@ def _combined(parts: dict[str, Draw]) -> Draw:
 
 CONDITIONS: dict[str, Callable[[], dict[str, Draw]]] = {
     "arm": _arm_draws, "platform": _platform_draws, "robot": _robot_draws}
-LAWS: dict[str, tuple[str, ...]] = {"arm": ARM_LAWS, "platform": PLATFORM_LAWS,
-                                    "robot": ROBOT_PAIRS}
 
 
 def draws(suite: str, condition: str, n: int, seed: int) -> list[dict[str, Any]]:

@@ -83,6 +83,7 @@ class PaperLaw(ArmLaw):
     """Eqs. (31)-(38) exactly as printed (the reaching rate vanishes with ``xi``)."""
 
     name = "paper"
+    role = "paper"
     SPECS = (
         _vec3("C", 15.0, "diagonal of the surface gain C of s = e' + C e (eq. 33)", 0.0, 1e4),
         ParamSpec("eta_plus", list(ETA_PLUS_PAPER),
@@ -212,6 +213,7 @@ class CtcLaw(ArmLaw):
     """Computed-torque PD baseline; ``s`` reported as ``e' + (Kp/Kd) e`` for comparison."""
 
     name = "ctc"
+    role = "baseline"
     SPECS = (
         _vec3("kp", 400.0, "proportional gain Kp [1/s^2]", 0.0, 1e6),
         _vec3("kd", 40.0, "derivative gain Kd [1/s]", 1e-6, 1e4),

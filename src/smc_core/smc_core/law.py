@@ -15,6 +15,9 @@ from smc_core.params import ParamSpec
 
 class Law:
     name: ClassVar[str] = ""
+    #: "paper" (the paper's law as printed), "improved" (fixes its weaknesses) or
+    #: "baseline" (a textbook law to compare with).
+    role: ClassVar[str] = "improved"
     SPECS: ClassVar[tuple[ParamSpec, ...]] = ()
 
     def __init__(self, **params: Any) -> None:
@@ -53,6 +56,11 @@ class Law:
     def raw(self, *args: Any) -> Any:
         """The law's output before the subsystem's limits, with its sliding variables."""
         raise NotImplementedError
+
+
+def by_role(registry: dict[str, type[Law]], role: str) -> tuple[str, ...]:
+    """The names of ``registry``'s laws of ``role``, in registry order."""
+    return tuple(name for name, cls in registry.items() if cls.role == role)
 
 
 def make(registry: dict[str, type[Law]], kind: str, name: str, *args: Any,

@@ -123,6 +123,7 @@ class PaperLaw(PlatformLaw):
     """Eqs. (10)-(12) exactly, with ``sgn``; flagged and finite where ``xe = 0``."""
 
     name = "paper"
+    role = "paper"
     SPECS = (
         ParamSpec("k1", 8.0, "gain k1 > 0 of k1 xe in v (eq. 12)", lo=1e-9, hi=1e4),
         ParamSpec("k2", 8.0, "switching gain k2 > 0 of omega (eqs. 11-12)", lo=1e-9, hi=1e4),
@@ -192,6 +193,7 @@ class KanayamaLaw(PlatformLaw):
     """Kanayama, Kimura, Miyazaki, Noguchi (1990), the baseline most users know."""
 
     name = "kanayama"
+    role = "baseline"
     SPECS = (
         ParamSpec("Kx", 2.0, "longitudinal gain [1/s]", lo=0.0, hi=1e4),
         ParamSpec("Ky", 4.0, "lateral gain [1/m^2]", lo=0.0, hi=1e4),
