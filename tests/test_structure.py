@@ -21,7 +21,7 @@ NODE_MODULES = {
     "smc_ros": "*",
     "smc_platform_controller": {"node"},
     "smc_arm_controller": {"node"},
-    "mm_sim_bridge": {"sim_node"},
+    "mm_sim_bridge": {"sim_node", "state_publisher"},
     "mm_bag": {"record", "play"},
     "mm_bringup": {"demo"},
 }

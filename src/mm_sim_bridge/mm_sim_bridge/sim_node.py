@@ -12,36 +12,35 @@ command topic has delivered a message received after that publication (or
 ``lockstep_timeout`` passes: counted, logged, and that topic is no longer waited for until it
 delivers again), then steps: the same inputs give the same run at any machine speed.
 
-The per-step messages are written and read as bytes through :mod:`smc_core.wire`.
+The node holds the parameters, the services and the loop; its parts are the world
+(:mod:`mm_sim_bridge.world`), the command inputs (:mod:`mm_sim_bridge.commands`), the state
+outputs (:mod:`mm_sim_bridge.state_publisher`) and the pacers (:mod:`mm_sim_bridge.pacing`).
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import TransformStamped, Twist, TwistStamped
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from mm_description.robots import PAPER_ROBOT
-from mm_sim_bridge.realtime import CommandLatency, deadline
+from mm_sim_bridge.commands import CMD_VEL, EFFORT, Command, CommandInputs
+from mm_sim_bridge.pacing import LockstepPacer, RealtimePacer
+from mm_sim_bridge.realtime import CommandLatency
 from mm_sim_bridge.sim_params import SIM_SPECS
+from mm_sim_bridge.state_publisher import StatePublisher
 from mm_sim_bridge.world import World, WorldConfig
 from smc_core import wire
-from smc_core.timing import LogThrottle
 from smc_ros.node_params import ParameterBinder
 from smc_ros.node_runtime import (
     LATEST,
-    RELIABLE_PUB,
     PublishCounter,
     StopFlag,
     create_wire_subscription,
@@ -49,85 +48,63 @@ from smc_ros.node_runtime import (
     run_node,
 )
 
-try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
-    from tf2_msgs.msg import TFMessage
-except ImportError:  # pragma: no cover - depends on the installation
-    TFMessage = None
-
-CMD_VEL, EFFORT = "/cmd_vel", "/effort_controller/commands"
 EXIT_DIVERGED = 3
-
-
-class Command:
-    """Latest valid command of one topic, with the sim time it arrived at."""
-
-    def __init__(self) -> None:
-        self.value: Sequence[float] | None = None
-        self.t_received = -math.inf
-        self.arrivals = 0
-        self.timed_out_logged = False
-
-    def fresh(self, t: float, timeout: float) -> bool:
-        return self.value is not None and t - self.t_received <= timeout
+__all__ = ["CMD_VEL", "EFFORT", "EXIT_DIVERGED", "Command", "SimNode", "main"]
 
 
 class SimNode(Node):
+    #: The simulated robot.
+    robot = PAPER_ROBOT
+
     def __init__(self, **kwargs: Any):
         super().__init__("sim", **kwargs)
         self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._validate)
         p = self.binder.values
         self.world = World(WorldConfig.from_params(p, robot=self.robot))
         self.rng = np.random.default_rng(p["seed"])
-        self._arm_order = [p["arm_joints"].index(n) for n in self.robot.arm_joints]
-        self.commands = {CMD_VEL: Command(), EFFORT: Command()}
-        #: lockstep_topics by their default names (the keys of ``commands``).
-        self.lockstep = self._lockstep_keys(p["lockstep_topics"])
-        self.awaited = list(self.lockstep)
-        self.lockstep_timeouts = 0
-        self.retries = 0             # states published again (lockstep_retry)
-        self.stale_commands = 0      # stamped commands rejected as stale
+        self._realtime = p["mode"] == "realtime"   # read-only parameter
         self._hold_q: np.ndarray | None = self.world.arm_positions()
         self.steps = 0
         self.paused = bool(p["start_paused"])
         self._step_requests = 0
         self.stop: StopFlag | None = None
-        # Realtime mode: state publication -> arrival of the command answering it.
-        self.latency = CommandLatency(self.lockstep)
-        self._realtime = p["mode"] == "realtime"   # read-only parameter
-        self.overruns, self.dropped = 0, 0.0
         self._counter = PublishCounter()
-        self._throttle = LogThrottle(1.0)
-        self.clock_pub = self.create_publisher(Clock, "/clock", RELIABLE_PUB)
-        self.js_pub = self.create_publisher(JointState, "/joint_states", RELIABLE_PUB)
-        self.odom_pub = self.create_publisher(Odometry, "/odom", RELIABLE_PUB)
-        self.tf_pub = (self.create_publisher(TFMessage, "/tf", RELIABLE_PUB)
-                       if TFMessage is not None else None)
+        self.inputs = CommandInputs(
+            self.get_logger, [p["arm_joints"].index(n) for n in self.robot.arm_joints],
+            lambda: self.p, self.command_clock, lambda: self.world.t, self._answered)
+        self.lockstep = LockstepPacer(self, self.inputs, self._lockstep_keys(
+            p["lockstep_topics"]), self.publish_state, self.running)
+        # Realtime mode: state publication -> arrival of the command answering it.
+        self.latency = CommandLatency(self.lockstep.topics)
+        self.pacer = RealtimePacer(p["dt"] * p["control_substeps"])
+        self.outputs = StatePublisher(self, self._counter)
         stamped = p["cmd_vel_stamped"]
         subs = {
             CMD_VEL: create_wire_subscription(
                 self, TwistStamped if stamped else Twist, CMD_VEL,
-                wire.decode_twist_stamped if stamped else wire.decode_twist, self._on_cmd_vel,
-                LATEST, lambda reason: self._accept(CMD_VEL, None, reason, "undecodable"),
+                wire.decode_twist_stamped if stamped else wire.decode_twist,
+                self.inputs.on_cmd_vel, LATEST, self.inputs.undecodable(CMD_VEL),
                 fix="set the sim's cmd_vel_stamped parameter to match the publisher (true "
                     "for geometry_msgs/msg/TwistStamped)"),
             EFFORT: create_wire_subscription(
                 self, Float64MultiArray, EFFORT, wire.decode_float64_multi_array,
-                self._on_effort, LATEST,
-                lambda reason: self._accept(EFFORT, None, reason, "undecodable")),
+                self.inputs.on_effort, LATEST, self.inputs.undecodable(EFFORT)),
         }
         #: The command topics' names as subscribed (remappings applied), for checks and logs.
-        self.topic_names = {key: sub.topic_name for key, sub in subs.items()}
+        self.inputs.names = {key: sub.topic_name for key, sub in subs.items()}
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(Trigger, "~/step", self._on_step)
+        awaited = self.lockstep.names(self.lockstep.awaited)
         self.get_logger().info(
             f"sim: {p['mode']}, dt {p['dt']} s x {p['control_substeps']}, awaiting "
-            f"{self._names(self.awaited) if p['mode'] == 'lockstep' else 'nothing'}")
+            f"{awaited if p['mode'] == 'lockstep' else 'nothing'}")
+
+    @property
+    def commands(self) -> dict[str, Command]:
+        return self.inputs.commands
 
     # -- parameters -----------------------------------------------------------------------------
-    #: The simulated robot.
-    robot = PAPER_ROBOT
-
     def _validate(self, values: dict[str, Any], previous: dict[str, Any] | None) -> None:
         joints = self.robot.arm_joints
         if sorted(values["arm_joints"]) != sorted(joints):
@@ -151,37 +128,11 @@ class SimNode(Node):
             keys.append(key)
         return keys
 
-    def _names(self, keys: Sequence[str]) -> list[str]:
-        """Command topics by the names they are subscribed under."""
-        names = getattr(self, "topic_names", {})
-        return [names.get(k, k) for k in keys]
-
     @property
     def p(self) -> dict[str, Any]:
         return self.binder.values
 
     # -- command inputs -------------------------------------------------------------------------
-    def _accept(self, topic: str, value: Sequence[float] | None, reason: str = "",
-                kind: str = "", header: wire.Header | None = None) -> None:
-        cmd = self.commands[topic]
-        cmd.arrivals += 1   # an answer for lockstep even when rejected
-        if value is None:
-            self._log_kind(f"{topic}:{kind}",
-                           f"{self.topic_names[topic]} command rejected: {reason}")
-            return
-        if self._realtime:
-            self.latency.answered(
-                topic, None if header is None else (header.stamp.sec, header.stamp.nanosec),
-                time.monotonic())
-        if header is not None and topic == CMD_VEL and self._stale(header):
-            return
-        cmd.value, cmd.t_received = value, self.command_clock()
-        if cmd.timed_out_logged:
-            self.get_logger().info(f"{self.topic_names[topic]}: commands resumed")
-            cmd.timed_out_logged = False
-        if topic not in self.awaited and topic in self.lockstep:
-            self.awaited.append(topic)
-
     def command_clock(self) -> float:
         """The clock of ``command_timeout``: sim time in lockstep (the loop waits for the
         commands: a slow machine is no fault), the steady clock in realtime (as on a robot:
@@ -189,46 +140,11 @@ class SimNode(Node):
         sim's speed)."""
         return time.monotonic() if self._realtime else self.world.t
 
-    def _stale(self, header: wire.Header) -> bool:
-        """A stamped command answering a state more than ``command_timeout`` (sim seconds)
-        older than the newest one published: rejected and counted (a reconnect must not
-        replay old commands)."""
-        stamp = header.stamp.sec + header.stamp.nanosec * 1e-9
-        if stamp <= 0.0 or self.world.t - stamp <= self.p["command_timeout"]:
-            return False
-        self.stale_commands += 1
-        self._log_kind("stale", f"{self.topic_names[CMD_VEL]}: a command answering the state "
-                                f"of t = {stamp:.3f} s arrived at t = {self.world.t:.3f} s: "
-                                "stale, rejected")
-        return True
-
-    def _log_kind(self, key: str, text: str) -> None:
-        """One warning per kind of bad input per second."""
-        line = self._throttle.line(key, time.monotonic(), text)
-        if line is not None:
-            self.get_logger().warning(line)
-
-    def _on_cmd_vel(self, msg: wire.TwistView) -> None:
-        v = (msg.linear[0], msg.angular[2])
-        if not (math.isfinite(v[0]) and math.isfinite(v[1])):
-            self._accept(CMD_VEL, None, f"non-finite v/omega {list(v)}", "nonfinite")
-            return
-        self._accept(CMD_VEL, v, header=msg.header)
-
-    def _on_effort(self, data: tuple[float, ...]) -> None:
-        if len(data) != len(self._arm_order):
-            self._accept(EFFORT, None, f"expected {len(self._arm_order)} efforts "
-                                       f"({self.p['arm_joints']}), got {len(data)}", "length")
-            return
-        if not all(map(math.isfinite, data)):
-            self._accept(EFFORT, None, f"non-finite efforts {list(data)}", "nonfinite")
-            return
-        limit = self.p["effort_limit"]
-        if not all(-limit <= x <= limit for x in data):
-            self._log_kind(f"{EFFORT}:clamped", f"{self.topic_names[EFFORT]}: efforts "
-                                                  f"{list(data)} clamped to +-{limit} N m")
-            data = tuple(min(max(x, -limit), limit) for x in data)
-        self._accept(EFFORT, [data[i] for i in self._arm_order])
+    def _answered(self, topic: str, header: wire.Header | None) -> None:
+        if self._realtime:
+            self.latency.answered(
+                topic, None if header is None else (header.stamp.sec, header.stamp.nanosec),
+                time.monotonic())
 
     # -- services -------------------------------------------------------------------------------
     def _on_reset(self, req, res):
@@ -239,8 +155,7 @@ class SimNode(Node):
     def reset_world(self) -> None:
         self.world.reset()
         self._hold_q = self.world.arm_positions()
-        for c in self.commands.values():
-            c.value, c.t_received = None, -math.inf
+        self.inputs.clear()
         self.get_logger().info("reset: initial state restored, sim time 0")
 
     def _on_pause(self, req, res):
@@ -259,31 +174,12 @@ class SimNode(Node):
     # -- outputs --------------------------------------------------------------------------------
     def publish_state(self) -> None:
         s = self.world.state()
-        sec, nanosec = wire.split_seconds(s.t)
         if self._realtime:
-            self.latency.published((sec, nanosec), time.monotonic())
+            self.latency.published(wire.split_seconds(s.t), time.monotonic())
         q = s.q
         if self.p["joint_noise"] > 0.0:
             q = q + self.rng.normal(0.0, self.p["joint_noise"], q.shape)
-        self._counter.publish(self.js_pub, wire.encode_joint_state(
-            sec, nanosec, "", s.joint_names, q.tolist(), s.dq.tolist(), s.effort.tolist()))
-        self._counter.publish(self.odom_pub, wire.encode_odometry(
-            sec, nanosec, "odom", "base_link", s.position, s.orientation, s.twist_body[:3],
-            s.twist_body[3:]))
-        # /clock after the two state messages: the controllers' inputs go out first.
-        if self.clock_pub.get_subscription_count() > 0:   # use_sim_time nodes, recorders
-            self._counter.publish(self.clock_pub, wire.encode_clock(sec, nanosec))
-        if (self.tf_pub is not None and self.p["publish_tf"]
-                and self.tf_pub.get_subscription_count() > 0):
-            tf = TransformStamped()
-            tf.header.stamp.sec, tf.header.stamp.nanosec = sec, nanosec
-            tf.header.frame_id = "odom"
-            tf.child_frame_id = "base_link"
-            tr = tf.transform
-            tr.translation.x, tr.translation.y, tr.translation.z = s.position
-            r = tr.rotation
-            r.x, r.y, r.z, r.w = s.orientation
-            self._counter.publish(self.tf_pub, TFMessage(transforms=[tf]))
+        self.outputs.publish(s, q, self.p["publish_tf"])
 
     # -- stepping -------------------------------------------------------------------------------
     def apply_commands(self) -> None:
@@ -292,7 +188,7 @@ class SimNode(Node):
         for topic, cmd in ((CMD_VEL, vel), (EFFORT, eff)):
             if cmd.value is not None and not cmd.fresh(t, timeout) and not cmd.timed_out_logged:
                 self.get_logger().warning(
-                    f"{self.topic_names[topic]}: last command {t - cmd.t_received:.3f} s old "
+                    f"{self.inputs.names[topic]}: last command {t - cmd.t_received:.3f} s old "
                     f"(> command_timeout {timeout} s): "
                     f"{'braking' if topic == CMD_VEL else 'arm idle'}")
                 cmd.timed_out_logged = True
@@ -308,66 +204,29 @@ class SimNode(Node):
                 self._hold_q = self.world.arm_positions()
             tau = self.world.hold_torque(self._hold_q)
         else:
-            tau = np.zeros(len(self._arm_order))
+            tau = np.zeros(len(self.robot.arm_joints))
         self.world.step(tau, self.p["control_substeps"])
         self.steps += 1
 
-    def wait_for_controllers(self, executor) -> None:
-        """Lockstep start: until every awaited topic has a publisher (or startup_timeout)."""
-        deadline = time.monotonic() + self.p["startup_timeout"]
-        while self.running() and time.monotonic() < deadline:
-            if all(self.count_publishers(self.topic_names[t]) > 0 for t in self.awaited):
-                return
-            executor.spin_once(timeout_sec=0.01)
-        missing = [self.topic_names[t] for t in self.awaited
-                   if self.count_publishers(self.topic_names[t]) == 0]
-        if missing:
-            self.get_logger().warning(f"no publisher on {missing} after "
-                                      f"{self.p['startup_timeout']} s: starting anyway")
-
     def wait_for_answers(self, executor, before: dict[str, int]) -> None:
-        """Until every awaited topic has answered the state just published; the first state
-        waits up to ``startup_timeout`` (the controllers may still be discovering the sim,
-        across a network that takes a while), every later one ``lockstep_timeout``."""
+        """The first state waits up to ``startup_timeout`` (the controllers may still be
+        discovering the sim, across a network that takes a while), every later one
+        ``lockstep_timeout``."""
         limit = (self.p["lockstep_timeout"] if self.steps
                  else max(self.p["startup_timeout"], self.p["lockstep_timeout"]))
-        deadline = time.monotonic() + limit
-        retry = time.monotonic() + self.p["lockstep_retry"]
-        while self.running():
-            pending = [t for t in self.awaited if self.commands[t].arrivals <= before[t]]
-            if not pending:
-                return
-            now = time.monotonic()
-            if now > deadline:
-                self.lockstep_timeouts += 1
-                self.get_logger().warning(
-                    f"lockstep: no answer on {self._names(pending)} within "
-                    f"{limit:g} s "
-                    f"at t = {self.world.t:.3f} s (timeout #{self.lockstep_timeouts}); not "
-                    "waiting for it until it delivers again")
-                for t in pending:
-                    self.awaited.remove(t)
-                return
-            if now > retry:
-                # The state or its answer was lost (best effort: a lossy link, or the state
-                # went out before the controllers' subscriptions matched): the same state
-                # again. A controller answers a repeated state with the same command.
-                self.publish_state()
-                self.retries += 1
-                retry = now + self.p["lockstep_retry"]
-            # spin_once returns as soon as it has run a callback: the timeout only bounds how
-            # late the deadline and stop checks above come.
-            executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - now)))
+        self.lockstep.wait_for_answers(executor, before, limit, self.p["lockstep_retry"],
+                                       self.world.t)
 
     def close_the_loop(self, executor) -> None:
         """Realtime start: the first state goes out (again and again) until every awaited
         topic has answered it, so no period runs open-loop while the controllers are still
         discovering the sim."""
-        before = {t: c.arrivals for t, c in self.commands.items()}
+        before = self.inputs.arrivals()
         self.publish_state()
         self.wait_for_answers(executor, before)
-        self.get_logger().info(f"realtime: loop closed on {self._names(self.awaited)}; "
-                               "stepping at wall-clock rate")
+        self.get_logger().info(f"realtime: loop closed on "
+                               f"{self.lockstep.names(self.lockstep.awaited)}; stepping at "
+                               "wall-clock rate")
 
     def running(self) -> bool:
         return rclpy.ok() and not (self.stop is not None and self.stop.requested)
@@ -379,12 +238,11 @@ class SimNode(Node):
             self.get_logger().info("start_paused: stepping starts on ~/pause false or ~/step, "
                                    "without waiting for the controllers")
         else:
-            self.wait_for_controllers(executor)
+            self.lockstep.wait_for_publishers(executor, self.p["startup_timeout"])
             if not lockstep and self.running():
                 self.close_the_loop(executor)
-        wall0, sim0 = time.monotonic(), self.world.t
-        wall_start, cpu_start = wall0, time.process_time()
-        period = self.p["dt"] * self.p["control_substeps"]
+        self.pacer.restart(self.world.t)
+        wall_start, cpu_start = time.monotonic(), time.process_time()
         duration = self.p["duration"]
         while self.running():
             # Services and parameters are served while waiting for the commands (lockstep) or
@@ -394,46 +252,38 @@ class SimNode(Node):
                 executor.spin_once(timeout_sec=0.0)
             if self.paused and self._step_requests == 0:
                 executor.spin_once(timeout_sec=0.01)
-                wall0, sim0 = time.monotonic(), self.world.t
+                self.pacer.restart(self.world.t)
                 if self.steps == 0:   # the real-time factor counts from the first step
-                    wall_start, cpu_start = wall0, time.process_time()
+                    wall_start, cpu_start = time.monotonic(), time.process_time()
                 continue
             if self._step_requests:
                 self._step_requests -= 1
-            before = {t: c.arrivals for t, c in self.commands.items()}
+            before = self.inputs.arrivals()
             self.publish_state()
             if duration > 0.0 and self.world.t >= duration - 1e-9:
-                wall = time.monotonic() - wall_start
-                cpu = (time.process_time() - cpu_start) / max(self.steps, 1)
-                self.get_logger().info(
-                    f"duration {duration} s reached after {self.steps} steps "
-                    f"({self.lockstep_timeouts} lockstep timeouts, {self.retries} states sent "
-                    f"again, {self.stale_commands} stale commands rejected) in {wall:.2f} s "
-                    "wall: "
-                    f"real-time factor {self.world.t / wall:.3f}, CPU {cpu * 1e6:.0f} us per "
-                    "step")
+                self._log_finish(duration, time.monotonic() - wall_start,
+                                 (time.process_time() - cpu_start) / max(self.steps, 1))
                 return 0
             if lockstep:
                 self.wait_for_answers(executor, before)
             else:
-                period_wall = period / self.p["real_time_factor"]
-                target, dropped = deadline(
-                    wall0 + (self.world.t + period - sim0) / self.p["real_time_factor"],
-                    time.monotonic(), period_wall)
-                if dropped:   # the sim overran: no short periods to catch up
-                    wall0 += dropped
-                    self.overruns += 1
-                    self.dropped += dropped
-                while self.running() and time.monotonic() < target:
-                    executor.spin_once(timeout_sec=max(0.0, min(target - time.monotonic(),
-                                                                0.001)))
+                self.pacer.wait(executor, self.world.t, self.p["real_time_factor"],
+                                self.running)
                 self.latency.period_end()
             code = self.advance()
             if code is not None:
                 return code
             if self.world.t == 0.0:   # reset on divergence
-                wall0, sim0 = time.monotonic(), self.world.t
+                self.pacer.restart(self.world.t)
         return 0
+
+    def _log_finish(self, duration: float, wall: float, cpu_per_step: float) -> None:
+        self.get_logger().info(
+            f"duration {duration} s reached after {self.steps} steps "
+            f"({self.lockstep.timeouts} lockstep timeouts, {self.lockstep.retries} states sent "
+            f"again, {self.inputs.stale} stale commands rejected) in {wall:.2f} s wall: "
+            f"real-time factor {self.world.t / wall:.3f}, CPU {cpu_per_step * 1e6:.0f} us per "
+            "step")
 
     def advance(self) -> int | None:
         """One control period: apply the commands, step, check the physics. A fault (a
@@ -466,9 +316,9 @@ class SimNode(Node):
         print(f"sim: published {self._counter.counts}", flush=True)
         if self.p["mode"] == "realtime" and self.latency.periods:
             print(f"sim: {self.latency.summary()}", flush=True)
-            print(f"sim: {self.overruns} overruns (the sim itself later than a period end; "
-                  f"{self.dropped * 1e3:.1f} ms of wall time dropped, not caught up)",
-                  flush=True)
+            print(f"sim: {self.pacer.overruns} overruns (the sim itself later than a period "
+                  f"end; {self.pacer.dropped * 1e3:.1f} ms of wall time dropped, not caught "
+                  "up)", flush=True)
         self.world.close()
         super().destroy_node()
 

@@ -1,0 +1,122 @@
+"""The sim's command inputs: the latest valid ``/cmd_vel`` and effort command, each checked
+(finite, the right length, within the effort limit, a stamped one not stale) and stamped with
+the time it arrived; a rejected one is logged (one line per kind per second) and still counts
+as an answer for lockstep."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+
+from smc_core import wire
+from smc_core.timing import LogThrottle
+
+CMD_VEL, EFFORT = "/cmd_vel", "/effort_controller/commands"
+
+
+class Command:
+    """Latest valid command of one topic, with the time it arrived at."""
+
+    def __init__(self) -> None:
+        self.value: Sequence[float] | None = None
+        self.t_received = -math.inf
+        self.arrivals = 0
+        self.timed_out_logged = False
+
+    def fresh(self, t: float, timeout: float) -> bool:
+        return self.value is not None and t - self.t_received <= timeout
+
+    def clear(self) -> None:
+        self.value, self.t_received = None, -math.inf
+
+
+class CommandInputs:
+    """Both command topics. ``clock()`` is the clock of ``command_timeout`` (sim time in
+    lockstep, the steady clock in realtime), ``sim_time()`` the world's time; ``on_arrival``
+    sees every answer (the realtime latency accounting); ``names`` maps each topic to the name
+    it is subscribed under (remappings)."""
+
+    def __init__(self, logger, arm_order: Sequence[int], params: Callable[[], dict],
+                 clock: Callable[[], float], sim_time: Callable[[], float],
+                 on_arrival: Callable[[str, wire.Header | None], None] | None = None) -> None:
+        self.commands = {CMD_VEL: Command(), EFFORT: Command()}
+        self.names = {CMD_VEL: CMD_VEL, EFFORT: EFFORT}
+        self._logger, self._order, self._params = logger, list(arm_order), params
+        self._clock, self._sim_time, self._on_arrival = clock, sim_time, on_arrival
+        self._throttle = LogThrottle(1.0)
+        self.stale = 0           # stamped commands rejected as stale
+        #: Called with a topic when it delivers after having been given up (lockstep).
+        self.on_resumed: Callable[[str], None] = lambda topic: None
+
+    def __getitem__(self, topic: str) -> Command:
+        return self.commands[topic]
+
+    def arrivals(self) -> dict[str, int]:
+        return {t: c.arrivals for t, c in self.commands.items()}
+
+    def clear(self) -> None:
+        for c in self.commands.values():
+            c.clear()
+
+    def log_kind(self, key: str, text: str) -> None:
+        """One warning per kind of bad input per second."""
+        line = self._throttle.line(key, time.monotonic(), text)
+        if line is not None:
+            self._logger().warning(line)
+
+    def accept(self, topic: str, value: Sequence[float] | None, reason: str = "",
+               kind: str = "", header: wire.Header | None = None) -> None:
+        cmd = self.commands[topic]
+        cmd.arrivals += 1   # an answer for lockstep even when rejected
+        if value is None:
+            self.log_kind(f"{topic}:{kind}", f"{self.names[topic]} command rejected: {reason}")
+            return
+        if self._on_arrival is not None:
+            self._on_arrival(topic, header)
+        if header is not None and topic == CMD_VEL and self._is_stale(header):
+            return
+        cmd.value, cmd.t_received = value, self._clock()
+        if cmd.timed_out_logged:
+            self._logger().info(f"{self.names[topic]}: commands resumed")
+            cmd.timed_out_logged = False
+        self.on_resumed(topic)
+
+    def undecodable(self, topic: str) -> Callable[[str], None]:
+        return lambda reason: self.accept(topic, None, reason, "undecodable")
+
+    def _is_stale(self, header: wire.Header) -> bool:
+        """A stamped command answering a state more than ``command_timeout`` (sim seconds)
+        older than the newest one published: rejected and counted (a reconnect must not
+        replay old commands)."""
+        stamp = header.stamp.sec + header.stamp.nanosec * 1e-9
+        now = self._sim_time()
+        if stamp <= 0.0 or now - stamp <= self._params()["command_timeout"]:
+            return False
+        self.stale += 1
+        self.log_kind("stale", f"{self.names[CMD_VEL]}: a command answering the state of "
+                               f"t = {stamp:.3f} s arrived at t = {now:.3f} s: stale, rejected")
+        return True
+
+    def on_cmd_vel(self, msg: wire.TwistView) -> None:
+        v = (msg.linear[0], msg.angular[2])
+        if not (math.isfinite(v[0]) and math.isfinite(v[1])):
+            self.accept(CMD_VEL, None, f"non-finite v/omega {list(v)}", "nonfinite")
+            return
+        self.accept(CMD_VEL, v, header=msg.header)
+
+    def on_effort(self, data: tuple[float, ...]) -> None:
+        p = self._params()
+        if len(data) != len(self._order):
+            self.accept(EFFORT, None, f"expected {len(self._order)} efforts "
+                                      f"({p['arm_joints']}), got {len(data)}", "length")
+            return
+        if not all(map(math.isfinite, data)):
+            self.accept(EFFORT, None, f"non-finite efforts {list(data)}", "nonfinite")
+            return
+        limit = p["effort_limit"]
+        if not all(-limit <= x <= limit for x in data):
+            self.log_kind(f"{EFFORT}:clamped", f"{self.names[EFFORT]}: efforts "
+                                                 f"{list(data)} clamped to +-{limit} N m")
+            data = tuple(min(max(x, -limit), limit) for x in data)
+        self.accept(EFFORT, [data[i] for i in self._order])

@@ -1,0 +1,52 @@
+"""The sim's state outputs: ``/joint_states`` and ``/odom`` written as bytes
+(:mod:`smc_core.wire`), then ``/clock`` (so the controllers' inputs go out first) and
+``/tf`` (odom -> base_link, where tf2_msgs is importable), the last two only with a
+subscriber."""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from mm_sim_bridge.state import RobotState
+from smc_core import wire
+from smc_ros.node_runtime import RELIABLE_PUB, PublishCounter
+
+try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # pragma: no cover - depends on the installation
+    TFMessage = None
+
+
+class StatePublisher:
+    def __init__(self, node, counter: PublishCounter) -> None:
+        self._counter = counter
+        self.clock_pub = node.create_publisher(Clock, "/clock", RELIABLE_PUB)
+        self.js_pub = node.create_publisher(JointState, "/joint_states", RELIABLE_PUB)
+        self.odom_pub = node.create_publisher(Odometry, "/odom", RELIABLE_PUB)
+        self.tf_pub = (node.create_publisher(TFMessage, "/tf", RELIABLE_PUB)
+                       if TFMessage is not None else None)
+
+    def publish(self, s: RobotState, q: np.ndarray, tf: bool) -> None:
+        """``s`` with the published joint positions ``q`` (noise added by the caller)."""
+        sec, nanosec = wire.split_seconds(s.t)
+        self._counter.publish(self.js_pub, wire.encode_joint_state(
+            sec, nanosec, "", s.joint_names, q.tolist(), s.dq.tolist(), s.effort.tolist()))
+        self._counter.publish(self.odom_pub, wire.encode_odometry(
+            sec, nanosec, "odom", "base_link", s.position, s.orientation, s.twist_body[:3],
+            s.twist_body[3:]))
+        if self.clock_pub.get_subscription_count() > 0:   # use_sim_time nodes, recorders
+            self._counter.publish(self.clock_pub, wire.encode_clock(sec, nanosec))
+        if tf and self.tf_pub is not None and self.tf_pub.get_subscription_count() > 0:
+            msg = TransformStamped()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+            msg.header.frame_id = "odom"
+            msg.child_frame_id = "base_link"
+            tr = msg.transform
+            tr.translation.x, tr.translation.y, tr.translation.z = s.position
+            r = tr.rotation
+            r.x, r.y, r.z, r.w = s.orientation
+            self._counter.publish(self.tf_pub, TFMessage(transforms=[msg]))
