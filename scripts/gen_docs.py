@@ -1,5 +1,6 @@
-"""Regenerate the installed config YAML files and the README parameter tables from the
-ParamSpec definitions (the single source of parameter names, defaults and constraints).
+"""Regenerate the installed config YAML files and the parameter tables (in the README or any
+page under docs/) from the ParamSpec definitions (the single source of parameter names,
+defaults and constraints).
 
     python scripts/gen_docs.py          # write
     python scripts/gen_docs.py --check  # exit 1 if anything is out of date (used by a test)
@@ -15,9 +16,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def node_specs():
-    from smc_arm_controller.node import LAW_SPECS as ARM_LAW, NODE_SPECS as ARM_NODE
+    from smc_arm_controller.node import LAW_SPECS as ARM_LAW
+    from smc_arm_controller.node import NODE_SPECS as ARM_NODE
+    from smc_platform_controller.node import LAW_SPECS as PF_LAW
+    from smc_platform_controller.node import NODE_SPECS as PF_NODE
     from smc_ros.controller_node import COMMON_SPECS
-    from smc_platform_controller.node import LAW_SPECS as PF_LAW, NODE_SPECS as PF_NODE
 
     common = [(s.name, s) for s in COMMON_SPECS]
     return {
@@ -76,10 +79,15 @@ def render_table(specs) -> str:
     return "\n".join(rows)
 
 
+def doc_files() -> list[Path]:
+    """Where generated tables may live: the README and every page under docs/."""
+    return [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+
+
 def main(check: bool) -> int:
     stale = []
-    readme = (ROOT / "README.md").read_text()
-    new_readme = readme
+    texts = {path: path.read_text() for path in doc_files()}
+    new = dict(texts)
     for (pkg, node), specs in {**node_specs(), **extra_specs()}.items():
         path = ROOT / "src" / pkg / "config" / f"{node}.yaml"
         text = render_yaml(node, specs)
@@ -88,16 +96,20 @@ def main(check: bool) -> int:
             if not check:
                 path.write_text(text)
         pattern = re.compile(rf"(<!-- params:{node} -->\n).*?(\n<!-- /params -->)", re.S)
-        new_readme, found = pattern.subn(
-            lambda m, s=specs: m.group(1) + render_table(s) + m.group(2), new_readme)
+        found = 0
+        for doc in new:
+            new[doc], n = pattern.subn(
+                lambda m, s=specs: m.group(1) + render_table(s) + m.group(2), new[doc])
+            found += n
         if found != 1:
-            print(f"README.md: {found} table markers <!-- params:{node} --> ... "
-                  "<!-- /params --> (one needed, with at least one line between)")
+            print(f"{found} table markers <!-- params:{node} --> ... <!-- /params --> in "
+                  "README.md and docs/ (one needed, with at least one line between)")
             return 1
-    if new_readme != readme:
-        stale.append("README.md")
-        if not check:
-            (ROOT / "README.md").write_text(new_readme)
+    for doc, text in new.items():
+        if text != texts[doc]:
+            stale.append(str(doc.relative_to(ROOT)))
+            if not check:
+                doc.write_text(text)
     if stale:
         print(("out of date: " if check else "wrote: ") + ", ".join(stale))
     return 1 if (check and stale) else 0

@@ -2,13 +2,17 @@
 
 Runs before any test module imports rclpy: each pytest session gets its own ROS_DOMAIN_ID
 (unless one is set) and discovery stays on localhost, so parallel sessions (and other ROS
-users on the machine) never see each other's topics.
+users on the machine) never see each other's topics; participants announce themselves more
+often and reliable writers send heartbeats sooner than Fast DDS's defaults
+(tests/fastdds_discovery.xml), so process tests do not wait 3 s for discovery or for a
+stopping node's acknowledgements.
 """
 
 from __future__ import annotations
 
 import os
 import random
+from pathlib import Path
 
 import pytest
 
@@ -19,6 +23,14 @@ _DOMAIN = os.environ.get("ROS_DOMAIN_ID") or str(random.SystemRandom().randint(1
 os.environ["ROS_DOMAIN_ID"] = _DOMAIN
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+# Fast DDS's default periods cost the process tests seconds each: participants announce
+# every 3 s (a missed first announcement delays discovery by that much) and reliable
+# writers send heartbeats every 3 s (a stopping node waits that long for its readers'
+# acknowledgements). The tests' profile shortens both; a profile the user set is honoured.
+if not (os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")
+        or os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE")):
+    os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(
+        Path(__file__).with_name("fastdds_discovery.xml"))
 os.environ["PYTHONUNBUFFERED"] = "1"
 
 

@@ -57,6 +57,9 @@ class TestableNode:
         self.node.steady_now = lambda: self.now
         self.out: dict[str, list[Any]] = defaultdict(list)
         self.node._counter.publish = self._capture
+        inputs = getattr(self.node, "inputs", None)
+        if inputs is not None:   # the sim's command inputs keep their own logger reference
+            inputs._logger = lambda: self.log
 
     def _capture(self, pub, msg) -> None:
         self.out[pub.topic_name].append(msg)
@@ -107,3 +110,28 @@ def joint_state_view(t: float, names, q, dq, frame: str = ""):
     return wire.decode_joint_state(wire.encode_joint_state(
         sec, nanosec, frame, list(names), [float(v) for v in q], [float(v) for v in dq],
         [0.0] * len(names)))
+
+
+class InProcessLoop:
+    """The simulator and controllers as :class:`TestableNode` s in one process, closed in
+    lockstep without middleware: each period the sim's state messages (bytes) go to every
+    node subscribing to them, their commands go back to the sim, and the sim advances."""
+
+    def __init__(self, sim: TestableNode, *controllers: TestableNode) -> None:
+        self.sim, self.controllers = sim, controllers
+        self.routes = [(sim, c) for c in controllers] + [(c, sim) for c in controllers]
+
+    def _topics(self, node: TestableNode) -> set[str]:
+        return {s.topic_name for s in node.node.subscriptions}
+
+    def step(self) -> int | None:
+        """One period: state out, answers in, one step; the sim's fault code, if any."""
+        self.sim.node.publish_state()
+        for src, dst in self.routes:
+            wanted = self._topics(dst)
+            for topic in [t for t in src.out if t in wanted]:
+                for msg in src.out.pop(topic):
+                    dst.feed(topic, msg)
+        for node in (self.sim, *self.controllers):
+            node.out.clear()
+        return self.sim.node.advance()

@@ -15,6 +15,25 @@ def test_generated_config_and_readme_tables_are_up_to_date():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
+def test_a_missing_table_marker_fails_the_check(tmp_path, monkeypatch):
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import gen_docs
+
+    readme = (ROOT / "README.md").read_text()
+    assert readme.count("<!-- params:sim -->") == 1
+    (tmp_path / "README.md").write_text(readme)
+    (tmp_path / "docs").mkdir()
+    monkeypatch.setattr(gen_docs, "ROOT", tmp_path)
+    (tmp_path / "src").mkdir()
+    for (pkg, node), _ in {**gen_docs.node_specs(), **gen_docs.extra_specs()}.items():
+        cfg = ROOT / "src" / pkg / "config" / f"{node}.yaml"
+        (tmp_path / "src" / pkg / "config").mkdir(parents=True)
+        (tmp_path / "src" / pkg / "config" / f"{node}.yaml").write_text(cfg.read_text())
+    assert gen_docs.main(check=True) == 0
+    (tmp_path / "README.md").write_text(readme.replace("<!-- params:sim -->", ""))
+    assert gen_docs.main(check=True) == 1
+
+
 def test_installed_config_files_load_and_name_every_declared_parameter():
     from ament_index_python.packages import get_package_share_directory
 
@@ -43,3 +62,21 @@ def test_nodes_start_with_their_installed_config(procs, probe):
         assert proc.alive(), proc.output()
         assert proc.stop() == 0
         assert "rejected" not in proc.output() and "FATAL" not in proc.output()
+
+
+def test_every_test_the_docs_name_exists():
+    """The safety table (and any page) names tests by function or file: each one exists."""
+    import re
+
+    docs = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+    text = "\n".join(p.read_text() for p in docs)
+    sources = [*ROOT.glob("tests/*.py"), *ROOT.glob("src/*/test/*.py")]
+    defined = set()
+    for src in sources:
+        defined |= set(re.findall(r"^def (test_\w+)", src.read_text(), re.M))
+    named = set(re.findall(r"`(test_\w+)`", text))
+    assert named, "no test names found"
+    assert not named - defined, sorted(named - defined)
+    files = set(re.findall(r"`((?:tests|src/[\w*]+/test)/[\w*/]+\.py)`", text))
+    missing = [f for f in files if not list(ROOT.glob(f))]
+    assert not missing, missing

@@ -41,22 +41,6 @@ def test_exploding_physics_stops_the_sim(procs, probe):
     assert "non-finite or exploding" in sim.output()
 
 
-def test_exploding_physics_resets_the_sim_when_asked(procs, probe):
-    states = probe.subscribe("/joint_states", JointState, qos=BIG)
-    sim = procs.start("mm_sim_bridge", "sim", params={
-        "lockstep_topics": [], "start_paused": True, "command_timeout": 0.05,
-        "fixed_base": True, "effort_limit": 1e15, "on_divergence": "reset", **UNDAMPED})
-    pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
-    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
-    resume(probe)
-    publish_until(probe, pub, Float64MultiArray(data=[1e14, 1e14, 1e14]),
-                  lambda: "reset: initial state restored" in sim.output(), "reset",
-                  timeout=60.0)
-    probe.wait_until(lambda: len(states) > 10 and t_of(states[-1]) > 0.2, 60.0, "running on")
-    assert sim.alive()
-    assert all(np.all(np.isfinite(m.position)) for m in states)
-
-
 @pytest.mark.slow
 def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     odoms = probe.subscribe("/odom", Odometry, qos=BIG)

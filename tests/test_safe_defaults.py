@@ -10,7 +10,6 @@ import subprocess
 import time
 
 import numpy as np
-import pytest
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -165,26 +164,24 @@ def test_a_paused_sim_stepped_by_hand_keeps_one_clock_per_topic(procs, probe):
         assert proc.output().count("control resumed") <= 1
 
 
-@pytest.mark.slow
-def test_no_parameters_at_all_keep_the_robot_still_and_upright_for_60_s(procs, probe):
+def test_no_parameters_at_all_as_processes_close_the_loop_and_hold_still(procs, probe):
+    """The three nodes started as `ros2 run` starts them, no parameters: they find each
+    other over DDS and the loop closes, the robot held still (60 s of the same loop run
+    in-process: tests/test_sim_inprocess.py)."""
     odoms = probe.subscribe("/odom", Odometry, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
-    procs.start(*PF)
-    procs.start(*ARM)
+    pf, arm = procs.start(*PF), procs.start(*ARM)
     sim = procs.start(*SIM)
-    probe.wait_until(lambda: joints and t_of(joints[-1]) >= 60.0, 240.0, "60 s of sim time")
+    probe.wait_until(lambda: joints and t_of(joints[-1]) >= 3.0, 60.0, "3 s of sim time")
     assert sim.alive(), sim.output()
-    assert "tip-over" not in sim.output()
+    assert "lockstep: no answer" not in sim.output()
     pos = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for m in odoms])
-    tilt = [2.0 * math.asin(min(1.0, math.hypot(m.pose.pose.orientation.x,
-                                                m.pose.pose.orientation.y)))
-            for m in odoms]
-    assert max(tilt) < 0.02
-    assert np.abs(pos - pos[0]).max() < 0.02
-    q0 = np.zeros(3)   # the sim's default initial arm (upright), held from the start
-    arm = np.array([[m.position[list(m.name).index(j)] for j in
-                     ("arm_joint_1", "arm_joint_2", "arm_joint_3")] for m in joints])
-    assert np.abs(arm - q0).max() < 1e-2
+    assert np.abs(pos - pos[0]).max() < 0.01
+    arm_q = np.array([[m.position[list(m.name).index(j)] for j in
+                       ("arm_joint_1", "arm_joint_2", "arm_joint_3")] for m in joints])
+    assert np.abs(arm_q).max() < 1e-2   # the sim's default arm is upright, held from the start
+    for proc in (pf, arm):
+        assert "watchdog tripped" not in proc.output()
 
 
 def test_a_runtime_joints_change_is_checked_against_the_latest_joint_state(procs, probe):

@@ -1,10 +1,14 @@
-"""The sim node's logic in-process (no DDS): tip-over detection and the idle arm's damping."""
+"""The sim node's logic in-process (no DDS): bad and stale commands, exploding physics,
+tip-over detection, the idle arm's damping, and the default loop closed in-process."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pybullet as pb
-from inprocess import TestableNode
+import pytest
+from inprocess import InProcessLoop, TestableNode
 
 from mm_sim_bridge.sim_node import EXIT_DIVERGED, SimNode
 from mm_sim_bridge.world import World, WorldConfig
@@ -67,7 +71,7 @@ def test_the_default_joint_damping_lets_an_idle_arm_settle():
     damped = World(WorldConfig(initial_arm=PAPER_Q0))   # the sim's default friction
     free = World(WorldConfig(initial_arm=PAPER_Q0, joint_damping=0.0, joint_coulomb=0.0))
     try:
-        for _ in range(60000):
+        for _ in range(25000):   # 25 s: the damped arm is below 1e-4 rad/s from 20 s on
             damped.step(np.zeros(3))
             free.step(np.zeros(3))
         assert damped.is_finite() and free.is_finite()
@@ -76,3 +80,117 @@ def test_the_default_joint_damping_lets_an_idle_arm_settle():
     finally:
         damped.close()
         free.close()
+
+
+def _effort(*values: float):
+    from std_msgs.msg import Float64MultiArray
+
+    return Float64MultiArray(data=list(values))
+
+
+def test_bad_commands_are_rejected_and_the_last_valid_one_kept():
+    """Through the sim's own subscriptions (their wire decode path): wrong length, NaN and
+    bytes that are no message are rejected, one line per kind; efforts beyond effort_limit
+    are clamped."""
+    from geometry_msgs.msg import Twist
+
+    n = TestableNode(SimNode, {"effort_limit": 50.0, "command_timeout": 1000.0})
+    try:
+        eff = n.node.commands["/effort_controller/commands"]
+        n.feed("/effort_controller/commands", _effort(1.0, 2.0, 3.0))
+        assert eff.value == [1.0, 2.0, 3.0]
+        for bad in (_effort(1.0, 2.0), _effort(float("nan"), 0.0, 0.0),
+                    b"\x00\x01\x00\x00\x05\x00\x00\x00"):
+            n.feed("/effort_controller/commands", bad)
+            assert eff.value == [1.0, 2.0, 3.0]
+        n.feed("/effort_controller/commands", _effort(1.0, 2.0, 3.0))   # same kind again
+        assert n.log.count("expected 3 efforts", "warning") == 1
+        assert n.log.count("non-finite efforts", "warning") == 1
+        assert n.log.count("malformed Float64MultiArray", "warning") == 1
+        n.feed("/effort_controller/commands", _effort(80.0, -90.0, 10.0))
+        assert eff.value == [50.0, -50.0, 10.0] and n.log.count("clamped to +-50") == 1
+        vel = n.node.commands["/cmd_vel"]
+        tw = Twist()
+        tw.linear.x, tw.angular.z = 0.5, 0.1
+        n.feed("/cmd_vel", tw)
+        tw.linear.x = float("inf")
+        n.feed("/cmd_vel", tw)
+        n.feed("/cmd_vel", b"\x00\x01\x00\x00" + bytes(20))
+        assert tuple(vel.value) == (0.5, 0.1)
+        assert n.log.count("non-finite v/omega") == 1 and n.log.count("malformed Twist") == 1
+        assert vel.arrivals == 3 and eff.arrivals == 6   # each one an answer for lockstep
+    finally:
+        n.close()
+
+
+def test_stale_commands_brake_the_base_and_hold_the_arm():
+    n = TestableNode(SimNode, {"command_timeout": 0.05, "initial_arm": list(PAPER_Q0)})
+    try:
+        world = n.node.world
+        from geometry_msgs.msg import Twist
+
+        tw = Twist()
+        tw.linear.x = 1.0
+        n.feed("/cmd_vel", tw)
+        n.feed("/effort_controller/commands", _effort(0.0, 0.0, 0.0))
+        for _ in range(40):
+            assert n.node.advance() is None
+        assert world.wheel_targets == [10.0, 10.0]   # 1 m/s on 0.1 m wheels
+        q_then = world.arm_positions()
+        for _ in range(60):   # past command_timeout (sim time in lockstep)
+            n.node.advance()
+        assert world.wheel_targets == [0.0, 0.0]
+        assert n.log.count("/cmd_vel: last command") == 1
+        assert n.log.count("/effort_controller/commands: last command") == 1
+        for _ in range(500):
+            n.node.advance()
+        # Held where the arm was when its commands stopped (it fell a little before that).
+        np.testing.assert_allclose(world.arm_positions(), q_then, atol=0.05)
+    finally:
+        n.close()
+
+
+def test_exploding_physics_resets_the_world_when_asked():
+    n = TestableNode(SimNode, {"fixed_base": True, "effort_limit": 1e15,
+                               "command_timeout": 1000.0, "on_divergence": "reset",
+                               "joint_damping": 0.0, "joint_coulomb": 0.0})
+    try:
+        n.feed("/effort_controller/commands", _effort(1e14, 1e14, 1e14))
+        for _ in range(20000):   # the joints spin up to PyBullet's cap, 100 rad/s: 10 s
+            assert n.node.advance() is None   # reset, not stopped
+            if n.log.count("resetting the world"):
+                break
+        assert n.log.count("physics state non-finite or exploding", "error") == 1
+        assert n.node.world.t == 0.0 and n.node.world.is_finite()
+        assert n.node.commands["/effort_controller/commands"].value is None   # forgotten
+    finally:
+        n.close()
+
+
+def test_no_parameters_at_all_keep_the_robot_still_and_upright_for_60_s():
+    """sim, platform_controller and arm_controller with no parameters (the default robot, the
+    controllers holding what they first see), closed in lockstep for 60 s of sim time: the
+    base stays upright and in place, the arm where it started."""
+    from smc_arm_controller.node import ArmControllerNode
+    from smc_platform_controller.node import PlatformControllerNode
+
+    nodes = [TestableNode(SimNode), TestableNode(PlatformControllerNode),
+             TestableNode(ArmControllerNode)]
+    try:
+        loop = InProcessLoop(*nodes)
+        world = nodes[0].node.world
+        start, tilt, drift, arm = world.state().pose, 0.0, 0.0, 0.0
+        for k in range(60000):
+            assert loop.step() is None, nodes[0].log.lines
+            if k % 100 == 0:
+                s = world.state()
+                tilt = max(tilt, world.tilt())
+                drift = max(drift, math.dist(s.pose[:2], start[:2]))
+                arm = max(arm, float(np.abs(world.arm_positions()).max()))
+        assert world.t == pytest.approx(60.0)
+        assert tilt < 0.02 and drift < 0.02 and arm < 1e-2, (tilt, drift, arm)
+        for n in nodes:
+            assert not [line for level, line in n.log.lines if level in ("warning", "error")]
+    finally:
+        for n in nodes:
+            n.close()

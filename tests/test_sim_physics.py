@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import Twist
+from inprocess import TestableNode
 from nav_msgs.msg import Odometry
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -16,12 +17,12 @@ from sim_helpers import (
     arm_mass_matrix,
     publish_until,
     resume,
-    step_until,
     t_of,
     trigger,
 )
 from std_msgs.msg import Float64MultiArray
 
+from mm_sim_bridge.sim_node import SimNode
 from mm_sim_bridge.world import World, WorldConfig
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.offline import PAPER_Q0
@@ -129,30 +130,30 @@ def test_long_drives_are_not_divergence_but_a_spinning_arm_is():
         w.close()
 
 
-def _drive(procs, probe, v, omega, duration):
-    sim = procs.start("mm_sim_bridge", "sim", params={**FREE_RUN, "arm_idle": "hold",
-                                                      "duration": duration})
-    odoms = probe.subscribe("/odom", Odometry, qos=BIG)
-    pub = probe.publisher("/cmd_vel", Twist)
-    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
-    probe.wait_for_publishers("/odom", timeout=30.0)
+def _run(params: dict, commands: dict, duration: float) -> list:
+    """The sim in-process (no DDS): ``commands`` (topic -> message) delivered through its own
+    subscriptions, then ``duration`` of sim time; the published ``/odom`` and
+    ``/joint_states`` of every step, decoded."""
+    n = TestableNode(SimNode, {**FREE_RUN, **params})
+    try:
+        for topic, msg in commands.items():
+            n.feed(topic, msg)
+        for _ in range(round(duration / n.node.p["dt"]) + 1):
+            n.node.publish_state()
+            assert n.node.advance() is None
+        return (n.decoded("/odom", Odometry), n.decoded("/joint_states", JointState))
+    finally:
+        n.close()
+
+
+def _drive(v: float, omega: float, duration: float) -> list:
     cmd = Twist()
     cmd.linear.x, cmd.angular.z = v, omega
-
-    def moving(o: Odometry) -> bool:   # at rest the twist is contact jitter only
-        return abs(o.twist.twist.linear.x) + abs(o.twist.twist.angular.z) > 1e-4
-    # Paused: step until the base starts to move (the command has arrived).
-    step_until(probe, odoms, moving, "the base starting to move",
-               send=lambda: pub.publish(cmd))
-    resume(probe)
-    probe.wait_until(lambda: odoms and t_of(odoms[-1]) >= duration - 1e-6, 60.0,
-                     "the end of the run")
-    assert sim.wait(30) == 0, sim.output()
-    return odoms
+    return _run({"arm_idle": "hold"}, {"/cmd_vel": cmd}, duration)[0]
 
 
-def test_straight_line_speed_and_drift(procs, probe):
-    odoms = _drive(procs, probe, 0.5, 0.0, 5.0)
+def test_straight_line_speed_and_drift():
+    odoms = _drive(0.5, 0.0, 5.0)
     last = odoms[-1]
     assert last.twist.twist.linear.x == pytest.approx(0.5, rel=0.02)
     steady = [o for o in odoms if t_of(o) >= 1.0]
@@ -165,8 +166,8 @@ def test_straight_line_speed_and_drift(procs, probe):
     assert last.pose.pose.position.z == pytest.approx(0.1, abs=2e-3)
 
 
-def test_turn_rate(procs, probe):
-    odoms = _drive(procs, probe, 0.0, 1.0, 3.0)
+def test_turn_rate():
+    odoms = _drive(0.0, 1.0, 3.0)
     w = [o.twist.twist.angular.z for o in odoms if t_of(o) >= 2.0]
     assert np.mean(w) == pytest.approx(1.0, rel=0.02)
     yaw = np.unwrap([yaw_from_quaternion(o.pose.pose.orientation.x, o.pose.pose.orientation.y,
@@ -177,35 +178,23 @@ def test_turn_rate(procs, probe):
     assert rate == pytest.approx(1.0, rel=0.02)
 
 
-def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
+def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11():
     q0 = np.array(PAPER_Q0)
-    sim = procs.start("mm_sim_bridge", "sim", params={**FREE_RUN, "fixed_base": True,
-                                                      "duration": 0.1})
-    states = probe.subscribe("/joint_states", JointState, qos=BIG)
-    pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
-    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
     model = ArmModel()
     tau1 = 5.0
     g = model.g(q0)
     hold = Float64MultiArray(data=[tau1, g[1], g[2]])   # hold joints 2, 3 up
-    probe.wait_for_publishers("/joint_states", timeout=30.0)
-    # Paused: step until a state shows the torque applied; the fit starts from there.
-    step_until(probe, states, lambda m: m.effort[m.name.index("arm_joint_1")] == tau1,
-               "the torque applied", send=lambda: pub.publish(hold))
-    t_applied = t_of(states[-1])
-    resume(probe)
-    probe.wait_until(lambda: states and t_of(states[-1]) >= 0.1 - 1e-6, 60.0, "end of run")
-    assert sim.wait(30) == 0
+    _, states = _run({"fixed_base": True}, {"/effort_controller/commands": hold}, 0.1)
+    assert states[0].effort[states[0].name.index("arm_joint_1")] == 0.0   # before the step
     t = np.array([t_of(m) for m in states])
     joints = [f"arm_joint_{i}" for i in (1, 2, 3)]
     q = np.array([[m.position[m.name.index(j)] for j in joints] for m in states])
     dq = np.array([[m.velocity[m.name.index(j)] for j in joints] for m in states])
-    after = t > t_applied + 0.001
+    after = t > 0.001
     assert after.sum() > 80
     accel = np.polyfit(t[after], dq[after, 0], 1)[0]
-    # Until the hold torques arrive, joints 2 and 3 sag a little (by how many steps depends on
-    # when the command lands), which changes r11: the prediction is eq. (13) along the
-    # recorded states, R(q)^-1 (tau - M xi - g) for joint 1 = (tau1 - h1(q, dq)) / r11(q).
+    # The prediction is eq. (13) along the recorded states, R(q)^-1 (tau - M xi - g) for
+    # joint 1 = (tau1 - h1(q, dq)) / r11(q).
     tau = np.array([tau1, g[1], g[2]])
     predicted = np.mean([model.forward_dynamics(qk, dqk, tau)[0]
                          for qk, dqk in zip(q[after], dq[after], strict=True)])
@@ -213,7 +202,6 @@ def test_constant_torque_on_joint_1_accelerates_at_tau_over_r11(procs, probe):
     assert np.abs(q[after] - q0).max() < 0.05          # still the configuration of the name
     assert predicted == pytest.approx(tau1 / model.R(q0)[0, 0], rel=1e-2)
     assert states[-1].effort[states[-1].name.index("arm_joint_1")] == pytest.approx(tau1)
-
 
 def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     sim = procs.start("mm_sim_bridge", "sim", params={

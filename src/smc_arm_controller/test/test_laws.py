@@ -41,7 +41,7 @@ def test_paper_law_matches_eqs_31_to_38_term_by_term(seed):
 
 def test_paper_law_stalls_where_the_improved_laws_converge():
     run = simulate(make_law("paper"), PaperReference(), duration=2.0, dt=1e-3)
-    assert np.abs(run.e[-1]).max() > 0.05  # the weakness named in NOTES.md
+    assert np.abs(run.e[-1]).max() > 0.05  # the weakness named in docs/paper.md
 
 
 def _max_error_after(run, t_from):
