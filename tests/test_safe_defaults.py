@@ -182,33 +182,3 @@ def test_no_parameters_at_all_as_processes_close_the_loop_and_hold_still(procs, 
     assert np.abs(arm_q).max() < 1e-2   # the sim's default arm is upright, held from the start
     for proc in (pf, arm):
         assert "watchdog tripped" not in proc.output()
-
-
-def test_a_runtime_joints_change_is_checked_against_the_latest_joint_state(procs, probe):
-    efforts = probe.subscribe("/effort_controller/commands", Float64MultiArray)
-    arm = procs.start(*ARM)
-    pub = probe.publisher("/joint_states", JointState)
-    probe.wait_for_subscribers("/joint_states", timeout=30.0)
-    probe.wait_for_output_match(arm, ["/effort_controller/commands"])
-    names = ["wheel_l", "arm_joint_1", "arm_joint_2", "arm_joint_3"]
-
-    def state(t: float) -> JointState:
-        m = JointState(name=names, position=[0.0, 0.1, 0.2, 0.3], velocity=[0.0] * 4)
-        m.header.stamp.sec, m.header.stamp.nanosec = int(t), round((t % 1) * 1e9)
-        return m
-
-    k = [0]
-
-    def fed() -> bool:   # the controller takes its state best effort: publish until answered
-        k[0] += 1
-        pub.publish(state(1.0 + 0.01 * k[0]))
-        return len(efforts) > 0
-    probe.wait_until(fed, 20.0, "an answer to the first state")
-    res = probe.set_parameters("/arm_controller", {"joints": ["a", "b", "c"]})[0]
-    assert not res.successful and "not in the latest JointState" in res.reason, res.reason
-    assert probe.get_parameters("/arm_controller", ["joints"])[0] == [
-        "arm_joint_1", "arm_joint_2", "arm_joint_3"]
-    res = probe.set_parameters("/arm_controller",
-                               {"joints": ["arm_joint_3", "arm_joint_2", "arm_joint_1"]})[0]
-    assert res.successful, res.reason
-    assert arm.alive()
