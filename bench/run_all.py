@@ -10,6 +10,9 @@ Not part of ``make test`` (timings belong here, not in tests). Prints:
    suite's nodes exchange them);
 4. realtime mode at 1 kHz (and 500, 250 Hz): state-to-command latency and missed control
    periods.
+
+``--smoke`` runs every part with tiny sizes (figures meaningless): the test suite's check
+that the benchmark still runs.
 """
 
 from __future__ import annotations
@@ -32,10 +35,23 @@ sys.path.insert(0, str(Path(__file__).parent))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(120, 200)))
 
+#: ``--smoke``: every size divided by this much (at least one sample, one step).
+SMOKE = "--smoke" in sys.argv
+SCALE = 0.02 if SMOKE else 1.0
+
+
+#: Sim seconds of each lockstep and realtime loop run.
+LOOP_S, RT_S = (0.2, 0.2) if SMOKE else (5.0, 10.0)
+
+
+def sized(n: float) -> int:
+    return max(1, round(n * SCALE))
+
 
 def timeit(fn, n: int = 3000) -> tuple[float, float]:
-    for _ in range(200):
+    for _ in range(sized(200)):
         fn()
+    n = sized(n)
     ts = np.empty(n)
     for i in range(n):
         t0 = time.perf_counter_ns()
@@ -147,6 +163,7 @@ def bench_laws() -> None:
 def bench_offline() -> None:
     from mm_sim_bridge.world import World, WorldConfig
     from smc_arm_controller.laws import make_law as make_arm
+    from smc_arm_controller.offline import PAPER_Q0
     from smc_arm_controller.offline import simulate as sim_arm
     from smc_arm_controller.reference import PaperReference
     from smc_platform_controller.laws import make_law as make_pf
@@ -154,27 +171,30 @@ def bench_offline() -> None:
     from smc_platform_controller.reference import make_reference
 
     print("\n2. offline simulators (simulated seconds per wall second)")
+    d = 1.0 * SCALE
     t0 = time.perf_counter()
-    sim_arm(make_arm("ntsm"), PaperReference(), duration=1.0, dt=1e-4)
-    print(f"   arm simulate, RK4 dt 1e-4:            {1.0 / (time.perf_counter() - t0):.2f}")
+    sim_arm(make_arm("ntsm"), PaperReference(), duration=d, dt=1e-4)
+    print(f"   arm simulate, RK4 dt 1e-4:            {d / (time.perf_counter() - t0):.2f}")
     t0 = time.perf_counter()
-    sim_arm(make_arm("ntsm"), PaperReference(), duration=2.0, dt=1e-3)
-    print(f"   arm simulate, RK4 dt 1e-3:            {2.0 / (time.perf_counter() - t0):.2f}")
+    sim_arm(make_arm("ntsm"), PaperReference(), duration=2 * d, dt=1e-3)
+    print(f"   arm simulate, RK4 dt 1e-3:            {2 * d / (time.perf_counter() - t0):.2f}")
     t0 = time.perf_counter()
-    sim_pf(make_pf("smc"), make_reference("circle", 0, -1, 0), (1, 0, 1), duration=10.0)
-    print(f"   platform simulate, dt 1e-3:           {10.0 / (time.perf_counter() - t0):.2f}")
-    w = World(WorldConfig())
+    sim_pf(make_pf("smc"), make_reference("circle", 0, -1, 0), (1, 0, 1), duration=10 * d)
+    print(f"   platform simulate, dt 1e-3:           {10 * d / (time.perf_counter() - t0):.2f}")
+    # The paper's scenario: its arm pose, frictionless joints.
+    w = World(WorldConfig(initial_arm=PAPER_Q0, joint_damping=0.0, joint_coulomb=0.0))
+    n_steps, n_reads = sized(5000), sized(1000)
     t0 = time.perf_counter()
-    for _ in range(5000):
+    for _ in range(n_steps):
         w.step(np.zeros(3))
     dt_w = time.perf_counter() - t0
     t0 = time.perf_counter()
-    for _ in range(1000):
-        w._read_state()
-    st = (time.perf_counter() - t0) / 1000
+    for _ in range(n_reads):
+        w.reader.read(w.t, w.tau)
+    st = (time.perf_counter() - t0) / n_reads
     w.close()
-    print(f"   PyBullet robot stepping, dt 1e-3:     {5.0 / dt_w:.2f}  ({5000 / dt_w:.0f} steps/s;"
-          f" reading the state {st * 1e6:.0f} us)")
+    print(f"   PyBullet robot stepping, dt 1e-3:     {n_steps * 1e-3 / dt_w:.2f}  "
+          f"({n_steps / dt_w:.0f} steps/s; reading the state {st * 1e6:.0f} us)")
 
 
 def _exe(pkg: str, name: str) -> str:
@@ -190,6 +210,7 @@ def _cpu_seconds(pid: int) -> float:
 
 
 def bench_pingpong(raw: bool, n: int = 3000) -> float:
+    n = sized(n)
     """Round trips per second, JointState out and Float64MultiArray back, two processes; with
     ``raw`` both sides handle serialized bytes."""
     import rclpy
@@ -269,7 +290,7 @@ def run_loop(mode: str, duration: float, echo: bool = False,
                         params=scenario.platform_params(stamped=stamped)),
                     "arm_controller": g.start("smc_arm_controller", "arm_controller",
                                               params=scenario.arm_params())}
-        time.sleep(3.0)   # benchmark warm-up (discovery); not a test
+        time.sleep(3.0 * SCALE ** 0.5)   # benchmark warm-up (discovery); not a test
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
         sim = g.start("mm_sim_bridge", "sim",
                       params=scenario.sim_params(duration, mode=mode, **sim_extra))
@@ -284,44 +305,44 @@ def run_loop(mode: str, duration: float, echo: bool = False,
     return out, cpu
 
 
-def bench_loop(pingpong_rate: float, runs: int = 3) -> None:
+def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> None:
     print(f"\n3. closed loop over DDS: sim + platform_controller + arm_controller, lockstep, "
           f"1 kHz, 5 s; {runs} runs (this VM's speed drifts between runs)")
     rtfs = []
     for k in range(runs):
-        out, cpu = run_loop("lockstep", 5.0)
+        out, cpu = run_loop("lockstep", LOOP_S)
         m = re.search(r"real-time factor ([0-9.]+)", out)
         rtf = float(m.group(1)) if m else float("nan")
         rtfs.append(rtf)
         print(f"   run {k + 1}: real-time factor {rtf:.2f}; CPU per control step: " + ", ".join(
-            f"{n} {c / 5000 * 1e6:.0f} us" for n, c in cpu.items())
+            f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items())
             + f"; wall per step {1e3 / rtf:.0f} us on {os.cpu_count()} cores")
     med = float(np.median(rtfs))
-    out, cpu = run_loop("lockstep", 5.0, echo=True)
+    out, cpu = run_loop("lockstep", LOOP_S, echo=True)
     m = re.search(r"real-time factor ([0-9.]+)", out)
     floor = float(m.group(1)) if m else float("nan")
     print(f"   the same loop with controllers that do no work (bench/echo_controllers.py): "
           f"real-time factor {floor:.2f}; CPU per step: " + ", ".join(
-              f"{n} {c / 5000 * 1e6:.0f} us" for n, c in cpu.items()))
+              f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
     print(f"   median real-time factor {med:.2f} (target >= 1.0, stretch 2.0): ratio to the "
           f"loop with idle controllers {med / floor:.2f}; the ping-pong floor allows "
           f"{pingpong_rate / 1000:.2f}: ratio {med / (pingpong_rate / 1000):.2f}")
     print("\n4. realtime mode (the sim keeps wall-clock pace; cmd_vel stamped, so its latency is "
           "matched to its state), 10 s at 1 kHz (the target) and at 500 and 250 Hz")
-    for substeps in (1, 2, 4):
-        out, _ = run_loop("realtime", 10.0, cmd_vel_stamped=True, control_substeps=substeps)
+    for substeps in (1,) if SMOKE else (1, 2, 4):
+        out, _ = run_loop("realtime", RT_S, cmd_vel_stamped=True, control_substeps=substeps)
         lat = re.search(r"sim: command latency.*", out)
         over = re.search(r"sim: (\d+ overruns.*)", out)
         print(f"   {1000 // substeps} Hz: {lat.group(0)[5:] if lat else 'no latency line'}")
         print(f"      {over.group(1) if over else ''}")
     print("   the floor: the same sim at 1 kHz against two controllers that do no work "
           "(bench/echo_controllers.py: bytes in, a fixed answer out)")
-    out, cpu = run_loop("realtime", 10.0, echo=True)
+    out, cpu = run_loop("realtime", RT_S, echo=True)
     lat = re.search(r"sim: command latency.*", out)
     over = re.search(r"sim: (\d+ overruns.*)", out)
     print(f"   1000 Hz, echo: {lat.group(0)[5:] if lat else 'no latency line'}")
     print(f"      {over.group(1) if over else ''}; CPU per period: " + ", ".join(
-        f"{n} {c / 10000 * 1e6:.0f} us" for n, c in cpu.items()))
+        f"{n} {c / (RT_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
     print("   (targets at 1 kHz: p99 < 1 ms, < 0.1 % missed)")
 
 
