@@ -121,11 +121,13 @@ def test_a_sim_reset_restarts_both_controllers_on_the_sims_clock(procs, probe):
     probe.wait_until(lambda: joints and t_of(joints[-1]) > 0.5, 60.0, "0.5 s of sim time")
     n_pf, n_arm = len(pf_states), len(arm_states)
     assert trigger(probe, "/sim/reset").success
-    probe.wait_until(lambda: len(arm_states) > n_arm + 300
-                     and t_of(arm_states[-1]) > 0.2, 60.0, "0.2 s after the reset")
-    after_arm = [s for s in arm_states[n_arm:] if t_of(s) < 0.25]
-    after_pf = [s for s in pf_states[n_pf:] if t_of(s) < 0.25]
-    assert after_arm and after_pf
+    def after(states, n):   # the states since the reset (the probe may still be taking
+        return [s for s in states[n:] if t_of(s) < 0.25]   # earlier ones: wait for these)
+
+    probe.wait_until(lambda: all(after(s, n) and t_of(after(s, n)[-1]) > 0.2
+                                 for s, n in ((arm_states, n_arm), (pf_states, n_pf))),
+                     60.0, "0.2 s after the reset")
+    after_arm, after_pf = after(arm_states, n_arm), after(pf_states, n_pf)
     t_first = t_of(after_arm[0])   # the first state after the reset (t = 0 or one step on)
     assert t_first <= 0.0011
     for s in after_arm:   # q_d = (sin t, cos t, t cos t) from there again, never at 1.8e9 s
