@@ -80,3 +80,23 @@ def test_every_test_the_docs_name_exists():
     files = set(re.findall(r"`((?:tests|src/[\w*]+/test)/[\w*/]+\.py)`", text))
     missing = [f for f in files if not list(ROOT.glob(f))]
     assert not missing, missing
+
+
+def test_every_command_the_docs_give_exists():
+    """`ros2 run PKG EXE` lines name an installed executable, `make X` a Makefile target,
+    `python -m M` an importable module."""
+    import importlib.util
+    import re
+
+    from harness import executable
+
+    docs = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+    text = "\n".join(p.read_text() for p in docs)
+    runs = set(re.findall(r"ros2 run ([a-z_]+) ([a-z_]+)", text))
+    assert ("mm_bringup", "demo") in runs and ("mm_bag", "record") in runs
+    for pkg, exe in sorted(runs):
+        assert executable(pkg, exe).is_file(), f"ros2 run {pkg} {exe}"
+    targets = set(re.findall(r"^([a-z]+):", (ROOT / "Makefile").read_text(), re.M))
+    assert set(re.findall(r"`make ([a-z]+)", text)) <= targets
+    for module in set(re.findall(r"python -m ([a-z_.]+)", text)):
+        assert importlib.util.find_spec(module) is not None, module

@@ -19,6 +19,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from mm_bringup import scenario
 from mm_interfaces.msg import PlatformReference, SlidingModeState
+from smc_arm_controller.offline import PAPER_Q0
 
 BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)
@@ -52,7 +53,7 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     # ever wider, and from t ~ 4 s its reaction makes the wheels slip (README, known
     # limitations); this test is about the platform controller's kill and restart.
     arm = procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params(
-        **{"reference.type": "setpoint", "reference.setpoint": [1.0, 0.9, 0.4]}))
+        **{"reference.type": "setpoint", "reference.setpoint": list(PAPER_Q0)}))
     probe.wait_for_publishers("/cmd_vel", timeout=30.0)
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(

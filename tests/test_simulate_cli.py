@@ -6,6 +6,7 @@ import subprocess
 import numpy as np
 
 from harness import executable
+from smc_arm_controller.offline import PAPER_Q0
 
 
 def run(pkg: str, *args: str) -> subprocess.CompletedProcess:
@@ -23,7 +24,7 @@ def test_arm_simulate_writes_csv_and_plot(tmp_path):
         assert name in header
     assert len(rows) == 1 + 501
     first = dict(zip(header, map(float, rows[1]), strict=True))
-    assert (first["q_1"], first["q_2"], first["q_3"]) == (1.0, 0.9, 0.4)
+    assert (first["q_1"], first["q_2"], first["q_3"]) == PAPER_Q0   # the default start
     assert (tmp_path / "a.png").stat().st_size > 10_000
     assert "| paper |" in r.stdout
 
