@@ -19,6 +19,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+#: Standard gravity of the suite's models [m/s^2] (the paper's g; the simulator's too).
+GRAVITY = 9.8
+
 #: Index pairs (j, k), j <= k, of the velocity products in ``xi`` (eq. 13), in order.
 XI_PAIRS: tuple[tuple[int, int], ...] = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
@@ -37,7 +40,7 @@ class ArmParams:
     Ix: tuple[float, float, float] = (0.35, 0.3, 0.15)
     Iy: tuple[float, float, float] = (0.35, 0.3, 0.15)
     Iz: tuple[float, float, float] = (0.35, 0.15, 0.10)
-    gravity: float = 9.8
+    gravity: float = GRAVITY
 
     def with_payload(self, mass: float) -> ArmParams:
         """A point payload ``mass`` at the tip of link 3 (distance ``L3`` from joint 3), merged
@@ -77,6 +80,8 @@ class ArmModel:
     """
 
     params: ArmParams = field(default_factory=ArmParams)
+    #: Number of joints (the :class:`~smc_arm_controller.dynamics.DynamicsModel` interface).
+    n: int = field(default=3, init=False)
 
     def __post_init__(self) -> None:
         p = self.params
@@ -137,6 +142,10 @@ class ArmModel:
         """Coriolis/centripetal matrix ``C_ij = sum_k Gamma_ijk q'_k``, so ``C q' = M xi`` and
         ``dR/dt - 2C`` is skew-symmetric."""
         return np.einsum("ijk,k->ij", self.christoffel(q), np.asarray(qd, dtype=float))
+
+    def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """``M(q) xi`` (eq. 13), the velocity terms ``C(q, q') q'``."""
+        return self.M(q) @ xi(qd)
 
     def g(self, q: np.ndarray) -> np.ndarray:
         """Gravity torques ``g(q) = dV/dq`` (eqs. 29-30), links upright at ``q = 0``."""
