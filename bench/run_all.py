@@ -148,6 +148,18 @@ def bench_laws() -> None:
         med, p99 = timeit(lambda law=law: law.compute(q, dq, qd, dqd, ddqd, 1e-3))
         print(f"   arm {name:8s} median {med:6.1f} us  p99 {p99:6.1f} us  ratio to raw numpy "
               f"{med / raw_np[0]:.2f}, to plain math {med / raw[0]:.1f}  (target <= 30 us)")
+    import pybullet_data
+
+    from smc_arm_controller.dynamics import PinocchioModel
+
+    iiwa = PinocchioModel((Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf")
+                          .read_text(), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)])
+    q7, dq7, qd7, dqd7, ddqd7 = (rng.normal(size=7) for _ in range(5))
+    for name in ("ntsm", "linear", "ctc"):
+        law = make_arm(name, iiwa, [300.0])
+        med, p99 = timeit(lambda law=law: law.compute(q7, dq7, qd7, dqd7, ddqd7, 1e-3))
+        print(f"   arm {name:8s} 7-DOF (Pinocchio, KUKA iiwa) median {med:6.1f} us  p99 "
+              f"{p99:6.1f} us  (target < 60 us)")
     rawp = timeit(lambda: raw_smc(0.3, -0.2, 0.4, 1.0, 1.0))
     rawp_np = timeit(lambda: raw_smc_numpy(0.3, -0.2, 0.4, 1.0, 1.0))
     print(f"   raw baselines, platform SMC algebra: numpy median {rawp_np[0]:.1f} us, plain "

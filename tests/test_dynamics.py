@@ -3,6 +3,8 @@ on the simulated robot."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -64,3 +66,90 @@ def test_urdf_effort_limits_are_read(paper_urdf):
                                       "upper": 2.0}}
     np.testing.assert_allclose(PinocchioModel(urdf, PAPER_ROBOT.arm_joints).g([0, 0.4, 0.2]),
                                ArmModel().g([0, 0.4, 0.2]), atol=1e-9)
+
+
+# -- a 7-DOF arm: the KUKA iiwa model that ships inside the pybullet wheel --------------------
+IIWA_JOINTS = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
+
+
+def _iiwa_path() -> Path:
+    import pybullet_data
+
+    return Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf"
+
+
+@pytest.fixture(scope="module")
+def iiwa_urdf() -> str:
+    return _iiwa_path().read_text()
+
+
+@pytest.fixture(scope="module")
+def iiwa(iiwa_urdf):
+    return PinocchioModel(iiwa_urdf, IIWA_JOINTS)
+
+
+def test_pinocchio_inverse_dynamics_of_a_7_dof_arm_equals_pybullets(iiwa):
+    from mm_sim_bridge.quiet import quiet_stderr
+
+    with quiet_stderr():
+        import pybullet as pb
+    cid = pb.connect(pb.DIRECT)
+    try:
+        pb.setGravity(0, 0, -9.8, physicsClientId=cid)
+        with quiet_stderr():
+            body = pb.loadURDF(str(_iiwa_path()), useFixedBase=True,
+                               flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        assert pb.getNumJoints(body, physicsClientId=cid) == 7
+        rng = np.random.default_rng(1)
+        for _ in range(50):
+            q, qd, qdd = (rng.uniform(-2, 2, 7), rng.normal(0, 2, 7), rng.normal(0, 5, 7))
+            ref = pb.calculateInverseDynamics(body, q.tolist(), qd.tolist(), qdd.tolist(),
+                                              physicsClientId=cid)
+            np.testing.assert_allclose(iiwa.inverse_dynamics(q, qd, qdd), ref, rtol=1e-6,
+                                       atol=1e-6)
+    finally:
+        pb.disconnect(cid)
+
+
+def test_the_7_dof_models_identities_hold(iiwa):
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        q, qd, qdd = rng.uniform(-2, 2, 7), rng.normal(0, 2, 7), rng.normal(0, 5, 7)
+        R = iiwa.R(q)
+        np.testing.assert_allclose(R, R.T, atol=1e-12)
+        assert np.linalg.eigvalsh(R).min() > 0.0
+        tau = iiwa.inverse_dynamics(q, qd, qdd)
+        np.testing.assert_allclose(tau, R @ qdd + iiwa.velocity_terms(q, qd) + iiwa.g(q),
+                                   atol=1e-9)
+        np.testing.assert_allclose(iiwa.forward_dynamics(q, qd, tau), qdd, atol=1e-8)
+
+
+def test_laws_for_7_joints_are_finite_and_within_the_limits(iiwa, iiwa_urdf):
+    from smc_arm_controller.laws import make_law
+
+    effort = [urdf_joint_limits(iiwa_urdf, IIWA_JOINTS)[j]["effort"] for j in IIWA_JOINTS]
+    rng = np.random.default_rng(3)
+    for name in ("ntsm", "linear", "ctc"):
+        law = make_law(name, iiwa, effort)
+        for _ in range(200):
+            q, dq = rng.uniform(-3, 3, 7), rng.normal(0, 5, 7)
+            qd, dqd, ddqd = rng.uniform(-3, 3, 7), rng.normal(0, 5, 7), rng.normal(0, 20, 7)
+            out = law.compute(q, dq, qd, dqd, ddqd, 1e-3)
+            assert out.tau.shape == (7,) and np.all(np.isfinite(out.tau))
+            assert np.all(np.abs(out.tau) <= np.array(effort) + 1e-9)
+            assert out.s.shape == (7,)
+
+
+def test_per_joint_gains_broadcast_or_are_refused_with_the_count(iiwa):
+    from smc_arm_controller.laws import make_law
+
+    one = make_law("ntsm", iiwa, [300.0], K=[50.0])
+    np.testing.assert_array_equal(one.K, [50.0] * 7)
+    each = make_law("ntsm", iiwa, [300.0] * 7, K=[float(k) for k in range(1, 8)])
+    np.testing.assert_array_equal(each.K, range(1, 8))
+    with pytest.raises(ValueError, match=r"ntsm.K has 3 values for 7 joints \(give 1 or 7\)"):
+        make_law("ntsm", iiwa, [300.0], K=[50.0, 50.0, 50.0])
+    with pytest.raises(ValueError, match="torque_limits has 3 values for 7 joints"):
+        make_law("ctc", iiwa, [200.0, 200.0, 100.0])
+    with pytest.raises(ValueError, match=r"law paper is the 3-DOF arm's .* 7 joints: use ntsm"):
+        make_law("paper", iiwa, [300.0])

@@ -22,37 +22,37 @@ arm_controller:
     publish_state: true
     # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
     time_source: "stamp"
-    # diagonal of the surface gain C of s = e' + C e (eq. 33) (in [0, 10000]; 3 elements)
-    paper.C: [15.0, 15.0, 15.0]
+    # diagonal of the surface gain C of s = e' + C e (eq. 33); one value per joint, or one for all (in [0, 10000]; at least 1 elements)
+    paper.C: [15.0]
     # eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38) (in [0, 10000]; 18 elements)
     paper.eta_plus: [0.0, 12.0, 0.8, 0.0, 0.0, 0.0, 0.4, 0.0, 0.0, 0.04, 0.045, 0.02, 1.5, 0.0, 0.0, 0.88, 0.07, 0.04]
-    # surface gain beta of s = e + (1/beta) sig(e')^(p/q) (in [0.001, 10000]; 3 elements)
-    ntsm.beta: [10.0, 10.0, 10.0]
+    # surface gain beta of s = e + (1/beta) sig(e')^(p/q); one value per joint, or one for all (in [0.001, 10000]; at least 1 elements)
+    ntsm.beta: [10.0]
     # numerator of the exponent p/q (odd, 1 < p/q < 2) (in [1, 99])
     ntsm.p: 5
     # denominator of the exponent p/q (odd) (in [1, 99])
     ntsm.q: 3
-    # switching (reaching) gain K [rad/s^2] (in [0, 100000]; 3 elements)
-    ntsm.K: [60.0, 60.0, 60.0]
-    # proportional reaching gain Ks [rad/s^2 per rad of s] (in [0, 100000]; 3 elements)
-    ntsm.Ks: [20.0, 20.0, 20.0]
+    # switching (reaching) gain K [rad/s^2]; one value per joint, or one for all (in [0, 100000]; at least 1 elements)
+    ntsm.K: [60.0]
+    # proportional reaching gain Ks [rad/s^2 per rad of s]; one value per joint, or one for all (in [0, 100000]; at least 1 elements)
+    ntsm.Ks: [20.0]
     # boundary-layer width of sat(s/phi); 0 = pure sgn(s) (in [0, 10])
     ntsm.phi: 0.01
-    # diagonal of the surface gain C of s = e' + C e (in [0, 10000]; 3 elements)
-    linear.C: [15.0, 15.0, 15.0]
+    # diagonal of the surface gain C of s = e' + C e; one value per joint, or one for all (in [0, 10000]; at least 1 elements)
+    linear.C: [15.0]
     # reaching law (one of sat, super_twisting)
     linear.reaching: "super_twisting"
-    # switching gain K of -K sat(s/phi) [rad/s^2] (in [0, 100000]; 3 elements)
-    linear.K: [60.0, 60.0, 60.0]
-    # proportional reaching gain Ks [1/s] (in [0, 100000]; 3 elements)
-    linear.Ks: [20.0, 20.0, 20.0]
+    # switching gain K of -K sat(s/phi) [rad/s^2]; one value per joint, or one for all (in [0, 100000]; at least 1 elements)
+    linear.K: [60.0]
+    # proportional reaching gain Ks [1/s]; one value per joint, or one for all (in [0, 100000]; at least 1 elements)
+    linear.Ks: [20.0]
     # boundary-layer width of sat(s/phi); 0 = pure sgn(s) (in [0, 10])
     linear.phi: 0.05
-    # super-twisting gain k1 of -k1 sig(s)^(1/2) (in [0, 100000]; 3 elements)
-    linear.k1: [30.0, 30.0, 30.0]
-    # super-twisting gain k2 of w' = -k2 sgn(s) (in [0, 100000]; 3 elements)
-    linear.k2: [200.0, 200.0, 200.0]
-    # proportional gain Kp [1/s^2] (in [0, 1e+06]; 3 elements)
-    ctc.kp: [400.0, 400.0, 400.0]
-    # derivative gain Kd [1/s] (in [1e-06, 10000]; 3 elements)
-    ctc.kd: [40.0, 40.0, 40.0]
+    # super-twisting gain k1 of -k1 sig(s)^(1/2); one value per joint, or one for all (in [0, 100000]; at least 1 elements)
+    linear.k1: [30.0]
+    # super-twisting gain k2 of w' = -k2 sgn(s); one value per joint, or one for all (in [0, 100000]; at least 1 elements)
+    linear.k2: [200.0]
+    # proportional gain Kp [1/s^2]; one value per joint, or one for all (in [0, 1e+06]; at least 1 elements)
+    ctc.kp: [400.0]
+    # derivative gain Kd [1/s]; one value per joint, or one for all (in [1e-06, 10000]; at least 1 elements)
+    ctc.kd: [40.0]

@@ -13,6 +13,11 @@ Every law computes the joint torque from the state ``(q, q')`` and the desired m
 * ``linear`` the paper's surface ``s = e' + C e`` with a proper reaching law
   (``-K sat(s/phi) - Ks s`` or super-twisting) and model compensation of ``M xi``.
 * ``ctc``    computed-torque PD baseline ``tau = R (q_d'' - Kd e' - Kp e) + M xi + g``.
+
+``ntsm``, ``linear`` and ``ctc`` work on any arm (any :class:`DynamicsModel` of ``n``
+joints): each per-joint gain is a list of ``n`` values, or of one that holds for every joint.
+``paper`` is the 3-DOF arm's law (its ``eta`` multiplies the six products ``xi`` of three
+joint velocities): on another arm it is refused, not approximated.
 """
 
 from __future__ import annotations
@@ -22,13 +27,11 @@ from typing import Any
 
 import numpy as np
 
+from smc_arm_controller.dynamics import DynamicsModel
 from smc_arm_controller.model import ArmModel, xi
 from smc_core.functions import clamp, sig, switching
 from smc_core.law import Law, make
 from smc_core.params import ParamSpec, odd_positive_int
-
-N_JOINTS = 3
-_ZERO3 = np.zeros(N_JOINTS)
 
 #: eta+ of eq. (37), row-major 3x6.
 ETA_PLUS_PAPER: tuple[float, ...] = (
@@ -50,17 +53,31 @@ class ArmLawOutput:
     e_dot: np.ndarray
 
 
-def _vec3(name: str, default: float, description: str, lo: float, hi: float) -> ParamSpec:
-    return ParamSpec(name, [default] * N_JOINTS, description, lo=lo, hi=hi, length=N_JOINTS)
+def _joints(name: str, default: float, description: str, lo: float, hi: float) -> ParamSpec:
+    """A per-joint gain: ``n`` values, or one for every joint (the default)."""
+    return ParamSpec(name, [default], description + "; one value per joint, or one for all",
+                     lo=lo, hi=hi, min_length=1)
+
+
+def per_joint(name: str, values: Any, n: int) -> np.ndarray:
+    """``values`` (1 or ``n`` numbers) as ``n`` values; ``ValueError`` for another length."""
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if v.size not in (1, n):
+        raise ValueError(f"{name} has {v.size} values for {n} joints (give 1 or {n})")
+    return np.broadcast_to(v, (n,)).copy()
 
 
 class ArmLaw(Law):
     """Base of the arm laws: the model, torque clamping to the actuators' limits."""
 
-    def __init__(self, model: ArmModel, torque_limits: np.ndarray, **params: Any):
+    def __init__(self, model: DynamicsModel, torque_limits: Any, **params: Any):
         self.model = model
-        self.torque_limits = np.asarray(torque_limits, dtype=float)
+        self.n = model.n
+        self.torque_limits = per_joint("torque_limits", torque_limits, self.n)
         super().__init__(**params)
+
+    def vector(self, name: str, values: Any) -> np.ndarray:
+        return per_joint(f"{self.name}.{name}", values, self.n)
 
     def raw(self, q: np.ndarray, dq: np.ndarray, e: np.ndarray, e_dot: np.ndarray,
             ddq_d: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -85,14 +102,18 @@ class PaperLaw(ArmLaw):
     name = "paper"
     role = "paper"
     SPECS = (
-        _vec3("C", 15.0, "diagonal of the surface gain C of s = e' + C e (eq. 33)", 0.0, 1e4),
+        _joints("C", 15.0, "diagonal of the surface gain C of s = e' + C e (eq. 33)", 0.0, 1e4),
         ParamSpec("eta_plus", list(ETA_PLUS_PAPER),
                   "eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38)",
                   lo=0.0, hi=1e4, length=3 * 6),
     )
 
     def configure(self, C: list[float], eta_plus: list[float]) -> None:
-        self.C = np.asarray(C, dtype=float)
+        if self.n != 3:
+            raise ValueError(f"law paper is the 3-DOF arm's (eqs. 31-38: eta multiplies the six "
+                             f"velocity products xi of three joints); this arm has {self.n} "
+                             "joints: use ntsm, linear or ctc")
+        self.C = self.vector("C", C)
         self.eta_plus = np.asarray(eta_plus, dtype=float).reshape(3, 6)
 
     def gains(self, s: np.ndarray, xi_v: np.ndarray) -> np.ndarray:
@@ -104,7 +125,7 @@ class PaperLaw(ArmLaw):
         xi_v = xi(dq)
         eta = self.gains(s, xi_v)                                # (34), (37)-(38)
         # (31): tau = g + R (q_d'' - C e' + eta xi), i.e. the inverse dynamics at q' = 0.
-        tau = self.model.inverse_dynamics(q, _ZERO3, ddq_d - self.C * e_dot + eta @ xi_v)
+        tau = self.model.inverse_dynamics(q, np.zeros(3), ddq_d - self.C * e_dot + eta @ xi_v)
         return tau, s
 
 
@@ -128,23 +149,23 @@ class NtsmLaw(ArmLaw):
 
     name = "ntsm"
     SPECS = (
-        _vec3("beta", 10.0, "surface gain beta of s = e + (1/beta) sig(e')^(p/q)", 1e-3, 1e4),
+        _joints("beta", 10.0, "surface gain beta of s = e + (1/beta) sig(e')^(p/q)", 1e-3, 1e4),
         ParamSpec("p", 5, "numerator of the exponent p/q (odd, 1 < p/q < 2)", lo=1, hi=99,
                   check=odd_positive_int("p")),
         ParamSpec("q", 3, "denominator of the exponent p/q (odd)", lo=1, hi=99,
                   check=odd_positive_int("q")),
-        _vec3("K", 60.0, "switching (reaching) gain K [rad/s^2]", 0.0, 1e5),
-        _vec3("Ks", 20.0, "proportional reaching gain Ks [rad/s^2 per rad of s]", 0.0, 1e5),
+        _joints("K", 60.0, "switching (reaching) gain K [rad/s^2]", 0.0, 1e5),
+        _joints("Ks", 20.0, "proportional reaching gain Ks [rad/s^2 per rad of s]", 0.0, 1e5),
         ParamSpec("phi", 0.01, "boundary-layer width of sat(s/phi); 0 = pure sgn(s)",
                   lo=0.0, hi=10.0),
     )
 
     def configure(self, beta, p, q, K, Ks, phi) -> None:
         _check_pq({"p": p, "q": q})
-        self.beta = np.asarray(beta, dtype=float)
+        self.beta = self.vector("beta", beta)
         self.pq = p / q
-        self.K = np.asarray(K, dtype=float)
-        self.Ks = np.asarray(Ks, dtype=float)
+        self.K = self.vector("K", K)
+        self.Ks = self.vector("Ks", Ks)
         self.phi = float(phi)
 
     def surface(self, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
@@ -169,32 +190,33 @@ class LinearLaw(ArmLaw):
 
     name = "linear"
     SPECS = (
-        _vec3("C", 15.0, "diagonal of the surface gain C of s = e' + C e", 0.0, 1e4),
+        _joints("C", 15.0, "diagonal of the surface gain C of s = e' + C e", 0.0, 1e4),
         ParamSpec("reaching", "super_twisting", "reaching law",
                   choices=("sat", "super_twisting")),
-        _vec3("K", 60.0, "switching gain K of -K sat(s/phi) [rad/s^2]", 0.0, 1e5),
-        _vec3("Ks", 20.0, "proportional reaching gain Ks [1/s]", 0.0, 1e5),
+        _joints("K", 60.0, "switching gain K of -K sat(s/phi) [rad/s^2]", 0.0, 1e5),
+        _joints("Ks", 20.0, "proportional reaching gain Ks [1/s]", 0.0, 1e5),
         ParamSpec("phi", 0.05, "boundary-layer width of sat(s/phi); 0 = pure sgn(s)",
                   lo=0.0, hi=10.0),
-        _vec3("k1", 30.0, "super-twisting gain k1 of -k1 sig(s)^(1/2)", 0.0, 1e5),
-        _vec3("k2", 200.0, "super-twisting gain k2 of w' = -k2 sgn(s)", 0.0, 1e5),
+        _joints("k1", 30.0, "super-twisting gain k1 of -k1 sig(s)^(1/2)", 0.0, 1e5),
+        _joints("k2", 200.0, "super-twisting gain k2 of w' = -k2 sgn(s)", 0.0, 1e5),
     )
 
     def configure(self, C, reaching, K, Ks, phi, k1, k2) -> None:
-        self.C = np.asarray(C, dtype=float)
+        self.C = self.vector("C", C)
         self.reaching = reaching
-        self.K = np.asarray(K, dtype=float)
-        self.Ks = np.asarray(Ks, dtype=float)
+        self.K = self.vector("K", K)
+        self.Ks = self.vector("Ks", Ks)
         self.phi = float(phi)
-        self.k1 = np.asarray(k1, dtype=float)
-        self.k2 = np.asarray(k2, dtype=float)
-        self.w = np.zeros(N_JOINTS)
+        self.k1 = self.vector("k1", k1)
+        self.k2 = self.vector("k2", k2)
+        self.w = np.zeros(self.n)
 
     def reset(self) -> None:
-        self.w = np.zeros(N_JOINTS)
+        self.w = np.zeros(self.n)
 
     def continue_from(self, old: ArmLaw) -> None:
-        if isinstance(old, LinearLaw) and old.reaching == self.reaching == "super_twisting":
+        if (isinstance(old, LinearLaw) and old.reaching == self.reaching == "super_twisting"
+                and old.n == self.n):
             self.w = old.w.copy()
 
     def raw(self, q, dq, e, e_dot, ddq_d, dt):
@@ -215,13 +237,13 @@ class CtcLaw(ArmLaw):
     name = "ctc"
     role = "baseline"
     SPECS = (
-        _vec3("kp", 400.0, "proportional gain Kp [1/s^2]", 0.0, 1e6),
-        _vec3("kd", 40.0, "derivative gain Kd [1/s]", 1e-6, 1e4),
+        _joints("kp", 400.0, "proportional gain Kp [1/s^2]", 0.0, 1e6),
+        _joints("kd", 40.0, "derivative gain Kd [1/s]", 1e-6, 1e4),
     )
 
     def configure(self, kp, kd) -> None:
-        self.kp = np.asarray(kp, dtype=float)
-        self.kd = np.asarray(kd, dtype=float)
+        self.kp = self.vector("kp", kp)
+        self.kd = self.vector("kd", kd)
 
     def raw(self, q, dq, e, e_dot, ddq_d, dt):
         m = self.model
@@ -235,7 +257,7 @@ LAWS: dict[str, type[ArmLaw]] = {c.name: c for c in (PaperLaw, NtsmLaw, LinearLa
 DEFAULT_TORQUE_LIMITS = (200.0, 200.0, 100.0)
 
 
-def make_law(name: str, model: ArmModel | None = None,
+def make_law(name: str, model: DynamicsModel | None = None,
              torque_limits: Any = DEFAULT_TORQUE_LIMITS, **params: Any) -> ArmLaw:
     """Build the law ``name`` with its parameters (validated; raises ValueError)."""
     return make(LAWS, "arm", name, model or ArmModel(), torque_limits, **params)
