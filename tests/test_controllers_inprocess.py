@@ -172,7 +172,7 @@ def test_an_int_for_a_double_is_taken_as_that_double(make):
     (PlatformControllerNode, {"limits.v_max": -1.0}, "limits.v_max = -1.0 is below its minimum 0"),
     (PlatformControllerNode, {"reference.type": "spiral"}, "reference.type = 'spiral' is not one"),
     (PlatformControllerNode, {"initial_error": [1.0, 2.0]}, "initial_error needs 3 elements"),
-    (ArmControllerNode, {"torque_limits": [1.0, 2.0]}, "torque_limits needs 3 elements"),
+    (ArmControllerNode, {"torque_limits": [1.0, 2.0]}, "torque_limits has 2 values for 3 joints"),
     (ArmControllerNode, {"ntsm.phi": "wide"}, "ntsm.phi must be float, got str 'wide'"),
 ])
 def test_an_invalid_start_up_value_names_the_parameter_and_its_constraint(cls, params, text):

@@ -58,12 +58,17 @@ def test_bad_urdfs_and_joints_say_what_is_wrong(paper_urdf):
 
 
 def test_urdf_effort_limits_are_read(paper_urdf):
+    from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS
+
+    limits = urdf_joint_limits(paper_urdf, PAPER_ROBOT.arm_joints)
+    assert [limits[j]["effort"] for j in PAPER_ROBOT.arm_joints] == list(DEFAULT_TORQUE_LIMITS)
     urdf = paper_urdf.replace('<joint name="arm_joint_2" type="continuous">',
-                              '<joint name="arm_joint_2" type="revolute"><limit effort="150" '
-                              'velocity="2" lower="-2" upper="2"/>')
+                              '<joint name="arm_joint_2" type="revolute">').replace(
+        '<limit effort="200" velocity="100"/>', '<limit effort="150" velocity="2" '
+        'lower="-2" upper="2"/>', 2)
     limits = urdf_joint_limits(urdf, PAPER_ROBOT.arm_joints)
-    assert limits == {"arm_joint_2": {"effort": 150.0, "velocity": 2.0, "lower": -2.0,
-                                      "upper": 2.0}}
+    assert limits["arm_joint_2"] == {"effort": 150.0, "velocity": 2.0, "lower": -2.0,
+                                     "upper": 2.0}
     np.testing.assert_allclose(PinocchioModel(urdf, PAPER_ROBOT.arm_joints).g([0, 0.4, 0.2]),
                                ArmModel().g([0, 0.4, 0.2]), atol=1e-9)
 

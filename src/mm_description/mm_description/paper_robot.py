@@ -17,10 +17,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from mm_description.robots import PAPER_ROBOT
+from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS
 from smc_arm_controller.model import TABLE1, ArmParams
 from smc_platform_controller.kinematics import GEOMETRY, PlatformGeometry
 
 ARM_JOINTS = PAPER_ROBOT.arm_joints
+#: The arm joints' speed limit in the URDF [rad/s]: PyBullet's own cap on joint speeds.
+MAX_JOINT_SPEED = 100.0
 
 
 @dataclass(frozen=True)
@@ -116,7 +119,8 @@ def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
             f'length="{L[i]}"/></geometry><material name="orange"/></visual></link>'
             f'<joint name="{ARM_JOINTS[i]}" type="continuous"><parent link="{parents[i]}"/>'
             f'<child link="arm_link_{i + 1}"/><origin xyz="{origins[i]}"/>'
-            f'<axis xyz="{axes[i]}"/><dynamics damping="0" friction="0"/></joint>')
+            f'<axis xyz="{axes[i]}"/><limit effort="{DEFAULT_TORQUE_LIMITS[i]:g}" '
+            f'velocity="{MAX_JOINT_SPEED:g}"/><dynamics damping="0" friction="0"/></joint>')
     parts.append(
         f'<link name="{PAPER_ROBOT.payload_link}">' + _inertial(0.0, (0, 0, 0), 0.0, 0.0, 0.0)
         + '</link>'

@@ -2,16 +2,20 @@
 # Use: ros2 run <pkg> arm_controller --ros-args --params-file <this file>
 arm_controller:
   ros__parameters:
-    # names of the three arm joints in JointState, in command order (3 elements)
+    # names of the arm joints in JointState, in command order (model table1: the paper arm's three) (at least 1 elements)
     joints: ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
+    # the arm's dynamics: table1 (the paper's arm, closed form) or pinocchio (from robot_description) (one of table1, pinocchio)
+    model: "table1"
+    # the robot's URDF (model pinocchio); empty: from the /robot_description topic
+    robot_description: ""
     # control law variant (one of paper, ntsm, linear, ctc)
     law: "ntsm"
-    # per-joint |tau| limits [N m] (in [0, 100000]; 3 elements)
-    torque_limits: [200.0, 200.0, 100.0]
+    # per-joint |tau| limits [N m], one per joint or one for all; empty: the URDF's <limit effort> (table1: 200, 200, 100) (in [0, 100000]; at least 0 elements)
+    torque_limits: []
     # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t) or setpoint (one of hold, paper, setpoint)
     reference.type: "hold"
-    # set-point [rad] for reference.type setpoint (in [-100, 100]; 3 elements)
-    reference.setpoint: [0.0, 0.0, 0.0]
+    # set-point [rad] for reference.type setpoint, one per joint or one for all (in [-100, 100]; at least 1 elements)
+    reference.setpoint: [0.0]
     # compute on every N-th JointState (in [1, 1000])
     decimation: 1
     # command while the watchdog is tripped or input is invalid: gravity compensation at the last valid state, or zero (one of gravity, zero)

@@ -5,7 +5,14 @@ on every message (event driven, optionally decimated) and publishes
 ``/effort_controller/commands`` (std_msgs/Float64MultiArray in ``joints`` order, the
 JointGroupEffortController convention) and ``~/state`` (mm_interfaces/SlidingModeState).
 A ``trajectory_msgs/JointTrajectory`` on ``~/joint_trajectory`` replaces the reference set by
-the parameters, as joint_trajectory_controller does. The math lives in
+the parameters, as joint_trajectory_controller does.
+
+The arm's model: ``model: table1`` (the default) is the paper's arm in closed form;
+``model: pinocchio`` builds it from the robot's URDF, the ``robot_description`` parameter
+(as ros2_control takes it) or, when that is empty, the ``/robot_description`` topic
+(std_msgs/String, transient local, as robot_state_publisher publishes it), for the ``joints``
+named. Until that model exists every state gets the safe output (zero effort), with the
+reason. The math lives in
 :mod:`smc_arm_controller.laws`; this module only converts messages and parameters (the
 per-step ones as bytes, through :mod:`smc_core.wire`).
 """
@@ -16,12 +23,14 @@ import math
 from typing import Any
 
 import numpy as np
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from mm_interfaces.msg import SlidingModeState
-from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law
+from smc_arm_controller.dynamics import DynamicsModel, ModelError, PinocchioModel, urdf_joint_limits
+from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law, per_joint
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_core import wire
@@ -39,30 +48,41 @@ from smc_ros.node_runtime import (
 
 def _unique_names(v: list[str]) -> str | None:
     if len(set(v)) != len(v) or any(not n for n in v):
-        return f"joints must be 3 distinct non-empty names, got {v}"
+        return f"joints must be distinct non-empty names, got {v}"
     return None
 
 
+#: The ``/robot_description`` topic's QoS (robot_state_publisher's): the latest one is kept
+#: for a subscriber that comes later.
+DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("joints", ["arm_joint_1", "arm_joint_2", "arm_joint_3"],
-              "names of the three arm joints in JointState, in command order", length=3,
-              check=_unique_names),
+              "names of the arm joints in JointState, in command order (model table1: the "
+              "paper arm's three)", min_length=1, check=_unique_names),
+    ParamSpec("model", "table1", "the arm's dynamics: table1 (the paper's arm, closed form) "
+              "or pinocchio (from robot_description)", choices=("table1", "pinocchio"),
+              read_only=True),
+    ParamSpec("robot_description", "", "the robot's URDF (model pinocchio); empty: from the "
+              "/robot_description topic", read_only=True),
     ParamSpec("law", "ntsm", "control law variant", choices=tuple(LAWS)),
-    ParamSpec("torque_limits", list(DEFAULT_TORQUE_LIMITS), "per-joint |tau| limits [N m]",
-              lo=0.0, hi=1e5, length=3),
+    ParamSpec("torque_limits", [], "per-joint |tau| limits [N m], one per joint or one for "
+              "all; empty: the URDF's <limit effort> (table1: "
+              + ", ".join(f"{v:g}" for v in DEFAULT_TORQUE_LIMITS) + ")",
+              lo=0.0, hi=1e5, min_length=0, item=float),
     ParamSpec("reference.type", "hold",
               "reference until a JointTrajectory arrives: hold (the joint positions of the "
               "first state seen), paper (sin t, cos t, t cos t) or setpoint",
               choices=tuple(REFERENCES)),
-    ParamSpec("reference.setpoint", [0.0, 0.0, 0.0], "set-point [rad] for reference.type "
-              "setpoint", lo=-100.0, hi=100.0, length=3),
+    ParamSpec("reference.setpoint", [0.0], "set-point [rad] for reference.type setpoint, one "
+              "per joint or one for all", lo=-100.0, hi=100.0, min_length=1),
     ParamSpec("decimation", 1, "compute on every N-th JointState", lo=1, hi=1000),
     ParamSpec("safe_effort", "gravity", "command while the watchdog is tripped or input is "
               "invalid: gravity compensation at the last valid state, or zero",
               choices=("gravity", "zero")),
 )
 
-SLIDING_NAMES = ("s1", "s2", "s3")
 #: A change of any of these restarts the reference (and the law's state) at the next state.
 REFERENCE_KEYS = ("reference.type", "reference.setpoint", "joints")
 
@@ -75,7 +95,9 @@ class ArmControllerNode(SlidingModeControllerNode):
 
     def __init__(self, **kwargs: Any):
         super().__init__("arm_controller", **kwargs)
-        self.model = ArmModel()
+        self.model: DynamicsModel | None = None
+        self._urdf = ""
+        self._model_error = ""
         self.law: ArmLaw | None = None
         self.reference: Reference | None = None   # built at the first state (REFERENCES)
         self._trajectory: JointTrajectory | None = None
@@ -84,7 +106,19 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._count = 0
         self._latest_names: tuple[str, ...] | None = None
         self._index_cache: tuple[tuple[str, ...], list[int] | None] = ((), None)
+        self._model_kind = self._start_up_value("model", "table1")
+        if self._model_kind == "table1":
+            self.model = ArmModel()
+        else:
+            self._load_model(self._start_up_value("robot_description", ""),
+                             self._start_up_value("joints", NODE_SPECS[0].default),
+                             at_start=True)
         self.bind_parameters([(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS))
+        if self._model_kind == "pinocchio" and not self._urdf:
+            self._model_error = "waiting for the robot's URDF on /robot_description"
+            self.get_logger().info(f"model pinocchio: {self._model_error}")
+            self.create_subscription(String, "/robot_description", self._on_description,
+                                     DESCRIPTION_QOS)
         self.cmd_pub = self.create_output_publisher(Float64MultiArray,
                                                     "/effort_controller/commands", COMMAND_PUB)
         create_wire_subscription(self, JointState, "/joint_states", wire.decode_joint_state,
@@ -96,18 +130,90 @@ class ArmControllerNode(SlidingModeControllerNode):
             f"arm_controller: law {self.params['law']}, joints {self.params['joints']}")
 
     # -- parameters -----------------------------------------------------------------------------
+    # -- the model ------------------------------------------------------------------------------
+    def _start_up_value(self, name: str, default: Any) -> Any:
+        """A parameter's start-up override before the parameters are bound (the model is
+        needed to check them)."""
+        override = getattr(self, "_parameter_overrides", {}).get(name)
+        return default if override is None else override.value
+
+    def _load_model(self, urdf: str, joints, at_start: bool) -> None:
+        """The Pinocchio model of ``joints`` in ``urdf`` (empty: none yet)."""
+        if not urdf:
+            return
+        try:
+            self.model = PinocchioModel(urdf, list(joints))
+        except ModelError as exc:
+            if at_start:
+                raise ValueError(f"robot_description: {exc}") from None
+            raise
+        self._urdf = urdf
+
+    def _on_description(self, msg: String) -> None:
+        """The URDF from /robot_description: the model is built once; a different one later
+        is refused (the law's model must stay the robot's), with the safe output until the
+        node is restarted."""
+        if self._urdf:
+            if msg.data != self._urdf:
+                self._model_error = ("/robot_description changed at run time; restart the "
+                                     "node to control the new robot")
+                self.law = None
+                self.get_logger().error(f"model pinocchio: {self._model_error}")
+            return
+        try:
+            self._load_model(msg.data, self.params["joints"], at_start=False)
+            law = self.validate_parameters(self.params, None)
+        except ValueError as exc:
+            self.model = None
+            self._urdf = ""
+            self._model_error = f"/robot_description unusable: {exc}"
+            self.get_logger().error(f"model pinocchio: {self._model_error}")
+            return
+        self._model_error = ""
+        self.law = law
+        self.get_logger().info(f"model pinocchio: {self.model.n} joints from "
+                               "/robot_description")
+
+    def torque_limits(self, v: dict[str, Any]) -> np.ndarray:
+        """``torque_limits``, or where empty the URDF's efforts (table1: the paper arm's)."""
+        n = len(v["joints"])
+        if v["torque_limits"]:
+            return per_joint("torque_limits", v["torque_limits"], n)
+        if self._model_kind == "table1":
+            return np.array(DEFAULT_TORQUE_LIMITS)
+        limits = urdf_joint_limits(self._urdf, v["joints"])
+        missing = [j for j in v["joints"] if "effort" not in limits.get(j, {})]
+        if missing:
+            raise ValueError(f"torque_limits is empty and the URDF gives no <limit effort> "
+                             f"for {missing}: set torque_limits")
+        return np.array([limits[j]["effort"] for j in v["joints"]])
+
+    # -- parameters -----------------------------------------------------------------------------
     def validate_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None
-                            ) -> ArmLaw:
-        """The law the values ask for (not installed); a runtime ``joints`` change checked
-        against the latest JointState."""
-        name = v["law"]
-        params = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith(name + ".")}
-        law = make_law(name, self.model, v["torque_limits"], **params)
+                            ) -> ArmLaw | None:
+        """The law the values ask for (not installed; None while the pinocchio model waits
+        for its URDF); a runtime ``joints`` change checked against the latest JointState."""
+        n = len(v["joints"])
+        if self._model_kind == "table1" and n != 3:
+            raise ValueError(f"model table1 is the paper's 3-joint arm, joints has {n}: for "
+                             "another arm set model: pinocchio and robot_description")
+        per_joint("reference.setpoint", v["reference.setpoint"], n)
+        if v["reference.type"] == "paper" and n != 3:
+            raise ValueError(f"reference.type paper is the paper's 3-joint q_d, joints has {n}")
         if previous is not None and list(v["joints"]) != previous["joints"]:
+            if self._model_kind == "pinocchio":
+                raise ValueError("joints cannot change at run time with model pinocchio (the "
+                                 "model is built for them at start)")
             err = self._check_joints_against_latest(list(v["joints"]))
             if err:
                 raise ValueError(err)
-        return law
+        if self.model is None:
+            return None
+        if self.model.n != n:
+            raise ValueError(f"the model has {self.model.n} joints, joints has {n}")
+        name = v["law"]
+        params = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith(name + ".")}
+        return make_law(name, self.model, self.torque_limits(v), **params)
 
     def install_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None,
                            law: ArmLaw) -> None:
@@ -116,11 +222,13 @@ class ArmControllerNode(SlidingModeControllerNode):
         if previous is not None and any(previous[k] != v[k] for k in REFERENCE_KEYS):
             self.step_clock.restart()  # a new reference starts now, from the next state
             self.reference = None
-        elif self.law is not None:
+        elif self.law is not None and law is not None:
             law.continue_from(self.law)
         self.law = law
-        self._ref_values = (v["reference.type"], list(v["reference.setpoint"]))
         self._joints = list(v["joints"])
+        self._sliding_names = [f"s{i + 1}" for i in range(len(self._joints))]
+        self._ref_values = (v["reference.type"], per_joint(
+            "reference.setpoint", v["reference.setpoint"], len(self._joints)))
         self._index_cache = ((), None)
         self._decimation = int(v["decimation"])
         self._safe_mode = v["safe_effort"]
@@ -128,7 +236,8 @@ class ArmControllerNode(SlidingModeControllerNode):
     def on_time_reset(self) -> None:
         self._trajectory = None
         self.reference = None
-        self.law.reset()
+        if self.law is not None:
+            self.law.reset()
 
     def _check_joints_against_latest(self, joints: list[str]) -> str | None:
         """A runtime change of ``joints`` must name joints of the latest JointState (a
@@ -174,6 +283,9 @@ class ArmControllerNode(SlidingModeControllerNode):
             self._count += 1
             if self._count % self._decimation:
                 return
+            if self.law is None:
+                self.reject_input(self._model_error or "no model", msg.header, kind="model")
+                return
             parsed = self._parse(msg)
             if isinstance(parsed, str):
                 self.reject_input(parsed, msg.header)
@@ -194,7 +306,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             self.publish_state(msg.header, SlidingModeState(
                 law=self.law.name, axis_names=self._joints, reference=floats(q_d),
                 feedback=floats(q), error=floats(out.e), error_dot=floats(out.e_dot),
-                sliding_names=SLIDING_NAMES, sliding_variable=floats(out.s),
+                sliding_names=self._sliding_names, sliding_variable=floats(out.s),
                 output_names=self._joints, output=floats(out.tau),
                 output_raw=floats(out.tau_raw), saturated=bools(out.saturated)))
         except Exception as exc:
@@ -230,7 +342,7 @@ class ArmControllerNode(SlidingModeControllerNode):
                 times.insert(0, 0.0)
                 pos.insert(0, self._last_q.tolist())
                 if with_vel:
-                    vel.insert(0, [0.0, 0.0, 0.0])
+                    vel.insert(0, [0.0] * len(self._joints))
             traj = JointTrajectory(times, pos, vel if with_vel else None)
         except (ValueError, IndexError) as exc:
             self.get_logger().error(f"JointTrajectory rejected: {exc}")
@@ -245,7 +357,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self._safe_mode == "gravity" and self._last_q is not None and self.law is not None:
             return np.clip(self.model.g(self._last_q), -self.law.torque_limits,
                            self.law.torque_limits)
-        return np.zeros(3)
+        return np.zeros(len(self._joints))
 
     def send_safe(self, reason: str, status: int, header) -> None:
         tau = self.safe_effort()
@@ -253,8 +365,8 @@ class ArmControllerNode(SlidingModeControllerNode):
         nan = [math.nan] * len(self._joints)
         self.publish_state(header, SlidingModeState(
             law=self.params["law"], axis_names=self._joints, reference=nan, feedback=nan,
-            error=nan, error_dot=nan, sliding_names=SLIDING_NAMES,
-            sliding_variable=[math.nan] * len(SLIDING_NAMES), output_names=self._joints,
+            error=nan, error_dot=nan, sliding_names=self._sliding_names,
+            sliding_variable=nan, output_names=self._joints,
             output=floats(tau), output_raw=floats(tau), saturated=[False] * len(tau),
             status=status, message=reason))
 
