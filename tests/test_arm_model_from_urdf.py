@@ -147,9 +147,9 @@ def test_over_dds_the_model_comes_from_a_latched_robot_description(procs, probe,
     and controls."""
     from sensor_msgs.msg import JointState
 
-    from smc_arm_controller.node import DESCRIPTION_QOS
+    from smc_ros.node_runtime import DESCRIPTION
 
-    desc = probe.publisher("/robot_description", String, qos=DESCRIPTION_QOS)
+    desc = probe.publisher("/robot_description", String, qos=DESCRIPTION)
     desc.publish(String(data=paper_urdf))
     cmds = probe.subscribe(CMD, Float64MultiArray)
     arm = procs.start("smc_arm_controller", "arm_controller",

@@ -58,3 +58,43 @@ def test_bad_urdf_edits_say_what_is_wrong():
         with_point_mass("<robot", "a", 1.0)
     with pytest.raises(DescriptionError, match="'nosuch' is not in the URDF"):
         with_point_mass(robot_urdf(), "nosuch", 1.0)
+
+
+def test_the_installed_iiwa_urdf_is_the_generators_output_with_its_licence():
+    from mm_description.iiwa_robot import robot_urdf as iiwa_urdf
+    from mm_description.robots import IIWA_ROBOT
+
+    text = urdf_path(IIWA_ROBOT).read_text()
+    assert text == iiwa_urdf()
+    assert "Robert Krug & Todor Stoyanov" in text and "Redistribution and use" in text
+    root = ET.fromstring(text)
+    assert not list(root.iter("visual")) or all(
+        v.find("geometry/mesh") is None for v in root.iter("visual"))   # no mesh files
+    joints = {j.get("name") for j in root.iter("joint")}
+    assert set(IIWA_ROBOT.arm_joints + IIWA_ROBOT.wheel_joints) <= joints
+
+
+def test_the_iiwa_robot_in_the_simulator_matches_its_pinocchio_model():
+    """The composed URDF loads in PyBullet on the platform (wheel geometry as the paper
+    robot's) and the simulator's gravity torques equal Pinocchio's of the same file."""
+    from mm_description.robots import IIWA_ROBOT
+    from mm_sim_bridge.world import World, WorldConfig
+    from smc_arm_controller.dynamics import PinocchioModel
+    from smc_platform_controller.kinematics import GEOMETRY
+
+    world = World(WorldConfig(robot=IIWA_ROBOT, fixed_base=True))
+    try:
+        assert world.body.wheel_radius == pytest.approx(GEOMETRY.rw)
+        assert world.body.wheel_separation == pytest.approx(GEOMETRY.Ld)
+        model = PinocchioModel(world.urdf, IIWA_ROBOT.arm_joints)
+        import pybullet as pb
+        rng = np.random.default_rng(5)
+        for _ in range(5):
+            q = rng.uniform(-1.5, 1.5, 7)
+            for jid, qi in zip(world.arm_ids, q, strict=True):
+                pb.resetJointState(world.robot, jid, qi, 0.0, physicsClientId=world.client)
+            # (PyBullet's link states carry about 7 significant digits)
+            np.testing.assert_allclose(world.reader.gravity_torque(), model.g(q), rtol=1e-6,
+                                       atol=1e-5)
+    finally:
+        world.close()

@@ -62,17 +62,18 @@ def _box_inertia(m: float, x: float, y: float, z: float) -> tuple[float, float, 
     return m * (y * y + z * z) / 12, m * (x * x + z * z) / 12, m * (x * x + y * y) / 12
 
 
-def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
-               body: PlatformBody = BODY) -> str:
-    """The URDF text."""
+def platform_parts(name: str, geometry: PlatformGeometry = GEOMETRY,
+                   body: PlatformBody = BODY) -> list[str]:
+    """The head of a URDF named ``name`` and the differential-drive platform: ``base_link``
+    (the chassis, frame at M), the two driven wheels, the two casters. An arm mounts on the
+    chassis top, ``body.height - body.clearance`` above ``base_link``."""
     rw, Ld = geometry.rw, geometry.Ld
     b = body
-    top = b.height - b.clearance          # chassis top above base_link (which is at axle)
     cx, cz = b.front - b.length / 2, b.height / 2 - b.clearance
     bi = _box_inertia(b.mass, b.length, b.width, b.height)
     wi_axial = b.wheel_mass * rw * rw / 2
     wi_other = b.wheel_mass * (3 * rw * rw + b.wheel_width ** 2) / 12
-    parts = ['<?xml version="1.0"?>', '<robot name="mm_smc_robot">',
+    parts = ['<?xml version="1.0"?>', f'<robot name="{name}">',
              '<material name="grey"><color rgba="0.6 0.6 0.6 1"/></material>',
              '<material name="dark"><color rgba="0.15 0.15 0.15 1"/></material>',
              '<material name="orange"><color rgba="1 0.5 0.1 1"/></material>']
@@ -104,6 +105,15 @@ def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
             f'<joint name="{name}_caster_joint" type="fixed"><parent link="base_link"/>'
             f'<child link="{name}_caster"/><origin xyz="{b.caster_x} {side * b.caster_y} '
             f'{r - rw}"/></joint>')
+    return parts
+
+
+def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
+               body: PlatformBody = BODY) -> str:
+    """The URDF text of the paper's robot."""
+    b = body
+    top = b.height - b.clearance          # chassis top above base_link (which is at axle)
+    parts = platform_parts("mm_smc_robot", geometry, body)
     # The arm (Table 1). Link i's frame sits on joint i; its centroid is r_i up the link.
     m, L, r = arm.m, arm.L, arm.r
     link1_ixy = max(arm.Ix[0], 1e-4)

@@ -32,7 +32,15 @@ PAPER_ROBOT = RobotSpec(
     arm_joints=("arm_joint_1", "arm_joint_2", "arm_joint_3"),
     caster_links=("left_caster", "right_caster"), payload_link="arm_tip")
 
-ROBOTS: dict[str, RobotSpec] = {PAPER_ROBOT.name: PAPER_ROBOT}
+#: The worked example: a KUKA LBR iiwa 7 on the same platform
+#: (:mod:`mm_description.iiwa_robot`).
+IIWA_ROBOT = RobotSpec(
+    name="iiwa", urdf="mm_iiwa_robot.urdf", base_link="base_link",
+    wheel_joints=PAPER_ROBOT.wheel_joints,
+    arm_joints=tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8)),
+    caster_links=PAPER_ROBOT.caster_links, payload_link="lbr_iiwa_link_7")
+
+ROBOTS: dict[str, RobotSpec] = {r.name: r for r in (PAPER_ROBOT, IIWA_ROBOT)}
 
 
 def share_directory() -> Path:

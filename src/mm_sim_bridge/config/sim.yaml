@@ -2,6 +2,8 @@
 # Use: ros2 run <pkg> sim --ros-args --params-file <this file>
 sim:
   ros__parameters:
+    # the simulated robot, by name: paper (the paper's 3-DOF arm on a differential-drive base) or iiwa (a KUKA LBR iiwa 7 on the same base); its URDF is published on /robot_description (one of paper, iiwa)
+    robot: "paper"
     # lockstep: step k+1 only after every expected command answered state k; realtime: step at wall-clock rate (one of lockstep, realtime)
     mode: "lockstep"
     # physics time step [s] (in [1e-05, 0.05])
@@ -42,8 +44,8 @@ sim:
     seed: 0
     # std of Gaussian noise on published joint positions [rad] (in [0, 1])
     joint_noise: 0.0
-    # order of the effort command's elements (a permutation of the robot's arm joints)
-    arm_joints: ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
+    # order of the effort command's elements (a permutation of the robot's arm joints); empty: the robot's own order (at least 0 elements)
+    arm_joints: []
     # subscribe /cmd_vel as TwistStamped instead of Twist
     cmd_vel_stamped: false
     # a command older than this [s: sim time in lockstep, wall time in realtime] is replaced by the idle action (base braked, arm_idle) (in [0.001, 10000])

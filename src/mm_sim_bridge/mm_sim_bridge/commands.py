@@ -108,8 +108,8 @@ class CommandInputs:
     def on_effort(self, data: tuple[float, ...]) -> None:
         p = self._params()
         if len(data) != len(self._order):
-            self.accept(EFFORT, None, f"expected {len(self._order)} efforts "
-                                      f"({p['arm_joints']}), got {len(data)}", "length")
+            self.accept(EFFORT, None, f"expected {len(self._order)} efforts, got "
+                                      f"{len(data)}", "length")
             return
         if not all(map(math.isfinite, data)):
             self.accept(EFFORT, None, f"non-finite efforts {list(data)}", "nonfinite")

@@ -27,10 +27,10 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
-from mm_description.robots import PAPER_ROBOT
+from mm_description.robots import ROBOTS, RobotSpec
 from mm_sim_bridge.commands import CMD_VEL, EFFORT, Command, CommandInputs
 from mm_sim_bridge.pacing import LockstepPacer, RealtimePacer
 from mm_sim_bridge.realtime import CommandLatency
@@ -40,6 +40,7 @@ from mm_sim_bridge.world import World, WorldConfig
 from smc_core import wire
 from smc_ros.node_params import ParameterBinder
 from smc_ros.node_runtime import (
+    DESCRIPTION,
     LATEST,
     PublishCounter,
     StopFlag,
@@ -53,14 +54,17 @@ __all__ = ["CMD_VEL", "EFFORT", "EXIT_DIVERGED", "Command", "SimNode", "main"]
 
 
 class SimNode(Node):
-    #: The simulated robot.
-    robot = PAPER_ROBOT
-
     def __init__(self, **kwargs: Any):
         super().__init__("sim", **kwargs)
+        self.robot: RobotSpec = ROBOTS["paper"]
         self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._validate)
         p = self.binder.values
         self.world = World(WorldConfig.from_params(p, robot=self.robot))
+        self.arm_joints = list(p["arm_joints"] or self.robot.arm_joints)
+        # The robot's URDF for the controllers (model pinocchio), RViz, Foxglove: latched.
+        self.description_pub = self.create_publisher(String, "/robot_description",
+                                                     DESCRIPTION)
+        self.description_pub.publish(String(data=self.world.urdf))
         self.rng = np.random.default_rng(p["seed"])
         self._realtime = p["mode"] == "realtime"   # read-only parameter
         self._hold_q: np.ndarray | None = self.world.arm_positions()
@@ -70,7 +74,7 @@ class SimNode(Node):
         self.stop: StopFlag | None = None
         self._counter = PublishCounter()
         self.inputs = CommandInputs(
-            self.get_logger, [p["arm_joints"].index(n) for n in self.robot.arm_joints],
+            self.get_logger, [self.arm_joints.index(n) for n in self.robot.arm_joints],
             lambda: self.p, self.command_clock, lambda: self.world.t, self._answered)
         self.lockstep = LockstepPacer(self, self.inputs, self._lockstep_keys(
             p["lockstep_topics"]), self.publish_state, self.running)
@@ -106,8 +110,9 @@ class SimNode(Node):
 
     # -- parameters -----------------------------------------------------------------------------
     def _validate(self, values: dict[str, Any], previous: dict[str, Any] | None) -> None:
+        self.robot = ROBOTS[values["robot"]]   # read-only: set once, at start
         joints = self.robot.arm_joints
-        if sorted(values["arm_joints"]) != sorted(joints):
+        if values["arm_joints"] and sorted(values["arm_joints"]) != sorted(joints):
             raise ValueError(f"arm_joints must be a permutation of {list(joints)}")
         if values["initial_arm"] and len(values["initial_arm"]) != len(joints):
             raise ValueError(f"initial_arm has {len(values['initial_arm'])} elements for "

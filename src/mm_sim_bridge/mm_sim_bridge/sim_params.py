@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
-from mm_description.robots import PAPER_ROBOT
+from mm_description.robots import ROBOTS
 from smc_core.params import ParamSpec
 
 SIM_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("robot", "paper", "the simulated robot, by name: paper (the paper's 3-DOF arm "
+              "on a differential-drive base) or iiwa (a KUKA LBR iiwa 7 on the same base); "
+              "its URDF is published on /robot_description", choices=tuple(ROBOTS),
+              read_only=True),
     ParamSpec("mode", "lockstep", "lockstep: step k+1 only after every expected command "
               "answered state k; realtime: step at wall-clock rate", choices=("lockstep",
                                                                                "realtime"),
@@ -52,8 +56,9 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec("joint_noise", 0.0, "std of Gaussian noise on published joint positions [rad]",
               lo=0.0, hi=1.0, read_only=True),
-    ParamSpec("arm_joints", list(PAPER_ROBOT.arm_joints), "order of the effort command's "
-              "elements (a permutation of the robot's arm joints)", read_only=True),
+    ParamSpec("arm_joints", [], "order of the effort command's elements (a permutation of "
+              "the robot's arm joints); empty: the robot's own order", min_length=0, item=str,
+              read_only=True),
     ParamSpec("cmd_vel_stamped", False, "subscribe /cmd_vel as TwistStamped instead of Twist",
               read_only=True),
     ParamSpec("command_timeout", 0.5, "a command older than this [s: sim time in lockstep, "

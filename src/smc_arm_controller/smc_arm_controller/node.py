@@ -23,7 +23,6 @@ import math
 from typing import Any
 
 import numpy as np
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
@@ -38,6 +37,7 @@ from smc_core.params import ParamSpec
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
 from smc_ros.node_runtime import (
     COMMAND_PUB,
+    DESCRIPTION,
     LATEST,
     RELIABLE,
     create_wire_subscription,
@@ -51,11 +51,6 @@ def _unique_names(v: list[str]) -> str | None:
         return f"joints must be distinct non-empty names, got {v}"
     return None
 
-
-#: The ``/robot_description`` topic's QoS (robot_state_publisher's): the latest one is kept
-#: for a subscriber that comes later.
-DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("joints", ["arm_joint_1", "arm_joint_2", "arm_joint_3"],
@@ -118,7 +113,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             self._model_error = "waiting for the robot's URDF on /robot_description"
             self.get_logger().info(f"model pinocchio: {self._model_error}")
             self.create_subscription(String, "/robot_description", self._on_description,
-                                     DESCRIPTION_QOS)
+                                     DESCRIPTION)
         self.cmd_pub = self.create_output_publisher(Float64MultiArray,
                                                     "/effort_controller/commands", COMMAND_PUB)
         create_wire_subscription(self, JointState, "/joint_states", wire.decode_joint_state,

@@ -55,6 +55,12 @@ COMMAND_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          lifespan=Duration(seconds=COMMAND_LIFESPAN))
 
 
+#: ``/robot_description`` (robot_state_publisher's QoS): reliable, transient local, the
+#: latest kept for a subscriber that comes later.
+DESCRIPTION = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 #: ``MM_SMC_EXECUTOR=single`` forces rclpy's SingleThreadedExecutor.
 EXECUTOR_ENV = "MM_SMC_EXECUTOR"
 
