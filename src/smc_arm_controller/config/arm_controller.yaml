@@ -12,10 +12,14 @@ arm_controller:
     law: "ntsm"
     # per-joint |tau| limits [N m], one per joint or one for all; empty: the URDF's <limit effort> (table1: 200, 200, 100) (in [0, 100000]; at least 0 elements)
     torque_limits: []
-    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t) or setpoint (one of hold, paper, setpoint)
+    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t), setpoint, or sine (setpoint + amplitude sin(2 pi frequency t)) (one of hold, paper, setpoint, sine)
     reference.type: "hold"
-    # set-point [rad] for reference.type setpoint, one per joint or one for all (in [-100, 100]; at least 1 elements)
+    # set-point [rad] of reference.type setpoint (the centre of sine), one per joint or one for all (in [-100, 100]; at least 1 elements)
     reference.setpoint: [0.0]
+    # amplitude [rad] of reference.type sine, one per joint or one for all (in [0, 10]; at least 1 elements)
+    reference.amplitude: [0.2]
+    # frequency [Hz] of reference.type sine, one per joint or one for all (in [0, 100]; at least 1 elements)
+    reference.frequency: [0.2]
     # compute on every N-th JointState (in [1, 1000])
     decimation: 1
     # command while the watchdog is tripped or input is invalid: gravity compensation at the last valid state, or zero (one of gravity, zero)

@@ -68,10 +68,16 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               lo=0.0, hi=1e5, min_length=0, item=float),
     ParamSpec("reference.type", "hold",
               "reference until a JointTrajectory arrives: hold (the joint positions of the "
-              "first state seen), paper (sin t, cos t, t cos t) or setpoint",
+              "first state seen), paper (sin t, cos t, t cos t), setpoint, or sine "
+              "(setpoint + amplitude sin(2 pi frequency t))",
               choices=tuple(REFERENCES)),
-    ParamSpec("reference.setpoint", [0.0], "set-point [rad] for reference.type setpoint, one "
-              "per joint or one for all", lo=-100.0, hi=100.0, min_length=1),
+    ParamSpec("reference.setpoint", [0.0], "set-point [rad] of reference.type setpoint (the "
+              "centre of sine), one per joint or one for all", lo=-100.0, hi=100.0,
+              min_length=1),
+    ParamSpec("reference.amplitude", [0.2], "amplitude [rad] of reference.type sine, one per "
+              "joint or one for all", lo=0.0, hi=10.0, min_length=1),
+    ParamSpec("reference.frequency", [0.2], "frequency [Hz] of reference.type sine, one per "
+              "joint or one for all", lo=0.0, hi=100.0, min_length=1),
     ParamSpec("decimation", 1, "compute on every N-th JointState", lo=1, hi=1000),
     ParamSpec("safe_effort", "gravity", "command while the watchdog is tripped or input is "
               "invalid: gravity compensation at the last valid state, or zero",
@@ -79,7 +85,9 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
 )
 
 #: A change of any of these restarts the reference (and the law's state) at the next state.
-REFERENCE_KEYS = ("reference.type", "reference.setpoint", "joints")
+REFERENCE_KEYS = ("reference.type", "reference.setpoint", "reference.amplitude",
+                  "reference.frequency", "joints")
+REFERENCE_VECTORS = ("setpoint", "amplitude", "frequency")
 
 LAW_SPECS: tuple[tuple[str, ParamSpec], ...] = tuple(
     (f"{name}.{spec.name}", spec) for name, cls in LAWS.items() for spec in cls.SPECS)
@@ -192,7 +200,8 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self._model_kind == "table1" and n != 3:
             raise ValueError(f"model table1 is the paper's 3-joint arm, joints has {n}: for "
                              "another arm set model: pinocchio and robot_description")
-        per_joint("reference.setpoint", v["reference.setpoint"], n)
+        for key in REFERENCE_VECTORS:
+            per_joint(f"reference.{key}", v[f"reference.{key}"], n)
         if v["reference.type"] == "paper" and n != 3:
             raise ValueError(f"reference.type paper is the paper's 3-joint q_d, joints has {n}")
         if previous is not None and list(v["joints"]) != previous["joints"]:
@@ -222,8 +231,9 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.law = law
         self._joints = list(v["joints"])
         self._sliding_names = [f"s{i + 1}" for i in range(len(self._joints))]
-        self._ref_values = (v["reference.type"], per_joint(
-            "reference.setpoint", v["reference.setpoint"], len(self._joints)))
+        self._ref_values = (v["reference.type"], {
+            key: per_joint(f"reference.{key}", v[f"reference.{key}"], len(self._joints))
+            for key in REFERENCE_VECTORS})
         self._index_cache = ((), None)
         self._decimation = int(v["decimation"])
         self._safe_mode = v["safe_effort"]
@@ -289,8 +299,8 @@ class ArmControllerNode(SlidingModeControllerNode):
             t, dt = self.accept_input(msg.header)
             self._last_q = q
             if self.reference is None:
-                kind, setpoint = self._ref_values
-                self.reference = REFERENCES[kind](q.copy(), setpoint)
+                kind, values = self._ref_values
+                self.reference = REFERENCES[kind](q.copy(), values)
             if self._trajectory is not None:
                 q_d, dq_d, ddq_d = self._trajectory.sample(self.step_clock.last
                                                            - self._traj_start)

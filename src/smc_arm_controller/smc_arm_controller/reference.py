@@ -3,6 +3,7 @@
 * :class:`PaperReference`: section 3.3, ``q_d = (sin t, cos t, t cos t)`` with analytic
   derivatives.
 * :class:`Setpoint`: a constant configuration.
+* :class:`Sine`: ``q_d = c + A sin(2 pi f t)`` per joint (smooth, bounded: any arm).
 * :class:`JointTrajectory`: waypoints ``(time_from_start, positions[, velocities])`` like
   ``trajectory_msgs/JointTrajectory``, interpolated by piecewise cubic Hermite splines (C1:
   positions and velocities continuous). Velocities not given are estimated from the
@@ -55,6 +56,22 @@ class Setpoint(Reference):
         return self.q.copy(), z, z.copy()
 
 
+class Sine(Reference):
+    """``q_d = c + A sin(2 pi f t)``, per joint."""
+
+    name = "sine"
+
+    def __init__(self, center: Sequence[float], amplitude: Sequence[float],
+                 frequency: Sequence[float]):
+        self.c = np.asarray(center, dtype=float)
+        self.a = np.asarray(amplitude, dtype=float)
+        self.w = 2.0 * math.pi * np.asarray(frequency, dtype=float)
+
+    def sample(self, t: float) -> Desired:
+        s, c = np.sin(self.w * t), np.cos(self.w * t)
+        return self.c + self.a * s, self.a * self.w * c, -self.a * self.w * self.w * s
+
+
 class JointTrajectory(Reference):
     """Piecewise cubic Hermite interpolation of waypoints (C1)."""
 
@@ -104,11 +121,13 @@ class JointTrajectory(Reference):
         return q, dq, ddq
 
 
-#: Reference types by name: ``(q0, setpoint) -> Reference``, built at the first valid state
-#: after a (re)start, ``q0`` being that state's joint positions. ``hold`` (the node's default)
-#: keeps the arm where it is until it is given a trajectory.
-REFERENCES: dict[str, Callable[[np.ndarray, Sequence[float]], Reference]] = {
-    "hold": lambda q0, setpoint: Setpoint(q0),
-    "paper": lambda q0, setpoint: PaperReference(),
-    "setpoint": lambda q0, setpoint: Setpoint(setpoint),
+#: Reference types by name: ``(q0, values) -> Reference``, built at the first valid state
+#: after a (re)start, ``q0`` being that state's joint positions and ``values`` the per-joint
+#: ``setpoint``, ``amplitude`` and ``frequency``. ``hold`` (the node's default) keeps the arm
+#: where it is until it is given a trajectory.
+REFERENCES: dict[str, Callable[[np.ndarray, dict[str, np.ndarray]], Reference]] = {
+    "hold": lambda q0, r: Setpoint(q0),
+    "paper": lambda q0, r: PaperReference(),
+    "setpoint": lambda q0, r: Setpoint(r["setpoint"]),
+    "sine": lambda q0, r: Sine(r["setpoint"], r["amplitude"], r["frequency"]),
 }

@@ -45,26 +45,33 @@ def run_metrics(run: ArmRun, threshold: float = 1e-3) -> dict[str, float]:
 
 
 def plot_run(run: ArmRun, path: str, title: str) -> None:
-    """Figures 6-8 of the paper (desired vs achieved per joint) plus errors and torques."""
+    """Figures 6-8 of the paper (desired vs achieved per joint, any number of joints) plus
+    errors, sliding variables and torques."""
     plt = pyplot()
-    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
-    for j in range(3):
+    n = run.q.shape[1]
+    rows = max(3, n)
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 2.7 * rows), sharex=True, squeeze=False)
+    for j in range(n):
         ax = axes[j, 0]
         ax.plot(run.t, run.q_d[:, j], "r--", label=f"q{j + 1}_d")
         ax.plot(run.t, run.q[:, j], "b", label=f"q{j + 1}")
         ax.set_ylabel(f"joint {j + 1} [rad]")
         ax.legend(loc="best", fontsize=8)
         ax.grid(True)
+    for j in range(n, rows):
+        axes[j, 0].set_visible(False)
     axes[0, 1].plot(run.t, run.e)
     axes[0, 1].set_ylabel("e = q - q_d [rad]")
-    axes[0, 1].legend(["e1", "e2", "e3"], fontsize=8)
+    axes[0, 1].legend([f"e{j + 1}" for j in range(n)], fontsize=8, ncol=2)
     axes[1, 1].plot(run.t, run.s)
     axes[1, 1].set_ylabel("sliding variable s")
     axes[2, 1].plot(run.t, run.tau)
     axes[2, 1].set_ylabel("tau [N m]")
-    for ax in axes[:, 1]:
+    for j in range(3, rows):
+        axes[j, 1].set_visible(False)
+    for ax in axes[:3, 1]:
         ax.grid(True)
-    axes[2, 0].set_xlabel("t [s]")
+    axes[n - 1, 0].set_xlabel("t [s]")
     axes[2, 1].set_xlabel("t [s]")
     save_figure(fig, path, title)
 

@@ -57,3 +57,20 @@ def test_trajectory_uses_given_velocities():
 def test_trajectory_rejects_bad_input(times, pos):
     with pytest.raises(ValueError):
         JointTrajectory(times, pos)
+
+
+def test_sine_derivatives_are_consistent():
+    import numpy as np
+
+    from smc_arm_controller.reference import Sine
+
+    ref = Sine([0.1, -0.2, 0.0, 0.3, 0.0, 0.5, -0.4], [0.3] * 7, [0.2, 0.5] + [0.1] * 5)
+    h = 1e-6
+    for t in (0.0, 0.7, 3.1):
+        q, dq, ddq = ref.sample(t)
+        qp, dqp, _ = ref.sample(t + h)
+        qm, dqm, _ = ref.sample(t - h)
+        np.testing.assert_allclose(dq, (qp - qm) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(ddq, (dqp - dqm) / (2 * h), atol=1e-5)
+    np.testing.assert_allclose(ref.sample(0.0)[0], ref.c)
+    assert np.abs(ref.sample(1.3)[0] - ref.c).max() <= 0.3 + 1e-12
