@@ -450,10 +450,13 @@ def test_channels_carry_the_publishers_qos_type_hash_and_send_times(demo_run):
             offers = yaml.safe_load(ch.metadata["offered_qos_profiles"])
             for q in offers:
                 _qos(q)
-            # One publisher per topic, as the graph reports it (DDS does not carry a remote
-            # writer's history depth), not the recorder's placeholder.
-            assert len(offers) == 1 and offers[0]["reliability"] == "reliable", offers
-            assert offers[0] != QosOffer().as_yaml_node(), (ch.topic, offers)
+            # Every publisher the graph reported (DDS does not carry a remote writer's
+            # history depth), as rosbag2 records them, not the recorder's placeholder. (The
+            # demo's nodes are one per topic; a publisher another test left on the domain,
+            # not yet gone from the graph, is one more offer, and a correct one.)
+            assert offers and all(q["reliability"] == "reliable" for q in offers), (
+                ch.topic, offers)
+            assert QosOffer().as_yaml_node() not in offers, (ch.topic, offers)
             assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", ch.metadata["topic_type_hash"]), ch
         delays = [m.log_time - m.publish_time for _s, _c, m in reader.iter_messages()]
     assert min(delays) >= 0 and max(delays) < 30e9

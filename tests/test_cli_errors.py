@@ -30,6 +30,7 @@ CASES = [
     ("mm_bringup.demo", ["--duration", "0"], "--duration: 0 must be > 0"),
     ("mm_bringup.demo", ["--duration", "-1"], "--duration: -1 must be > 0"),
     ("mm_bringup.demo", ["--name", "a/b"], "no file name"),
+    ("mm_bringup.demo", ["--robot", "nosuch"], "invalid choice: 'nosuch'"),
     ("mm_bag.record", ["-o", "x.mcap", "--flush-period", "0"], "must be > 0"),
     ("mm_bag.record", [], "the following arguments are required: -o/--output"),
     ("mm_bag.play", ["/no/such.mcap"], "'/no/such.mcap' does not exist"),

@@ -95,3 +95,46 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     a, b = runs
     assert len(a) == 1001 and a.keys() == b.keys()
     assert a == b   # bit-identical positions and velocities at every step
+
+
+def run_iiwa(procs, probe, law: str, duration: float):
+    """The worked example over DDS: sim (robot iiwa), platform_controller, arm_controller
+    (model pinocchio, the URDF from the sim's /robot_description), lockstep."""
+    arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
+    pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
+    sim = procs.start("mm_sim_bridge", "sim", params=scenario.iiwa_sim_params(
+        duration, start_paused=True))
+    arm = procs.start("smc_arm_controller", "arm_controller",
+                      params=scenario.iiwa_arm_params(law))
+    procs.start("smc_platform_controller", "platform_controller",
+                params=scenario.platform_params())
+    probe.wait_until(lambda: "model pinocchio: 7 joints from /robot_description"
+                     in arm.output(), 30.0, "the arm's model from the sim's URDF")
+    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
+    probe.wait_for_publishers("/arm_controller/state", timeout=30.0)
+    probe.wait_for_publishers("/platform_controller/state", timeout=30.0)
+    resume(probe)
+    probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")
+    assert sim.wait(timeout=5.0) == 0, sim.output()
+    assert "(0 lockstep timeouts," in sim.output()
+    ok = SlidingModeState.STATUS_OK
+    probe.wait_until(lambda: [s for s in arm_states if s.status == ok]
+                     and t_of([s for s in arm_states if s.status == ok][-1])
+                     >= duration - 1e-6, 30.0, "the final arm states")
+    return ([s for s in arm_states if s.status == ok], [s for s in pf_states
+                                                          if s.status == ok])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("law", "duration"), [("ntsm", 5.0), ("linear", 3.0)])
+def test_a_7_dof_arm_on_the_base_tracks_its_sinusoids(procs, probe, law, duration):
+    arm_states, pf_states = run_iiwa(procs, probe, law, duration)
+    assert len(arm_states[-1].error) == 7
+    e = np.abs(np.array([s.error for s in arm_states if t_of(s) >= 2.0]))
+    print(f"{law}: 7-DOF arm max |e| after 2 s per joint {e.max(axis=0)}")
+    assert e.max() < 1e-2   # every joint, from 0.3 rad at the start, while the base drives
+    pf = np.abs(np.array([s.error for s in pf_states]))
+    first, last = pf[0], pf[-1]
+    assert np.linalg.norm(last[:2]) < 0.2 * np.linalg.norm(first[:2]) + 1e-3
+    if duration >= 5.0:   # converged, as the paper robot's base (5 mm, 0.01 rad at 5 s)
+        assert max(last[:2]) < 5e-3 and last[2] < 1e-2

@@ -39,6 +39,10 @@ def build_parser() -> ArgumentParser:
     ap.add_argument("--duration", type=positive_float, default=5.0, help="sim seconds")
     ap.add_argument("--platform-law", choices=list(PLATFORM_LAWS), default="smc")
     ap.add_argument("--arm-law", choices=list(ARM_LAWS), default="ntsm")
+    ap.add_argument("--robot", choices=list(scenario.ROBOTS), default="paper",
+                    help="paper: the paper's 3-DOF arm on its base; iiwa: a KUKA LBR iiwa 7 "
+                         "on the same base (the arm controller's model from the URDF the sim "
+                         "publishes, sinusoids for the 7 joints)")
     ap.add_argument("--out", default="runs", help="directory for the bag, plots and logs")
     ap.add_argument("--name", type=run_name, help="run name (default: demo-<date>-<time>)")
     ap.add_argument("--startup-timeout", type=positive_float, default=60.0,
@@ -99,7 +103,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     run_dir = out / name
     bag = run_dir   # a rosbag2 bag directory; the plots and logs go in beside the bag files
     group = ProcessGroup(run_dir / "logs")
-    print(f"demo: {name}: platform law '{args.platform_law}', arm law '{args.arm_law}', "
+    print(f"demo: {name}: robot {args.robot}, platform law '{args.platform_law}', arm law "
+          f"'{args.arm_law}', "
           f"{args.duration} s of sim time (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']})",
           flush=True)
     executable("mm_sim_bridge", "sim")   # fail early if the workspace is not built
@@ -116,12 +121,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         recorder = group.start("mm_bag", "record", ros_args=False,
                                args=["-o", str(bag), *SUITE_TOPICS])
+        pf_params, arm_params, sim_params = scenario.ROBOTS[args.robot]
         platform = group.start("smc_platform_controller", "platform_controller",
-                               params=scenario.platform_params(args.platform_law))
+                               params=pf_params(args.platform_law))
         arm = group.start("smc_arm_controller", "arm_controller",
-                          params=scenario.arm_params(args.arm_law))
+                          params=arm_params(args.arm_law))
         sim = group.start("mm_sim_bridge", "sim",
-                          params=scenario.sim_params(args.duration, start_paused=True))
+                          params=sim_params(args.duration, start_paused=True))
         deadline = time.monotonic() + args.startup_timeout
         while any(node.count_subscribers(t) < n for t, n in READY_SUBSCRIBERS.items()):
             executor.spin_once(timeout_sec=0.05)

@@ -31,3 +31,35 @@ def arm_params(law: str = "ntsm", **extra: Any) -> dict[str, Any]:
 def sim_params(duration: float = 5.0, **extra: Any) -> dict[str, Any]:
     return {"mode": "lockstep", "duration": duration, "initial_arm": list(PAPER_Q0),
             "joint_damping": 0.0, "joint_coulomb": 0.0, **extra}
+
+
+# -- the worked example: the KUKA LBR iiwa 7 on the same platform -----------------------------
+#: The 7-DOF arm's reference: sinusoids of 0.2 rad at 0.2 Hz about a bent pose well inside
+#: the joint limits (away from the stretched-out singularity).
+IIWA_CENTRE = [0.0, 0.5, 0.0, -1.0, 0.0, 0.6, 0.0]
+#: The arm starts this far [rad] from its reference on every joint.
+IIWA_INITIAL_ERROR = 0.3
+
+
+def iiwa_arm_params(law: str = "ntsm", **extra: Any) -> dict[str, Any]:
+    from mm_description.robots import IIWA_ROBOT
+
+    return {"model": "pinocchio", "joints": list(IIWA_ROBOT.arm_joints), "law": law,
+            "reference.type": "sine", "reference.setpoint": IIWA_CENTRE,
+            "reference.amplitude": [0.2], "reference.frequency": [0.2], **extra}
+
+
+def iiwa_sim_params(duration: float = 5.0, **extra: Any) -> dict[str, Any]:
+    """The iiwa's joints frictionless, as its model is (the simulator's default damping of
+    0.5 N m s/rad is, on the light wrist joints, hundreds of rad/s^2 per rad/s that the
+    model does not know)."""
+    return {"robot": "iiwa", "mode": "lockstep", "duration": duration,
+            "initial_arm": [c + IIWA_INITIAL_ERROR for c in IIWA_CENTRE],
+            "joint_damping": 0.0, "joint_coulomb": 0.0, **extra}
+
+
+#: Per robot: the parameters of (platform_controller, arm_controller, sim).
+ROBOTS = {
+    "paper": (platform_params, arm_params, sim_params),
+    "iiwa": (platform_params, iiwa_arm_params, iiwa_sim_params),
+}
