@@ -302,7 +302,7 @@ def run_loop(mode: str, duration: float, echo: bool = False,
                         params=scenario.platform_params(stamped=stamped)),
                     "arm_controller": g.start("smc_arm_controller", "arm_controller",
                                               params=scenario.arm_params())}
-        time.sleep(3.0 * SCALE ** 0.5)   # benchmark warm-up (discovery); not a test
+        time.sleep(0.0 if SMOKE else 3.0)   # benchmark warm-up (discovery); not a test
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
         sim = g.start("mm_sim_bridge", "sim",
                       params=scenario.sim_params(duration, mode=mode, **sim_extra))

@@ -119,16 +119,14 @@ class InProcessLoop:
 
     def __init__(self, sim: TestableNode, *controllers: TestableNode) -> None:
         self.sim, self.controllers = sim, controllers
-        self.routes = [(sim, c) for c in controllers] + [(c, sim) for c in controllers]
-
-    def _topics(self, node: TestableNode) -> set[str]:
-        return {s.topic_name for s in node.node.subscriptions}
+        self.routes = [(src, dst, {s.topic_name for s in dst.node.subscriptions})
+                       for src, dst in [(sim, c) for c in controllers]
+                       + [(c, sim) for c in controllers]]
 
     def step(self) -> int | None:
         """One period: state out, answers in, one step; the sim's fault code, if any."""
         self.sim.node.publish_state()
-        for src, dst in self.routes:
-            wanted = self._topics(dst)
+        for src, dst, wanted in self.routes:
             for topic in [t for t in src.out if t in wanted]:
                 for msg in src.out.pop(topic):
                     dst.feed(topic, msg)

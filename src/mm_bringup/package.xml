@@ -13,6 +13,7 @@
   <exec_depend>smc_platform_controller</exec_depend>
   <exec_depend>mm_bag</exec_depend>
   <exec_depend>mm_analysis</exec_depend>
+  <exec_depend>mm_description</exec_depend>
   <exec_depend>mm_sim_bridge</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
