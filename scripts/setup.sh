@@ -61,13 +61,17 @@ REQ_HASH="$(cat "${REQ_FILES[@]}" | sha256sum | cut -d' ' -f1)-$MODE"
 if [[ "${SETUP_FORCE:-0}" == 1 || ! -f "$STAMPS/requirements" || "$(cat "$STAMPS/requirements")" != "$REQ_HASH" ]]; then
   log "installing pinned requirements (${REQ_FILES[*]})"
   export PIP_DISABLE_PIP_VERSION_CHECK=1
+  # pip compiles every installed module on one core; all cores do it in a third of the time.
   if [[ "$MODE" == wheels ]]; then
-    "$VPY" -m pip install -q -r requirements/ros-wheels.txt -r requirements/python.txt \
-      -c requirements/constraints.txt
+    "$VPY" -m pip install -q --no-compile -r requirements/ros-wheels.txt \
+      -r requirements/python.txt -c requirements/constraints.txt
   else
-    "$VPY" -m pip install -q -r requirements/python.txt
+    "$VPY" -m pip install -q --no-compile -r requirements/python.txt
     command -v colcon >/dev/null || "$VPY" -m pip install -q colcon-common-extensions==0.3.0
   fi
+  # (a few modules that do not compile, as pip would skip them, are left as they are)
+  "$VPY" -m compileall -q -j 0 "$("$VPY" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
+    >/dev/null 2>&1 || true
   echo "$REQ_HASH" > "$STAMPS/requirements"
   rm -f "$STAMPS/build"
 else

@@ -56,13 +56,18 @@ class TestableNode:
         self.node.get_logger = lambda: self.log
         self.node.steady_now = lambda: self.now
         self.out: dict[str, list[Any]] = defaultdict(list)
+        self._pub_names: dict[int, str] = {}
+        self._subs: dict[str, Any] = {}
         self.node._counter.publish = self._capture
         inputs = getattr(self.node, "inputs", None)
         if inputs is not None:   # the sim's command inputs keep their own logger reference
             inputs._logger = lambda: self.log
 
     def _capture(self, pub, msg) -> None:
-        self.out[pub.topic_name].append(msg)
+        name = self._pub_names.get(id(pub))
+        if name is None:
+            name = self._pub_names[id(pub)] = pub.topic_name
+        self.out[name].append(msg)
 
     def decoded(self, topic: str, msg_type: type) -> list[Any]:
         """The captured messages of ``topic`` as rclpy messages."""
@@ -75,9 +80,11 @@ class TestableNode:
         serialized bytes and runs its whole decode path."""
         from rclpy.serialization import serialize_message
 
-        subs = [s for s in self.node.subscriptions if s.topic_name == topic]
-        assert subs, f"{self.node.get_name()} has no subscription of {topic}"
-        sub = subs[0]
+        sub = self._subs.get(topic)
+        if sub is None:
+            subs = [s for s in self.node.subscriptions if s.topic_name == topic]
+            assert subs, f"{self.node.get_name()} has no subscription of {topic}"
+            sub = self._subs[topic] = subs[0]
         if sub.raw and not isinstance(msg, bytes):
             msg = serialize_message(msg)
         sub.callback(msg)
