@@ -135,10 +135,24 @@ class Probe:
         self.wait_until(client.service_is_ready, timeout, f"service {name}")
         return client
 
-    def call(self, client: Any, request: Any, timeout: float = 20.0) -> Any:
+    def call(self, client: Any, request: Any, timeout: float = 20.0,
+             resend: float | None = None) -> Any:
+        """Call and wait for the reply. With ``resend`` (idempotent services only), the
+        request goes out again every ``resend`` seconds without a reply: rmw drops a reply
+        the server sends before it has matched this client's reply reader, which a loaded
+        machine makes likelier (the demo resends ``~/pause`` for the same reason)."""
+        end = time.monotonic() + timeout
         future = client.call_async(request)
-        self.wait_until(future.done, timeout, f"reply from {client.srv_name}")
-        return future.result()
+        while True:
+            wait = timeout if resend is None else resend
+            try:
+                self.wait_until(future.done, max(0.0, min(wait, end - time.monotonic())),
+                                f"reply from {client.srv_name}")
+                return future.result()
+            except TimeoutError:
+                if resend is None or time.monotonic() >= end:
+                    raise
+                future = client.call_async(request)
 
     # -- parameters ------------------------------------------------------------------------
     def set_parameters(self, node: str, values: Mapping[str, Any], timeout: float = 20.0):

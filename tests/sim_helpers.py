@@ -14,12 +14,15 @@ from smc_ros.node_runtime import stamp_seconds
 
 def resume(probe, paused: bool = False) -> None:
     client = probe.wait_for_service(SetBool, "/sim/pause", timeout=30.0)
-    assert probe.call(client, SetBool.Request(data=paused)).success
+    assert probe.call(client, SetBool.Request(data=paused), resend=2.0).success
 
 
 def trigger(probe, name: str):
+    """``~/reset`` or ``~/step``; a reset (idempotent) is asked again if its reply is lost, a
+    step never (two would step twice)."""
     client = probe.wait_for_service(Trigger, name, timeout=30.0)
-    return probe.call(client, Trigger.Request())
+    return probe.call(client, Trigger.Request(),
+                      resend=2.0 if name.endswith("/reset") else None)
 
 
 def t_of(msg) -> float:
