@@ -9,6 +9,7 @@ link under test) with discovery on the subnet.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -53,7 +54,24 @@ class TwoHosts:
             _run("ip", "-n", ns, "addr", "add", f"{self.addr[host]}/24", "dev", dev)
             _run("ip", "-n", ns, "link", "set", "lo", "up")
             _run("ip", "-n", ns, "link", "set", dev, "up")
-            _run("ip", "-n", ns, "route", "add", "224.0.0.0/4", "dev", dev)   # discovery
+        for host in ("robot", "base"):
+            self._routes(host)
+
+    def _mac(self, host: str) -> str:
+        out = subprocess.run(["ip", "-n", self.ns[host], "-j", "link", "show", self.dev[host]],
+                             capture_output=True, text=True, check=True).stdout
+        return json.loads(out)[0]["address"]
+
+    def _routes(self, host: str) -> None:
+        """The multicast route of discovery, and the peer's address resolved for good: a
+        link set down loses both, and without them the first packets after link-up wait
+        for an ARP reply (retried after 1 s if the first request went out too early), which
+        would measure the kernel's neighbour table, not the nodes."""
+        ns, dev = self.ns[host], self.dev[host]
+        peer = "base" if host == "robot" else "robot"
+        _run("ip", "-n", ns, "route", "replace", "224.0.0.0/4", "dev", dev)
+        _run("ip", "-n", ns, "neigh", "replace", self.addr[peer], "lladdr", self._mac(peer),
+             "dev", dev, "nud", "permanent")
 
     def down_all(self) -> None:
         for ns in self.ns.values():
@@ -78,6 +96,8 @@ class TwoHosts:
         """The link down (a partition) or up again."""
         _run("ip", "-n", self.ns["robot"], "link", "set", self.dev["robot"],
              "up" if up else "down")
+        if up:
+            self._routes("robot")
 
     def dropped(self) -> int:
         """Packets the loss rules dropped so far (both hosts)."""
