@@ -45,6 +45,8 @@ class StateReader:
         # The links moved by each arm joint: its child link and everything below it.
         self._subtree = {j: [k for k in range(n) if self._below(k, j, parent)]
                          for j in body.arm_ids}
+        #: Every link the arm joints move (their states are read together, once per call).
+        self._moved = sorted({k for ks in self._subtree.values() for k in ks})
 
     @staticmethod
     def _below(k: int, j: int, parent: list[int]) -> bool:
@@ -95,7 +97,7 @@ class StateReader:
         (``a_j . sum_l m_l g`` for a prismatic joint), with the world gravity ``g``."""
         b = self.body
         c = b.client
-        links = sorted({k for ks in self._subtree.values() for k in ks})
+        links = self._moved
         states = dict(zip(links, pb.getLinkStates(b.robot, links, computeForwardKinematics=True,
                                                   physicsClientId=c), strict=True))
         g = np.array(GRAVITY)
