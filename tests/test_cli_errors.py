@@ -8,6 +8,8 @@ import sys
 
 import pytest
 
+from mm_description.robots import IIWA_ROBOT, urdf_path
+
 SIM_P = "smc_platform_controller.simulate"
 SIM_A = "smc_arm_controller.simulate"
 
@@ -25,7 +27,18 @@ CASES = [
     (SIM_A, ["--q0", "nan", "0", "0"], "'nan' is not finite"),
     (SIM_A, ["--param", "ntsm.p=4"], "p must be an odd positive integer, got 4"),
     (SIM_A, ["--param", "nosuch=1"], "law ntsm has no parameter 'nosuch'"),
-    (SIM_A, ["--disturbance", "1", "2"], "--disturbance takes one value or three"),
+    (SIM_A, ["--disturbance", "1", "2"], "disturbance takes one value or 3, got 2"),
+    (SIM_A, ["--q0", "0", "0"], "q0 and dq0 take 3 values (the plant's joints), got 2"),
+    (SIM_A, ["--urdf", "{iiwa}"], "--urdf needs --joints"),
+    (SIM_A, ["--joints", "a"], "--joints needs --urdf"),
+    (SIM_A, ["--urdf", "/no/such.urdf", "--joints", "a"], "'/no/such.urdf' does not exist"),
+    (SIM_A, ["--urdf", "{iiwa}", "--joints", "elbow"], "joints not in the URDF: elbow"),
+    (SIM_A, ["--urdf", "{iiwa}", "--joints", *IIWA_ROBOT.arm_joints, "--law", "paper"],
+     "law paper is the 3-DOF arm's"),
+    (SIM_A, ["--urdf", "{iiwa}", "--joints", *IIWA_ROBOT.arm_joints, "--payload", "1"],
+     "payload and inertia_scale change the paper arm's Table 1 model"),
+    (SIM_A, ["--urdf", "{iiwa}", "--joints", *IIWA_ROBOT.arm_joints, "--reference", "paper"],
+     "--reference paper is the paper arm's (3 joints)"),
     (SIM_A, ["--law", "fuzzy"], "invalid choice: 'fuzzy'"),
     ("mm_bringup.demo", ["--duration", "0"], "--duration: 0 must be > 0"),
     ("mm_bringup.demo", ["--duration", "-1"], "--duration: -1 must be > 0"),
@@ -47,7 +60,8 @@ def test_every_cli_rejects_bad_arguments_in_one_line(tmp_path):
     text.write_text("not a bag\n")
     runs = []
     for module, args, expected in CASES:
-        args = [a.replace("{text}", str(text)) for a in args]
+        args = [a.replace("{text}", str(text)).replace("{iiwa}", str(urdf_path(IIWA_ROBOT)))
+                for a in args]
         runs.append((subprocess.Popen([sys.executable, "-m", module, *args], cwd=tmp_path,
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                       text=True), module, args, expected))

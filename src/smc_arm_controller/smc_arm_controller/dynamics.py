@@ -58,6 +58,16 @@ def urdf_joint_limits(urdf: str, joints: Sequence[str]) -> dict[str, dict[str, f
     return out
 
 
+def effort_limits(urdf: str, joints: Sequence[str]) -> np.ndarray:
+    """The joints' ``<limit effort>`` [N m] from the URDF, in ``joints`` order; ModelError
+    naming the joints without one."""
+    limits = urdf_joint_limits(urdf, joints)
+    missing = [j for j in joints if "effort" not in limits.get(j, {})]
+    if missing:
+        raise ModelError(f"the URDF gives no <limit effort> for {missing}")
+    return np.array([limits[j]["effort"] for j in joints])
+
+
 class PinocchioModel:
     """The dynamics of the arm joints ``joints`` of ``urdf`` (URDF text), by Pinocchio.
 
@@ -93,10 +103,9 @@ class PinocchioModel:
             raise ModelError(f"the reduced model has {model.nv} velocities for {self.n} joints")
         ids = [model.getJointId(j) for j in self.joints]
         self._iq = [model.joints[i].idx_q for i in ids]
-        self._iv = [model.joints[i].idx_v for i in ids]
         self._unit = [model.joints[i].nq == 2 for i in ids]   # continuous: (cos, sin)
         # Columns in joints order from Pinocchio's velocity order and back.
-        self._order = np.array(self._iv)
+        self._order = np.array([model.joints[i].idx_v for i in ids])
 
     # -- conversions --------------------------------------------------------------------------
     def configuration(self, q) -> np.ndarray:

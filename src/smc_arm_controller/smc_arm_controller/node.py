@@ -28,7 +28,12 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from mm_interfaces.msg import SlidingModeState
-from smc_arm_controller.dynamics import DynamicsModel, ModelError, PinocchioModel, urdf_joint_limits
+from smc_arm_controller.dynamics import (
+    DynamicsModel,
+    ModelError,
+    PinocchioModel,
+    effort_limits,
+)
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law, per_joint
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
@@ -184,12 +189,10 @@ class ArmControllerNode(SlidingModeControllerNode):
             return per_joint("torque_limits", v["torque_limits"], n)
         if self._model_kind == "table1":
             return np.array(DEFAULT_TORQUE_LIMITS)
-        limits = urdf_joint_limits(self._urdf, v["joints"])
-        missing = [j for j in v["joints"] if "effort" not in limits.get(j, {})]
-        if missing:
-            raise ValueError(f"torque_limits is empty and the URDF gives no <limit effort> "
-                             f"for {missing}: set torque_limits")
-        return np.array([limits[j]["effort"] for j in v["joints"]])
+        try:
+            return effort_limits(self._urdf, v["joints"])
+        except ModelError as exc:
+            raise ValueError(f"torque_limits is empty and {exc}: set torque_limits") from None
 
     # -- parameters -----------------------------------------------------------------------------
     def validate_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None

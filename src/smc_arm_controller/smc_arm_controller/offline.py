@@ -1,8 +1,10 @@
-"""Offline closed-loop simulation of the analytic arm model (no DDS, no rclpy).
+"""Offline closed-loop simulation of an arm (no DDS, no rclpy).
 
-The plant is eq. (13) plus the model-mismatch options (payload on link 3, scaled inertias,
-viscous/Coulomb friction, a constant external torque); the controller runs with zero-order
-hold at ``control_dt`` and the plant is integrated by classic RK4 at ``dt``.
+The plant is eq. (13) of the paper's arm (Table 1, with the model-mismatch options: payload on
+link 3, scaled inertias) or any :class:`~smc_arm_controller.dynamics.DynamicsModel` (another
+arm from its URDF, by Pinocchio's forward dynamics), plus viscous/Coulomb friction and a
+constant external torque; the controller runs with zero-order hold at ``control_dt`` and the
+plant is integrated by classic RK4 at ``dt``.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from smc_arm_controller.dynamics import DynamicsModel
 from smc_arm_controller.laws import ArmLaw
 from smc_arm_controller.model import TABLE1, ArmModel, ArmParams
 from smc_arm_controller.reference import Reference
@@ -22,21 +25,35 @@ PAPER_Q0 = (1.0, 0.9, 0.4)
 
 @dataclass
 class Plant:
-    """The simulated arm: its true parameters and the mismatch the controller does not know."""
+    """The simulated arm: its true dynamics and the mismatch the controller does not know.
+
+    ``dynamics`` None: the paper's arm with ``params``, ``payload`` and ``inertia_scale``;
+    otherwise that model is the plant (another arm: its mismatch is a URDF of its own).
+    Friction and disturbance take one value for every joint or one per joint."""
 
     params: ArmParams = TABLE1
     payload: float = 0.0
     inertia_scale: float = 1.0
-    viscous: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    coulomb: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    disturbance: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    viscous: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    coulomb: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    disturbance: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    dynamics: DynamicsModel | None = None
 
     def __post_init__(self) -> None:
-        self.model = ArmModel(self.params.with_payload(self.payload)
-                              .with_inertia_scale(self.inertia_scale))
-        self.viscous = np.broadcast_to(np.asarray(self.viscous, dtype=float), (3,))
-        self.coulomb = np.broadcast_to(np.asarray(self.coulomb, dtype=float), (3,))
-        self.disturbance = np.broadcast_to(np.asarray(self.disturbance, dtype=float), (3,))
+        if self.dynamics is None:
+            self.model: DynamicsModel = ArmModel(self.params.with_payload(self.payload)
+                                                 .with_inertia_scale(self.inertia_scale))
+        elif self.payload or self.inertia_scale != 1.0:
+            raise ValueError("payload and inertia_scale change the paper arm's Table 1 model; "
+                             "for another arm, give the plant a URDF of its own")
+        else:
+            self.model = self.dynamics
+        n = self.model.n
+        for name in ("viscous", "coulomb", "disturbance"):
+            value = np.asarray(getattr(self, name), dtype=float).ravel()
+            if value.size not in (1, n):
+                raise ValueError(f"{name} takes one value or {n}, got {value.size}")
+            setattr(self, name, np.broadcast_to(value, (n,)))
 
     def accel(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         friction = self.viscous * dq + self.coulomb * np.tanh(dq / 1e-3)
@@ -66,36 +83,42 @@ def gaussian_sensor(q_std: float, dq_std: float, seed: int) -> Measure:
     rng = np.random.default_rng(seed)
 
     def measure(q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return q + q_std * rng.standard_normal(3), dq + dq_std * rng.standard_normal(3)
+        return (q + q_std * rng.standard_normal(q.shape),
+                dq + dq_std * rng.standard_normal(dq.shape))
     return measure
 
 
 def simulate(law: ArmLaw, reference: Reference, plant: Plant | None = None,
-             q0=PAPER_Q0, dq0=(0.0, 0.0, 0.0), duration: float = 5.0, dt: float = 1e-4,
+             q0=PAPER_Q0, dq0=None, duration: float = 5.0, dt: float = 1e-4,
              control_dt: float | None = None, measure: Measure | None = None) -> ArmRun:
     """Run ``law`` against ``plant`` tracking ``reference`` for ``duration`` seconds; the law
     sees the state through ``measure`` (exact when None). The run records the true state."""
     plant = plant or Plant()
+    nj = plant.model.n
     control_dt = dt if control_dt is None else control_dt
     sub = max(1, round(control_dt / dt))
     n = round(duration / (dt * sub))
-    q, dq = np.array(q0, dtype=float), np.array(dq0, dtype=float)
-    rows = {k: np.zeros((n + 1, 3)) for k in ("q_d", "q", "dq", "e", "s", "tau")}
-    sat_rows = np.zeros((n + 1, 3), dtype=bool)
+    q = np.array(q0, dtype=float)
+    dq = np.zeros(nj) if dq0 is None else np.array(dq0, dtype=float)
+    if q.shape != (nj,) or dq.shape != (nj,):
+        raise ValueError(f"q0 and dq0 take {nj} values (the plant's joints), got "
+                         f"{q.size} and {dq.size}")
+    rows = {k: np.zeros((n + 1, nj)) for k in ("q_d", "q", "dq", "e", "s", "tau")}
+    sat_rows = np.zeros((n + 1, nj), dtype=bool)
     t_arr = np.arange(n + 1) * dt * sub
     law.reset()
 
     def f(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        return np.concatenate([x[3:], plant.accel(x[:3], x[3:], tau)])
+        return np.concatenate([x[nj:], plant.accel(x[:nj], x[nj:], tau)])
 
     x = np.concatenate([q, dq])
     for k in range(n + 1):
         t = t_arr[k]
         q_d, dq_d, ddq_d = reference.sample(t)
-        q_m, dq_m = (x[:3], x[3:]) if measure is None else measure(x[:3], x[3:])
+        q_m, dq_m = (x[:nj], x[nj:]) if measure is None else measure(x[:nj], x[nj:])
         out = law.compute(q_m, dq_m, q_d, dq_d, ddq_d, dt * sub)
-        rows["q_d"][k], rows["q"][k], rows["dq"][k] = q_d, x[:3], x[3:]
-        rows["e"][k], rows["s"][k], rows["tau"][k] = x[:3] - q_d, out.s, out.tau
+        rows["q_d"][k], rows["q"][k], rows["dq"][k] = q_d, x[:nj], x[nj:]
+        rows["e"][k], rows["s"][k], rows["tau"][k] = x[:nj] - q_d, out.s, out.tau
         sat_rows[k] = out.saturated
         if k == n:
             break

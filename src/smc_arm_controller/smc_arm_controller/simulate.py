@@ -5,22 +5,28 @@ Example::
     simulate --law paper --duration 5 --dt 1e-4 --csv out.csv --plot out.png
     simulate --law ntsm --payload 2 --disturbance 2 --param "K=[80, 80, 80]"
     simulate --compare          # the README table: every law on the paper scenario
+    simulate --urdf robot.urdf --joints j1 j2 j3 j4 j5 j6 j7 --setpoint 0 0.5 0 -1 0 0.6 0 \\
+        --q0 0.3 0.8 0.3 -0.7 0.3 0.9 0.3      # another arm, by Pinocchio
 """
 
 from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
-from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, make_law
+from smc_arm_controller.dynamics import PinocchioModel, effort_limits
+from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, make_law, per_joint
+from smc_arm_controller.model import ArmModel
 from smc_arm_controller.offline import PAPER_Q0, ArmRun, Plant, simulate
-from smc_arm_controller.reference import PaperReference
+from smc_arm_controller.reference import PaperReference, Reference, Setpoint, Sine
 from smc_core import metrics
 from smc_core.cli import (
     ArgumentParser,
     add_run_arguments,
+    existing_file,
     fail,
     finite_float,
     law_assignments,
@@ -83,39 +89,97 @@ def build_parser() -> ArgumentParser:
                       "write a PNG like the paper's Figures 6-8")
     ap.add_argument("--control-dt", type=positive_float, default=None,
                     help="control period [s] (zero-order hold; default: --dt)")
-    ap.add_argument("--q0", type=finite_float, nargs=3, default=list(PAPER_Q0),
-                    help="initial joint positions [rad]")
+    ap.add_argument("--urdf", type=existing_file, default=None,
+                    help="another arm: its URDF file (Pinocchio's model for the law and "
+                         "the plant); default: the paper's arm (Table 1)")
+    ap.add_argument("--joints", nargs="+", default=None,
+                    help="the arm joints of --urdf, in order (required with it)")
+    ap.add_argument("--plant-urdf", type=existing_file, default=None,
+                    help="with --urdf: the plant's own URDF (model mismatch); default: --urdf")
+    ap.add_argument("--reference", choices=["paper", "sine", "setpoint"], default=None,
+                    help="the joint reference (default: paper; with --urdf: sine)")
+    ap.add_argument("--setpoint", type=finite_float, nargs="+", default=[0.0],
+                    help="setpoint, or the sinusoids' centre [rad]: one value or one per "
+                         "joint")
+    ap.add_argument("--amplitude", type=finite_float, nargs="+", default=[0.2],
+                    help="sinusoids' amplitude [rad]: one value or one per joint")
+    ap.add_argument("--frequency", type=nonnegative_float, nargs="+", default=[0.2],
+                    help="sinusoids' frequency [Hz]: one value or one per joint")
+    ap.add_argument("--q0", type=finite_float, nargs="+", default=None,
+                    help="initial joint positions [rad] (default: the paper's q(0); with "
+                         "--urdf: the reference's start)")
     ap.add_argument("--payload", type=nonnegative_float, default=0.0,
-                    help="unmodelled mass at link 3 tip [kg]")
+                    help="unmodelled mass at link 3 tip [kg] (the paper's arm)")
     ap.add_argument("--inertia-scale", type=positive_float, default=1.0,
-                    help="the plant's inertias and masses times this (model mismatch)")
+                    help="the plant's inertias and masses times this (the paper's arm)")
     ap.add_argument("--viscous", type=nonnegative_float, default=0.0,
                     help="viscous friction [N m s/rad]")
     ap.add_argument("--coulomb", type=nonnegative_float, default=0.0,
                     help="Coulomb friction [N m]")
     ap.add_argument("--disturbance", type=finite_float, nargs="+", default=[0.0],
-                    help="constant external torque [N m] (one value or three)")
-    ap.add_argument("--torque-limits", type=nonnegative_float, nargs=3,
-                    default=list(DEFAULT_TORQUE_LIMITS), help="per-joint |tau| limits [N m]")
+                    help="constant external torque [N m] (one value or one per joint)")
+    ap.add_argument("--torque-limits", type=nonnegative_float, nargs="+", default=None,
+                    help="per-joint |tau| limits [N m], one value or one per joint (default: "
+                         f"the paper arm's {list(DEFAULT_TORQUE_LIMITS)}; with --urdf: its "
+                         "<limit effort>)")
     return ap
+
+
+def _arm(args, ap: ArgumentParser):
+    """The law's model, the plant's model, the torque limits and the reference kind."""
+    if args.urdf is None:
+        for flag in ("joints", "plant_urdf"):
+            if getattr(args, flag) is not None:
+                ap.error(f"--{flag.replace('_', '-')} needs --urdf")
+        limits = DEFAULT_TORQUE_LIMITS if args.torque_limits is None else args.torque_limits
+        return ArmModel(), None, limits, args.reference or "paper"
+    if args.joints is None:
+        ap.error("--urdf needs --joints: the arm joints to control, in order")
+    model = PinocchioModel(Path(args.urdf).read_text(), args.joints)
+    plant = (model if args.plant_urdf is None
+             else PinocchioModel(Path(args.plant_urdf).read_text(), args.joints))
+    limits = (effort_limits(Path(args.urdf).read_text(), args.joints)
+              if args.torque_limits is None else args.torque_limits)
+    return model, plant, limits, args.reference or "sine"
+
+
+def _reference(kind: str, args, n: int) -> Reference:
+    if kind == "paper":
+        if n != 3:
+            raise ValueError("--reference paper is the paper arm's (3 joints); use sine or "
+                             "setpoint")
+        return PaperReference()
+    setpoint = per_joint("--setpoint", args.setpoint, n)
+    if kind == "setpoint":
+        return Setpoint(setpoint)
+    return Sine(setpoint, per_joint("--amplitude", args.amplitude, n),
+                per_joint("--frequency", args.frequency, n))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
-    if len(args.disturbance) not in (1, 3):
-        ap.error(f"--disturbance takes one value or three, got {len(args.disturbance)}")
     try:
+        model, dynamics, limits, kind = _arm(args, ap)
+        reference = _reference(kind, args, model.n)
+        q0 = (args.q0 if args.q0 is not None
+              else PAPER_Q0 if args.urdf is None else reference.sample(0.0)[0])
         params = law_assignments(args.param, args.law, LAWS[args.law].SPECS)
         plant = Plant(payload=args.payload, inertia_scale=args.inertia_scale,
                       viscous=args.viscous, coulomb=args.coulomb,
-                      disturbance=np.resize(np.asarray(args.disturbance, dtype=float), 3))
+                      disturbance=args.disturbance, dynamics=dynamics)
         laws = list(LAWS) if args.compare else [args.law]
         rows = []
         for name in laws:
-            law = make_law(name, torque_limits=args.torque_limits,
-                           **(params if name == args.law else {}))
-            run = simulate(law, PaperReference(), plant, q0=args.q0, duration=args.duration,
+            try:
+                law = make_law(name, model, torque_limits=limits,
+                               **(params if name == args.law else {}))
+            except ValueError as exc:
+                if name == args.law:
+                    raise
+                print(f"law {name}: not for this arm ({exc})")
+                continue
+            run = simulate(law, reference, plant, q0=q0, duration=args.duration,
                            dt=args.dt, control_dt=args.control_dt)
             m = run_metrics(run)
             rows.append([name, m["rmse"], m["t_conv"], m["final_max_e"], m["peak_tau"],
