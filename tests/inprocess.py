@@ -122,10 +122,14 @@ def joint_state_view(t: float, names, q, dq, frame: str = ""):
 class InProcessLoop:
     """The simulator and controllers as :class:`TestableNode` s in one process, closed in
     lockstep without middleware: each period the sim's state messages (bytes) go to every
-    node subscribing to them, their commands go back to the sim, and the sim advances."""
+    node subscribing to them, their commands go back to the sim, and the sim advances. The
+    messages of the topics in ``keep`` are kept in :attr:`kept` (all others are dropped after
+    each step)."""
 
-    def __init__(self, sim: TestableNode, *controllers: TestableNode) -> None:
+    def __init__(self, sim: TestableNode, *controllers: TestableNode,
+                 keep: tuple[str, ...] = ()) -> None:
         self.sim, self.controllers = sim, controllers
+        self.kept: dict[str, list[Any]] = {topic: [] for topic in keep}
         self.routes = [(src, dst, {s.topic_name for s in dst.node.subscriptions})
                        for src, dst in [(sim, c) for c in controllers]
                        + [(c, sim) for c in controllers]]
@@ -138,5 +142,7 @@ class InProcessLoop:
                 for msg in src.out.pop(topic):
                     dst.feed(topic, msg)
         for node in (self.sim, *self.controllers):
+            for topic, kept in self.kept.items():
+                kept.extend(node.out.get(topic, ()))
             node.out.clear()
         return self.sim.node.advance()

@@ -48,6 +48,9 @@ def test_bad_start_up_input_is_one_line_and_exit_2(tmp_path):
         (ARM, ["-p", "decimation:=0"], "decimation = 0 is below its minimum 1"),
         (SIM, ["-p", "duration:=-1.0"], "duration = -1.0 is below its minimum 0"),
         (SIM, ["-p", "lockstep_topics:=[/nope]"], "'/nope' is no command topic"),
+        (SIM, ["-p", "urdf_file:=/no/robot.urdf"], "urdf_file '/no/robot.urdf' cannot be read"),
+        (SIM, ["-p", "robot_description:=<robot", "-p", "left_wheel_joints:=[l]", "-p",
+               "right_wheel_joints:=[r]", "-p", "arm_joints:=[a]"], "the URDF does not load"),
     ]
     runs = [(subprocess.Popen([str(executable(*exe)), "--ros-args", *args],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), text)

@@ -50,7 +50,7 @@ class PlatformBody:
 BODY = PlatformBody()
 
 
-def _inertial(mass: float, xyz: tuple[float, float, float], ixx: float, iyy: float,
+def inertial(mass: float, xyz: tuple[float, float, float], ixx: float, iyy: float,
               izz: float) -> str:
     return (f'<inertial><origin xyz="{xyz[0]:.9g} {xyz[1]:.9g} {xyz[2]:.9g}" rpy="0 0 0"/>'
             f'<mass value="{mass:.9g}"/>'
@@ -58,7 +58,7 @@ def _inertial(mass: float, xyz: tuple[float, float, float], ixx: float, iyy: flo
             '</inertial>')
 
 
-def _box_inertia(m: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+def box_inertia(m: float, x: float, y: float, z: float) -> tuple[float, float, float]:
     return m * (y * y + z * z) / 12, m * (x * x + z * z) / 12, m * (x * x + y * y) / 12
 
 
@@ -70,7 +70,7 @@ def platform_parts(name: str, geometry: PlatformGeometry = GEOMETRY,
     rw, Ld = geometry.rw, geometry.Ld
     b = body
     cx, cz = b.front - b.length / 2, b.height / 2 - b.clearance
-    bi = _box_inertia(b.mass, b.length, b.width, b.height)
+    bi = box_inertia(b.mass, b.length, b.width, b.height)
     wi_axial = b.wheel_mass * rw * rw / 2
     wi_other = b.wheel_mass * (3 * rw * rw + b.wheel_width ** 2) / 12
     parts = ['<?xml version="1.0"?>', f'<robot name="{name}">',
@@ -80,7 +80,7 @@ def platform_parts(name: str, geometry: PlatformGeometry = GEOMETRY,
     # base_link: the chassis, frame at M; its centre of mass is behind the axle.
     parts.append(
         '<link name="base_link">'
-        + _inertial(b.mass, (cx, 0, cz), *bi)
+        + inertial(b.mass, (cx, 0, cz), *bi)
         + f'<visual><origin xyz="{cx} 0 {cz}"/><geometry><box size="{b.length} {b.width} '
         f'{b.height}"/></geometry><material name="grey"/></visual>'
         f'<collision><origin xyz="{cx} 0 {cz}"/><geometry><box size="{b.length} {b.width} '
@@ -88,7 +88,7 @@ def platform_parts(name: str, geometry: PlatformGeometry = GEOMETRY,
     for name, side in (("left", 1.0), ("right", -1.0)):
         parts.append(
             f'<link name="{name}_wheel">'
-            + _inertial(b.wheel_mass, (0, 0, 0), wi_other, wi_axial, wi_other)
+            + inertial(b.wheel_mass, (0, 0, 0), wi_other, wi_axial, wi_other)
             + f'<visual><origin rpy="1.5707963267948966 0 0"/><geometry><cylinder radius="{rw}" '
             f'length="{b.wheel_width}"/></geometry><material name="dark"/></visual>'
             # A sphere contact stays exactly under the axle (a cylinder's edge contacts jitter).
@@ -99,7 +99,7 @@ def platform_parts(name: str, geometry: PlatformGeometry = GEOMETRY,
     for name, side in (("left", 1.0), ("right", -1.0)):
         r = b.caster_radius
         parts.append(
-            f'<link name="{name}_caster">' + _inertial(0.5, (0, 0, 0), *(0.4 * 0.5 * r * r,) * 3)
+            f'<link name="{name}_caster">' + inertial(0.5, (0, 0, 0), *(0.4 * 0.5 * r * r,) * 3)
             + f'<visual><geometry><sphere radius="{r}"/></geometry><material name="dark"/>'
             f'</visual><collision><geometry><sphere radius="{r}"/></geometry></collision></link>'
             f'<joint name="{name}_caster_joint" type="fixed"><parent link="base_link"/>'
@@ -124,7 +124,7 @@ def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
         ix = link1_ixy if i == 0 else arm.Ix[i]
         iy = max(arm.Iy[0], 1e-4) if i == 0 else arm.Iy[i]
         parts.append(
-            f'<link name="arm_link_{i + 1}">' + _inertial(m[i], (0, 0, r[i]), ix, iy, arm.Iz[i])
+            f'<link name="arm_link_{i + 1}">' + inertial(m[i], (0, 0, r[i]), ix, iy, arm.Iz[i])
             + f'<visual><origin xyz="0 0 {L[i] / 2}"/><geometry><cylinder radius="0.04" '
             f'length="{L[i]}"/></geometry><material name="orange"/></visual></link>'
             f'<joint name="{ARM_JOINTS[i]}" type="continuous"><parent link="{parents[i]}"/>'
@@ -132,7 +132,7 @@ def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
             f'<axis xyz="{axes[i]}"/><limit effort="{DEFAULT_TORQUE_LIMITS[i]:g}" '
             f'velocity="{MAX_JOINT_SPEED:g}"/><dynamics damping="0" friction="0"/></joint>')
     parts.append(
-        f'<link name="{PAPER_ROBOT.payload_link}">' + _inertial(0.0, (0, 0, 0), 0.0, 0.0, 0.0)
+        f'<link name="{PAPER_ROBOT.payload_link}">' + inertial(0.0, (0, 0, 0), 0.0, 0.0, 0.0)
         + '</link>'
         f'<joint name="arm_tip_joint" type="fixed"><parent link="arm_link_3"/>'
         f'<child link="{PAPER_ROBOT.payload_link}"/><origin xyz="0 0 {L[2]}"/></joint>')

@@ -2,8 +2,22 @@
 # Use: ros2 run <pkg> sim --ros-args --params-file <this file>
 sim:
   ros__parameters:
-    # the simulated robot, by name: paper (the paper's 3-DOF arm on a differential-drive base) or iiwa (a KUKA LBR iiwa 7 on the same base); its URDF is published on /robot_description (one of paper, iiwa)
+    # the simulated robot, by name: paper (the paper's 3-DOF arm on a differential-drive base) or iiwa (a KUKA LBR iiwa 7 on the same base); ignored when urdf_file or robot_description gives a robot of your own (one of paper, iiwa)
     robot: "paper"
+    # path of a URDF file: simulate this robot instead of a shipped one (with base_link, left_wheel_joints, right_wheel_joints, arm_joints naming its parts); empty: none
+    urdf_file: ""
+    # URDF text of a robot of your own (as ros2_control takes it), instead of urdf_file; empty: none
+    robot_description: ""
+    # own URDF: the base link, its root link or a link fixed to it (odom gives its pose); empty: the root link
+    base_link: ""
+    # own URDF: the driven wheel joints of the left side (one: differential drive; two or more: skid steer), velocity motors (at least 0 elements)
+    left_wheel_joints: []
+    # own URDF: the driven wheel joints of the right side (at least 0 elements)
+    right_wheel_joints: []
+    # own URDF: passive caster links, made frictionless (at least 0 elements)
+    caster_links: []
+    # own URDF: the link the payload parameter's point mass attaches to
+    payload_link: ""
     # lockstep: step k+1 only after every expected command answered state k; realtime: step at wall-clock rate (one of lockstep, realtime)
     mode: "lockstep"
     # physics time step [s] (in [1e-05, 0.05])
@@ -18,7 +32,7 @@ sim:
     duration: 0.0
     # initial base_link pose x [m], y [m], yaw [rad] in odom (in [-10000, 10000]; 3 elements)
     initial_pose: [0.0, 0.0, 0.0]
-    # initial arm configuration [rad], one per arm joint in the robot's order; empty: all zero (the paper's arm upright) (in [-100, 100]; at least 0 elements)
+    # initial arm configuration [rad], one per arm joint in the order of arm_joints; empty: all zero (the paper's arm upright) (in [-100, 100]; at least 0 elements)
     initial_arm: []
     # point mass [kg] at the robot's payload link (the paper robot: the tip of link 3), unknown to the controllers (in [0, 100])
     payload: 0.0
@@ -44,7 +58,7 @@ sim:
     seed: 0
     # std of Gaussian noise on published joint positions [rad] (in [0, 1])
     joint_noise: 0.0
-    # order of the effort command's elements (a permutation of the robot's arm joints); empty: the robot's own order (at least 0 elements)
+    # the arm joints (torque mode) in the order of the effort command and /joint_states: own URDF, required; a shipped robot, a permutation of its arm joints; empty: the shipped robot's own order (at least 0 elements)
     arm_joints: []
     # subscribe /cmd_vel as TwistStamped instead of Twist
     cmd_vel_stamped: false

@@ -1,13 +1,12 @@
 """Building the robot in a PyBullet world from its URDF and its :class:`RobotSpec` names.
 
 Everything the simulator knows about the robot comes from here: the joint and link indices,
-the wheel radius (the wheel link's collision sphere or cylinder) and the wheel separation (the
-distance between the wheel joints), read from the loaded URDF, never from controller code.
+the wheel radius (the wheel link's collision sphere or cylinder), the wheel separation and the
+wheels' spin directions, read from the loaded URDF, never from controller code.
 """
 
 from __future__ import annotations
 
-import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,11 +31,13 @@ class Body:
     joint_index: dict[str, int]
     link_index: dict[str, int]
     arm_ids: list[int]
-    wheel_ids: list[int]
+    wheel_ids: list[int]     # the left side's first
+    wheel_signs: list[float]  # +1: a positive joint speed rolls the wheel forward; -1: back
+    n_left: int              # wheels on the left side
     wheel_radius: float
     wheel_separation: float
     base_height: float       # base_link above the ground with the wheels on it [m]
-    link_in_com: tuple       # base_link in the base's inertial (centre of mass) frame
+    link_in_com: tuple       # base_link in the root's inertial (centre of mass) frame
 
 
 def _index(client: int, robot: int) -> tuple[dict[str, int], dict[str, int]]:
@@ -60,9 +61,44 @@ def _wheel_radius(client: int, robot: int, link: int) -> float:
     raise RobotBuildError(f"wheel link {link} has no sphere or cylinder collision shape")
 
 
+def _base_index(client: int, robot: int, spec: RobotSpec, links: dict[str, int]) -> int:
+    """The PyBullet index of ``spec.base_link``: -1 for the root link; a link fixed to the
+    root otherwise (its pose then follows the root's rigidly)."""
+    root = pb.getBodyInfo(robot, physicsClientId=client)[0].decode()
+    if spec.base_link in ("", root):
+        return -1
+    if spec.base_link not in links:
+        raise RobotBuildError(f"base_link {spec.base_link!r} is not a link of the URDF "
+                              f"(its root link is {root!r})")
+    k = links[spec.base_link]
+    while k != -1:
+        info = pb.getJointInfo(robot, k, physicsClientId=client)
+        if info[2] != pb.JOINT_FIXED:
+            raise RobotBuildError(
+                f"base_link {spec.base_link!r} moves relative to the root link {root!r} "
+                f"(joint {info[1].decode()!r} is not fixed): name the root link or a link "
+                "fixed to it")
+        k = info[16]
+    return links[spec.base_link]
+
+
+def _frame(client: int, robot: int, link: int) -> tuple:
+    """The URDF frame of ``link`` (-1: the root) in the world, as loaded."""
+    if link != -1:
+        state = pb.getLinkState(robot, link, computeForwardKinematics=True,
+                                physicsClientId=client)
+        return state[4], state[5]
+    com = pb.getBasePositionAndOrientation(robot, physicsClientId=client)
+    dyn = pb.getDynamicsInfo(robot, -1, physicsClientId=client)
+    return pb.multiplyTransforms(*com, *pb.invertTransform(dyn[3], dyn[4]))
+
+
 def load(client: int, urdf: str, spec: RobotSpec, fixed_base: bool,
          pose: tuple[float, float, float]) -> Body:
-    """Load ``urdf`` (text) with the base at ``pose`` (x, y, yaw), its wheels on the ground."""
+    """Load ``urdf`` (text) with ``spec.base_link`` at ``pose`` (x, y, yaw), its wheels on
+    the ground. The wheels' geometry comes from their frames in ``base_link`` at the zero
+    configuration: the separation is the lateral distance between the two sides' mean wheel
+    positions; each wheel's spin sign makes a positive speed roll it forward (+x)."""
     with tempfile.TemporaryDirectory(prefix="mm_smc_urdf_") as tmp:
         path = Path(tmp) / f"{spec.name}.urdf"
         path.write_text(urdf)
@@ -73,28 +109,56 @@ def load(client: int, urdf: str, spec: RobotSpec, fixed_base: bool,
                                     physicsClientId=client)
             except pb.error as exc:
                 raise RobotBuildError(f"the URDF does not load: {exc}") from None
+    if not fixed_base and pb.getDynamicsInfo(robot, -1, physicsClientId=client)[0] <= 0.0:
+        root = pb.getBodyInfo(robot, physicsClientId=client)[0].decode()
+        raise RobotBuildError(f"the root link {root!r} has no mass: PyBullet would weld it to "
+                              "the world; give it an <inertial> (or set fixed_base)")
     joints, links = _index(client, robot)
     missing = [n for n in (*spec.wheel_joints, *spec.arm_joints) if n not in joints]
-    missing += [n for n in spec.caster_links if n not in links]
+    missing += [n for n in (*spec.caster_links, spec.payload_link) if n and n not in links]
     if missing:
         raise RobotBuildError(f"not in the URDF: {', '.join(missing)}")
+    movable = [n for n in (*spec.wheel_joints, *spec.arm_joints)
+               if pb.getJointInfo(robot, joints[n], physicsClientId=client)[2]
+               == pb.JOINT_FIXED]
+    if movable:
+        raise RobotBuildError(f"fixed joints cannot be driven: {', '.join(movable)}")
+    base = _base_index(client, robot, spec, links)
     wheel_ids = [joints[n] for n in spec.wheel_joints]
-    # The wheels' link frames in base_link: radius, separation, height of base_link.
-    com_pos, com_orn = pb.getBasePositionAndOrientation(robot, physicsClientId=client)
-    dyn = pb.getDynamicsInfo(robot, -1, physicsClientId=client)
-    link_in_com = pb.invertTransform(dyn[3], dyn[4])
-    base_pos, base_orn = pb.multiplyTransforms(com_pos, com_orn, *link_in_com)
-    to_base = pb.invertTransform(base_pos, base_orn)
-    left, right = (pb.multiplyTransforms(*to_base, pb.getLinkState(
-        robot, w, computeForwardKinematics=True, physicsClientId=client)[4], [0, 0, 0, 1])[0]
-        for w in wheel_ids)
-    radius = _wheel_radius(client, robot, wheel_ids[0])
+    com = pb.getBasePositionAndOrientation(robot, physicsClientId=client)
+    base_pose = _frame(client, robot, base)
+    link_in_com = pb.multiplyTransforms(*pb.invertTransform(*com), *base_pose)
+    to_base = pb.invertTransform(*base_pose)
+    centres, signs = [], []
+    for w in wheel_ids:
+        frame = _frame(client, robot, w)
+        centres.append(pb.multiplyTransforms(*to_base, *frame)[0])
+        info = pb.getJointInfo(robot, w, physicsClientId=client)
+        axis = info[13]
+        rotation = pb.multiplyTransforms([0, 0, 0], to_base[1], [0, 0, 0], frame[1])[1]
+        lateral = pb.multiplyTransforms([0, 0, 0], rotation, axis, [0, 0, 0, 1])[0][1]
+        if abs(lateral) < 0.9:
+            raise RobotBuildError(f"wheel joint {info[1].decode()!r} "
+                                  "does not spin about base_link's y axis")
+        signs.append(1.0 if lateral > 0 else -1.0)
+    radii = [_wheel_radius(client, robot, w) for w in wheel_ids]
+    if max(radii) - min(radii) > 1e-6:
+        raise RobotBuildError(f"the driven wheels differ in radius: {radii}")
+    n_left = len(spec.left_wheel_joints)
+    left_y = sum(c[1] for c in centres[:n_left]) / n_left
+    right_y = sum(c[1] for c in centres[n_left:]) / (len(centres) - n_left)
+    if left_y <= right_y:
+        raise RobotBuildError("left_wheel_joints are not on the left of right_wheel_joints "
+                              f"(y in base_link: {left_y:.3f} m vs {right_y:.3f} m)")
     body = Body(client=client, robot=robot, joint_index=joints, link_index=links,
                 arm_ids=[joints[n] for n in spec.arm_joints], wheel_ids=wheel_ids,
-                wheel_radius=radius, wheel_separation=math.dist(left, right),
-                base_height=radius - (left[2] + right[2]) / 2, link_in_com=link_in_com)
+                wheel_signs=signs, n_left=n_left, wheel_radius=radii[0],
+                wheel_separation=left_y - right_y,
+                base_height=radii[0] - sum(c[2] for c in centres) / len(centres),
+                link_in_com=link_in_com)
     x, y, yaw = pose
     pos, orn = pb.multiplyTransforms([x, y, body.base_height],
-                                     pb.getQuaternionFromEuler([0, 0, yaw]), dyn[3], dyn[4])
+                                     pb.getQuaternionFromEuler([0, 0, yaw]),
+                                     *pb.invertTransform(*link_in_com))
     pb.resetBasePositionAndOrientation(robot, pos, orn, physicsClientId=client)
     return body

@@ -37,12 +37,12 @@ class CommandInputs:
     sees every answer (the realtime latency accounting); ``names`` maps each topic to the name
     it is subscribed under (remappings)."""
 
-    def __init__(self, logger, arm_order: Sequence[int], params: Callable[[], dict],
+    def __init__(self, logger, n_arm: int, params: Callable[[], dict],
                  clock: Callable[[], float], sim_time: Callable[[], float],
                  on_arrival: Callable[[str, wire.Header | None], None] | None = None) -> None:
         self.commands = {CMD_VEL: Command(), EFFORT: Command()}
         self.names = {CMD_VEL: CMD_VEL, EFFORT: EFFORT}
-        self._logger, self._order, self._params = logger, list(arm_order), params
+        self._logger, self._n_arm, self._params = logger, n_arm, params
         self._clock, self._sim_time, self._on_arrival = clock, sim_time, on_arrival
         self._throttle = LogThrottle(1.0)
         self.stale = 0           # stamped commands rejected as stale
@@ -107,8 +107,8 @@ class CommandInputs:
 
     def on_effort(self, data: tuple[float, ...]) -> None:
         p = self._params()
-        if len(data) != len(self._order):
-            self.accept(EFFORT, None, f"expected {len(self._order)} efforts, got "
+        if len(data) != self._n_arm:
+            self.accept(EFFORT, None, f"expected {self._n_arm} efforts, got "
                                       f"{len(data)}", "length")
             return
         if not all(map(math.isfinite, data)):
@@ -119,4 +119,4 @@ class CommandInputs:
             self.log_kind(f"{EFFORT}:clamped", f"{self.names[EFFORT]}: efforts "
                                                  f"{list(data)} clamped to +-{limit} N m")
             data = tuple(min(max(x, -limit), limit) for x in data)
-        self.accept(EFFORT, [data[i] for i in self._order])
+        self.accept(EFFORT, list(data))

@@ -71,3 +71,27 @@ def with_point_mass(urdf: str, link: str, mass: float) -> str:
         "izz": (2, 2)}.items()})
     element.insert(0, new)
     return ET.tostring(root, encoding="unicode")
+
+
+def with_massless_links_explicit(urdf: str) -> str:
+    """``urdf`` with a zero ``<inertial>`` on every link that has none but the root.
+
+    The URDF format reads a link without ``<inertial>`` as massless (Pinocchio, and so the
+    arm controller's model, do); PyBullet gives it 1 kg and a unit inertia instead. A
+    massless root link cannot be made explicit this way (PyBullet would weld a massless
+    root to the world): the loader refuses that robot with a message."""
+    try:
+        root = ET.fromstring(urdf)
+    except ET.ParseError:
+        return urdf   # left to the loader, which reports it
+    children = {c.get("link") for j in root.iter("joint") for c in j.findall("child")}
+    bare = [e for e in root.iter("link")
+            if e.find("inertial") is None and e.get("name") in children]
+    if not bare:
+        return urdf
+    for element in bare:
+        new = ET.Element("inertial")
+        ET.SubElement(new, "mass", value="0")
+        ET.SubElement(new, "inertia", ixx="0", ixy="0", ixz="0", iyy="0", iyz="0", izz="0")
+        element.insert(0, new)
+    return ET.tostring(root, encoding="unicode")

@@ -30,10 +30,11 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
-from mm_description.robots import ROBOTS, RobotSpec
+from mm_description.robots import RobotSpec
 from mm_sim_bridge.commands import CMD_VEL, EFFORT, Command, CommandInputs
 from mm_sim_bridge.pacing import LockstepPacer, RealtimePacer
 from mm_sim_bridge.realtime import CommandLatency
+from mm_sim_bridge.robot_config import robot_from_params
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.state_publisher import StatePublisher
 from mm_sim_bridge.world import World, WorldConfig
@@ -56,11 +57,12 @@ __all__ = ["CMD_VEL", "EFFORT", "EXIT_DIVERGED", "Command", "SimNode", "main"]
 class SimNode(Node):
     def __init__(self, **kwargs: Any):
         super().__init__("sim", **kwargs)
-        self.robot: RobotSpec = ROBOTS["paper"]
         self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._validate)
         p = self.binder.values
-        self.world = World(WorldConfig.from_params(p, robot=self.robot))
-        self.arm_joints = list(p["arm_joints"] or self.robot.arm_joints)
+        robot, urdf = robot_from_params(p)   # the robot parameters are read-only
+        self.robot: RobotSpec = robot
+        self.world = World(WorldConfig.from_params(p, robot=robot, urdf=urdf))
+        self.arm_joints = list(robot.arm_joints)
         # The robot's URDF for the controllers (model pinocchio), RViz, Foxglove: latched.
         self.description_pub = self.create_publisher(String, "/robot_description",
                                                      DESCRIPTION)
@@ -74,8 +76,8 @@ class SimNode(Node):
         self.stop: StopFlag | None = None
         self._counter = PublishCounter()
         self.inputs = CommandInputs(
-            self.get_logger, [self.arm_joints.index(n) for n in self.robot.arm_joints],
-            lambda: self.p, self.command_clock, lambda: self.world.t, self._answered)
+            self.get_logger, len(self.arm_joints), lambda: self.p, self.command_clock,
+            lambda: self.world.t, self._answered)
         self.lockstep = LockstepPacer(self, self.inputs, self._lockstep_keys(
             p["lockstep_topics"]), self.publish_state, self.running)
         # Realtime mode: state publication -> arrival of the command answering it.
@@ -110,10 +112,7 @@ class SimNode(Node):
 
     # -- parameters -----------------------------------------------------------------------------
     def _validate(self, values: dict[str, Any], previous: dict[str, Any] | None) -> None:
-        self.robot = ROBOTS[values["robot"]]   # read-only: set once, at start
-        joints = self.robot.arm_joints
-        if values["arm_joints"] and sorted(values["arm_joints"]) != sorted(joints):
-            raise ValueError(f"arm_joints must be a permutation of {list(joints)}")
+        joints = robot_from_params(values)[0].arm_joints
         if values["initial_arm"] and len(values["initial_arm"]) != len(joints):
             raise ValueError(f"initial_arm has {len(values['initial_arm'])} elements for "
                              f"{len(joints)} arm joints")

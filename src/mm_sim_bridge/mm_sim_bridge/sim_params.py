@@ -8,8 +8,24 @@ from smc_core.params import ParamSpec
 SIM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("robot", "paper", "the simulated robot, by name: paper (the paper's 3-DOF arm "
               "on a differential-drive base) or iiwa (a KUKA LBR iiwa 7 on the same base); "
-              "its URDF is published on /robot_description", choices=tuple(ROBOTS),
-              read_only=True),
+              "ignored when urdf_file or robot_description gives a robot of your own",
+              choices=tuple(ROBOTS), read_only=True),
+    ParamSpec("urdf_file", "", "path of a URDF file: simulate this robot instead of a shipped "
+              "one (with base_link, left_wheel_joints, right_wheel_joints, arm_joints naming "
+              "its parts); empty: none", read_only=True),
+    ParamSpec("robot_description", "", "URDF text of a robot of your own (as ros2_control "
+              "takes it), instead of urdf_file; empty: none", read_only=True),
+    ParamSpec("base_link", "", "own URDF: the base link, its root link or a link fixed to it "
+              "(odom gives its pose); empty: the root link", read_only=True),
+    ParamSpec("left_wheel_joints", [], "own URDF: the driven wheel joints of the left side "
+              "(one: differential drive; two or more: skid steer), velocity motors",
+              min_length=0, item=str, read_only=True),
+    ParamSpec("right_wheel_joints", [], "own URDF: the driven wheel joints of the right side",
+              min_length=0, item=str, read_only=True),
+    ParamSpec("caster_links", [], "own URDF: passive caster links, made frictionless",
+              min_length=0, item=str, read_only=True),
+    ParamSpec("payload_link", "", "own URDF: the link the payload parameter's point mass "
+              "attaches to", read_only=True),
     ParamSpec("mode", "lockstep", "lockstep: step k+1 only after every expected command "
               "answered state k; realtime: step at wall-clock rate", choices=("lockstep",
                                                                                "realtime"),
@@ -25,7 +41,7 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("initial_pose", [0.0, 0.0, 0.0], "initial base_link pose x [m], y [m], yaw "
               "[rad] in odom", lo=-1e4, hi=1e4, length=3, read_only=True),
     ParamSpec("initial_arm", [], "initial arm configuration [rad], one per arm joint in the "
-              "robot's order; empty: all zero (the paper's arm upright)", lo=-100.0,
+              "order of arm_joints; empty: all zero (the paper's arm upright)", lo=-100.0,
               hi=100.0, min_length=0, item=float, read_only=True),
     ParamSpec("payload", 0.0, "point mass [kg] at the robot's payload link (the paper "
               "robot: the tip of link 3), unknown to the controllers", lo=0.0, hi=100.0,
@@ -56,8 +72,9 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec("joint_noise", 0.0, "std of Gaussian noise on published joint positions [rad]",
               lo=0.0, hi=1.0, read_only=True),
-    ParamSpec("arm_joints", [], "order of the effort command's elements (a permutation of "
-              "the robot's arm joints); empty: the robot's own order", min_length=0, item=str,
+    ParamSpec("arm_joints", [], "the arm joints (torque mode) in the order of the effort "
+              "command and /joint_states: own URDF, required; a shipped robot, a permutation "
+              "of its arm joints; empty: the shipped robot's own order", min_length=0, item=str,
               read_only=True),
     ParamSpec("cmd_vel_stamped", False, "subscribe /cmd_vel as TwistStamped instead of Twist",
               read_only=True),

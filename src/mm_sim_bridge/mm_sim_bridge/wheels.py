@@ -1,6 +1,6 @@
-"""The driven wheels of a differential-drive base: velocity motors with a torque limit,
-driven from a body velocity ``(v, omega)`` through the base's own geometry (read from its
-URDF), their set-points rate-limited."""
+"""The driven wheels of a differential-drive or skid-steer base: velocity motors with a
+torque limit, driven from a body velocity ``(v, omega)`` through the base's own geometry (read
+from its URDF): every wheel of a side gets that side's speed. The set-points are rate-limited."""
 
 from __future__ import annotations
 
@@ -18,8 +18,8 @@ class WheelMotors:
         self.body, self.dt = body, dt
         self.torque_limit, self.accel_limit = torque_limit, accel_limit
         self.brake_accel_limit, self.max_speed = brake_accel_limit, max_speed
-        self.targets = [0.0, 0.0]     # commanded wheel speeds [rad/s]
-        self.speeds = [0.0, 0.0]      # motor set-points after the acceleration limit
+        self.targets = [0.0, 0.0]     # commanded wheel speeds, left and right side [rad/s]
+        self.speeds = [0.0, 0.0]      # the sides' set-points after the acceleration limit
         self._limit = accel_limit
 
     def set_velocity(self, v: float, omega: float) -> None:
@@ -43,7 +43,9 @@ class WheelMotors:
         step = self._limit * self.dt
         self.speeds = [rate_limit(float(x), float(p), step)[0]
                        for x, p in zip(self.targets, self.speeds, strict=True)]
+        b = self.body
+        left, right = self.speeds
+        targets = [s * (left if i < b.n_left else right) for i, s in enumerate(b.wheel_signs)]
         pb.setJointMotorControlArray(
-            self.body.robot, self.body.wheel_ids, pb.VELOCITY_CONTROL,
-            targetVelocities=self.speeds, forces=[self.torque_limit] * len(self.speeds),
-            physicsClientId=self.body.client)
+            b.robot, b.wheel_ids, pb.VELOCITY_CONTROL, targetVelocities=targets,
+            forces=[self.torque_limit] * len(targets), physicsClientId=b.client)

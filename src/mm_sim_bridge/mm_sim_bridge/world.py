@@ -17,7 +17,7 @@ import numpy as np
 
 from mm_description.robots import PAPER_ROBOT, RobotSpec, urdf_path
 from mm_sim_bridge.body import Body, load
-from mm_sim_bridge.description import with_point_mass
+from mm_sim_bridge.description import with_massless_links_explicit, with_point_mass
 from mm_sim_bridge.quiet import quiet_stderr
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.state import GRAVITY, RobotState, StateReader
@@ -76,10 +76,13 @@ class World:
         self.config = config or WorldConfig()
         self.client = pb.connect(pb.GUI if self.config.gui else pb.DIRECT)
         c = self.config
-        urdf = c.urdf or urdf_path(c.robot).read_text()
+        #: The URDF as given (published on /robot_description: the controllers' model).
+        self.urdf = c.urdf or urdf_path(c.robot).read_text()
+        #: The URDF as loaded: the unknown payload added, massless links made explicit.
+        self.loaded_urdf = with_massless_links_explicit(self.urdf)
         if c.payload:
-            urdf = with_point_mass(urdf, c.robot.payload_link, c.payload)
-        self.urdf = urdf
+            self.loaded_urdf = with_point_mass(self.loaded_urdf, c.robot.payload_link,
+                                               c.payload)
         self.joint_names = c.robot.wheel_joints + c.robot.arm_joints
         self._build()
 
@@ -89,11 +92,18 @@ class World:
         pb.resetSimulation(physicsClientId=cid)
         pb.setGravity(*GRAVITY, physicsClientId=cid)
         pb.setTimeStep(c.dt, physicsClientId=cid)
-        pb.setPhysicsEngineParameter(numSolverIterations=50, physicsClientId=cid)
+        # A skid-steer base turns by slipping its wheels sideways. Bullet's cone friction
+        # (its default) holds them there: 0.07 rad of a 1 rad turn commanded over 2 s on the
+        # tests' four-wheel base, against 0.68 rad with its pyramid (per-direction)
+        # friction. Differential drive (the shipped robots) keeps the default.
+        skid = max(len(c.robot.left_wheel_joints), len(c.robot.right_wheel_joints)) > 1
+        pb.setPhysicsEngineParameter(numSolverIterations=50, enableConeFriction=not skid,
+                                     physicsClientId=cid)
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
         self.ground = pb.createMultiBody(0, plane, physicsClientId=cid)
         pb.changeDynamics(self.ground, -1, lateralFriction=1.0, physicsClientId=cid)
-        self.body: Body = load(cid, self.urdf, c.robot, c.fixed_base, tuple(c.initial_pose))
+        self.body: Body = load(cid, self.loaded_urdf, c.robot, c.fixed_base,
+                               tuple(c.initial_pose))
         b = self.body
         self.robot, self.joint_index, self.link_index = b.robot, b.joint_index, b.link_index
         self.arm_ids, self.wheel_ids = b.arm_ids, b.wheel_ids

@@ -1,0 +1,253 @@
+"""The simulator with a robot of the user's own, from a URDF file and the parameters naming
+its parts (tests/own_robot.py: a four-wheel skid-steer base whose base_link is not the root,
+right wheels spinning the other way, a 2-DOF arm), in-process: its geometry is read from the
+file, it drives as commanded, closes the loop with both controllers (the arm's model from the
+sim's URDF), and every wrong description is one clear error at start."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import own_robot
+import pytest
+from geometry_msgs.msg import Twist
+from inprocess import InProcessLoop, TestableNode
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from sim_helpers import t_of
+from std_msgs.msg import String
+
+from mm_bringup import scenario
+from mm_interfaces.msg import SlidingModeState
+from mm_sim_bridge.sim_node import SimNode
+
+
+@pytest.fixture(scope="module")
+def urdf_file(tmp_path_factory) -> str:
+    path = tmp_path_factory.mktemp("own_robot") / "skid_steer_arm.urdf"
+    path.write_text(own_robot.urdf())
+    return str(path)
+
+
+def _twist(v: float, omega: float) -> Twist:
+    msg = Twist()
+    msg.linear.x, msg.angular.z = v, omega
+    return msg
+
+
+def test_the_geometry_and_the_joints_come_from_the_urdf(urdf_file):
+    n = TestableNode(SimNode, own_robot.sim_params(urdf_file))
+    try:
+        world = n.node.world
+        assert world.body.wheel_radius == pytest.approx(own_robot.WHEEL_RADIUS, abs=1e-12)
+        assert world.body.wheel_separation == pytest.approx(own_robot.TRACK, abs=1e-9)
+        assert world.body.wheel_signs == [1.0, 1.0, -1.0, -1.0]
+        assert world.urdf == Path(urdf_file).read_text()
+        s = world.state()
+        # base_link (not the root) stands at axle height, the wheels on the ground.
+        assert s.position[2] == pytest.approx(own_robot.WHEEL_RADIUS, abs=2e-3)
+        n.node.publish_state()
+        js = n.decoded("/joint_states", JointState)[-1]
+        assert list(js.name) == [*own_robot.LEFT, *own_robot.RIGHT, *own_robot.ARM]
+    finally:
+        n.close()
+
+
+def test_a_skid_steer_base_drives_forward_and_turns_as_commanded(urdf_file):
+    n = TestableNode(SimNode, own_robot.sim_params(urdf_file))
+    try:
+        world = n.node.world
+        for k in range(2000):          # 2 s at 0.5 m/s
+            if k % 100 == 0:
+                n.feed("/cmd_vel", _twist(0.5, 0.0))
+            assert n.node.advance() is None, n.log.lines
+        x, y, yaw = world.state().pose
+        assert 0.8 < x < 1.0 and abs(y) < 0.01 and abs(yaw) < 0.01, (x, y, yaw)
+        twist = world.state().twist_body
+        assert twist[0] == pytest.approx(0.5, abs=0.02)
+        for k in range(2000):          # then 2 s of 0.5 rad/s on the spot
+            if k % 100 == 0:
+                n.feed("/cmd_vel", _twist(0.0, 0.5))
+            assert n.node.advance() is None, n.log.lines
+        x2, y2, yaw2 = world.state().pose
+        print(f"skid steer: 2 s at 0.5 rad/s turned {yaw2 - yaw:.3f} rad, base moved "
+              f"{math.dist((x, y), (x2, y2)):.3f} m")
+        # (its stop from 0.5 m/s takes 6 cm; a skidding turn drifts a few more)
+        assert 0.5 < yaw2 - yaw < 1.05 and math.dist((x, y), (x2, y2)) < 0.15
+        assert world.tilt() < 0.05
+    finally:
+        n.close()
+
+
+def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(urdf_file):
+    """The platform on a circle of 2 m radius at 0.5 m/s from 0.3 m and 0.3 rad off (a
+    skid-steer base turns by slipping: the paper's 1 rad/s circle asks too much of this one);
+    the arm (model pinocchio, its URDF from the sim's /robot_description) on sinusoids from
+    0.3 rad off."""
+    from smc_arm_controller.node import ArmControllerNode
+    from smc_platform_controller.node import PlatformControllerNode
+
+    centre = [0.0, 0.6]
+    sim = TestableNode(SimNode, own_robot.sim_params(
+        urdf_file, initial_arm=[c + 0.3 for c in centre], joint_damping=0.0,
+        joint_coulomb=0.0))
+    pf = TestableNode(PlatformControllerNode, scenario.platform_params(**{
+        "initial_error": [0.3, 0.0, 0.3], "reference.v_r": 0.5, "reference.omega_r": 0.25}))
+    arm = TestableNode(ArmControllerNode, {
+        "model": "pinocchio", "joints": list(own_robot.ARM), "reference.type": "sine",
+        "reference.setpoint": centre, "reference.amplitude": [0.2],
+        "reference.frequency": [0.2]})
+    nodes = [sim, pf, arm]
+    try:
+        arm.feed("/robot_description", String(data=sim.node.world.urdf))
+        assert arm.log.count("model pinocchio: 2 joints from /robot_description") == 1
+        loop = InProcessLoop(*nodes, keep=("/arm_controller/state",
+                                           "/platform_controller/state"))
+        for _ in range(5000):
+            assert loop.step() is None, sim.log.lines
+        ok = SlidingModeState.STATUS_OK
+        arm_e = [(t_of(m), m.error) for m in _decoded(loop.kept["/arm_controller/state"])
+                 if m.status == ok]
+        pf_e = [m.error for m in _decoded(loop.kept["/platform_controller/state"])
+                if m.status == ok]
+        assert arm_e[-1][0] == pytest.approx(5.0, abs=2e-3)
+        late = np.abs([e for t, e in arm_e if t >= 2.0])
+        first, last = np.abs(pf_e[0]), np.abs(pf_e[-1])
+        print(f"own robot: arm max |e| after 2 s {late.max(axis=0)}, platform error "
+              f"{first} -> {last}")
+        assert len(arm_e[-1][1]) == 2 and late.max() < 1e-2
+        # Converging, slower than the paper's base: the skidding wheels let it slip sideways
+        # (ye 0.3 -> 0.06 m in 5 s, measured); still falling at the end.
+        assert np.linalg.norm(last[:2]) < 0.25 * np.linalg.norm(first[:2])
+        assert last[2] < 0.25 * first[2]
+        assert np.linalg.norm(last) < np.linalg.norm(np.abs(pf_e[len(pf_e) * 3 // 5]))
+        for n in nodes:
+            assert not [line for level, line in n.log.lines if level == "error"], n.log.lines
+    finally:
+        for n in nodes:
+            n.close()
+
+
+def _decoded(msgs: list) -> list[SlidingModeState]:
+    return [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
+            for m in msgs]
+
+
+def _modified(text: str, old: str, new: str) -> str:
+    assert old in text
+    return text.replace(old, new)
+
+
+CASES = {
+    "file missing": ({"urdf_file": "/nonexistent/robot.urdf"},
+                     "urdf_file '/nonexistent/robot.urdf' cannot be read: No such file"),
+    "not a URDF": ({"urdf_file": "", "robot_description": "<robot"}, "the URDF does not load"),
+    "two URDFs": ({"robot_description": "<robot/>"}, "urdf_file and robot_description are "
+                                                     "both set"),
+    "no wheels": ({"left_wheel_joints": []}, "needs left_wheel_joints"),
+    "no arm": ({"arm_joints": []}, "needs arm_joints"),
+    "absent joint": ({"arm_joints": ["arm_yaw", "elbow"]}, "not in the URDF: elbow"),
+    "absent link": ({"caster_links": ["caster"]}, "not in the URDF: caster"),
+    "fixed joint": ({"arm_joints": ["arm_yaw", "base_joint"]},
+                    "fixed joints cannot be driven: base_joint"),
+    "moving base": ({"base_link": "arm_link_1"}, "base_link 'arm_link_1' moves relative to "
+                                                 "the root link 'chassis'"),
+    "sides swapped": ({"left_wheel_joints": list(own_robot.RIGHT),
+                       "right_wheel_joints": list(own_robot.LEFT)},
+                      "left_wheel_joints are not on the left of right_wheel_joints"),
+    "named twice": ({"arm_joints": ["arm_yaw", "front_left_wheel_joint"]},
+                    "named more than once in left_wheel_joints, right_wheel_joints and "
+                    "arm_joints: front_left_wheel_joint"),
+    "payload nowhere": ({"payload": 1.0}, "payload needs payload_link"),
+    "initial arm": ({"initial_arm": [0.0, 0.0, 0.0]}, "initial_arm has 3 elements for 2"),
+    "massless root": ("massless", "the root link 'chassis' has no mass"),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_a_wrong_description_is_one_clear_error_at_start(urdf_file, tmp_path, case):
+    change, message = CASES[case]
+    params = own_robot.sim_params(urdf_file)
+    if change == "massless":
+        path = tmp_path / "massless.urdf"
+        path.write_text(_modified(own_robot.urdf(), '<mass value="30"/>', '<mass value="0"/>'))
+        params["urdf_file"] = str(path)
+    else:
+        params.update(change)
+    with pytest.raises(ValueError) as error:
+        TestableNode(SimNode, params)
+    assert message in str(error.value)
+
+
+@pytest.mark.parametrize(("params", "message"), [
+    ({"left_wheel_joints": ["w"]}, "left_wheel_joints: these name the parts of a robot from "
+                                   "urdf_file or robot_description"),
+    ({"arm_joints": ["arm_joint_1", "arm_joint_2"]}, "arm_joints must be a permutation of"),
+])
+def test_the_shipped_robots_names_are_their_own(params, message):
+    with pytest.raises(ValueError) as error:
+        TestableNode(SimNode, params)
+    assert message in str(error.value)
+
+
+def test_a_shipped_robots_arm_joints_in_another_order_reorder_states_and_commands():
+    from std_msgs.msg import Float64MultiArray
+
+    order = ["arm_joint_3", "arm_joint_1", "arm_joint_2"]
+    n = TestableNode(SimNode, {"arm_joints": order, "fixed_base": True, "arm_idle": "zero",
+                               "joint_damping": 0.0, "joint_coulomb": 0.0})
+    try:
+        n.node.publish_state()
+        assert list(n.decoded("/joint_states", JointState)[-1].name)[2:] == order
+        n.feed("/effort_controller/commands", Float64MultiArray(data=[0.0, 5.0, 0.0]))
+        for _ in range(100):
+            n.node.advance()
+        q = n.node.world.arm_positions()      # in `order`: joint 1 (yaw) alone turned
+        assert q[1] > 1e-3 and abs(q[0]) < 1e-9 and abs(q[2]) < 1e-9, q
+    finally:
+        n.close()
+
+
+def test_the_sim_publishes_the_urdf_as_given_and_simulates_massless_links_as_massless(
+        tmp_path):
+    """A link without <inertial> is massless to URDF readers (Pinocchio: the arm
+    controller's model); PyBullet alone would give it 1 kg. The payload stays unknown: the
+    published URDF is the file as given."""
+    import pybullet as pb
+
+    from smc_arm_controller.dynamics import PinocchioModel
+
+    text = _modified(own_robot.urdf(), "</robot>",
+                     '<link name="tool"/><joint name="tool_joint" type="fixed">'
+                     '<parent link="arm_link_2"/><child link="tool"/>'
+                     '<origin xyz="0.3 0 0.4"/></joint></robot>')
+    path = tmp_path / "with_tool.urdf"
+    path.write_text(text)
+    n = TestableNode(SimNode, own_robot.sim_params(str(path), fixed_base=True, payload=2.0,
+                                                   payload_link="arm_link_2"))
+    try:
+        world = n.node.world
+        assert world.urdf == text
+        assert (_masses(world.urdf, "arm_link_2"), _masses(world.loaded_urdf, "arm_link_2")) \
+            == ("1.5", "3.5")
+        model = PinocchioModel(text, own_robot.ARM)
+        rng = np.random.default_rng(3)
+        for _ in range(5):
+            q = rng.uniform(-1.5, 1.5, 2)
+            for jid, qi in zip(world.arm_ids, q, strict=True):
+                pb.resetJointState(world.robot, jid, qi, 0.0, physicsClientId=world.client)
+            # The payload sits on the pitch axis (arm_link_2's origin): no torque of its own;
+            # a 1 kg tool (PyBullet's default for a bare link) would add up to 4 N m.
+            np.testing.assert_allclose(world.reader.gravity_torque(), model.g(q), rtol=1e-6,
+                                       atol=1e-5)
+    finally:
+        n.close()
+
+
+def _masses(urdf: str, link: str) -> str:
+    import xml.etree.ElementTree as ET
+
+    element = next(e for e in ET.fromstring(urdf).iter("link") if e.get("name") == link)
+    return element.find("inertial").find("mass").get("value")
