@@ -7,7 +7,8 @@ Not part of ``make test`` (timings belong here, not in tests). Prints:
 3. the closed loop over DDS (sim + both controllers, lockstep, 1 kHz, 5 s, three runs):
    real-time factor, and the ratio to a raw rclpy two-process ping-pong measured here (the
    floor for a Python loop over DDS; with message objects and with serialized bytes, as the
-   suite's nodes exchange them);
+   suite's nodes exchange them); and one run of the 7-DOF worked example (KUKA iiwa,
+   Pinocchio model) beside it;
 4. realtime mode at 1 kHz (and 500, 250 Hz): state-to-command latency and missed control
    periods.
 
@@ -190,6 +191,18 @@ def bench_offline() -> None:
     t0 = time.perf_counter()
     sim_arm(make_arm("ntsm"), PaperReference(), duration=2 * d, dt=1e-3)
     print(f"   arm simulate, RK4 dt 1e-3:            {2 * d / (time.perf_counter() - t0):.2f}")
+    from mm_bringup.scenario import IIWA_CENTRE
+    from mm_description.robots import IIWA_ROBOT, urdf_path
+    from smc_arm_controller.dynamics import PinocchioModel
+    from smc_arm_controller.offline import Plant
+    from smc_arm_controller.reference import Sine
+
+    iiwa = PinocchioModel(urdf_path(IIWA_ROBOT).read_text(), IIWA_ROBOT.arm_joints)
+    t0 = time.perf_counter()
+    sim_arm(make_arm("ntsm", iiwa, [300.0]), Sine(IIWA_CENTRE, [0.2], [0.2]),
+            Plant(dynamics=iiwa), q0=IIWA_CENTRE, duration=2 * d, dt=1e-3)
+    print(f"   arm simulate, 7-DOF iiwa (Pinocchio ABA), RK4 dt 1e-3: "
+          f"{2 * d / (time.perf_counter() - t0):.2f}")
     t0 = time.perf_counter()
     sim_pf(make_pf("smc"), make_reference("circle", 0, -1, 0), (1, 0, 1), duration=10 * d)
     print(f"   platform simulate, dt 1e-3:           {10 * d / (time.perf_counter() - t0):.2f}")
@@ -280,15 +293,16 @@ def bench_pingpong(raw: bool, n: int = 3000) -> float:
     return rate
 
 
-def run_loop(mode: str, duration: float, echo: bool = False,
+def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper",
              **sim_extra: Any) -> tuple[str, dict[str, float]]:
-    """Run the closed loop (with ``echo``, against controllers that do no work:
-    ``echo_controllers.py``); returns the sim's output and each process's CPU seconds spent
-    during the run (the sim's from its first step, as it reports it)."""
+    """Run the closed loop on ``robot`` (a demo robot; with ``echo``, against controllers that
+    do no work: ``echo_controllers.py``); returns the sim's output and each process's CPU
+    seconds spent during the run (the sim's from its first step, as it reports it)."""
     from mm_bringup import scenario
     from mm_bringup.procs import ProcessGroup
 
     stamped = bool(sim_extra.get("cmd_vel_stamped"))
+    platform_params, arm_params, sim_params = scenario.ROBOTS[robot]
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
         if echo:
@@ -299,13 +313,13 @@ def run_loop(mode: str, duration: float, echo: bool = False,
         else:
             ctrl = {"platform_controller": g.start(
                         "smc_platform_controller", "platform_controller",
-                        params=scenario.platform_params(stamped=stamped)),
+                        params=platform_params(stamped=stamped)),
                     "arm_controller": g.start("smc_arm_controller", "arm_controller",
-                                              params=scenario.arm_params())}
+                                              params=arm_params())}
         time.sleep(0.0 if SMOKE else 3.0)   # benchmark warm-up (discovery); not a test
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
         sim = g.start("mm_sim_bridge", "sim",
-                      params=scenario.sim_params(duration, mode=mode, **sim_extra))
+                      params=sim_params(duration, mode=mode, **sim_extra))
         sim.wait(600)
         cpu = {n: _cpu_seconds(p.pid) - cpu0[n] for n, p in ctrl.items()}
         out = sim.output()
@@ -339,6 +353,13 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> None:
     print(f"   median real-time factor {med:.2f} (target >= 1.0, stretch 2.0): ratio to the "
           f"loop with idle controllers {med / floor:.2f}; the ping-pong floor allows "
           f"{pingpong_rate / 1000:.2f}: ratio {med / (pingpong_rate / 1000):.2f}")
+    out, cpu = run_loop("lockstep", LOOP_S, robot="iiwa")
+    m = re.search(r"real-time factor ([0-9.]+)", out)
+    rtf7 = float(m.group(1)) if m else float("nan")
+    print(f"   the 7-DOF worked example (demo --robot iiwa: KUKA iiwa, model pinocchio, ntsm): "
+          f"real-time factor {rtf7:.2f}, ratio to the paper robot's median {rtf7 / med:.2f}; "
+          "CPU per step: " + ", ".join(f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us"
+                                       for n, c in cpu.items()))
     print("\n4. realtime mode (the sim keeps wall-clock pace; cmd_vel stamped, so its latency is "
           "matched to its state), 10 s at 1 kHz (the target) and at 500 and 250 Hz")
     for substeps in (1,) if SMOKE else (1, 2, 4):

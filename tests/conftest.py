@@ -52,6 +52,45 @@ def probe():
 
 
 @pytest.fixture
+def make_node():
+    """``make_node(cls, **params)``: a :class:`inprocess.TestableNode` of ``cls`` with those
+    start-up parameters; every one made is closed at teardown."""
+    from inprocess import TestableNode
+
+    nodes: list[TestableNode] = []
+
+    def build(cls: type, **params) -> TestableNode:
+        node = TestableNode(cls, params)
+        nodes.append(node)
+        return node
+
+    yield build
+    for node in nodes:
+        node.close()
+
+
+@pytest.fixture(scope="session")
+def paper_urdf() -> str:
+    """The installed URDF of the paper's robot."""
+    from mm_description.robots import PAPER_ROBOT, urdf_path
+
+    return urdf_path(PAPER_ROBOT).read_text()
+
+
+@pytest.fixture(scope="session")
+def iiwa_source() -> Path:
+    """``kuka_iiwa/model.urdf`` in the pybullet wheel's ``pybullet_data`` (the arm alone)."""
+    import pybullet_data
+
+    return Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf"
+
+
+@pytest.fixture(scope="session")
+def iiwa_urdf(iiwa_source) -> str:
+    return iiwa_source.read_text()
+
+
+@pytest.fixture
 def procs(tmp_path):
     """Start installed executables; every one still running is stopped at teardown."""
     from harness import ProcessGroup

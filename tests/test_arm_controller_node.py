@@ -51,17 +51,10 @@ class Arm:
 
 
 @pytest.fixture
-def arm():
-    nodes: list[TestableNode] = []
-
+def arm(make_node):
     def start(**params) -> Arm:
-        n = TestableNode(ArmControllerNode, {"reference.type": "paper", **params})
-        nodes.append(n)
-        return Arm(n)
-
-    yield start
-    for n in nodes:
-        n.close()
+        return Arm(make_node(ArmControllerNode, **{"reference.type": "paper", **params}))
+    return start
 
 
 @pytest.mark.parametrize("law", ["ntsm", "paper", "ctc"])

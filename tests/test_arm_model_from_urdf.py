@@ -4,14 +4,14 @@ input named."""
 
 from __future__ import annotations
 
-from pathlib import Path
+import functools
 
 import numpy as np
 import pytest
 from inprocess import TestableNode, joint_state_view
 from std_msgs.msg import Float64MultiArray, String
 
-from mm_description.robots import PAPER_ROBOT, urdf_path
+from mm_description.robots import IIWA_ROBOT, PAPER_ROBOT
 from mm_interfaces.msg import SlidingModeState
 from smc_arm_controller.laws import make_law
 from smc_arm_controller.node import ArmControllerNode
@@ -19,33 +19,12 @@ from smc_arm_controller.reference import PaperReference
 
 CMD, STATE = "/effort_controller/commands", "/arm_controller/state"
 JOINTS = list(PAPER_ROBOT.arm_joints)
-IIWA_JOINTS = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
-
-
-@pytest.fixture(scope="module")
-def paper_urdf() -> str:
-    return urdf_path(PAPER_ROBOT).read_text()
-
-
-@pytest.fixture(scope="module")
-def iiwa_urdf() -> str:
-    import pybullet_data
-
-    return (Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf").read_text()
+IIWA_JOINTS = list(IIWA_ROBOT.arm_joints)
 
 
 @pytest.fixture
-def make():
-    nodes: list[TestableNode] = []
-
-    def build(**params) -> TestableNode:
-        n = TestableNode(ArmControllerNode, params)
-        nodes.append(n)
-        return n
-
-    yield build
-    for n in nodes:
-        n.close()
+def make(make_node):
+    return functools.partial(make_node, ArmControllerNode)
 
 
 def efforts(n: TestableNode) -> list[np.ndarray]:

@@ -22,20 +22,6 @@ PF_STATE, ARM_STATE = "/platform_controller/state", "/arm_controller/state"
 ARM_CMD = "/effort_controller/commands"
 
 
-@pytest.fixture
-def make():
-    nodes: list[TestableNode] = []
-
-    def build(cls, **params):
-        n = TestableNode(cls, params)
-        nodes.append(n)
-        return n
-
-    yield build
-    for n in nodes:
-        n.close()
-
-
 def twists(n: TestableNode) -> list[tuple[float, float]]:
     return [(m.linear.x, m.angular.z) for m in n.decoded("/cmd_vel", Twist)]
 
@@ -45,8 +31,8 @@ def efforts(n: TestableNode) -> np.ndarray:
 
 
 # -- defaults: hold what the robot is doing until given a reference (issue item 2) ----------
-def test_platform_defaults_hold_the_first_pose_seen(make):
-    n = make(PlatformControllerNode)
+def test_platform_defaults_hold_the_first_pose_seen(make_node):
+    n = make_node(PlatformControllerNode)
     pose = (3.0, -2.0, 0.7)
     for k in range(5):
         n.node._on_odom(odom_view(10.0 + 0.01 * k, *pose))
@@ -62,8 +48,8 @@ def test_platform_defaults_hold_the_first_pose_seen(make):
     assert 0.0 < v <= 1.5 and abs(w) < 1e-9
 
 
-def test_arm_defaults_hold_the_first_joint_positions_seen(make):
-    n = make(ArmControllerNode)
+def test_arm_defaults_hold_the_first_joint_positions_seen(make_node):
+    n = make_node(ArmControllerNode)
     q0 = np.array([0.3, -0.6, 1.1])
     for k in range(5):
         n.node._on_state(joint_state_view(4.0 + 0.001 * k, JOINTS, q0, [0.0, 0.0, 0.0]))
@@ -81,8 +67,8 @@ def test_paper_platform_limits_are_the_default_robots():
 
 
 # -- one time base: a stamp going back (to zero included) is a reset (item 3) ---------------
-def test_platform_reset_to_stamp_zero_restarts_the_reference_with_one_warning(make):
-    n = make(PlatformControllerNode, **{"reference.type": "circle",
+def test_platform_reset_to_stamp_zero_restarts_the_reference_with_one_warning(make_node):
+    n = make_node(PlatformControllerNode, **{"reference.type": "circle",
                                          "initial_error": [1.0, 0.0, 1.0]})
     for k in range(3):
         n.node._on_odom(odom_view(4.0 + 0.001 * k, 0.5 * k, 0.0, 0.0))
@@ -95,8 +81,8 @@ def test_platform_reset_to_stamp_zero_restarts_the_reference_with_one_warning(ma
     assert st[-2].header.stamp.sec == 0 and st[-2].header.stamp.nanosec == 0
 
 
-def test_arm_reset_to_stamp_zero_restarts_the_paper_reference(make):
-    n = make(ArmControllerNode, **{"reference.type": "paper"})
+def test_arm_reset_to_stamp_zero_restarts_the_paper_reference(make_node):
+    n = make_node(ArmControllerNode, **{"reference.type": "paper"})
     q = [1.0, 0.9, 0.4]
     for k in range(3):
         n.node._on_state(joint_state_view(3.0 + 0.001 * k, JOINTS, q, [0, 0, 0]))
@@ -107,8 +93,8 @@ def test_arm_reset_to_stamp_zero_restarts_the_paper_reference(make):
     assert not any(st.saturated)
 
 
-def test_a_simulators_first_stamps_zero_then_dt_are_no_reset(make):
-    n = make(ArmControllerNode, **{"reference.type": "paper"})
+def test_a_simulators_first_stamps_zero_then_dt_are_no_reset(make_node):
+    n = make_node(ArmControllerNode, **{"reference.type": "paper"})
     for t in (0.0, 0.0, 0.001, 0.002):   # the first state may be published twice at start
         n.node._on_state(joint_state_view(t, JOINTS, [0.0, 1.0, 0.0], [1.0, 0.0, 1.0]))
     assert n.log.count("went backwards") == 0
@@ -117,8 +103,8 @@ def test_a_simulators_first_stamps_zero_then_dt_are_no_reset(make):
                                               0.002 * math.cos(0.002)], atol=1e-12)
 
 
-def test_unstamped_inputs_are_named_once(make):
-    n = make(PlatformControllerNode)
+def test_unstamped_inputs_are_named_once(make_node):
+    n = make_node(PlatformControllerNode)
     for _ in range(120):
         n.node._on_odom(odom_view(0.0, 1.0, 2.0, 0.0))
     assert n.log.count("stamped 0") == 1
@@ -126,8 +112,8 @@ def test_unstamped_inputs_are_named_once(make):
 
 
 # -- the watchdog's output: the input's clock, rate-limited lines (item 4) -------------------
-def test_watchdog_states_carry_the_last_inputs_stamp_and_frame(make):
-    n = make(PlatformControllerNode, state_timeout=0.25)
+def test_watchdog_states_carry_the_last_inputs_stamp_and_frame(make_node):
+    n = make_node(PlatformControllerNode, state_timeout=0.25)
     for k in range(6):   # a paused simulator stepped by hand: one state every 0.4 s
         n.node._on_odom(odom_view(2.5 + 0.001 * k, 0.0, 0.0, 0.0))
         n.now += 0.4
@@ -143,8 +129,8 @@ def test_watchdog_states_carry_the_last_inputs_stamp_and_frame(make):
 
 
 # -- runtime joints checked against the latest JointState (item 6) --------------------------
-def test_runtime_joints_change_is_checked_against_the_latest_joint_state(make):
-    n = make(ArmControllerNode)
+def test_runtime_joints_change_is_checked_against_the_latest_joint_state(make_node):
+    n = make_node(ArmControllerNode)
     names = ["wheel_l", *JOINTS, "wheel_r"]
     n.node._on_state(joint_state_view(1.0, names, [0, 0.1, 0.2, 0.3, 0], [0] * 5))
     res = n.set(joints=["a", "b", "c"])
@@ -160,11 +146,11 @@ def test_runtime_joints_change_is_checked_against_the_latest_joint_state(make):
 
 
 # -- parameters at start (item 7) -----------------------------------------------------------
-def test_an_int_for_a_double_is_taken_as_that_double(make):
-    n = make(PlatformControllerNode, **{"limits.v_max": 1})
+def test_an_int_for_a_double_is_taken_as_that_double(make_node):
+    n = make_node(PlatformControllerNode, **{"limits.v_max": 1})
     assert n.node.params["limits.v_max"] == 1.0
     assert isinstance(n.node.get_parameter("limits.v_max").value, float)
-    a = make(ArmControllerNode, torque_limits=[1, 2, 3])
+    a = make_node(ArmControllerNode, torque_limits=[1, 2, 3])
     assert a.node.params["torque_limits"] == [1.0, 2.0, 3.0]
 
 
@@ -181,8 +167,9 @@ def test_an_invalid_start_up_value_names_the_parameter_and_its_constraint(cls, p
     assert text in str(exc.value) and "\n" not in str(exc.value)
 
 
-def test_unknown_parameters_are_named_with_the_nearest_valid_one(make):
-    n = make(PlatformControllerNode, **{"limits.vmax": 1.0, "lawz": "smc", "use_sim_time": True})
+def test_unknown_parameters_are_named_with_the_nearest_valid_one(make_node):
+    n = make_node(PlatformControllerNode, **{"limits.vmax": 1.0, "lawz": "smc",
+                                             "use_sim_time": True})
     lines = unknown_overrides(n.node)
     assert lines == ["unknown parameter 'lawz' ignored; did you mean 'law'?",
                      "unknown parameter 'limits.vmax' ignored; did you mean 'limits.v_max'?"]

@@ -3,19 +3,12 @@ on the simulated robot."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from mm_description.robots import PAPER_ROBOT, urdf_path
+from mm_description.robots import IIWA_ROBOT, PAPER_ROBOT
 from smc_arm_controller.dynamics import ModelError, PinocchioModel, urdf_joint_limits
 from smc_arm_controller.model import ArmModel, xi
-
-
-@pytest.fixture(scope="module")
-def paper_urdf() -> str:
-    return urdf_path(PAPER_ROBOT).read_text()
 
 
 @pytest.fixture(scope="module")
@@ -74,18 +67,7 @@ def test_urdf_effort_limits_are_read(paper_urdf):
 
 
 # -- a 7-DOF arm: the KUKA iiwa model that ships inside the pybullet wheel --------------------
-IIWA_JOINTS = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
-
-
-def _iiwa_path() -> Path:
-    import pybullet_data
-
-    return Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf"
-
-
-@pytest.fixture(scope="module")
-def iiwa_urdf() -> str:
-    return _iiwa_path().read_text()
+IIWA_JOINTS = IIWA_ROBOT.arm_joints
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +75,7 @@ def iiwa(iiwa_urdf):
     return PinocchioModel(iiwa_urdf, IIWA_JOINTS)
 
 
-def test_pinocchio_inverse_dynamics_of_a_7_dof_arm_equals_pybullets(iiwa):
+def test_pinocchio_inverse_dynamics_of_a_7_dof_arm_equals_pybullets(iiwa, iiwa_source):
     from mm_sim_bridge.quiet import quiet_stderr
 
     with quiet_stderr():
@@ -102,7 +84,7 @@ def test_pinocchio_inverse_dynamics_of_a_7_dof_arm_equals_pybullets(iiwa):
     try:
         pb.setGravity(0, 0, -9.8, physicsClientId=cid)
         with quiet_stderr():
-            body = pb.loadURDF(str(_iiwa_path()), useFixedBase=True,
+            body = pb.loadURDF(str(iiwa_source), useFixedBase=True,
                                flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
         assert pb.getNumJoints(body, physicsClientId=cid) == 7
         rng = np.random.default_rng(1)

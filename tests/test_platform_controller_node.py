@@ -55,18 +55,11 @@ class Platform:
 
 
 @pytest.fixture
-def platform():
-    nodes: list[TestableNode] = []
-
+def platform(make_node):
     def start(stamped=False, **params) -> Platform:
-        n = TestableNode(PlatformControllerNode, {"stamped": stamped,
-                                                  "reference.type": "circle", **params})
-        nodes.append(n)
-        return Platform(n, stamped)
-
-    yield start
-    for n in nodes:
-        n.close()
+        return Platform(make_node(PlatformControllerNode, **{
+            "stamped": stamped, "reference.type": "circle", **params}), stamped)
+    return start
 
 
 def vw(cmd) -> tuple[float, float]:
