@@ -162,7 +162,15 @@ CASES = {
                     "arm_joints: front_left_wheel_joint"),
     "payload nowhere": ({"payload": 1.0}, "payload needs payload_link"),
     "initial arm": ({"initial_arm": [0.0, 0.0, 0.0]}, "initial_arm has 3 elements for 2"),
-    "massless root": ("massless", "the root link 'chassis' has no mass"),
+    "massless root": (("<mass value=\"30\"/>", "<mass value=\"0\"/>"),
+                      "the root link 'chassis' has no mass"),
+    "boxy wheel": (('<sphere radius="0.1"/></geometry></collision></link><joint name="front_left',
+                    '<box size="0.2 0.05 0.2"/></geometry></collision></link><joint '
+                    'name="front_left'),
+                   "the wheel of 'front_left_wheel_joint' has no sphere or cylinder"),
+    "wheel axis": (('rpy="-1.5707963267948966 0 0"/><axis xyz="0 0 1"/>',
+                    'rpy="-1.5707963267948966 0 0"/><axis xyz="1 0 0"/>'),
+                   "does not spin about base_link's y axis"),
 }
 
 
@@ -170,9 +178,9 @@ CASES = {
 def test_a_wrong_description_is_one_clear_error_at_start(urdf_file, tmp_path, case):
     change, message = CASES[case]
     params = own_robot.sim_params(urdf_file)
-    if change == "massless":
-        path = tmp_path / "massless.urdf"
-        path.write_text(_modified(own_robot.urdf(), '<mass value="30"/>', '<mass value="0"/>'))
+    if isinstance(change, tuple):   # an edit of the URDF text
+        path = tmp_path / "edited.urdf"
+        path.write_text(_modified(own_robot.urdf(), *change))
         params["urdf_file"] = str(path)
     else:
         params.update(change)

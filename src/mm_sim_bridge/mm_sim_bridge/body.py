@@ -50,7 +50,7 @@ def _index(client: int, robot: int) -> tuple[dict[str, int], dict[str, int]]:
     return joints, links
 
 
-def _wheel_radius(client: int, robot: int, link: int) -> float:
+def _wheel_radius(client: int, robot: int, link: int, joint: str) -> float:
     shapes = pb.getCollisionShapeData(robot, link, physicsClientId=client)
     for shape in shapes:
         geometry, dims = shape[2], shape[3]
@@ -58,7 +58,8 @@ def _wheel_radius(client: int, robot: int, link: int) -> float:
             return float(dims[0])
         if geometry == pb.GEOM_CYLINDER:
             return float(dims[1])
-    raise RobotBuildError(f"wheel link {link} has no sphere or cylinder collision shape")
+    raise RobotBuildError(f"the wheel of {joint!r} has no sphere or cylinder collision shape "
+                          "(the wheel radius is read from it)")
 
 
 def _base_index(client: int, robot: int, spec: RobotSpec, links: dict[str, int]) -> int:
@@ -141,7 +142,8 @@ def load(client: int, urdf: str, spec: RobotSpec, fixed_base: bool,
             raise RobotBuildError(f"wheel joint {info[1].decode()!r} "
                                   "does not spin about base_link's y axis")
         signs.append(1.0 if lateral > 0 else -1.0)
-    radii = [_wheel_radius(client, robot, w) for w in wheel_ids]
+    radii = [_wheel_radius(client, robot, w, n) for w, n in zip(wheel_ids, spec.wheel_joints,
+                                                                strict=True)]
     if max(radii) - min(radii) > 1e-6:
         raise RobotBuildError(f"the driven wheels differ in radius: {radii}")
     n_left = len(spec.left_wheel_joints)

@@ -74,7 +74,6 @@ class WorldConfig:
 class World:
     def __init__(self, config: WorldConfig | None = None) -> None:
         self.config = config or WorldConfig()
-        self.client = pb.connect(pb.GUI if self.config.gui else pb.DIRECT)
         c = self.config
         #: The URDF as given (published on /robot_description: the controllers' model).
         self.urdf = c.urdf or urdf_path(c.robot).read_text()
@@ -84,7 +83,12 @@ class World:
             self.loaded_urdf = with_point_mass(self.loaded_urdf, c.robot.payload_link,
                                                c.payload)
         self.joint_names = c.robot.wheel_joints + c.robot.arm_joints
-        self._build()
+        self.client = pb.connect(pb.GUI if c.gui else pb.DIRECT)
+        try:
+            self._build()
+        except BaseException:   # a robot that does not build: no physics server left behind
+            self.close()
+            raise
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:
