@@ -32,6 +32,18 @@ from smc_platform_controller.laws import LAWS as PLATFORM_LAWS
 READY_SUBSCRIBERS = {"/joint_states": 2, "/odom": 2, "/clock": 1, "/cmd_vel": 2,
                      "/effort_controller/commands": 2, "/arm_controller/state": 1,
                      "/platform_controller/state": 1}
+#: The same seen from each writer (its logged match count), by publishing process: a reader
+#: can match a writer before the writer has matched it, and the writer's first messages are
+#: then lost to it. /clock also reaches this supervisor's own subscription.
+WRITER_MATCHES = {"sim": {"/clock": 2, "/joint_states": 2, "/odom": 2},
+                  "platform": {"/cmd_vel": 2, "/platform_controller/state": 1},
+                  "arm": {"/effort_controller/commands": 2, "/arm_controller/state": 1}}
+
+
+def matched_subscribers(output: str) -> dict[str, int]:
+    """Each topic's latest logged count of matched subscribers in a node's output."""
+    return {m.group(1): int(m.group(2))
+            for m in re.finditer(r"\]: (/\S+): (\d+) subscriber\(s\)", output)}
 
 
 def build_parser() -> ArgumentParser:
@@ -140,6 +152,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() > deadline or not recorder.alive():
                 raise RuntimeError("the recorder never matched every publisher")
+        writers = {"sim": sim, "platform": platform, "arm": arm}
+        while not all(matched_subscribers(writers[w].output()).get(t, 0) >= n
+                      for w, topics in WRITER_MATCHES.items() for t, n in topics.items()):
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                raise RuntimeError("not every writer matched its readers: " + str(
+                    {w: matched_subscribers(writers[w].output()) for w in writers}))
         client = node.create_client(SetBool, "/sim/pause")
         while not client.service_is_ready():
             executor.spin_once(timeout_sec=0.05)

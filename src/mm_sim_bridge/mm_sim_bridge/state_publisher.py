@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 
 from mm_sim_bridge.state import RobotState
 from smc_core import wire
-from smc_ros.node_runtime import RELIABLE_PUB, PublishCounter
+from smc_ros.node_runtime import RELIABLE_PUB, PublishCounter, create_matched_publisher
 
 try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
     from tf2_msgs.msg import TFMessage
@@ -24,9 +24,10 @@ except ImportError:  # pragma: no cover - depends on the installation
 class StatePublisher:
     def __init__(self, node, counter: PublishCounter) -> None:
         self._counter = counter
-        self.clock_pub = node.create_publisher(Clock, "/clock", RELIABLE_PUB)
-        self.js_pub = node.create_publisher(JointState, "/joint_states", RELIABLE_PUB)
-        self.odom_pub = node.create_publisher(Odometry, "/odom", RELIABLE_PUB)
+        # Matches logged: a supervisor (demo) starts the sim once these reach the recorder.
+        self.clock_pub = create_matched_publisher(node, Clock, "/clock", RELIABLE_PUB)
+        self.js_pub = create_matched_publisher(node, JointState, "/joint_states", RELIABLE_PUB)
+        self.odom_pub = create_matched_publisher(node, Odometry, "/odom", RELIABLE_PUB)
         self.tf_pub = (node.create_publisher(TFMessage, "/tf", RELIABLE_PUB)
                        if TFMessage is not None else None)
 

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
@@ -30,6 +29,7 @@ from smc_ros.node_params import ParameterBinder
 from smc_ros.node_runtime import (
     RELIABLE_PUB,
     PublishCounter,
+    create_matched_publisher,
     flush_publishers,
     stamp_seconds,
 )
@@ -76,20 +76,11 @@ class SlidingModeControllerNode(Node):
 
     def create_output_publisher(self, msg_type: type, topic: str, qos=RELIABLE_PUB):
         """A reliable output publisher (deep history; commands: :data:`COMMAND_PUB`, whose
-        samples expire) that logs each change of its matched subscriber count: an operator
-        sees the consumer (a simulator, a robot's controller, a recorder) connect and go,
-        and a test knows its first message will be delivered (a reader can see a writer
-        before that writer has matched it)."""
-        pub = None
-
-        def matched(status) -> None:
-            self.get_logger().info(f"{pub.topic_name if pub else topic}: "
-                                   f"{status.current_count} subscriber(s)")
-
-        pub = self.create_publisher(msg_type, topic, qos,
-                                    event_callbacks=PublisherEventCallbacks(matched=matched),
-                                    qos_overriding_options=QoSOverridingOptions.with_default_policies())
-        return pub
+        samples expire) that logs each change of its matched subscriber count
+        (:func:`create_matched_publisher`); its QoS can be overridden by parameters."""
+        return create_matched_publisher(
+            self, msg_type, topic, qos,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
 
     def publish(self, pub, msg) -> None:
         """Publish and count (the counts are printed at exit, to check recordings)."""

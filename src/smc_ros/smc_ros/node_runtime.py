@@ -15,7 +15,7 @@ from typing import Any
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -117,6 +117,25 @@ def flush_publishers(node: Node, timeout: float = FLUSH_TIMEOUT) -> None:
             pub.wait_for_all_acked(Duration(seconds=left))
         except Exception:
             pass
+
+
+def create_matched_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile,
+                             **kwargs: Any):
+    """A publisher that logs each change of its matched subscriber count
+    (``/joint_states: 2 subscriber(s)``): an operator sees the consumers (a simulator, a
+    robot's controller, a recorder) connect and go, and a supervisor knows a message
+    published now reaches them (a reader can see a writer before that writer has matched
+    it; the first messages would then be lost to it)."""
+    pub = None
+
+    def matched(status) -> None:
+        node.get_logger().info(f"{pub.topic_name if pub else topic}: "
+                               f"{status.current_count} subscriber(s)")
+
+    pub = node.create_publisher(msg_type, topic, qos,
+                                event_callbacks=PublisherEventCallbacks(matched=matched),
+                                **kwargs)
+    return pub
 
 
 def ros_type_name(msg_type: type) -> str:
