@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -9,6 +11,7 @@ from sensor_msgs.msg import JointState
 from sim_helpers import resume, t_of
 
 from mm_bringup import scenario
+from mm_bringup.demo import matched_subscribers
 from mm_interfaces.msg import SlidingModeState
 
 BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
@@ -27,9 +30,12 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
         duration, start_paused=True, **(sim_params or {})))
-    # Start once this probe sees the sim's publishers, so it records every step.
+    # Start once this probe sees the sim's publishers and the sim's /joint_states writer has
+    # matched this probe and the arm controller, so the probe records every step.
     probe.wait_for_publishers("/joint_states", timeout=30.0)
     probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+    probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0) >= 2,
+                     30.0, "the sim's /joint_states matched to this probe and the arm")
     resume(probe)
     probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")   # keeps spinning
     rc = sim.wait(timeout=5.0)
@@ -81,18 +87,24 @@ def _by_stamp(joints) -> dict[float, tuple]:
 def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     from harness import ProcessGroup
 
-    runs = []
-    for k in range(2):
+    runs, counts = [], []
+    # The second run publishes a state again whenever its answers take over 3 ms: the
+    # controllers then answer those states twice, the copy after the next state went out.
+    for k, retry in enumerate((0.01, 0.003)):
         group = ProcessGroup(tmp_path / f"run{k}")
         try:
-            _, _, _, joints = run_loop(group, probe, 1.0)
+            sim, _, _, joints = run_loop(group, probe, 1.0,
+                                         sim_params={"lockstep_retry": retry})
             runs.append(_by_stamp(list(joints)))
+            counts.append(re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1))
         finally:
             group.stop_all()
         probe.received.clear()
         for sub in list(probe.node.subscriptions):
             probe.node.destroy_subscription(sub)
     a, b = runs
+    print(f"lockstep: {counts}; first differing stamps: "
+          f"{[t for t in sorted(a) if a[t] != b.get(t)][:5]}")
     assert len(a) == 1001 and a.keys() == b.keys()
     assert a == b   # bit-identical positions and velocities at every step
 

@@ -14,7 +14,11 @@ class LockstepPacer:
     """Waits for the answers to each state. A topic that does not answer within
     ``lockstep_timeout`` is counted, logged and no longer waited for until it delivers again;
     a state whose answers are missing after ``lockstep_retry`` is published again (a lost
-    sample: a controller answers a repeated state with the same command)."""
+    sample: a controller answers a repeated state with the same command). A controller that
+    was only slow answers every copy; the answers to the copies are taken before the step
+    (for up to ``lockstep_retry``), so that none arrives after the next state went out and is
+    taken for its answer (the robot would step with the previous command, and every later
+    step one command behind)."""
 
     def __init__(self, node, inputs: CommandInputs, topics: Sequence[str],
                  publish_state: Callable[[], None], running: Callable[[], bool]) -> None:
@@ -24,6 +28,7 @@ class LockstepPacer:
         self.awaited = list(topics)
         self.timeouts = 0
         self.retries = 0                # states published again
+        self.absorbed = 0               # answers to those copies taken before the step
         inputs.on_resumed = self._resumed
 
     def _resumed(self, topic: str) -> None:
@@ -53,9 +58,12 @@ class LockstepPacer:
         end = time.monotonic() + limit
         next_retry = time.monotonic() + retry
         commands = self._inputs.commands
+        copies = 1
         while self._running():
             pending = [t for t in self.awaited if commands[t].arrivals <= before[t]]
             if not pending:
+                if copies > 1:
+                    self._answers_to_copies(executor, before, copies, retry)
                 return
             now = time.monotonic()
             if now > end:
@@ -73,10 +81,26 @@ class LockstepPacer:
                 # again.
                 self._publish_state()
                 self.retries += 1
+                copies += 1
                 next_retry = now + retry
             # spin_once returns as soon as it has run a callback: the timeout only bounds how
             # late the deadline and stop checks above come.
             executor.spin_once(timeout_sec=min(0.01, max(0.0, end - now)))
+
+
+    def _answers_to_copies(self, executor, before: dict[str, int], copies: int,
+                           window: float) -> None:
+        """After a state went out ``copies`` times: take the answers to the copies (each
+        awaited topic answers each copy it gets), for up to ``window`` seconds (a copy or
+        its answer may be lost)."""
+        commands = self._inputs.commands
+        end = time.monotonic() + window
+        while self._running() and time.monotonic() < end:
+            if all(commands[t].arrivals - before[t] >= copies for t in self.awaited):
+                break
+            executor.spin_once(timeout_sec=min(0.001, max(0.0, end - time.monotonic())))
+        self.absorbed += sum(max(0, commands[t].arrivals - before[t] - 1)
+                             for t in self.awaited)
 
 
 class RealtimePacer:

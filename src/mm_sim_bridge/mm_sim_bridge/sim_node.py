@@ -285,7 +285,8 @@ class SimNode(Node):
         self.get_logger().info(
             f"duration {duration} s reached after {self.steps} steps "
             f"({self.lockstep.timeouts} lockstep timeouts, {self.lockstep.retries} states sent "
-            f"again, {self.inputs.stale} stale commands rejected) in {wall:.2f} s wall: "
+            f"again, {self.lockstep.absorbed} answers to them taken, "
+            f"{self.inputs.stale} stale commands rejected) in {wall:.2f} s wall: "
             f"real-time factor {self.world.t / wall:.3f}, CPU {cpu_per_step * 1e6:.0f} us per "
             "step")
 
