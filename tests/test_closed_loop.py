@@ -87,15 +87,18 @@ def _by_stamp(joints) -> dict[float, tuple]:
 def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     from harness import ProcessGroup
 
-    runs, counts = [], []
+    runs, counts, outputs, logs = [], [], [], []
     # The second run publishes a state again whenever its answers take over 3 ms: the
     # controllers then answer those states twice, the copy after the next state went out.
     for k, retry in enumerate((0.01, 0.003)):
         group = ProcessGroup(tmp_path / f"run{k}")
         try:
-            sim, _, _, joints = run_loop(group, probe, 1.0,
-                                         sim_params={"lockstep_retry": retry})
+            sim, arm, pf, joints = run_loop(group, probe, 1.0,
+                                            sim_params={"lockstep_retry": retry})
             runs.append(_by_stamp(list(joints)))
+            outputs.append([{round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
+                             for m in reversed(states)} for states in (arm, pf)])
+            logs.append(sim.output())
             counts.append(re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1))
         finally:
             group.stop_all()
@@ -105,6 +108,12 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     a, b = runs
     print(f"lockstep: {counts}; first differing stamps: "
           f"{[t for t in sorted(a) if a[t] != b.get(t)][:5]}")
+    if a != b:   # what each controller saw and answered first where the runs part
+        for name, x, y in zip(("arm", "platform"), *outputs, strict=True):
+            t = next((t for t in sorted(x) if x[t] != y.get(t)), None)
+            print(f"{name}: first differing input/output at {t}: "
+                  f"{x.get(t)} != {y.get(t)}; at 0: {x.get(0.0)} / {y.get(0.0)}")
+        print("\n".join(logs))
     assert len(a) == 1001 and a.keys() == b.keys()
     assert a == b   # bit-identical positions and velocities at every step
 
