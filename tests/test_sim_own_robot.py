@@ -259,3 +259,27 @@ def _masses(urdf: str, link: str) -> str:
 
     element = next(e for e in ET.fromstring(urdf).iter("link") if e.get("name") == link)
     return element.find("inertial").find("mass").get("value")
+
+
+def test_a_node_that_fails_to_build_is_destroyed_before_its_error_goes_on():
+    """Not left to the garbage collector (which may destroy it after its context is shut
+    down: a Fast DDS participant teardown then waited forever once)."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from smc_arm_controller.node import ArmControllerNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    watcher = rclpy.create_node("watcher", context=context)
+    try:
+        for cls, name, bad in ((SimNode, "sim", Parameter("urdf_file", value="/no/a.urdf")),
+                               (ArmControllerNode, "arm_controller",
+                                Parameter("torque_limits", value=[1.0, 2.0]))):
+            with pytest.raises(ValueError) as error:
+                cls(context=context, parameter_overrides=[bad])
+            assert error.value is not None   # the traceback (and the half-built node) alive
+            assert name not in watcher.get_node_names(), watcher.get_node_names()
+    finally:
+        watcher.destroy_node()
+        rclpy.shutdown(context=context)

@@ -46,6 +46,7 @@ from smc_ros.node_runtime import (
     PublishCounter,
     StopFlag,
     create_wire_subscription,
+    destroyed_on_failure,
     flush_publishers,
     run_node,
 )
@@ -55,6 +56,7 @@ __all__ = ["CMD_VEL", "EFFORT", "EXIT_DIVERGED", "Command", "SimNode", "main"]
 
 
 class SimNode(Node):
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any):
         super().__init__("sim", **kwargs)
         self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._validate)

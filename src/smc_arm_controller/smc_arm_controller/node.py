@@ -46,6 +46,7 @@ from smc_ros.node_runtime import (
     LATEST,
     RELIABLE,
     create_wire_subscription,
+    destroyed_on_failure,
     run_node,
     stamp_seconds,
 )
@@ -101,6 +102,7 @@ LAW_SPECS: tuple[tuple[str, ParamSpec], ...] = tuple(
 class ArmControllerNode(SlidingModeControllerNode):
     """Thin ROS wrapper around an :class:`ArmLaw`."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any):
         super().__init__("arm_controller", **kwargs)
         self.model: DynamicsModel | None = None

@@ -36,6 +36,7 @@ from smc_ros.node_runtime import (
     LATEST,
     RELIABLE,
     create_wire_subscription,
+    destroyed_on_failure,
     run_node,
     stamp_seconds,
 )
@@ -72,6 +73,7 @@ QUATERNION_TOLERANCE = 1e-3
 class PlatformControllerNode(SlidingModeControllerNode):
     """Thin ROS wrapper around a :class:`PlatformLaw`."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any):
         super().__init__("platform_controller", **kwargs)
         self.law: PlatformLaw | None = None

@@ -65,6 +65,27 @@ DESCRIPTION = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 EXECUTOR_ENV = "MM_SMC_EXECUTOR"
 
 
+def destroyed_on_failure(init: Callable[..., None]) -> Callable[..., None]:
+    """For a node's ``__init__``: should it raise (an invalid parameter, a robot that does
+    not build), the parts made so far are destroyed before the exception goes on. Left to the
+    garbage collector, a half-built node is destroyed at some later moment, after its
+    context may be shut down, and Fast DDS's participant teardown can then wait forever for
+    its listener (seen once: a test process spinning in ``DomainParticipant::set_listener``)."""
+    import functools
+
+    @functools.wraps(init)
+    def wrapper(self, *args: Any, **kwargs: Any) -> None:
+        try:
+            init(self, *args, **kwargs)
+        except BaseException:
+            try:
+                Node.destroy_node(self)
+            except Exception:   # the rcl node itself was never made: nothing to destroy
+                pass
+            raise
+    return wrapper
+
+
 def make_executor(context=None):
     """The fastest executor the installed rclpy has (for ``context``, default the global one):
     ``rclpy.experimental.EventsExecutor`` (rclpy >= 7.1, Jazzy), else the
