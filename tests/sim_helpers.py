@@ -93,3 +93,17 @@ def arm_gravity(world, q_arm) -> np.ndarray:
                                       physicsClientId=world.client)
     return np.array([tau[order.index(j)] for j in world.arm_ids])
 
+
+
+def assert_gravity_torques_match(world, model, seed: int, draws: int = 5) -> None:
+    """The sim's gravity torques (from its links' masses) equal ``model.g(q)`` on random arm
+    poses (PyBullet's link states carry about 7 significant digits)."""
+    import pybullet as pb
+
+    rng = np.random.default_rng(seed)
+    for _ in range(draws):
+        q = rng.uniform(-1.5, 1.5, len(world.arm_ids))
+        for jid, qi in zip(world.arm_ids, q, strict=True):
+            pb.resetJointState(world.robot, jid, qi, 0.0, physicsClientId=world.client)
+        np.testing.assert_allclose(world.reader.gravity_torque(), model.g(q), rtol=1e-6,
+                                   atol=1e-5)

@@ -7,6 +7,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from sim_helpers import assert_gravity_torques_match
 
 from mm_description.paper_robot import robot_urdf
 from mm_description.robots import PAPER_ROBOT, urdf_path
@@ -86,15 +87,7 @@ def test_the_iiwa_robot_in_the_simulator_matches_its_pinocchio_model():
     try:
         assert world.body.wheel_radius == pytest.approx(GEOMETRY.rw)
         assert world.body.wheel_separation == pytest.approx(GEOMETRY.Ld)
-        model = PinocchioModel(world.urdf, IIWA_ROBOT.arm_joints)
-        import pybullet as pb
-        rng = np.random.default_rng(5)
-        for _ in range(5):
-            q = rng.uniform(-1.5, 1.5, 7)
-            for jid, qi in zip(world.arm_ids, q, strict=True):
-                pb.resetJointState(world.robot, jid, qi, 0.0, physicsClientId=world.client)
-            # (PyBullet's link states carry about 7 significant digits)
-            np.testing.assert_allclose(world.reader.gravity_torque(), model.g(q), rtol=1e-6,
-                                       atol=1e-5)
+        assert_gravity_torques_match(world, PinocchioModel(world.urdf, IIWA_ROBOT.arm_joints),
+                                     seed=5)
     finally:
         world.close()

@@ -16,7 +16,7 @@ from geometry_msgs.msg import Twist
 from inprocess import InProcessLoop, TestableNode
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from sim_helpers import t_of
+from sim_helpers import assert_gravity_torques_match, t_of
 from std_msgs.msg import String
 
 from mm_bringup import scenario
@@ -223,8 +223,6 @@ def test_the_sim_publishes_the_urdf_as_given_and_simulates_massless_links_as_mas
     """A link without <inertial> is massless to URDF readers (Pinocchio: the arm
     controller's model); PyBullet alone would give it 1 kg. The payload stays unknown: the
     published URDF is the file as given."""
-    import pybullet as pb
-
     from smc_arm_controller.dynamics import PinocchioModel
 
     text = _modified(own_robot.urdf(), "</robot>",
@@ -240,16 +238,9 @@ def test_the_sim_publishes_the_urdf_as_given_and_simulates_massless_links_as_mas
         assert world.urdf == text
         assert (_masses(world.urdf, "arm_link_2"), _masses(world.loaded_urdf, "arm_link_2")) \
             == ("1.5", "3.5")
-        model = PinocchioModel(text, own_robot.ARM)
-        rng = np.random.default_rng(3)
-        for _ in range(5):
-            q = rng.uniform(-1.5, 1.5, 2)
-            for jid, qi in zip(world.arm_ids, q, strict=True):
-                pb.resetJointState(world.robot, jid, qi, 0.0, physicsClientId=world.client)
-            # The payload sits on the pitch axis (arm_link_2's origin): no torque of its own;
-            # a 1 kg tool (PyBullet's default for a bare link) would add up to 4 N m.
-            np.testing.assert_allclose(world.reader.gravity_torque(), model.g(q), rtol=1e-6,
-                                       atol=1e-5)
+        # The payload sits on the pitch axis (arm_link_2's origin): no torque of its own;
+        # a 1 kg tool (PyBullet's default for a bare link) would add up to 4 N m.
+        assert_gravity_torques_match(world, PinocchioModel(text, own_robot.ARM), seed=3)
     finally:
         n.close()
 
