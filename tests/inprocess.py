@@ -90,9 +90,18 @@ class TestableNode:
         sub.callback(msg)
 
     def watchdog(self, after: float) -> None:
-        """Let ``after`` seconds of steady time pass and run the watchdog timer once."""
+        """Let ``after`` seconds of steady time pass with the watchdog timer running on time
+        (every ``WATCHDOG_PERIOD``, the last tick at the end)."""
+        from smc_ros.controller_node import WATCHDOG_PERIOD
+
+        end = self.now + after
+        while self.now < end - 1e-12:
+            self.now = min(self.now + WATCHDOG_PERIOD, end)
+            self.node._on_watchdog_timer()
+
+    def stall(self, after: float) -> None:
+        """The node itself held up for ``after`` seconds: the timer's next tick comes late."""
         self.now += after
-        self.node._on_watchdog_timer()
 
     def set(self, **values: Any):
         """Set parameters at run time (through the node's callbacks); the result."""

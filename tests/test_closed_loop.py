@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import signal
 
 import numpy as np
 import pytest
@@ -19,13 +20,16 @@ BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
-             sim_params: dict | None = None):
+             sim_params: dict | None = None, during=None):
+    """The three processes in lockstep for ``duration``; ``during(sim, arm, joints)`` runs
+    while they do."""
     arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
     procs.start("smc_platform_controller", "platform_controller",
                 params=scenario.platform_params(platform_law))
-    procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params(arm_law))
+    arm = procs.start("smc_arm_controller", "arm_controller",
+                      params=scenario.arm_params(arm_law))
     probe.wait_for_publishers("/cmd_vel", timeout=30.0)
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
@@ -37,6 +41,8 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0) >= 2,
                      30.0, "the sim's /joint_states matched to this probe and the arm")
     resume(probe)
+    if during is not None:
+        during(sim, arm, joints)
     probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")   # keeps spinning
     rc = sim.wait(timeout=5.0)
     assert rc == 0, sim.output()
@@ -83,17 +89,35 @@ def _by_stamp(joints) -> dict[float, tuple]:
     return out
 
 
+def held_up(probe, proc, seconds: float) -> None:
+    """Stop ``proc`` (SIGSTOP: the scheduler, a debugger) for ``seconds`` of wall time, the
+    probe spinning meanwhile."""
+    proc.signal(signal.SIGSTOP)
+    try:
+        probe.spin(seconds)
+    finally:
+        proc.signal(signal.SIGCONT)
+
+
 @pytest.mark.slow
 def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
+    """Two runs of the same inputs give the same run bit for bit, although the second
+    publishes a state again whenever its answers take over 3 ms (the controllers answer
+    those twice), and stops the sim and then the arm controller for 0.4 s each: longer than
+    the controllers' state_timeout, so their watchdogs send safe outputs the sim must not
+    take for answers."""
     from harness import ProcessGroup
 
+    def stalls(sim, arm, joints):   # both within the first 0.1 s of the run's 1 s
+        held_up(probe, sim, 0.4)
+        probe.spin(0.02)
+        held_up(probe, arm, 0.4)
+
     runs, counts, outputs, logs = [], [], [], []
-    # The second run publishes a state again whenever its answers take over 3 ms: the
-    # controllers then answer those states twice, the copy after the next state went out.
-    for k, retry in enumerate((0.01, 0.003)):
+    for k, (retry, during) in enumerate(((0.01, None), (0.003, stalls))):
         group = ProcessGroup(tmp_path / f"run{k}")
         try:
-            sim, arm, pf, joints = run_loop(group, probe, 1.0,
+            sim, arm, pf, joints = run_loop(group, probe, 1.0, during=during,
                                             sim_params={"lockstep_retry": retry})
             runs.append(_by_stamp(list(joints)))
             outputs.append([{round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
@@ -116,6 +140,8 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
         print("\n".join(logs))
     assert len(a) == 1001 and a.keys() == b.keys()
     assert a == b   # bit-identical positions and velocities at every step
+    # The second run was held up: the step the sim stopped in and the next one are slow.
+    assert int(re.search(r"(\d+) steps over", counts[1]).group(1)) >= 2, counts[1]
 
 
 def run_iiwa(procs, probe, law: str, duration: float):

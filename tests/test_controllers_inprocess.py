@@ -116,15 +116,39 @@ def test_watchdog_states_carry_the_last_inputs_stamp_and_frame(make_node):
     n = make_node(PlatformControllerNode, state_timeout=0.25)
     for k in range(6):   # a paused simulator stepped by hand: one state every 0.4 s
         n.node._on_odom(odom_view(2.5 + 0.001 * k, 0.0, 0.0, 0.0))
-        n.now += 0.4
-        n.node._on_watchdog_timer()
+        n.watchdog(0.4)
     states = n.decoded(PF_STATE, SlidingModeState)
     trips = [s for s in states if s.status == SlidingModeState.STATUS_WATCHDOG]
-    assert len(trips) == 6
+    # Tripped from 0.25 s after each state: the ticks at 0.26, 0.28, ..., 0.40 s send the
+    # safe output, stamped and framed as that state.
+    assert len(trips) == 6 * 8
     for k, s in enumerate(trips):
         assert s.header.frame_id == "odom"
-        assert abs(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 - (2.5 + 0.001 * k)) < 1e-6
+        stamp = s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
+        assert abs(stamp - (2.5 + 0.001 * (k // 8))) < 1e-6
     assert n.log.count("watchdog tripped") == 1 and n.log.count("control resumed") == 1
+    assert twists(n)[-1] == (0.0, 0.0)
+
+
+def test_a_controller_held_up_takes_the_waiting_state_before_its_watchdog_judges(make_node):
+    """The node itself stopped for 0.4 s (a debugger, the scheduler) while a lockstep sim
+    waits for its answer: the late watchdog tick does not send the safe output ahead of the
+    answer to the state that queued up meanwhile; a tick on time after a stale input does."""
+    n = make_node(PlatformControllerNode, state_timeout=0.25)
+    n.node._on_odom(odom_view(1.0, 0.0, 0.0, 0.0))
+    n.watchdog(0.1)
+    n.stall(0.4)
+    n.node._on_watchdog_timer()            # late: the state behind it is not yet taken
+    n.node._on_odom(odom_view(1.001, 0.0, 0.0, 0.0))
+    n.watchdog(0.2)
+    statuses = [s.status for s in n.decoded(PF_STATE, SlidingModeState)]
+    assert statuses == [SlidingModeState.STATUS_OK] * 2
+    n.stall(0.4)
+    n.node._on_watchdog_timer()            # late: skipped ...
+    n.stall(0.4)
+    n.node._on_watchdog_timer()            # ... late again: a node always late still trips
+    statuses = [s.status for s in n.decoded(PF_STATE, SlidingModeState)]
+    assert statuses[2:] == [SlidingModeState.STATUS_WATCHDOG]
     assert twists(n)[-1] == (0.0, 0.0)
 
 

@@ -1,7 +1,8 @@
 """The sim's lockstep pacer and command inputs without middleware, on a scripted clock: a
 state published again because its answer was slow is answered twice; the answer to the copy
 must not be taken for the next state's answer (lockstep would then step with the previous
-command, one step behind from then on, and two runs of the same inputs would differ)."""
+command, one step behind from then on, and two runs of the same inputs would differ); nor a
+controller's watchdog output, sent while the sim itself was held up."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from mm_sim_bridge import pacing
 from mm_sim_bridge.commands import EFFORT, CommandInputs
 from mm_sim_bridge.pacing import LockstepPacer
 
-RETRY = 0.01
+RETRY = 0.006
 
 
 class Clock:
@@ -34,6 +35,8 @@ class Controller:
         self.state = -1
         self.copies = 0                       # copies of states published, in all
         self.events: list[tuple[float, float]] = []
+        self.spins = 0
+        self.then: list[tuple[float, float]] = []   # sent after the next answer
 
     def publish(self) -> None:                # the sim's publish_state
         copy = self.copies
@@ -42,8 +45,17 @@ class Controller:
             delay = self.delays[copy] if copy < len(self.delays) else 0.001
             after = self.events[-1][0] + 1e-4 if self.events else 0.0
             self.events.append((max(self.clock.t + delay, after), self.values[self.state]))
+        for after, value in self.then:
+            self.send(after, value)
+        self.then = []
+
+    def send(self, after: float, value: float) -> None:
+        """A command not answering a state (a watchdog's safe output), ``after`` from now."""
+        self.events.append((self.clock.t + after, value))
+        self.events.sort(key=lambda e: e[0])
 
     def spin_once(self, timeout_sec: float) -> None:
+        self.spins += 1
         if self.events and self.events[0][0] <= self.clock.t + timeout_sec:
             t, value = self.events.pop(0)
             self.clock.t = max(self.clock.t, t)
@@ -72,45 +84,117 @@ def loop(monkeypatch):
         ctrl = Controller(clock, inputs, values, delays, lost)
         pacer = LockstepPacer(Node(), inputs, [EFFORT], ctrl.publish, lambda: True)
 
-        def step(state: int) -> float:
-            """Publish ``state``, wait for its answer; the command lockstep steps with."""
+        def step(state: int, held_before: float = 0.0, held_after: float = 0.0) -> float:
+            """Publish ``state``, wait for its answer; the command lockstep steps with. The
+            sim is held up (it does not spin) ``held_before`` before it publishes and
+            ``held_after`` after."""
             ctrl.state = state
-            before = inputs.arrivals()
+            clock.t += held_before
+            before = pacer.open(ctrl)
             ctrl.publish()
+            clock.t += held_after
             pacer.wait_for_answers(ctrl, before, 1.0, RETRY, 0.0)
-            return inputs.commands[EFFORT].value[0]
-        return step, ctrl, pacer, clock
+            value = inputs.commands[EFFORT].value[0]
+            pacer.close()
+            return value
+        return step, ctrl, pacer, clock, inputs
     return build
 
 
 def test_the_answer_to_a_copy_of_a_slow_state_is_not_the_next_states_answer(loop):
-    # State 0's answer takes 25 ms: the pacer publishes it again at 20 ms; the controller
+    # State 0's answer takes 15 ms: the pacer publishes it again after 6 ms; the controller
     # answers both copies, the second after the first.
-    step, ctrl, pacer, _ = loop({0: 1.0, 1: 2.0, 2: 3.0}, delays=[0.025])
+    step, ctrl, pacer, _, inputs = loop({0: 1.0, 1: 2.0, 2: 3.0}, delays=[0.015])
     assert step(0) == 1.0 and (pacer.retries, pacer.absorbed) == (1, 1)
+    assert inputs.not_applied == 1   # the answer to the copy: state 0 was answered already
     assert step(1) == 2.0          # not 1.0, the answer to state 0's copy
     assert step(2) == 3.0 and pacer.retries == 1
 
 
 def test_slow_answers_on_consecutive_states_each_step_with_their_own(loop):
-    step, ctrl, pacer, _ = loop({0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0},
-                                delays=[0.025, 0.001, 0.035, 0.001, 0.001, 0.001])
+    step, ctrl, pacer, _, _ = loop({0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0},
+                                delays=[0.015, 0.001, 0.017, 0.001, 0.001, 0.001])
     assert [step(k) for k in range(4)] == [1.0, 2.0, 3.0, 4.0]
     assert (pacer.retries, pacer.absorbed) == (2, 2)   # one copy of each slow state
+    assert pacer.slow_steps == 0 and ctrl.copies == 4 + 2
 
 
 def test_a_lost_answer_to_a_copy_costs_one_retry_interval_and_nothing_else(loop):
     # As the first case, but the copy's answer is lost; state 1's command equals state 0's
     # (a robot holding still, or a saturated command).
-    step, ctrl, pacer, clock = loop({0: 1.0, 1: 1.0, 2: 2.0}, delays=[0.025],
+    step, ctrl, pacer, clock, _ = loop({0: 1.0, 1: 1.0, 2: 2.0}, delays=[0.015],
                                     lost=frozenset({1}))
     assert step(0) == 1.0 and (pacer.retries, pacer.absorbed) == (1, 0)
-    assert clock.t == pytest.approx(0.025 + RETRY, abs=2e-3)   # waited for the copy's
+    assert clock.t == pytest.approx(0.015 + RETRY, abs=2e-3)   # waited for the copy's
     assert step(1) == 1.0 and step(2) == 2.0 and pacer.retries == 1
 
 
 def test_without_retries_nothing_is_waited_for(loop):
-    step, ctrl, pacer, clock = loop({k: 1.0 for k in range(5)}, delays=[0.001] * 5)
+    step, ctrl, pacer, clock, _ = loop({k: 1.0 for k in range(5)}, delays=[0.001] * 5)
     assert [step(k) for k in range(5)] == [1.0] * 5
     assert (pacer.retries, pacer.absorbed) == (0, 0)
     assert clock.t == pytest.approx(0.005, abs=1e-3)
+
+
+def test_a_watchdog_output_sent_while_the_sim_was_held_up_after_publishing_is_not_applied(loop):
+    # The sim stops for 0.4 s right after state 1 went out: the controller answered it at
+    # 1 ms, then its watchdog sent the safe output (0.0) at 0.25 s; both wait in the queue.
+    step, ctrl, pacer, _, inputs = loop({0: 1.0, 1: 2.0, 2: 3.0}, delays=[0.001] * 3)
+    assert step(0) == 1.0
+    ctrl.then = [(0.25, 0.0)]
+    assert step(1, held_after=0.4) == 2.0           # the answer, not the later safe output
+    # The slow step: the safe output is taken before state 2 goes out, not as its answer.
+    assert step(2) == 3.0 and not ctrl.events
+    # State 1 went out twice, and so does state 2: its step counts from state 1's first copy.
+    assert pacer.retries == 0 and pacer.slow_steps == 2 and ctrl.copies == 5
+
+
+def test_a_watchdog_output_sent_while_the_sim_was_held_up_before_publishing_is_taken_first(
+        loop):
+    step, ctrl, pacer, _, inputs = loop({0: 1.0, 1: 2.0}, delays=[0.001] * 2)
+    assert step(0) == 1.0
+    for k in range(5):                              # tripped from 0.25 s, every 20 ms
+        ctrl.send(0.26 + 0.02 * k, 0.0)
+    assert step(1, held_before=0.4) == 2.0
+    assert (pacer.slow_steps, inputs.not_applied, pacer.retries) == (1, 0, 0)
+
+
+def test_a_watchdog_output_ahead_of_the_answer_is_not_applied(loop):
+    # The sim stops right after state 1 went out, before the controller took it: its
+    # watchdog sends the safe output (0.0) at 0.25 s, and it answers once the sim resumes.
+    step, ctrl, pacer, _, inputs = loop({0: 1.0, 1: 2.0, 2: 3.0},
+                                        delays=[0.001, 0.41, 0.001, 0.001])
+    assert step(0) == 1.0
+    ctrl.then = [(0.25, 0.0)]
+    # The safe output is the first command after state 1; the step was slow: the state goes
+    # out again and the answer (to the first copy or to the second: the same) is applied.
+    assert step(1, held_after=0.4) == 2.0
+    assert step(2) == 3.0 and not ctrl.events
+    assert inputs.not_applied == 0 and ctrl.copies == 5
+
+
+def test_a_step_on_time_costs_no_extra_spin(loop):
+    step, ctrl, pacer, _, _ = loop({k: float(k) for k in range(4)}, delays=[0.001] * 4)
+    assert [step(k) for k in range(4)] == [0.0, 1.0, 2.0, 3.0]
+    assert ctrl.spins == 4 and pacer.slow_steps == 0
+
+
+def test_in_lockstep_the_first_command_after_a_state_is_its_answer():
+    inputs = CommandInputs(lambda: None, 1, lambda: {"effort_limit": 1e3}, lambda: 0.0,
+                           lambda: 0.0)
+    inputs.open_window([EFFORT])
+    inputs.on_effort((2.0,))          # the answer
+    inputs.on_effort((0.0,))          # a watchdog's safe output taken in the same wait
+    assert inputs[EFFORT].value == [2.0] and inputs.not_applied == 1
+    inputs.close_window()
+    inputs.on_effort((5.0,))          # between steps (and in realtime): the latest wins
+    assert inputs[EFFORT].value == [5.0] and inputs[EFFORT].arrivals == 3
+
+
+def test_an_answer_to_a_copy_later_than_lockstep_retry_is_taken_before_the_next_state(loop):
+    # State 0's answer comes at 11 ms (after its copy at 10 ms); the copy's answer at 22 ms,
+    # later than the 6 ms the pacer waits for it: the next state takes it first.
+    step, ctrl, pacer, clock, _ = loop({0: 1.0, 1: 2.0, 2: 3.0}, delays=[0.011, 0.012])
+    assert step(0) == 1.0 and (pacer.retries, pacer.absorbed) == (1, 0)
+    assert clock.t < 0.02 and pacer.slow_steps == 0
+    assert step(1) == 2.0 and step(2) == 3.0

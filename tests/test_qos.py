@@ -86,6 +86,12 @@ def test_a_repeated_state_gets_the_same_answer_not_a_second_law_step():
         first = n.out["/effort_controller/commands"][-1]
         assert n.node.on_repeat()          # the same bytes again: the same command again
         assert n.out["/effort_controller/commands"][-1] == first
+        # A lockstep sim held up for longer than state_timeout, then sending the state again:
+        # the watchdog's safe output meanwhile, then the same answer (not a second law step).
+        n.watchdog(0.3)
+        assert n.node.watchdog.tripped and n.out["/effort_controller/commands"][-1] != first
+        assert n.node.on_repeat() and not n.node.watchdog.tripped
+        assert n.out["/effort_controller/commands"][-1] == first
         n.node._on_state(joint_state_view(1.001, JOINTS, [0.3, 0.2, 0.1], [0.5, -0.2, 0.1]))
         assert n.out["/effort_controller/commands"][-1] != first
         n.node.reject_input("test", state.header)   # after a rejection there is no answer

@@ -1,7 +1,11 @@
 """The sim's command inputs: the latest valid ``/cmd_vel`` and effort command, each checked
 (finite, the right length, within the effort limit, a stamped one not stale) and stamped with
 the time it arrived; a rejected one is logged (one line per kind per second) and still counts
-as an answer for lockstep."""
+as an answer for lockstep.
+
+In lockstep the answer to a state is the first command of each topic after the state went out
+(:meth:`CommandInputs.open_window`): later ones before the step (a controller's watchdog output
+sent while the sim was held up, the answers to a state sent again) are counted, not applied."""
 
 from __future__ import annotations
 
@@ -23,6 +27,8 @@ class Command:
         self.t_received = -math.inf
         self.arrivals = 0
         self.timed_out_logged = False
+        #: Lockstep: the arrival count when the state went out (None: no answer awaited).
+        self.window: int | None = None
 
     def fresh(self, t: float, timeout: float) -> bool:
         return self.value is not None and t - self.t_received <= timeout
@@ -46,6 +52,7 @@ class CommandInputs:
         self._clock, self._sim_time, self._on_arrival = clock, sim_time, on_arrival
         self._throttle = LogThrottle(1.0)
         self.stale = 0           # stamped commands rejected as stale
+        self.not_applied = 0     # lockstep: commands after a state's answer, before the step
         #: Called with a topic when it delivers after having been given up (lockstep).
         self.on_resumed: Callable[[str], None] = lambda topic: None
 
@@ -59,6 +66,18 @@ class CommandInputs:
         for c in self.commands.values():
             c.clear()
 
+    def open_window(self, topics: Sequence[str]) -> dict[str, int]:
+        """A state goes out: the next command of each of ``topics`` is its answer. Returns the
+        arrival counts."""
+        for t in topics:
+            self.commands[t].window = self.commands[t].arrivals
+        return self.arrivals()
+
+    def close_window(self) -> None:
+        """The step is taken: commands are applied as they come until the next state."""
+        for c in self.commands.values():
+            c.window = None
+
     def log_kind(self, key: str, text: str) -> None:
         """One warning per kind of bad input per second."""
         line = self._throttle.line(key, time.monotonic(), text)
@@ -69,6 +88,9 @@ class CommandInputs:
                kind: str = "", header: wire.Header | None = None) -> None:
         cmd = self.commands[topic]
         cmd.arrivals += 1   # an answer for lockstep even when rejected
+        if cmd.window is not None and cmd.arrivals - cmd.window > 1:
+            self.not_applied += 1   # this state was answered already
+            return
         if value is None:
             self.log_kind(f"{topic}:{kind}", f"{self.names[topic]} command rejected: {reason}")
             return

@@ -9,6 +9,14 @@ from collections.abc import Callable, Sequence
 from mm_sim_bridge.commands import CommandInputs
 from mm_sim_bridge.realtime import deadline
 
+#: A step longer than this [s] of wall time (from one state going out to the next: the sim
+#: held up on a loaded machine or in a debugger, a controller held up, a slow answer).
+SLOW_STEP = 0.02
+#: After a slow step, the commands that queued up are taken until none came for this long [s].
+QUIET = 0.005
+#: A state goes out again after a slow wait at most this many times.
+MAX_RESENDS = 3
+
 
 class LockstepPacer:
     """Waits for the answers to each state. A topic that does not answer within
@@ -16,9 +24,24 @@ class LockstepPacer:
     a state whose answers are missing after ``lockstep_retry`` is published again (a lost
     sample: a controller answers a repeated state with the same command). A controller that
     was only slow answers every copy; the answers to the copies are taken before the step
-    (for up to ``lockstep_retry``), so that none arrives after the next state went out and is
-    taken for its answer (the robot would step with the previous command, and every later
-    step one command behind)."""
+    (for up to ``lockstep_retry``; if one is still missing, what comes before the next state
+    is taken then), so that none arrives after the next state went out and is taken for its
+    answer (the robot would step with the previous command, and every later step one command
+    behind).
+
+    The answer to a state is the first command of each topic after it went out
+    (:meth:`CommandInputs.open_window`). A command that answers no state comes from a
+    controller's watchdog when the sim, or the state on its way, was held up for longer than
+    its ``state_timeout``: safe outputs, every watchdog period until the state arrives, ahead
+    of the answer. So a slow step (over :data:`SLOW_STEP` of wall time) does not take its
+    first commands: once every awaited topic has sent something, what queued up is taken,
+    the state goes out again, and the answers to the copy are applied (every controller has
+    the state by then, its watchdog fed; an answer to the first copy is the same command).
+    Before the next state goes out, what is left is taken, and that state goes out twice as
+    well (its step counts from the held state's first copy). A sim held up before a state went
+    out (paused, stepped by hand, in a debugger) takes what queued up meanwhile first, then
+    sends that state twice.
+    """
 
     def __init__(self, node, inputs: CommandInputs, topics: Sequence[str],
                  publish_state: Callable[[], None], running: Callable[[], bool]) -> None:
@@ -29,6 +52,10 @@ class LockstepPacer:
         self.timeouts = 0
         self.retries = 0                # states published again
         self.absorbed = 0               # answers to those copies taken before the step
+        self.slow_steps = 0             # steps longer than SLOW_STEP
+        self._opened_at = time.monotonic()   # the last state out
+        self._send_twice = False        # this state: apply the answers to its copy
+        self._take_first = False        # the next state: take what came before it
         inputs.on_resumed = self._resumed
 
     def _resumed(self, topic: str) -> None:
@@ -51,6 +78,43 @@ class LockstepPacer:
             node.get_logger().warning(f"no publisher on {missing} after {timeout} s: "
                                       "starting anyway")
 
+    def open(self, executor) -> dict[str, int]:
+        """Before a state goes out: after a slow step, take the commands that queued up
+        meanwhile (they answer no coming state) and have the state sent twice. Then await
+        the answer of every awaited topic. Returns the arrival counts."""
+        slow = time.monotonic() - self._opened_at > SLOW_STEP
+        if slow or self._take_first:
+            while self._take_queued(executor):   # held up meanwhile: take what came then
+                slow = True
+        if slow:
+            self.slow_steps += 1
+        self._send_twice, self._take_first = slow, False
+        self._opened_at = time.monotonic()
+        return self._inputs.open_window(self.awaited)
+
+    def _take_queued(self, executor) -> bool:
+        """Spin until no command came for :data:`QUIET` seconds; True if the sim was held up
+        meanwhile (a spin that took over :data:`SLOW_STEP`)."""
+        commands = self._inputs.commands
+        held = False
+        now = last = time.monotonic()
+        for _ in range(1000):
+            if not self._running():
+                break
+            before = [c.arrivals for c in commands.values()]
+            executor.spin_once(timeout_sec=QUIET)
+            previous, now = now, time.monotonic()
+            held = held or now - previous > SLOW_STEP
+            if [c.arrivals for c in commands.values()] != before:
+                last = now
+            elif now - last >= QUIET:
+                break
+        return held
+
+    def close(self) -> None:
+        """The answers are in (or given up): the step is taken."""
+        self._inputs.close_window()
+
     def wait_for_answers(self, executor, before: dict[str, int], limit: float, retry: float,
                          sim_time: float) -> None:
         """Until every awaited topic has answered since ``before`` (arrival counts), for up
@@ -58,9 +122,24 @@ class LockstepPacer:
         end = time.monotonic() + limit
         next_retry = time.monotonic() + retry
         commands = self._inputs.commands
-        copies = 1
+        copies, resends, sent_at = 1, 0, self._opened_at
         while self._running():
             pending = [t for t in self.awaited if commands[t].arrivals <= before[t]]
+            if not pending and resends < MAX_RESENDS and (
+                    self._send_twice or time.monotonic() - sent_at > SLOW_STEP):
+                # A slow step: every awaited controller has sent something, maybe a watchdog
+                # output before it took the state. What queued up is taken, the state sent
+                # again, and the copy's answers are applied.
+                if not self._send_twice:
+                    self.slow_steps += 1
+                self._send_twice, self._take_first = False, True
+                while self._take_queued(executor):
+                    pass
+                sent_at, resends = time.monotonic(), resends + 1
+                self._publish_state()
+                before = self._inputs.open_window(self.awaited)
+                copies, next_retry = 1, sent_at + retry
+                continue
             if not pending:
                 if copies > 1:
                     self._answers_to_copies(executor, before, copies, retry)
@@ -99,6 +178,8 @@ class LockstepPacer:
             if all(commands[t].arrivals - before[t] >= copies for t in self.awaited):
                 break
             executor.spin_once(timeout_sec=min(0.001, max(0.0, end - time.monotonic())))
+        else:   # an answer still missing: lost, or late; the next state takes what came first
+            self._take_first = True
         self.absorbed += sum(max(0, commands[t].arrivals - before[t] - 1)
                              for t in self.awaited)
 

@@ -27,12 +27,13 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
 from mm_description.robots import RobotSpec
 from mm_sim_bridge.commands import CMD_VEL, EFFORT, Command, CommandInputs
-from mm_sim_bridge.pacing import LockstepPacer, RealtimePacer
+from mm_sim_bridge.pacing import SLOW_STEP, LockstepPacer, RealtimePacer
 from mm_sim_bridge.realtime import CommandLatency
 from mm_sim_bridge.robot_config import robot_from_params
 from mm_sim_bridge.sim_params import SIM_SPECS
@@ -42,7 +43,6 @@ from smc_core import wire
 from smc_ros.node_params import ParameterBinder
 from smc_ros.node_runtime import (
     DESCRIPTION,
-    LATEST,
     PublishCounter,
     StopFlag,
     create_wire_subscription,
@@ -52,6 +52,11 @@ from smc_ros.node_runtime import (
 )
 
 EXIT_DIVERGED = 3
+#: The command inputs: best effort (a lost command is replaced by the next one, never repaired
+#: late); ten kept, so that in lockstep the first command after a state (its answer) is not
+#: overwritten by a later one before the sim takes it.
+COMMANDS_IN = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 __all__ = ["CMD_VEL", "EFFORT", "EXIT_DIVERGED", "Command", "SimNode", "main"]
 
 
@@ -91,12 +96,12 @@ class SimNode(Node):
             CMD_VEL: create_wire_subscription(
                 self, TwistStamped if stamped else Twist, CMD_VEL,
                 wire.decode_twist_stamped if stamped else wire.decode_twist,
-                self.inputs.on_cmd_vel, LATEST, self.inputs.undecodable(CMD_VEL),
+                self.inputs.on_cmd_vel, COMMANDS_IN, self.inputs.undecodable(CMD_VEL),
                 fix="set the sim's cmd_vel_stamped parameter to match the publisher (true "
                     "for geometry_msgs/msg/TwistStamped)"),
             EFFORT: create_wire_subscription(
                 self, Float64MultiArray, EFFORT, wire.decode_float64_multi_array,
-                self.inputs.on_effort, LATEST, self.inputs.undecodable(EFFORT)),
+                self.inputs.on_effort, COMMANDS_IN, self.inputs.undecodable(EFFORT)),
         }
         #: The command topics' names as subscribed (remappings applied), for checks and logs.
         self.inputs.names = {key: sub.topic_name for key, sub in subs.items()}
@@ -227,9 +232,10 @@ class SimNode(Node):
         """Realtime start: the first state goes out (again and again) until every awaited
         topic has answered it, so no period runs open-loop while the controllers are still
         discovering the sim."""
-        before = self.inputs.arrivals()
+        before = self.lockstep.open(executor)
         self.publish_state()
         self.wait_for_answers(executor, before)
+        self.lockstep.close()   # from here on every command is applied as it comes
         self.get_logger().info(f"realtime: loop closed on "
                                f"{self.lockstep.names(self.lockstep.awaited)}; stepping at "
                                "wall-clock rate")
@@ -264,7 +270,7 @@ class SimNode(Node):
                 continue
             if self._step_requests:
                 self._step_requests -= 1
-            before = self.inputs.arrivals()
+            before = self.lockstep.open(executor) if lockstep else {}
             self.publish_state()
             if duration > 0.0 and self.world.t >= duration - 1e-9:
                 self._log_finish(duration, time.monotonic() - wall_start,
@@ -272,6 +278,7 @@ class SimNode(Node):
                 return 0
             if lockstep:
                 self.wait_for_answers(executor, before)
+                self.lockstep.close()
             else:
                 self.pacer.wait(executor, self.world.t, self.p["real_time_factor"],
                                 self.running)
@@ -288,7 +295,9 @@ class SimNode(Node):
             f"duration {duration} s reached after {self.steps} steps "
             f"({self.lockstep.timeouts} lockstep timeouts, {self.lockstep.retries} states sent "
             f"again, {self.lockstep.absorbed} answers to them taken, "
-            f"{self.inputs.stale} stale commands rejected) in {wall:.2f} s wall: "
+            f"{self.inputs.stale} stale commands rejected, {self.inputs.not_applied} commands "
+            f"after an answer not applied, {self.lockstep.slow_steps} steps over "
+            f"{SLOW_STEP * 1e3:g} ms) in {wall:.2f} s wall: "
             f"real-time factor {self.world.t / wall:.3f}, CPU {cpu_per_step * 1e6:.0f} us per "
             "step")
 

@@ -39,11 +39,21 @@ class StepClock:
 
 @dataclass
 class Watchdog:
-    """Stale-input detector on a monotonic clock (seconds)."""
+    """Stale-input detector on a monotonic clock (seconds), checked every ``period``.
+
+    A check that comes more than two periods after the previous one does not judge: the node
+    itself was held up (descheduled, stopped in a debugger, a long callback), and the inputs
+    that arrived meanwhile are still queued behind the check; the next check judges. (A
+    lockstep simulator waits for the controllers: a controller stopped for a while would
+    otherwise send its safe output, then its answer to the state that was waiting.) Two
+    late checks in a row judge, so a node that is always late still trips."""
 
     timeout: float
+    period: float = 0.02
     last_arrival: float | None = None
     tripped: bool = False
+    last_check: float | None = None
+    skipped: bool = False
 
     def feed(self, now: float) -> bool:
         """Record a valid input; returns True if this ends a tripped period."""
@@ -55,6 +65,12 @@ class Watchdog:
     def check(self, now: float) -> float | None:
         """Age of the input if it is stale (and the watchdog trips), else None. Nothing is
         stale before the first input."""
+        late = self.last_check is not None and now - self.last_check > 2.0 * self.period
+        self.last_check = now
+        if late and not self.skipped:
+            self.skipped = True
+            return None
+        self.skipped = False
         if self.last_arrival is None:
             return None
         age = now - self.last_arrival

@@ -67,7 +67,7 @@ class SlidingModeControllerNode(Node):
         self.step_clock = StepClock()
         self._throttle = LogThrottle(1.0)   # bad-input lines
         self._watchdog_log = LogThrottle(WATCHDOG_LOG_PERIOD)
-        self.watchdog = Watchdog(COMMON_SPECS[0].default)
+        self.watchdog = Watchdog(COMMON_SPECS[0].default, WATCHDOG_PERIOD)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.publish_state_enabled = True
         self._time_source = "stamp"
@@ -217,7 +217,8 @@ class SlidingModeControllerNode(Node):
                                        f"watchdog tripped: {reason}; safe output sent")
             if line is not None:
                 self.get_logger().warning(line)
-        self._answer = None
+        # The answer is kept: the same state sent again after a pause (a lockstep sim held
+        # up) gets the same command, not a second step of the law at the same time.
         self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, self.last_header())
 
     def on_undecodable(self, reason: str) -> None:
