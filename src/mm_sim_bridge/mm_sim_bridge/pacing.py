@@ -10,8 +10,10 @@ from mm_sim_bridge.commands import CommandInputs
 from mm_sim_bridge.realtime import deadline
 
 #: A step longer than this [s] of wall time (from one state going out to the next: the sim
-#: held up on a loaded machine or in a debugger, a controller held up, a slow answer).
-SLOW_STEP = 0.02
+#: held up on a loaded machine or in a debugger, a controller held up): a controller whose
+#: state_timeout is shorter may have sent its watchdog output. (Shorter timeouts would trip
+#: on every state sent again after lockstep_retry.)
+SLOW_STEP = 0.05
 #: After a slow step, the commands that queued up are taken until none came for this long [s].
 QUIET = 0.005
 #: A state goes out again after a slow wait at most this many times.
