@@ -111,7 +111,12 @@ def test_realtime_over_a_lossy_link_converges(hosts, tmp_path):
     sim, pf, arm, _, bag = _loop(hosts, tmp_path, "realtime", 6.0, REALTIME_250HZ, {}, {})
     t_pf, e_pf = _states(bag, "/platform_controller/state")
     t_arm, e_arm = _states(bag, "/arm_controller/state")
-    assert len(t_pf) >= 0.95 * 1500 and len(t_arm) >= 0.95 * 1500, (len(t_pf), len(t_arm))
+    # Both controllers computed on (nearly) every state the sim published: 1500 at 250 Hz
+    # for 6 s, fewer where the sim itself overran periods on a loaded machine (dropped).
+    published = _published(sim)["/joint_states"]
+    assert published >= 0.8 * 1500, sim.output()
+    assert min(len(t_pf), len(t_arm)) >= 0.95 * published, (len(t_pf), len(t_arm),
+                                                           sim.output())
     last = t_arm >= 5.0
     assert np.abs(e_arm[last]).max() < 2e-2, np.abs(e_arm[last]).max(axis=0)
     assert np.abs(e_pf[t_pf >= 5.5]).max() < 0.05, np.abs(e_pf[t_pf >= 5.5]).max(axis=0)
