@@ -171,5 +171,6 @@ class Probe:
         from rclpy.parameter import parameter_value_to_python
 
         client = self.wait_for_service(GetParameters, f"{node}/get_parameters", timeout)
-        res = self.call(client, GetParameters.Request(names=list(names)), timeout)
+        res = self.call(client, GetParameters.Request(names=list(names)), timeout,
+                        resend=2.0)   # a read: asked again if the reply is lost
         return [parameter_value_to_python(v) for v in res.values]
