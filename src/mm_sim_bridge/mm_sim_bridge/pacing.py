@@ -86,8 +86,7 @@ class LockstepPacer:
         the answer of every awaited topic. Returns the arrival counts."""
         slow = time.monotonic() - self._opened_at > SLOW_STEP
         if slow or self._take_first:
-            while self._take_queued(executor):   # held up meanwhile: take what came then
-                slow = True
+            slow = self._take_queued(executor) or slow   # held up while taking: slow too
         if slow:
             self.slow_steps += 1
         self._send_twice, self._take_first = slow, False
@@ -95,23 +94,28 @@ class LockstepPacer:
         return self._inputs.open_window(self.awaited)
 
     def _take_queued(self, executor) -> bool:
-        """Spin until no command came for :data:`QUIET` seconds; True if the sim was held up
-        meanwhile (a spin that took over :data:`SLOW_STEP`)."""
-        commands = self._inputs.commands
-        held = False
-        now = last = time.monotonic()
-        for _ in range(1000):
-            if not self._running():
-                break
-            before = [c.arrivals for c in commands.values()]
-            executor.spin_once(timeout_sec=QUIET)
-            previous, now = now, time.monotonic()
-            held = held or now - previous > SLOW_STEP
-            if [c.arrivals for c in commands.values()] != before:
-                last = now
-            elif now - last >= QUIET:
-                break
-        return held
+        """Spin until no command came for :data:`QUIET` seconds, again from the start after
+        a hold (a spin that took over :data:`SLOW_STEP`: what came then is taken too);
+        True if there was one."""
+        arrivals = self._inputs.arrivals
+        held_any = False
+        while True:
+            held = False
+            now = last = time.monotonic()
+            for _ in range(1000):
+                if not self._running():
+                    return held_any
+                before = arrivals()
+                executor.spin_once(timeout_sec=QUIET)
+                previous, now = now, time.monotonic()
+                held = held or now - previous > SLOW_STEP
+                if arrivals() != before:
+                    last = now
+                elif now - last >= QUIET:
+                    break
+            held_any = held_any or held
+            if not held:
+                return held_any
 
     def close(self) -> None:
         """The answers are in (or given up): the step is taken."""
@@ -135,8 +139,7 @@ class LockstepPacer:
                 if not self._send_twice:
                     self.slow_steps += 1
                 self._send_twice, self._take_first = False, True
-                while self._take_queued(executor):
-                    pass
+                self._take_queued(executor)
                 sent_at, resends = time.monotonic(), resends + 1
                 self._publish_state()
                 before = self._inputs.open_window(self.awaited)

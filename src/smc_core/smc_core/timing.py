@@ -49,7 +49,7 @@ class Watchdog:
     late checks in a row judge, so a node that is always late still trips."""
 
     timeout: float
-    period: float = 0.02
+    period: float
     last_arrival: float | None = None
     tripped: bool = False
     last_check: float | None = None
