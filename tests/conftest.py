@@ -102,6 +102,23 @@ def procs(tmp_path):
         group.stop_all()
 
 
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A failed test that started processes shows what each one logged (the tail), so a
+    failure seen once in a long loop can be read without running it again."""
+    outcome = yield
+    report = outcome.get_result()
+    group = item.funcargs.get("procs") if hasattr(item, "funcargs") else None
+    if report.when != "call" or not report.failed or group is None:
+        return
+    for proc in group.processes:
+        try:
+            text = proc.output()
+        except OSError as exc:
+            text = f"(no log: {exc})"
+        report.sections.append((f"log of {proc.log_path.name}", text[-4000:]))
+
+
 def pytest_collection_modifyitems(config, items):
     """Tests marked ``netns`` (two network namespaces) need root: where they cannot run they
     are deselected, and the terminal summary says so and how to run them (never a silent

@@ -153,21 +153,37 @@ def run_iiwa(procs, probe, law: str, duration: float):
         duration, start_paused=True))
     arm = procs.start("smc_arm_controller", "arm_controller",
                       params=scenario.iiwa_arm_params(law))
-    procs.start("smc_platform_controller", "platform_controller",
-                params=scenario.platform_params())
+    pf = procs.start("smc_platform_controller", "platform_controller",
+                     params=scenario.platform_params())
     probe.wait_until(lambda: "model pinocchio: 7 joints from /robot_description"
                      in arm.output(), 30.0, "the arm's model from the sim's URDF")
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     probe.wait_for_publishers("/arm_controller/state", timeout=30.0)
     probe.wait_for_publishers("/platform_controller/state", timeout=30.0)
+    # This probe's readers matching the writers is half of it: each writer must also have
+    # matched this probe (seen 0.4 s into a run once on a loaded machine), else the first
+    # states, whose platform error the test compares against, go to nobody.
+    probe.wait_until(lambda: matched_subscribers(arm.output()).get("/arm_controller/state", 0)
+                     >= 1 and matched_subscribers(pf.output()).get(
+                         "/platform_controller/state", 0) >= 1, 30.0,
+                     "the controllers' state writers matched to this probe")
     resume(probe)
     probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")
     assert sim.wait(timeout=5.0) == 0, sim.output()
     assert "(0 lockstep timeouts," in sim.output()
     ok = SlidingModeState.STATUS_OK
-    probe.wait_until(lambda: [s for s in arm_states if s.status == ok]
-                     and t_of([s for s in arm_states if s.status == ok][-1])
-                     >= duration - 1e-6, 30.0, "the final arm states")
+
+    def final_arm_state() -> bool:
+        last = next((s for s in reversed(arm_states) if s.status == ok), None)
+        return last is not None and t_of(last) >= duration - 1e-6
+
+    try:
+        probe.wait_until(final_arm_state, 30.0, "the final arm states")
+    except TimeoutError as exc:
+        last = next((s for s in reversed(arm_states) if s.status == ok), None)
+        raise TimeoutError(f"{exc}: {len(arm_states)} arm states received, the last OK one at "
+                           f"{None if last is None else t_of(last)}; {len(pf_states)} platform "
+                           "states") from exc
     return ([s for s in arm_states if s.status == ok], [s for s in pf_states
                                                           if s.status == ok])
 
