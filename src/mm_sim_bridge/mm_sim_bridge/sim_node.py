@@ -27,7 +27,6 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
@@ -42,6 +41,7 @@ from mm_sim_bridge.world import World, WorldConfig
 from smc_core import wire
 from smc_ros.node_params import ParameterBinder
 from smc_ros.node_runtime import (
+    COMMANDS_IN,
     DESCRIPTION,
     PublishCounter,
     StopFlag,
@@ -52,11 +52,6 @@ from smc_ros.node_runtime import (
 )
 
 EXIT_DIVERGED = 3
-#: The command inputs: best effort (a lost command is replaced by the next one, never repaired
-#: late); ten kept, so that in lockstep the first command after a state (its answer) is not
-#: overwritten by a later one before the sim takes it.
-COMMANDS_IN = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
-                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 __all__ = ["CMD_VEL", "EFFORT", "EXIT_DIVERGED", "Command", "SimNode", "main"]
 
 

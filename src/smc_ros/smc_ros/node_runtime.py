@@ -28,13 +28,19 @@ from smc_ros.node_params import unknown_overrides
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
-#: Per-step inputs (a controller's state input, the sim's commands): the latest sample wins.
-#: Best effort matches reliable and best-effort (sensor-data) publishers alike and never
-#: waits for a repair: over a lossy link one lost sample would otherwise hold back every
-#: later one until the writer's next heartbeat, and a reconnect would deliver a burst of old
-#: samples. Depth 1: never a backlog (ros2_controllers' realtime buffers do the same).
+#: Per-step inputs (a controller's state input): the latest sample wins. Best effort matches
+#: reliable and best-effort (sensor-data) publishers alike and never waits for a repair: over
+#: a lossy link one lost sample would otherwise hold back every later one until the writer's
+#: next heartbeat, and a reconnect would deliver a burst of old samples. Depth 1: never a
+#: backlog (ros2_controllers' realtime buffers do the same).
 LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                     history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
+#: The sim's command inputs: best effort as :data:`LATEST` (a lost command is replaced by the
+#: next one, never repaired late), but ten kept, so that in lockstep the first command after
+#: a state (its answer) is not overwritten by a later one before the sim takes it.
+COMMANDS_IN = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
 #: Per-step outputs (states, diagnostics): reliable with a deep history, so a reliable reader
 #: that falls behind for a while (a recorder, a plotting tool) still gets every sample.
