@@ -19,6 +19,16 @@ BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)
 
 
+def ok(states) -> list:
+    """The controller states computed on a state input (not safe outputs)."""
+    return [s for s in states if s.status == SlidingModeState.STATUS_OK]
+
+
+def last_ok(states):
+    """The latest OK state received, or None."""
+    return next((s for s in reversed(states) if s.status == SlidingModeState.STATUS_OK), None)
+
+
 def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
              sim_params: dict | None = None, during=None):
     """The three processes in lockstep for ``duration``; ``during(sim, arm, joints)`` runs
@@ -46,12 +56,8 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")   # keeps spinning
     rc = sim.wait(timeout=5.0)
     assert rc == 0, sim.output()
-    def ok(states):
-        return [s for s in states if s.status == SlidingModeState.STATUS_OK]
-
-    probe.wait_until(lambda: ok(pf_states) and ok(arm_states)
-                     and t_of(ok(pf_states)[-1]) >= duration - 1e-6
-                     and t_of(ok(arm_states)[-1]) >= duration - 1e-6, 30.0,
+    probe.wait_until(lambda: all(s is not None and t_of(s) >= duration - 1e-6
+                                 for s in (last_ok(pf_states), last_ok(arm_states))), 30.0,
                      "final controller states")
     assert "(0 lockstep timeouts," in sim.output()
     # After the sim stopped, both controllers' watchdogs trip (stale state input).
@@ -171,21 +177,16 @@ def run_iiwa(procs, probe, law: str, duration: float):
     probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")
     assert sim.wait(timeout=5.0) == 0, sim.output()
     assert "(0 lockstep timeouts," in sim.output()
-    ok = SlidingModeState.STATUS_OK
-
-    def final_arm_state() -> bool:
-        last = next((s for s in reversed(arm_states) if s.status == ok), None)
-        return last is not None and t_of(last) >= duration - 1e-6
-
     try:
-        probe.wait_until(final_arm_state, 30.0, "the final arm states")
+        probe.wait_until(lambda: last_ok(arm_states) is not None
+                         and t_of(last_ok(arm_states)) >= duration - 1e-6, 30.0,
+                         "the final arm states")
     except TimeoutError as exc:
-        last = next((s for s in reversed(arm_states) if s.status == ok), None)
+        last = last_ok(arm_states)
         raise TimeoutError(f"{exc}: {len(arm_states)} arm states received, the last OK one at "
                            f"{None if last is None else t_of(last)}; {len(pf_states)} platform "
                            "states") from exc
-    return ([s for s in arm_states if s.status == ok], [s for s in pf_states
-                                                          if s.status == ok])
+    return ok(arm_states), ok(pf_states)
 
 
 @pytest.mark.slow
