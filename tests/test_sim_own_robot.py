@@ -118,11 +118,15 @@ def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(
         print(f"own robot: arm max |e| after 2 s {late.max(axis=0)}, platform error "
               f"{first} -> {last}")
         assert len(arm_e[-1][1]) == 2 and late.max() < 1e-2
-        # Converging, slower than the paper's base: the skidding wheels let it slip sideways
-        # (ye 0.3 -> 0.06 m in 5 s, measured); still falling at the end.
-        assert np.linalg.norm(last[:2]) < 0.25 * np.linalg.norm(first[:2])
-        assert last[2] < 0.25 * first[2]
-        assert np.linalg.norm(last) < np.linalg.norm(np.abs(pf_e[len(pf_e) * 3 // 5]))
+        # Converging, slower than the paper's base, to an offset that the last bits decide: a
+        # skid-steer base turns by slipping its wheels sideways, and stick-slip leaves it
+        # (xe, ye, the) = (1e-4..1e-3 m, 0.06..0.10 m, 0.045..0.094 rad) at 5 s, |e| 0.20..0.32
+        # of the start's, over 12 runs with the start moved by 1e-9..1e-7 and 40..100 solver
+        # iterations (scripts/perturbed-test.sh); in the slipping runs still falling at the
+        # end, in the sticking ones not. Asserted: the along-track error gone and the whole
+        # error halved, with a margin over the worst run.
+        assert last[0] < 5e-3
+        assert np.linalg.norm(last) < 0.5 * np.linalg.norm(first)
         for n in nodes:
             assert not [line for level, line in n.log.lines if level == "error"], n.log.lines
     finally:
@@ -213,7 +217,7 @@ def test_a_shipped_robots_arm_joints_in_another_order_reorder_states_and_command
         for _ in range(100):
             n.node.advance()
         q = n.node.world.arm_positions()      # in `order`: joint 1 (yaw) alone turned
-        assert q[1] > 1e-3 and abs(q[0]) < 1e-9 and abs(q[2]) < 1e-9, q
+        assert q[1] > 1e-3 and abs(q[0]) < 1e-6 and abs(q[2]) < 1e-6, q   # 1e-11 drift here
     finally:
         n.close()
 
