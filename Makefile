@@ -16,10 +16,10 @@ demo: setup
 	@$(ENV) && python -m mm_bringup.demo $(DEMO_ARGS)
 
 lint: setup
-	@$(ENV) && ruff check src tests bench
+	@$(ENV) && ruff check src tests bench scripts
 
 test: setup
-	@$(ENV) && ruff check src tests bench && python -m pytest $(PYTEST_ARGS)
+	@$(ENV) && ruff check src tests bench scripts && python -m pytest $(PYTEST_ARGS)
 
 unit: setup
 	@$(ENV) && python -m pytest src $(PYTEST_ARGS)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from mm_description.paper_robot import box_inertia, inertial
+from gen_urdf import box_inertia, inertial
 
 WHEEL_RADIUS = 0.1
 #: Lateral distance between the left and right wheel centres [m].

@@ -7,15 +7,26 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from gen_urdf import iiwa_urdf, paper_urdf
 from sim_helpers import assert_gravity_torques_match
 
-from mm_description.paper_robot import robot_urdf
 from mm_description.robots import PAPER_ROBOT, urdf_path
 from mm_sim_bridge.description import DescriptionError, with_point_mass
 
 
 def test_the_installed_urdf_is_the_generators_output():
-    assert urdf_path(PAPER_ROBOT).read_text() == robot_urdf()
+    assert urdf_path(PAPER_ROBOT).read_text() == paper_urdf()
+
+
+def test_the_generator_checks_the_committed_files(tmp_path):
+    import gen_urdf
+
+    assert gen_urdf.main(check=True) == 0
+    (tmp_path / PAPER_ROBOT.urdf).write_text("<robot/>")
+    assert gen_urdf.main(check=True, urdf_dir=tmp_path) == 1
+    assert gen_urdf.main(urdf_dir=tmp_path) == 0
+    assert gen_urdf.main(check=True, urdf_dir=tmp_path) == 0
+    assert (tmp_path / PAPER_ROBOT.urdf).read_text() == paper_urdf()
 
 
 def test_every_name_of_the_spec_is_in_the_urdf():
@@ -49,7 +60,7 @@ def test_a_point_mass_merges_by_the_parallel_axis_theorem():
 
 
 def test_a_payload_on_a_massless_frame_is_a_point_mass_there():
-    m, c, inertia = _inertial(with_point_mass(robot_urdf(), PAPER_ROBOT.payload_link, 2.0),
+    m, c, inertia = _inertial(with_point_mass(paper_urdf(), PAPER_ROBOT.payload_link, 2.0),
                               PAPER_ROBOT.payload_link)
     assert m == 2.0 and not c.any() and not inertia.any()
 
@@ -58,11 +69,10 @@ def test_bad_urdf_edits_say_what_is_wrong():
     with pytest.raises(DescriptionError, match="does not parse"):
         with_point_mass("<robot", "a", 1.0)
     with pytest.raises(DescriptionError, match="'nosuch' is not in the URDF"):
-        with_point_mass(robot_urdf(), "nosuch", 1.0)
+        with_point_mass(paper_urdf(), "nosuch", 1.0)
 
 
 def test_the_installed_iiwa_urdf_is_the_generators_output_with_its_licence():
-    from mm_description.iiwa_robot import robot_urdf as iiwa_urdf
     from mm_description.robots import IIWA_ROBOT
 
     text = urdf_path(IIWA_ROBOT).read_text()

@@ -7,8 +7,6 @@
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>smc_arm_controller</exec_depend>
-  <exec_depend>smc_platform_controller</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

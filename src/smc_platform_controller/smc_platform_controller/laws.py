@@ -40,9 +40,9 @@ class PlatformLawOutput:
 
 
 #: Limits shared by every law (saturation happens in one place, PlatformLaw.compute).
-#: The defaults fit the simulated paper robot (``mm_description.paper_robot.BODY``): with the arm's
-#: high centre of mass it tips above about 5 m/s^2 of lateral acceleration and its wheels slip
-#: above about 2 m/s^2, so ``|v| <= 1.5 m/s``, ``|omega| <= 3 rad/s`` and
+#: The defaults fit the simulated paper robot (``PlatformBody`` in ``scripts/gen_urdf.py``):
+#: with the arm's high centre of mass it tips above about 5 m/s^2 of lateral acceleration and
+#: its wheels slip above about 2 m/s^2, so ``|v| <= 1.5 m/s``, ``|omega| <= 3 rad/s`` and
 #: ``|v omega| <= 3 m/s^2`` keep it upright and gripping (the paper's k2 = 8 saturates at
 #: 3 rad/s). A real robot's own bounds go here.
 LIMIT_SPECS: tuple[ParamSpec, ...] = (

@@ -1,25 +1,43 @@
-"""URDF of the paper's mobile manipulator, generated from the suite's single definitions:
-the arm from :data:`smc_arm_controller.model.TABLE1`, the wheel radius and separation from
-:data:`smc_platform_controller.kinematics.GEOMETRY`, plus the platform choices below.
+"""Generate the robot descriptions that ``mm_description`` installs as data.
 
-Frames: ``base_link`` is the point M midway between the two driven front wheels, at axle
-height, x forward, z up. The chassis box reaches a little ahead of the axle and mostly behind
-it; two passive rear casters (frictionless spheres) carry its back. The arm stands on the
-chassis top: ``arm_joint_1`` yaws about z, ``arm_joint_2`` and ``arm_joint_3`` pitch about
-the link x axes, all links upright at q = 0, each link's centroidal inertia
-``diag(Ix, Iy, Iz)`` (Table 1).
+``mm_description`` is a leaf: it ships URDF files and the names a simulator needs, and imports
+no package of the project. The files are generated here from the suite's single definitions
+and committed; a test keeps them equal to this script's output.
 
-Run ``python -m mm_description.paper_robot`` to print it.
+- ``mm_smc_robot.urdf``, the paper's mobile manipulator: the arm from
+  :data:`smc_arm_controller.model.TABLE1` (and its torque limits), the wheel radius and
+  separation from :data:`smc_platform_controller.kinematics.GEOMETRY`, plus the platform
+  choices of :class:`PlatformBody`. Frames: ``base_link`` is the point M midway between the
+  two driven front wheels, at axle height, x forward, z up. The chassis box reaches a little
+  ahead of the axle and mostly behind it; two passive rear casters (frictionless spheres)
+  carry its back. The arm stands on the chassis top: ``arm_joint_1`` yaws about z,
+  ``arm_joint_2`` and ``arm_joint_3`` pitch about the link x axes, all links upright at
+  q = 0, each link's centroidal inertia ``diag(Ix, Iy, Iz)`` (Table 1).
+- ``mm_iiwa_robot.urdf``, the worked example: the KUKA LBR iiwa 7 of ``kuka_iiwa/model.urdf``
+  in the pybullet wheel's ``pybullet_data`` (BSD-2-Clause, Robert Krug & Todor Stoyanov, AASS
+  Research Center, Orebro University; the licence is repeated in the generated file) on the
+  same platform, without its meshes (the URDF then loads anywhere, with no mesh files beside
+  it) and without its joint damping (the simulator's ``joint_damping`` sets that); its base
+  link is mounted where the paper's arm stands, its payload link is the flange.
+
+    python scripts/gen_urdf.py          # write src/mm_description/urdf/
+    python scripts/gen_urdf.py --check  # exit 1 if a committed file differs
 """
 
 from __future__ import annotations
 
+import re
+import sys
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 
-from mm_description.robots import PAPER_ROBOT
+from mm_description.robots import IIWA_ROBOT, PAPER_ROBOT
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS
 from smc_arm_controller.model import TABLE1, ArmParams
 from smc_platform_controller.kinematics import GEOMETRY, PlatformGeometry
+
+URDF_DIR = Path(__file__).resolve().parents[1] / "src" / "mm_description" / "urdf"
 
 ARM_JOINTS = PAPER_ROBOT.arm_joints
 #: The arm joints' speed limit in the URDF [rad/s]: PyBullet's own cap on joint speeds.
@@ -108,9 +126,9 @@ def platform_parts(name: str, geometry: PlatformGeometry = GEOMETRY,
     return parts
 
 
-def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
+def paper_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
                body: PlatformBody = BODY) -> str:
-    """The URDF text of the paper's robot."""
+    """The URDF text of the paper's robot (``mm_smc_robot.urdf``)."""
     b = body
     top = b.height - b.clearance          # chassis top above base_link (which is at axle)
     parts = platform_parts("mm_smc_robot", geometry, body)
@@ -140,5 +158,68 @@ def robot_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
     return "\n".join(parts) + "\n"
 
 
+#: The source model inside the pybullet wheel.
+SOURCE = Path("kuka_iiwa") / "model.urdf"
+
+
+def source_text() -> str:
+    import pybullet_data
+
+    return (Path(pybullet_data.getDataPath()) / SOURCE).read_text()
+
+
+def _licence(text: str) -> str:
+    block = text[text.index("<!--LICENSE"):text.index("<robot")]
+    lines = [re.sub(r"^<!--\s?|\s*-->$", "", line).rstrip() for line in block.splitlines()]
+    return "\n".join(lines).strip()
+
+
+def iiwa_urdf(source: str | None = None) -> str:
+    """The iiwa robot's URDF text (``mm_iiwa_robot.urdf``) from ``source``, the iiwa model's
+    text (default: pybullet_data's)."""
+    text = source if source is not None else source_text()
+    arm = ET.fromstring(text)
+    for link in arm.iter("link"):
+        for tag in ("visual", "collision"):
+            for el in link.findall(tag):
+                link.remove(el)
+    for joint in arm.iter("joint"):
+        for el in joint.findall("dynamics"):
+            joint.remove(el)
+    top = BODY.height - BODY.clearance
+    base = arm.find("link").get("name")     # lbr_iiwa_link_0, the arm's own base
+    parts = platform_parts(IIWA_ROBOT.name)
+    parts.insert(1, "<!-- The KUKA LBR iiwa 7 arm of pybullet_data's kuka_iiwa/model.urdf, "
+                    "under this licence:\n" + _licence(text) + "\n-->")
+    parts.append(f'<joint name="arm_mount" type="fixed"><parent link="base_link"/>'
+                 f'<child link="{base}"/><origin xyz="{BODY.arm_mount_x} 0 {top}"/></joint>')
+    for el in arm:
+        if el.tag in ("link", "joint"):
+            parts.append(ET.tostring(el, encoding="unicode").strip())
+    parts.append("</robot>")
+    return "\n".join(parts) + "\n"
+
+
+def generated() -> dict[str, str]:
+    """Each installed file's name and its text."""
+    return {PAPER_ROBOT.urdf: paper_urdf(), IIWA_ROBOT.urdf: iiwa_urdf()}
+
+
+def main(check: bool = False, urdf_dir: Path = URDF_DIR) -> int:
+    stale = []
+    for name, text in generated().items():
+        path = urdf_dir / name
+        if path.exists() and path.read_text() == text:
+            continue
+        stale.append(name)
+        if not check:
+            path.write_text(text)
+    if check and stale:
+        print(f"out of date: {', '.join(stale)} (run python scripts/gen_urdf.py)",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
 if __name__ == "__main__":
-    print(robot_urdf(), end="")
+    raise SystemExit(main(check="--check" in sys.argv[1:]))
