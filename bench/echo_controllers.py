@@ -13,8 +13,9 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from smc_core import wire
-from smc_ros.node_runtime import LATEST, RELIABLE_PUB, run_node
+from smc_ros import wire
+from smc_ros.qos import LATEST, RELIABLE_PUB
+from smc_ros.run import run_node
 
 
 def make_node():

@@ -11,7 +11,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from smc_ros.node_runtime import run_node
+from smc_ros.run import run_node
 
 
 def make_node():

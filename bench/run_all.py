@@ -243,7 +243,7 @@ def bench_pingpong(raw: bool, n: int = 3000) -> float:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from smc_ros.node_runtime import make_executor
+    from smc_ros.run import make_executor
 
     ponger = subprocess.Popen([sys.executable, str(Path(__file__).parent / "ponger.py")]
                               + (["raw"] if raw else []))

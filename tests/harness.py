@@ -46,7 +46,7 @@ class Probe:
     def __init__(self, name: str = "test_probe"):
         import rclpy
 
-        from smc_ros.node_runtime import make_executor
+        from smc_ros.run import make_executor
 
         self.rclpy = rclpy
         self.context = rclpy.Context()

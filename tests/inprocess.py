@@ -12,7 +12,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from smc_core import wire
+from smc_ros import wire
 
 
 class LogRecorder:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from std_srvs.srv import SetBool, Trigger
 
-from smc_ros.node_runtime import stamp_seconds
+from smc_ros.topics import stamp_seconds
 
 
 def resume(probe, paused: bool = False) -> None:

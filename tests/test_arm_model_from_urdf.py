@@ -126,7 +126,7 @@ def test_over_dds_the_model_comes_from_a_latched_robot_description(procs, probe,
     and controls."""
     from sensor_msgs.msg import JointState
 
-    from smc_ros.node_runtime import DESCRIPTION
+    from smc_ros.qos import DESCRIPTION
 
     desc = probe.publisher("/robot_description", String, qos=DESCRIPTION)
     desc.publish(String(data=paper_urdf))

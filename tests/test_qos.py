@@ -79,7 +79,7 @@ def test_a_publisher_of_another_type_is_named_with_the_fix(procs, probe):
 def test_a_repeated_state_gets_the_same_answer_not_a_second_law_step():
     n = TestableNode(ArmControllerNode, {"law": "linear", "reference.type": "paper"})
     try:
-        from smc_core import wire
+        from smc_ros import wire
 
         state = joint_state_view(1.0, JOINTS, [0.3, 0.2, 0.1], [0.5, -0.2, 0.1])
         n.node._on_state(state)

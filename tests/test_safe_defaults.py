@@ -20,7 +20,7 @@ from std_msgs.msg import Float64MultiArray
 from harness import executable
 from mm_bringup import scenario
 from mm_interfaces.msg import SlidingModeState
-from smc_ros.node_runtime import stamp_seconds
+from smc_ros.topics import stamp_seconds
 
 BIG = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)

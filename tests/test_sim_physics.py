@@ -27,7 +27,7 @@ from mm_sim_bridge.world import World, WorldConfig
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.offline import PAPER_Q0
 from smc_core.functions import yaw_from_quaternion
-from smc_ros.node_runtime import stamp_seconds
+from smc_ros.topics import stamp_seconds
 
 BIG = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)

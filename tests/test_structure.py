@@ -16,9 +16,10 @@ ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
 
 #: The modules of each package that talk to ROS (rclpy); everything else in a package is its
-#: rclpy-free core. smc_ros is the node plumbing: all of it needs rclpy.
+#: rclpy-free core. smc_ros is the node plumbing: all of it needs rclpy but its byte-level
+#: codec (``wire``), which the simulator's and the tools' cores share.
 NODE_MODULES = {
-    "smc_ros": "*",
+    "smc_ros": {"controller_node", "node_params", "qos", "run", "topics"},
     "smc_platform_controller": {"node"},
     "smc_arm_controller": {"node"},
     "mm_sim_bridge": {"sim_node", "state_publisher"},
@@ -140,7 +141,7 @@ sys.exit(1 if bad else 0)
 
 def test_every_core_imports_with_rclpy_hidden():
     names = core_modules()
-    assert "smc_core.wire" in names and "mm_sim_bridge.world" in names
+    assert "smc_ros.wire" in names and "mm_sim_bridge.world" in names
     assert "smc_arm_controller.node" not in names
     r = subprocess.run([sys.executable, "-c", HIDE_RCLPY, *names], capture_output=True,
                        text=True, timeout=120)

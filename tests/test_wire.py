@@ -1,4 +1,4 @@
-"""smc_core.wire against rclpy's own serializer: every encoder's bytes deserialize to the same
+"""smc_ros.wire against rclpy's own serializer: every encoder's bytes deserialize to the same
 message, every decoder reads rclpy's bytes to the same values, on random messages covering
 every alignment; broken bytes raise WireError, never anything else."""
 
@@ -15,7 +15,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-from smc_core import wire
+from smc_ros import wire
 
 N = 200
 

@@ -9,8 +9,9 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ["mm_interfaces", "smc_core", "smc_ros", "smc_arm_controller", "smc_platform_controller",
-            "mm_description", "mm_sim_bridge", "mm_bag", "mm_analysis", "mm_bringup"]
+PACKAGES = ["mm_interfaces", "mm_tools", "smc_core", "smc_ros", "smc_arm_controller",
+            "smc_platform_controller", "mm_description", "mm_sim_bridge", "mm_bag", "mm_analysis",
+            "mm_bringup"]
 
 
 def test_dds_is_isolated_for_this_session(ros_domain_id: int) -> None:

@@ -7,7 +7,7 @@
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>smc_core</exec_depend>
+  <exec_depend>mm_tools</exec_depend>
   <exec_depend>smc_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

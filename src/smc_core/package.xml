@@ -3,7 +3,7 @@
 <package format="3">
   <name>smc_core</name>
   <version>0.1.0</version>
-  <description>The rclpy-free single definitions of the mobile-manipulator SMC suite: sliding-mode primitives (sat, sig, angle wrap), metrics, parameter specifications, step clock and watchdog, the wire codec of the per-step messages.</description>
+  <description>The rclpy-free single definitions of the mobile-manipulator SMC suite: sliding-mode primitives (sat, sig, angle wrap), metrics, parameter specifications, step clock and watchdog, the control-law base class.</description>
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='mm-smc maintainers',
     maintainer_email='maintainers@mm-smc.dev',
-    description='The rclpy-free single definitions of the mobile-manipulator SMC suite: sliding-mode primitives (sat, sig, angle wrap), metrics, parameter specifications, step clock and watchdog, the wire codec of the per-step messages.',
+    description='The rclpy-free single definitions of the mobile-manipulator SMC suite: sliding-mode primitives (sat, sig, angle wrap), metrics, parameter specifications, step clock and watchdog, the control-law base class.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

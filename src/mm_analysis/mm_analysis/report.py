@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mm_tools.cli import ArgumentParser, existing_file, fail
 
 from mm_bag.reader import NotABagError
 from smc_core import metrics
-from smc_core.cli import ArgumentParser, existing_file, fail
 
 ARM_STATE, PLATFORM_STATE = "/arm_controller/state", "/platform_controller/state"
 THRESHOLDS = {"arm": 1e-3, "platform": 1e-2}
@@ -110,7 +110,7 @@ def analyse(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.nd
 
 
 def format_tables(result: dict[str, Any]) -> str:
-    from smc_core.cli import markdown_rows
+    from mm_tools.cli import markdown_rows
 
     out = []
     for key in ("platform", "arm"):

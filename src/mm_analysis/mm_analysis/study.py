@@ -35,9 +35,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mm_tools.cli import ArgumentParser, nonnegative_int, positive_float, positive_int
 
 from smc_core import metrics
-from smc_core.cli import ArgumentParser, nonnegative_int, positive_float, positive_int
 from smc_core.law import by_role
 
 
@@ -438,7 +438,7 @@ def run_study(suites: Sequence[str], n: int, seed: int, duration: float,
 
 def plot(result: dict[str, Any], suite: str, path: Path) -> None:
     """Error distributions (box plots), peak command and chattering per condition and law."""
-    from smc_core.cli import pyplot, save_figure
+    from mm_tools.cli import pyplot, save_figure
 
     plt = pyplot()
     data = result["suites"][suite]["trials"]

@@ -18,18 +18,14 @@ import time
 from collections.abc import Sequence
 
 import rclpy
+from mm_tools.cli import ArgumentParser, existing_file, fail, nonnegative_float, positive_float
 from rclpy.executors import ExternalShutdownException
 
 from mm_bag.reader import NotABagError, read_bag
 from mm_bag.record import import_type
-from smc_core.cli import ArgumentParser, existing_file, fail, nonnegative_float, positive_float
-from smc_ros.node_runtime import (
-    FLUSH_TIMEOUT,
-    RELIABLE_PUB,
-    flush_publishers,
-    init_ros,
-    make_executor,
-)
+from smc_ros.qos import RELIABLE_PUB
+from smc_ros.run import init_ros, make_executor
+from smc_ros.topics import FLUSH_TIMEOUT, flush_publishers
 
 
 def clock_times(contents) -> list[int]:

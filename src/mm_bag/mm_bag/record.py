@@ -22,13 +22,13 @@ from collections.abc import Sequence
 from typing import Any
 
 import rclpy
+from mm_tools.cli import ArgumentParser, nonnegative_float, positive_float
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from mm_bag.writer import BagWriter, QosOffer, TopicInfo
-from smc_core.cli import ArgumentParser, nonnegative_float, positive_float
-from smc_ros.node_runtime import init_ros
+from smc_ros.run import init_ros
 
 #: Every topic of the suite with its type (recorded by default).
 SUITE_TOPICS: dict[str, str] = {

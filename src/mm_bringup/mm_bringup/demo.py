@@ -21,11 +21,12 @@ from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
 
+from mm_tools.cli import ArgumentParser, positive_float
+
 from mm_bag.record import SUITE_TOPICS
 from mm_bringup import scenario
 from mm_bringup.procs import ProcessGroup, executable
 from smc_arm_controller.laws import LAWS as ARM_LAWS
-from smc_core.cli import ArgumentParser, positive_float
 from smc_platform_controller.laws import LAWS as PLATFORM_LAWS
 
 #: (topic, subscribers needed) before the sim may start: controllers and recorder matched.
@@ -108,7 +109,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from std_srvs.srv import SetBool
 
     from mm_analysis.report import analyse, format_tables, write_plots
-    from smc_ros.node_runtime import stamp_seconds
+    from smc_ros.topics import stamp_seconds
 
     name = args.name or datetime.now().strftime("demo-%Y%m%d-%H%M%S")
     out = Path(args.out)

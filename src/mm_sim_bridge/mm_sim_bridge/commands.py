@@ -13,8 +13,8 @@ import math
 import time
 from collections.abc import Callable, Sequence
 
-from smc_core import wire
 from smc_core.timing import LogThrottle
+from smc_ros import wire
 
 CMD_VEL, EFFORT = "/cmd_vel", "/effort_controller/commands"
 

@@ -38,18 +38,11 @@ from mm_sim_bridge.robot_config import robot_from_params
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.state_publisher import StatePublisher
 from mm_sim_bridge.world import World, WorldConfig
-from smc_core import wire
+from smc_ros import wire
 from smc_ros.node_params import ParameterBinder
-from smc_ros.node_runtime import (
-    COMMANDS_IN,
-    DESCRIPTION,
-    PublishCounter,
-    StopFlag,
-    create_wire_subscription,
-    destroyed_on_failure,
-    flush_publishers,
-    run_node,
-)
+from smc_ros.qos import COMMANDS_IN, DESCRIPTION
+from smc_ros.run import StopFlag, destroyed_on_failure, run_node
+from smc_ros.topics import PublishCounter, create_wire_subscription, flush_publishers
 
 EXIT_DIVERGED = 3
 __all__ = ["CMD_VEL", "EFFORT", "EXIT_DIVERGED", "Command", "SimNode", "main"]

@@ -1,5 +1,5 @@
 """The sim's state outputs: ``/joint_states`` and ``/odom`` written as bytes
-(:mod:`smc_core.wire`), then ``/clock`` (so the controllers' inputs go out first) and
+(:mod:`smc_ros.wire`), then ``/clock`` (so the controllers' inputs go out first) and
 ``/tf`` (odom -> base_link, where tf2_msgs is importable), the last two only with a
 subscriber."""
 
@@ -12,8 +12,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from mm_sim_bridge.state import RobotState
-from smc_core import wire
-from smc_ros.node_runtime import RELIABLE_PUB, PublishCounter, create_matched_publisher
+from smc_ros import wire
+from smc_ros.qos import RELIABLE_PUB
+from smc_ros.topics import PublishCounter, create_matched_publisher
 
 try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
     from tf2_msgs.msg import TFMessage

@@ -14,7 +14,7 @@ The arm's model: ``model: table1`` (the default) is the paper's arm in closed fo
 named. Until that model exists every state gets the safe output (zero effort), with the
 reason. The math lives in
 :mod:`smc_arm_controller.laws`; this module only converts messages and parameters (the
-per-step ones as bytes, through :mod:`smc_core.wire`).
+per-step ones as bytes, through :mod:`smc_ros.wire`).
 """
 
 from __future__ import annotations
@@ -37,19 +37,12 @@ from smc_arm_controller.dynamics import (
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law, per_joint
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
-from smc_core import wire
 from smc_core.params import ParamSpec
+from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
-from smc_ros.node_runtime import (
-    COMMAND_PUB,
-    DESCRIPTION,
-    LATEST,
-    RELIABLE,
-    create_wire_subscription,
-    destroyed_on_failure,
-    run_node,
-    stamp_seconds,
-)
+from smc_ros.qos import COMMAND_PUB, DESCRIPTION, LATEST, RELIABLE
+from smc_ros.run import destroyed_on_failure, run_node
+from smc_ros.topics import create_wire_subscription, stamp_seconds
 
 
 def _unique_names(v: list[str]) -> str | None:

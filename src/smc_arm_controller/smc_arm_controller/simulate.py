@@ -16,14 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-
-from smc_arm_controller.dynamics import PinocchioModel, effort_limits
-from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, make_law, per_joint
-from smc_arm_controller.model import ArmModel
-from smc_arm_controller.offline import PAPER_Q0, ArmRun, Plant, simulate
-from smc_arm_controller.reference import PaperReference, Reference, Setpoint, Sine
-from smc_core import metrics
-from smc_core.cli import (
+from mm_tools.cli import (
     ArgumentParser,
     add_run_arguments,
     existing_file,
@@ -37,6 +30,13 @@ from smc_core.cli import (
     save_figure,
     write_csv,
 )
+
+from smc_arm_controller.dynamics import PinocchioModel, effort_limits
+from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, make_law, per_joint
+from smc_arm_controller.model import ArmModel
+from smc_arm_controller.offline import PAPER_Q0, ArmRun, Plant, simulate
+from smc_arm_controller.reference import PaperReference, Reference, Setpoint, Sine
+from smc_core import metrics
 
 
 def run_metrics(run: ArmRun, threshold: float = 1e-3) -> dict[str, float]:

@@ -6,7 +6,7 @@ the driven wheels), computes the law on every message and publishes ``/cmd_vel``
 diff_drive_controller expects) and ``~/state`` (mm_interfaces/SlidingModeState). Streamed
 ``mm_interfaces/PlatformReference`` samples on ``~/reference`` replace the trajectory set by
 the parameters. The math lives in :mod:`smc_platform_controller.laws`; the per-step messages
-are read and written as bytes through :mod:`smc_core.wire`.
+are read and written as bytes through :mod:`smc_ros.wire`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from nav_msgs.msg import Odometry
 
 from mm_interfaces.msg import PlatformReference as PlatformReferenceMsg
 from mm_interfaces.msg import SlidingModeState
-from smc_core import wire
 from smc_core.functions import yaw_from_quaternion
 from smc_core.params import ParamSpec
 from smc_platform_controller.kinematics import error_rate, kanayama_error, reference_from_error
@@ -30,16 +29,11 @@ from smc_platform_controller.reference import (
     Streamed,
     make_reference,
 )
+from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
-from smc_ros.node_runtime import (
-    COMMAND_PUB,
-    LATEST,
-    RELIABLE,
-    create_wire_subscription,
-    destroyed_on_failure,
-    run_node,
-    stamp_seconds,
-)
+from smc_ros.qos import COMMAND_PUB, LATEST, RELIABLE
+from smc_ros.run import destroyed_on_failure, run_node
+from smc_ros.topics import create_wire_subscription, stamp_seconds
 
 AXES = ("x", "y", "theta")
 OUTPUTS = ("v", "omega")

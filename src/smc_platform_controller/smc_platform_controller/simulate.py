@@ -12,9 +12,7 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
-
-from smc_core import metrics
-from smc_core.cli import (
+from mm_tools.cli import (
     ArgumentParser,
     add_run_arguments,
     fail,
@@ -26,6 +24,8 @@ from smc_core.cli import (
     save_figure,
     write_csv,
 )
+
+from smc_core import metrics
 from smc_platform_controller.laws import LAWS, LIMIT_SPECS, make_law
 from smc_platform_controller.offline import (
     PAPER_INITIAL_ERROR,

@@ -5,7 +5,7 @@ reference time (:class:`~smc_core.timing.StepClock`), runs the stale-input watch
 steady clock (so it also fires when a simulator and its ``/clock`` die), publishes ``~/state``
 (mm_interfaces/SlidingModeState) and routes every failure to the subclass's safe output.
 
-The per-step inputs and commands are read and written as bytes through :mod:`smc_core.wire`
+The per-step inputs and commands are read and written as bytes through :mod:`smc_ros.wire`
 (headers here are its ``Header`` views or rclpy Headers alike: only ``stamp.sec``,
 ``stamp.nanosec`` and ``frame_id`` are read); ``~/state`` is an ordinary message.
 """
@@ -22,17 +22,12 @@ from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from mm_interfaces.msg import SlidingModeState
-from smc_core import wire
 from smc_core.params import ParamSpec
 from smc_core.timing import LogThrottle, StepClock, Watchdog
+from smc_ros import wire
 from smc_ros.node_params import ParameterBinder
-from smc_ros.node_runtime import (
-    RELIABLE_PUB,
-    PublishCounter,
-    create_matched_publisher,
-    flush_publishers,
-    stamp_seconds,
-)
+from smc_ros.qos import RELIABLE_PUB
+from smc_ros.topics import PublishCounter, create_matched_publisher, flush_publishers, stamp_seconds
 
 #: Parameters every controller node has.
 COMMON_SPECS: tuple[ParamSpec, ...] = (

@@ -10,7 +10,7 @@ import sys
 
 CHILD = """
 import os, signal, sys, time
-from smc_ros.node_runtime import StopFlag
+from smc_ros.run import StopFlag
 flag = StopFlag()
 flag.FORCE_AFTER = 0.5
 os.kill(os.getpid(), signal.SIGINT)
@@ -50,12 +50,12 @@ class SlowExit:
         time.sleep(1.5)
 if sys.argv[1] == "run_node":
     import rclpy
-    from smc_ros.node_runtime import run_node
+    from smc_ros.run import run_node
     code = run_node(lambda: rclpy.create_node("slow_exit"), argv=[],
                     spin=lambda node, executor, stop: 0)
     assert code == 0
 elif sys.argv[1] == "stopflag":
-    from smc_ros.node_runtime import StopFlag
+    from smc_ros.run import StopFlag
     flag = StopFlag()   # finishes the stop at exit by itself
 else:
     signal.signal(signal.SIGINT, lambda *a: None)   # a plain Python handler

@@ -20,7 +20,8 @@ read (another encapsulation, e.g. big endian or XCDR2 from another middleware) r
 :func:`view_of` its message: the fast path is never a different answer. Bytes that are not a
 valid message raise :class:`WireError`.
 
-No rclpy import: this is part of the pure core.
+No rclpy import: the one rclpy-free module of `smc_ros` (the plumbing's byte level), so the
+simulator's and the tools' cores read the same bytes with rclpy hidden.
 """
 
 from __future__ import annotations

@@ -1,0 +1,173 @@
+"""Publishers and subscriptions of the suite's nodes: matched-count logging, the per-step
+inputs read as bytes (:mod:`smc_ros.wire`), the publisher-type watch, counting and flushing
+what was published."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+
+def stamp_seconds(stamp) -> float:
+    """A ``builtin_interfaces/Time`` as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+#: Seconds a stopping process waits at most for its readers' acknowledgements (all
+#: publishers together): long enough for a live recorder that is behind to take everything.
+FLUSH_TIMEOUT = 10.0
+
+
+def flush_publishers(node: Node, timeout: float = FLUSH_TIMEOUT) -> None:
+    """Wait until every reliable reader has acknowledged what ``node`` published, so nothing
+    a stopping process sent (its final safe command, the end of a run a recorder is still
+    taking) is lost with it. Returns as soon as all is acknowledged; ``timeout`` bounds the
+    whole wait for a reader that never will (one whose process was killed stays matched
+    until its lease runs out)."""
+    import time
+
+
+    deadline = time.monotonic() + timeout
+    for pub in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            break
+        try:
+            pub.wait_for_all_acked(Duration(seconds=left))
+        except Exception:
+            pass
+
+
+def create_matched_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile,
+                             **kwargs: Any):
+    """A publisher that logs each change of its matched subscriber count
+    (``/joint_states: 2 subscriber(s)``): an operator sees the consumers (a simulator, a
+    robot's controller, a recorder) connect and go, and a supervisor knows a message
+    published now reaches them (a reader can see a writer before that writer has matched
+    it; the first messages would then be lost to it)."""
+    pub = None
+
+    def matched(status) -> None:
+        node.get_logger().info(f"{pub.topic_name if pub else topic}: "
+                               f"{status.current_count} subscriber(s)")
+
+    pub = node.create_publisher(msg_type, topic, qos,
+                                event_callbacks=PublisherEventCallbacks(matched=matched),
+                                **kwargs)
+    return pub
+
+
+def ros_type_name(msg_type: type) -> str:
+    """``pkg/msg/Type`` of an rclpy message class (as the graph names it)."""
+    return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+
+
+def input_events(node: Node, topic: str, msg_type: type,
+                 fix: str = "") -> SubscriptionEventCallbacks:
+    """Event callbacks that say, in one warning each, when a publisher on ``topic`` cannot be
+    matched: an incompatible QoS (the policy named) or another message type (``fix`` says
+    what to change)."""
+    from rclpy.qos import qos_policy_name_from_kind
+
+    topic = node.resolve_topic_name(topic)   # as remapped
+    type_name = ros_type_name(msg_type)
+
+    def qos(status) -> None:
+        policy = qos_policy_name_from_kind(status.last_policy_kind)
+        node.get_logger().warning(
+            f"{topic}: a publisher's QoS is incompatible with this subscription ({policy}; "
+            f"{status.total_count} so far): nothing from it arrives. Make them compatible, "
+            f"e.g. with the parameter qos_overrides.{topic}.subscription.{policy.lower()}")
+
+    def wrong_type(status) -> None:
+        node.get_logger().warning(
+            f"{topic}: a publisher offers another message type than {type_name} "
+            f"({status.total_count} so far): nothing from it arrives"
+            + (f"; {fix}" if fix else ""))
+
+    return SubscriptionEventCallbacks(incompatible_qos=qos, incompatible_type=wrong_type)
+
+
+def create_wire_subscription(node: Node, msg_type: type, topic: str,
+                             decode: Callable[[bytes], Any], callback: Callable[[Any], None],
+                             qos: QoSProfile, on_error: Callable[[str], None],
+                             on_repeat: Callable[[], bool] | None = None, fix: str = ""):
+    """Subscribe to ``topic`` as serialized bytes and hand ``callback`` the
+    :mod:`smc_ros.wire` view ``decode`` makes of them (the per-step path: no rclpy message
+    conversion). Another encapsulation than plain CDR LE goes through rclpy's deserializer
+    to the same view; bytes that are no valid ``msg_type`` go to ``on_error`` with the
+    reason. With ``on_repeat``, a message identical to the previous one (a simulator
+    publishing the same state again because the answer was lost) goes there first; it is
+    processed as usual unless ``on_repeat()`` returns True (it answered).
+    The QoS can be overridden by parameters (``qos_overrides.<topic>.subscription.*``);
+    an unmatched publisher (QoS or type) is reported by :func:`input_events`."""
+    from rclpy.qos_overriding_options import QoSOverridingOptions
+    from rclpy.serialization import deserialize_message
+
+    from smc_ros.wire import UnsupportedEncodingError, WireError, view_of
+
+    last = [b""]
+
+    def take(data: bytes) -> None:
+        if on_repeat is not None:
+            if data == last[0] and on_repeat():
+                return
+            last[0] = data
+        try:
+            view = decode(data)
+        except UnsupportedEncodingError:
+            try:
+                view = view_of(deserialize_message(data, msg_type))
+            except Exception as exc:
+                on_error(f"undecodable {msg_type.__name__} ({len(data)} bytes): {exc}")
+                return
+        except WireError as exc:
+            on_error(f"malformed {msg_type.__name__} ({len(data)} bytes): {exc}")
+            return
+        callback(view)
+
+    sub = node.create_subscription(
+        msg_type, topic, take, qos, raw=True,
+        event_callbacks=input_events(node, topic, msg_type, fix),
+        qos_overriding_options=QoSOverridingOptions.with_default_policies())
+    watch_publisher_types(node, sub.topic_name, msg_type, fix)
+    return sub
+
+
+def watch_publisher_types(node: Node, topic: str, msg_type: type, fix: str = "",
+                          period: float = 1.0) -> None:
+    """Once a second, look in the graph for publishers of ``topic`` with another message
+    type (DDS matches nothing between them, and Fast DDS raises no event for it): one
+    warning per such publisher, naming it, its type and ``fix``."""
+    type_name = ros_type_name(msg_type)
+    seen: set[tuple[str, str]] = set()
+
+    def check() -> None:
+        for info in node.get_publishers_info_by_topic(topic):
+            key = (f"{info.node_namespace.rstrip('/')}/{info.node_name}", info.topic_type)
+            if info.topic_type != type_name and key not in seen:
+                seen.add(key)
+                node.get_logger().warning(
+                    f"{topic}: {key[0]} publishes {info.topic_type}, this node subscribes "
+                    f"{type_name}: nothing from it arrives" + (f"; {fix}" if fix else ""))
+
+    node.create_timer(period, check)
+
+
+class PublishCounter:
+    """Publish and count per topic (nodes print the counts at exit, to check recordings)."""
+
+    def __init__(self) -> None:
+        self.counts: dict[str, int] = {}
+        self._names: dict[Any, str] = {}
+
+    def publish(self, pub, msg) -> None:
+        pub.publish(msg)
+        name = self._names.get(pub)
+        if name is None:   # Publisher.topic_name calls into rcl: look it up once
+            name = self._names[pub] = pub.topic_name
+        self.counts[name] = self.counts.get(name, 0) + 1
