@@ -16,19 +16,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def node_specs():
-    from smc_arm_controller.node import LAW_SPECS as ARM_LAW
-    from smc_arm_controller.node import NODE_SPECS as ARM_NODE
-    from smc_platform_controller.node import LAW_SPECS as PF_LAW
-    from smc_platform_controller.node import NODE_SPECS as PF_NODE
-    from smc_ros.controller_node import COMMON_SPECS
+    from smc_arm_controller.node import PARAM_GROUPS as ARM
+    from smc_platform_controller.node import PARAM_GROUPS as PF
+    from smc_ros.controller_node import COMMON
 
-    common = [(s.name, s) for s in COMMON_SPECS]
-    return {
-        ("smc_arm_controller", "arm_controller"):
-            [(s.name, s) for s in ARM_NODE] + common + list(ARM_LAW),
-        ("smc_platform_controller", "platform_controller"):
-            [(s.name, s) for s in PF_NODE] + common + list(PF_LAW),
-    }
+    def declared(groups):
+        own, *rest = groups
+        return [item for g in (own, COMMON, *rest) for item in g.declared()]
+
+    return {("smc_arm_controller", "arm_controller"): declared(ARM),
+            ("smc_platform_controller", "platform_controller"): declared(PF)}
 
 
 def extra_specs():

@@ -178,6 +178,37 @@ def test_an_int_for_a_double_is_taken_as_that_double(make_node):
     assert a.node.params["torque_limits"] == [1.0, 2.0, 3.0]
 
 
+def test_a_law_gain_is_checked_once_and_reaches_the_law_as_set(make_node, monkeypatch):
+    """A gain's way: its spec (the law's SPECS) -> the binder, which checks it once -> the
+    law's group of read-only values -> the law's configure. At start and at run time."""
+    from smc_core.params import ParamSpec, ParamValues
+
+    calls: list[tuple[str, object]] = []
+    validate = ParamSpec.validate
+
+    def counted(spec, value, label=None):
+        if spec.name == "K":
+            calls.append((label or spec.name, value))
+        return validate(spec, value, label)
+
+    monkeypatch.setattr(ParamSpec, "validate", counted)
+    n = make_node(ArmControllerNode, **{"ntsm.K": [30.0]})
+    assert calls == [("ntsm.K", [30.0])]   # at start: the override, once (defaults are valid)
+    law = n.node.law
+    assert isinstance(law.params, ParamValues) and law.params.K == [30.0]
+    np.testing.assert_array_equal(law.K, [30.0] * 3)
+    calls.clear()
+    assert n.set(**{"ntsm.K": [40.0, 41.0, 42.0]}).successful
+    assert calls == [("ntsm.K", [40.0, 41.0, 42.0])]
+    np.testing.assert_array_equal(n.node.law.K, [40.0, 41.0, 42.0])
+    with pytest.raises(AttributeError, match="read-only"):
+        n.node.law.params.K = [1.0]
+    calls.clear()
+    assert not n.set(**{"ntsm.K": [-1.0]}).successful
+    assert n.node.law.params.K == [40.0, 41.0, 42.0]
+    assert calls == [("ntsm.K", [-1.0])]
+
+
 @pytest.mark.parametrize(("cls", "params", "text"), [
     (PlatformControllerNode, {"limits.v_max": -1.0}, "limits.v_max = -1.0 is below its minimum 0"),
     (PlatformControllerNode, {"reference.type": "spiral"}, "reference.type = 'spiral' is not one"),

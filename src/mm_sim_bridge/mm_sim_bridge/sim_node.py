@@ -38,6 +38,7 @@ from mm_sim_bridge.robot_config import robot_from_params
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.state_publisher import StatePublisher
 from mm_sim_bridge.world import World, WorldConfig
+from smc_core.params import NodeValues, ParamGroup
 from smc_ros import wire
 from smc_ros.node_params import ParameterBinder
 from smc_ros.qos import COMMANDS_IN, DESCRIPTION
@@ -52,7 +53,7 @@ class SimNode(Node):
     @destroyed_on_failure
     def __init__(self, **kwargs: Any):
         super().__init__("sim", **kwargs)
-        self.binder = ParameterBinder(self, [(s.name, s) for s in SIM_SPECS], self._validate)
+        self.binder = ParameterBinder(self, [ParamGroup("", SIM_SPECS)], self._validate)
         p = self.binder.values
         robot, urdf = robot_from_params(p)   # the robot parameters are read-only
         self.robot: RobotSpec = robot
@@ -106,7 +107,7 @@ class SimNode(Node):
         return self.inputs.commands
 
     # -- parameters -----------------------------------------------------------------------------
-    def _validate(self, values: dict[str, Any], previous: dict[str, Any] | None) -> None:
+    def _validate(self, values: NodeValues, previous: NodeValues | None) -> None:
         joints = robot_from_params(values)[0].arm_joints
         if values["initial_arm"] and len(values["initial_arm"]) != len(joints):
             raise ValueError(f"initial_arm has {len(values['initial_arm'])} elements for "
@@ -128,7 +129,7 @@ class SimNode(Node):
         return keys
 
     @property
-    def p(self) -> dict[str, Any]:
+    def p(self) -> NodeValues:
         return self.binder.values
 
     # -- command inputs -------------------------------------------------------------------------

@@ -12,14 +12,6 @@ arm_controller:
     law: "ntsm"
     # per-joint |tau| limits [N m], one per joint or one for all; empty: the URDF's <limit effort> (table1: 200, 200, 100) (in [0, 100000]; at least 0 elements)
     torque_limits: []
-    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t), setpoint, or sine (setpoint + amplitude sin(2 pi frequency t)) (one of hold, paper, setpoint, sine)
-    reference.type: "hold"
-    # set-point [rad] of reference.type setpoint (the centre of sine), one per joint or one for all (in [-100, 100]; at least 1 elements)
-    reference.setpoint: [0.0]
-    # amplitude [rad] of reference.type sine, one per joint or one for all (in [0, 10]; at least 1 elements)
-    reference.amplitude: [0.2]
-    # frequency [Hz] of reference.type sine, one per joint or one for all (in [0, 100]; at least 1 elements)
-    reference.frequency: [0.2]
     # compute on every N-th JointState (in [1, 1000])
     decimation: 1
     # command while the watchdog is tripped or input is invalid: gravity compensation at the last valid state, or zero (one of gravity, zero)
@@ -30,6 +22,14 @@ arm_controller:
     publish_state: true
     # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
     time_source: "stamp"
+    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t), setpoint, or sine (setpoint + amplitude sin(2 pi frequency t)) (one of hold, paper, setpoint, sine)
+    reference.type: "hold"
+    # set-point [rad] of reference.type setpoint (the centre of sine), one per joint or one for all (in [-100, 100]; at least 1 elements)
+    reference.setpoint: [0.0]
+    # amplitude [rad] of reference.type sine, one per joint or one for all (in [0, 10]; at least 1 elements)
+    reference.amplitude: [0.2]
+    # frequency [Hz] of reference.type sine, one per joint or one for all (in [0, 100]; at least 1 elements)
+    reference.frequency: [0.2]
     # diagonal of the surface gain C of s = e' + C e (eq. 33); one value per joint, or one for all (in [0, 10000]; at least 1 elements)
     paper.C: [15.0]
     # eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38) (in [0, 10000]; 18 elements)

@@ -31,7 +31,7 @@ from smc_arm_controller.dynamics import DynamicsModel
 from smc_arm_controller.model import ArmModel, xi
 from smc_core.functions import clamp, sig, switching
 from smc_core.law import Law, make
-from smc_core.params import ParamSpec, odd_positive_int
+from smc_core.params import ParamSpec, ParamValues, odd_positive_int
 
 #: eta+ of eq. (37), row-major 3x6.
 ETA_PLUS_PAPER: tuple[float, ...] = (
@@ -70,11 +70,14 @@ def per_joint(name: str, values: Any, n: int) -> np.ndarray:
 class ArmLaw(Law):
     """Base of the arm laws: the model, torque clamping to the actuators' limits."""
 
-    def __init__(self, model: DynamicsModel, torque_limits: Any, **params: Any):
+    def __init__(self, model: DynamicsModel, torque_limits: Any,
+                 params: ParamValues | None = None, **values: Any):
+        """``params``: the law's gains checked already (a node's binder), or ``values`` by
+        name (checked here)."""
         self.model = model
         self.n = model.n
         self.torque_limits = per_joint("torque_limits", torque_limits, self.n)
-        super().__init__(**params)
+        super().__init__(params, **values)
 
     def vector(self, name: str, values: Any) -> np.ndarray:
         return per_joint(f"{self.name}.{name}", values, self.n)
@@ -259,5 +262,6 @@ DEFAULT_TORQUE_LIMITS = (200.0, 200.0, 100.0)
 
 def make_law(name: str, model: DynamicsModel | None = None,
              torque_limits: Any = DEFAULT_TORQUE_LIMITS, **params: Any) -> ArmLaw:
-    """Build the law ``name`` with its parameters (validated; raises ValueError)."""
+    """Build the law ``name`` with its parameters: checked values (``params=``, a
+    :class:`ParamValues`) or by name (checked; raises ValueError)."""
     return make(LAWS, "arm", name, model or ArmModel(), torque_limits, **params)

@@ -37,7 +37,7 @@ from smc_arm_controller.dynamics import (
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law, per_joint
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
-from smc_core.params import ParamSpec
+from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
 from smc_ros.qos import COMMAND_PUB, DESCRIPTION, LATEST, RELIABLE
@@ -65,31 +65,34 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               "all; empty: the URDF's <limit effort> (table1: "
               + ", ".join(f"{v:g}" for v in DEFAULT_TORQUE_LIMITS) + ")",
               lo=0.0, hi=1e5, min_length=0, item=float),
-    ParamSpec("reference.type", "hold",
-              "reference until a JointTrajectory arrives: hold (the joint positions of the "
-              "first state seen), paper (sin t, cos t, t cos t), setpoint, or sine "
-              "(setpoint + amplitude sin(2 pi frequency t))",
-              choices=tuple(REFERENCES)),
-    ParamSpec("reference.setpoint", [0.0], "set-point [rad] of reference.type setpoint (the "
-              "centre of sine), one per joint or one for all", lo=-100.0, hi=100.0,
-              min_length=1),
-    ParamSpec("reference.amplitude", [0.2], "amplitude [rad] of reference.type sine, one per "
-              "joint or one for all", lo=0.0, hi=10.0, min_length=1),
-    ParamSpec("reference.frequency", [0.2], "frequency [Hz] of reference.type sine, one per "
-              "joint or one for all", lo=0.0, hi=100.0, min_length=1),
     ParamSpec("decimation", 1, "compute on every N-th JointState", lo=1, hi=1000),
     ParamSpec("safe_effort", "gravity", "command while the watchdog is tripped or input is "
               "invalid: gravity compensation at the last valid state, or zero",
               choices=("gravity", "zero")),
 )
 
-#: A change of any of these restarts the reference (and the law's state) at the next state.
-REFERENCE_KEYS = ("reference.type", "reference.setpoint", "reference.amplitude",
-                  "reference.frequency", "joints")
+#: ``reference.*``: the reference until a JointTrajectory arrives (a change restarts it, and
+#: the law's state, at the next state).
+REFERENCE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("type", "hold",
+              "reference until a JointTrajectory arrives: hold (the joint positions of the "
+              "first state seen), paper (sin t, cos t, t cos t), setpoint, or sine "
+              "(setpoint + amplitude sin(2 pi frequency t))",
+              choices=tuple(REFERENCES)),
+    ParamSpec("setpoint", [0.0], "set-point [rad] of reference.type setpoint (the "
+              "centre of sine), one per joint or one for all", lo=-100.0, hi=100.0,
+              min_length=1),
+    ParamSpec("amplitude", [0.2], "amplitude [rad] of reference.type sine, one per "
+              "joint or one for all", lo=0.0, hi=10.0, min_length=1),
+    ParamSpec("frequency", [0.2], "frequency [Hz] of reference.type sine, one per "
+              "joint or one for all", lo=0.0, hi=100.0, min_length=1),
+)
 REFERENCE_VECTORS = ("setpoint", "amplitude", "frequency")
 
-LAW_SPECS: tuple[tuple[str, ParamSpec], ...] = tuple(
-    (f"{name}.{spec.name}", spec) for name, cls in LAWS.items() for spec in cls.SPECS)
+#: Every parameter of the node but the common ones: its own, ``reference.*``, each law's.
+PARAM_GROUPS: tuple[ParamGroup, ...] = (
+    ParamGroup("", NODE_SPECS), ParamGroup("reference", REFERENCE_SPECS),
+    *(cls.group() for cls in LAWS.values()))
 
 
 class ArmControllerNode(SlidingModeControllerNode):
@@ -116,7 +119,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             self._load_model(self._start_up_value("robot_description", ""),
                              self._start_up_value("joints", NODE_SPECS[0].default),
                              at_start=True)
-        self.bind_parameters([(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS))
+        self.bind_parameters(PARAM_GROUPS)
         if self._model_kind == "pinocchio" and not self._urdf:
             self._model_error = "waiting for the robot's URDF on /robot_description"
             self.get_logger().info(f"model pinocchio: {self._model_error}")
@@ -130,7 +133,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
                                  self._on_trajectory, RELIABLE)
         self.get_logger().info(
-            f"arm_controller: law {self.params['law']}, joints {self.params['joints']}")
+            f"arm_controller: law {self.params.law}, joints {self.params.joints}")
 
     # -- parameters -----------------------------------------------------------------------------
     # -- the model ------------------------------------------------------------------------------
@@ -164,7 +167,7 @@ class ArmControllerNode(SlidingModeControllerNode):
                 self.get_logger().error(f"model pinocchio: {self._model_error}")
             return
         try:
-            self._load_model(msg.data, self.params["joints"], at_start=False)
+            self._load_model(msg.data, self.params.joints, at_start=False)
             law = self.validate_parameters(self.params, None)
         except ValueError as exc:
             self.model = None
@@ -177,64 +180,63 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.get_logger().info(f"model pinocchio: {self.model.n} joints from "
                                "/robot_description")
 
-    def torque_limits(self, v: dict[str, Any]) -> np.ndarray:
+    def torque_limits(self, v: NodeValues) -> np.ndarray:
         """``torque_limits``, or where empty the URDF's efforts (table1: the paper arm's)."""
-        n = len(v["joints"])
-        if v["torque_limits"]:
-            return per_joint("torque_limits", v["torque_limits"], n)
+        n = len(v.joints)
+        if v.torque_limits:
+            return per_joint("torque_limits", v.torque_limits, n)
         if self._model_kind == "table1":
             return np.array(DEFAULT_TORQUE_LIMITS)
         try:
-            return effort_limits(self._urdf, v["joints"])
+            return effort_limits(self._urdf, v.joints)
         except ModelError as exc:
             raise ValueError(f"torque_limits is empty and {exc}: set torque_limits") from None
 
     # -- parameters -----------------------------------------------------------------------------
-    def validate_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None
+    def validate_parameters(self, v: NodeValues, previous: NodeValues | None
                             ) -> ArmLaw | None:
         """The law the values ask for (not installed; None while the pinocchio model waits
         for its URDF); a runtime ``joints`` change checked against the latest JointState."""
-        n = len(v["joints"])
+        n = len(v.joints)
         if self._model_kind == "table1" and n != 3:
             raise ValueError(f"model table1 is the paper's 3-joint arm, joints has {n}: for "
                              "another arm set model: pinocchio and robot_description")
         for key in REFERENCE_VECTORS:
-            per_joint(f"reference.{key}", v[f"reference.{key}"], n)
-        if v["reference.type"] == "paper" and n != 3:
+            per_joint(f"reference.{key}", v.reference[key], n)
+        if v.reference.type == "paper" and n != 3:
             raise ValueError(f"reference.type paper is the paper's 3-joint q_d, joints has {n}")
-        if previous is not None and list(v["joints"]) != previous["joints"]:
+        if previous is not None and v.joints != previous.joints:
             if self._model_kind == "pinocchio":
                 raise ValueError("joints cannot change at run time with model pinocchio (the "
                                  "model is built for them at start)")
-            err = self._check_joints_against_latest(list(v["joints"]))
+            err = self._check_joints_against_latest(list(v.joints))
             if err:
                 raise ValueError(err)
         if self.model is None:
             return None
         if self.model.n != n:
             raise ValueError(f"the model has {self.model.n} joints, joints has {n}")
-        name = v["law"]
-        params = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith(name + ".")}
-        return make_law(name, self.model, self.torque_limits(v), **params)
+        return make_law(v.law, self.model, self.torque_limits(v), params=v.group(v.law))
 
-    def install_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None,
+    def install_parameters(self, v: NodeValues, previous: NodeValues | None,
                            law: ArmLaw) -> None:
         """The new law takes over at the next state: its integrator continues the old one's,
         unless the reference or the joints changed (then the reference restarts)."""
-        if previous is not None and any(previous[k] != v[k] for k in REFERENCE_KEYS):
+        if previous is not None and (v.reference != previous.reference
+                                     or v.joints != previous.joints):
             self.step_clock.restart()  # a new reference starts now, from the next state
             self.reference = None
         elif self.law is not None and law is not None:
             law.continue_from(self.law)
         self.law = law
-        self._joints = list(v["joints"])
+        self._joints = list(v.joints)
         self._sliding_names = [f"s{i + 1}" for i in range(len(self._joints))]
-        self._ref_values = (v["reference.type"], {
-            key: per_joint(f"reference.{key}", v[f"reference.{key}"], len(self._joints))
+        self._ref_values = (v.reference.type, {
+            key: per_joint(f"reference.{key}", v.reference[key], len(self._joints))
             for key in REFERENCE_VECTORS})
         self._index_cache = ((), None)
-        self._decimation = int(v["decimation"])
-        self._safe_mode = v["safe_effort"]
+        self._decimation = int(v.decimation)
+        self._safe_mode = v.safe_effort
 
     def on_time_reset(self) -> None:
         self._trajectory = None
@@ -367,7 +369,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.publish(self.cmd_pub, wire.encode_float64_multi_array(tau.tolist()))
         nan = [math.nan] * len(self._joints)
         self.publish_state(header, SlidingModeState(
-            law=self.params["law"], axis_names=self._joints, reference=nan, feedback=nan,
+            law=self.params.law, axis_names=self._joints, reference=nan, feedback=nan,
             error=nan, error_dot=nan, sliding_names=self._sliding_names,
             sliding_variable=nan, output_names=self._joints,
             output=floats(tau), output_raw=floats(tau), saturated=[False] * len(tau),

@@ -1,7 +1,8 @@
 """The base of every control law in the suite, arm and platform alike (no rclpy).
 
-A law declares its parameters as :class:`~smc_core.params.ParamSpec` (``SPECS``), gets them
-validated here, stores them in its ``configure`` hook, and computes its unlimited output in
+A law declares its parameters as :class:`~smc_core.params.ParamSpec` (``SPECS``: its
+:meth:`Law.group`), takes them checked (a node's binder checks each value once; values by name
+are checked here), stores them in its ``configure`` hook, and computes its unlimited output in
 ``raw``; the subsystem's base class (``ArmLaw``, ``PlatformLaw``) applies the limits. The
 laws of a subsystem sit in a registry (name -> class) that :func:`make` builds from.
 """
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from smc_core.params import ParamSpec
+from smc_core.params import ParamGroup, ParamSpec, ParamValues
 
 
 class Law:
@@ -20,24 +21,20 @@ class Law:
     role: ClassVar[str] = "improved"
     SPECS: ClassVar[tuple[ParamSpec, ...]] = ()
 
-    def __init__(self, **params: Any) -> None:
-        self.params = self.validated(params)
-        self.configure(**self.params)
+    def __init__(self, params: ParamValues | None = None, **values: Any) -> None:
+        """``params``: the law's values as checked already (a node's parameter binder); or
+        the values by name, checked here (offline tools, tests)."""
+        if params is None:
+            params = self.group().validated(values)
+        elif values:
+            raise TypeError("give the law's parameters as checked values or by name, not both")
+        self.params = params
+        self.configure(**params)
 
     @classmethod
-    def validated(cls, params: dict[str, Any]) -> dict[str, Any]:
-        """Every parameter of the law: the defaults with ``params`` over them, each checked
-        by its spec; raises ``ValueError`` naming the first bad or unknown one."""
-        specs = {s.name: s for s in cls.SPECS}
-        unknown = set(params) - set(specs)
-        if unknown:
-            raise ValueError(f"law {cls.name} has no parameter(s) {', '.join(sorted(unknown))}")
-        values = {s.name: s.default for s in cls.SPECS} | params
-        for key, value in values.items():
-            err = specs[key].validate(value)
-            if err:
-                raise ValueError(err)
-        return values
+    def group(cls) -> ParamGroup:
+        """The law's parameters, declared on a node under the law's name (``ntsm.K``)."""
+        return ParamGroup(cls.name, cls.SPECS)
 
     def configure(self, **values: Any) -> None:
         """Store the law's own parameters (validated); raise ``ValueError`` on a bad

@@ -1,15 +1,16 @@
 """Declarative parameter specifications (pure Python, no rclpy).
 
 A :class:`ParamSpec` carries a parameter's default, description and constraints. The control
-laws publish their specs, the nodes declare them to ROS with descriptors and ranges
-(:mod:`smc_ros.node_params`) and the offline tools validate CLI input with the same specs, so
-each constraint is written once.
+laws publish their specs (a :class:`ParamGroup` each), the nodes declare them to ROS with
+descriptors and ranges (:mod:`smc_ros.node_params`) and the offline tools validate CLI input
+with the same specs, so each constraint is written once. A checked group comes back as
+:class:`ParamValues` (read-only, typed by its specs), which a law takes as it is.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -138,3 +139,115 @@ def odd_positive_int(name: str) -> Check:
         return None
 
     return check
+
+
+class ParamValues(Mapping[str, Any]):
+    """A group's parameter values, each one checked by its spec, read-only: a mapping of the
+    specs' names (``**gains`` passes them on) with attribute access (``gains.K``).
+
+    :meth:`ParamGroup.validated` makes one from unchecked input; :meth:`checked` wraps values
+    that were checked already (the node's parameter binder checks each value once, as it is
+    set), so nothing downstream validates them again."""
+
+    __slots__ = ("_values",)
+
+    def __init__(self, values: Mapping[str, Any]) -> None:
+        object.__setattr__(self, "_values", {k: list(v) if isinstance(v, list | tuple) else v
+                                             for k, v in values.items()})
+
+    @classmethod
+    def checked(cls, values: Mapping[str, Any]) -> ParamValues:
+        """Values already checked by their specs (the caller's word for it)."""
+        return cls(values)
+
+    def __getitem__(self, name: str) -> Any:
+        return self._values[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self._values[name]
+        except KeyError:
+            raise AttributeError(f"no parameter {name!r} (has {', '.join(self._values)})"
+                                 ) from None
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("parameter values are read-only")
+
+    def __repr__(self) -> str:
+        return f"ParamValues({self._values!r})"
+
+
+@dataclass(frozen=True)
+class ParamGroup:
+    """Parameters declared together under one prefix: a law's gains (``ntsm`` -> the node's
+    ``ntsm.K``, ``ntsm.phi``...), the platform's ``limits``, a ``reference``; ``""`` for a
+    node's own top-level parameters."""
+
+    prefix: str
+    specs: tuple[ParamSpec, ...]
+
+    def declared(self) -> list[tuple[str, ParamSpec]]:
+        """``(node parameter name, spec)`` for each spec."""
+        return [(f"{self.prefix}.{s.name}" if self.prefix else s.name, s) for s in self.specs]
+
+    def validated(self, values: Mapping[str, Any]) -> ParamValues:
+        """The defaults with ``values`` over them, each checked by its spec; ``ValueError``
+        naming the first bad or unknown one."""
+        specs = {s.name: s for s in self.specs}
+        unknown = set(values) - set(specs)
+        if unknown:
+            raise ValueError(f"{self.prefix or 'the node'} has no parameter(s) "
+                             f"{', '.join(sorted(unknown))}")
+        full = {s.name: s.default for s in self.specs} | dict(values)
+        for key, value in full.items():
+            err = specs[key].validate(value)
+            if err:
+                raise ValueError(err)
+        return ParamValues.checked(full)
+
+
+class NodeValues(Mapping[str, Any]):
+    """Every parameter of a node, checked, read-only: by its declared name
+    (``values["ntsm.K"]``, as ROS names it), by group (``values.group("ntsm")``: the law's
+    :class:`ParamValues`, keyed by the specs' own names) and as attributes (``values.law`` for
+    a top-level parameter, ``values.reference`` for a group)."""
+
+    __slots__ = ("_flat", "_groups")
+
+    def __init__(self, groups: Sequence[ParamGroup], flat: Mapping[str, Any]) -> None:
+        merged: dict[str, dict[str, Any]] = {}
+        for g in groups:
+            merged.setdefault(g.prefix, {}).update(
+                {s.name: flat[name] for name, s in g.declared()})
+        object.__setattr__(self, "_flat", dict(flat))
+        object.__setattr__(self, "_groups", {p: ParamValues.checked(v)
+                                             for p, v in merged.items()})
+
+    def group(self, prefix: str) -> ParamValues:
+        return self._groups[prefix]
+
+    def __getitem__(self, name: str) -> Any:
+        return self._flat[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._flat)
+
+    def __len__(self) -> int:
+        return len(self._flat)
+
+    def __getattr__(self, name: str) -> Any:
+        if name in self._groups and name:
+            return self._groups[name]
+        root = self._groups.get("")
+        if root is not None and name in root:
+            return root[name]
+        raise AttributeError(f"no parameter or group {name!r}")
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("parameter values are read-only")

@@ -52,3 +52,26 @@ def test_float_path_of_the_two_argument_functions():
     arr, flags = f.rate_limit(np.array(VALUES), prev, 0.3)
     for x, p, e, fl in zip(VALUES, prev, arr, flags, strict=True):
         assert f.rate_limit(float(x), float(p), 0.3) == (float(e), bool(fl))
+
+
+def test_param_groups_check_once_and_give_read_only_typed_values():
+    import pytest
+
+    from smc_core.params import NodeValues, ParamGroup, ParamSpec, ParamValues
+
+    g = ParamGroup("ntsm", (ParamSpec("K", [30.0], "gain", lo=0.0, min_length=1),
+                            ParamSpec("p", 5, "exponent")))
+    assert g.declared() == [("ntsm.K", g.specs[0]), ("ntsm.p", g.specs[1])]
+    v = g.validated({"K": [2.0]})
+    assert isinstance(v, ParamValues) and v.K == [2.0] and v.p == 5 and dict(v) == {
+        "K": [2.0], "p": 5}
+    with pytest.raises(ValueError, match=r"K = -1\.0 is below its minimum 0"):
+        g.validated({"K": [-1.0]})
+    with pytest.raises(ValueError, match="ntsm has no parameter"):
+        g.validated({"q": 1})
+    with pytest.raises(AttributeError, match="read-only"):
+        v.K = [1.0]
+    root = ParamGroup("", (ParamSpec("law", "ntsm", "law"),))
+    node = NodeValues([root, g], {"law": "ntsm", "ntsm.K": [3.0], "ntsm.p": 5})
+    assert node.law == "ntsm" and node["ntsm.K"] == [3.0] and node.group("ntsm").K == [3.0]
+    assert node.ntsm == ParamValues({"K": [3.0], "p": 5})

@@ -8,6 +8,14 @@ platform_controller:
     stamped: false
     # frame_id of TwistStamped commands
     frame_id: "base_link"
+    # the reference starts at the robot's first pose offset by this Kanayama error (xe [m], ye [m], the [rad]) (in [-100, 100]; 3 elements)
+    initial_error: [0.0, 0.0, 0.0]
+    # state input older than this [s, steady clock] trips the watchdog (safe output until fresh input arrives) (in [0.001, 3600])
+    state_timeout: 0.25
+    # publish ~/state (SlidingModeState) every step
+    publish_state: true
+    # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
+    time_source: "stamp"
     # trajectory until a streamed reference arrives: hold (stand still at the first pose seen), circle, line or figure_eight (one of hold, circle, line, figure_eight)
     reference.type: "hold"
     # reference speed v_r of circle/line [m/s] (in [-10, 10])
@@ -18,14 +26,6 @@ platform_controller:
     reference.a: 2.0
     # figure-eight angular rate w [rad/s] (in [0.001, 10])
     reference.w: 0.5
-    # the reference starts at the robot's first pose offset by this Kanayama error (xe [m], ye [m], the [rad]) (in [-100, 100]; 3 elements)
-    initial_error: [0.0, 0.0, 0.0]
-    # state input older than this [s, steady clock] trips the watchdog (safe output until fresh input arrives) (in [0.001, 3600])
-    state_timeout: 0.25
-    # publish ~/state (SlidingModeState) every step
-    publish_state: true
-    # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
-    time_source: "stamp"
     # |v| limit [m/s] (in [0, 100])
     limits.v_max: 1.5
     # |omega| limit [rad/s] (the paper's k2 = 8 saturates here) (in [0, 1000])

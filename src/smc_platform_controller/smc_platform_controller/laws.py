@@ -22,7 +22,7 @@ import numpy as np
 
 from smc_core.functions import atan, clamp, cos, rate_limit, sgn, sin, switching
 from smc_core.law import Law, make
-from smc_core.params import ParamSpec
+from smc_core.params import ParamGroup, ParamSpec, ParamValues
 
 
 @dataclass
@@ -56,6 +56,10 @@ LIMIT_SPECS: tuple[ParamSpec, ...] = (
 )
 
 
+#: The limits as declared on the node (``limits.v_max``...).
+LIMITS = ParamGroup("limits", LIMIT_SPECS)
+
+
 def _no_flags(like):
     return False if isinstance(like, float) else np.zeros(np.shape(like), dtype=bool)
 
@@ -65,15 +69,14 @@ class PlatformLaw(Law):
 
     SLIDING_NAMES: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, limits: dict[str, float] | None = None, **params: Any):
-        lim = {s.name: s.default for s in LIMIT_SPECS} | (limits or {})
-        for spec in LIMIT_SPECS:
-            err = spec.validate(lim[spec.name])
-            if err:
-                raise ValueError(err)
-        self.limits = lim
+    def __init__(self, limits: ParamValues | dict[str, float] | None = None,
+                 params: ParamValues | None = None, **values: Any):
+        """``limits`` and ``params`` checked already (:class:`ParamValues`, from a node's
+        binder) or by name (checked here)."""
+        self.limits = (limits if isinstance(limits, ParamValues)
+                       else LIMITS.validated(limits or {}))
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
-        super().__init__(**params)
+        super().__init__(params, **values)
 
     def reset(self) -> None:
         self._prev = None
@@ -209,6 +212,8 @@ class KanayamaLaw(PlatformLaw):
 LAWS: dict[str, type[PlatformLaw]] = {c.name: c for c in (PaperLaw, SmcLaw, KanayamaLaw)}
 
 
-def make_law(name: str, limits: dict[str, float] | None = None, **params: Any) -> PlatformLaw:
-    """Build the law ``name`` (validated; raises ValueError)."""
+def make_law(name: str, limits: ParamValues | dict[str, float] | None = None,
+             **params: Any) -> PlatformLaw:
+    """Build the law ``name`` with ``limits`` and its parameters: checked values
+    (``params=``, a :class:`ParamValues`) or by name (checked; raises ValueError)."""
     return make(LAWS, "platform", name, limits, **params)

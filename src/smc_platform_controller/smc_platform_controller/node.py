@@ -20,9 +20,9 @@ from nav_msgs.msg import Odometry
 from mm_interfaces.msg import PlatformReference as PlatformReferenceMsg
 from mm_interfaces.msg import SlidingModeState
 from smc_core.functions import yaw_from_quaternion
-from smc_core.params import ParamSpec
+from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_platform_controller.kinematics import error_rate, kanayama_error, reference_from_error
-from smc_platform_controller.laws import LAWS, LIMIT_SPECS, PlatformLaw, make_law
+from smc_platform_controller.laws import LAWS, LIMITS, PlatformLaw, make_law
 from smc_platform_controller.reference import (
     REFERENCES,
     PlatformReference,
@@ -43,23 +43,30 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("stamped", False, "publish geometry_msgs/TwistStamped instead of Twist",
               read_only=True),
     ParamSpec("frame_id", "base_link", "frame_id of TwistStamped commands"),
-    ParamSpec("reference.type", "hold", "trajectory until a streamed reference arrives: "
-              "hold (stand still at the first pose seen), circle, line or figure_eight",
-              choices=tuple(REFERENCES)),
-    ParamSpec("reference.v_r", 1.0, "reference speed v_r of circle/line [m/s]",
-              lo=-10.0, hi=10.0),
-    ParamSpec("reference.omega_r", 1.0, "reference turn rate omega_r of the circle [rad/s]",
-              lo=-10.0, hi=10.0),
-    ParamSpec("reference.a", 2.0, "figure-eight half-width a [m]", lo=1e-3, hi=1e3),
-    ParamSpec("reference.w", 0.5, "figure-eight angular rate w [rad/s]", lo=1e-3, hi=10.0),
     ParamSpec("initial_error", [0.0, 0.0, 0.0], "the reference starts at the robot's first "
               "pose offset by this Kanayama error (xe [m], ye [m], the [rad])",
               lo=-100.0, hi=100.0, length=3),
 )
 
-LAW_SPECS: tuple[tuple[str, ParamSpec], ...] = (
-    tuple((f"limits.{s.name}", s) for s in LIMIT_SPECS)
-    + tuple((f"{name}.{spec.name}", spec) for name, cls in LAWS.items() for spec in cls.SPECS))
+#: ``reference.*``: the trajectory until a streamed reference arrives (a change restarts it
+#: from the current pose).
+REFERENCE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("type", "hold", "trajectory until a streamed reference arrives: "
+              "hold (stand still at the first pose seen), circle, line or figure_eight",
+              choices=tuple(REFERENCES)),
+    ParamSpec("v_r", 1.0, "reference speed v_r of circle/line [m/s]",
+              lo=-10.0, hi=10.0),
+    ParamSpec("omega_r", 1.0, "reference turn rate omega_r of the circle [rad/s]",
+              lo=-10.0, hi=10.0),
+    ParamSpec("a", 2.0, "figure-eight half-width a [m]", lo=1e-3, hi=1e3),
+    ParamSpec("w", 0.5, "figure-eight angular rate w [rad/s]", lo=1e-3, hi=10.0),
+)
+
+#: Every parameter of the node but the common ones: its own, ``reference.*``, ``limits.*``,
+#: each law's.
+PARAM_GROUPS: tuple[ParamGroup, ...] = (
+    ParamGroup("", NODE_SPECS), ParamGroup("reference", REFERENCE_SPECS), LIMITS,
+    *(cls.group() for cls in LAWS.values()))
 
 QUATERNION_TOLERANCE = 1e-3
 
@@ -73,8 +80,8 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self.law: PlatformLaw | None = None
         self.reference: PlatformReference | None = None
         self._streamed: Streamed | None = None
-        self.bind_parameters([(s.name, s) for s in NODE_SPECS] + list(LAW_SPECS))
-        self._stamped = bool(self.params["stamped"])
+        self.bind_parameters(PARAM_GROUPS)
+        self._stamped = bool(self.params.stamped)
         self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
                                                     "/cmd_vel", COMMAND_PUB)
         create_wire_subscription(self, Odometry, "/odom", wire.decode_odometry, self._on_odom,
@@ -82,30 +89,27 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
                                  RELIABLE)
         self.get_logger().info(
-            f"platform_controller: law {self.params['law']}, reference "
-            f"{self.params['reference.type']}, {'TwistStamped' if self._stamped else 'Twist'}")
+            f"platform_controller: law {self.params.law}, reference "
+            f"{self.params.reference.type}, {'TwistStamped' if self._stamped else 'Twist'}")
 
     # -- parameters -----------------------------------------------------------------------------
-    def validate_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None
+    def validate_parameters(self, v: NodeValues, previous: NodeValues | None
                             ) -> PlatformLaw:
         """The law the values ask for (not installed)."""
-        name = v["law"]
-        params = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith(name + ".")}
-        limits = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("limits.")}
-        return make_law(name, limits, **params)
+        return make_law(v.law, v.limits, params=v.group(v.law))
 
-    def install_parameters(self, v: dict[str, Any], previous: dict[str, Any] | None,
+    def install_parameters(self, v: NodeValues, previous: NodeValues | None,
                            law: PlatformLaw) -> None:
         """The new law takes over at the next odometry, continuing the old one's state; a
         changed reference restarts from the current pose."""
-        ref_keys = [k for k in v if k.startswith("reference.") or k == "initial_error"]
-        if previous is not None and any(previous[k] != v[k] for k in ref_keys):
+        if previous is not None and (v.reference != previous.reference
+                                     or v.initial_error != previous.initial_error):
             self.step_clock.restart()   # the new reference starts from the current pose
             self.reference = None
         if self.law is not None:
             law.continue_from(self.law)
         self.law = law
-        self._ref_values = {k: v[k] for k in ref_keys}
+        self._reference_values = (v.reference, v.initial_error)
 
     def on_time_reset(self) -> None:
         self.reference = None
@@ -127,11 +131,10 @@ class PlatformControllerNode(SlidingModeControllerNode):
         return x, y, yaw_from_quaternion(ox, oy, oz, ow)
 
     def _make_reference(self, x: float, y: float, th: float) -> PlatformReference:
-        r = self._ref_values
-        x0, y0, th0 = reference_from_error(x, y, th, *r["initial_error"])
-        return make_reference(r["reference.type"], float(x0), float(y0), float(th0),
-                              v_r=r["reference.v_r"], omega_r=r["reference.omega_r"],
-                              a=r["reference.a"], w=r["reference.w"])
+        r, initial_error = self._reference_values
+        x0, y0, th0 = reference_from_error(x, y, th, *initial_error)
+        return make_reference(r.type, float(x0), float(y0), float(th0), v_r=r.v_r,
+                              omega_r=r.omega_r, a=r.a, w=r.w)
 
     def _on_odom(self, msg: wire.OdometryView) -> None:
         try:
@@ -181,7 +184,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
     def _command(self, v: float, w: float, header: wire.Header) -> bytes:
         if self._stamped:
             return wire.encode_twist_stamped(header.stamp.sec, header.stamp.nanosec,
-                                             self.params["frame_id"], v, w)
+                                             self.params.frame_id, v, w)
         return wire.encode_twist(v, w)
 
     def _send(self, v: float, w: float, header: wire.Header) -> None:
@@ -192,7 +195,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self._send(0.0, 0.0, header)
         nan = [math.nan] * 3
         self.publish_state(header, SlidingModeState(
-            law=self.params["law"], axis_names=AXES, reference=nan, feedback=nan, error=nan,
+            law=self.params.law, axis_names=AXES, reference=nan, feedback=nan, error=nan,
             error_dot=nan, sliding_names=self.law.SLIDING_NAMES,
             sliding_variable=[math.nan] * len(self.law.SLIDING_NAMES), output_names=OUTPUTS,
             output=[0.0, 0.0], output_raw=[0.0, 0.0], saturated=[False, False],

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from mm_interfaces.msg import SlidingModeState
-from smc_core.params import ParamSpec
+from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_core.timing import LogThrottle, StepClock, Watchdog
 from smc_ros import wire
 from smc_ros.node_params import ParameterBinder
@@ -39,6 +39,8 @@ COMMON_SPECS: tuple[ParamSpec, ...] = (
               "drivers that do not stamp; sim time with use_sim_time)",
               choices=("stamp", "clock"), read_only=True),
 )
+
+COMMON = ParamGroup("", COMMON_SPECS)
 
 WATCHDOG_PERIOD = 0.02
 #: At most one "watchdog tripped" and one "control resumed" line per this many seconds.
@@ -109,31 +111,30 @@ class SlidingModeControllerNode(Node):
         super().destroy_node()
 
     # -- parameters -------------------------------------------------------------------------
-    def bind_parameters(self, specs: Sequence[tuple[str, ParamSpec]]) -> None:
-        """Declare the common and the node's parameters, validate the start-up values and
-        install them (raises ``ValueError`` naming every invalid one)."""
-        self.binder = ParameterBinder(self, [(s.name, s) for s in COMMON_SPECS] + list(specs),
-                                      self.validate_parameters, self._install)
+    def bind_parameters(self, groups: Sequence[ParamGroup]) -> None:
+        """Declare the node's groups after the common parameters, validate the start-up
+        values and install them (raises ``ValueError`` naming every invalid one)."""
+        self.binder = ParameterBinder(self, [COMMON, *groups], self.validate_parameters,
+                                      self._install)
 
-    def _install(self, values: dict[str, Any], previous: dict[str, Any] | None,
+    def _install(self, values: NodeValues, previous: NodeValues | None,
                  prepared: Any) -> None:
-        self.watchdog.timeout = float(values["state_timeout"])
-        self.publish_state_enabled = bool(values["publish_state"])
-        self._time_source = values["time_source"]
+        self.watchdog.timeout = float(values.state_timeout)
+        self.publish_state_enabled = bool(values.publish_state)
+        self._time_source = values.time_source
         self.install_parameters(values, previous, prepared)
 
-    def validate_parameters(self, values: dict[str, Any], previous: dict[str, Any] | None
-                            ) -> Any:
+    def validate_parameters(self, values: NodeValues, previous: NodeValues | None) -> Any:
         """What a change needs (the candidate law), built without installing it; raises
         ``ValueError`` with the reason to reject it. ``previous`` is None at start-up."""
         raise NotImplementedError
 
-    def install_parameters(self, values: dict[str, Any], previous: dict[str, Any] | None,
+    def install_parameters(self, values: NodeValues, previous: NodeValues | None,
                            prepared: Any) -> None:
         raise NotImplementedError
 
     @property
-    def params(self) -> dict[str, Any]:
+    def params(self) -> NodeValues:
         return self.binder.values
 
     # -- time -------------------------------------------------------------------------------

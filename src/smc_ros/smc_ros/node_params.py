@@ -13,7 +13,7 @@ from __future__ import annotations
 import array
 import difflib
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -25,13 +25,13 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from smc_core.params import ParamSpec
+from smc_core.params import NodeValues, ParamGroup, ParamSpec
 
 #: ``validate(candidate, previous)``: what the change needs, or ``ValueError`` (``previous``
 #: is None for the start-up values).
-Validate = Callable[[dict[str, Any], dict[str, Any] | None], Any]
+Validate = Callable[[NodeValues, NodeValues | None], Any]
 #: ``install(values, previous, prepared)``: the side effects of an accepted change.
-Install = Callable[[dict[str, Any], dict[str, Any] | None, Any], None]
+Install = Callable[[NodeValues, NodeValues | None, Any], None]
 
 
 def _descriptor(spec: ParamSpec, name: str) -> ParameterDescriptor:
@@ -75,26 +75,31 @@ ROS_OWN_PREFIXES = ("qos_overrides.",)
 
 
 class ParameterBinder:
-    """Declares specs on ``node``, keeps their current values, validates every change and
-    installs the accepted ones. Create it once the node holds everything ``install`` uses.
+    """Declares the ``groups`` on ``node``, keeps their current values (:attr:`values`, a
+    read-only :class:`~smc_core.params.NodeValues`), checks every change once and installs
+    the accepted ones. Create it once the node holds everything ``install`` uses.
 
     Start-up values (``-p`` and ``--params-file`` overrides) are checked here, before rclpy
     sees them: an int for a float parameter is taken as that float, and an invalid value
     raises ``ValueError`` with one line per parameter naming the value and the constraint
-    (the node's runner turns it into exit code 2), instead of rclpy's own exception."""
+    (the node's runner turns it into exit code 2), instead of rclpy's own exception. Each
+    value is checked by its spec once; ``validate`` and ``install`` get the checked values
+    and pass a group on as it is (a law takes its :class:`~smc_core.params.ParamValues`
+    without checking them again)."""
 
-    def __init__(self, node: Node, specs: Iterable[tuple[str, ParamSpec]],
+    def __init__(self, node: Node, groups: Sequence[ParamGroup],
                  validate: Validate | None = None, install: Install | None = None):
         self._node = node
-        self._specs: dict[str, ParamSpec] = {}
+        self._groups = tuple(groups)
+        self._specs: dict[str, ParamSpec] = dict(
+            item for g in self._groups for item in g.declared())
         self._validate = validate
         self._install = install
-        self._pending: tuple[dict[str, Any], Any] | None = None
-        self.values: dict[str, Any] = {}
+        self._pending: tuple[NodeValues, Any] | None = None
         overrides = getattr(node, "_parameter_overrides", {})
         errors: list[str] = []
-        for name, spec in specs:
-            self._specs[name] = spec
+        flat: dict[str, Any] = {}
+        for name, spec in self._specs.items():
             value = spec.default
             if name in overrides:
                 value = self._python(name, overrides[name].value)
@@ -102,27 +107,31 @@ class ParameterBinder:
                 if err:
                     errors.append(err)
                     value = spec.default
-            kind = _ros_type(spec)
-            if spec.kind is list and not spec.default:
-                # An empty list has no type of its own (rclpy would take a byte array).
-                node.declare_parameter(name, kind, _descriptor(spec, name),
-                                       ignore_override=True)
-                node.set_parameters([Parameter(name, kind, value)])
-            else:
-                node.declare_parameter(name, spec.default, _descriptor(spec, name),
-                                       ignore_override=True)
-                if value != spec.default:
-                    node.set_parameters([Parameter(name, kind, value)])
-            self.values[name] = value
+            self._declare(name, spec, value)
+            flat[name] = value
         if errors:
             raise ValueError("invalid parameter(s): " + "; ".join(errors))
-        err, prepared = self.check(self.values, None)
-        if err:
-            raise ValueError(f"invalid parameters: {err}")
+        self.values = NodeValues(self._groups, flat)
+        try:
+            prepared = self._prepare(self.values, None)
+        except ValueError as exc:
+            raise ValueError(f"invalid parameters: {exc}") from None
         if self._install is not None:
             self._install(self.values, None, prepared)
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._post_set)
+
+    def _declare(self, name: str, spec: ParamSpec, value: Any) -> None:
+        node, kind = self._node, _ros_type(spec)
+        if spec.kind is list and not spec.default:
+            # An empty list has no type of its own (rclpy would take a byte array).
+            node.declare_parameter(name, kind, _descriptor(spec, name), ignore_override=True)
+            node.set_parameters([Parameter(name, kind, value)])
+        else:
+            node.declare_parameter(name, spec.default, _descriptor(spec, name),
+                                   ignore_override=True)
+            if value != spec.default:
+                node.set_parameters([Parameter(name, kind, value)])
 
     def _python(self, name: str, value: Any) -> Any:
         spec = self._specs[name]
@@ -131,37 +140,30 @@ class ParameterBinder:
             return []   # a YAML "[]" override carries no element type: empty list
         return spec.coerce(value)
 
-    def check(self, values: dict[str, Any], previous: dict[str, Any] | None
-              ) -> tuple[str | None, Any]:
-        """``(error, None)`` or ``(None, prepared)``: the specs, then ``validate``; nothing
-        is changed."""
-        for name, value in values.items():
-            spec = self._specs.get(name)
-            if spec is not None:
-                err = spec.validate(value, name)
-                if err:
-                    return err, None
-        if self._validate is None:
-            return None, None
-        try:
-            return None, self._validate(values, previous)
-        except ValueError as exc:
-            return str(exc), None
+    def _prepare(self, values: NodeValues, previous: NodeValues | None) -> Any:
+        """What the node's ``validate`` builds for ``values`` (``ValueError``: rejected)."""
+        return None if self._validate is None else self._validate(values, previous)
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         ours = [p for p in params if p.name in self._specs]
         if not ours:   # rclpy's own (use_sim_time...): nothing of ours to check or install
             self._pending = None
             return SetParametersResult(successful=True)
-        proposed = dict(self.values)
+        flat = dict(self.values)
+        err = None
         for p in ours:
-            proposed[p.name] = self._python(p.name, p.value)
-        err, prepared = self.check(proposed, self.values)
-        if err:
+            flat[p.name] = self._python(p.name, p.value)
+            err = err or self._specs[p.name].validate(flat[p.name], p.name)
+        if err is None:
+            proposed = NodeValues(self._groups, flat)
+            try:
+                self._pending = (proposed, self._prepare(proposed, self.values))
+            except ValueError as exc:
+                err = str(exc)
+        if err is not None:
             self._pending = None
             self._node.get_logger().warn(f"parameter change rejected: {err}")
             return SetParametersResult(successful=False, reason=err)
-        self._pending = (proposed, prepared)
         return SetParametersResult(successful=True)
 
     def _post_set(self, params: list[Parameter]) -> None:
