@@ -28,14 +28,10 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from mm_interfaces.msg import SlidingModeState
-from smc_arm_controller.dynamics import (
-    DynamicsModel,
-    ModelError,
-    PinocchioModel,
-    effort_limits,
-)
+from smc_arm_controller.dynamics import DynamicsModel
+from smc_arm_controller.joint_inputs import JointPicker, not_in_latest, trajectory_from_points
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law, per_joint
-from smc_arm_controller.model import ArmModel
+from smc_arm_controller.model_source import ModelSource
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_ros import wire
@@ -101,9 +97,6 @@ class ArmControllerNode(SlidingModeControllerNode):
     @destroyed_on_failure
     def __init__(self, **kwargs: Any):
         super().__init__("arm_controller", **kwargs)
-        self.model: DynamicsModel | None = None
-        self._urdf = ""
-        self._model_error = ""
         self.law: ArmLaw | None = None
         self.reference: Reference | None = None   # built at the first state (REFERENCES)
         self._trajectory: JointTrajectory | None = None
@@ -111,18 +104,12 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._last_q: np.ndarray | None = None
         self._count = 0
         self._latest_names: tuple[str, ...] | None = None
-        self._index_cache: tuple[tuple[str, ...], list[int] | None] = ((), None)
-        self._model_kind = self._start_up_value("model", "table1")
-        if self._model_kind == "table1":
-            self.model = ArmModel()
-        else:
-            self._load_model(self._start_up_value("robot_description", ""),
-                             self._start_up_value("joints", NODE_SPECS[0].default),
-                             at_start=True)
+        self.source = ModelSource(self._start_up_value("model", "table1"),
+                                  self._start_up_value("robot_description", ""),
+                                  self._start_up_value("joints", NODE_SPECS[0].default))
         self.bind_parameters(PARAM_GROUPS)
-        if self._model_kind == "pinocchio" and not self._urdf:
-            self._model_error = "waiting for the robot's URDF on /robot_description"
-            self.get_logger().info(f"model pinocchio: {self._model_error}")
+        if self.source.waiting:
+            self.get_logger().info(f"model pinocchio: {self.source.error}")
             self.create_subscription(String, "/robot_description", self._on_description,
                                      DESCRIPTION)
         self.cmd_pub = self.create_output_publisher(Float64MultiArray,
@@ -135,62 +122,34 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.get_logger().info(
             f"arm_controller: law {self.params.law}, joints {self.params.joints}")
 
-    # -- parameters -----------------------------------------------------------------------------
     # -- the model ------------------------------------------------------------------------------
+    @property
+    def model(self) -> DynamicsModel | None:
+        return self.source.model
+
     def _start_up_value(self, name: str, default: Any) -> Any:
         """A parameter's start-up override before the parameters are bound (the model is
         needed to check them)."""
         override = getattr(self, "_parameter_overrides", {}).get(name)
         return default if override is None else override.value
 
-    def _load_model(self, urdf: str, joints, at_start: bool) -> None:
-        """The Pinocchio model of ``joints`` in ``urdf`` (empty: none yet)."""
-        if not urdf:
-            return
-        try:
-            self.model = PinocchioModel(urdf, list(joints))
-        except ModelError as exc:
-            if at_start:
-                raise ValueError(f"robot_description: {exc}") from None
-            raise
-        self._urdf = urdf
-
     def _on_description(self, msg: String) -> None:
-        """The URDF from /robot_description: the model is built once; a different one later
-        is refused (the law's model must stay the robot's), with the safe output until the
-        node is restarted."""
-        if self._urdf:
-            if msg.data != self._urdf:
-                self._model_error = ("/robot_description changed at run time; restart the "
-                                     "node to control the new robot")
-                self.law = None
-                self.get_logger().error(f"model pinocchio: {self._model_error}")
-            return
+        """The URDF from /robot_description (:meth:`ModelSource.take`): the law is built for
+        the model, or the safe output goes on with the reason."""
         try:
-            self._load_model(msg.data, self.params.joints, at_start=False)
+            if not self.source.take(msg.data, self.params.joints):
+                if self.source.model is None and self.law is not None:
+                    self.law = None
+                    self.get_logger().error(f"model pinocchio: {self.source.error}")
+                return
             law = self.validate_parameters(self.params, None)
         except ValueError as exc:
-            self.model = None
-            self._urdf = ""
-            self._model_error = f"/robot_description unusable: {exc}"
-            self.get_logger().error(f"model pinocchio: {self._model_error}")
+            self.source.forget(f"/robot_description unusable: {exc}")
+            self.get_logger().error(f"model pinocchio: {self.source.error}")
             return
-        self._model_error = ""
         self.law = law
         self.get_logger().info(f"model pinocchio: {self.model.n} joints from "
                                "/robot_description")
-
-    def torque_limits(self, v: NodeValues) -> np.ndarray:
-        """``torque_limits``, or where empty the URDF's efforts (table1: the paper arm's)."""
-        n = len(v.joints)
-        if v.torque_limits:
-            return per_joint("torque_limits", v.torque_limits, n)
-        if self._model_kind == "table1":
-            return np.array(DEFAULT_TORQUE_LIMITS)
-        try:
-            return effort_limits(self._urdf, v.joints)
-        except ModelError as exc:
-            raise ValueError(f"torque_limits is empty and {exc}: set torque_limits") from None
 
     # -- parameters -----------------------------------------------------------------------------
     def validate_parameters(self, v: NodeValues, previous: NodeValues | None
@@ -198,7 +157,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         """The law the values ask for (not installed; None while the pinocchio model waits
         for its URDF); a runtime ``joints`` change checked against the latest JointState."""
         n = len(v.joints)
-        if self._model_kind == "table1" and n != 3:
+        if self.source.kind == "table1" and n != 3:
             raise ValueError(f"model table1 is the paper's 3-joint arm, joints has {n}: for "
                              "another arm set model: pinocchio and robot_description")
         for key in REFERENCE_VECTORS:
@@ -206,17 +165,18 @@ class ArmControllerNode(SlidingModeControllerNode):
         if v.reference.type == "paper" and n != 3:
             raise ValueError(f"reference.type paper is the paper's 3-joint q_d, joints has {n}")
         if previous is not None and v.joints != previous.joints:
-            if self._model_kind == "pinocchio":
+            if self.source.kind == "pinocchio":
                 raise ValueError("joints cannot change at run time with model pinocchio (the "
                                  "model is built for them at start)")
-            err = self._check_joints_against_latest(list(v.joints))
+            err = not_in_latest(list(v.joints), self._latest_names)
             if err:
                 raise ValueError(err)
         if self.model is None:
             return None
         if self.model.n != n:
             raise ValueError(f"the model has {self.model.n} joints, joints has {n}")
-        return make_law(v.law, self.model, self.torque_limits(v), params=v.group(v.law))
+        limits = self.source.torque_limits(v.torque_limits, v.joints)
+        return make_law(v.law, self.model, limits, params=v.group(v.law))
 
     def install_parameters(self, v: NodeValues, previous: NodeValues | None,
                            law: ArmLaw) -> None:
@@ -234,7 +194,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._ref_values = (v.reference.type, {
             key: per_joint(f"reference.{key}", v.reference[key], len(self._joints))
             for key in REFERENCE_VECTORS})
-        self._index_cache = ((), None)
+        self._picker = JointPicker(self._joints)
         self._decimation = int(v.decimation)
         self._safe_mode = v.safe_effort
 
@@ -244,54 +204,17 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self.law is not None:
             self.law.reset()
 
-    def _check_joints_against_latest(self, joints: list[str]) -> str | None:
-        """A runtime change of ``joints`` must name joints of the latest JointState (a
-        wrong name would make every later state invalid)."""
-        if self._latest_names is None:
-            return None
-        missing = [j for j in joints if j not in self._latest_names]
-        if missing:
-            return (f"joints = {joints}: {missing} not in the latest JointState (joints "
-                    f"{list(self._latest_names)})")
-        return None
-
     # -- inputs ---------------------------------------------------------------------------------
-    def _indices(self, names: tuple[str, ...]) -> list[int] | None:
-        if self._index_cache[1] is None or self._index_cache[0] != names:
-            lookup = {n: i for i, n in enumerate(names)}
-            idx = [lookup.get(j) for j in self._joints]
-            self._index_cache = (names, None if None in idx or len(lookup) != len(names)
-                                 else idx)
-        return self._index_cache[1]
-
-    def _parse(self, msg: wire.JointStateView) -> tuple[np.ndarray, np.ndarray] | str:
-        names = tuple(msg.name)
-        self._latest_names = names
-        idx = self._indices(names)
-        if idx is None:
-            missing = [j for j in self._joints if j not in names]
-            if missing:
-                return f"JointState lacks joint(s) {missing}"
-            return "JointState has duplicated joint names"
-        if len(msg.position) != len(names) or len(msg.velocity) != len(names):
-            return (f"JointState has {len(names)} names but {len(msg.position)} positions and "
-                    f"{len(msg.velocity)} velocities")
-        position, velocity = msg.position, msg.velocity
-        q = [position[i] for i in idx]
-        dq = [velocity[i] for i in idx]
-        if not all(map(math.isfinite, q + dq)):
-            return f"JointState has non-finite values q={q} dq={dq}"
-        return np.array(q), np.array(dq)
-
     def _on_state(self, msg: wire.JointStateView) -> None:
         try:
             self._count += 1
             if self._count % self._decimation:
                 return
             if self.law is None:
-                self.reject_input(self._model_error or "no model", msg.header, kind="model")
+                self.reject_input(self.source.error or "no model", msg.header, kind="model")
                 return
-            parsed = self._parse(msg)
+            self._latest_names = names = tuple(msg.name)
+            parsed = self._picker.pick(names, msg.position, msg.velocity)
             if isinstance(parsed, str):
                 self.reject_input(parsed, msg.header)
                 return
@@ -318,43 +241,24 @@ class ArmControllerNode(SlidingModeControllerNode):
             self.reject_input(f"internal error: {exc!r}", msg.header)
 
     def _on_trajectory(self, msg: JointTrajectoryMsg) -> None:
+        if not msg.points:
+            self.get_logger().info("empty JointTrajectory: back to the parameter reference")
+            self._trajectory = None
+            self.step_clock.restart()
+            return
         try:
-            if not msg.points:
-                self.get_logger().info("empty JointTrajectory: back to the parameter reference")
-                self._trajectory = None
-                self.step_clock.restart()
-                return
-            lookup = {n: i for i, n in enumerate(msg.joint_names)}
-            if any(j not in lookup for j in self._joints) or len(lookup) != len(msg.joint_names):
-                raise ValueError(f"joint_names {list(msg.joint_names)} must contain each of "
-                                 f"{self._joints} once")
-            idx = [lookup[j] for j in self._joints]
-            times, pos, vel = [], [], []
-            with_vel = all(len(p.velocities) == len(msg.joint_names) for p in msg.points)
-            for p in msg.points:
-                if len(p.positions) != len(msg.joint_names):
-                    raise ValueError("every point needs one position per joint")
-                times.append(stamp_seconds(p.time_from_start))
-                pos.append([p.positions[i] for i in idx])
-                if with_vel:
-                    vel.append([p.velocities[i] for i in idx])
-            now = self.step_clock.last
-            if now is None:
-                now = self.get_clock().now().nanoseconds * 1e-9
-            start = stamp_seconds(msg.header.stamp) or now
-            if times[0] > 0.0 and self._last_q is not None:
-                # Start from where the arm is, as joint_trajectory_controller does.
-                times.insert(0, 0.0)
-                pos.insert(0, self._last_q.tolist())
-                if with_vel:
-                    vel.insert(0, [0.0] * len(self._joints))
-            traj = JointTrajectory(times, pos, vel if with_vel else None)
+            points = [(stamp_seconds(p.time_from_start), p.positions, p.velocities)
+                      for p in msg.points]
+            traj = trajectory_from_points(msg.joint_names, points, self._joints, self._last_q)
         except (ValueError, IndexError) as exc:
             self.get_logger().error(f"JointTrajectory rejected: {exc}")
             return
-        self._trajectory, self._traj_start = traj, start
-        self.get_logger().info(f"following a JointTrajectory of {len(times)} points "
-                               f"({times[-1]:.2f} s)")
+        now = self.step_clock.last
+        if now is None:
+            now = self.get_clock().now().nanoseconds * 1e-9
+        self._trajectory, self._traj_start = traj, stamp_seconds(msg.header.stamp) or now
+        self.get_logger().info(f"following a JointTrajectory of {traj.t.size} points "
+                               f"({traj.t[-1]:.2f} s)")
 
     # -- safety ---------------------------------------------------------------------------------
     def safe_effort(self) -> np.ndarray:
