@@ -109,8 +109,11 @@ def test_realtime_waits_for_controllers_started_later_and_never_steps_open_loop(
     probe.wait_for_publishers("/joint_states", timeout=30.0)
     time.sleep(2.0)   # the controllers come late (what is tested is the sim's wait)
     assert len(states) <= 1, [s.header.stamp for s in states]   # not stepping alone
+    # From on the path: what is tested is the wait, not the paper's initial hard turn, which
+    # tips the robot over when a loaded machine delays most commands (seen once: 83 of 89
+    # periods missed, tilt 0.206 rad at 0.36 s; the stability limits of #28).
     procs.start("smc_platform_controller", "platform_controller",
-                params=scenario.platform_params())
+                params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]))
     procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
     probe.wait_until(lambda: not sim.alive(), 60.0, "the sim's 3 s")
     assert sim.wait(5) == 0, sim.output()

@@ -80,6 +80,7 @@ def test_payload_in_the_urdf_matches_the_analytic_payload():
         import pybullet as pb
         for jid, qi in zip(w.arm_ids, q, strict=True):
             pb.resetJointState(w.robot, jid, qi, 0.0, physicsClientId=w.client)
+        q = w.arm_positions()   # as the sim holds it (a perturbed start moves it)
         np.testing.assert_allclose(w.reader.gravity_torque(), model.g(q), rtol=1e-6,
                                    atol=1e-9)
     finally:

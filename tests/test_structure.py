@@ -22,7 +22,7 @@ NODE_MODULES = {
     "smc_ros": {"controller_node", "node_params", "qos", "run", "topics"},
     "smc_platform_controller": {"node"},
     "smc_arm_controller": {"node"},
-    "mm_sim_bridge": {"sim_node", "state_publisher"},
+    "mm_sim_bridge": {"sim_node", "sim_inputs", "state_publisher"},
     "mm_bag": {"record", "play"},
     "mm_bringup": {"demo"},
 }

@@ -37,6 +37,22 @@ class Command:
         self.value, self.t_received = None, -math.inf
 
 
+def lockstep_keys(topics: Sequence[str], resolve: Callable[[str], str]) -> list[str]:
+    """``lockstep_topics`` as command keys (:data:`CMD_VEL`, :data:`EFFORT`): each entry is a
+    command topic's default name or its name after remapping (``resolve``: the node's topic
+    name resolution); ``ValueError`` for anything else."""
+    resolved = {resolve(k): k for k in (CMD_VEL, EFFORT)}
+    keys = []
+    for t in topics:
+        key = t if t in (CMD_VEL, EFFORT) else resolved.get(resolve(t))
+        if key is None:
+            names = sorted({CMD_VEL, EFFORT, *resolved})
+            raise ValueError(f"lockstep_topics = {list(topics)}: {t!r} is no command topic "
+                             f"of the sim (one of {', '.join(names)})")
+        keys.append(key)
+    return keys
+
+
 class CommandInputs:
     """Both command topics. ``clock()`` is the clock of ``command_timeout`` (sim time in
     lockstep, the steady clock in realtime), ``sim_time()`` the world's time; ``on_arrival``
@@ -49,7 +65,7 @@ class CommandInputs:
         self.commands = {CMD_VEL: Command(), EFFORT: Command()}
         self.names = {CMD_VEL: CMD_VEL, EFFORT: EFFORT}
         self._logger, self._n_arm, self._params = logger, n_arm, params
-        self._clock, self._sim_time, self._on_arrival = clock, sim_time, on_arrival
+        self._clock, self._sim_time, self.on_arrival = clock, sim_time, on_arrival
         self._throttle = LogThrottle(1.0)
         self.stale = 0           # stamped commands rejected as stale
         self.not_applied = 0     # lockstep: commands after a state's answer, before the step
@@ -94,8 +110,8 @@ class CommandInputs:
         if value is None:
             self.log_kind(f"{topic}:{kind}", f"{self.names[topic]} command rejected: {reason}")
             return
-        if self._on_arrival is not None:
-            self._on_arrival(topic, header)
+        if self.on_arrival is not None:
+            self.on_arrival(topic, header)
         if header is not None and topic == CMD_VEL and self._is_stale(header):
             return
         cmd.value, cmd.t_received = value, self._clock()
@@ -103,6 +119,23 @@ class CommandInputs:
             self._logger().info(f"{self.names[topic]}: commands resumed")
             cmd.timed_out_logged = False
         self.on_resumed(topic)
+
+    def current(self, t: float, timeout: float) -> tuple[tuple[float, float] | None,
+                                                        Sequence[float] | None]:
+        """What one control period applies at time ``t`` (:meth:`clock`): the wheels'
+        ``(v, omega)`` and the arm's efforts, each the topic's latest command while it is
+        fresh (at most ``timeout`` old); ``None`` once it is older (the base brakes, the arm
+        idles), with one warning per topic until commands resume."""
+        for topic, cmd in self.commands.items():
+            if cmd.value is not None and not cmd.fresh(t, timeout) and not cmd.timed_out_logged:
+                self._logger().warning(
+                    f"{self.names[topic]}: last command {t - cmd.t_received:.3f} s old "
+                    f"(> command_timeout {timeout} s): "
+                    f"{'braking' if topic == CMD_VEL else 'arm idle'}")
+                cmd.timed_out_logged = True
+        vel, eff = self.commands[CMD_VEL], self.commands[EFFORT]
+        wheels = (float(vel.value[0]), float(vel.value[1])) if vel.fresh(t, timeout) else None
+        return wheels, (eff.value if eff.fresh(t, timeout) else None)
 
     def undecodable(self, topic: str) -> Callable[[str], None]:
         return lambda reason: self.accept(topic, None, reason, "undecodable")

@@ -198,6 +198,10 @@ class RealtimePacer:
         self.overruns, self.dropped = 0, 0.0
         self.restart(0.0)
 
+    def summary(self) -> str:
+        return (f"{self.overruns} overruns (the sim itself later than a period end; "
+                f"{self.dropped * 1e3:.1f} ms of wall time dropped, not caught up)")
+
     def restart(self, sim_time: float) -> None:
         """Pace from now and ``sim_time`` (the start, a resume, a reset)."""
         self.wall0, self.sim0 = time.monotonic(), sim_time
@@ -212,3 +216,16 @@ class RealtimePacer:
             self.dropped += dropped
         while running() and time.monotonic() < target:
             executor.spin_once(timeout_sec=max(0.0, min(target - time.monotonic(), 0.001)))
+
+
+def finish_line(steps: int, lockstep: LockstepPacer, inputs: CommandInputs, duration: float,
+                real_time_factor: float, wall: float, cpu_per_step: float) -> str:
+    """The sim's last log line of a run: steps, the lockstep and command counters, speed."""
+    return (f"duration {duration} s reached after {steps} steps "
+            f"({lockstep.timeouts} lockstep timeouts, {lockstep.retries} states sent "
+            f"again, {lockstep.absorbed} answers to them taken, "
+            f"{inputs.stale} stale commands rejected, {inputs.not_applied} commands "
+            f"after an answer not applied, {lockstep.slow_steps} steps over "
+            f"{SLOW_STEP * 1e3:g} ms) in {wall:.2f} s wall: "
+            f"real-time factor {real_time_factor:.3f}, CPU {cpu_per_step * 1e6:.0f} us per "
+            "step")

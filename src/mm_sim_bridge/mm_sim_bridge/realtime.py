@@ -26,6 +26,7 @@ periods are reported apart.
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from collections.abc import Iterable
 
@@ -69,6 +70,11 @@ class CommandLatency:
                 self._published.pop(self._order.popleft(), None)
         self._published[stamp] = now
         self.current, self._t_current = stamp, now
+
+    def on_answer(self, topic: str, header) -> None:
+        """A valid command with ``header`` (a wire ``Header`` or None) arrived just now."""
+        stamp = None if header is None else (header.stamp.sec, header.stamp.nanosec)
+        self.answered(topic, stamp, time.monotonic())
 
     def answered(self, topic: str, stamp: Stamp | None, now: float) -> None:
         """A valid command arrived on ``topic`` at ``now``; ``stamp`` is its header stamp, or

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from typing import Any
+
 from mm_description.robots import ROBOTS
 from smc_core.params import ParamSpec
 
@@ -109,3 +112,14 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("publish_tf", True, "publish odom->base_link on /tf when tf2_msgs is "
               "importable"),
 )
+
+
+def check_values(values: Mapping[str, Any], robot_joints: Callable[[Mapping[str, Any]], Any],
+                 lockstep_keys: Callable[[Any], Any]) -> None:
+    """What the specs alone cannot check (``ValueError``): ``initial_arm`` has one angle per
+    arm joint of the robot (``robot_joints``), ``lockstep_topics`` names command topics."""
+    joints = robot_joints(values)
+    if values["initial_arm"] and len(values["initial_arm"]) != len(joints):
+        raise ValueError(f"initial_arm has {len(values['initial_arm'])} elements for "
+                         f"{len(joints)} arm joints")
+    lockstep_keys(values["lockstep_topics"])

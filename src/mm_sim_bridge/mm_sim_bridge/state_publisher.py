@@ -1,4 +1,5 @@
-"""The sim's state outputs: ``/joint_states`` and ``/odom`` written as bytes
+"""The sim's outputs: the robot's URDF on ``/robot_description`` (transient local), and its
+state: ``/joint_states`` and ``/odom`` written as bytes
 (:mod:`smc_ros.wire`), then ``/clock`` (so the controllers' inputs go out first) and
 ``/tf`` (odom -> base_link, where tf2_msgs is importable), the last two only with a
 subscriber."""
@@ -10,10 +11,11 @@ from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from mm_sim_bridge.state import RobotState
 from smc_ros import wire
-from smc_ros.qos import RELIABLE_PUB
+from smc_ros.qos import DESCRIPTION, RELIABLE_PUB
 from smc_ros.topics import PublishCounter, create_matched_publisher
 
 try:  # tf2_msgs is not in the PyPI wheel set; /tf is published only where it exists.
@@ -23,8 +25,12 @@ except ImportError:  # pragma: no cover - depends on the installation
 
 
 class StatePublisher:
-    def __init__(self, node, counter: PublishCounter) -> None:
+    def __init__(self, node, counter: PublishCounter, urdf: str) -> None:
         self._counter = counter
+        # The robot's URDF for the controllers (model pinocchio), RViz, Foxglove: latched.
+        self.description_pub = node.create_publisher(String, "/robot_description",
+                                                     DESCRIPTION)
+        self.description_pub.publish(String(data=urdf))
         # Matches logged: a supervisor (demo) starts the sim once these reach the recorder.
         self.clock_pub = create_matched_publisher(node, Clock, "/clock", RELIABLE_PUB)
         self.js_pub = create_matched_publisher(node, JointState, "/joint_states", RELIABLE_PUB)

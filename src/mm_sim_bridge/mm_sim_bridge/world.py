@@ -135,6 +135,8 @@ class World:
         self.t = 0.0
         self._state: RobotState | None = None
         self.tau = np.zeros(len(b.arm_ids))
+        #: The pose the idle arm holds (the start: held until a command comes).
+        self._hold_q: np.ndarray | None = self.arm_positions()
         self.wheels.apply()
 
     def reset(self) -> None:
@@ -158,6 +160,19 @@ class World:
 
     def arm_positions(self) -> np.ndarray:
         return self.reader.arm()[0]
+
+    def idle_torque(self, mode: str) -> np.ndarray:
+        """The arm's torque while it has no fresh effort command (``arm_idle``): ``hold``
+        keeps it where it was when its commands stopped (:meth:`hold_torque`), ``zero``
+        lets it hang. :meth:`release_hold` forgets that pose (a fresh command came)."""
+        if mode != "hold":
+            return np.zeros(len(self.arm_ids))
+        if self._hold_q is None:
+            self._hold_q = self.arm_positions()
+        return self.hold_torque(self._hold_q)
+
+    def release_hold(self) -> None:
+        self._hold_q = None
 
     def hold_torque(self, q_hold: np.ndarray) -> np.ndarray:
         """A stiff PD torque holding the arm at ``q_hold`` (the "hold" idle mode), gravity
@@ -195,6 +210,16 @@ class World:
 
     def tilt(self) -> float:
         return self.reader.tilt(self.state())
+
+    def fault(self, tip_angle: float) -> str | None:
+        """What is wrong with the physics now: a non-finite or exploding state, or the base
+        tilted over ``tip_angle`` [rad]; ``None`` when nothing is."""
+        if not self.is_finite():
+            return "physics state non-finite or exploding"
+        tilt = self.tilt()
+        if tilt > tip_angle:
+            return f"tip-over: the base is tilted {tilt:.3f} rad (> tip_angle {tip_angle})"
+        return None
 
     def is_finite(self) -> bool:
         """False when the physics state is non-finite or exploding: a velocity or an arm angle

@@ -1,0 +1,31 @@
+"""The sim node's command subscriptions (rclpy side): ``/cmd_vel`` (Twist or TwistStamped)
+and the effort commands, read as bytes (:mod:`smc_ros.wire`) into
+:class:`~mm_sim_bridge.commands.CommandInputs`."""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from mm_sim_bridge.commands import CMD_VEL, EFFORT, CommandInputs
+from smc_ros import wire
+from smc_ros.qos import COMMANDS_IN
+from smc_ros.topics import create_wire_subscription
+
+
+def subscribe_commands(node: Node, inputs: CommandInputs, stamped: bool) -> None:
+    """Both command subscriptions; ``inputs.names`` becomes the topics' names as subscribed
+    (remappings applied), for checks and logs."""
+    subs = {
+        CMD_VEL: create_wire_subscription(
+            node, TwistStamped if stamped else Twist, CMD_VEL,
+            wire.decode_twist_stamped if stamped else wire.decode_twist,
+            inputs.on_cmd_vel, COMMANDS_IN, inputs.undecodable(CMD_VEL),
+            fix="set the sim's cmd_vel_stamped parameter to match the publisher (true "
+                "for geometry_msgs/msg/TwistStamped)"),
+        EFFORT: create_wire_subscription(
+            node, Float64MultiArray, EFFORT, wire.decode_float64_multi_array,
+            inputs.on_effort, COMMANDS_IN, inputs.undecodable(EFFORT)),
+    }
+    inputs.names = {key: sub.topic_name for key, sub in subs.items()}
