@@ -100,48 +100,13 @@ def load(client: int, urdf: str, spec: RobotSpec, fixed_base: bool,
     the ground. The wheels' geometry comes from their frames in ``base_link`` at the zero
     configuration: the separation is the lateral distance between the two sides' mean wheel
     positions; each wheel's spin sign makes a positive speed roll it forward (+x)."""
-    with tempfile.TemporaryDirectory(prefix="mm_smc_urdf_") as tmp:
-        path = Path(tmp) / f"{spec.name}.urdf"
-        path.write_text(urdf)
-        with quiet_stderr():
-            try:
-                robot = pb.loadURDF(str(path), [0, 0, 0], useFixedBase=fixed_base,
-                                    flags=pb.URDF_USE_INERTIA_FROM_FILE,
-                                    physicsClientId=client)
-            except pb.error as exc:
-                raise RobotBuildError(f"the URDF does not load: {exc}") from None
-    if not fixed_base and pb.getDynamicsInfo(robot, -1, physicsClientId=client)[0] <= 0.0:
-        root = pb.getBodyInfo(robot, physicsClientId=client)[0].decode()
-        raise RobotBuildError(f"the root link {root!r} has no mass: PyBullet would weld it to "
-                              "the world; give it an <inertial> (or set fixed_base)")
-    joints, links = _index(client, robot)
-    missing = [n for n in (*spec.wheel_joints, *spec.arm_joints) if n not in joints]
-    missing += [n for n in (*spec.caster_links, spec.payload_link) if n and n not in links]
-    if missing:
-        raise RobotBuildError(f"not in the URDF: {', '.join(missing)}")
-    movable = [n for n in (*spec.wheel_joints, *spec.arm_joints)
-               if pb.getJointInfo(robot, joints[n], physicsClientId=client)[2]
-               == pb.JOINT_FIXED]
-    if movable:
-        raise RobotBuildError(f"fixed joints cannot be driven: {', '.join(movable)}")
+    robot, joints, links = _load_checked(client, urdf, spec, fixed_base)
     base = _base_index(client, robot, spec, links)
     wheel_ids = [joints[n] for n in spec.wheel_joints]
     com = pb.getBasePositionAndOrientation(robot, physicsClientId=client)
     base_pose = _frame(client, robot, base)
     link_in_com = pb.multiplyTransforms(*pb.invertTransform(*com), *base_pose)
-    to_base = pb.invertTransform(*base_pose)
-    centres, signs = [], []
-    for w in wheel_ids:
-        frame = _frame(client, robot, w)
-        centres.append(pb.multiplyTransforms(*to_base, *frame)[0])
-        info = pb.getJointInfo(robot, w, physicsClientId=client)
-        axis = info[13]
-        rotation = pb.multiplyTransforms([0, 0, 0], to_base[1], [0, 0, 0], frame[1])[1]
-        lateral = pb.multiplyTransforms([0, 0, 0], rotation, axis, [0, 0, 0, 1])[0][1]
-        if abs(lateral) < 0.9:
-            raise RobotBuildError(f"wheel joint {info[1].decode()!r} "
-                                  "does not spin about base_link's y axis")
-        signs.append(1.0 if lateral > 0 else -1.0)
+    centres, signs = _wheel_frames(client, robot, wheel_ids, pb.invertTransform(*base_pose))
     radii = [_wheel_radius(client, robot, w, n) for w, n in zip(wheel_ids, spec.wheel_joints,
                                                                 strict=True)]
     if max(radii) - min(radii) > 1e-6:
@@ -164,3 +129,50 @@ def load(client: int, urdf: str, spec: RobotSpec, fixed_base: bool,
                                      *pb.invertTransform(*link_in_com))
     pb.resetBasePositionAndOrientation(robot, pos, orn, physicsClientId=client)
     return body
+
+
+def _load_checked(client: int, urdf: str, spec: RobotSpec, fixed_base: bool
+                  ) -> tuple[int, dict[str, int], dict[str, int]]:
+    """The loaded robot's body id and its joint and link indices, once it has every joint
+    and link ``spec`` names, its driven joints movable and (free base) a root with mass."""
+    with tempfile.TemporaryDirectory(prefix="mm_smc_urdf_") as tmp:
+        path = Path(tmp) / f"{spec.name}.urdf"
+        path.write_text(urdf)
+        with quiet_stderr():
+            try:
+                robot = pb.loadURDF(str(path), [0, 0, 0], useFixedBase=fixed_base,
+                                    flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                                    physicsClientId=client)
+            except pb.error as exc:
+                raise RobotBuildError(f"the URDF does not load: {exc}") from None
+    if not fixed_base and pb.getDynamicsInfo(robot, -1, physicsClientId=client)[0] <= 0.0:
+        root = pb.getBodyInfo(robot, physicsClientId=client)[0].decode()
+        raise RobotBuildError(f"the root link {root!r} has no mass: PyBullet would weld it to "
+                              "the world; give it an <inertial> (or set fixed_base)")
+    joints, links = _index(client, robot)
+    missing = [n for n in (*spec.wheel_joints, *spec.arm_joints) if n not in joints]
+    missing += [n for n in (*spec.caster_links, spec.payload_link) if n and n not in links]
+    if missing:
+        raise RobotBuildError(f"not in the URDF: {', '.join(missing)}")
+    fixed = [n for n in (*spec.wheel_joints, *spec.arm_joints)
+             if pb.getJointInfo(robot, joints[n], physicsClientId=client)[2] == pb.JOINT_FIXED]
+    if fixed:
+        raise RobotBuildError(f"fixed joints cannot be driven: {', '.join(fixed)}")
+    return robot, joints, links
+
+
+def _wheel_frames(client: int, robot: int, wheel_ids: list[int], to_base
+                  ) -> tuple[list, list[float]]:
+    """Each wheel's centre in ``base_link`` and its spin sign (positive rolls it forward)."""
+    centres, signs = [], []
+    for w in wheel_ids:
+        frame = _frame(client, robot, w)
+        centres.append(pb.multiplyTransforms(*to_base, *frame)[0])
+        info = pb.getJointInfo(robot, w, physicsClientId=client)
+        rotation = pb.multiplyTransforms([0, 0, 0], to_base[1], [0, 0, 0], frame[1])[1]
+        lateral = pb.multiplyTransforms([0, 0, 0], rotation, info[13], [0, 0, 0, 1])[0][1]
+        if abs(lateral) < 0.9:
+            raise RobotBuildError(f"wheel joint {info[1].decode()!r} "
+                                  "does not spin about base_link's y axis")
+        signs.append(1.0 if lateral > 0 else -1.0)
+    return centres, signs
