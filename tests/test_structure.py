@@ -24,7 +24,7 @@ NODE_MODULES = {
     "smc_arm_controller": {"node"},
     "mm_sim_bridge": {"sim_node", "sim_inputs", "state_publisher"},
     "mm_bag": {"record", "play"},
-    "mm_bringup": {"demo"},
+    "mm_bringup": {"demo", "probe"},
 }
 
 

@@ -17,7 +17,7 @@ import signal
 import sys
 import time
 from argparse import ArgumentTypeError
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from datetime import datetime
 from pathlib import Path
 
@@ -25,7 +25,8 @@ from mm_tools.cli import ArgumentParser, positive_float
 
 from mm_bag.record import SUITE_TOPICS
 from mm_bringup import scenario
-from mm_bringup.procs import ProcessGroup, executable
+from mm_bringup.probe import Probe
+from mm_bringup.procs import NodeProcess, ProcessGroup, executable
 from smc_arm_controller.laws import LAWS as ARM_LAWS
 from smc_platform_controller.laws import LAWS as PLATFORM_LAWS
 
@@ -100,98 +101,165 @@ def _isolate_dds() -> None:
         os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(101, 199))
 
 
+class StartUpError(RuntimeError):
+    """A step before the run did not complete in time (its text says which)."""
+
+
+def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:
+    """Step 1: the recorder, both controllers and the sim (paused), as ``ros2 run`` would."""
+    recorder = group.start("mm_bag", "record", ros_args=False,
+                           args=["-o", str(group.workdir.parent), *SUITE_TOPICS])
+    pf_params, arm_params, sim_params = scenario.ROBOTS[args.robot]
+    return {"record": recorder,
+            "platform": group.start("smc_platform_controller", "platform_controller",
+                                    params=pf_params(args.platform_law)),
+            "arm": group.start("smc_arm_controller", "arm_controller",
+                               params=arm_params(args.arm_law)),
+            "sim": group.start("mm_sim_bridge", "sim",
+                               params=sim_params(args.duration, start_paused=True))}
+
+
+def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: float) -> None:
+    """Step 2: every topic has its readers (the graph), the recorder has matched every
+    publisher, and every writer has matched its readers (its own log): only then does a run
+    lose none of its first messages."""
+    deadline = time.monotonic() + timeout
+
+    def wait(done: Callable[[], bool], what: Callable[[], str]) -> None:
+        try:
+            probe.wait_until(lambda: done() or any(not p.alive() for p in procs.values()),
+                             max(0.0, deadline - time.monotonic()), "start-up")
+        except TimeoutError:
+            raise StartUpError(what()) from None
+        dead = [name for name, p in procs.items() if not p.alive()]
+        if dead:
+            raise StartUpError(f"start-up failed (exited: {dead})")
+
+    node = probe.node
+    wait(lambda: all(node.count_subscribers(t) >= n for t, n in READY_SUBSCRIBERS.items()),
+         lambda: "start-up failed (subscribers: "
+                 f"{ {t: node.count_subscribers(t) for t in READY_SUBSCRIBERS} })")
+    recorder = procs["record"]
+    wait(lambda: all(f"record: matched {t} " in recorder.output() for t in READY_SUBSCRIBERS),
+         lambda: "the recorder never matched every publisher")
+    wait(lambda: all(matched_subscribers(procs[w].output()).get(t, 0) >= n
+                     for w, topics in WRITER_MATCHES.items() for t, n in topics.items()),
+         lambda: "not every writer matched its readers: "
+                 + str({w: matched_subscribers(procs[w].output()) for w in WRITER_MATCHES}))
+
+
+def resume_sim(probe: Probe, sim: NodeProcess, sim_t: list[float], timeout: float) -> None:
+    """Step 3: ``~/pause false``, asked again when the reply is lost (rmw drops a reply sent
+    before the server matched this client's reader); the sim stepping (``/clock`` moving)
+    is an answer too."""
+    from std_srvs.srv import SetBool
+
+    try:
+        client = probe.wait_for_service(SetBool, "/sim/pause", timeout)
+    except TimeoutError:
+        raise StartUpError("the sim's ~/pause service never appeared") from None
+    deadline = time.monotonic() + timeout
+    while sim_t[0] <= 0.0:
+        future = client.call_async(SetBool.Request(data=False))
+        again = min(time.monotonic() + 2.0, deadline)
+        while not future.done() and sim_t[0] <= 0.0 and time.monotonic() < again:
+            probe.spin(0.05)
+        if future.done():
+            return
+        if time.monotonic() >= deadline or not sim.alive():
+            raise StartUpError("the sim did not resume (~/pause false unanswered)")
+
+
+def follow(probe: Probe, sim: NodeProcess, sim_t: list[float], duration: float) -> None:
+    """Step 4: a progress line until the sim ends its run."""
+    t_start, last_print = time.monotonic(), 0.0
+    while sim.alive():
+        probe.spin(0.05)
+        now = time.monotonic()
+        if now - last_print > 0.5:
+            wall = now - t_start
+            rtf = sim_t[0] / wall if wall > 0 else 0.0
+            print(f"\r  sim t = {sim_t[0]:6.2f} s / {duration:.2f} s   "
+                  f"(real-time factor {rtf:.2f})", end="", flush=True)
+            last_print = now
+    print(f"\r  sim t = {duration:6.2f} s / {duration:.2f} s   done in "
+          f"{time.monotonic() - t_start:.1f} s wall", flush=True)
+
+
+def stop_all(group: ProcessGroup) -> list[str]:
+    """Step 5: publishers first, all at once (a controller stopped after the other would send
+    watchdog commands meanwhile), the recorder last: it drains, then finishes the file.
+    Returns what failed (the sim's own exit code is judged by :func:`main`)."""
+    failed = []
+    for p in group.processes[1:]:
+        if p.alive():
+            p.signal(signal.SIGINT)
+    for p in group.processes[1:][::-1]:
+        rc = p.stop() if p.alive() else p.popen.wait(5.0)
+        if rc != 0 and p.log_path.stem.split("_")[0] != "sim":
+            failed.append(f"{p.log_path.stem} (exit {rc})")
+    rc = group.processes[0].stop() if group.processes else 0
+    if rc != 0:
+        failed.append(f"record (exit {rc})")
+    return failed
+
+
+def report(group: ProcessGroup, bag: Path) -> list[str]:
+    """Step 6: what each node published and the recorder wrote, the bag checked against
+    it, and the report with its plots. Returns what failed (a recording that lost data)."""
+    from mm_analysis.report import analyse, format_tables, write_plots
+
+    for p in group.processes:
+        for line in p.output().splitlines():
+            if ("published" in line and ":" in line) or line.startswith("record: wrote"):
+                print(f"  {line.strip()}")
+    lost = (missing_from_bag(group.processes[0].output(),
+                             [p.output() for p in group.processes[1:]])
+            if group.processes else {})
+    failed = ["recording incomplete: " + ", ".join(
+        f"{t} {got} of {sent}" for t, (got, sent) in lost.items())] if lost else []
+    if (bag / f"{bag.name}_0.mcap").exists():
+        result, arrays = analyse(bag)
+        plots = write_plots(arrays, bag)
+        print()
+        print(format_tables(result))
+        print(f"\nbag:   {bag}")
+        for p in plots:
+            print(f"plot:  {p}")
+        print(f"logs:  {group.workdir}")
+    return failed
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     _isolate_dds()
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rosgraph_msgs.msg import Clock
-    from std_srvs.srv import SetBool
 
-    from mm_analysis.report import analyse, format_tables, write_plots
     from smc_ros.topics import stamp_seconds
 
     name = args.name or datetime.now().strftime("demo-%Y%m%d-%H%M%S")
-    out = Path(args.out)
-    run_dir = out / name
-    bag = run_dir   # a rosbag2 bag directory; the plots and logs go in beside the bag files
-    group = ProcessGroup(run_dir / "logs")
+    bag = Path(args.out) / name   # a rosbag2 bag directory; plots and logs go in beside it
+    group = ProcessGroup(bag / "logs")
     print(f"demo: {name}: robot {args.robot}, platform law '{args.platform_law}', arm law "
-          f"'{args.arm_law}', "
-          f"{args.duration} s of sim time (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']})",
-          flush=True)
+          f"'{args.arm_law}', {args.duration} s of sim time (ROS_DOMAIN_ID "
+          f"{os.environ['ROS_DOMAIN_ID']})", flush=True)
     executable("mm_sim_bridge", "sim")   # fail early if the workspace is not built
-    rclpy.init(args=["demo"])
-    node = rclpy.create_node("demo")
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    probe = Probe("demo")
     sim_t = [0.0]
-    node.create_subscription(Clock, "/clock", lambda m: sim_t.__setitem__(
+    probe.node.create_subscription(Clock, "/clock", lambda m: sim_t.__setitem__(
         0, stamp_seconds(m.clock)), 10)
     failed: list[str] = []
     interrupted = False
     wall0 = time.monotonic()
     try:
-        recorder = group.start("mm_bag", "record", ros_args=False,
-                               args=["-o", str(bag), *SUITE_TOPICS])
-        pf_params, arm_params, sim_params = scenario.ROBOTS[args.robot]
-        platform = group.start("smc_platform_controller", "platform_controller",
-                               params=pf_params(args.platform_law))
-        arm = group.start("smc_arm_controller", "arm_controller",
-                          params=arm_params(args.arm_law))
-        sim = group.start("mm_sim_bridge", "sim",
-                          params=sim_params(args.duration, start_paused=True))
-        deadline = time.monotonic() + args.startup_timeout
-        while any(node.count_subscribers(t) < n for t, n in READY_SUBSCRIBERS.items()):
-            executor.spin_once(timeout_sec=0.05)
-            dead = [p.log_path.stem for p in (recorder, platform, arm, sim) if not p.alive()]
-            if dead or time.monotonic() > deadline:
-                missing = {t: node.count_subscribers(t) for t in READY_SUBSCRIBERS}
-                raise RuntimeError(f"start-up failed (exited: {dead}; subscribers: {missing})")
-        # The recorder's own view: every recorded topic matched to its publisher(s).
-        while not all(f"record: matched {t} " in recorder.output() for t in READY_SUBSCRIBERS):
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline or not recorder.alive():
-                raise RuntimeError("the recorder never matched every publisher")
-        writers = {"sim": sim, "platform": platform, "arm": arm}
-        while not all(matched_subscribers(writers[w].output()).get(t, 0) >= n
-                      for w, topics in WRITER_MATCHES.items() for t, n in topics.items()):
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline:
-                raise RuntimeError("not every writer matched its readers: " + str(
-                    {w: matched_subscribers(writers[w].output()) for w in writers}))
-        client = node.create_client(SetBool, "/sim/pause")
-        while not client.service_is_ready():
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline:
-                raise RuntimeError("the sim's ~/pause service never appeared")
-        # The response can be lost (rmw drops it when the server has not yet matched this
-        # client's reader): the sim stepping (its /clock moving) is the answer too, and
-        # without either the request is sent again.
-        while not sim_t[0] > 0.0:
-            future = client.call_async(SetBool.Request(data=False))
-            again = time.monotonic() + 2.0
-            while not future.done() and not sim_t[0] > 0.0 and time.monotonic() < again:
-                executor.spin_once(timeout_sec=0.05)
-            if future.done() or sim_t[0] > 0.0:
-                break
-            if time.monotonic() > deadline or not sim.alive():
-                raise RuntimeError("the sim did not resume (~/pause false unanswered)")
-        t_start, last_print = time.monotonic(), 0.0
-        while sim.alive():
-            executor.spin_once(timeout_sec=0.05)
-            now = time.monotonic()
-            if now - last_print > 0.5:
-                wall = now - t_start
-                rtf = sim_t[0] / wall if wall > 0 else 0.0
-                print(f"\r  sim t = {sim_t[0]:6.2f} s / {args.duration:.2f} s   "
-                      f"(real-time factor {rtf:.2f})", end="", flush=True)
-                last_print = now
-        print(f"\r  sim t = {args.duration:6.2f} s / {args.duration:.2f} s   done in "
-              f"{time.monotonic() - t_start:.1f} s wall", flush=True)
-        if sim.wait(5.0) != 0:
-            failed.append(f"sim (exit {sim.popen.returncode})")
-    except RuntimeError as exc:
+        procs = start_processes(group, args)
+        wait_until_connected(probe, procs, args.startup_timeout)
+        resume_sim(probe, procs["sim"], sim_t, args.startup_timeout)
+        follow(probe, procs["sim"], sim_t, args.duration)
+        if procs["sim"].wait(5.0) != 0:
+            failed.append(f"sim (exit {procs['sim'].popen.returncode})")
+    except StartUpError as exc:
         print(f"\ndemo: {exc}", file=sys.stderr)
         failed.append("start-up")
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -200,39 +268,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"\ndemo: interrupted at sim t = {sim_t[0]:.2f} s: stopping", flush=True)
         interrupted = True
     finally:
-        # Publishers first, all at once (a controller stopped after the other would send
-        # watchdog commands meanwhile), the recorder last: it drains, then finishes the file.
-        for p in group.processes[1:]:
-            if p.alive():
-                p.signal(signal.SIGINT)
-        for p in group.processes[1:][::-1]:
-            rc = p.stop() if p.alive() else p.popen.wait(5.0)
-            if rc != 0 and p.log_path.stem.split("_")[0] != "sim":
-                failed.append(f"{p.log_path.stem} (exit {rc})")
-        rc = group.processes[0].stop() if group.processes else 0
-        if rc != 0:
-            failed.append(f"record (exit {rc})")
-        node.destroy_node()
-        rclpy.try_shutdown()
-    for p in group.processes:
-        for line in p.output().splitlines():
-            if ("published" in line and ":" in line) or line.startswith("record: wrote"):
-                print(f"  {line.strip()}")
-    lost = (missing_from_bag(group.processes[0].output(),
-                             [p.output() for p in group.processes[1:]])
-            if group.processes else {})
-    if lost:
-        failed.append("recording incomplete: " + ", ".join(
-            f"{t} {got} of {sent}" for t, (got, sent) in lost.items()))
-    if (bag / f"{bag.name}_0.mcap").exists():
-        result, arrays = analyse(bag)
-        plots = write_plots(arrays, run_dir)
-        print()
-        print(format_tables(result))
-        print(f"\nbag:   {bag}")
-        for p in plots:
-            print(f"plot:  {p}")
-        print(f"logs:  {group.workdir}")
+        failed += stop_all(group)
+        probe.close()
+    failed += report(group, bag)
     print(f"demo: total {time.monotonic() - wall0:.1f} s wall")
     if interrupted:
         print("demo: interrupted (exit 130)", file=sys.stderr)
