@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from harness import executable
-from mm_analysis import study
+from mm_analysis import conditions, study, summary
 from smc_arm_controller.laws import make_law as make_arm
 from smc_arm_controller.model import TABLE1
 from smc_arm_controller.offline import gaussian_sensor
@@ -26,29 +26,29 @@ from smc_platform_controller.reference import make_reference
 
 def test_mean_ci_brackets_the_mean_and_shrinks_with_n():
     rng = np.random.default_rng(0)
-    small = study.mean_ci(rng.normal(2.0, 1.0, 10))
-    large = study.mean_ci(rng.normal(2.0, 1.0, 1000))
+    small = summary.mean_ci(rng.normal(2.0, 1.0, 10))
+    large = summary.mean_ci(rng.normal(2.0, 1.0, 1000))
     for m, lo, hi in (small, large):
         assert lo < m < hi
     assert large[2] - large[1] < 0.3 * (small[2] - small[1])
     assert large[1] < 2.0 < large[2]
-    assert study.mean_ci([3.0, 3.0]) == (3.0, 3.0, 3.0)
-    assert all(np.isnan(study.mean_ci([float("nan")])))
+    assert summary.mean_ci([3.0, 3.0]) == (3.0, 3.0, 3.0)
+    assert all(np.isnan(summary.mean_ci([float("nan")])))
 
 
 def test_draws_are_reproducible_per_seed_and_span_the_documented_ranges():
-    a = study.draws("arm", "payload", 50, seed=7)
-    assert a == study.draws("arm", "payload", 50, seed=7)
-    assert a != study.draws("arm", "payload", 50, seed=8)
+    a = conditions.draws("arm", "payload", 50, seed=7)
+    assert a == conditions.draws("arm", "payload", 50, seed=7)
+    assert a != conditions.draws("arm", "payload", 50, seed=8)
     payloads = [d["payload"] for d in a]
     m3 = TABLE1.m[2]
     assert 0.0 <= min(payloads) < 0.2 * m3 and 0.8 * m3 < max(payloads) <= m3
-    scales = [d["inertia_scale"] for d in study.draws("arm", "inertia", 50, seed=7)]
+    scales = [d["inertia_scale"] for d in conditions.draws("arm", "inertia", 50, seed=7)]
     assert 0.7 <= min(scales) < 0.8 and 1.2 < max(scales) <= 1.3
-    combined = study.draws("arm", "all", 3, seed=7)[0]
+    combined = conditions.draws("arm", "all", 3, seed=7)[0]
     assert {"payload", "inertia_scale", "viscous", "coulomb", "disturbance",
             "noise"} <= set(combined)
-    assert study.draws("robot", "nominal", 2, seed=1) == [{}, {}]
+    assert conditions.draws("robot", "nominal", 2, seed=1) == [{}, {}]
 
 
 def test_arm_sensor_noise_reaches_the_law_but_the_run_records_the_true_error():

@@ -69,9 +69,7 @@ def parse_waits(items: Sequence[str] | None) -> dict[str, int]:
     return out
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog="play", description=__doc__.split("\n")[0])
     ap.add_argument("bag", type=existing_file,
                     help="a bag directory (metadata.yaml and .mcap files) or a .mcap file")
@@ -88,15 +86,49 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="seconds --wait-subscribers waits; then exit 1 naming the missing")
     ap.add_argument("--delay", type=nonnegative_float, default=0.0,
                     help="seconds to sleep (spinning) after the subscribers matched")
-    args = ap.parse_args(argv[:len(argv) - len(ros_args)])
+    return ap
+
+
+def wait_for_subscribers(executor, pubs: dict, need: dict[str, int], timeout: float,
+                         stop) -> dict[str, int]:
+    """Spin until every topic of ``need`` has its subscribers (or ``timeout``, or a stop);
+    returns the topics still short, with what they need."""
+    deadline = time.monotonic() + timeout
+
+    def short() -> dict[str, int]:
+        return {t: n for t, n in need.items() if pubs[t].get_subscription_count() < n}
+
+    while short() and time.monotonic() < deadline and not stop.requested:
+        executor.spin_once(timeout_sec=0.01)
+    return short()
+
+
+def publish_paced(executor, pubs: dict, messages: list, times: list[int], rate: float,
+                  stop) -> bool:
+    """Publish ``messages`` spaced by ``times`` [ns] at ``rate``; False when stopped."""
+    if not messages:
+        return True
+    t0_bag, t0_wall = times[0], time.monotonic()
+    for m, t_ns in zip(messages, times, strict=True):
+        target = t0_wall + (t_ns - t0_bag) * 1e-9 / rate
+        while (now := time.monotonic()) < target and not stop.requested:
+            executor.spin_once(timeout_sec=min(target - now, 0.005))
+        if stop.requested:
+            return False
+        pubs[m.topic].publish(m.data)
+    return True
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    args = build_parser().parse_args(argv[:len(argv) - len(ros_args)])
     try:
         waits = parse_waits(args.wait_subscribers)
         contents = read_bag(args.bag, args.topics)
         times = (clock_times(contents) if args.pace == "clock"
                  else [m.log_ns for m in contents.messages])
-    except NotABagError as exc:
-        return fail("play", str(exc))
-    except ValueError as exc:
+    except (NotABagError, ValueError) as exc:
         return fail("play", str(exc))
     for line in contents.warnings:
         print(f"play: warning: {line}", file=sys.stderr, flush=True)
@@ -112,13 +144,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         pubs = {t: node.create_publisher(import_type(ty), t, RELIABLE_PUB)
                 for t, ty in contents.types.items()}
-        need = waits or {t: 1 for t in pubs}
-        deadline = time.monotonic() + (args.wait_timeout if waits else 2.0)
-        short = lambda: {t: n for t, n in need.items()  # noqa: E731
-                         if pubs[t].get_subscription_count() < n}
-        while short() and time.monotonic() < deadline and not stop.requested:
-            executor.spin_once(timeout_sec=0.01)
-        missing = short()
+        missing = wait_for_subscribers(executor, pubs, waits or {t: 1 for t in pubs},
+                                       args.wait_timeout if waits else 2.0, stop)
         if missing and waits:
             print(f"play: error: after {args.wait_timeout:g} s still waiting for subscribers: "
                   + ", ".join(f"{t} ({pubs[t].get_subscription_count()} of {n})"
@@ -132,16 +159,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         pace = "sim time (/clock)" if args.pace == "clock" else "receive time"
         print(f"play: {len(contents.messages)} messages on {len(pubs)} topics at rate "
               f"{args.rate}, paced by {pace}", flush=True)
-        if contents.messages:
-            t0_bag, t0_wall = times[0], time.monotonic()
-            for m, t_ns in zip(contents.messages, times, strict=True):
-                target = t0_wall + (t_ns - t0_bag) * 1e-9 / args.rate
-                while (now := time.monotonic()) < target and not stop.requested:
-                    executor.spin_once(timeout_sec=min(target - now, 0.005))
-                if stop.requested:
-                    code = 130
-                    break
-                pubs[m.topic].publish(m.data)
+        if not publish_paced(executor, pubs, contents.messages, times, args.rate, stop):
+            code = 130
         # Every matched reader acknowledges what it got before the publishers go away.
         flush_publishers(node, timeout=FLUSH_TIMEOUT)
     except ExternalShutdownException:

@@ -207,19 +207,39 @@ def build_parser() -> ArgumentParser:
     return ap
 
 
+def too_little_space(output: str, min_free: float) -> str:
+    """Why recording to ``output`` is refused at start (less than ``min_free`` MiB free), or
+    ""; a directory that does not exist yet is the writer's to create (or to say why not)."""
+    if min_free <= 0.0:
+        return ""
+    try:
+        free = free_mib(output)
+    except OSError:
+        return ""
+    return f"only {free:.0f} MiB free (< --min-free {min_free:g} MiB)" if free < min_free else ""
+
+
+def drain_delivered(executor, node: Recorder, timeout: float) -> None:
+    """After a stop: take what was already delivered to this process, until nothing came for
+    0.3 s or ``timeout`` passed (stopping loses nothing)."""
+    deadline = time.monotonic() + timeout
+    last = (node.received, time.monotonic())
+    while (node.failure is None and time.monotonic() < deadline
+           and time.monotonic() - last[1] < 0.3):
+        executor.spin_once(timeout_sec=0.05)
+        node.drain()
+        if node.received != last[0]:
+            last = (node.received, time.monotonic())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
     args = build_parser().parse_args(argv[:len(argv) - len(ros_args)])
-    if args.min_free > 0.0:
-        try:
-            free = free_mib(args.output)
-        except OSError:
-            free = None   # no such directory yet: BagWriter creates it (or reports why not)
-        if free is not None and free < args.min_free:
-            print(f"record: cannot write {args.output}: only {free:.0f} MiB free "
-                  f"(< --min-free {args.min_free:g} MiB)", file=sys.stderr)
-            return 2
+    short = too_little_space(args.output, args.min_free)
+    if short:
+        print(f"record: cannot write {args.output}: {short}", file=sys.stderr)
+        return 2
     try:
         writer = BagWriter(args.output, overwrite=args.overwrite, compression=args.compression)
     except (OSError, FileExistsError) as exc:
@@ -240,14 +260,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         while not stop.requested and node.failure is None:
             executor.spin_once(timeout_sec=0.1)
             node.drain()
-        deadline = time.monotonic() + args.drain_timeout
-        last = (node.received, time.monotonic())
-        while (node.failure is None and time.monotonic() < deadline
-               and time.monotonic() - last[1] < 0.3):
-            executor.spin_once(timeout_sec=0.05)
-            node.drain()
-            if node.received != last[0]:
-                last = (node.received, time.monotonic())
+        drain_delivered(executor, node, args.drain_timeout)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
