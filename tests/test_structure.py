@@ -154,3 +154,35 @@ def test_the_hiding_works(module):
     r = subprocess.run([sys.executable, "-c", HIDE_RCLPY, module], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 1 and "rclpy is hidden" in r.stdout
+
+
+#: The size bars of the house: a class that needs more is doing more than one job.
+MAX_CLASS_LINES, MAX_FUNCTION_LINES = 200, 60
+
+
+def test_no_class_over_200_lines_and_no_function_over_60():
+    long = []
+    for pkg in python_packages():
+        for path in modules(pkg):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                limit = (MAX_CLASS_LINES if isinstance(node, ast.ClassDef) else
+                         MAX_FUNCTION_LINES if isinstance(node, ast.FunctionDef
+                                                          | ast.AsyncFunctionDef) else None)
+                if limit and node.end_lineno - node.lineno + 1 > limit:
+                    long.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name}: "
+                                f"{node.end_lineno - node.lineno + 1} lines (> {limit})")
+    assert not long, "\n".join(long)
+
+
+def test_smc_core_is_the_math_and_mm_description_and_mm_tools_are_leaves():
+    """No codec (struct) or command-line (argparse) module in smc_core; the two leaves
+    import no package of the project (the layering test holds them at the bottom too)."""
+    suite = {p for layer in layers() for p in layer}
+    for path in modules("smc_core"):
+        tree = ast.parse(path.read_text(), str(path))
+        names = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        names |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+        assert not names & {"struct", "argparse", "rclpy"}, path
+    for pkg in ("mm_description", "mm_tools"):
+        used = set().union(*(imported_packages(p, suite) for p in modules(pkg))) - {pkg}
+        assert not used, f"{pkg} imports {used}"
