@@ -176,12 +176,12 @@ def bench_laws() -> None:
 def bench_offline() -> None:
     from mm_sim_bridge.world import World, WorldConfig
     from smc_arm_controller.laws import make_law as make_arm
-    from smc_arm_controller.offline import PAPER_Q0
-    from smc_arm_controller.offline import simulate as sim_arm
     from smc_arm_controller.reference import PaperReference
+    from smc_arm_controller.rollout import PAPER_Q0
+    from smc_arm_controller.rollout import simulate as sim_arm
     from smc_platform_controller.laws import make_law as make_pf
-    from smc_platform_controller.offline import simulate as sim_pf
     from smc_platform_controller.reference import make_reference
+    from smc_platform_controller.rollout import simulate as sim_pf
 
     print("\n2. offline simulators (simulated seconds per wall second)")
     d = 1.0 * SCALE
@@ -194,8 +194,8 @@ def bench_offline() -> None:
     from mm_bringup.scenario import IIWA_CENTRE
     from mm_description.robots import IIWA_ROBOT, urdf_path
     from smc_arm_controller.dynamics import PinocchioModel
-    from smc_arm_controller.offline import Plant
     from smc_arm_controller.reference import Sine
+    from smc_arm_controller.rollout import Plant
 
     iiwa = PinocchioModel(urdf_path(IIWA_ROBOT).read_text(), IIWA_ROBOT.arm_joints)
     t0 = time.perf_counter()

@@ -19,7 +19,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from mm_bringup import scenario
 from mm_interfaces.msg import PlatformReference, SlidingModeState
-from smc_arm_controller.offline import PAPER_Q0
+from smc_arm_controller.rollout import PAPER_Q0
 
 BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)

@@ -12,7 +12,7 @@ from inprocess import InProcessLoop, TestableNode
 
 from mm_sim_bridge.sim_node import EXIT_DIVERGED, SimNode
 from mm_sim_bridge.world import World, WorldConfig
-from smc_arm_controller.offline import PAPER_Q0
+from smc_arm_controller.rollout import PAPER_Q0
 
 
 def _push(world: World, force: float) -> None:

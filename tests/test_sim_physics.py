@@ -25,7 +25,7 @@ from std_msgs.msg import Float64MultiArray
 from mm_sim_bridge.sim_node import SimNode
 from mm_sim_bridge.world import World, WorldConfig
 from smc_arm_controller.model import ArmModel
-from smc_arm_controller.offline import PAPER_Q0
+from smc_arm_controller.rollout import PAPER_Q0
 from smc_core.functions import yaw_from_quaternion
 from smc_ros.topics import stamp_seconds
 

@@ -6,7 +6,7 @@ import subprocess
 import numpy as np
 
 from harness import executable
-from smc_arm_controller.offline import PAPER_Q0
+from smc_arm_controller.rollout import PAPER_Q0
 
 
 def run(pkg: str, *args: str) -> subprocess.CompletedProcess:

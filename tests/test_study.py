@@ -15,13 +15,13 @@ from harness import executable
 from mm_analysis import conditions, study, summary
 from smc_arm_controller.laws import make_law as make_arm
 from smc_arm_controller.model import TABLE1
-from smc_arm_controller.offline import gaussian_sensor
-from smc_arm_controller.offline import simulate as simulate_arm
 from smc_arm_controller.reference import Setpoint
+from smc_arm_controller.rollout import gaussian_sensor
+from smc_arm_controller.rollout import simulate as simulate_arm
 from smc_platform_controller.laws import make_law as make_platform
-from smc_platform_controller.offline import PlatformMismatch
-from smc_platform_controller.offline import simulate as simulate_platform
 from smc_platform_controller.reference import make_reference
+from smc_platform_controller.rollout import PlatformMismatch
+from smc_platform_controller.rollout import simulate as simulate_platform
 
 
 def test_mean_ci_brackets_the_mean_and_shrinks_with_n():

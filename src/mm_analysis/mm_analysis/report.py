@@ -136,9 +136,9 @@ def format_tables(result: dict[str, Any]) -> str:
 
 def write_plots(arrays: dict[str, dict[str, np.ndarray]], out_dir: str | Path) -> list[Path]:
     """PNG plots, drawn by the same functions as the offline simulators' plots."""
-    from smc_arm_controller.offline import ArmRun
+    from smc_arm_controller.rollout import ArmRun
     from smc_arm_controller.simulate import plot_run as plot_arm
-    from smc_platform_controller.offline import PlatformRun
+    from smc_platform_controller.rollout import PlatformRun
     from smc_platform_controller.simulate import plot_run as plot_platform
 
     out = Path(out_dir)

@@ -5,10 +5,10 @@ draws per condition; every law of a suite runs on the *same* draws (seeded per c
 trial), so the laws are compared pairwise on identical plants:
 
 * ``arm``: the analytic arm (RK4, 1 kHz control, the paper's reference and initial state,
-  :mod:`smc_arm_controller.offline`) under payload on link 3 (0 to +100 % of m3), inertia
+  :mod:`smc_arm_controller.rollout`) under payload on link 3 (0 to +100 % of m3), inertia
   scale (+-30 %), joint friction, a constant external torque and sensor noise.
 * ``platform``: the unicycle kinematics (a batch of N robots at once,
-  :mod:`smc_platform_controller.offline`) from the paper's initial error or random ones,
+  :mod:`smc_platform_controller.rollout`) from the paper's initial error or random ones,
   with wheel slip, pushes and pose noise.
 * ``robot``: the PyBullet mobile manipulator (no DDS: the laws are called in-process at
   1 kHz with the simulator node's robot, :mod:`mm_sim_bridge.world`) with payload, joint

@@ -22,8 +22,8 @@ KINEMATIC_LIMITS = {"v_max": 2.0, "omega_max": 4.0, "lat_accel_max": 0.0}
 def arm_trial(law: str, draw: dict[str, Any], duration: float, dt: float) -> dict[str, float]:
     """One run of the analytic arm; metrics of the true error and the commanded torque."""
     from smc_arm_controller.laws import make_law
-    from smc_arm_controller.offline import Plant, gaussian_sensor, simulate
     from smc_arm_controller.reference import PaperReference
+    from smc_arm_controller.rollout import Plant, gaussian_sensor, simulate
 
     plant = Plant(**{k: v for k, v in draw.items() if k not in ("noise", "noise_seed")})
     measure = (gaussian_sensor(*draw["noise"], seed=draw["noise_seed"])
@@ -45,8 +45,8 @@ def platform_batch(law: str, batch: list[dict[str, Any]], duration: float, dt: f
                    ) -> list[dict[str, float]]:
     """All the draws of a condition as one vectorised batch of robots."""
     from smc_platform_controller.laws import make_law
-    from smc_platform_controller.offline import PAPER_INITIAL_ERROR, PlatformMismatch, simulate
     from smc_platform_controller.reference import make_reference
+    from smc_platform_controller.rollout import PAPER_INITIAL_ERROR, PlatformMismatch, simulate
     from smc_platform_controller.simulate import batch_metrics
 
     e0 = np.array([d.get("e0", PAPER_INITIAL_ERROR) for d in batch], dtype=float)
@@ -72,12 +72,12 @@ class RobotTrial:
     def __init__(self, pair: str, draw: dict[str, Any], dt: float) -> None:
         from mm_sim_bridge.world import World, WorldConfig
         from smc_arm_controller.laws import make_law as make_arm
-        from smc_arm_controller.offline import PAPER_Q0
         from smc_arm_controller.reference import PaperReference
+        from smc_arm_controller.rollout import PAPER_Q0
         from smc_platform_controller.kinematics import reference_from_error
         from smc_platform_controller.laws import make_law as make_platform
-        from smc_platform_controller.offline import PAPER_INITIAL_ERROR
         from smc_platform_controller.reference import make_reference
+        from smc_platform_controller.rollout import PAPER_INITIAL_ERROR
 
         pf_name, arm_name = pair.split("+")
         self.dt = dt

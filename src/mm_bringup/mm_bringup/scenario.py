@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from smc_arm_controller.offline import PAPER_Q0
-from smc_platform_controller.offline import PAPER_INITIAL_ERROR
+from smc_arm_controller.rollout import PAPER_Q0
+from smc_platform_controller.rollout import PAPER_INITIAL_ERROR
 
 #: The paper's platform initial error: the reference circle v_r = omega_r = 1 starts at the
 #: robot's pose offset by it.

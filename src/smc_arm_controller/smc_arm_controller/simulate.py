@@ -34,8 +34,8 @@ from mm_tools.cli import (
 from smc_arm_controller.dynamics import PinocchioModel, effort_limits
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, make_law, per_joint
 from smc_arm_controller.model import ArmModel
-from smc_arm_controller.offline import PAPER_Q0, ArmRun, Plant, simulate
 from smc_arm_controller.reference import PaperReference, Reference, Setpoint, Sine
+from smc_arm_controller.rollout import PAPER_Q0, ArmRun, Plant, simulate
 from smc_core import metrics
 
 

@@ -8,8 +8,8 @@ from arm_printed import printed
 
 from smc_arm_controller.laws import ETA_PLUS_PAPER, LAWS, make_law
 from smc_arm_controller.model import ArmModel
-from smc_arm_controller.offline import Plant, simulate
 from smc_arm_controller.reference import PaperReference
+from smc_arm_controller.rollout import Plant, simulate
 from smc_core import metrics
 
 RNG = np.random.default_rng(11)

@@ -92,8 +92,8 @@ def test_scalar_control_path_equals_the_matrix_model(params):
 def test_energy_is_conserved_without_torque():
     """Free motion (tau = 0): kinetic + potential energy stays constant (validates M and g)."""
     from smc_arm_controller.laws import ArmLaw
-    from smc_arm_controller.offline import simulate
     from smc_arm_controller.reference import Setpoint
+    from smc_arm_controller.rollout import simulate
 
     class Zero(ArmLaw):
         name = "zero"

@@ -27,13 +27,13 @@ from mm_tools.cli import (
 
 from smc_core import metrics
 from smc_platform_controller.laws import LAWS, LIMIT_SPECS, make_law
-from smc_platform_controller.offline import (
+from smc_platform_controller.reference import make_reference
+from smc_platform_controller.rollout import (
     PAPER_INITIAL_ERROR,
     PlatformRun,
     convergence_time,
     simulate,
 )
-from smc_platform_controller.reference import make_reference
 
 COMPARE_ERRORS = (PAPER_INITIAL_ERROR, (-0.5, 1.0, -0.5), (2.0, -2.0, 3.0))
 

@@ -8,8 +8,8 @@ import pytest
 
 from smc_core.metrics import total_variation_rate
 from smc_platform_controller.laws import LAWS, make_law
-from smc_platform_controller.offline import convergence_time, simulate
 from smc_platform_controller.reference import FigureEight, make_reference, sample_many
+from smc_platform_controller.rollout import convergence_time, simulate
 
 #: The bounds these law tests were written for: the unicycle of the paper's study, not the
 #: simulated robot whose tighter bounds are the nodes' defaults.

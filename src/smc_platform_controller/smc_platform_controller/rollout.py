@@ -1,4 +1,6 @@
-"""Offline closed-loop simulation of the unicycle kinematics (no DDS, no rclpy).
+"""A rollout of a platform law on the unicycle kinematics: the closed loop offline (no DDS, no
+rclpy; the ``simulate`` executable, :mod:`smc_platform_controller.simulate`, is its command
+line).
 
 Vectorised: a batch of initial errors runs at once (one robot per row), which the grid tests
 and the robustness study use.

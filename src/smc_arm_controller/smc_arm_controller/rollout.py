@@ -1,4 +1,5 @@
-"""Offline closed-loop simulation of an arm (no DDS, no rclpy).
+"""A rollout of an arm law on a simulated arm: the closed loop offline (no DDS, no rclpy; the
+``simulate`` executable, :mod:`smc_arm_controller.simulate`, is its command line).
 
 The plant is eq. (13) of the paper's arm (Table 1, with the model-mismatch options: payload on
 link 3, scaled inertias) or any :class:`~smc_arm_controller.dynamics.DynamicsModel` (another
