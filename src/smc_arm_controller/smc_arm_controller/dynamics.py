@@ -24,6 +24,7 @@ from typing import Protocol
 
 import numpy as np
 
+from smc_arm_controller.coupling import BaseMotion
 from smc_arm_controller.model import GRAVITY
 
 
@@ -35,6 +36,7 @@ class DynamicsModel(Protocol):
     def velocity_terms(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray: ...
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray: ...
     def forward_dynamics(self, q, qd, tau) -> np.ndarray: ...
+    def coupling(self, q, qd, base: BaseMotion) -> np.ndarray: ...
 
 
 class ModelError(ValueError):
@@ -68,14 +70,63 @@ def effort_limits(urdf: str, joints: Sequence[str]) -> np.ndarray:
     return np.array([limits[j]["effort"] for j in joints])
 
 
+class _Chain:
+    """A reduced Pinocchio model of the arm joints (every other joint locked at zero), with
+    the conversions between joint vectors in the arm's order and Pinocchio's. ``nb`` base
+    velocities (3 for a planar root: x, y, yaw; 0 for a fixed base) come first."""
+
+    def __init__(self, pin, full, joints: Sequence[str], gravity: float, nb: int) -> None:
+        names = list(full.names)
+        first = 2 if nb else 1   # the universe, and a planar root: never locked
+        lock = [full.getJointId(n) for n in names[first:] if n not in joints]
+        model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+        model.gravity.linear = np.array([0.0, 0.0, -gravity])
+        if model.nv != len(joints) + nb:   # cannot happen after the checks; never silently
+            raise ModelError(f"the reduced model has {model.nv} velocities for "
+                             f"{len(joints)} joints")
+        self.pin, self.model, self.data, self.nb = pin, model, model.createData(), nb
+        ids = [model.getJointId(j) for j in joints]
+        self.iq = [model.joints[i].idx_q for i in ids]
+        self.unit = [model.joints[i].nq == 2 for i in ids]   # continuous: (cos, sin)
+        self.order = np.array([model.joints[i].idx_v for i in ids])
+
+    def configuration(self, q) -> np.ndarray:
+        """Pinocchio's configuration of joint angles ``q`` (a planar base at the origin: the
+        arm's dynamics do not depend on where the base stands)."""
+        out = self.pin.neutral(self.model)
+        for k, (iq, unit) in enumerate(zip(self.iq, self.unit, strict=True)):
+            if unit:
+                out[iq], out[iq + 1] = np.cos(q[k]), np.sin(q[k])
+            else:
+                out[iq] = q[k]
+        return out
+
+    def velocity(self, v, base: np.ndarray | None = None) -> np.ndarray:
+        out = np.zeros(self.model.nv)
+        out[self.order] = np.asarray(v, dtype=float)
+        if base is not None:
+            out[:self.nb] = base
+        return out
+
+    def rnea(self, q, qd, qdd, v_base=None, a_base=None) -> np.ndarray:
+        """The arm joints' torques (RNEA), the base moving as ``v_base``, ``a_base``."""
+        tau = self.pin.rnea(self.model, self.data, self.configuration(q),
+                            self.velocity(qd, v_base), self.velocity(qdd, a_base))
+        return tau[self.order]
+
+
 class PinocchioModel:
     """The dynamics of the arm joints ``joints`` of ``urdf`` (URDF text), by Pinocchio.
 
     Joint vectors are in ``joints`` order; a continuous joint's angle is mapped to
-    Pinocchio's ``(cos, sin)`` configuration here.
+    Pinocchio's ``(cos, sin)`` configuration here. Two chains of the same joints: on a fixed
+    base (every term of the fixed-base interface) and, for :meth:`coupling`, on a planar root
+    joint that moves the URDF's root link (built when ``base_link`` is in the URDF; else
+    :attr:`no_coupling` says why not).
     """
 
-    def __init__(self, urdf: str, joints: Sequence[str], gravity: float = GRAVITY) -> None:
+    def __init__(self, urdf: str, joints: Sequence[str], gravity: float = GRAVITY,
+                 base_link: str = "base_link") -> None:
         import pinocchio as pin
 
         self._pin = pin
@@ -84,6 +135,7 @@ class PinocchioModel:
             raise ModelError(f"joints are not unique: {list(self.joints)}")
         try:
             full = pin.buildModelFromXML(urdf)
+            planar = pin.buildModelFromXML(urdf, pin.JointModelPlanar())
         except (RuntimeError, ValueError) as exc:
             raise ModelError(f"the URDF does not load: {str(exc).strip()}") from None
         names = list(full.names)
@@ -94,60 +146,85 @@ class PinocchioModel:
             if full.joints[full.getJointId(j)].nv != 1:
                 raise ModelError(f"joint {j} is not a revolute, continuous or prismatic "
                                  "joint (one degree of freedom)")
-        lock = [full.getJointId(n) for n in names[1:] if n not in self.joints]
-        model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
-        model.gravity.linear = np.array([0.0, 0.0, -gravity])
-        self.model, self.data = model, model.createData()
+        self._fixed = _Chain(pin, full, self.joints, gravity, 0)
+        self.model, self.data = self._fixed.model, self._fixed.data
         self.n = len(self.joints)
-        if model.nv != self.n:   # cannot happen after the checks above; never silently
-            raise ModelError(f"the reduced model has {model.nv} velocities for {self.n} joints")
-        ids = [model.getJointId(j) for j in self.joints]
-        self._iq = [model.joints[i].idx_q for i in ids]
-        self._unit = [model.joints[i].nq == 2 for i in ids]   # continuous: (cos, sin)
-        # Columns in joints order from Pinocchio's velocity order and back.
-        self._order = np.array([model.joints[i].idx_v for i in ids])
-
-    # -- conversions --------------------------------------------------------------------------
-    def configuration(self, q) -> np.ndarray:
-        out = self._pin.neutral(self.model)
-        for k, (iq, unit) in enumerate(zip(self._iq, self._unit, strict=True)):
-            if unit:
-                out[iq], out[iq + 1] = np.cos(q[k]), np.sin(q[k])
-            else:
-                out[iq] = q[k]
-        return out
-
-    def _velocity(self, v) -> np.ndarray:
-        out = np.zeros(self.model.nv)
-        out[self._order] = np.asarray(v, dtype=float)
-        return out
-
-    def _joint_order(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(x)[self._order]
+        self._planar: _Chain | None = None
+        self._base_from_link = None
+        #: Why :meth:`coupling` is not available ("" when it is).
+        self.no_coupling = ""
+        try:
+            chain = _Chain(pin, planar, self.joints, gravity, 3)
+            self._base_from_link = _base_placement(pin, chain.model, base_link)
+            self._planar = chain
+        except ModelError as exc:
+            self.no_coupling = str(exc)
 
     # -- the interface -----------------------------------------------------------------------
+    def configuration(self, q) -> np.ndarray:
+        return self._fixed.configuration(q)
+
     def R(self, q) -> np.ndarray:
         """Joint-space inertia matrix (CRBA, symmetrised)."""
         M = self._pin.crba(self.model, self.data, self.configuration(q))
         M = np.triu(M) + np.triu(M, 1).T
-        return M[np.ix_(self._order, self._order)]
+        order = self._fixed.order
+        return M[np.ix_(order, order)]
 
     def g(self, q) -> np.ndarray:
-        return self._joint_order(self._pin.computeGeneralizedGravity(
-            self.model, self.data, self.configuration(q)))
+        return self._pin.computeGeneralizedGravity(
+            self.model, self.data, self.configuration(q))[self._fixed.order]
 
     def velocity_terms(self, q, qd) -> np.ndarray:
         """``C(q, q') q'``: the nonlinear effects less gravity."""
-        qc, v = self.configuration(q), self._velocity(qd)
-        h = self._pin.nonLinearEffects(self.model, self.data, qc, v)
-        return self._joint_order(h) - self.g(q)
+        f = self._fixed
+        h = self._pin.nonLinearEffects(self.model, self.data, f.configuration(q), f.velocity(qd))
+        return h[f.order] - self.g(q)
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """``tau = R(q) q'' + C(q, q') q' + g(q)`` (RNEA)."""
-        return self._joint_order(self._pin.rnea(self.model, self.data, self.configuration(q),
-                                                self._velocity(qd), self._velocity(qdd)))
+        return self._fixed.rnea(q, qd, qdd)
+
+    def inverse_dynamics_on_base(self, q, qd, qdd, base: BaseMotion) -> np.ndarray:
+        """The arm's torques ``R q'' + M_ab a_b + h(q, q', v_b) + g`` (C1) on the planar base
+        moving as ``base`` (its twist and acceleration given in ``base_link``, moved to the
+        root link's frame here). ``ModelError`` where the coupling is not available."""
+        if self._planar is None:
+            raise ModelError(f"no moving-base model: {self.no_coupling}")
+        pin, X = self._pin, self._base_from_link
+        v = X.act(pin.Motion(np.array([base.vx, base.vy, 0.0]),
+                             np.array([0.0, 0.0, base.omega])))
+        a = X.act(pin.Motion(np.array([base.ax, base.ay, 0.0]),
+                             np.array([0.0, 0.0, base.alpha])))
+        return self._planar.rnea(q, qd, qdd, np.array([v.linear[0], v.linear[1], v.angular[2]]),
+                                 np.array([a.linear[0], a.linear[1], a.angular[2]]))
+
+    def coupling(self, q, qd, base: BaseMotion) -> np.ndarray:
+        """The coupling torque ``tau_c`` (C2): the arm on the moving base less the arm on the
+        fixed base, both at zero joint acceleration (``tau_c`` does not depend on it)."""
+        if base.still:
+            return np.zeros(self.n)
+        zero = np.zeros(self.n)
+        return (self.inverse_dynamics_on_base(q, qd, zero, base)
+                - self.inverse_dynamics(q, qd, zero))
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """``q'' = R^-1 (tau - C q' - g)`` (ABA)."""
-        return self._joint_order(self._pin.aba(self.model, self.data, self.configuration(q),
-                                               self._velocity(qd), self._velocity(tau)))
+        f = self._fixed
+        return self._pin.aba(self.model, self.data, f.configuration(q), f.velocity(qd),
+                             f.velocity(tau))[f.order]
+
+
+def _base_placement(pin, model, base_link: str):
+    """``base_link``'s placement in the root link's frame: where the odometry's twist is given,
+    against where the planar joint moves the tree. ``base_link`` must be fixed to the root and
+    differ from it by a translation and a yaw (the base is planar)."""
+    if not model.existFrame(base_link):
+        raise ModelError(f"base_link {base_link!r} is not a link of the URDF")
+    frame = model.frames[model.getFrameId(base_link)]
+    if frame.parentJoint != 1:
+        raise ModelError(f"base_link {base_link!r} moves relative to the URDF's root link")
+    if abs(frame.placement.rotation[2, 2] - 1.0) > 1e-9:
+        raise ModelError(f"base_link {base_link!r} is tilted against the root link: the "
+                         "planar base model needs its z axis vertical")
+    return pin.SE3(frame.placement)

@@ -19,8 +19,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from smc_arm_controller.coupling import BaseMotion, link_loads
+
 #: Standard gravity of the suite's models [m/s^2] (the paper's g; the simulator's too).
 GRAVITY = 9.8
+
+#: Joint 1's origin in the paper robot's ``base_link`` [m]: on the chassis top, 0.1 m behind
+#: the wheel axle (the URDF generator mounts the arm here; the coupling to the base's motion
+#: depends on it).
+PAPER_MOUNT: tuple[float, float, float] = (-0.1, 0.0, 0.18)
 
 #: Index pairs (j, k), j <= k, of the velocity products in ``xi`` (eq. 13), in order.
 XI_PAIRS: tuple[tuple[int, int], ...] = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
@@ -80,6 +87,8 @@ class ArmModel:
     """
 
     params: ArmParams = field(default_factory=ArmParams)
+    #: Joint 1's origin in ``base_link`` (for :meth:`coupling`).
+    mount: tuple[float, float, float] = PAPER_MOUNT
     #: Number of joints (the :class:`~smc_arm_controller.dynamics.DynamicsModel` interface).
     n: int = field(default=3, init=False)
 
@@ -193,6 +202,55 @@ class ArmModel:
         b1, b2, b3 = float(tau[0]) - h1, float(tau[1]) - h2, float(tau[2]) - h3
         det = r22 * r33 - r23 * r23
         return np.array([b1 / r11, (r33 * b2 - r23 * b3) / det, (r22 * b3 - r23 * b2) / det])
+
+
+    # -- eqs. (C1)-(C6): the base's motion -----------------------------------------------------
+    def links(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray]]:
+        """Per link: centroid position in ``base_link``, its translational and rotational
+        Jacobians (3x3) and its rotation, from the arm's geometry (C6): joint 1 turns about z
+        through :attr:`mount`, joints 2 and 3 about the link x axis ``x1 = (c1, s1, 0)``;
+        link 2's axis ``u2 = (s1 s2, -c1 s2, c2)``, link 3's ``u23`` likewise with
+        ``q2 + q3``."""
+        p = self.params
+        q1, q2, q3 = (float(v) for v in q)
+        c1, s1 = math.cos(q1), math.sin(q1)
+        z = np.array([0.0, 0.0, 1.0])
+        x1 = np.array([c1, s1, 0.0])
+        u2 = np.array([s1 * math.sin(q2), -c1 * math.sin(q2), math.cos(q2)])
+        u23 = np.array([s1 * math.sin(q2 + q3), -c1 * math.sin(q2 + q3), math.cos(q2 + q3)])
+        o1 = np.asarray(self.mount, dtype=float)
+        o2 = o1 + p.L[0] * z
+        o3 = o2 + p.L[1] * u2
+        centroids = (o1 + p.r[0] * z, o2 + p.r[1] * u2, o3 + p.r[2] * u23)
+        axes = ((z, None, None), (z, x1, None), (z, x1, x1))
+        origins = (o1, o2, o3)
+        out = []
+        for k, c in enumerate(centroids):
+            Jv, Jw = np.zeros((3, 3)), np.zeros((3, 3))
+            for j, a in enumerate(axes[k]):
+                if a is not None:
+                    Jv[:, j] = np.cross(a, c - origins[j])
+                    Jw[:, j] = a
+            pitch = (0.0, q2, q2 + q3)[k]
+            Rz = np.array([[c1, -s1, 0.0], [s1, c1, 0.0], [0.0, 0.0, 1.0]])
+            cp, sp = math.cos(pitch), math.sin(pitch)
+            Rx = np.array([[1.0, 0.0, 0.0], [0.0, cp, -sp], [0.0, sp, cp]])
+            out.append((c, Jv, Jw, Rz @ Rx))
+        return out
+
+    def coupling(self, q: np.ndarray, qd: np.ndarray, base: BaseMotion) -> np.ndarray:
+        """The coupling torque ``tau_c`` (C2) of the base's motion on the arm, in closed
+        form: ``sum_k Jv_k^T F_k + Jw_k^T N_k`` over the links (C4, C5, C6)."""
+        if base.still:
+            return np.zeros(3)
+        p, dq = self.params, np.asarray(qd, dtype=float)
+        tau = np.zeros(3)
+        for k, (c, Jv, Jw, Rk) in enumerate(self.links(q)):
+            inertia = Rk @ np.diag([p.Ix[k], p.Iy[k], p.Iz[k]]) @ Rk.T
+            force, moment = link_loads(base, c, Jv @ dq, Jw @ dq, p.m[k], inertia)
+            tau += Jv.T @ force + Jw.T @ moment
+        return tau
 
 
 def xi(qd: np.ndarray) -> np.ndarray:
