@@ -34,7 +34,7 @@ from pathlib import Path
 
 from mm_description.robots import IIWA_ROBOT, PAPER_ROBOT
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS
-from smc_arm_controller.model import TABLE1, ArmParams
+from smc_arm_controller.model import PAPER_MOUNT, TABLE1, ArmParams
 from smc_platform_controller.kinematics import GEOMETRY, PlatformGeometry
 
 URDF_DIR = Path(__file__).resolve().parents[1] / "src" / "mm_description" / "urdf"
@@ -59,7 +59,6 @@ class PlatformBody:
     caster_radius: float = 0.05      # [m]
     caster_x: float = -0.5           # caster centres [m] (behind the axle)
     caster_y: float = 0.15
-    arm_mount_x: float = -0.1        # arm joint 1 axis on the chassis top [m]
     # With these numbers the centre of mass of the whole robot (arm upright) is about 0.13 m
     # behind the axle, so the driven wheels carry about 75 % of the weight: enough traction
     # for the yaw torques the controllers ask for (the casters carry no lateral force).
@@ -131,12 +130,15 @@ def paper_urdf(arm: ArmParams = TABLE1, geometry: PlatformGeometry = GEOMETRY,
     """The URDF text of the paper's robot (``mm_smc_robot.urdf``)."""
     b = body
     top = b.height - b.clearance          # chassis top above base_link (which is at axle)
+    mount_x, mount_y, mount_z = PAPER_MOUNT   # the arm's model knows it too (the coupling)
+    if abs(mount_z - top) > 1e-12:
+        raise ValueError(f"PAPER_MOUNT z {mount_z} is not the chassis top {top}")
     parts = platform_parts("mm_smc_robot", geometry, body)
     # The arm (Table 1). Link i's frame sits on joint i; its centroid is r_i up the link.
     m, L, r = arm.m, arm.L, arm.r
     link1_ixy = max(arm.Ix[0], 1e-4)
     parents = ("base_link", "arm_link_1", "arm_link_2")
-    origins = (f"{b.arm_mount_x} 0 {top}", f"0 0 {L[0]}", f"0 0 {L[1]}")
+    origins = (f"{mount_x} {mount_y:g} {top}", f"0 0 {L[0]}", f"0 0 {L[1]}")
     axes = ("0 0 1", "1 0 0", "1 0 0")
     for i in range(3):
         ix = link1_ixy if i == 0 else arm.Ix[i]
@@ -187,12 +189,13 @@ def iiwa_urdf(source: str | None = None) -> str:
         for el in joint.findall("dynamics"):
             joint.remove(el)
     top = BODY.height - BODY.clearance
+    mount_x = PAPER_MOUNT[0]   # where the paper's arm stands
     base = arm.find("link").get("name")     # lbr_iiwa_link_0, the arm's own base
     parts = platform_parts(IIWA_ROBOT.name)
     parts.insert(1, "<!-- The KUKA LBR iiwa 7 arm of pybullet_data's kuka_iiwa/model.urdf, "
                     "under this licence:\n" + _licence(text) + "\n-->")
     parts.append(f'<joint name="arm_mount" type="fixed"><parent link="base_link"/>'
-                 f'<child link="{base}"/><origin xyz="{BODY.arm_mount_x} 0 {top}"/></joint>')
+                 f'<child link="{base}"/><origin xyz="{mount_x} 0 {top}"/></joint>')
     for el in arm:
         if el.tag in ("link", "joint"):
             parts.append(ET.tostring(el, encoding="unicode").strip())
