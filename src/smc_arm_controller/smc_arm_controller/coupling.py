@@ -12,7 +12,15 @@ so a model-based law that adds the *coupling torque*
     tau_c(q, q', v_b, a_b) = M_ab(q) a_b + h(q, q', v_b) - h(q, q', 0)          (C2)
 
 to its fixed-base torque cancels the base's effect on the arm (feed-forward). ``tau_c`` does
-not depend on ``q''``. Two implementations: :meth:`ArmModel.coupling
+not depend on ``q''``. Per link k of mass m, centroid p (relative to ``base_link``, velocity
+p'), angular velocity w relative to the base and centroidal inertia I (all in base axes), the
+base's frame accelerating at a_O (C3), turning at Omega = omega z with Omega' = alpha z adds
+
+    F_k = m (a_O + alpha z x p + Omega x (Omega x p) + 2 Omega x p')               (C4)
+    N_k = I (alpha z + Omega x w) + Omega x I Omega + Omega x I w + w x I Omega   (C5)
+
+to what the link needs on a fixed base, and ``tau_c = sum_k Jv_k^T F_k + Jw_k^T N_k`` with
+the link's Jacobians (C6). Two implementations: :meth:`ArmModel.coupling
 <smc_arm_controller.model.ArmModel.coupling>` (the paper's arm in closed form, eqs. C3-C6)
 and :meth:`PinocchioModel.coupling <smc_arm_controller.dynamics.PinocchioModel.coupling>`
 (any URDF: RNEA on the arm with a planar root joint).
@@ -52,24 +60,3 @@ class BaseMotion:
 
 
 STILL = BaseMotion()
-
-
-def link_loads(motion: BaseMotion, p: np.ndarray, dp: np.ndarray, w_rel: np.ndarray,
-               mass: float, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The force and moment (about its centroid) that the base's motion asks of one link in
-    addition to its fixed-base dynamics (C4, C5), all in the base frame: ``p``, ``dp`` the
-    centroid's position and velocity relative to the base, ``w_rel`` the link's angular
-    velocity relative to the base, ``inertia`` its centroidal inertia in base axes.
-
-    F = m (a_O + alpha z x p + Omega x (Omega x p) + 2 Omega x p')                 (C4)
-    N = I (alpha z + Omega x w) + Omega x I Omega + Omega x I w + w x I Omega     (C5)
-
-    with ``Omega = omega z``: the base's frame accelerates, turns and carries the link."""
-    Om = np.array([0.0, 0.0, motion.omega])
-    dOm = np.array([0.0, 0.0, motion.alpha])
-    force = mass * (motion.origin_acceleration() + np.cross(dOm, p)
-                    + np.cross(Om, np.cross(Om, p)) + 2.0 * np.cross(Om, dp))
-    I_Om, I_w = inertia @ Om, inertia @ w_rel
-    moment = (inertia @ (dOm + np.cross(Om, w_rel)) + np.cross(Om, I_Om) + np.cross(Om, I_w)
-              + np.cross(w_rel, I_Om))
-    return force, moment

@@ -23,10 +23,11 @@ joint velocities): on another arm it is refused, not approximated.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
+from smc_arm_controller.coupling import BaseMotion
 from smc_arm_controller.dynamics import DynamicsModel
 from smc_arm_controller.model import ArmModel, xi
 from smc_core.functions import clamp, sig, switching
@@ -68,7 +69,12 @@ def per_joint(name: str, values: Any, n: int) -> np.ndarray:
 
 
 class ArmLaw(Law):
-    """Base of the arm laws: the model, torque clamping to the actuators' limits."""
+    """Base of the arm laws: the model, torque clamping to the actuators' limits, the base's
+    coupling as feed-forward for the model-based ones."""
+
+    #: Adds the base's coupling torque (C2) when given the base's motion: the model-based
+    #: laws do; the paper's law stays as printed.
+    COUPLED: ClassVar[bool] = True
 
     def __init__(self, model: DynamicsModel, torque_limits: Any,
                  params: ParamValues | None = None, **values: Any):
@@ -89,11 +95,17 @@ class ArmLaw(Law):
         raise NotImplementedError
 
     def compute(self, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
-                ddq_d: np.ndarray, dt: float = 1e-3) -> ArmLawOutput:
+                ddq_d: np.ndarray, dt: float = 1e-3, base: BaseMotion | None = None
+                ) -> ArmLawOutput:
+        """The torque for the state and the desired motion. ``base``: the base's motion,
+        whose coupling torque (C2) a model-based law adds as feed-forward (:attr:`COUPLED`;
+        ``None``: the arm on a fixed base, as the paper designs it)."""
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
         e, e_dot = q - q_d, dq - dq_d
         tau_raw, s = self.raw(q, dq, e, e_dot, ddq_d, dt)
+        if base is not None and self.COUPLED and not base.still:
+            tau_raw = tau_raw + self.model.coupling(q, dq, base)
         tau, saturated = clamp(tau_raw, self.torque_limits)
         return ArmLawOutput(tau=tau, tau_raw=tau_raw, saturated=saturated, s=s,
                             e=e, e_dot=e_dot)
@@ -104,6 +116,7 @@ class PaperLaw(ArmLaw):
 
     name = "paper"
     role = "paper"
+    COUPLED = False
     SPECS = (
         _joints("C", 15.0, "diagonal of the surface gain C of s = e' + C e (eq. 33)", 0.0, 1e4),
         ParamSpec("eta_plus", list(ETA_PLUS_PAPER),

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from smc_arm_controller.coupling import BaseMotion, link_loads
+from smc_arm_controller.coupling import BaseMotion
 
 #: Standard gravity of the suite's models [m/s^2] (the paper's g; the simulator's too).
 GRAVITY = 9.8
@@ -205,52 +205,95 @@ class ArmModel:
 
 
     # -- eqs. (C1)-(C6): the base's motion -----------------------------------------------------
-    def links(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                  np.ndarray]]:
-        """Per link: centroid position in ``base_link``, its translational and rotational
-        Jacobians (3x3) and its rotation, from the arm's geometry (C6): joint 1 turns about z
-        through :attr:`mount`, joints 2 and 3 about the link x axis ``x1 = (c1, s1, 0)``;
-        link 2's axis ``u2 = (s1 s2, -c1 s2, c2)``, link 3's ``u23`` likewise with
-        ``q2 + q3``."""
+    def links(self, q) -> list[tuple[Vec, tuple[Vec, Vec, Vec], tuple[Vec, Vec, Vec], Vec]]:
+        """Per link: its centroid in ``base_link``, the columns of its translational and
+        rotational Jacobians and the link frame's x, y, z axes, from the arm's geometry (C6):
+        joint 1 turns about z through :attr:`mount`, joints 2 and 3 about the link x axis
+        ``x1 = (c1, s1, 0)``; link 2's axis ``u2 = (s1 s2, -c1 s2, c2)``, link 3's ``u23``
+        likewise with ``q2 + q3``. Plain floats: the control rate's arithmetic."""
         p = self.params
-        q1, q2, q3 = (float(v) for v in q)
+        q1, q2, q3 = float(q[0]), float(q[1]), float(q[2])
         c1, s1 = math.cos(q1), math.sin(q1)
-        z = np.array([0.0, 0.0, 1.0])
-        x1 = np.array([c1, s1, 0.0])
-        u2 = np.array([s1 * math.sin(q2), -c1 * math.sin(q2), math.cos(q2)])
-        u23 = np.array([s1 * math.sin(q2 + q3), -c1 * math.sin(q2 + q3), math.cos(q2 + q3)])
-        o1 = np.asarray(self.mount, dtype=float)
-        o2 = o1 + p.L[0] * z
-        o3 = o2 + p.L[1] * u2
-        centroids = (o1 + p.r[0] * z, o2 + p.r[1] * u2, o3 + p.r[2] * u23)
-        axes = ((z, None, None), (z, x1, None), (z, x1, x1))
-        origins = (o1, o2, o3)
-        out = []
-        for k, c in enumerate(centroids):
-            Jv, Jw = np.zeros((3, 3)), np.zeros((3, 3))
-            for j, a in enumerate(axes[k]):
-                if a is not None:
-                    Jv[:, j] = np.cross(a, c - origins[j])
-                    Jw[:, j] = a
-            pitch = (0.0, q2, q2 + q3)[k]
-            Rz = np.array([[c1, -s1, 0.0], [s1, c1, 0.0], [0.0, 0.0, 1.0]])
-            cp, sp = math.cos(pitch), math.sin(pitch)
-            Rx = np.array([[1.0, 0.0, 0.0], [0.0, cp, -sp], [0.0, sp, cp]])
-            out.append((c, Jv, Jw, Rz @ Rx))
-        return out
+        c2, s2 = math.cos(q2), math.sin(q2)
+        c23, s23 = math.cos(q2 + q3), math.sin(q2 + q3)
+        z, x1, zero = (0.0, 0.0, 1.0), (c1, s1, 0.0), (0.0, 0.0, 0.0)
+        u2, u23 = (s1 * s2, -c1 * s2, c2), (s1 * s23, -c1 * s23, c23)
+        o1 = tuple(float(v) for v in self.mount)
+        o2 = (o1[0], o1[1], o1[2] + p.L[0])
+        o3 = _add(o2, _scale(p.L[1], u2))
+        c_1 = (o1[0], o1[1], o1[2] + p.r[0])
+        c_2 = _add(o2, _scale(p.r[1], u2))
+        c_3 = _add(o3, _scale(p.r[2], u23))
+        y2, y23 = _cross(u2, x1), _cross(u23, x1)   # the link frames' y axes: z x x = y
+        return [
+            (c_1, (zero, zero, zero), (z, zero, zero), (x1, _cross(z, x1), z)),
+            (c_2, (_cross(z, _sub(c_2, o1)), _cross(x1, _sub(c_2, o2)), zero),
+             (z, x1, zero), (x1, y2, u2)),
+            (c_3, (_cross(z, _sub(c_3, o1)), _cross(x1, _sub(c_3, o2)),
+                   _cross(x1, _sub(c_3, o3))), (z, x1, x1), (x1, y23, u23)),
+        ]
 
     def coupling(self, q: np.ndarray, qd: np.ndarray, base: BaseMotion) -> np.ndarray:
         """The coupling torque ``tau_c`` (C2) of the base's motion on the arm, in closed
         form: ``sum_k Jv_k^T F_k + Jw_k^T N_k`` over the links (C4, C5, C6)."""
         if base.still:
             return np.zeros(3)
-        p, dq = self.params, np.asarray(qd, dtype=float)
-        tau = np.zeros(3)
-        for k, (c, Jv, Jw, Rk) in enumerate(self.links(q)):
-            inertia = Rk @ np.diag([p.Ix[k], p.Iy[k], p.Iz[k]]) @ Rk.T
-            force, moment = link_loads(base, c, Jv @ dq, Jw @ dq, p.m[k], inertia)
-            tau += Jv.T @ force + Jw.T @ moment
-        return tau
+        p = self.params
+        d = (float(qd[0]), float(qd[1]), float(qd[2]))
+        w, al = base.omega, base.alpha
+        aO = (base.ax - w * base.vy, base.ay + w * base.vx)
+        tau = [0.0, 0.0, 0.0]
+        for k, (c, Jv, Jw, axes) in enumerate(self.links(q)):
+            dp = _combine(Jv, d)
+            wr = _combine(Jw, d)
+            # F (C4): its z component is 0, so only x and y of Jv's columns count.
+            fx = p.m[k] * (aO[0] - al * c[1] - w * w * c[0] - 2.0 * w * dp[1])
+            fy = p.m[k] * (aO[1] + al * c[0] - w * w * c[1] + 2.0 * w * dp[0])
+            inertia = (p.Ix[k], p.Iy[k], p.Iz[k])
+            Om, dOm = (0.0, 0.0, w), (0.0, 0.0, al)
+            I_Om, I_w = _inertia(axes, inertia, Om), _inertia(axes, inertia, wr)
+            n = _add(_add(_inertia(axes, inertia, _add(dOm, _cross(Om, wr))),
+                          _cross(Om, I_Om)), _add(_cross(Om, I_w), _cross(wr, I_Om)))
+            for j in range(3):
+                tau[j] += (Jv[j][0] * fx + Jv[j][1] * fy + Jw[j][0] * n[0] + Jw[j][1] * n[1]
+                           + Jw[j][2] * n[2])
+        return np.array(tau)
+
+
+Vec = tuple[float, float, float]
+
+
+def _add(a: Vec, b: Vec) -> Vec:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _sub(a: Vec, b: Vec) -> Vec:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _scale(k: float, a: Vec) -> Vec:
+    return (k * a[0], k * a[1], k * a[2])
+
+
+def _cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _combine(columns: tuple[Vec, Vec, Vec], d: Vec) -> Vec:
+    """``J d`` for the Jacobian's three columns."""
+    a, b, c = columns
+    return (a[0] * d[0] + b[0] * d[1] + c[0] * d[2], a[1] * d[0] + b[1] * d[1] + c[1] * d[2],
+            a[2] * d[0] + b[2] * d[1] + c[2] * d[2])
+
+
+def _inertia(axes: tuple[Vec, Vec, Vec], diag: Vec, v: Vec) -> Vec:
+    """``R diag(Ix, Iy, Iz) R^T v`` for the link frame's axes (the columns of ``R``)."""
+    x, y, z = axes
+    kx = diag[0] * (x[0] * v[0] + x[1] * v[1] + x[2] * v[2])
+    ky = diag[1] * (y[0] * v[0] + y[1] * v[1] + y[2] * v[2])
+    kz = diag[2] * (z[0] * v[0] + z[1] * v[1] + z[2] * v[2])
+    return (kx * x[0] + ky * y[0] + kz * z[0], kx * x[1] + ky * y[1] + kz * z[1],
+            kx * x[2] + ky * y[2] + kz * z[2])
 
 
 def xi(qd: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from smc_arm_controller.coupling import BaseMotion
 from smc_arm_controller.dynamics import DynamicsModel
 from smc_arm_controller.laws import ArmLaw
 from smc_arm_controller.model import TABLE1, ArmModel, ArmParams
@@ -24,13 +25,30 @@ from smc_arm_controller.reference import Reference
 PAPER_Q0 = (1.0, 0.9, 0.4)
 
 
+@dataclass(frozen=True)
+class BaseProfile:
+    """The base's prescribed motion under the arm: ``v(t) = v + a t`` forward and
+    ``omega(t) = omega + alpha t`` about z (a circle: ``a = alpha = 0``; a line:
+    ``omega = alpha = 0``)."""
+
+    v: float = 0.0
+    omega: float = 0.0
+    a: float = 0.0
+    alpha: float = 0.0
+
+    def at(self, t: float) -> BaseMotion:
+        return BaseMotion(vx=self.v + self.a * t, omega=self.omega + self.alpha * t,
+                          ax=self.a, alpha=self.alpha)
+
+
 @dataclass
 class Plant:
     """The simulated arm: its true dynamics and the mismatch the controller does not know.
 
     ``dynamics`` None: the paper's arm with ``params``, ``payload`` and ``inertia_scale``;
     otherwise that model is the plant (another arm: its mismatch is a URDF of its own).
-    Friction and disturbance take one value for every joint or one per joint."""
+    Friction and disturbance take one value for every joint or one per joint. ``base``: the
+    arm rides a base moving so (its coupling torque, eq. C2, acts on the plant)."""
 
     params: ArmParams = TABLE1
     payload: float = 0.0
@@ -39,6 +57,7 @@ class Plant:
     coulomb: np.ndarray = field(default_factory=lambda: np.zeros(1))
     disturbance: np.ndarray = field(default_factory=lambda: np.zeros(1))
     dynamics: DynamicsModel | None = None
+    base: BaseProfile | None = None
 
     def __post_init__(self) -> None:
         if self.dynamics is None:
@@ -56,9 +75,15 @@ class Plant:
                 raise ValueError(f"{name} takes one value or {n}, got {value.size}")
             setattr(self, name, np.broadcast_to(value, (n,)))
 
-    def accel(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    def accel(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, t: float = 0.0
+              ) -> np.ndarray:
+        """``q''`` from (C1): the fixed-base dynamics with the base's coupling torque on the
+        other side."""
         friction = self.viscous * dq + self.coulomb * np.tanh(dq / 1e-3)
-        return self.model.forward_dynamics(q, dq, tau - friction + self.disturbance)
+        tau = tau - friction + self.disturbance
+        if self.base is not None:
+            tau = tau - self.model.coupling(q, dq, self.base.at(t))
+        return self.model.forward_dynamics(q, dq, tau)
 
 
 @dataclass
@@ -91,9 +116,12 @@ def gaussian_sensor(q_std: float, dq_std: float, seed: int) -> Measure:
 
 def simulate(law: ArmLaw, reference: Reference, plant: Plant | None = None,
              q0=PAPER_Q0, dq0=None, duration: float = 5.0, dt: float = 1e-4,
-             control_dt: float | None = None, measure: Measure | None = None) -> ArmRun:
+             control_dt: float | None = None, measure: Measure | None = None,
+             feedforward: bool = True) -> ArmRun:
     """Run ``law`` against ``plant`` tracking ``reference`` for ``duration`` seconds; the law
-    sees the state through ``measure`` (exact when None). The run records the true state."""
+    sees the state through ``measure`` (exact when None) and, on a moving base with
+    ``feedforward``, the base's motion (its coupling feed-forward). The run records the true
+    state."""
     plant = plant or Plant()
     nj = plant.model.n
     control_dt = dt if control_dt is None else control_dt
@@ -109,25 +137,27 @@ def simulate(law: ArmLaw, reference: Reference, plant: Plant | None = None,
     t_arr = np.arange(n + 1) * dt * sub
     law.reset()
 
-    def f(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        return np.concatenate([x[nj:], plant.accel(x[:nj], x[nj:], tau)])
+    def f(x: np.ndarray, tau: np.ndarray, t: float) -> np.ndarray:
+        return np.concatenate([x[nj:], plant.accel(x[:nj], x[nj:], tau, t)])
 
     x = np.concatenate([q, dq])
     for k in range(n + 1):
         t = t_arr[k]
         q_d, dq_d, ddq_d = reference.sample(t)
         q_m, dq_m = (x[:nj], x[nj:]) if measure is None else measure(x[:nj], x[nj:])
-        out = law.compute(q_m, dq_m, q_d, dq_d, ddq_d, dt * sub)
+        base = plant.base.at(t) if plant.base is not None and feedforward else None
+        out = law.compute(q_m, dq_m, q_d, dq_d, ddq_d, dt * sub, base=base)
         rows["q_d"][k], rows["q"][k], rows["dq"][k] = q_d, x[:nj], x[nj:]
         rows["e"][k], rows["s"][k], rows["tau"][k] = x[:nj] - q_d, out.s, out.tau
         sat_rows[k] = out.saturated
         if k == n:
             break
-        for _ in range(sub):
-            k1 = f(x, out.tau)
-            k2 = f(x + 0.5 * dt * k1, out.tau)
-            k3 = f(x + 0.5 * dt * k2, out.tau)
-            k4 = f(x + dt * k3, out.tau)
+        for i in range(sub):
+            ti = t + i * dt
+            k1 = f(x, out.tau, ti)
+            k2 = f(x + 0.5 * dt * k1, out.tau, ti + 0.5 * dt)
+            k3 = f(x + 0.5 * dt * k2, out.tau, ti + 0.5 * dt)
+            k4 = f(x + dt * k3, out.tau, ti + dt)
             x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if not np.all(np.isfinite(x)):
             raise FloatingPointError(f"arm state diverged at t = {t:.4f} s")

@@ -35,7 +35,7 @@ from smc_arm_controller.dynamics import PinocchioModel, effort_limits
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, make_law, per_joint
 from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import PaperReference, Reference, Setpoint, Sine
-from smc_arm_controller.rollout import PAPER_Q0, ArmRun, Plant, simulate
+from smc_arm_controller.rollout import PAPER_Q0, ArmRun, BaseProfile, Plant, simulate
 from smc_core import metrics
 
 
@@ -118,6 +118,17 @@ def build_parser() -> ArgumentParser:
                     help="Coulomb friction [N m]")
     ap.add_argument("--disturbance", type=finite_float, nargs="+", default=[0.0],
                     help="constant external torque [N m] (one value or one per joint)")
+    ap.add_argument("--base-v", type=finite_float, default=None, metavar="V",
+                    help="the arm rides a base moving forward at V [m/s] (with --base-omega: "
+                         "on a circle); default: a fixed base")
+    ap.add_argument("--base-omega", type=finite_float, default=0.0, metavar="W",
+                    help="the base's turn rate [rad/s] (with --base-v)")
+    ap.add_argument("--base-accel", type=finite_float, nargs=2, default=(0.0, 0.0),
+                    metavar=("A", "ALPHA"),
+                    help="the base's accelerations: dv/dt [m/s^2] and domega/dt [rad/s^2]")
+    ap.add_argument("--no-feedforward", action="store_true",
+                    help="on a moving base: the laws do not add the base's coupling torque "
+                         "(they reject it as a disturbance)")
     ap.add_argument("--torque-limits", type=nonnegative_float, nargs="+", default=None,
                     help="per-joint |tau| limits [N m], one value or one per joint (default: "
                          f"the paper arm's {list(DEFAULT_TORQUE_LIMITS)}; with --urdf: its "
@@ -165,9 +176,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         q0 = (args.q0 if args.q0 is not None
               else PAPER_Q0 if args.urdf is None else reference.sample(0.0)[0])
         params = law_assignments(args.param, args.law, LAWS[args.law].SPECS)
+        base = (None if args.base_v is None
+                else BaseProfile(args.base_v, args.base_omega, *args.base_accel))
         plant = Plant(payload=args.payload, inertia_scale=args.inertia_scale,
                       viscous=args.viscous, coulomb=args.coulomb,
-                      disturbance=args.disturbance, dynamics=dynamics)
+                      disturbance=args.disturbance, dynamics=dynamics, base=base)
         laws = list(LAWS) if args.compare else [args.law]
         rows = []
         for name in laws:
@@ -180,7 +193,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"law {name}: not for this arm ({exc})")
                 continue
             run = simulate(law, reference, plant, q0=q0, duration=args.duration,
-                           dt=args.dt, control_dt=args.control_dt)
+                           dt=args.dt, control_dt=args.control_dt,
+                           feedforward=not args.no_feedforward)
             m = run_metrics(run)
             rows.append([name, m["rmse"], m["t_conv"], m["final_max_e"], m["peak_tau"],
                          m["tau_tv"]])

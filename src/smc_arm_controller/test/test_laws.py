@@ -146,3 +146,27 @@ def test_model_mismatch_changes_the_plant_not_the_controller():
     q = np.array([0.0, 0.5, 0.5])
     assert plant.model.R(q)[1, 1] > ArmModel().R(q)[1, 1]
     assert math.isclose(make_law("ntsm").model.R(q)[1, 1], ArmModel().R(q)[1, 1])
+
+
+def test_on_a_moving_base_the_feedforward_gives_each_model_based_law_its_fixed_base_run():
+    """The base on the paper's circle (v = omega = 1) and accelerating (offline plant with the
+    coupling of eq. C2), 3 s: without the feed-forward ctc does not converge (1e-2 rad) and
+    ntsm ends near 1e-3; with it each ends as on a fixed base (measured: within 20 %), and
+    the paper's law, which takes no feed-forward, is the same run either way."""
+    from smc_arm_controller.laws import make_law
+    from smc_arm_controller.reference import PaperReference
+    from smc_arm_controller.rollout import BaseProfile, Plant, simulate
+
+    moving = Plant(base=BaseProfile(v=1.0, omega=1.0, a=0.2, alpha=0.1))
+
+    def final(name: str, plant: Plant, ff: bool = True, duration: float = 3.0) -> float:
+        run = simulate(make_law(name), PaperReference(), plant, duration=duration, dt=1e-3,
+                       feedforward=ff)
+        return float(np.abs(run.e[-1]).max())
+
+    for name in ("ntsm", "ctc"):
+        on, off, fixed = final(name, moving), final(name, moving, False), final(name, Plant())
+        print(name, on, off, fixed)
+        assert on < 2.0 * fixed and off > 10.0 * on, name
+    assert final("ctc", moving, False) > 1e-3
+    assert final("paper", moving, True, 0.5) == final("paper", moving, False, 0.5)

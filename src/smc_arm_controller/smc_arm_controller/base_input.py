@@ -1,0 +1,81 @@
+"""The base's motion as the arm controller sees it (no rclpy): twist samples from odometry
+(or the commanded base velocity), their acceleration by a filtered derivative, and the rule
+that picks the sample for a state.
+
+Each sample carries a time in the state inputs' time base (the message's stamp, or the
+controller's latest state time for an unstamped command). For the state of time ``t`` the
+controller takes the newest sample *older* than ``t``: a simulator publishes a state's
+joint states before its odometry, so the odometry of the same step may or may not have
+arrived, while the step before's always has; the rule makes a lockstep run the same run
+every time. A sample older than ``timeout`` at ``t``, none at all, or a non-finite one: no
+base motion (the arm is controlled as on a fixed base) and the reason.
+
+The acceleration is the derivative of the twist's components between consecutive samples,
+low-passed with time constant ``filter_tau`` (``dv/dt`` of a 1 kHz odometry is mostly
+noise; a commanded velocity has none).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from smc_arm_controller.coupling import BaseMotion
+
+#: Samples kept: enough for the state of a step to find the step before's.
+HISTORY = 8
+
+
+class BaseMotionInput:
+    def __init__(self, source: str, timeout: float, filter_tau: float) -> None:
+        self.source, self.timeout, self.filter_tau = source, timeout, filter_tau
+        self._samples: deque[tuple[float, BaseMotion]] = deque(maxlen=HISTORY)
+        self._last: tuple[float, float, float, float] | None = None   # t, vx, vy, omega
+        self._accel = (0.0, 0.0, 0.0)
+        #: Why the latest state got no base motion ("" when it got one).
+        self.reason = f"no {source} yet"
+
+    def add(self, t: float, vx: float, vy: float, omega: float) -> str:
+        """A twist sample of time ``t``; returns why it is refused ("" when taken). A sample
+        not newer than the last one restarts the derivative (a reset)."""
+        if not all(map(math.isfinite, (t, vx, vy, omega))):
+            return f"non-finite {self.source} twist {[vx, vy, omega]}"
+        last = self._last
+        if last is None or t <= last[0]:
+            if last is not None:
+                self._samples.clear()
+            self._accel = (0.0, 0.0, 0.0)
+        else:
+            dt = t - last[0]
+            k = dt / (self.filter_tau + dt)
+            raw = ((vx - last[1]) / dt, (vy - last[2]) / dt, (omega - last[3]) / dt)
+            self._accel = tuple(a + k * (r - a) for a, r in zip(self._accel, raw, strict=True))
+        self._last = (t, vx, vy, omega)
+        ax, ay, alpha = self._accel
+        self._samples.append((t, BaseMotion(vx, vy, omega, ax, ay, alpha)))
+        return ""
+
+    def motion(self, t: float) -> BaseMotion | None:
+        """The base's motion for the state of time ``t``: the newest sample older than ``t``
+        and at most :attr:`timeout` old, or None (:attr:`reason` says why)."""
+        older = [s for s in self._samples if s[0] < t]
+        if not older:
+            newest = self._samples[-1][0] if self._samples else None
+            self.reason = (f"no {self.source} yet" if newest is None else
+                           f"no {self.source} older than the state (newest at "
+                           f"{newest:.3f} s, state at {t:.3f} s)")
+            return None
+        stamp, motion = older[-1]
+        if t - stamp > self.timeout:
+            self.reason = (f"{self.source} stale: {t - stamp:.3f} s old (base_motion.timeout "
+                           f"{self.timeout} s)")
+            return None
+        self.reason = ""
+        return motion
+
+    def reset(self) -> None:
+        """Forget every sample (the state inputs' time went back)."""
+        self._samples.clear()
+        self._last = None
+        self._accel = (0.0, 0.0, 0.0)
+        self.reason = f"no {self.source} yet"

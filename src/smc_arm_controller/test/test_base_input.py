@@ -1,0 +1,51 @@
+"""The base's motion from twist samples: the sample older than the state, its filtered
+derivative, staleness and bad samples (no rclpy)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from smc_arm_controller.base_input import BaseMotionInput
+
+
+def test_the_state_takes_the_newest_sample_older_than_itself_with_its_acceleration():
+    b = BaseMotionInput("/odom", timeout=0.1, filter_tau=0.0)
+    assert b.motion(0.0) is None and b.reason == "no /odom yet"
+    for k in range(5):   # v = 2 t, omega = -t: accelerations 2 and -1
+        assert b.add(k * 1e-3, 2 * k * 1e-3, 0.0, -k * 1e-3) == ""
+    m = b.motion(4e-3)   # the sample of the same time is not taken: the one before is
+    assert m.vx == pytest.approx(6e-3) and m.omega == pytest.approx(-3e-3)
+    assert m.ax == pytest.approx(2.0) and m.alpha == pytest.approx(-1.0) and m.ay == 0.0
+    assert b.motion(5e-3).vx == pytest.approx(8e-3) and b.reason == ""
+
+
+def test_the_derivative_is_low_passed():
+    b = BaseMotionInput("/odom", timeout=1.0, filter_tau=0.01)
+    b.add(0.0, 0.0, 0.0, 0.0)
+    b.add(0.001, 0.001, 0.0, 0.0)   # 1 m/s^2 from here on: the filter approaches it
+    assert b.motion(0.002).ax == pytest.approx(1.0 / 11.0)
+    for k in range(2, 200):
+        b.add(k * 1e-3, k * 1e-3, 0.0, 0.0)
+    assert b.motion(0.2).ax == pytest.approx(1.0, abs=1e-6)
+
+
+def test_stale_missing_and_non_finite_samples_give_no_motion_with_the_reason():
+    b = BaseMotionInput("/odom", timeout=0.1, filter_tau=0.02)
+    b.add(1.0, 0.5, 0.0, 0.2)
+    assert b.motion(1.05) is not None
+    assert b.motion(1.2) is None and b.reason.startswith("/odom stale: 0.200 s old")
+    assert "non-finite" in b.add(1.1, math.nan, 0.0, 0.0)
+    assert b.motion(1.09).vx == 0.5   # the bad sample was not taken
+    assert b.motion(0.5) is None and "no /odom older than the state" in b.reason
+    b.reset()
+    assert b.motion(2.0) is None and b.reason == "no /odom yet"
+
+
+def test_a_sample_going_back_in_time_restarts_the_derivative():
+    b = BaseMotionInput("/cmd_vel", timeout=1.0, filter_tau=0.0)
+    b.add(1.0, 0.0, 0.0, 0.0)
+    b.add(1.001, 1.0, 0.0, 0.0)
+    b.add(0.0, 1.0, 0.0, 0.0)   # the sim reset: no 1000 m/s^2 spike
+    assert b.motion(0.001).ax == 0.0
