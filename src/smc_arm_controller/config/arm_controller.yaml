@@ -12,6 +12,10 @@ arm_controller:
     law: "ntsm"
     # per-joint |tau| limits [N m], one per joint or one for all; empty: the URDF's <limit effort> (table1: 200, 200, 100) (in [0, 100000]; at least 0 elements)
     torque_limits: []
+    # the site's gravitational acceleration [m/s^2] in the model (in [0, 100])
+    gravity: 9.8
+    # model pinocchio: the URDF link whose twist the base-motion input gives (odometry's child frame)
+    base_link: "base_link"
     # compute on every N-th JointState (in [1, 1000])
     decimation: 1
     # command while the watchdog is tripped or input is invalid: gravity compensation at the last valid state, or zero (one of gravity, zero)
@@ -30,6 +34,14 @@ arm_controller:
     reference.amplitude: [0.2]
     # frequency [Hz] of reference.type sine, one per joint or one for all (in [0, 100]; at least 1 elements)
     reference.frequency: [0.2]
+    # the base's motion: odom (the twist of /odom, its acceleration a filtered derivative), cmd_vel (the commanded base velocity) or off (a fixed-base model) (one of odom, cmd_vel, off)
+    base_motion.source: "odom"
+    # a base-motion sample older than this [s] at a state is stale: the fixed-base model until a fresh one comes (in [0.001, 10])
+    base_motion.timeout: 0.1
+    # time constant [s] of the low-pass on the base's acceleration (in [0, 10])
+    base_motion.filter: 0.02
+    # source cmd_vel: geometry_msgs/TwistStamped instead of Twist
+    base_motion.cmd_vel_stamped: false
     # diagonal of the surface gain C of s = e' + C e (eq. 33); one value per joint, or one for all (in [0, 10000]; at least 1 elements)
     paper.C: [15.0]
     # eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38) (in [0, 10000]; 18 elements)

@@ -30,6 +30,7 @@ from smc_arm_controller.model import GRAVITY
 
 class DynamicsModel(Protocol):
     n: int
+    no_coupling: str   # why coupling() is not available ("" when it is)
 
     def R(self, q: np.ndarray) -> np.ndarray: ...
     def g(self, q: np.ndarray) -> np.ndarray: ...

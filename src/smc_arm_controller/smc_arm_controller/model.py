@@ -91,6 +91,8 @@ class ArmModel:
     mount: tuple[float, float, float] = PAPER_MOUNT
     #: Number of joints (the :class:`~smc_arm_controller.dynamics.DynamicsModel` interface).
     n: int = field(default=3, init=False)
+    #: Why :meth:`coupling` is not available: it always is.
+    no_coupling: str = field(default="", init=False)
 
     def __post_init__(self) -> None:
         p = self.params

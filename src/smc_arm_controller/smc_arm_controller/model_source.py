@@ -10,25 +10,27 @@ the control stops (safe output) until the node is restarted.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from smc_arm_controller.dynamics import DynamicsModel, ModelError, PinocchioModel, effort_limits
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, per_joint
-from smc_arm_controller.model import ArmModel
+from smc_arm_controller.model import GRAVITY, TABLE1, ArmModel
 
 
 class ModelSource:
     """The model (``None`` until a URDF arrives) and, while there is none or it was refused,
     why (:attr:`error`)."""
 
-    def __init__(self, kind: str, urdf: str, joints: Sequence[str]) -> None:
-        self.kind = kind
+    def __init__(self, kind: str, urdf: str, joints: Sequence[str], gravity: float = GRAVITY,
+                 base_link: str = "base_link") -> None:
+        self.kind, self.gravity, self.base_link = kind, gravity, base_link
         self.urdf = ""
         self.error = ""
         self.model: DynamicsModel | None = None
         if kind == "table1":
-            self.model = ArmModel()
+            self.model = ArmModel(replace(TABLE1, gravity=gravity))
             return
         if urdf:
             try:
@@ -44,7 +46,7 @@ class ModelSource:
         return self.kind == "pinocchio" and not self.urdf
 
     def _build(self, urdf: str, joints: Sequence[str]) -> None:
-        self.model = PinocchioModel(urdf, list(joints))
+        self.model = PinocchioModel(urdf, list(joints), self.gravity, self.base_link)
         self.urdf = urdf
 
     def take(self, urdf: str, joints: Sequence[str]) -> bool:

@@ -28,9 +28,11 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
 from mm_interfaces.msg import SlidingModeState
+from smc_arm_controller.base_topics import subscribe_base_motion
 from smc_arm_controller.dynamics import DynamicsModel
 from smc_arm_controller.joint_inputs import JointPicker, not_in_latest, trajectory_from_points
 from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law, per_joint
+from smc_arm_controller.model import GRAVITY
 from smc_arm_controller.model_source import ModelSource
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
@@ -61,6 +63,10 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               "all; empty: the URDF's <limit effort> (table1: "
               + ", ".join(f"{v:g}" for v in DEFAULT_TORQUE_LIMITS) + ")",
               lo=0.0, hi=1e5, min_length=0, item=float),
+    ParamSpec("gravity", GRAVITY, "the site's gravitational acceleration [m/s^2] in the model",
+              lo=0.0, hi=100.0, read_only=True),
+    ParamSpec("base_link", "base_link", "model pinocchio: the URDF link whose twist the "
+              "base-motion input gives (odometry's child frame)", read_only=True),
     ParamSpec("decimation", 1, "compute on every N-th JointState", lo=1, hi=1000),
     ParamSpec("safe_effort", "gravity", "command while the watchdog is tripped or input is "
               "invalid: gravity compensation at the last valid state, or zero",
@@ -85,10 +91,24 @@ REFERENCE_SPECS: tuple[ParamSpec, ...] = (
 )
 REFERENCE_VECTORS = ("setpoint", "amplitude", "frequency")
 
+#: ``base_motion.*``: where the base's motion comes from, for the model-based laws' coupling
+#: feed-forward (eqs. C1-C6); ``off``: the arm is controlled as on a fixed base.
+BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("source", "odom", "the base's motion: odom (the twist of /odom, its "
+              "acceleration a filtered derivative), cmd_vel (the commanded base velocity) or "
+              "off (a fixed-base model)", choices=("odom", "cmd_vel", "off"), read_only=True),
+    ParamSpec("timeout", 0.1, "a base-motion sample older than this [s] at a state is stale: "
+              "the fixed-base model until a fresh one comes", lo=1e-3, hi=10.0),
+    ParamSpec("filter", 0.02, "time constant [s] of the low-pass on the base's acceleration",
+              lo=0.0, hi=10.0),
+    ParamSpec("cmd_vel_stamped", False, "source cmd_vel: geometry_msgs/TwistStamped instead "
+              "of Twist", read_only=True),
+)
+
 #: Every parameter of the node but the common ones: its own, ``reference.*``, each law's.
 PARAM_GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("", NODE_SPECS), ParamGroup("reference", REFERENCE_SPECS),
-    *(cls.group() for cls in LAWS.values()))
+    ParamGroup("base_motion", BASE_MOTION_SPECS), *(cls.group() for cls in LAWS.values()))
 
 
 class ArmControllerNode(SlidingModeControllerNode):
@@ -104,10 +124,13 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._last_q: np.ndarray | None = None
         self._count = 0
         self._latest_names: tuple[str, ...] | None = None
-        self.source = ModelSource(self._start_up_value("model", "table1"),
-                                  self._start_up_value("robot_description", ""),
-                                  self._start_up_value("joints", NODE_SPECS[0].default))
+        start = {s.name: self.start_up_value(s.name, s.default) for s in NODE_SPECS}
+        self.source = ModelSource(start["model"], start["robot_description"], start["joints"],
+                                  start["gravity"], start["base_link"])
         self.bind_parameters(PARAM_GROUPS)
+        self.base = subscribe_base_motion(self, self.params.base_motion,
+                                          self.params.time_source == "stamp",
+                                          lambda: self.step_clock.last or 0.0)
         if self.source.waiting:
             self.get_logger().info(f"model pinocchio: {self.source.error}")
             self.create_subscription(String, "/robot_description", self._on_description,
@@ -126,12 +149,6 @@ class ArmControllerNode(SlidingModeControllerNode):
     @property
     def model(self) -> DynamicsModel | None:
         return self.source.model
-
-    def _start_up_value(self, name: str, default: Any) -> Any:
-        """A parameter's start-up override before the parameters are bound (the model is
-        needed to check them)."""
-        override = getattr(self, "_parameter_overrides", {}).get(name)
-        return default if override is None else override.value
 
     def _on_description(self, msg: String) -> None:
         """The URDF from /robot_description (:meth:`ModelSource.take`): the law is built for
@@ -201,6 +218,8 @@ class ArmControllerNode(SlidingModeControllerNode):
     def on_time_reset(self) -> None:
         self._trajectory = None
         self.reference = None
+        if self.base is not None:
+            self.base.reset()
         if self.law is not None:
             self.law.reset()
 
@@ -229,14 +248,16 @@ class ArmControllerNode(SlidingModeControllerNode):
                                                            - self._traj_start)
             else:
                 q_d, dq_d, ddq_d = self.reference.sample(t)
-            out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3)
+            base, note = (None, "") if self.base is None else self.base.motion(
+                self.step_clock.last, self.model.no_coupling)
+            out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3, base)
             self.answer(wire.encode_float64_multi_array(out.tau.tolist()))
             self.publish_state(msg.header, SlidingModeState(
                 law=self.law.name, axis_names=self._joints, reference=floats(q_d),
                 feedback=floats(q), error=floats(out.e), error_dot=floats(out.e_dot),
                 sliding_names=self._sliding_names, sliding_variable=floats(out.s),
                 output_names=self._joints, output=floats(out.tau),
-                output_raw=floats(out.tau_raw), saturated=bools(out.saturated)))
+                output_raw=floats(out.tau_raw), saturated=bools(out.saturated), message=note))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
 

@@ -111,6 +111,12 @@ class SlidingModeControllerNode(Node):
         super().destroy_node()
 
     # -- parameters -------------------------------------------------------------------------
+    def start_up_value(self, name: str, default: Any) -> Any:
+        """A parameter's start-up override before the parameters are bound (a node that
+        needs one to build what checks the others: the arm's model)."""
+        override = getattr(self, "_parameter_overrides", {}).get(name)
+        return default if override is None else override.value
+
     def bind_parameters(self, groups: Sequence[ParamGroup]) -> None:
         """Declare the node's groups after the common parameters, validate the start-up
         values and install them (raises ``ValueError`` naming every invalid one)."""

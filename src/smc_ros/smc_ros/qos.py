@@ -25,6 +25,12 @@ LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
 COMMANDS_IN = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
                          history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
+#: The arm controller's base-motion input (``/odom`` or ``/cmd_vel`` beside its joint
+#: states): best effort as :data:`LATEST`, ten kept, so that no sample of the step before a
+#: state is overwritten before the node takes it (the state uses the newest one older than
+#: itself: a lockstep run is the same run every time).
+BASE_MOTION_IN = COMMANDS_IN
+
 #: Per-step outputs (states, diagnostics): reliable with a deep history, so a reliable reader
 #: that falls behind for a while (a recorder, a plotting tool) still gets every sample.
 RELIABLE_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,

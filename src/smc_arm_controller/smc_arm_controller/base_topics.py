@@ -1,0 +1,89 @@
+"""The arm controller's base-motion input (rclpy side): ``/odom`` (nav_msgs/Odometry, the
+twist of ``base_link`` in its own frame) or ``/cmd_vel`` (Twist or TwistStamped: the motion the
+base is asked for), read as bytes into :class:`~smc_arm_controller.base_input.BaseMotionInput`,
+and the log lines of the fixed-base fallback."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from smc_arm_controller.base_input import BaseMotionInput
+from smc_arm_controller.coupling import BaseMotion
+from smc_ros import wire
+from smc_ros.qos import BASE_MOTION_IN
+from smc_ros.topics import create_wire_subscription, stamp_seconds
+
+TOPICS = {"odom": "/odom", "cmd_vel": "/cmd_vel"}
+
+
+class BaseMotionSubscriber:
+    """Feeds the base's twist samples in; :meth:`motion` gives a state's base motion.
+    ``state_time()`` is the latest state's time (the time of an unstamped command, and of
+    every sample with ``time_source: clock``)."""
+
+    def __init__(self, node: Node, source: str, stamped: bool, timeout: float,
+                 filter_tau: float, state_time: Callable[[], float], by_stamp: bool) -> None:
+        self._node, self._state_time, self._by_stamp = node, state_time, by_stamp
+        topic = TOPICS[source]
+        self.input = BaseMotionInput(topic, timeout, filter_tau)
+        if source == "odom":
+            msg_type, decode = Odometry, wire.decode_odometry
+        else:
+            msg_type = TwistStamped if stamped else Twist
+            decode = wire.decode_twist_stamped if stamped else wire.decode_twist
+        create_wire_subscription(node, msg_type, topic, decode, self._on_twist,
+                                 BASE_MOTION_IN, self._refused)
+        self._since: float | None = None   # the state time the current fallback began at
+        self._warned = False
+
+    def _refused(self, reason: str) -> None:
+        self._node.get_logger().warning(f"{self.input.source}: {reason}; not used",
+                                        throttle_duration_sec=1.0)
+
+    def _on_twist(self, msg) -> None:
+        header = getattr(msg, "header", None)
+        t = (stamp_seconds(header.stamp) if header is not None and self._by_stamp
+             else self._state_time())
+        err = self.input.add(t, msg.linear[0], msg.linear[1], msg.angular[2])
+        if err:
+            self._refused(err)
+
+    def motion(self, t: float, no_coupling: str = "") -> tuple[BaseMotion | None, str]:
+        """The base's motion for the state of time ``t`` and what ``~/state`` says of it
+        ("" with a motion). A fallback that lasts ``base_motion.timeout`` is one warning
+        (a run's first state, whose step has no older sample, is none); its end one line.
+        ``no_coupling``: why the model cannot use it (then never a motion)."""
+        if no_coupling:
+            return None, f"fixed-base model: {no_coupling}"
+        motion = self.input.motion(t)
+        if motion is not None:
+            if self._warned:
+                self._node.get_logger().info(f"{self.input.source}: base motion back: "
+                                             "coupling feed-forward resumed")
+            self._since, self._warned = None, False
+            return motion, ""
+        if self._since is None:
+            self._since = t
+        if not self._warned and t - self._since >= self.input.timeout:
+            self._node.get_logger().warning(
+                f"base motion unavailable ({self.input.reason}): the arm is controlled as on "
+                "a fixed base until it returns")
+            self._warned = True
+        return None, f"fixed-base model: {self.input.reason}"
+
+    def reset(self) -> None:
+        self.input.reset()
+        self._since, self._warned = None, False
+
+
+def subscribe_base_motion(node: Node, b, by_stamp: bool, state_time: Callable[[], float]
+                          ) -> BaseMotionSubscriber | None:
+    """The input ``b`` (the node's ``base_motion`` parameters) asks for; None for ``off``."""
+    if b.source == "off":
+        return None
+    return BaseMotionSubscriber(node, b.source, b.cmd_vel_stamped, b.timeout, b.filter,
+                                state_time, by_stamp)

@@ -1,0 +1,122 @@
+"""The arm controller on a moving base, in-process: the odometry's twist before each state
+becomes the coupling feed-forward of the model-based laws; missing, stale or non-finite base
+input falls back to the fixed-base model with one warning and says so in ~/state."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mm_interfaces.msg import SlidingModeState
+from smc_arm_controller.coupling import BaseMotion
+from smc_arm_controller.model import ArmModel
+from smc_arm_controller.node import ArmControllerNode
+from smc_ros import wire
+
+JOINTS = ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
+Q, DQ = [0.4, 0.7, -0.3], [0.5, -0.2, 0.3]
+STATE = "/arm_controller/state"
+
+
+def odom(t: float, vx: float, omega: float) -> bytes:
+    sec, nanosec = wire.split_seconds(t)
+    return wire.encode_odometry(sec, nanosec, "odom", "base_link", (0.0, 0.0, 0.0),
+                                (0.0, 0.0, 0.0, 1.0), (vx, 0.0, 0.0), (0.0, 0.0, omega))
+
+
+def joint_state(t: float) -> bytes:
+    sec, nanosec = wire.split_seconds(t)
+    return wire.encode_joint_state(sec, nanosec, "", JOINTS, Q, DQ, [0.0] * 3)
+
+
+def states(n) -> list[SlidingModeState]:
+    return n.out[STATE]
+
+
+def test_the_odometry_before_the_state_is_the_coupling_feed_forward(make_node):
+    params = {"law": "linear", "reference.type": "setpoint", "reference.setpoint": Q,
+              "base_motion.filter": 0.0}
+    on = make_node(ArmControllerNode, **params)
+    off = make_node(ArmControllerNode, **params, **{"base_motion.source": "off"})
+    assert not [s for s in off.node.subscriptions if s.topic_name == "/odom"]
+    for n in (on, off):
+        n.feed("/joint_states", joint_state(0.998))   # the reference starts here
+    on.feed("/odom", odom(0.998, 1.0, 1.0))
+    on.feed("/odom", odom(0.999, 1.0005, 1.001))   # dv/dt = 0.5, domega/dt = 1
+    for n in (on, off):
+        n.feed("/joint_states", joint_state(1.0))
+    on.feed("/odom", odom(1.0, 9.0, 9.0))          # the same step's: not taken for it
+    got, fixed = states(on)[-1], states(off)[-1]
+    assert got.status == SlidingModeState.STATUS_OK and got.message == ""
+    expected = ArmModel().coupling(np.array(Q), np.array(DQ), BaseMotion(
+        vx=1.0005, omega=1.001, ax=0.5, alpha=1.0))
+    np.testing.assert_allclose(np.subtract(got.output_raw, fixed.output_raw), expected,
+                               rtol=1e-9, atol=1e-9)
+    assert np.abs(expected).max() > 1.0
+
+
+def test_no_odometry_is_the_fixed_base_model_with_one_warning(make_node):
+    params = {"law": "ntsm", "reference.type": "setpoint", "reference.setpoint": Q}
+    on = make_node(ArmControllerNode, **params)
+    off = make_node(ArmControllerNode, **params, **{"base_motion.source": "off"})
+    for t in (1.0, 1.05, 1.09):
+        for n in (on, off):
+            n.feed("/joint_states", joint_state(t))
+        assert states(on)[-1].message == "fixed-base model: no /odom yet"
+        assert list(states(on)[-1].output) == list(states(off)[-1].output)
+    assert on.log.count("base motion unavailable") == 0   # a run's start: no warning
+    for t in (1.10, 1.2, 1.3):
+        on.feed("/joint_states", joint_state(t))
+    assert on.log.count("base motion unavailable (no /odom yet)", "warning") == 1
+
+
+def test_stale_and_non_finite_odometry_fall_back_and_fresh_odometry_resumes(make_node):
+    n = make_node(ArmControllerNode, **{"law": "ctc", "reference.type": "setpoint",
+                                        "reference.setpoint": Q})
+    n.feed("/odom", odom(0.99, 1.0, 1.0))
+    n.feed("/joint_states", joint_state(1.0))
+    assert states(n)[-1].message == ""
+    for t in (1.2, 1.35):
+        n.feed("/joint_states", joint_state(t))
+    assert states(n)[-1].message.startswith("fixed-base model: /odom stale: 0.360 s old")
+    assert n.log.count("base motion unavailable (/odom stale", "warning") == 1
+    n.feed("/odom", odom(1.36, math.nan, 1.0))
+    assert n.log.count("/odom: non-finite /odom twist", "warning") == 1
+    n.feed("/joint_states", joint_state(1.37))
+    assert "stale" in states(n)[-1].message          # the NaN sample was not taken
+    n.feed("/odom", odom(1.38, 1.0, 1.0))
+    n.feed("/joint_states", joint_state(1.39))
+    assert states(n)[-1].message == "" and n.log.count("coupling feed-forward resumed") == 1
+
+
+def test_a_model_that_cannot_couple_says_why_in_every_state(make_node, paper_urdf):
+    n = make_node(ArmControllerNode, **{"model": "pinocchio", "robot_description": paper_urdf,
+                                        "base_link": "nosuch"})
+    n.feed("/odom", odom(0.99, 1.0, 1.0))
+    n.feed("/joint_states", joint_state(1.0))
+    assert states(n)[-1].status == SlidingModeState.STATUS_OK
+    assert states(n)[-1].message == ("fixed-base model: base_link 'nosuch' is not a link of "
+                                     "the URDF")
+
+
+@pytest.mark.parametrize("stamped", [False, True])
+def test_the_commanded_base_velocity_is_a_source_too(make_node, stamped):
+    from geometry_msgs.msg import Twist, TwistStamped
+
+    n = make_node(ArmControllerNode, **{"law": "linear", "reference.type": "setpoint",
+                                        "reference.setpoint": Q, "base_motion.filter": 0.0,
+                                        "base_motion.source": "cmd_vel",
+                                        "base_motion.cmd_vel_stamped": stamped})
+    n.feed("/joint_states", joint_state(0.999))
+    if stamped:
+        msg = TwistStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 0, 999_000_000
+        msg.twist.linear.x, msg.twist.angular.z = 1.0, 1.0
+    else:
+        msg = Twist()
+        msg.linear.x, msg.angular.z = 1.0, 1.0
+    n.feed("/cmd_vel", msg)
+    n.feed("/joint_states", joint_state(1.0))
+    assert states(n)[-1].message == ""
