@@ -139,16 +139,17 @@ class InProcessLoop:
                  keep: tuple[str, ...] = ()) -> None:
         self.sim, self.controllers = sim, controllers
         self.kept: dict[str, list[Any]] = {topic: [] for topic in keep}
+        pairs = ([(sim, c) for c in controllers] + [(c, sim) for c in controllers]
+                 + [(a, b) for a in controllers for b in controllers if a is not b])
         self.routes = [(src, dst, {s.topic_name for s in dst.node.subscriptions})
-                       for src, dst in [(sim, c) for c in controllers]
-                       + [(c, sim) for c in controllers]]
+                       for src, dst in pairs]
 
     def step(self) -> int | None:
         """One period: state out, answers in, one step; the sim's fault code, if any."""
         self.sim.node.publish_state()
-        for src, dst, wanted in self.routes:
+        for src, dst, wanted in self.routes:   # every reader of a topic gets its messages
             for topic in [t for t in src.out if t in wanted]:
-                for msg in src.out.pop(topic):
+                for msg in src.out[topic]:
                     dst.feed(topic, msg)
         for node in (self.sim, *self.controllers):
             for topic, kept in self.kept.items():

@@ -53,6 +53,10 @@ def build_parser() -> ArgumentParser:
     ap.add_argument("--duration", type=positive_float, default=5.0, help="sim seconds")
     ap.add_argument("--platform-law", choices=list(PLATFORM_LAWS), default="smc")
     ap.add_argument("--arm-law", choices=list(ARM_LAWS), default="ntsm")
+    ap.add_argument("--base-motion", choices=["odom", "cmd_vel", "off"], default=None,
+                    help="where the arm controller takes the base's motion from for its "
+                         "coupling feed-forward (default: its own default); off: the arm on "
+                         "a fixed-base model")
     ap.add_argument("--robot", choices=list(scenario.ROBOTS), default="paper",
                     help="paper: the paper's 3-DOF arm on its base; iiwa: a KUKA LBR iiwa 7 "
                          "on the same base (the arm controller's model from the URDF the sim "
@@ -110,11 +114,12 @@ def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:
     recorder = group.start("mm_bag", "record", ros_args=False,
                            args=["-o", str(group.workdir.parent), *SUITE_TOPICS])
     pf_params, arm_params, sim_params = scenario.ROBOTS[args.robot]
+    base = {} if args.base_motion is None else {"base_motion.source": args.base_motion}
     return {"record": recorder,
             "platform": group.start("smc_platform_controller", "platform_controller",
                                     params=pf_params(args.platform_law)),
             "arm": group.start("smc_arm_controller", "arm_controller",
-                               params=arm_params(args.arm_law)),
+                               params=arm_params(args.arm_law, **base)),
             "sim": group.start("mm_sim_bridge", "sim",
                                params=sim_params(args.duration, start_paused=True))}
 

@@ -38,8 +38,8 @@ arm_controller:
     base_motion.source: "odom"
     # a base-motion sample older than this [s] at a state is stale: the fixed-base model until a fresh one comes (in [0.001, 10])
     base_motion.timeout: 0.1
-    # time constant [s] of the low-pass on the base's acceleration (in [0, 10])
-    base_motion.filter: 0.02
+    # time constant [s] of the low-pass on the base's acceleration (0: none; raise it for noisy odometry) (in [0, 10])
+    base_motion.filter: 0.0
     # source cmd_vel: geometry_msgs/TwistStamped instead of Twist
     base_motion.cmd_vel_stamped: false
     # diagonal of the surface gain C of s = e' + C e (eq. 33); one value per joint, or one for all (in [0, 10000]; at least 1 elements)

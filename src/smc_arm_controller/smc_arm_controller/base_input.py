@@ -31,7 +31,8 @@ class BaseMotionInput:
         self.source, self.timeout, self.filter_tau = source, timeout, filter_tau
         self._samples: deque[tuple[float, BaseMotion]] = deque(maxlen=HISTORY)
         self._last: tuple[float, float, float, float] | None = None   # t, vx, vy, omega
-        self._accel = (0.0, 0.0, 0.0)
+        self._before: tuple[float, float, float, float] | None = None  # the one before it
+        self._accel = self._accel_before = (0.0, 0.0, 0.0)
         #: Why the latest state got no base motion ("" when it got one).
         self.reason = f"no {source} yet"
 
@@ -41,7 +42,13 @@ class BaseMotionInput:
         if not all(map(math.isfinite, (t, vx, vy, omega))):
             return f"non-finite {self.source} twist {[vx, vy, omega]}"
         last = self._last
-        if last is None or t <= last[0]:
+        if last is not None and t == last[0]:
+            # Another sample of the same time (an unstamped command taking the latest state's
+            # time): it replaces that one, its derivative taken against the one before.
+            self._samples.pop()
+            last, self._accel = self._before, self._accel_before
+        self._accel_before = self._accel
+        if last is None or t < last[0]:
             if last is not None:
                 self._samples.clear()
             self._accel = (0.0, 0.0, 0.0)
@@ -50,7 +57,7 @@ class BaseMotionInput:
             k = dt / (self.filter_tau + dt)
             raw = ((vx - last[1]) / dt, (vy - last[2]) / dt, (omega - last[3]) / dt)
             self._accel = tuple(a + k * (r - a) for a, r in zip(self._accel, raw, strict=True))
-        self._last = (t, vx, vy, omega)
+        self._before, self._last = last, (t, vx, vy, omega)
         ax, ay, alpha = self._accel
         self._samples.append((t, BaseMotion(vx, vy, omega, ax, ay, alpha)))
         return ""
@@ -76,6 +83,6 @@ class BaseMotionInput:
     def reset(self) -> None:
         """Forget every sample (the state inputs' time went back)."""
         self._samples.clear()
-        self._last = None
-        self._accel = (0.0, 0.0, 0.0)
+        self._last = self._before = None
+        self._accel = self._accel_before = (0.0, 0.0, 0.0)
         self.reason = f"no {self.source} yet"

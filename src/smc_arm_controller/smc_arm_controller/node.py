@@ -99,7 +99,8 @@ BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
               "off (a fixed-base model)", choices=("odom", "cmd_vel", "off"), read_only=True),
     ParamSpec("timeout", 0.1, "a base-motion sample older than this [s] at a state is stale: "
               "the fixed-base model until a fresh one comes", lo=1e-3, hi=10.0),
-    ParamSpec("filter", 0.02, "time constant [s] of the low-pass on the base's acceleration",
+    ParamSpec("filter", 0.0, "time constant [s] of the low-pass on the base's acceleration "
+              "(0: none; raise it for noisy odometry)",
               lo=0.0, hi=10.0),
     ParamSpec("cmd_vel_stamped", False, "source cmd_vel: geometry_msgs/TwistStamped instead "
               "of Twist", read_only=True),

@@ -49,3 +49,13 @@ def test_a_sample_going_back_in_time_restarts_the_derivative():
     b.add(1.001, 1.0, 0.0, 0.0)
     b.add(0.0, 1.0, 0.0, 0.0)   # the sim reset: no 1000 m/s^2 spike
     assert b.motion(0.001).ax == 0.0
+
+
+def test_a_second_sample_of_the_same_time_replaces_the_first():
+    b = BaseMotionInput("/cmd_vel", timeout=1.0, filter_tau=0.0)
+    b.add(1.0, 0.0, 0.0, 0.0)
+    b.add(1.001, 5.0, 0.0, 0.0)
+    b.add(1.001, 1.0, 0.0, 2.0)   # a later command for the same state: this one counts
+    m = b.motion(1.002)
+    assert (m.vx, m.omega) == (1.0, 2.0)
+    assert m.ax == pytest.approx(1000.0) and m.alpha == pytest.approx(2000.0)
