@@ -88,6 +88,29 @@ def test_closed_loop_tracks_the_paper_references(procs, probe):
     assert max(xe, ye, the) < pf_tail[: len(pf_tail) // 2].max()
 
 
+#: The arm alone on a base that holds still (lockstep, 5 s, #23's measurements): time to
+#: max |e| < 1e-3 rad and the final max |e|.
+HOLDING = {"ntsm": (0.60, 7.9e-5), "linear": (0.71, 2.8e-5), "ctc": (0.83, 5.2e-5)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", list(HOLDING))
+def test_on_the_moving_base_each_model_based_law_tracks_as_on_a_still_one(procs, probe, law):
+    """Over DDS, the base on the paper's circle from its initial error: with the coupling
+    feed-forward (the default, from /odom) each law reaches max |e| < 1e-3 within 1.2x of
+    its base-holding time and ends within 2x of its base-holding error (measured here:
+    ntsm 0.605 s / 7.9e-5, linear 0.487 s / 3.1e-5, ctc 0.677 s / 5.5e-5; without it
+    3.47 s, 3.52 s, never)."""
+    _, arm_states, _, _ = run_loop(procs, probe, 5.0, arm_law=law)
+    t = np.array([t_of(s) for s in arm_states])
+    e = np.array([np.abs(s.error).max() for s in arm_states])
+    above = np.flatnonzero(e >= 1e-3)
+    t_conv = t[above[-1] + 1] if above.size else t[0]
+    print(f"{law} on the moving base: t(max |e| < 1e-3) {t_conv:.3f} s, final {e[-1]:.3g}")
+    assert t_conv <= 1.2 * HOLDING[law][0] and e[-1] <= 2.0 * HOLDING[law][1]
+    assert {s.message for s in arm_states if t_of(s) > 0.0} == {""}   # fed forward throughout
+
+
 def _by_stamp(joints) -> dict[float, tuple]:
     out: dict[float, tuple] = {}
     for m in joints:

@@ -1,0 +1,94 @@
+"""The arm on the moving base, closed in the simulator (in-process lockstep, the PyBullet
+robot): the coupling feed-forward against the fixed-base model, on the paper's arm and the
+7-DOF iiwa (#23's checks)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from inprocess import InProcessLoop, TestableNode
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
+
+from mm_bringup import scenario
+from mm_interfaces.msg import SlidingModeState
+from mm_sim_bridge.sim_node import SimNode
+from smc_arm_controller.node import ArmControllerNode
+from smc_platform_controller.node import PlatformControllerNode
+
+STATE = "/arm_controller/state"
+
+
+def run(arm_params: dict, duration: float, robot: str = "paper") -> tuple[np.ndarray, ...]:
+    """Sim, platform (the paper's circle) and arm in lockstep for ``duration``: the arm's OK
+    states' times, max |e| and commands."""
+    sim_params = scenario.iiwa_sim_params if robot == "iiwa" else scenario.sim_params
+    nodes = [TestableNode(SimNode, sim_params(duration)),
+             TestableNode(PlatformControllerNode, scenario.platform_params()),
+             TestableNode(ArmControllerNode, arm_params)]
+    try:
+        sim, _, arm = nodes
+        if robot == "iiwa":
+            arm.feed("/robot_description", String(data=sim.node.world.urdf))
+        loop = InProcessLoop(*nodes, keep=(STATE,))
+        for _ in range(round(duration / 1e-3)):
+            assert loop.step() is None, sim.log.lines
+        states = [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
+                  for m in loop.kept[STATE]]
+    finally:
+        for n in nodes:
+            n.close()
+    ok = [s for s in states if s.status == SlidingModeState.STATUS_OK]
+    t = np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in ok])
+    return t, np.array([np.abs(s.error).max() for s in ok]), np.array([s.output for s in ok])
+
+
+def test_the_feedforward_alone_holds_the_arm_while_the_base_drives():
+    """ctc with its feedback gains at (nearly) zero: only the model acts. The base drives the
+    paper's circle from its initial error (hard turns at 2-3 rad/s). With the coupling the
+    joints stay within 0.027 rad of the pose in 3 s (measured); without it the arm is flung
+    6.9 rad away."""
+    hold = {"law": "ctc", "reference.type": "setpoint", "reference.setpoint": [1.0, 0.9, 0.4],
+            "ctc.kp": [0.0], "ctc.kd": [1e-6]}
+    _, with_ff, _ = run(hold, 3.0)
+    _, without, _ = run({**hold, "base_motion.source": "off"}, 3.0)
+    print(f"hold: max |q - q0| with the feed-forward {with_ff.max():.3g}, without "
+          f"{without.max():.3g} rad")
+    bound = 0.1
+    assert with_ff.max() < bound and without.max() > 10 * bound
+
+
+@pytest.mark.parametrize("law", ["ntsm", "linear", "ctc"])
+def test_the_iiwa_on_its_circle_tracks_at_least_5x_closer_with_the_feedforward(law):
+    """Measured over 3 s (max |e| from 2 s on): ntsm 4.9e-5 vs 2.1e-3, linear 2.4e-5 vs
+    2.3e-4, ctc 3.1e-4 vs 3.0e-2 rad."""
+    t, on, _ = run(scenario.iiwa_arm_params(law), 3.0, "iiwa")
+    t_off, off, _ = run(scenario.iiwa_arm_params(law, **{"base_motion.source": "off"}), 3.0,
+                        "iiwa")
+    late_on, late_off = on[t >= 2.0].max(), off[t_off >= 2.0].max()
+    print(f"iiwa {law}: max |e| after 2 s {late_on:.3g} with, {late_off:.3g} without")
+    assert late_off > 5 * late_on
+
+
+def test_without_odometry_the_arm_is_the_fixed_base_arm_bit_for_bit():
+    """The fallback is today's controller: base_motion odom with no /odom reaching the arm
+    commands exactly what base_motion off commands."""
+    params = scenario.arm_params("ntsm")
+    _, _, off = run({**params, "base_motion.source": "off"}, 0.3)
+    nodes = [TestableNode(SimNode, scenario.sim_params(0.3)),
+             TestableNode(PlatformControllerNode, scenario.platform_params()),
+             TestableNode(ArmControllerNode, params)]
+    try:
+        loop = InProcessLoop(*nodes, keep=(STATE,))
+        arm_route = next(r for r in loop.routes if r[1] is nodes[2])
+        arm_route[2].discard("/odom")   # the arm's /odom never arrives
+        for _ in range(300):
+            loop.step()
+        states = [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
+                  for m in loop.kept[STATE]]
+    finally:
+        for n in nodes:
+            n.close()
+    fallback = np.array([s.output for s in states if s.status == SlidingModeState.STATUS_OK])
+    assert {s.message for s in states} == {"fixed-base model: no /odom yet"}
+    assert fallback.shape == off.shape and np.array_equal(fallback, off)
