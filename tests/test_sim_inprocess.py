@@ -194,3 +194,18 @@ def test_no_parameters_at_all_keep_the_robot_still_and_upright_for_60_s():
     finally:
         for n in nodes:
             n.close()
+
+
+def test_gravity_is_the_sites_in_the_sim_and_in_the_arm_model(make_node):
+    """A site's own g (3.71 m/s^2) in both: the sim's gravity torque on the arm is the arm
+    controller's model's, and differs from the default's."""
+    from smc_arm_controller.node import ArmControllerNode
+
+    sim = make_node(SimNode, gravity=3.71, fixed_base=True, initial_arm=[0.3, 0.8, -0.5])
+    arm = make_node(ArmControllerNode, gravity=3.71)
+    default = make_node(ArmControllerNode)
+    q = sim.node.world.arm_positions()
+    tau = sim.node.world.reader.gravity_torque()
+    np.testing.assert_allclose(tau, arm.node.model.g(q), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(default.node.model.g(q) * 3.71 / 9.8, tau, rtol=1e-6, atol=1e-6)
+    assert np.abs(tau).max() > 5.0

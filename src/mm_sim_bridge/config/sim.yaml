@@ -22,6 +22,8 @@ sim:
     mode: "lockstep"
     # physics time step [s] (in [1e-05, 0.05])
     dt: 0.001
+    # the gravitational acceleration [m/s^2] of the simulated site (give the arm controller's model the same) (in [0, 100])
+    gravity: 9.8
     # physics steps per control period (state published and command applied once per period) (in [1, 1000])
     control_substeps: 1
     # realtime mode: sim seconds per wall second (in [0.01, 100])

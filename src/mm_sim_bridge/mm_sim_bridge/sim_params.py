@@ -34,6 +34,8 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
                                                                                "realtime"),
               read_only=True),
     ParamSpec("dt", 0.001, "physics time step [s]", lo=1e-5, hi=0.05, read_only=True),
+    ParamSpec("gravity", 9.8, "the gravitational acceleration [m/s^2] of the simulated site "
+              "(give the arm controller's model the same)", lo=0.0, hi=100.0, read_only=True),
     ParamSpec("control_substeps", 1, "physics steps per control period (state published and "
               "command applied once per period)", lo=1, hi=1000, read_only=True),
     ParamSpec("real_time_factor", 1.0, "realtime mode: sim seconds per wall second",

@@ -14,8 +14,9 @@ from mm_sim_bridge.quiet import quiet_stderr
 with quiet_stderr():
     import pybullet as pb
 
-#: World gravity [m/s^2] (the paper's g = 9.8).
-GRAVITY = (0.0, 0.0, -9.8)
+#: The world's gravitational acceleration [m/s^2] by default (the paper's g = 9.8; the
+#: ``gravity`` parameter sets a site's own).
+GRAVITY = 9.8
 
 
 @dataclass
@@ -32,8 +33,10 @@ class RobotState:
 
 
 class StateReader:
-    def __init__(self, body: Body, joint_names: tuple[str, ...]) -> None:
+    def __init__(self, body: Body, joint_names: tuple[str, ...], gravity: float = GRAVITY
+                 ) -> None:
         self.body, self.joint_names = body, joint_names
+        self._g = np.array([0.0, 0.0, -gravity])
         c, r = body.client, body.robot
         self._ids = body.wheel_ids + body.arm_ids
         n = pb.getNumJoints(r, physicsClientId=c)
@@ -100,7 +103,7 @@ class StateReader:
         links = self._moved
         states = dict(zip(links, pb.getLinkStates(b.robot, links, computeForwardKinematics=True,
                                                   physicsClientId=c), strict=True))
-        g = np.array(GRAVITY)
+        g = self._g
         tau = np.zeros(len(b.arm_ids))
         for i, j in enumerate(b.arm_ids):
             frame = states[j]

@@ -20,7 +20,7 @@ from mm_sim_bridge.body import Body, load
 from mm_sim_bridge.description import with_massless_links_explicit, with_point_mass
 from mm_sim_bridge.quiet import quiet_stderr
 from mm_sim_bridge.sim_params import SIM_SPECS
-from mm_sim_bridge.state import GRAVITY, RobotState, StateReader
+from mm_sim_bridge.state import RobotState, StateReader
 from mm_sim_bridge.wheels import WheelMotors
 
 with quiet_stderr():
@@ -45,6 +45,7 @@ class WorldConfig:
     """The world's settings: the ``sim`` parameters of the same names, plus the robot."""
 
     dt: float = _spec("dt")
+    gravity: float = _spec("gravity")
     gui: bool = _spec("gui")
     fixed_base: bool = _spec("fixed_base")
     initial_pose: tuple[float, ...] = _spec("initial_pose")
@@ -94,7 +95,7 @@ class World:
     def _build(self) -> None:
         c, cid = self.config, self.client
         pb.resetSimulation(physicsClientId=cid)
-        pb.setGravity(*GRAVITY, physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -c.gravity, physicsClientId=cid)
         pb.setTimeStep(c.dt, physicsClientId=cid)
         # A skid-steer base turns by slipping its wheels sideways. Bullet's cone friction
         # (its default) holds them there: 0.07 rad of a 1 rad turn commanded over 2 s on the
@@ -131,7 +132,7 @@ class World:
             pb.resetJointState(b.robot, jid, q, 0.0, physicsClientId=cid)
         self.wheels = WheelMotors(b, c.dt, c.wheel_torque_limit, c.wheel_accel_limit,
                                   c.brake_accel_limit, c.max_wheel_speed)
-        self.reader = StateReader(b, self.joint_names)
+        self.reader = StateReader(b, self.joint_names, c.gravity)
         self.t = 0.0
         self._state: RobotState | None = None
         self.tau = np.zeros(len(b.arm_ids))
