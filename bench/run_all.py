@@ -129,6 +129,32 @@ def raw_smc_numpy(xe, ye, the, v_r, w_r):
     return np.clip(v, -2.0, 2.0), w
 
 
+def bench_feedforward(rng, make_arm) -> None:
+    """The law step with the base's coupling feed-forward (eq. C2): the paper's arm (closed
+    form) and the 7-DOF iiwa on the paper's base (Pinocchio, planar root)."""
+    from mm_description.robots import IIWA_ROBOT, urdf_path
+    from smc_arm_controller.coupling import BaseMotion
+    from smc_arm_controller.dynamics import PinocchioModel
+
+    base = BaseMotion(vx=1.0, omega=1.0, ax=0.3, alpha=0.5)
+    q, dq, qd, dqd, ddqd = (rng.normal(size=3) for _ in range(5))
+    for name in ("ntsm", "ctc"):
+        law = make_arm(name)
+        off = timeit(lambda law=law: law.compute(q, dq, qd, dqd, ddqd, 1e-3))[0]
+        med, p99 = timeit(lambda law=law: law.compute(q, dq, qd, dqd, ddqd, 1e-3, base))
+        print(f"   arm {name:8s} with the base's coupling (Table 1 closed form) median "
+              f"{med:6.1f} us  p99 {p99:6.1f} us  ratio to without {med / off:.2f}")
+    iiwa = PinocchioModel(urdf_path(IIWA_ROBOT).read_text(), IIWA_ROBOT.arm_joints)
+    q7, dq7, qd7, dqd7, ddqd7 = (rng.normal(size=7) for _ in range(5))
+    for name in ("ntsm", "linear", "ctc"):
+        law = make_arm(name, iiwa, [300.0])
+        off = timeit(lambda law=law: law.compute(q7, dq7, qd7, dqd7, ddqd7, 1e-3))[0]
+        med, p99 = timeit(lambda law=law: law.compute(q7, dq7, qd7, dqd7, ddqd7, 1e-3, base))
+        print(f"   arm {name:8s} 7-DOF with the base's coupling (Pinocchio, planar root) "
+              f"median {med:6.1f} us  p99 {p99:6.1f} us  ratio to without {med / off:.2f}  "
+              "(target < 60 us)")
+
+
 def bench_laws() -> None:
     from smc_arm_controller.laws import LAWS as ARM
     from smc_arm_controller.laws import make_law as make_arm
@@ -161,6 +187,7 @@ def bench_laws() -> None:
         med, p99 = timeit(lambda law=law: law.compute(q7, dq7, qd7, dqd7, ddqd7, 1e-3))
         print(f"   arm {name:8s} 7-DOF (Pinocchio, KUKA iiwa) median {med:6.1f} us  p99 "
               f"{p99:6.1f} us  (target < 60 us)")
+    bench_feedforward(rng, make_arm)
     rawp = timeit(lambda: raw_smc(0.3, -0.2, 0.4, 1.0, 1.0))
     rawp_np = timeit(lambda: raw_smc_numpy(0.3, -0.2, 0.4, 1.0, 1.0))
     print(f"   raw baselines, platform SMC algebra: numpy median {rawp_np[0]:.1f} us, plain "

@@ -151,15 +151,22 @@ class PinocchioModel:
         self.model, self.data = self._fixed.model, self._fixed.data
         self.n = len(self.joints)
         self._planar: _Chain | None = None
-        self._base_from_link = None
+        self._to_root = np.eye(3)
         #: Why :meth:`coupling` is not available ("" when it is).
         self.no_coupling = ""
         try:
             chain = _Chain(pin, planar, self.joints, gravity, 3)
-            self._base_from_link = _base_placement(pin, chain.model, base_link)
+            X = _base_placement(pin, chain.model, base_link)
             self._planar = chain
         except ModelError as exc:
             self.no_coupling = str(exc)
+        else:
+            # (vx, vy, omega) of base_link -> the root link's: the columns are the images of
+            # the unit twists (a constant map: base_link is fixed to the root).
+            cols = [X.act(pin.Motion(np.array([e[0], e[1], 0.0]), np.array([0.0, 0.0, e[2]])))
+                    for e in np.eye(3)]
+            self._to_root = np.array([[m.linear[0], m.linear[1], m.angular[2]]
+                                      for m in cols]).T
 
     # -- the interface -----------------------------------------------------------------------
     def configuration(self, q) -> np.ndarray:
@@ -186,28 +193,35 @@ class PinocchioModel:
         """``tau = R(q) q'' + C(q, q') q' + g(q)`` (RNEA)."""
         return self._fixed.rnea(q, qd, qdd)
 
+    def _planar_base(self, base: BaseMotion) -> tuple[np.ndarray, np.ndarray]:
+        """The planar root joint's velocity and acceleration (x, y, yaw in the root link's
+        frame) for ``base`` (given in ``base_link``): a constant linear map, :attr:`_to_root`."""
+        if self._planar is None:
+            raise ModelError(f"no moving-base model: {self.no_coupling}")
+        A = self._to_root
+        return (A @ np.array([base.vx, base.vy, base.omega]),
+                A @ np.array([base.ax, base.ay, base.alpha]))
+
     def inverse_dynamics_on_base(self, q, qd, qdd, base: BaseMotion) -> np.ndarray:
         """The arm's torques ``R q'' + M_ab a_b + h(q, q', v_b) + g`` (C1) on the planar base
         moving as ``base`` (its twist and acceleration given in ``base_link``, moved to the
         root link's frame here). ``ModelError`` where the coupling is not available."""
-        if self._planar is None:
-            raise ModelError(f"no moving-base model: {self.no_coupling}")
-        pin, X = self._pin, self._base_from_link
-        v = X.act(pin.Motion(np.array([base.vx, base.vy, 0.0]),
-                             np.array([0.0, 0.0, base.omega])))
-        a = X.act(pin.Motion(np.array([base.ax, base.ay, 0.0]),
-                             np.array([0.0, 0.0, base.alpha])))
-        return self._planar.rnea(q, qd, qdd, np.array([v.linear[0], v.linear[1], v.angular[2]]),
-                                 np.array([a.linear[0], a.linear[1], a.angular[2]]))
+        v_root, a_root = self._planar_base(base)
+        return self._planar.rnea(q, qd, qdd, v_root, a_root)
 
     def coupling(self, q, qd, base: BaseMotion) -> np.ndarray:
-        """The coupling torque ``tau_c`` (C2): the arm on the moving base less the arm on the
-        fixed base, both at zero joint acceleration (``tau_c`` does not depend on it)."""
+        """The coupling torque ``tau_c`` (C2): RNEA of the arm on the moving base less RNEA
+        with the base still, both at zero joint acceleration (``tau_c`` does not depend on
+        it) and in one configuration."""
         if base.still:
             return np.zeros(self.n)
-        zero = np.zeros(self.n)
-        return (self.inverse_dynamics_on_base(q, qd, zero, base)
-                - self.inverse_dynamics(q, qd, zero))
+        v_root, a_root = self._planar_base(base)
+        chain, pin = self._planar, self._pin
+        qc, zero = chain.configuration(q), np.zeros(chain.model.nv)
+        v = chain.velocity(qd)
+        still = pin.rnea(chain.model, chain.data, qc, v, zero)[chain.order]
+        v[:3], zero[:3] = v_root, a_root
+        return pin.rnea(chain.model, chain.data, qc, v, zero)[chain.order] - still
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """``q'' = R^-1 (tau - C q' - g)`` (ABA)."""
