@@ -56,13 +56,17 @@ def test_qos_overrides_are_parameters_as_in_other_ros2_nodes(procs, probe):
     pf = procs.start("smc_platform_controller", "platform_controller",
                      params={"qos_overrides./odom.subscription.reliability": "reliable"})
     procs.start("smc_arm_controller", "arm_controller")
-    probe.wait_until(lambda: probe.node.get_subscriptions_info_by_topic("/odom")
-                     and probe.node.get_subscriptions_info_by_topic("/joint_states"), 20.0,
-                     "the subscriptions in the graph")
-    (pf_sub,) = probe.node.get_subscriptions_info_by_topic("/odom")
-    (arm_sub,) = probe.node.get_subscriptions_info_by_topic("/joint_states")
+    def subs(topic: str) -> dict:
+        return {i.node_name: i for i in probe.node.get_subscriptions_info_by_topic(topic)}
+
+    probe.wait_until(lambda: set(subs("/odom")) == {"platform_controller", "arm_controller"}
+                     and "arm_controller" in subs("/joint_states"), 20.0,
+                     "the subscriptions in the graph")   # the arm reads /odom too (its base)
+    pf_sub, arm_odom = subs("/odom")["platform_controller"], subs("/odom")["arm_controller"]
+    arm_sub = subs("/joint_states")["arm_controller"]
     assert pf_sub.qos_profile.reliability == QoSReliabilityPolicy.RELIABLE
     assert arm_sub.qos_profile.reliability == QoSReliabilityPolicy.BEST_EFFORT   # default
+    assert arm_odom.qos_profile.reliability == QoSReliabilityPolicy.BEST_EFFORT
     assert "unknown parameter" not in pf.output()
 
 
