@@ -28,7 +28,11 @@ def _arm_draws() -> dict[str, Draw]:
         "disturbance": lambda r: {"disturbance": _u(r, -10.0, 10.0, 3).tolist()},
         "noise": lambda r: {"noise": [1e-3, 1e-2], "noise_seed": int(r.integers(2**31))},
     }
-    return {"nominal": lambda r: {}, **parts, "all": _combined(parts)}
+    # The arm on a base that moves (v, omega, their rates; the coupling acts on the plant and
+    # the model-based laws feed it forward): beside the others, not in "all".
+    moving = {"moving_base": lambda r: {"base": [_u(r, 0.0, 1.5), _u(r, -2.0, 2.0),
+                                                 _u(r, -0.3, 0.3), _u(r, -0.5, 0.5)]}}
+    return {"nominal": lambda r: {}, **parts, "all": _combined(parts), **moving}
 
 
 def _platform_draws() -> dict[str, Draw]:

@@ -23,9 +23,11 @@ def arm_trial(law: str, draw: dict[str, Any], duration: float, dt: float) -> dic
     """One run of the analytic arm; metrics of the true error and the commanded torque."""
     from smc_arm_controller.laws import make_law
     from smc_arm_controller.reference import PaperReference
-    from smc_arm_controller.rollout import Plant, gaussian_sensor, simulate
+    from smc_arm_controller.rollout import BaseProfile, Plant, gaussian_sensor, simulate
 
-    plant = Plant(**{k: v for k, v in draw.items() if k not in ("noise", "noise_seed")})
+    base = BaseProfile(*draw["base"]) if "base" in draw else None
+    plant = Plant(**{k: v for k, v in draw.items() if k not in ("noise", "noise_seed", "base")},
+                  base=base)
     measure = (gaussian_sensor(*draw["noise"], seed=draw["noise_seed"])
                if "noise" in draw else None)
     try:
