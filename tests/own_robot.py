@@ -26,7 +26,9 @@ LINKS = (0.3, 0.4)                # arm link lengths [m]
 MASSES = (3.0, 1.5)               # arm link masses [kg]
 
 
-def urdf() -> str:
+def urdf(wheel: str = "sphere") -> str:
+    """The URDF text; ``wheel``: the wheels' collision shape, ``sphere`` or ``cylinder``
+    (as nearly every real robot's URDF has it: along the wheel's own z, its spin axis)."""
     box = (0.6, 0.4, 0.15)
     parts = ['<?xml version="1.0"?>', '<robot name="skid_steer_arm">',
              '<link name="chassis">' + inertial(30.0, (0, 0, 0), *box_inertia(30.0, *box))
@@ -43,8 +45,11 @@ def urdf() -> str:
         roll = -math.pi / 2 if joint in LEFT else math.pi / 2
         parts.append(
             f'<link name="{link}">' + inertial(1.5, (0, 0, 0), *(0.4 * 1.5 * r * r,) * 3)
-            + f'<collision><geometry><sphere radius="{r}"/></geometry></collision></link>'
-            f'<joint name="{joint}" type="continuous"><parent link="chassis"/>'
+            + (f'<collision><geometry><sphere radius="{r}"/></geometry></collision></link>'
+               if wheel == "sphere" else
+               f'<collision><geometry><cylinder radius="{r}" length="0.06"/></geometry>'
+               '</collision></link>')
+            + f'<joint name="{joint}" type="continuous"><parent link="chassis"/>'
             f'<child link="{link}"/><origin xyz="{x} {y} {-AXLE_BELOW_CENTRE}" '
             f'rpy="{roll} 0 0"/><axis xyz="0 0 1"/></joint>')
     parents = ("chassis", "arm_link_1")

@@ -31,13 +31,22 @@ def urdf_file(tmp_path_factory) -> str:
     return str(path)
 
 
+@pytest.fixture(scope="module", params=["sphere", "cylinder"])
+def wheel_urdf(tmp_path_factory, request) -> str:
+    """The robot with sphere wheels, and with cylinder wheels as real URDFs have them."""
+    path = tmp_path_factory.mktemp("own_robot") / f"skid_steer_arm_{request.param}.urdf"
+    path.write_text(own_robot.urdf(wheel=request.param))
+    return str(path)
+
+
 def _twist(v: float, omega: float) -> Twist:
     msg = Twist()
     msg.linear.x, msg.angular.z = v, omega
     return msg
 
 
-def test_the_geometry_and_the_joints_come_from_the_urdf(urdf_file):
+def test_the_geometry_and_the_joints_come_from_the_urdf(wheel_urdf):
+    urdf_file = wheel_urdf
     n = TestableNode(SimNode, own_robot.sim_params(urdf_file))
     try:
         world = n.node.world
@@ -81,7 +90,7 @@ def test_a_skid_steer_base_drives_forward_and_turns_as_commanded(urdf_file):
         n.close()
 
 
-def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(urdf_file):
+def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(wheel_urdf):
     """The platform on a circle of 2 m radius at 0.5 m/s from 0.3 m and 0.3 rad off (a
     skid-steer base turns by slipping: the paper's 1 rad/s circle asks too much of this one);
     the arm (model pinocchio, its URDF from the sim's /robot_description) on sinusoids from
@@ -90,6 +99,7 @@ def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(
     from smc_platform_controller.node import PlatformControllerNode
 
     centre = [0.0, 0.6]
+    urdf_file = wheel_urdf
     sim = TestableNode(SimNode, own_robot.sim_params(
         urdf_file, initial_arm=[c + 0.3 for c in centre], joint_damping=0.0,
         joint_coulomb=0.0))
@@ -120,9 +130,10 @@ def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(
         assert len(arm_e[-1][1]) == 2 and late.max() < 1e-2
         # Converging, slower than the paper's base, to an offset that the last bits decide: a
         # skid-steer base turns by slipping its wheels sideways, and stick-slip leaves it
-        # (xe, ye, the) = (1e-4..1e-3 m, 0.06..0.10 m, 0.045..0.094 rad) at 5 s, |e| 0.20..0.32
-        # of the start's, over 12 runs with the start moved by 1e-9..1e-7 and 40..100 solver
-        # iterations (scripts/perturbed-test.sh); in the slipping runs still falling at the
+        # (xe, ye, the) = (1e-4..1.4e-3 m, 0.06..0.10 m, 0.042..0.094 rad) at 5 s, |e| 0.20..0.32
+        # of the start's, over 18 runs with the start moved by 1e-9..1e-7 and 40..100 solver
+        # iterations (scripts/perturbed-test.sh), sphere and cylinder wheels alike (cylinders
+        # as implicit shapes: ye 0.059..0.069 m); in the slipping runs still falling at the
         # end, in the sticking ones not. Asserted: the along-track error gone and the whole
         # error halved, with a margin over the worst run.
         assert last[0] < 5e-3

@@ -56,10 +56,10 @@ def _wheel_radius(client: int, robot: int, link: int, joint: str) -> float:
         geometry, dims = shape[2], shape[3]
         if geometry == pb.GEOM_SPHERE:
             return float(dims[0])
-        if geometry == pb.GEOM_CYLINDER:
-            return float(dims[1])
-    raise RobotBuildError(f"the wheel of {joint!r} has no sphere or cylinder collision shape "
-                          "(the wheel radius is read from it)")
+        if geometry in (pb.GEOM_CYLINDER, pb.GEOM_CAPSULE):
+            return float(dims[1])   # (length, radius): loaded as implicit shapes
+    raise RobotBuildError(f"the wheel of {joint!r} has no sphere, cylinder or capsule "
+                          "collision shape (the wheel radius is read from it)")
 
 
 def _base_index(client: int, robot: int, spec: RobotSpec, links: dict[str, int]) -> int:
@@ -141,7 +141,8 @@ def _load_checked(client: int, urdf: str, spec: RobotSpec, fixed_base: bool
         with quiet_stderr():
             try:
                 robot = pb.loadURDF(str(path), [0, 0, 0], useFixedBase=fixed_base,
-                                    flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                                    flags=pb.URDF_USE_INERTIA_FROM_FILE
+                                    | pb.URDF_USE_IMPLICIT_CYLINDER,
                                     physicsClientId=client)
             except pb.error as exc:
                 raise RobotBuildError(f"the URDF does not load: {exc}") from None
