@@ -182,7 +182,7 @@ CASES = {
     "boxy wheel": (('<sphere radius="0.1"/></geometry></collision></link><joint name="front_left',
                     '<box size="0.2 0.05 0.2"/></geometry></collision></link><joint '
                     'name="front_left'),
-                   "the wheel of 'front_left_wheel_joint' has no sphere or cylinder"),
+                   "the wheel of 'front_left_wheel_joint' has no sphere, cylinder or capsule"),
     "wheel axis": (('rpy="-1.5707963267948966 0 0"/><axis xyz="0 0 1"/>',
                     'rpy="-1.5707963267948966 0 0"/><axis xyz="1 0 0"/>'),
                    "does not spin about base_link's y axis"),
@@ -289,3 +289,69 @@ def test_a_node_that_fails_to_build_is_destroyed_before_its_error_goes_on():
     finally:
         watcher.destroy_node()
         rclpy.shutdown(context=context)
+
+
+CUBE_OBJ = "\n".join(
+    [f"v {x} {y} {z}" for x in (-0.05, 0.05) for y in (-0.05, 0.05) for z in (0.0, 0.3)]
+    + ["f 1 2 4 3", "f 5 7 8 6", "f 1 5 6 2", "f 3 4 8 7", "f 1 3 7 5", "f 2 6 8 4"]) + "\n"
+
+
+def _with_meshes(urdf: str, link_shapes: dict[str, str]) -> str:
+    """``urdf`` with a mesh collision and visual on each named link."""
+    for link, uri in link_shapes.items():
+        shape = f'<geometry><mesh filename="{uri}"/></geometry>'
+        urdf = _modified(urdf, f'<link name="{link}">', f'<link name="{link}"><visual>{shape}'
+                         f'</visual><collision>{shape}</collision>')
+    return urdf
+
+
+def test_meshes_by_relative_path_file_uri_and_package_uri_load_and_a_missing_one_is_named(
+        tmp_path, monkeypatch):
+    """A URDF as real robots bring it: meshes beside it (relative paths), by file:// and by
+    package:// (the ament index); one that is not there is named once and its link
+    simulates from its <inertial>. The arm controller's model reads the same URDF."""
+    from smc_arm_controller.dynamics import PinocchioModel
+
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "link.obj").write_text(CUBE_OBJ)
+    share = tmp_path / "share" / "my_robot_description"
+    (share / "meshes").mkdir(parents=True)
+    (share / "meshes" / "link.obj").write_text(CUBE_OBJ)
+    monkeypatch.setattr("mm_sim_bridge.description.package_share",
+                        lambda name: share if name == "my_robot_description" else None)
+    text = _with_meshes(own_robot.urdf(wheel="cylinder"), {
+        "arm_link_1": "meshes/link.obj",
+        "arm_link_2": "package://my_robot_description/meshes/link.obj",
+        "chassis": "file://" + str(tmp_path / "meshes" / "link.obj"),
+        "rear_left_wheel": "package://nowhere/meshes/wheel.stl"})
+    path = tmp_path / "robot.urdf"
+    path.write_text(text)
+    n = TestableNode(SimNode, own_robot.sim_params(str(path), fixed_base=True))
+    try:
+        world = n.node.world
+        assert world.urdf == text                      # published as given
+        assert world.missing_meshes == ["rear_left_wheel: package://nowhere/meshes/wheel.stl"]
+        assert world.warnings == [   # the node logs each at start
+            "meshes not found, left out (those links simulate from their <inertial>): "
+            "rear_left_wheel: package://nowhere/meshes/wheel.stl"]
+        import pybullet as pb
+        shapes = pb.getCollisionShapeData(world.robot, world.link_index["arm_link_2"],
+                                          physicsClientId=world.client)
+        assert [s[2] for s in shapes] == [pb.GEOM_MESH]   # the package:// mesh loaded
+        assert_gravity_torques_match(world, PinocchioModel(text, own_robot.ARM), seed=4)
+    finally:
+        n.close()
+
+
+def test_mesh_uris_resolve_as_ros_tools_resolve_them(tmp_path):
+    from mm_sim_bridge.description import mesh_path
+
+    def share(name: str):
+        return tmp_path / name if name == "pkg" else None
+
+    assert mesh_path("package://pkg/m/a.stl", None, share) == tmp_path / "pkg" / "m" / "a.stl"
+    assert mesh_path("package://other/a.stl", None, share) is None
+    assert mesh_path("file:///abs/a.dae", None, share) == Path("/abs/a.dae")
+    assert mesh_path("/abs/a.obj", None, share) == Path("/abs/a.obj")
+    assert mesh_path("m/a.obj", tmp_path, share) == tmp_path / "m" / "a.obj"
+    assert mesh_path("m/a.obj", None, share) is None   # robot_description text: no directory

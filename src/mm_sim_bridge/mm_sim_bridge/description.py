@@ -7,6 +7,8 @@ The robot is data: the simulator knows it only through its URDF and the names in
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -95,3 +97,69 @@ def with_massless_links_explicit(urdf: str) -> str:
         ET.SubElement(new, "inertia", ixx="0", ixy="0", ixz="0", iyy="0", iyz="0", izz="0")
         element.insert(0, new)
     return ET.tostring(root, encoding="unicode")
+
+
+def package_share(name: str) -> Path | None:
+    """``share/<name>`` of an installed ament package (what ``package://name/`` means), or
+    None where there is no such package (or no ament index)."""
+    try:
+        from ament_index_python.packages import (
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+    except ImportError:
+        return None
+    try:
+        return Path(get_package_share_directory(name))
+    except (PackageNotFoundError, ValueError):
+        return None
+
+
+def mesh_path(uri: str, base_dir: Path | None,
+              share: Callable[[str], Path | None] | None = None) -> Path | None:
+    """The file a URDF ``<mesh filename>`` names: ``package://PKG/rest`` in PKG's share
+    directory (the ament index), ``file://path``, an absolute path, or a path relative to
+    the URDF file's directory ``base_dir``; None where it cannot be resolved."""
+    if uri.startswith("package://"):
+        package, _, rest = uri[len("package://"):].partition("/")
+        root = (share or package_share)(package)
+        return None if root is None else root / rest
+    if uri.startswith("file://"):
+        return Path(uri[len("file://"):])
+    path = Path(uri)
+    if path.is_absolute():
+        return path
+    return None if base_dir is None else base_dir / path
+
+
+def with_meshes_resolved(urdf: str, base_dir: Path | None,
+                         share: Callable[[str], Path | None] | None = None
+                         ) -> tuple[str, list[str]]:
+    """``urdf`` with every mesh named by its absolute path (PyBullet loads a temporary copy,
+    where relative paths and ``package://`` mean nothing), and every ``<visual>`` or
+    ``<collision>`` whose mesh is not found removed: that link simulates from its
+    ``<inertial>`` (with its other shapes, if any). Returns the text and one entry per mesh
+    not found (``link: filename``)."""
+    try:
+        root = ET.fromstring(urdf)
+    except ET.ParseError:
+        return urdf, []   # left to the loader, which reports it
+    missing: list[str] = []
+    changed = False
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for element in list(link.findall(tag)):
+                mesh = element.find("geometry/mesh")
+                if mesh is None:
+                    continue
+                uri = mesh.get("filename", "")
+                path = mesh_path(uri, base_dir, share)
+                changed = True
+                if path is not None and path.is_file():
+                    mesh.set("filename", str(path.resolve()))
+                else:
+                    link.remove(element)
+                    entry = f"{link.get('name')}: {uri}"
+                    if entry not in missing:
+                        missing.append(entry)
+    return (ET.tostring(root, encoding="unicode") if changed else urdf), missing

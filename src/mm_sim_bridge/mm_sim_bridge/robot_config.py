@@ -68,3 +68,10 @@ def _shipped(values: dict[str, Any]) -> tuple[RobotSpec, str]:
                              f"(robot {spec.name!r})")
         spec = replace(spec, arm_joints=tuple(arm))
     return spec, urdf_path(spec).read_text()
+
+
+def urdf_directory(values: dict[str, Any]) -> str:
+    """The directory of ``urdf_file`` (its relative mesh paths start there); "" for a URDF
+    given as text."""
+    path = values["urdf_file"]
+    return str(Path(path).expanduser().resolve().parent) if path else ""

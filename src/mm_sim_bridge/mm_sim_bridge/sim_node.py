@@ -32,7 +32,7 @@ from mm_description.robots import RobotSpec
 from mm_sim_bridge.commands import CMD_VEL, EFFORT, Command, CommandInputs, lockstep_keys
 from mm_sim_bridge.pacing import LockstepPacer, RealtimePacer, finish_line
 from mm_sim_bridge.realtime import CommandLatency
-from mm_sim_bridge.robot_config import robot_from_params
+from mm_sim_bridge.robot_config import robot_from_params, urdf_directory
 from mm_sim_bridge.sim_inputs import subscribe_commands
 from mm_sim_bridge.sim_params import SIM_SPECS, check_values
 from mm_sim_bridge.state_publisher import StatePublisher
@@ -56,7 +56,10 @@ class SimNode(Node):
         p = self.binder.values
         robot, urdf = robot_from_params(p)   # the robot parameters are read-only
         self.robot: RobotSpec = robot
-        self.world = World(WorldConfig.from_params(p, robot=robot, urdf=urdf))
+        self.world = World(WorldConfig.from_params(p, robot=robot, urdf=urdf,
+                                                   urdf_dir=urdf_directory(p)))
+        for line in self.world.warnings:
+            self.get_logger().warning(line)
         self.arm_joints = list(robot.arm_joints)
         self.rng = np.random.default_rng(p.seed)
         self._realtime = p.mode == "realtime"   # read-only parameter
@@ -78,10 +81,9 @@ class SimNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(Trigger, "~/step", self._on_step)
-        awaited = self.lockstep.names(self.lockstep.awaited)
-        self.get_logger().info(
-            f"sim: {p['mode']}, dt {p['dt']} s x {p['control_substeps']}, awaiting "
-            f"{awaited if p['mode'] == 'lockstep' else 'nothing'}")
+        awaited = self.lockstep.names(self.lockstep.awaited) if not self._realtime else "nothing"
+        self.get_logger().info(f"sim: {p.mode}, dt {p.dt} s x {p.control_substeps}, awaiting "
+                               f"{awaited}")
 
     @property
     def commands(self) -> dict[str, Command]:

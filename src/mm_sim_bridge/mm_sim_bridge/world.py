@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from mm_description.robots import PAPER_ROBOT, RobotSpec, urdf_path
 from mm_sim_bridge.body import Body, load
-from mm_sim_bridge.description import with_massless_links_explicit, with_point_mass
+from mm_sim_bridge.description import (
+    with_massless_links_explicit,
+    with_meshes_resolved,
+    with_point_mass,
+)
 from mm_sim_bridge.quiet import quiet_stderr
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.state import RobotState, StateReader
@@ -60,6 +65,7 @@ class WorldConfig:
     max_wheel_speed: float = _spec("max_wheel_speed")
     robot: RobotSpec = PAPER_ROBOT
     urdf: str = ""                                     # empty: the robot's installed file
+    urdf_dir: str = ""                 # the URDF file's directory: its relative mesh paths
     hold_gains: tuple[float, float] = (400.0, 40.0)    # PD of the arm's "hold" idle mode
     arm_hold_force: float = 500.0
 
@@ -78,8 +84,15 @@ class World:
         c = self.config
         #: The URDF as given (published on /robot_description: the controllers' model).
         self.urdf = c.urdf or urdf_path(c.robot).read_text()
-        #: The URDF as loaded: the unknown payload added, massless links made explicit.
-        self.loaded_urdf = with_massless_links_explicit(self.urdf)
+        #: The URDF as loaded: meshes by absolute path (those not found left out, named in
+        #: :attr:`missing_meshes`), the unknown payload added, massless links made explicit.
+        resolved, self.missing_meshes = with_meshes_resolved(
+            self.urdf, Path(c.urdf_dir) if c.urdf_dir else None)
+        self.loaded_urdf = with_massless_links_explicit(resolved)
+        #: What the node logs once the world is built.
+        self.warnings = ([] if not self.missing_meshes else [
+            "meshes not found, left out (those links simulate from their <inertial>): "
+            + ", ".join(self.missing_meshes)])
         if c.payload:
             self.loaded_urdf = with_point_mass(self.loaded_urdf, c.robot.payload_link,
                                                c.payload)
