@@ -597,3 +597,37 @@ def test_play_paced_by_the_bags_clock(procs, probe, tmp_path):
     probe.wait_until(lambda: len(arrivals) >= 11, 30.0, "11 replayed messages")
     assert player.wait(30) == 0
     assert arrivals[-1] - arrivals[0] == pytest.approx(0.1, abs=0.05)   # not 1.0 s
+
+
+def test_a_damaged_chunk_is_skipped_with_a_warning_and_the_rest_is_read(tmp_path):
+    """A bit flipped inside one chunk's compressed data (a bad copy): report and play name
+    the chunk in one warning and read every other chunk; no traceback."""
+    from mcap.reader import make_reader
+
+    from mm_bag.reader import read_bag
+
+    bag = tmp_path / "bits.mcap"
+    w = BagWriter(bag, chunk_size=4096)
+    w.add_topic(TopicInfo("/play_test", "std_msgs/msg/Float64MultiArray", [QosOffer()]))
+    from rclpy.serialization import serialize_message
+
+    rng = np.random.default_rng(0)
+    for k in range(2000):   # random payloads: chunks that do not compress to nothing
+        w.write("/play_test", serialize_message(Float64MultiArray(
+            data=rng.normal(size=8).tolist())), 1_000_000_000 + k * 1_000_000)
+    w.close()
+    with open(bag, "rb") as fh:
+        chunks = sorted(make_reader(fh).get_summary().chunk_indexes,
+                        key=lambda c: c.chunk_start_offset)
+    assert len(chunks) > 5
+    victim = chunks[len(chunks) // 2]
+    data = bytearray(bag.read_bytes())
+    data[victim.chunk_start_offset + victim.chunk_length // 2] ^= 0xFF
+    bag.write_bytes(bytes(data))
+    contents = read_bag(bag)
+    assert len(contents.warnings) == 1 and "is damaged and was skipped" in contents.warnings[0]
+    assert f"the chunk at byte {victim.chunk_start_offset}" in contents.warnings[0]
+    assert 1500 < len(contents.messages) < 2000   # all but that chunk's
+    r = _run("mm_bag.play", str(bag), "--rate", "1000")
+    assert r.returncode == 0 and "play: warning:" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr

@@ -104,11 +104,43 @@ def _read_file(path: Path, wanted: set[str] | None, out: BagContents) -> None:
             for rec in reader.iter_metadata():
                 if rec.name == "rosbag2":
                     out.bag_metadata.append(dict(rec.metadata))
+            if summary.chunk_indexes:
+                _read_chunks(fh, path, summary, wanted, out)
+                return
             for _schema, ch, m in reader.iter_messages(topics=None if wanted is None
                                                        else list(wanted)):
                 out.messages.append(RawMessage(m.log_time, m.publish_time, ch.topic, m.data))
             return
     _read_linear(path, wanted, out)
+
+
+def _read_chunks(fh, path: Path, summary, wanted: set[str] | None, out: BagContents) -> None:
+    """Chunk by chunk through the summary's index, each checked (its CRC, its compression):
+    a damaged chunk (a flipped bit, a bad copy) is skipped with one warning naming what it
+    held, and every other chunk is read."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.reader import breakup_chunk
+    from mcap.records import Chunk, Message
+
+    for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        try:
+            fh.seek(ci.chunk_start_offset + 1 + 8)
+            chunk = Chunk.read(ReadDataStream(fh))
+            taken = []
+            for rec in breakup_chunk(chunk, validate_crc=True):
+                if isinstance(rec, Message):
+                    ch = summary.channels[rec.channel_id]
+                    if wanted is None or ch.topic in wanted:
+                        taken.append(RawMessage(rec.log_time, rec.publish_time, ch.topic,
+                                                rec.data))
+        except Exception as exc:   # a damaged chunk: its CRC, its compressed data
+            out.warnings.append(
+                f"{path}: the chunk at byte {ci.chunk_start_offset} ({ci.chunk_length} bytes, "
+                f"messages logged from {ci.message_start_time * 1e-9:.3f} to "
+                f"{ci.message_end_time * 1e-9:.3f} s) is damaged and was skipped "
+                f"({type(exc).__name__}); the other chunks are read")
+            continue
+        out.messages.extend(taken)
 
 
 def _read_linear(path: Path, wanted: set[str] | None, out: BagContents) -> None:
