@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import rclpy
-from mm_tools.cli import ArgumentParser, nonnegative_float, positive_float
+from mm_tools.cli import ArgumentParser, fail, nonnegative_float, positive_float
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -207,6 +207,21 @@ def build_parser() -> ArgumentParser:
     return ap
 
 
+def not_topic_names(topics: Sequence[str]) -> str:
+    """Why ``topics`` cannot be recorded ("" when every one is a valid ROS topic name):
+    checked before the bag is created, so a typo is no empty bag and exit 0."""
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_topic_name import validate_topic_name
+
+    for t in topics:
+        try:
+            validate_topic_name(t)
+        except InvalidTopicNameException as exc:
+            reason = str(exc).splitlines()[0].removeprefix("Invalid topic name: ")
+            return f"{t!r} is no topic name: {reason}"
+    return ""
+
+
 def too_little_space(output: str, min_free: float) -> str:
     """Why recording to ``output`` is refused at start (less than ``min_free`` MiB free), or
     ""; a directory that does not exist yet is the writer's to create (or to say why not)."""
@@ -236,6 +251,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
     args = build_parser().parse_args(argv[:len(argv) - len(ros_args)])
+    bad = not_topic_names(args.topics or ())
+    if bad:
+        return fail("record", bad)
     short = too_little_space(args.output, args.min_free)
     if short:
         print(f"record: cannot write {args.output}: {short}", file=sys.stderr)

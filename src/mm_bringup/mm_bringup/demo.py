@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from datetime import datetime
 from pathlib import Path
 
-from mm_tools.cli import ArgumentParser, positive_float
+from mm_tools.cli import ArgumentParser, fail, positive_float
 
 from mm_bag.record import SUITE_TOPICS
 from mm_bringup import scenario
@@ -245,7 +245,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     name = args.name or datetime.now().strftime("demo-%Y%m%d-%H%M%S")
     bag = Path(args.out) / name   # a rosbag2 bag directory; plots and logs go in beside it
-    group = ProcessGroup(bag / "logs")
+    try:
+        group = ProcessGroup(bag / "logs")
+    except OSError as exc:
+        return fail("demo", f"cannot write the run to {bag}: {exc.strerror or exc}")
     print(f"demo: {name}: robot {args.robot}, platform law '{args.platform_law}', arm law "
           f"'{args.arm_law}', {args.duration} s of sim time (ROS_DOMAIN_ID "
           f"{os.environ['ROS_DOMAIN_ID']})", flush=True)
