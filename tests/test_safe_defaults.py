@@ -69,8 +69,8 @@ def test_an_int_for_a_double_starts_and_unknown_parameters_are_named(procs, prob
     proc = procs.start(*PF, ros_args=False, args=[
         "--ros-args", "-p", "limits.v_max:=1", "-p", "limits.vmax:=1.0",
         "--params-file", misspelt])
-    probe.wait_until(lambda: "did you mean 'platfrom_controller'" in proc.output(), 30.0,
-                     "the params-file warning")
+    probe.wait_until(lambda: "rename its section 'platfrom_controller' to "
+                     "'platform_controller'" in proc.output(), 30.0, "the params-file warning")
     out = proc.output()
     assert "unknown parameter 'limits.vmax' ignored; did you mean 'limits.v_max'?" in out
     assert "has no section for node 'platform_controller'" in out

@@ -162,7 +162,9 @@ def params_file_warnings(node: Node, argv: Sequence[str]) -> list[str]:
             continue
         near = difflib.get_close_matches(node.get_name(), [k.lstrip("/") for k in sections],
                                          n=1, cutoff=0.5)
-        hint = f"; did you mean '{near[0]}'?" if near else ""
+        # The file's section is the misspelt name: say which section to rename, to what.
+        hint = (f"; rename its section '{near[0]}' to '{node.get_name()}'" if near
+                else f"; name its section '{node.get_name()}' (or /**)")
         lines.append(f"--params-file {path} has no section for node '{node.get_name()}' "
                      f"(sections: {', '.join(sections) or 'none'}): its parameters are "
                      f"ignored{hint}")
