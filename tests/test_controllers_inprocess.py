@@ -215,6 +215,8 @@ def test_a_law_gain_is_checked_once_and_reaches_the_law_as_set(make_node, monkey
     (PlatformControllerNode, {"initial_error": [1.0, 2.0]}, "initial_error needs 3 elements"),
     (ArmControllerNode, {"torque_limits": [1.0, 2.0]}, "torque_limits has 2 values for 3 joints"),
     (ArmControllerNode, {"ntsm.phi": "wide"}, "ntsm.phi must be float, got str 'wide'"),
+    (ArmControllerNode, {"law": "ntsm", "linear.K": [1.0, 2.0]},   # an inactive law's gain
+     "linear.K has 2 values for 3 joints (give 1 or 3)"),
 ])
 def test_an_invalid_start_up_value_names_the_parameter_and_its_constraint(cls, params, text):
     with pytest.raises(ValueError, match="invalid parameter") as exc:
@@ -228,3 +230,10 @@ def test_unknown_parameters_are_named_with_the_nearest_valid_one(make_node):
     lines = unknown_overrides(n.node)
     assert lines == ["unknown parameter 'lawz' ignored; did you mean 'law'?",
                      "unknown parameter 'limits.vmax' ignored; did you mean 'limits.v_max'?"]
+
+
+def test_an_inactive_laws_gain_of_the_wrong_length_is_refused_when_set(make_node):
+    n = make_node(ArmControllerNode, law="ntsm")
+    result = n.set(**{"ctc.kp": [1.0, 2.0]})
+    assert not result.successful and "ctc.kp has 2 values for 3 joints" in result.reason
+    assert n.set(**{"ctc.kp": [1.0, 2.0, 3.0]}).successful

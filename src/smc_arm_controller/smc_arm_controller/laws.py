@@ -60,6 +60,22 @@ def _joints(name: str, default: float, description: str, lo: float, hi: float) -
                      lo=lo, hi=hi, min_length=1)
 
 
+def is_per_joint(spec: ParamSpec) -> bool:
+    """A gain made by :func:`_joints`: a list of one value by default, 1 or ``n`` given."""
+    return spec.kind is list and spec.min_length == 1 and spec.length is None \
+        and len(spec.default) == 1
+
+
+def check_gains(groups: dict[str, Any], n: int) -> None:
+    """Every law's per-joint gains have 1 or ``n`` values (``groups``: law name -> its
+    values), the inactive laws' too: a wrong length is refused when it is set, not when that
+    law is switched on. ``ValueError`` naming the first."""
+    for name, values in groups.items():
+        for spec in LAWS[name].SPECS:
+            if is_per_joint(spec):
+                per_joint(f"{name}.{spec.name}", values[spec.name], n)
+
+
 def per_joint(name: str, values: Any, n: int) -> np.ndarray:
     """``values`` (1 or ``n`` numbers) as ``n`` values; ``ValueError`` for another length."""
     v = np.asarray(values, dtype=float).reshape(-1)

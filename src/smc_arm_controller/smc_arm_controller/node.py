@@ -31,7 +31,14 @@ from mm_interfaces.msg import SlidingModeState
 from smc_arm_controller.base_topics import subscribe_base_motion
 from smc_arm_controller.dynamics import DynamicsModel
 from smc_arm_controller.joint_inputs import JointPicker, not_in_latest, trajectory_from_points
-from smc_arm_controller.laws import DEFAULT_TORQUE_LIMITS, LAWS, ArmLaw, make_law, per_joint
+from smc_arm_controller.laws import (
+    DEFAULT_TORQUE_LIMITS,
+    LAWS,
+    ArmLaw,
+    check_gains,
+    make_law,
+    per_joint,
+)
 from smc_arm_controller.model import GRAVITY
 from smc_arm_controller.model_source import ModelSource
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
@@ -180,6 +187,7 @@ class ArmControllerNode(SlidingModeControllerNode):
                              "another arm set model: pinocchio and robot_description")
         for key in REFERENCE_VECTORS:
             per_joint(f"reference.{key}", v.reference[key], n)
+        check_gains({name: v.group(name) for name in LAWS}, n)
         if v.reference.type == "paper" and n != 3:
             raise ValueError(f"reference.type paper is the paper's 3-joint q_d, joints has {n}")
         if previous is not None and v.joints != previous.joints:
