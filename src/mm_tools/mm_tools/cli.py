@@ -149,7 +149,8 @@ def pyplot():
 def save_figure(fig, path: str | Path, title: str) -> None:
     """Title, lay out, write the PNG and free the figure."""
     fig.suptitle(title)
-    fig.tight_layout()
+    # Half an inch above the panels for the title (tight_layout alone puts them under it).
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.5 / fig.get_figheight()))
     fig.savefig(path, dpi=90)
     pyplot().close(fig)
 

@@ -79,6 +79,7 @@ def plot_run(run: ArmRun, path: str, title: str) -> None:
         ax.grid(True)
     axes[n - 1, 0].set_xlabel("t [s]")
     axes[2, 1].set_xlabel("t [s]")
+    axes[2, 1].tick_params(labelbottom=True)   # its own time axis, above a taller left column
     save_figure(fig, path, title)
 
 

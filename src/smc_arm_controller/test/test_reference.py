@@ -74,3 +74,37 @@ def test_sine_derivatives_are_consistent():
         np.testing.assert_allclose(ddq, (dqp - dqm) / (2 * h), atol=1e-5)
     np.testing.assert_allclose(ref.sample(0.0)[0], ref.c)
     assert np.abs(ref.sample(1.3)[0] - ref.c).max() <= 0.3 + 1e-12
+
+
+def test_a_7_joint_plot_keeps_its_title_off_the_panels_and_times_on_the_torque_panel(
+        tmp_path, monkeypatch):
+    import numpy as np
+
+    from mm_tools import cli
+    from smc_arm_controller import simulate
+    from smc_arm_controller.rollout import ArmRun
+
+    n, k = 7, 50
+    t = np.linspace(0.0, 1.0, k)
+    z = np.zeros((k, n))
+    run = ArmRun(t=t, q_d=z, q=z, dq=z, e=z, s=z, tau=z, saturated=z.astype(bool))
+    kept = {}
+    save = cli.save_figure
+
+    def keep(fig, path, title):
+        kept["fig"] = fig
+        save(fig, path, title)
+
+    monkeypatch.setattr(simulate, "save_figure", keep)
+    monkeypatch.setattr(cli.pyplot(), "close", lambda fig: None)   # keep it to measure
+    simulate.plot_run(run, str(tmp_path / "arm.png"), "arm law 'ntsm'")
+    fig = kept["fig"]
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    title = fig._suptitle.get_window_extent(renderer)
+    top = max(ax.get_window_extent(renderer).y1 for ax in fig.axes if ax.get_visible())
+    assert title.y0 >= top   # above every panel
+    torque = next(ax for ax in fig.axes if ax.get_ylabel() == "tau [N m]")
+    assert torque.get_xlabel() == "t [s]"
+    assert any(lbl.get_visible() and lbl.get_text() for lbl in torque.get_xticklabels())
+    assert (tmp_path / "arm.png").stat().st_size > 0
