@@ -237,3 +237,17 @@ def test_an_inactive_laws_gain_of_the_wrong_length_is_refused_when_set(make_node
     result = n.set(**{"ctc.kp": [1.0, 2.0]})
     assert not result.successful and "ctc.kp has 2 values for 3 joints" in result.reason
     assert n.set(**{"ctc.kp": [1.0, 2.0, 3.0]}).successful
+
+
+@pytest.mark.parametrize(("cls", "topic"), [(PlatformControllerNode, "/odom"),
+                                            (ArmControllerNode, "/joint_states")])
+def test_no_state_input_at_all_is_one_warning_naming_the_topic(make_node, cls, topic):
+    """A wrong remap or a driver not started: after 5 s without a state the node says that
+    nobody publishes on its input topic (it had waited silently), once."""
+    n = make_node(cls)
+    n.watchdog(4.9)
+    assert n.log.count("no state input") == 0
+    n.watchdog(0.2)
+    n.watchdog(10.0)
+    assert n.log.count(f"no state input after 5 s: no publisher on {topic}: check the topic "
+                       "name and the remappings", "warning") == 1

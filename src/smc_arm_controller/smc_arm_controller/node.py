@@ -45,9 +45,9 @@ from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
-from smc_ros.qos import COMMAND_PUB, DESCRIPTION, LATEST, RELIABLE
+from smc_ros.qos import COMMAND_PUB, DESCRIPTION, RELIABLE
 from smc_ros.run import destroyed_on_failure, run_node
-from smc_ros.topics import create_wire_subscription, stamp_seconds
+from smc_ros.topics import stamp_seconds
 
 
 def _unique_names(v: list[str]) -> str | None:
@@ -145,9 +145,8 @@ class ArmControllerNode(SlidingModeControllerNode):
                                      DESCRIPTION)
         self.cmd_pub = self.create_output_publisher(Float64MultiArray,
                                                     "/effort_controller/commands", COMMAND_PUB)
-        create_wire_subscription(self, JointState, "/joint_states", wire.decode_joint_state,
-                                 self._on_state, LATEST, self.on_undecodable,
-                                 on_repeat=self.on_repeat)
+        self.subscribe_state(JointState, "/joint_states", wire.decode_joint_state,
+                             self._on_state)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
                                  self._on_trajectory, RELIABLE)
         self.get_logger().info(

@@ -31,9 +31,9 @@ from smc_platform_controller.reference import (
 )
 from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
-from smc_ros.qos import COMMAND_PUB, LATEST, RELIABLE
+from smc_ros.qos import COMMAND_PUB, RELIABLE
 from smc_ros.run import destroyed_on_failure, run_node
-from smc_ros.topics import create_wire_subscription, stamp_seconds
+from smc_ros.topics import stamp_seconds
 
 AXES = ("x", "y", "theta")
 OUTPUTS = ("v", "omega")
@@ -84,8 +84,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self._stamped = bool(self.params.stamped)
         self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
                                                     "/cmd_vel", COMMAND_PUB)
-        create_wire_subscription(self, Odometry, "/odom", wire.decode_odometry, self._on_odom,
-                                 LATEST, self.on_undecodable, on_repeat=self.on_repeat)
+        self.subscribe_state(Odometry, "/odom", wire.decode_odometry, self._on_odom)
         self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
                                  RELIABLE)
         self.get_logger().info(

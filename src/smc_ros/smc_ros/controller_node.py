@@ -26,8 +26,15 @@ from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_core.timing import LogThrottle, StepClock, Watchdog
 from smc_ros import wire
 from smc_ros.node_params import ParameterBinder
-from smc_ros.qos import RELIABLE_PUB
-from smc_ros.topics import PublishCounter, create_matched_publisher, flush_publishers, stamp_seconds
+from smc_ros.qos import LATEST, RELIABLE_PUB
+from smc_ros.topics import (
+    PublishCounter,
+    SilentInput,
+    create_matched_publisher,
+    create_wire_subscription,
+    flush_publishers,
+    stamp_seconds,
+)
 
 #: Parameters every controller node has.
 COMMON_SPECS: tuple[ParamSpec, ...] = (
@@ -45,6 +52,8 @@ COMMON = ParamGroup("", COMMON_SPECS)
 WATCHDOG_PERIOD = 0.02
 #: At most one "watchdog tripped" and one "control resumed" line per this many seconds.
 WATCHDOG_LOG_PERIOD = 5.0
+#: Seconds without any state input before :class:`SilentInput` says why.
+SILENT_AFTER = 5.0
 #: This many zero stamps in a row: the state input is taken to carry no stamps (warned once).
 UNSTAMPED_AFTER = 50
 
@@ -68,6 +77,7 @@ class SlidingModeControllerNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.publish_state_enabled = True
         self._time_source = "stamp"
+        self._silence: SilentInput | None = None
         self.state_pub = self.create_output_publisher(SlidingModeState, "~/state")
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
 
@@ -206,7 +216,16 @@ class SlidingModeControllerNode(Node):
         self._answer = None
         self.send_safe(reason, SlidingModeState.STATUS_INVALID_INPUT, header)
 
+    def subscribe_state(self, msg_type: type, topic: str, decode, callback) -> None:
+        """The state input, read as bytes (:func:`create_wire_subscription`: latest wins, a
+        repeated state gets its answer again), watched for silence (:class:`SilentInput`)."""
+        sub = create_wire_subscription(self, msg_type, topic, decode, callback, LATEST,
+                                       self.on_undecodable, on_repeat=self.on_repeat)
+        self._silence = SilentInput(self, sub.topic_name, SILENT_AFTER)
+
     def _on_watchdog_timer(self) -> None:
+        if self.watchdog.last_arrival is None and self._silence is not None:
+            self._silence.check(self.steady_now())
         was_tripped = self.watchdog.tripped
         age = self.watchdog.check(self.steady_now())
         if age is None:

@@ -171,3 +171,27 @@ class PublishCounter:
         if name is None:   # Publisher.topic_name calls into rcl: look it up once
             name = self._names[pub] = pub.topic_name
         self.counts[name] = self.counts.get(name, 0) + 1
+
+
+class SilentInput:
+    """One warning when a node's state input has delivered nothing ``after`` seconds from
+    its start: no publisher on the topic (a wrong remap, a driver not started), or
+    publishers whose messages never arrive. Without it a controller waits silently."""
+
+    def __init__(self, node: Node, topic: str, after: float) -> None:
+        self._node, self.topic, self._after = node, topic, after
+        self._start: float | None = None   # the first check: the node is running
+        self.warned = False
+
+    def check(self, now: float) -> None:
+        if self._start is None:
+            self._start = now
+        if self.warned or now - self._start < self._after:
+            return
+        n = self._node.count_publishers(self.topic)
+        why = (f"no publisher on {self.topic}: check the topic name and the remappings"
+               if n == 0 else f"{n} publisher(s) on {self.topic} but no message arrived "
+               "(see the QoS and type lines above, if any)")
+        self._node.get_logger().warning(f"no state input after {self._after:g} s: {why}; "
+                                        "nothing is commanded until it comes")
+        self.warned = True
