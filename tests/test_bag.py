@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import json
 import math
+import os
 import re
 import signal
 import subprocess
@@ -631,3 +632,29 @@ def test_a_damaged_chunk_is_skipped_with_a_warning_and_the_rest_is_read(tmp_path
     r = _run("mm_bag.play", str(bag), "--rate", "1000")
     assert r.returncode == 0 and "play: warning:" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_a_second_ctrl_c_on_the_demo_still_stops_every_process_and_closes_the_bag(tmp_path):
+    """Ctrl-C twice on ``demo`` (as a terminal sends it to its foreground process): exit
+    130, no traceback, every child stopped, the bag finished (metadata.yaml) and reported."""
+    out = tmp_path / "runs"
+    proc = subprocess.Popen([sys.executable, "-m", "mm_bringup.demo", "--duration", "60",
+                             "--out", str(out), "--name", "twice"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    logs = out / "twice" / "logs"
+    deadline = time.monotonic() + 90.0
+    while not (logs / "sim_3.log").exists() or "start_paused" not in (
+            logs / "sim_3.log").read_text():
+        assert time.monotonic() < deadline and proc.poll() is None, "the demo never ran"
+        time.sleep(0.1)
+    time.sleep(3.0)   # resumed (the demo does it within a second of that line): running
+    os.killpg(proc.pid, signal.SIGINT)
+    time.sleep(0.3)
+    os.killpg(proc.pid, signal.SIGINT)   # while it stops
+    stdout, stderr = proc.communicate(timeout=90)
+    assert proc.returncode == 130, (stdout, stderr)
+    assert "Traceback" not in stdout + stderr and "Unable to convert" not in stdout + stderr
+    assert (out / "twice" / "metadata.yaml").exists(), stderr
+    assert "### arm controller" in stdout
+    leftover = subprocess.run(["pgrep", "-f", str(logs)], capture_output=True, text=True)
+    assert leftover.stdout.strip() == "", "processes left running"

@@ -105,6 +105,32 @@ def _isolate_dds() -> None:
         os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(101, 199))
 
 
+class Interrupts:
+    """Ctrl-C as a flag, not an exception raised wherever the interpreter happens to be
+    (inside an rclpy call that turns it into a pybind11 error, or inside the stop, which it
+    would cut short with the recorder still running): the probe's spin raises
+    ``KeyboardInterrupt`` at a safe point; once stopping, a second Ctrl-C is one line and
+    the stop goes on, every process stopped and the bag closed."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.stopping = False
+        signal.signal(signal.SIGINT, self._on_sigint)
+
+    def _on_sigint(self, signum, frame) -> None:
+        self.count += 1
+        if self.stopping:
+            print("\ndemo: still stopping: every process is stopped and the bag closed "
+                  "first", file=sys.stderr, flush=True)
+
+    def guard(self, spin: Callable[..., None]) -> Callable[..., None]:
+        def spin_checked(*args, **kwargs) -> None:
+            spin(*args, **kwargs)
+            if self.count and not self.stopping:
+                raise KeyboardInterrupt
+        return spin_checked
+
+
 class StartUpError(RuntimeError):
     """A step before the run did not complete in time (its text says which)."""
 
@@ -254,6 +280,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{os.environ['ROS_DOMAIN_ID']})", flush=True)
     executable("mm_sim_bridge", "sim")   # fail early if the workspace is not built
     probe = Probe("demo")
+    interrupts = Interrupts()
+    probe.spin = interrupts.guard(probe.spin)
     sim_t = [0.0]
     probe.node.create_subscription(Clock, "/clock", lambda m: sim_t.__setitem__(
         0, stamp_seconds(m.clock)), 10)
@@ -271,13 +299,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"\ndemo: {exc}", file=sys.stderr)
         failed.append("start-up")
     except (KeyboardInterrupt, ExternalShutdownException):
-        # Ctrl-C reaches every process of the terminal's group: they stop by themselves and
-        # are stopped below as on a normal end; the report covers what was recorded.
+        # The processes run in sessions of their own (a terminal's Ctrl-C reaches only this
+        # one): they are stopped below as on a normal end; the report covers what was
+        # recorded.
         print(f"\ndemo: interrupted at sim t = {sim_t[0]:.2f} s: stopping", flush=True)
         interrupted = True
     finally:
+        interrupts.stopping = True
         failed += stop_all(group)
         probe.close()
+    interrupted = interrupted or interrupts.count > 0
     failed += report(group, bag)
     print(f"demo: total {time.monotonic() - wall0:.1f} s wall")
     if interrupted:
