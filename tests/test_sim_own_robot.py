@@ -23,6 +23,19 @@ from mm_bringup import scenario
 from mm_interfaces.msg import SlidingModeState
 from mm_sim_bridge.sim_node import SimNode
 
+CUBE_OBJ = "\n".join(
+    [f"v {x} {y} {z}" for x in (-0.05, 0.05) for y in (-0.05, 0.05) for z in (0.0, 0.3)]
+    + ["f 1 2 4 3", "f 5 7 8 6", "f 1 5 6 2", "f 3 4 8 7", "f 1 3 7 5", "f 2 6 8 4"]) + "\n"
+
+
+def _with_meshes(urdf: str, link_shapes: dict[str, str]) -> str:
+    """``urdf`` with a mesh collision and visual on each named link."""
+    for link, uri in link_shapes.items():
+        shape = f'<geometry><mesh filename="{uri}"/></geometry>'
+        urdf = _modified(urdf, f'<link name="{link}">', f'<link name="{link}"><visual>{shape}'
+                         f'</visual><collision>{shape}</collision>')
+    return urdf
+
 
 @pytest.fixture(scope="module")
 def urdf_file(tmp_path_factory) -> str:
@@ -33,9 +46,17 @@ def urdf_file(tmp_path_factory) -> str:
 
 @pytest.fixture(scope="module", params=["sphere", "cylinder"])
 def wheel_urdf(tmp_path_factory, request) -> str:
-    """The robot with sphere wheels, and with cylinder wheels as real URDFs have them."""
-    path = tmp_path_factory.mktemp("own_robot") / f"skid_steer_arm_{request.param}.urdf"
-    path.write_text(own_robot.urdf(wheel=request.param))
+    """The robot with sphere wheels, and built as real robots' URDFs are: cylinder wheels,
+    the arm's links with mesh shapes beside the file (relative paths)."""
+    folder = tmp_path_factory.mktemp("own_robot")
+    path = folder / f"skid_steer_arm_{request.param}.urdf"
+    text = own_robot.urdf(wheel=request.param)
+    if request.param == "cylinder":
+        (folder / "meshes").mkdir()
+        (folder / "meshes" / "link.obj").write_text(CUBE_OBJ)
+        text = _with_meshes(text, {"arm_link_1": "meshes/link.obj",
+                                   "arm_link_2": "meshes/link.obj"})
+    path.write_text(text)
     return str(path)
 
 
@@ -291,26 +312,13 @@ def test_a_node_that_fails_to_build_is_destroyed_before_its_error_goes_on():
         rclpy.shutdown(context=context)
 
 
-CUBE_OBJ = "\n".join(
-    [f"v {x} {y} {z}" for x in (-0.05, 0.05) for y in (-0.05, 0.05) for z in (0.0, 0.3)]
-    + ["f 1 2 4 3", "f 5 7 8 6", "f 1 5 6 2", "f 3 4 8 7", "f 1 3 7 5", "f 2 6 8 4"]) + "\n"
-
-
-def _with_meshes(urdf: str, link_shapes: dict[str, str]) -> str:
-    """``urdf`` with a mesh collision and visual on each named link."""
-    for link, uri in link_shapes.items():
-        shape = f'<geometry><mesh filename="{uri}"/></geometry>'
-        urdf = _modified(urdf, f'<link name="{link}">', f'<link name="{link}"><visual>{shape}'
-                         f'</visual><collision>{shape}</collision>')
-    return urdf
-
-
 def test_meshes_by_relative_path_file_uri_and_package_uri_load_and_a_missing_one_is_named(
         tmp_path, monkeypatch):
     """A URDF as real robots bring it: meshes beside it (relative paths), by file:// and by
     package:// (the ament index); one that is not there is named once and its link
-    simulates from its <inertial>. The arm controller's model reads the same URDF."""
+    simulates from its <inertial>. The arm controller builds its model from the same URDF."""
     from smc_arm_controller.dynamics import PinocchioModel
+    from smc_arm_controller.node import ArmControllerNode
 
     (tmp_path / "meshes").mkdir()
     (tmp_path / "meshes" / "link.obj").write_text(CUBE_OBJ)
@@ -339,6 +347,10 @@ def test_meshes_by_relative_path_file_uri_and_package_uri_load_and_a_missing_one
                                           physicsClientId=world.client)
         assert [s[2] for s in shapes] == [pb.GEOM_MESH]   # the package:// mesh loaded
         assert_gravity_torques_match(world, PinocchioModel(text, own_robot.ARM), seed=4)
+        arm = TestableNode(ArmControllerNode, {"model": "pinocchio", "robot_description": text,
+                                               "joints": list(own_robot.ARM)})
+        assert arm.node.model.n == 2 and not arm.node.model.no_coupling   # and its base
+        arm.close()
     finally:
         n.close()
 
