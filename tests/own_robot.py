@@ -24,11 +24,13 @@ RIGHT = ("front_right_wheel_joint", "rear_right_wheel_joint")
 ARM = ("arm_yaw", "arm_pitch")
 LINKS = (0.3, 0.4)                # arm link lengths [m]
 MASSES = (3.0, 1.5)               # arm link masses [kg]
+CASTER = "rear_caster"            # a passive sphere, frictionless in the sim (caster_links)
 
 
-def urdf(wheel: str = "sphere") -> str:
-    """The URDF text; ``wheel``: the wheels' collision shape, ``sphere`` or ``cylinder``
-    (as nearly every real robot's URDF has it: along the wheel's own z, its spin axis)."""
+def urdf(wheel: str = "sphere", caster: bool = False) -> str:
+    """The URDF text; ``wheel``: the wheels' collision shape, ``sphere``, ``cylinder`` or
+    ``capsule`` (as nearly every real robot's URDF has it: along the wheel's own z, its spin
+    axis); ``caster``: a passive sphere caster behind the rear axle (:data:`CASTER`)."""
     box = (0.6, 0.4, 0.15)
     parts = ['<?xml version="1.0"?>', '<robot name="skid_steer_arm">',
              '<link name="chassis">' + inertial(30.0, (0, 0, 0), *box_inertia(30.0, *box))
@@ -47,11 +49,19 @@ def urdf(wheel: str = "sphere") -> str:
             f'<link name="{link}">' + inertial(1.5, (0, 0, 0), *(0.4 * 1.5 * r * r,) * 3)
             + (f'<collision><geometry><sphere radius="{r}"/></geometry></collision></link>'
                if wheel == "sphere" else
-               f'<collision><geometry><cylinder radius="{r}" length="0.06"/></geometry>'
+               f'<collision><geometry><{wheel} radius="{r}" length="0.06"/></geometry>'
                '</collision></link>')
             + f'<joint name="{joint}" type="continuous"><parent link="chassis"/>'
             f'<child link="{link}"/><origin xyz="{x} {y} {-AXLE_BELOW_CENTRE}" '
             f'rpy="{roll} 0 0"/><axis xyz="0 0 1"/></joint>')
+    if caster:
+        cr = 0.04
+        parts.append(
+            f'<link name="{CASTER}">' + inertial(0.2, (0, 0, 0), *(0.4 * 0.2 * cr * cr,) * 3)
+            + f'<collision><geometry><sphere radius="{cr}"/></geometry></collision></link>'
+            f'<joint name="caster_joint" type="fixed"><parent link="chassis"/>'
+            f'<child link="{CASTER}"/><origin xyz="-0.35 0 {cr - r - AXLE_BELOW_CENTRE}"/>'
+            '</joint>')
     parents = ("chassis", "arm_link_1")
     origins = (f"0 0 {box[2] / 2}", f"0 0 {LINKS[0]}")
     axes = ("0 0 1", "0 1 0")
@@ -70,6 +80,11 @@ def urdf(wheel: str = "sphere") -> str:
 
 
 def sim_params(path: str, **extra) -> dict:
-    """The ``sim`` parameters that load this robot from the file ``path``."""
+    """The ``sim`` parameters that load this robot from the file ``path`` (its caster, when
+    the file has one, named as such: frictionless)."""
+    from pathlib import Path
+
+    casters = [CASTER] if f'name="{CASTER}"' in Path(path).read_text() else []
     return {"urdf_file": path, "base_link": "base_link", "left_wheel_joints": list(LEFT),
-            "right_wheel_joints": list(RIGHT), "arm_joints": list(ARM), **extra}
+            "right_wheel_joints": list(RIGHT), "arm_joints": list(ARM),
+            "caster_links": casters, **extra}

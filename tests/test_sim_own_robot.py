@@ -46,12 +46,13 @@ def urdf_file(tmp_path_factory) -> str:
 
 @pytest.fixture(scope="module", params=["sphere", "cylinder"])
 def wheel_urdf(tmp_path_factory, request) -> str:
-    """The robot with sphere wheels, and built as real robots' URDFs are: cylinder wheels,
-    the arm's links with mesh shapes beside the file (relative paths)."""
+    """The robot with sphere wheels, and built as real robots' URDFs are: cylinder wheels, a
+    sphere caster, the arm's links with mesh shapes beside the file (relative paths)."""
     folder = tmp_path_factory.mktemp("own_robot")
     path = folder / f"skid_steer_arm_{request.param}.urdf"
     text = own_robot.urdf(wheel=request.param)
     if request.param == "cylinder":
+        text = own_robot.urdf(wheel="cylinder", caster=True)
         (folder / "meshes").mkdir()
         (folder / "meshes" / "link.obj").write_text(CUBE_OBJ)
         text = _with_meshes(text, {"arm_link_1": "meshes/link.obj",
@@ -153,10 +154,11 @@ def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(
         # skid-steer base turns by slipping its wheels sideways, and stick-slip leaves it
         # (xe, ye, the) = (1e-4..1.4e-3 m, 0.06..0.10 m, 0.042..0.094 rad) at 5 s, |e| 0.20..0.32
         # of the start's, over 18 runs with the start moved by 1e-9..1e-7 and 40..100 solver
-        # iterations (scripts/perturbed-test.sh), sphere and cylinder wheels alike (cylinders
-        # as implicit shapes: ye 0.059..0.069 m); in the slipping runs still falling at the
-        # end, in the sticking ones not. Asserted: the along-track error gone and the whole
-        # error halved, with a margin over the worst run.
+        # iterations (scripts/perturbed-test.sh); cylinder wheels (implicit shapes) with a
+        # frictionless caster carrying part of the weight ye 0.118..0.123 m, the 0.113..0.118
+        # rad (|e| 0.39..0.40 of the start's) over 6 such runs. In the slipping runs still
+        # falling at the end, in the sticking ones not. Asserted: the along-track error gone
+        # and the whole error halved, with a margin over the worst run.
         assert last[0] < 5e-3
         assert np.linalg.norm(last) < 0.5 * np.linalg.norm(first)
         for n in nodes:
@@ -367,3 +369,13 @@ def test_mesh_uris_resolve_as_ros_tools_resolve_them(tmp_path):
     assert mesh_path("/abs/a.obj", None, share) == Path("/abs/a.obj")
     assert mesh_path("m/a.obj", tmp_path, share) == tmp_path / "m" / "a.obj"
     assert mesh_path("m/a.obj", None, share) is None   # robot_description text: no directory
+
+
+def test_capsule_wheels_give_their_radius_too(tmp_path):
+    path = tmp_path / "capsules.urdf"
+    path.write_text(own_robot.urdf(wheel="capsule"))
+    n = TestableNode(SimNode, own_robot.sim_params(str(path), fixed_base=True))
+    try:
+        assert n.node.world.body.wheel_radius == pytest.approx(own_robot.WHEEL_RADIUS, abs=1e-12)
+    finally:
+        n.close()
