@@ -641,13 +641,13 @@ def test_a_second_ctrl_c_on_the_demo_still_stops_every_process_and_closes_the_ba
     proc = subprocess.Popen([sys.executable, "-m", "mm_bringup.demo", "--duration", "60",
                              "--out", str(out), "--name", "twice"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    logs = out / "twice" / "logs"
-    deadline = time.monotonic() + 90.0
-    while not (logs / "sim_3.log").exists() or "start_paused" not in (
-            logs / "sim_3.log").read_text():
+    logs, mcap = out / "twice" / "logs", out / "twice" / "twice_0.mcap"
+    deadline = time.monotonic() + 120.0
+    # Running: the recorder flushes a chunk every 0.5 s once the resumed sim steps (a
+    # loaded machine may take a while to get there: wait for it, not for a fixed time).
+    while not (mcap.exists() and mcap.stat().st_size > 20_000):
         assert time.monotonic() < deadline and proc.poll() is None, "the demo never ran"
         time.sleep(0.1)
-    time.sleep(3.0)   # resumed (the demo does it within a second of that line): running
     os.killpg(proc.pid, signal.SIGINT)
     time.sleep(0.3)
     os.killpg(proc.pid, signal.SIGINT)   # while it stops
