@@ -89,10 +89,6 @@ class World:
         resolved, self.missing_meshes = with_meshes_resolved(
             self.urdf, Path(c.urdf_dir) if c.urdf_dir else None)
         self.loaded_urdf = with_massless_links_explicit(resolved)
-        #: What the node logs once the world is built.
-        self.warnings = ([] if not self.missing_meshes else [
-            "meshes not found, left out (those links simulate from their <inertial>): "
-            + ", ".join(self.missing_meshes)])
         if c.payload:
             self.loaded_urdf = with_point_mass(self.loaded_urdf, c.robot.payload_link,
                                                c.payload)
@@ -103,6 +99,14 @@ class World:
         except BaseException:   # a robot that does not build: no physics server left behind
             self.close()
             raise
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the node logs once the world is built."""
+        if not self.missing_meshes:
+            return []
+        return ["meshes not found, left out (those links simulate from their <inertial>): "
+                + ", ".join(self.missing_meshes)]
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:

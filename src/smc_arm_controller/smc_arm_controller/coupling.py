@@ -28,10 +28,7 @@ and :meth:`PinocchioModel.coupling <smc_arm_controller.dynamics.PinocchioModel.c
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-
-import numpy as np
 
 
 @dataclass(frozen=True)
@@ -49,14 +46,10 @@ class BaseMotion:
     def still(self) -> bool:
         return not any((self.vx, self.vy, self.omega, self.ax, self.ay, self.alpha))
 
-    def is_finite(self) -> bool:
-        return all(map(math.isfinite, (self.vx, self.vy, self.omega, self.ax, self.ay,
-                                       self.alpha)))
-
-    def origin_acceleration(self) -> np.ndarray:
+    def origin_acceleration(self) -> tuple[float, float]:
         """The acceleration of ``base_link``'s origin in the world, in the base frame:
-        ``a_O = (ax - omega vy, ay + omega vx, 0)`` (C3)."""
-        return np.array([self.ax - self.omega * self.vy, self.ay + self.omega * self.vx, 0.0])
+        ``a_O = (ax - omega vy, ay + omega vx, 0)`` (C3; x and y, plain floats)."""
+        return self.ax - self.omega * self.vy, self.ay + self.omega * self.vx
 
 
 STILL = BaseMotion()

@@ -243,7 +243,7 @@ class ArmModel:
         p = self.params
         d = (float(qd[0]), float(qd[1]), float(qd[2]))
         w, al = base.omega, base.alpha
-        aO = (base.ax - w * base.vy, base.ay + w * base.vx)
+        aO = base.origin_acceleration()
         tau = [0.0, 0.0, 0.0]
         for k, (c, Jv, Jw, axes) in enumerate(self.links(q)):
             dp = _combine(Jv, d)

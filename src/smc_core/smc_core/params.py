@@ -180,7 +180,7 @@ class ParamValues(Mapping[str, Any]):
         raise AttributeError("parameter values are read-only")
 
     def __repr__(self) -> str:
-        return f"ParamValues({self._values!r})"
+        return f"{type(self).__name__}({self._values!r})"
 
 
 @dataclass(frozen=True)
@@ -212,34 +212,25 @@ class ParamGroup:
         return ParamValues.checked(full)
 
 
-class NodeValues(Mapping[str, Any]):
+class NodeValues(ParamValues):
     """Every parameter of a node, checked, read-only: by its declared name
     (``values["ntsm.K"]``, as ROS names it), by group (``values.group("ntsm")``: the law's
     :class:`ParamValues`, keyed by the specs' own names) and as attributes (``values.law`` for
     a top-level parameter, ``values.reference`` for a group)."""
 
-    __slots__ = ("_flat", "_groups")
+    __slots__ = ("_groups",)
 
     def __init__(self, groups: Sequence[ParamGroup], flat: Mapping[str, Any]) -> None:
+        super().__init__(flat)
         merged: dict[str, dict[str, Any]] = {}
         for g in groups:
             merged.setdefault(g.prefix, {}).update(
                 {s.name: flat[name] for name, s in g.declared()})
-        object.__setattr__(self, "_flat", dict(flat))
         object.__setattr__(self, "_groups", {p: ParamValues.checked(v)
                                              for p, v in merged.items()})
 
     def group(self, prefix: str) -> ParamValues:
         return self._groups[prefix]
-
-    def __getitem__(self, name: str) -> Any:
-        return self._flat[name]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._flat)
-
-    def __len__(self) -> int:
-        return len(self._flat)
 
     def __getattr__(self, name: str) -> Any:
         if name in self._groups and name:
@@ -248,6 +239,3 @@ class NodeValues(Mapping[str, Any]):
         if root is not None and name in root:
             return root[name]
         raise AttributeError(f"no parameter or group {name!r}")
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        raise AttributeError("parameter values are read-only")
