@@ -19,9 +19,10 @@ from smc_platform_controller.node import PlatformControllerNode
 STATE = "/arm_controller/state"
 
 
-def run(arm_params: dict, duration: float, robot: str = "paper") -> tuple[np.ndarray, ...]:
-    """Sim, platform (the paper's circle) and arm in lockstep for ``duration``: the arm's OK
-    states' times, max |e| and commands."""
+def states_of_run(arm_params: dict, duration: float, robot: str = "paper",
+                  withhold: tuple[str, ...] = ()) -> list[SlidingModeState]:
+    """Sim, platform (the paper's circle) and arm in lockstep for ``duration``: every
+    ``~/state`` of the arm. ``withhold``: topics that never reach the arm."""
     sim_params = scenario.iiwa_sim_params if robot == "iiwa" else scenario.sim_params
     nodes = [TestableNode(SimNode, sim_params(duration)),
              TestableNode(PlatformControllerNode, scenario.platform_params()),
@@ -31,14 +32,22 @@ def run(arm_params: dict, duration: float, robot: str = "paper") -> tuple[np.nda
         if robot == "iiwa":
             arm.feed("/robot_description", String(data=sim.node.world.urdf))
         loop = InProcessLoop(*nodes, keep=(STATE,))
+        for _, dst, wanted in loop.routes:
+            if dst is arm:
+                wanted.difference_update(withhold)
         for _ in range(round(duration / 1e-3)):
             assert loop.step() is None, sim.log.lines
-        states = [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
-                  for m in loop.kept[STATE]]
+        return [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
+                for m in loop.kept[STATE]]
     finally:
         for n in nodes:
             n.close()
-    ok = [s for s in states if s.status == SlidingModeState.STATUS_OK]
+
+
+def run(arm_params: dict, duration: float, robot: str = "paper") -> tuple[np.ndarray, ...]:
+    """:func:`states_of_run`'s OK states: their times, max |e| and commands."""
+    ok = [s for s in states_of_run(arm_params, duration, robot)
+          if s.status == SlidingModeState.STATUS_OK]
     t = np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in ok])
     return t, np.array([np.abs(s.error).max() for s in ok]), np.array([s.output for s in ok])
 
@@ -75,20 +84,7 @@ def test_without_odometry_the_arm_is_the_fixed_base_arm_bit_for_bit():
     commands exactly what base_motion off commands."""
     params = scenario.arm_params("ntsm")
     _, _, off = run({**params, "base_motion.source": "off"}, 0.3)
-    nodes = [TestableNode(SimNode, scenario.sim_params(0.3)),
-             TestableNode(PlatformControllerNode, scenario.platform_params()),
-             TestableNode(ArmControllerNode, params)]
-    try:
-        loop = InProcessLoop(*nodes, keep=(STATE,))
-        arm_route = next(r for r in loop.routes if r[1] is nodes[2])
-        arm_route[2].discard("/odom")   # the arm's /odom never arrives
-        for _ in range(300):
-            loop.step()
-        states = [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
-                  for m in loop.kept[STATE]]
-    finally:
-        for n in nodes:
-            n.close()
+    states = states_of_run(params, 0.3, withhold=("/odom",))   # the arm's /odom never arrives
     fallback = np.array([s.output for s in states if s.status == SlidingModeState.STATUS_OK])
     assert {s.message for s in states} == {"fixed-base model: no /odom yet"}
     assert fallback.shape == off.shape and np.array_equal(fallback, off)
