@@ -21,7 +21,7 @@ SRC = ROOT / "src"
 NODE_MODULES = {
     "smc_ros": {"controller_node", "node_params", "qos", "run", "topics"},
     "smc_platform_controller": {"node"},
-    "smc_arm_controller": {"node", "base_topics"},
+    "smc_arm_controller": {"node", "base_topics", "task_topics"},
     "mm_sim_bridge": {"sim_node", "sim_inputs", "state_publisher"},
     "mm_bag": {"record", "play"},
     "mm_bringup": {"demo", "probe"},

@@ -9,9 +9,11 @@ are frictionless, so the simulator's joint damping and friction are switched off
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from smc_arm_controller.rollout import PAPER_Q0
+from smc_platform_controller.kinematics import reference_from_error
 from smc_platform_controller.rollout import PAPER_INITIAL_ERROR
 
 #: The paper's platform initial error: the reference circle v_r = omega_r = 1 starts at the
@@ -63,3 +65,55 @@ ROBOTS = {
     "paper": (platform_params, arm_params, sim_params),
     "iiwa": (platform_params, iiwa_arm_params, iiwa_sim_params),
 }
+
+
+# -- the tool in the world (--task ee) ---------------------------------------------------------
+#: The height [m] of base_link's origin above the floor in odom (the wheels' axle: their
+#: radius).
+BASE_HEIGHT = 0.1
+#: Where the tool's target is on the base's reference path, in base_link [m].
+PAPER_TOOL = (-0.2, -0.3, 0.5)
+#: The target's vertical sine on its circle: amplitude [m], frequency [Hz].
+EE_WAVE = (0.05, 0.25)
+#: The joint reference's limits in the scenario (the node's defaults are 2 rad/s and
+#: 20 rad/s^2): the arm turning against the base's initial hard turns needs more.
+EE_LIMITS = {"task.max_velocity": [4.0], "task.max_acceleration": [40.0]}
+
+
+def ee_circle(tool_in_base, yaw_in_base: float | None = None) -> dict[str, Any]:
+    """``task.*`` of a target fixed to the platform's reference path (the circle the platform
+    controller's scenario drives, ``v_r = omega_r = 1`` from the paper's initial error): the
+    point ``tool_in_base`` of base_link's frame at the reference pose, so a circle about the
+    path's centre, turning with it; a vertical sine on top. ``yaw_in_base`` (full pose): the
+    tool's yaw against the reference heading (the roll and pitch given with it)."""
+    x0, y0, th0 = (float(v) for v in reference_from_error(0.0, 0.0, 0.0, *PAPER_INITIAL_ERROR))
+    cx, cy = x0 - math.sin(th0), y0 + math.cos(th0)       # v_r / omega_r = 1 m
+    dx, dy, dz = tool_in_base
+    px = x0 + math.cos(th0) * dx - math.sin(th0) * dy
+    py = y0 + math.sin(th0) * dx + math.cos(th0) * dy
+    out = {"reference.type": "ee_circle", "task.center": [cx, cy, BASE_HEIGHT + dz],
+           "task.radius": math.hypot(px - cx, py - cy),
+           "task.phase": math.atan2(py - cy, px - cx), "task.rate": 1.0,
+           "task.z_amplitude": EE_WAVE[0], "task.z_frequency": EE_WAVE[1]}
+    return out
+
+
+def ee_arm_params(robot: str, law: str = "ntsm") -> dict[str, Any]:
+    """The arm controller's parameters of ``--task ee`` for ``robot``: its tool on a target
+    fixed to the platform's reference path (the URDF from /robot_description)."""
+    from mm_description.robots import ROBOTS as SPECS
+    from mm_description.robots import share_directory
+    from smc_arm_controller.kinematics import ArmKinematics
+
+    spec = SPECS[robot]
+    kin = ArmKinematics((share_directory() / "urdf" / spec.urdf).read_text(),
+                        list(spec.arm_joints))
+    if robot == "paper":
+        return {**arm_params(law), **ee_circle(PAPER_TOOL), **EE_LIMITS}
+    import pinocchio as pin
+
+    p, R = kin.pose(IIWA_CENTRE)
+    th0 = float(reference_from_error(0.0, 0.0, 0.0, *PAPER_INITIAL_ERROR)[2])
+    rpy = pin.rpy.matrixToRpy(pin.rpy.rpyToMatrix(0.0, 0.0, th0) @ R)
+    return {**iiwa_arm_params(law), **ee_circle(p), **EE_LIMITS,
+            "task.orientation": [float(a) for a in rpy], "task.rest_pose": list(IIWA_CENTRE)}

@@ -44,3 +44,26 @@ uint8 STATUS_INVALID_INPUT = 3
 uint8 status
 # Human-readable detail for a status other than STATUS_OK.
 string message
+
+# The tool in the world (the arm controller with a task-space reference: reference.type
+# ee_circle or ee_hold, or a target on ~/ee_reference; empty arrays otherwise).
+# task_frame: the frame of the target and of the tool's pose (odom).
+# task_names: "x", "y", "z" [m], then "rx", "ry", "rz" [rad] where the orientation is tracked.
+# task_reference: the target; task_feedback: the tool's measured pose (the joint states moved
+# by the base's odometry); orientations as rotation vectors. task_error: feedback less target
+# for the position, the rotation vector of R R_target^T (world axes) for the orientation.
+string task_frame
+string[] task_names
+float64[] task_reference
+float64[] task_feedback
+float64[] task_error
+# What the joint reference is doing about the target (see the README, "Tool in the world").
+uint8 TASK_NONE = 0
+uint8 TASK_TRACKING = 1
+uint8 TASK_APPROACHING = 2
+uint8 TASK_OUT_OF_REACH = 3
+uint8 TASK_SINGULAR = 4
+uint8 TASK_NO_BASE_POSE = 5
+uint8 TASK_NO_TARGET = 6
+uint8 TASK_NO_MODEL = 7
+uint8 task_status

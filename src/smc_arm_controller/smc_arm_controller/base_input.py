@@ -21,6 +21,7 @@ import math
 from collections import deque
 
 from smc_arm_controller.coupling import BaseMotion
+from smc_arm_controller.task import BasePose
 
 #: Samples kept: enough for the state of a step to find the step before's.
 HISTORY = 8
@@ -29,18 +30,23 @@ HISTORY = 8
 class BaseMotionInput:
     def __init__(self, source: str, timeout: float, filter_tau: float) -> None:
         self.source, self.timeout, self.filter_tau = source, timeout, filter_tau
-        self._samples: deque[tuple[float, BaseMotion]] = deque(maxlen=HISTORY)
+        self._samples: deque[tuple[float, BaseMotion, BasePose | None]] = deque(maxlen=HISTORY)
         self._last: tuple[float, float, float, float] | None = None   # t, vx, vy, omega
         self._before: tuple[float, float, float, float] | None = None  # the one before it
         self._accel = self._accel_before = (0.0, 0.0, 0.0)
         #: Why the latest state got no base motion ("" when it got one).
         self.reason = f"no {source} yet"
 
-    def add(self, t: float, vx: float, vy: float, omega: float) -> str:
-        """A twist sample of time ``t``; returns why it is refused ("" when taken). A sample
-        not newer than the last one restarts the derivative (a reset)."""
+    def add(self, t: float, vx: float, vy: float, omega: float,
+            pose: BasePose | None = None) -> str:
+        """A twist sample of time ``t`` (with the base's pose, from odometry); returns why it
+        is refused ("" when taken). A sample not newer than the last one restarts the
+        derivative (a reset)."""
         if not all(map(math.isfinite, (t, vx, vy, omega))):
             return f"non-finite {self.source} twist {[vx, vy, omega]}"
+        if pose is not None and not all(map(math.isfinite, (pose.x, pose.y, pose.z,
+                                                            pose.yaw))):
+            return f"non-finite {self.source} pose {pose}"
         last = self._last
         if last is not None and t == last[0]:
             # Another sample of the same time (an unstamped command taking the latest state's
@@ -59,12 +65,29 @@ class BaseMotionInput:
             self._accel = tuple(a + k * (r - a) for a, r in zip(self._accel, raw, strict=True))
         self._before, self._last = last, (t, vx, vy, omega)
         ax, ay, alpha = self._accel
-        self._samples.append((t, BaseMotion(vx, vy, omega, ax, ay, alpha)))
+        self._samples.append((t, BaseMotion(vx, vy, omega, ax, ay, alpha), pose))
         return ""
 
     def motion(self, t: float) -> BaseMotion | None:
         """The base's motion for the state of time ``t``: the newest sample older than ``t``
         and at most :attr:`timeout` old, or None (:attr:`reason` says why)."""
+        sample = self._pick(t)
+        return None if sample is None else sample[1]
+
+    def pose(self, t: float) -> BasePose | None:
+        """The base's pose at ``t``: the sample :meth:`motion` picks, advanced from its time
+        to ``t`` with its twist (the state is newer than its odometry: without this the tool
+        would lag the base by ``v dt``). None without one, or from a source without poses."""
+        sample = self._pick(t)
+        if sample is None:
+            return None
+        stamp, motion, pose = sample
+        if pose is None:
+            self.reason = f"{self.source} carries no pose"
+            return None
+        return pose.advanced(motion, t - stamp)
+
+    def _pick(self, t: float) -> tuple[float, BaseMotion, BasePose | None] | None:
         older = [s for s in self._samples if s[0] < t]
         if not older:
             newest = self._samples[-1][0] if self._samples else None
@@ -72,13 +95,13 @@ class BaseMotionInput:
                            f"no {self.source} older than the state (newest at "
                            f"{newest:.3f} s, state at {t:.3f} s)")
             return None
-        stamp, motion = older[-1]
+        stamp = older[-1][0]
         if t - stamp > self.timeout:
             self.reason = (f"{self.source} stale: {t - stamp:.3f} s old (base_motion.timeout "
                            f"{self.timeout} s)")
             return None
         self.reason = ""
-        return motion
+        return older[-1]
 
     def reset(self) -> None:
         """Forget every sample (the state inputs' time went back)."""

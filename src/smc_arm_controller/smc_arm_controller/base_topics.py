@@ -13,6 +13,8 @@ from rclpy.node import Node
 
 from smc_arm_controller.base_input import BaseMotionInput
 from smc_arm_controller.coupling import BaseMotion
+from smc_arm_controller.task import BasePose
+from smc_core.functions import yaw_from_quaternion
 from smc_ros import wire
 from smc_ros.qos import BASE_MOTION_IN
 from smc_ros.topics import create_wire_subscription, stamp_seconds
@@ -39,6 +41,8 @@ class BaseMotionSubscriber:
                                  BASE_MOTION_IN, self._refused)
         self._since: float | None = None   # the state time the current fallback began at
         self._warned = False
+        #: The frame of the odometry's pose (its header's frame_id), once one came.
+        self.frame_id: str | None = None
 
     def _refused(self, reason: str) -> None:
         self._node.get_logger().warning(f"{self.input.source}: {reason}; not used",
@@ -48,7 +52,13 @@ class BaseMotionSubscriber:
         header = getattr(msg, "header", None)
         t = (stamp_seconds(header.stamp) if header is not None and self._by_stamp
              else self._state_time())
-        err = self.input.add(t, msg.linear[0], msg.linear[1], msg.angular[2])
+        pose = None
+        position = getattr(msg, "position", None)
+        if position is not None:   # odometry: the base's pose too (the tool in the world)
+            pose = BasePose(position[0], position[1], position[2],
+                            yaw_from_quaternion(*msg.orientation))
+            self.frame_id = header.frame_id
+        err = self.input.add(t, msg.linear[0], msg.linear[1], msg.angular[2], pose)
         if err:
             self._refused(err)
 
@@ -74,6 +84,11 @@ class BaseMotionSubscriber:
                 "a fixed base until it returns")
             self._warned = True
         return None, f"fixed-base model: {self.input.reason}"
+
+    def pose(self, t: float) -> tuple[BasePose | None, str]:
+        """The base's pose at the state of time ``t`` (odometry only) and, without one, why."""
+        pose = self.input.pose(t)
+        return pose, "" if pose is not None else self.input.reason
 
     def reset(self) -> None:
         self.input.reset()

@@ -71,7 +71,7 @@ def effort_limits(urdf: str, joints: Sequence[str]) -> np.ndarray:
     return np.array([limits[j]["effort"] for j in joints])
 
 
-class _Chain:
+class Chain:
     """A reduced Pinocchio model of the arm joints (every other joint locked at zero), with
     the conversions between joint vectors in the arm's order and Pinocchio's. ``nb`` base
     velocities (3 for a planar root: x, y, yaw; 0 for a fixed base) come first."""
@@ -147,16 +147,16 @@ class PinocchioModel:
             if full.joints[full.getJointId(j)].nv != 1:
                 raise ModelError(f"joint {j} is not a revolute, continuous or prismatic "
                                  "joint (one degree of freedom)")
-        self._fixed = _Chain(pin, full, self.joints, gravity, 0)
+        self._fixed = Chain(pin, full, self.joints, gravity, 0)
         self.model, self.data = self._fixed.model, self._fixed.data
         self.n = len(self.joints)
-        self._planar: _Chain | None = None
+        self._planar: Chain | None = None
         self._to_root = np.eye(3)
         #: Why :meth:`coupling` is not available ("" when it is).
         self.no_coupling = ""
         try:
-            chain = _Chain(pin, planar, self.joints, gravity, 3)
-            X = _base_placement(pin, chain.model, base_link)
+            chain = Chain(pin, planar, self.joints, gravity, 3)
+            X = base_placement(pin, chain.model, base_link)
             self._planar = chain
         except ModelError as exc:
             self.no_coupling = str(exc)
@@ -230,7 +230,7 @@ class PinocchioModel:
                              f.velocity(tau))[f.order]
 
 
-def _base_placement(pin, model, base_link: str):
+def base_placement(pin, model, base_link: str):
     """``base_link``'s placement in the root link's frame: where the odometry's twist is given,
     against where the planar joint moves the tree. ``base_link`` must be fixed to the root and
     differ from it by a translation and a yaw (the base is planar)."""

@@ -42,6 +42,8 @@ from smc_arm_controller.laws import (
 from smc_arm_controller.model import GRAVITY
 from smc_arm_controller.model_source import ModelSource
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
+from smc_arm_controller.task_reference import TASK_REFERENCES, TASK_SPECS, TaskReport, check_task
+from smc_arm_controller.task_topics import NO_TASK, TaskInput
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
@@ -85,9 +87,10 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
 REFERENCE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("type", "hold",
               "reference until a JointTrajectory arrives: hold (the joint positions of the "
-              "first state seen), paper (sin t, cos t, t cos t), setpoint, or sine "
-              "(setpoint + amplitude sin(2 pi frequency t))",
-              choices=tuple(REFERENCES)),
+              "first state seen), paper (sin t, cos t, t cos t), setpoint, sine "
+              "(setpoint + amplitude sin(2 pi frequency t)); the tool in the world: "
+              "ee_circle (the task.* circle) or ee_hold (the tool's first pose, held)",
+              choices=tuple(REFERENCES) + TASK_REFERENCES),
     ParamSpec("setpoint", [0.0], "set-point [rad] of reference.type setpoint (the "
               "centre of sine), one per joint or one for all", lo=-100.0, hi=100.0,
               min_length=1),
@@ -116,7 +119,8 @@ BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
 #: Every parameter of the node but the common ones: its own, ``reference.*``, each law's.
 PARAM_GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("", NODE_SPECS), ParamGroup("reference", REFERENCE_SPECS),
-    ParamGroup("base_motion", BASE_MOTION_SPECS), *(cls.group() for cls in LAWS.values()))
+    ParamGroup("base_motion", BASE_MOTION_SPECS), ParamGroup("task", TASK_SPECS),
+    *(cls.group() for cls in LAWS.values()))
 
 
 class ArmControllerNode(SlidingModeControllerNode):
@@ -128,19 +132,21 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.law: ArmLaw | None = None
         self.reference: Reference | None = None   # built at the first state (REFERENCES)
         self._trajectory: JointTrajectory | None = None
-        self._traj_start = 0.0
+        self._traj_start, self._count = 0.0, 0
         self._last_q: np.ndarray | None = None
-        self._count = 0
+        self._last_desired: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._latest_names: tuple[str, ...] | None = None
         start = {s.name: self.start_up_value(s.name, s.default) for s in NODE_SPECS}
         self.source = ModelSource(start["model"], start["robot_description"], start["joints"],
                                   start["gravity"], start["base_link"])
+        self.task = TaskInput(self, self.source)
         self.bind_parameters(PARAM_GROUPS)
         self.base = subscribe_base_motion(self, self.params.base_motion,
                                           self.params.time_source == "stamp",
                                           lambda: self.step_clock.last or 0.0)
         if self.source.waiting:
             self.get_logger().info(f"model pinocchio: {self.source.error}")
+        if self.source.wants_description:
             self.create_subscription(String, "/robot_description", self._on_description,
                                      DESCRIPTION)
         self.cmd_pub = self.create_output_publisher(Float64MultiArray,
@@ -189,6 +195,10 @@ class ArmControllerNode(SlidingModeControllerNode):
         check_gains({name: v.group(name) for name in LAWS}, n)
         if v.reference.type == "paper" and n != 3:
             raise ValueError(f"reference.type paper is the paper's 3-joint q_d, joints has {n}")
+        check_task(v.task, n)
+        if v.reference.type in TASK_REFERENCES and v.base_motion.source != "odom":
+            raise ValueError(f"reference.type {v.reference.type} needs the base's pose: "
+                             "base_motion.source odom")
         if previous is not None and v.joints != previous.joints:
             if self.source.kind == "pinocchio":
                 raise ValueError("joints cannot change at run time with model pinocchio (the "
@@ -210,22 +220,22 @@ class ArmControllerNode(SlidingModeControllerNode):
         if previous is not None and (v.reference != previous.reference
                                      or v.joints != previous.joints):
             self.step_clock.restart()  # a new reference starts now, from the next state
-            self.reference = None
+            self.reference = self._last_desired = None
+            self.task.stop()
         elif self.law is not None and law is not None:
             law.continue_from(self.law)
         self.law = law
         self._joints = list(v.joints)
-        self._sliding_names = [f"s{i + 1}" for i in range(len(self._joints))]
-        self._ref_values = (v.reference.type, {
-            key: per_joint(f"reference.{key}", v.reference[key], len(self._joints))
-            for key in REFERENCE_VECTORS})
+        self._ref_values = (v.reference.type, _reference_vectors(v.reference, len(v.joints)))
         self._picker = JointPicker(self._joints)
+        self.task.configure(v.reference.type, v.task, self._joints)
         self._decimation = int(v.decimation)
         self._safe_mode = v.safe_effort
 
     def on_time_reset(self) -> None:
         self._trajectory = None
-        self.reference = None
+        self.reference = self._last_desired = None
+        self.task.stop()
         if self.base is not None:
             self.base.reset()
         if self.law is not None:
@@ -248,26 +258,31 @@ class ArmControllerNode(SlidingModeControllerNode):
             q, dq = parsed
             t, dt = self.accept_input(msg.header)
             self._last_q = q
-            if self.reference is None:
-                kind, values = self._ref_values
-                self.reference = REFERENCES[kind](q.copy(), values)
-            if self._trajectory is not None:
-                q_d, dq_d, ddq_d = self._trajectory.sample(self.step_clock.last
-                                                           - self._traj_start)
-            else:
-                q_d, dq_d, ddq_d = self.reference.sample(t)
+            (q_d, dq_d, ddq_d), task = self._desired(t, dt, q)
             base, note = (None, "") if self.base is None else self.base.motion(
                 self.step_clock.last, self.model.no_coupling)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3, base)
             self.answer(wire.encode_float64_multi_array(out.tau.tolist()))
-            self.publish_state(msg.header, SlidingModeState(
-                law=self.law.name, axis_names=self._joints, reference=floats(q_d),
-                feedback=floats(q), error=floats(out.e), error_dot=floats(out.e_dot),
-                sliding_names=self._sliding_names, sliding_variable=floats(out.s),
-                output_names=self._joints, output=floats(out.tau),
-                output_raw=floats(out.tau_raw), saturated=bools(out.saturated), message=note))
+            self.publish_state(msg.header, _state(self.law.name, self._joints, q_d, q, out,
+                                                  note, task, self.params.task.frame))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
+
+    def _desired(self, t: float, dt: float, q: np.ndarray):
+        """The joint reference of the state: a JointTrajectory, else the task-space
+        reference while the tool is tracked in the world, else the parameters' reference."""
+        if self.reference is None:
+            kind, values = self._ref_values
+            self.reference = REFERENCES.get(kind, REFERENCES["hold"])(q.copy(), values)
+        if self._trajectory is not None:
+            return self._trajectory.sample(self.step_clock.last - self._traj_start), NO_TASK
+        if self.task.active:
+            held = self._last_desired or self.reference.sample(t)
+            self._last_desired, report = self.task.sample(
+                t, self.step_clock.last, dt if dt > 0.0 else 1e-3, q, self.base, held)
+            return self._last_desired, report
+        self._last_desired = self.reference.sample(t)
+        return self._last_desired, NO_TASK
 
     def _on_trajectory(self, msg: JointTrajectoryMsg) -> None:
         if not msg.points:
@@ -276,16 +291,15 @@ class ArmControllerNode(SlidingModeControllerNode):
             self.step_clock.restart()
             return
         try:
-            points = [(stamp_seconds(p.time_from_start), p.positions, p.velocities)
-                      for p in msg.points]
-            traj = trajectory_from_points(msg.joint_names, points, self._joints, self._last_q)
+            traj = trajectory_from_points(msg.joint_names, _points(msg), self._joints,
+                                          self._last_q)
         except (ValueError, IndexError) as exc:
             self.get_logger().error(f"JointTrajectory rejected: {exc}")
             return
         now = self.step_clock.last
-        if now is None:
-            now = self.get_clock().now().nanoseconds * 1e-9
+        now = self.get_clock().now().nanoseconds * 1e-9 if now is None else now
         self._trajectory, self._traj_start = traj, stamp_seconds(msg.header.stamp) or now
+        self.task.stop()
         self.get_logger().info(f"following a JointTrajectory of {traj.t.size} points "
                                f"({traj.t[-1]:.2f} s)")
 
@@ -300,19 +314,53 @@ class ArmControllerNode(SlidingModeControllerNode):
     def send_safe(self, reason: str, status: int, header) -> None:
         tau = self.safe_effort()
         self.publish(self.cmd_pub, wire.encode_float64_multi_array(tau.tolist()))
-        nan = [math.nan] * len(self._joints)
-        self.publish_state(header, SlidingModeState(
-            law=self.params.law, axis_names=self._joints, reference=nan, feedback=nan,
-            error=nan, error_dot=nan, sliding_names=self._sliding_names,
-            sliding_variable=nan, output_names=self._joints,
-            output=floats(tau), output_raw=floats(tau), saturated=[False] * len(tau),
-            status=status, message=reason))
+        self.publish_state(header, _safe_state(self.params.law, self._joints, tau, status,
+                                               reason))
 
     def on_shutdown(self) -> None:
         """Last command on the way out: the safe effort."""
         if self.watchdog.last_arrival is not None:
             self.publish(self.cmd_pub,
                          wire.encode_float64_multi_array(self.safe_effort().tolist()))
+
+
+def _reference_vectors(r, n: int) -> dict[str, np.ndarray]:
+    """``reference.setpoint``, ``amplitude``, ``frequency``: one value per joint each."""
+    return {key: per_joint(f"reference.{key}", r[key], n) for key in REFERENCE_VECTORS}
+
+
+def _points(msg: JointTrajectoryMsg) -> list:
+    return [(stamp_seconds(p.time_from_start), p.positions, p.velocities) for p in msg.points]
+
+
+def _sliding_names(joints: list[str]) -> list[str]:
+    return [f"s{i + 1}" for i in range(len(joints))]
+
+
+def _state(law: str, joints: list[str], q_d, q, out, note: str, task: TaskReport,
+           frame: str) -> SlidingModeState:
+    """A control step's ``~/state``; the task-space fields empty while the reference is in
+    joint space."""
+    return SlidingModeState(
+        law=law, axis_names=joints, reference=floats(q_d), feedback=floats(q),
+        error=floats(out.e), error_dot=floats(out.e_dot), sliding_names=_sliding_names(joints),
+        sliding_variable=floats(out.s), output_names=joints, output=floats(out.tau),
+        output_raw=floats(out.tau_raw), saturated=bools(out.saturated),
+        message="; ".join(m for m in (note, task.message) if m),
+        task_frame=frame if task.names else "", task_names=task.names,
+        task_reference=floats(task.reference), task_feedback=floats(task.feedback),
+        task_error=floats(task.error), task_status=task.status)
+
+
+def _safe_state(law: str, joints: list[str], tau: np.ndarray, status: int, reason: str
+                ) -> SlidingModeState:
+    """``~/state`` of a step that sent the safe effort: no reference, no error."""
+    nan = [math.nan] * len(joints)
+    return SlidingModeState(
+        law=law, axis_names=joints, reference=nan, feedback=nan, error=nan, error_dot=nan,
+        sliding_names=_sliding_names(joints), sliding_variable=nan, output_names=joints,
+        output=floats(tau), output_raw=floats(tau), saturated=[False] * len(tau),
+        status=status, message=reason)
 
 
 def main(argv: list[str] | None = None) -> int:
