@@ -57,7 +57,7 @@ def test_the_model_comes_from_the_topic_when_the_parameter_is_empty(make, paper_
     assert st.status == SlidingModeState.STATUS_INVALID_INPUT
     assert "waiting for the robot's URDF on /robot_description" in st.message
     n.feed("/robot_description", String(data=paper_urdf))
-    assert n.log.count("model pinocchio: 3 joints from /robot_description", "info") == 1
+    assert n.log.count("model pinocchio: 3 joints, the URDF from /robot_description", "info") == 1
     q, dq = np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.0, -0.1])
     got = step(n, 1.5, JOINTS, q, dq)   # the first state controlled: reference time 0
     expected = make_law("ntsm").compute(q, dq, *PaperReference().sample(0.0)).tau
@@ -133,7 +133,7 @@ def test_over_dds_the_model_comes_from_a_latched_robot_description(procs, probe,
     cmds = probe.subscribe(CMD, Float64MultiArray)
     arm = procs.start("smc_arm_controller", "arm_controller",
                       params={"model": "pinocchio", "safe_effort": "zero"})
-    probe.wait_until(lambda: "model pinocchio: 3 joints from /robot_description"
+    probe.wait_until(lambda: "model pinocchio: 3 joints, the URDF from /robot_description"
                      in arm.output(), 30.0, "the model from the topic")
     pub = probe.publisher("/joint_states", JointState)
     probe.wait_for_subscribers("/joint_states", timeout=30.0)

@@ -184,7 +184,7 @@ def run_iiwa(procs, probe, law: str, duration: float):
                       params=scenario.iiwa_arm_params(law))
     pf = procs.start("smc_platform_controller", "platform_controller",
                      params=scenario.platform_params())
-    probe.wait_until(lambda: "model pinocchio: 7 joints from /robot_description"
+    probe.wait_until(lambda: "model pinocchio: 7 joints, the URDF from /robot_description"
                      in arm.output(), 30.0, "the arm's model from the sim's URDF")
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     probe.wait_for_publishers("/arm_controller/state", timeout=30.0)

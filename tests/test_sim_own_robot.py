@@ -134,7 +134,7 @@ def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(
     nodes = [sim, pf, arm]
     try:
         arm.feed("/robot_description", String(data=sim.node.world.urdf))
-        assert arm.log.count("model pinocchio: 2 joints from /robot_description") == 1
+        assert arm.log.count("model pinocchio: 2 joints, the URDF from /robot_description") == 1
         loop = InProcessLoop(*nodes, keep=("/arm_controller/state",
                                            "/platform_controller/state"))
         for _ in range(5000):

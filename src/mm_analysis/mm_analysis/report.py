@@ -4,7 +4,8 @@ Decodes the bag (a rosbag2 bag directory or a bare MCAP file with the suite's to
 cut short by a crash is read up to the damage, with a warning naming how much that was),
 prints a table per controller from its ``~/state`` messages and writes PNG
 plots: the paper's Figures 4-5 (x_r vs x, y_r vs y), 6-8 (each joint desired vs achieved), the
-XY path, errors, sliding variables and commands.
+XY path, errors, sliding variables and commands; with a task-space reference the tool's path
+against its target in the odom frame and its error (:mod:`mm_analysis.ee`, the ``ee`` section).
 
 Metrics (per axis; computed from the steps with status OK, time from the state stamps):
 ``rmse``, ``iae``, ``ise``, ``t_conv`` (first time after which |e| stays below the threshold:
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 from mm_tools.cli import ArgumentParser, existing_file, fail
 
+from mm_analysis.ee import ee_arrays, ee_metrics, plot_ee
 from mm_bag.reader import NotABagError
 from smc_core import metrics
 
@@ -106,6 +108,10 @@ def analyse(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.nd
         if a is not None:
             arrays[key] = a
             result[key] = controller_metrics(a, THRESHOLDS[key])
+    ee = ee_arrays([m for _, m in msgs.get(ARM_STATE, [])])
+    if ee is not None:
+        arrays["ee"] = ee
+        result["ee"] = ee_metrics(ee)
     return result, arrays
 
 
@@ -131,6 +137,15 @@ def format_tables(result: dict[str, Any]) -> str:
              "time at saturation"],
             [[n, v["effort"], v["chattering"], v["peak_abs"], v["saturated_fraction"]]
              for n, v in r["outputs"].items()]))
+    if "ee" in result:
+        r = result["ee"]
+        out.append(f"### the tool in the world ({r['frame']}): {r['steps']} steps, time to "
+                   f"|p - p_target| < {r['threshold'] * 1e3:g} mm: {r['t_conv']:.3f} s, "
+                   f"final {r['final_distance']:.2e} m")
+        out.append(markdown_rows(
+            ["axis", "RMSE", "IAE", "ISE", "max |e| after conv.", "final |e|"],
+            [[n, v["rmse"], v["iae"], v["ise"], v["max_after_conv"], v["final_abs"]]
+             for n, v in r["axes"].items()]))
     return "\n\n".join(out)
 
 
@@ -166,6 +181,11 @@ def write_plots(arrays: dict[str, dict[str, np.ndarray]], out_dir: str | Path) -
                      tau=a["output"], saturated=a["saturated"])
         path = out / "arm.png"
         plot_arm(run, str(path), f"arm law '{a['law']}' (from the bag)")
+        written.append(path)
+    if "ee" in arrays:
+        path = out / "ee.png"
+        base = arrays["platform"]["feedback"][:, :2] if "platform" in arrays else None
+        plot_ee(arrays["ee"], str(path), "the tool in the world (from the bag)", base)
         written.append(path)
     return written
 

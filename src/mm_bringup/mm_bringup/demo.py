@@ -42,6 +42,10 @@ WRITER_MATCHES = {"sim": {"/clock": 2, "/joint_states": 2, "/odom": 2},
                   "arm": {"/effort_controller/commands": 2, "/arm_controller/state": 1}}
 
 
+#: The arm controller's log line once it has the robot's URDF from /robot_description.
+URDF_TAKEN = "URDF from /robot_description"
+
+
 def matched_subscribers(output: str) -> dict[str, int]:
     """Each topic's latest logged count of matched subscribers in a node's output."""
     return {m.group(1): int(m.group(2))
@@ -50,7 +54,8 @@ def matched_subscribers(output: str) -> dict[str, int]:
 
 def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog="demo", description=__doc__.split("\n")[0])
-    ap.add_argument("--duration", type=positive_float, default=5.0, help="sim seconds")
+    ap.add_argument("--duration", type=positive_float, default=None,
+                    help="sim seconds (default: 5, with --task ee 8)")
     ap.add_argument("--platform-law", choices=list(PLATFORM_LAWS), default="smc")
     ap.add_argument("--arm-law", choices=list(ARM_LAWS), default="ntsm")
     ap.add_argument("--base-motion", choices=["odom", "cmd_vel", "off"], default=None,
@@ -61,11 +66,22 @@ def build_parser() -> ArgumentParser:
                     help="paper: the paper's 3-DOF arm on its base; iiwa: a KUKA LBR iiwa 7 "
                          "on the same base (the arm controller's model from the URDF the sim "
                          "publishes, sinusoids for the 7 joints)")
+    ap.add_argument("--task", choices=["joints", "ee"], default="joints",
+                    help="joints: the arm tracks joint sinusoids; ee: its tool tracks a target "
+                         "in the odom frame fixed to the base's reference path (the arm "
+                         "absorbs the base's error)")
     ap.add_argument("--out", default="runs", help="directory for the bag, plots and logs")
     ap.add_argument("--name", type=run_name, help="run name (default: demo-<date>-<time>)")
     ap.add_argument("--startup-timeout", type=positive_float, default=60.0,
                     help="wall seconds for every process to start and see the others")
     return ap
+
+
+def parse_args(argv: Sequence[str] | None):
+    args = build_parser().parse_args(argv)
+    if args.duration is None:
+        args.duration = 8.0 if args.task == "ee" else 5.0
+    return args
 
 
 def published_counts(outputs: Sequence[str]) -> dict[str, int]:
@@ -141,19 +157,23 @@ def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:
                            args=["-o", str(group.workdir.parent), *SUITE_TOPICS])
     pf_params, arm_params, sim_params = scenario.ROBOTS[args.robot]
     base = {} if args.base_motion is None else {"base_motion.source": args.base_motion}
+    arm = (scenario.ee_arm_params(args.robot, args.arm_law) if args.task == "ee"
+           else arm_params(args.arm_law))
     return {"record": recorder,
             "platform": group.start("smc_platform_controller", "platform_controller",
                                     params=pf_params(args.platform_law)),
             "arm": group.start("smc_arm_controller", "arm_controller",
-                               params=arm_params(args.arm_law, **base)),
+                               params={**arm, **base}),
             "sim": group.start("mm_sim_bridge", "sim",
                                params=sim_params(args.duration, start_paused=True))}
 
 
-def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: float) -> None:
+def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: float,
+                         urdf_needed: bool = False) -> None:
     """Step 2: every topic has its readers (the graph), the recorder has matched every
     publisher, and every writer has matched its readers (its own log): only then does a run
-    lose none of its first messages."""
+    lose none of its first messages. ``urdf_needed``: and the arm controller has the URDF
+    (its kinematics for the tool in the world)."""
     deadline = time.monotonic() + timeout
 
     def wait(done: Callable[[], bool], what: Callable[[], str]) -> None:
@@ -177,6 +197,9 @@ def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: f
                      for w, topics in WRITER_MATCHES.items() for t, n in topics.items()),
          lambda: "not every writer matched its readers: "
                  + str({w: matched_subscribers(procs[w].output()) for w in WRITER_MATCHES}))
+    if urdf_needed:
+        wait(lambda: URDF_TAKEN in procs["arm"].output(),
+             lambda: "the arm controller never got the URDF on /robot_description")
 
 
 def resume_sim(probe: Probe, sim: NodeProcess, sim_t: list[float], timeout: float) -> None:
@@ -262,7 +285,7 @@ def report(group: ProcessGroup, bag: Path) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = parse_args(argv)
     _isolate_dds()
     from rclpy.executors import ExternalShutdownException
     from rosgraph_msgs.msg import Clock
@@ -275,8 +298,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         group = ProcessGroup(bag / "logs")
     except OSError as exc:
         return fail("demo", f"cannot write the run to {bag}: {exc.strerror or exc}")
-    print(f"demo: {name}: robot {args.robot}, platform law '{args.platform_law}', arm law "
-          f"'{args.arm_law}', {args.duration} s of sim time (ROS_DOMAIN_ID "
+    print(f"demo: {name}: robot {args.robot}, task {args.task}, platform law "
+          f"'{args.platform_law}', arm law '{args.arm_law}', {args.duration} s of sim time "
+          "(ROS_DOMAIN_ID "
           f"{os.environ['ROS_DOMAIN_ID']})", flush=True)
     executable("mm_sim_bridge", "sim")   # fail early if the workspace is not built
     probe = Probe("demo")
@@ -290,7 +314,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     wall0 = time.monotonic()
     try:
         procs = start_processes(group, args)
-        wait_until_connected(probe, procs, args.startup_timeout)
+        wait_until_connected(probe, procs, args.startup_timeout,
+                             args.task == "ee" or args.robot != "paper")
         resume_sim(probe, procs["sim"], sim_t, args.startup_timeout)
         follow(probe, procs["sim"], sim_t, args.duration)
         if procs["sim"].wait(5.0) != 0:

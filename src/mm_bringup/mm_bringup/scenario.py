@@ -75,6 +75,9 @@ BASE_HEIGHT = 0.1
 PAPER_TOOL = (-0.2, -0.3, 0.5)
 #: The target's vertical sine on its circle: amplitude [m], frequency [Hz].
 EE_WAVE = (0.05, 0.25)
+#: The iiwa's tool target on the path: its tool at this pose (the worked example's centre
+#: pose turned to the rear right), also the rest pose of its redundant motion.
+IIWA_TOOL_POSE = [-2.0, 0.3, 0.0, -1.6, 0.0, 0.6, 0.0]
 #: The joint reference's limits in the scenario (the node's defaults are 2 rad/s and
 #: 20 rad/s^2): the arm turning against the base's initial hard turns needs more.
 EE_LIMITS = {"task.max_velocity": [4.0], "task.max_acceleration": [40.0]}
@@ -88,7 +91,7 @@ def ee_circle(tool_in_base, yaw_in_base: float | None = None) -> dict[str, Any]:
     tool's yaw against the reference heading (the roll and pitch given with it)."""
     x0, y0, th0 = (float(v) for v in reference_from_error(0.0, 0.0, 0.0, *PAPER_INITIAL_ERROR))
     cx, cy = x0 - math.sin(th0), y0 + math.cos(th0)       # v_r / omega_r = 1 m
-    dx, dy, dz = tool_in_base
+    dx, dy, dz = (float(v) for v in tool_in_base)
     px = x0 + math.cos(th0) * dx - math.sin(th0) * dy
     py = y0 + math.sin(th0) * dx + math.cos(th0) * dy
     out = {"reference.type": "ee_circle", "task.center": [cx, cy, BASE_HEIGHT + dz],
@@ -112,8 +115,17 @@ def ee_arm_params(robot: str, law: str = "ntsm") -> dict[str, Any]:
         return {**arm_params(law), **ee_circle(PAPER_TOOL), **EE_LIMITS}
     import pinocchio as pin
 
-    p, R = kin.pose(IIWA_CENTRE)
+    p, R = kin.pose(IIWA_TOOL_POSE)
     th0 = float(reference_from_error(0.0, 0.0, 0.0, *PAPER_INITIAL_ERROR)[2])
     rpy = pin.rpy.matrixToRpy(pin.rpy.rpyToMatrix(0.0, 0.0, th0) @ R)
     return {**iiwa_arm_params(law), **ee_circle(p), **EE_LIMITS,
-            "task.orientation": [float(a) for a in rpy], "task.rest_pose": list(IIWA_CENTRE)}
+            "task.orientation": [float(a) for a in rpy], "task.rest_pose": list(IIWA_TOOL_POSE)}
+
+
+def ee_sim_params(robot: str, duration: float = 8.0, **extra: Any) -> dict[str, Any]:
+    """The sim's parameters of ``--task ee``: the iiwa starts 0.3 rad off its tool pose on
+    every joint (the paper's arm at its q(0), as in the joint scenario)."""
+    if robot == "paper":
+        return sim_params(duration, **extra)
+    return iiwa_sim_params(duration, **{
+        "initial_arm": [c + IIWA_INITIAL_ERROR for c in IIWA_TOOL_POSE], **extra})

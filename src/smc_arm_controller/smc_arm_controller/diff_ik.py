@@ -43,9 +43,16 @@ class IKSettings:
     a_max: np.ndarray            # (T5) [rad/s^2]
     lower: np.ndarray            # position limits (T5)
     upper: np.ndarray
+    approach_speed: float        # |K e_p| cap [m/s] (T3): a far target approached gently
+    approach_rate: float         # |K e_o| cap [rad/s]
     tolerance: float             # position error [m] within which the tool is on target
     orientation_tolerance: float  # [rad]
     orientation: bool            # track the orientation (arms of six joints or more)
+
+
+def _capped(v: np.ndarray, limit: float) -> np.ndarray:
+    n = float(np.sqrt(v @ v))
+    return v * (limit / n) if n > limit else v
 
 
 @dataclass(frozen=True)
@@ -77,13 +84,14 @@ class DifferentialIK:
         v_star = Et @ target.v - np.array([motion.vx - om * p_star[1],
                                            motion.vy + om * p_star[0], 0.0])   # (T2)
         e = p_star - p                                                    # (T3)
+        v_fb = _capped(self.s.gain * e, self.s.approach_speed)
         if not self.s.orientation or target.R is None:
-            return v_star + self.s.gain * e, e
+            return v_star + v_fb, e
         e_o = log_rotation(Et @ target.R @ R.T)
         w_star = Et @ (target.w if target.w is not None else np.zeros(3))
         w_star[2] -= om                                                   # (T2)
-        return (np.concatenate((v_star + self.s.gain * e, w_star + self.s.gain * e_o)),
-                np.concatenate((e, e_o)))
+        w_fb = _capped(self.s.gain * e_o, self.s.approach_rate)
+        return np.concatenate((v_star + v_fb, w_star + w_fb)), np.concatenate((e, e_o))
 
     def _solve(self, J: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, float]:
         """(T4) by the singular value decomposition ``J = U S V^T``, and the smallest singular

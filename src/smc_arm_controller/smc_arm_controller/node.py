@@ -167,10 +167,13 @@ class ArmControllerNode(SlidingModeControllerNode):
         """The URDF from /robot_description (:meth:`ModelSource.take`): the law is built for
         the model, or the safe output goes on with the reason."""
         try:
+            known = bool(self.source.description)
             if not self.source.take(msg.data, self.params.joints):
                 if self.source.model is None and self.law is not None:
                     self.law = None
                     self.get_logger().error(f"model pinocchio: {self.source.error}")
+                elif not known and self.source.description:
+                    self.get_logger().info("kinematics: the URDF from /robot_description")
                 return
             law = self.validate_parameters(self.params, None)
         except ValueError as exc:
@@ -178,7 +181,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             self.get_logger().error(f"model pinocchio: {self.source.error}")
             return
         self.law = law
-        self.get_logger().info(f"model pinocchio: {self.model.n} joints from "
+        self.get_logger().info(f"model pinocchio: {self.model.n} joints, the URDF from "
                                "/robot_description")
 
     # -- parameters -----------------------------------------------------------------------------
@@ -187,18 +190,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         """The law the values ask for (not installed; None while the pinocchio model waits
         for its URDF); a runtime ``joints`` change checked against the latest JointState."""
         n = len(v.joints)
-        if self.source.kind == "table1" and n != 3:
-            raise ValueError(f"model table1 is the paper's 3-joint arm, joints has {n}: for "
-                             "another arm set model: pinocchio and robot_description")
-        for key in REFERENCE_VECTORS:
-            per_joint(f"reference.{key}", v.reference[key], n)
-        check_gains({name: v.group(name) for name in LAWS}, n)
-        if v.reference.type == "paper" and n != 3:
-            raise ValueError(f"reference.type paper is the paper's 3-joint q_d, joints has {n}")
-        check_task(v.task, n)
-        if v.reference.type in TASK_REFERENCES and v.base_motion.source != "odom":
-            raise ValueError(f"reference.type {v.reference.type} needs the base's pose: "
-                             "base_motion.source odom")
+        check_values(v, self.source.kind)
         if previous is not None and v.joints != previous.joints:
             if self.source.kind == "pinocchio":
                 raise ValueError("joints cannot change at run time with model pinocchio (the "
@@ -322,6 +314,23 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self.watchdog.last_arrival is not None:
             self.publish(self.cmd_pub,
                          wire.encode_float64_multi_array(self.safe_effort().tolist()))
+
+
+def check_values(v: NodeValues, model: str) -> None:
+    """The rules between parameters (``ValueError`` naming them): joint counts of the model,
+    the reference, the gains and the task vectors; a task-space reference needs /odom."""
+    n = len(v.joints)
+    if model == "table1" and n != 3:
+        raise ValueError(f"model table1 is the paper's 3-joint arm, joints has {n}: for "
+                         "another arm set model: pinocchio and robot_description")
+    _reference_vectors(v.reference, n)
+    check_gains({name: v.group(name) for name in LAWS}, n)
+    if v.reference.type == "paper" and n != 3:
+        raise ValueError(f"reference.type paper is the paper's 3-joint q_d, joints has {n}")
+    check_task(v.task, n)
+    if v.reference.type in TASK_REFERENCES and v.base_motion.source != "odom":
+        raise ValueError(f"reference.type {v.reference.type} needs the base's pose: "
+                         "base_motion.source odom")
 
 
 def _reference_vectors(r, n: int) -> dict[str, np.ndarray]:

@@ -7,8 +7,8 @@ Eqs. T1-T6 (docs/laws.md, "The tool in the world"). The base's pose in odom is
     p* = E^T (p_t - p_b),  R* = E^T R_t                     the target in base_link     (T1)
     v* = E^T v_t - (vx, vy, 0) - omega z x p*,
     w* = E^T w_t - omega z                                   its motion on the base      (T2)
-    x' = [v* + K e_p;  w* + K e_o],  e_p = p* - p(q_d),
-                     e_o = log(R* R(q_d)^T)                  the task velocity asked     (T3)
+    x' = [v* + cap(K e_p, u_max);  w* + cap(K e_o, r_max)],  e_p = p* - p(q_d),
+         e_o = log(R* R(q_d)^T), cap(u, m) = u min(1, m/|u|)  the task velocity asked (T3)
     q_d' = J^T (J J^T + lambda^2 I)^-1 x'
            + (I - J^T (J J^T + lambda^2 I)^-1 J) k_r (q_rest - q_d)   damped least sq.  (T4)
     |q_d'_i| <= v_max,i (one scale for all joints: the direction kept),
@@ -20,7 +20,10 @@ Eqs. T1-T6 (docs/laws.md, "The tool in the world"). The base's pose in odom is
 in the same step, so the tool does not lag the base by ``v dt``. The reference's own pose
 (``p(q_d)``, not the measured one) closes the loop of (T3): the joint reference is a
 consistent trajectory the laws track, and the arm's tracking error never feeds back into it.
-Orientation rows are used for arms of six joints or more; fewer track the position only.
+The cap of (T3) bounds how fast the reference closes a large error (a target out of reach,
+far away at the start): the arm approaches it gently instead of whipping its base; the
+target's own motion is fed forward in full. Orientation rows are used for arms of six joints
+or more; fewer track the position only.
 """
 
 from __future__ import annotations

@@ -63,6 +63,11 @@ TASK_SPECS: tuple[ParamSpec, ...] = (
               "orientation at the start, roll pitch yaw [rad] in the task frame; it turns "
               "with the circle", lo=-10.0, hi=10.0, length=3),
     ParamSpec("gain", 20.0, "K of the IK's pose loop [1/s] (T3)", lo=0.0, hi=1e4),
+    ParamSpec("approach_speed", 0.5, "the fastest [m/s] the reference closes a position "
+              "error (T3): a far or unreachable target is approached at this speed, on top of "
+              "the target's own motion", lo=1e-3, hi=100.0),
+    ParamSpec("approach_rate", 1.0, "the same for an orientation error [rad/s]", lo=1e-3,
+              hi=100.0),
     ParamSpec("damping", 0.02, "lambda_0 of the damped least squares (T4); the damping acts "
               "where the Jacobian's smallest singular value is below 2 lambda_0", lo=1e-6,
               hi=10.0),
@@ -96,6 +101,7 @@ def ik_settings(v: ParamValues, kin: ArmKinematics) -> IKSettings:
     n, lim = kin.n, kin.limits
     return IKSettings(
         gain=v.gain, damping=v.damping, rest_gain=v.rest_gain,
+        approach_speed=v.approach_speed, approach_rate=v.approach_rate,
         v_max=np.minimum(per_joint("task.max_velocity", v.max_velocity, n), lim.velocity),
         a_max=per_joint("task.max_acceleration", v.max_acceleration, n),
         lower=lim.lower, upper=lim.upper, tolerance=v.tolerance,
