@@ -142,10 +142,10 @@ class DifferentialIK:
     def step(self, dt: float, target: TargetSample | None, base: BasePose | None,
              motion: BaseMotion | None = None) -> IKStep:
         """One step of (T1)-(T6): the joint reference at the end of ``dt``."""
-        if target is None:
-            return self.hold(dt, TASK_NO_TARGET)
         if base is None:
             return self.hold(dt, TASK_NO_BASE_POSE)
+        if target is None:
+            return self.hold(dt, TASK_NO_TARGET)
         p, R, J = self.kin.pose_and_jacobian(self.q)
         xdot, e = self._task_velocity(target, base, motion or STILL, p, R)
         dq, sigma_min = self._solve(J[self._rows], xdot)

@@ -59,3 +59,22 @@ def test_a_second_sample_of_the_same_time_replaces_the_first():
     m = b.motion(1.002)
     assert (m.vx, m.omega) == (1.0, 2.0)
     assert m.ax == pytest.approx(1000.0) and m.alpha == pytest.approx(2000.0)
+
+
+def test_the_pose_is_the_sample_older_than_the_state_advanced_to_it():
+    """Odometry's pose of the step before, moved on by its twist to the state's time (the
+    tool would otherwise lag the base by v dt); a twist source has none; a NaN pose is
+    refused with the reason."""
+    from smc_arm_controller.task import BasePose
+
+    b = BaseMotionInput("/odom", timeout=0.1, filter_tau=0.0)
+    assert b.add(1.000, 1.5, 0.0, 0.0, BasePose(2.0, 1.0, 0.1, math.pi / 2)) == ""
+    assert b.add(1.001, 1.5, 0.0, 0.0, BasePose(2.0, 1.0015, 0.1, math.pi / 2)) == ""
+    p = b.pose(1.001)   # the 1.000 sample, 1 ms on at 1.5 m/s heading +y
+    assert (p.x, p.y, p.z, p.yaw) == pytest.approx((2.0, 1.0015, 0.1, math.pi / 2), abs=1e-12)
+    assert b.pose(1.2) is None and "stale" in b.reason
+    assert "non-finite /odom pose" in b.add(1.002, 1.5, 0.0, 0.0,
+                                            BasePose(math.nan, 1.0, 0.1, 0.0))
+    twist = BaseMotionInput("/cmd_vel", timeout=0.1, filter_tau=0.0)
+    twist.add(1.0, 1.0, 0.0, 0.0)
+    assert twist.pose(1.001) is None and twist.reason == "/cmd_vel carries no pose"
