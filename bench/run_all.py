@@ -155,6 +155,50 @@ def bench_feedforward(rng, make_arm) -> None:
               "(target < 60 us)")
 
 
+def bench_task(rng, make_arm) -> None:
+    """A control step with the task-space reference (the tool in the world, eqs. T1-T6 and
+    the tool's measured pose for ~/state) and the law with the base's coupling: the paper's
+    arm and the 7-DOF iiwa, the base driving, on a target inside reach."""
+    from mm_description.robots import IIWA_ROBOT, PAPER_ROBOT, urdf_path
+    from smc_arm_controller.coupling import BaseMotion
+    from smc_arm_controller.dynamics import PinocchioModel
+    from smc_arm_controller.kinematics import ArmKinematics
+    from smc_arm_controller.model import ArmModel
+    from smc_arm_controller.task import BasePose
+    from smc_arm_controller.task_reference import TASK_SPECS, TaskReference
+    from smc_core.params import ParamGroup
+
+    base, motion = BasePose(0.3, -0.2, 0.1, 0.4), BaseMotion(vx=1.0, omega=1.0)
+    values = ParamGroup("task", TASK_SPECS).validated({})
+    for robot, q0 in ((PAPER_ROBOT, [1.0, 0.9, 0.9]),
+                      (IIWA_ROBOT, [0.0, 0.5, 0.0, -1.0, 0.0, 0.6, 0.0])):
+        urdf, joints = urdf_path(robot).read_text(), list(robot.arm_joints)
+        kin = ArmKinematics(urdf, joints)
+        model = ArmModel() if robot is PAPER_ROBOT else PinocchioModel(urdf, joints)
+        law = make_arm("ntsm", model, [300.0])
+        task = TaskReference(kin, values, "ee_hold", np.array(q0))
+        q, dq = np.array(q0), np.zeros(len(q0))
+        t = [0.0]
+
+        def ref_step(task=task, q=q, t=t):
+            t[0] += 1e-3
+            return task.sample(t[0], t[0], 1e-3, q, base, motion)[0]
+
+        def full_step(law=law, q=q, dq=dq):
+            q_d, dq_d, ddq_d = ref_step()
+            return law.compute(q, dq, q_d, dq_d, ddq_d, 1e-3, motion)
+
+        ref = timeit(ref_step)[0]
+        med, p99 = timeit(full_step)
+        qd = q.copy()
+        law_only = timeit(lambda law=law, q=q, dq=dq, qd=qd: law.compute(
+            q, dq, qd, dq, dq, 1e-3, motion))[0]
+        print(f"   arm ntsm {kin.n}-DOF with the task-space reference ({robot.name}): median "
+              f"{med:6.1f} us  p99 {p99:6.1f} us  (the reference {ref:5.1f} us; ratio to the "
+              f"law step alone {med / law_only:.2f})" + ("  (target < 150 us)" if kin.n == 7
+                                                         else ""))
+
+
 def bench_laws() -> None:
     from smc_arm_controller.laws import LAWS as ARM
     from smc_arm_controller.laws import make_law as make_arm
@@ -188,6 +232,7 @@ def bench_laws() -> None:
         print(f"   arm {name:8s} 7-DOF (Pinocchio, KUKA iiwa) median {med:6.1f} us  p99 "
               f"{p99:6.1f} us  (target < 60 us)")
     bench_feedforward(rng, make_arm)
+    bench_task(rng, make_arm)
     rawp = timeit(lambda: raw_smc(0.3, -0.2, 0.4, 1.0, 1.0))
     rawp_np = timeit(lambda: raw_smc_numpy(0.3, -0.2, 0.4, 1.0, 1.0))
     print(f"   raw baselines, platform SMC algebra: numpy median {rawp_np[0]:.1f} us, plain "

@@ -12,6 +12,7 @@ law, so smoothly.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,6 @@ from smc_arm_controller.task import (
     BasePose,
     TargetSample,
     log_rotation,
-    rot_z,
 )
 
 
@@ -51,7 +51,7 @@ class IKSettings:
 
 
 def _capped(v: np.ndarray, limit: float) -> np.ndarray:
-    n = float(np.sqrt(v @ v))
+    n = math.sqrt(v @ v)
     return v * (limit / n) if n > limit else v
 
 
@@ -74,11 +74,12 @@ class DifferentialIK:
         self.rest = self.q.copy() if rest is None else np.asarray(rest, dtype=float)
         self._rows = slice(0, 6 if settings.orientation else 3)
         self._bounded = bool(np.isfinite(settings.lower).any() or np.isfinite(settings.upper).any())
+        self._inv_v_max, self._two_a = 1.0 / settings.v_max, 2.0 * settings.a_max
 
     def _task_velocity(self, target: TargetSample, base: BasePose, motion: BaseMotion,
                        p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(x', e)`` of (T1)-(T3) in base_link's axes."""
-        Et = rot_z(base.yaw).T
+        Et = base.rotation.T
         p_star = Et @ (target.p - base.position)                          # (T1)
         om = motion.omega
         v_star = Et @ target.v - np.array([motion.vx - om * p_star[1],
@@ -94,37 +95,41 @@ class DifferentialIK:
         return np.concatenate((v_star + v_fb, w_star + w_fb)), np.concatenate((e, e_o))
 
     def _solve(self, J: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, float]:
-        """(T4) by the singular value decomposition ``J = U S V^T``, and the smallest singular
-        value. The damping acts only near a singular configuration: ``lambda^2 = lambda_0^2
-        (1 - (sigma_min / eps)^2)`` for ``sigma_min < eps = 2 lambda_0``, else 0, so away
-        from one the tool reaches its target exactly; the rest pose's pull is projected on
-        the null space of ``J`` (``I - V V^T``), which never moves the tool."""
-        U, S, Vt = np.linalg.svd(J, full_matrices=False)
-        sigma_min = float(S[-1])
+        """(T4) by the eigen-decomposition ``J J^T = U S^2 U^T``, and the smallest singular
+        value ``sigma_min`` of ``J``. The damping acts only near a singular configuration:
+        ``lambda^2 = lambda_0^2 (1 - (sigma_min / eps)^2)`` for ``sigma_min < eps = 2
+        lambda_0``, else 0, so away from one the tool reaches its target exactly; the rest
+        pose's pull is projected on the null space of ``J`` (``I - J^+ J``; the columns of
+        ``J^T U`` are ``sigma_i v_i``, so a vanishing ``sigma`` adds nothing), which never
+        moves the tool."""
+        S2, U = np.linalg.eigh(J @ J.T)
+        S2 = np.maximum(S2, 0.0)
+        sigma_min = float(np.sqrt(S2[0]))
         lam0 = self.s.damping
         eps = 2.0 * lam0
         lam2 = lam0 * lam0 * (1.0 - (sigma_min / eps) ** 2) if sigma_min < eps else 0.0
-        dq = Vt.T @ (S / (S * S + lam2) * (U.T @ xdot))
+        JtU = J.T @ U
+        dq = JtU @ ((U.T @ xdot) / (S2 + lam2))
         if J.shape[1] > J.shape[0] and self.s.rest_gain > 0.0:
             z = self.s.rest_gain * (self.rest - self.q)
-            dq += z - Vt.T @ (Vt @ z)
+            dq += z - JtU @ ((JtU.T @ z) / np.maximum(S2, 1e-18))
         return dq, sigma_min
 
     def _limit(self, dq: np.ndarray, dt: float) -> tuple[np.ndarray, bool]:
         """(T5): speed (one scale), acceleration, braking before a position limit; and
         whether a position limit bound the step."""
         s = self.s
-        scale = float((np.abs(dq) / s.v_max).max())
+        scale = float((np.abs(dq) * self._inv_v_max).max())
         if scale > 1.0:
             dq = dq / scale
         step = s.a_max * dt
         dq = self.dq + np.minimum(np.maximum(dq - self.dq, -step), step)
         if not self._bounded:
             return dq, False
-        v_hi = np.sqrt(2.0 * s.a_max * np.maximum(s.upper - self.q, 0.0))
-        v_lo = -np.sqrt(2.0 * s.a_max * np.maximum(self.q - s.lower, 0.0))
-        bound = bool((dq > v_hi).any() or (dq < v_lo).any())
-        return np.minimum(np.maximum(dq, v_lo), v_hi), bound
+        v_hi = np.sqrt(self._two_a * np.maximum(s.upper - self.q, 0.0))
+        v_lo = -np.sqrt(self._two_a * np.maximum(self.q - s.lower, 0.0))
+        limited = np.minimum(np.maximum(dq, v_lo), v_hi)
+        return limited, bool((limited != dq).any())
 
     def _advance(self, dq: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(T6)."""
@@ -155,8 +160,9 @@ class DifferentialIK:
 
     def _status(self, e: np.ndarray, sigma_min: float, at_limit: bool) -> int:
         singular = sigma_min < 2.0 * self.s.damping
-        on_target = float(np.linalg.norm(e[:3])) <= self.s.tolerance and (
-            e.size == 3 or float(np.linalg.norm(e[3:])) <= self.s.orientation_tolerance)
+        ep, eo = e[:3], e[3:]
+        on_target = math.sqrt(ep @ ep) <= self.s.tolerance and (
+            eo.size == 0 or math.sqrt(eo @ eo) <= self.s.orientation_tolerance)
         if on_target:
             return TASK_SINGULAR if singular else TASK_TRACKING
         return TASK_OUT_OF_REACH if singular or at_limit else TASK_APPROACHING

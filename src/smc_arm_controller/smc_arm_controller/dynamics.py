@@ -87,19 +87,22 @@ class Chain:
                              f"{len(joints)} joints")
         self.pin, self.model, self.data, self.nb = pin, model, model.createData(), nb
         ids = [model.getJointId(j) for j in joints]
-        self.iq = [model.joints[i].idx_q for i in ids]
-        self.unit = [model.joints[i].nq == 2 for i in ids]   # continuous: (cos, sin)
+        iq = np.array([model.joints[i].idx_q for i in ids], dtype=int)
+        unit = np.array([model.joints[i].nq == 2 for i in ids], dtype=bool)  # (cos, sin)
+        self._neutral = pin.neutral(model)
+        self._plain, self._plain_q = np.nonzero(~unit)[0], iq[~unit]
+        self._unit, self._unit_q = np.nonzero(unit)[0], iq[unit]
         self.order = np.array([model.joints[i].idx_v for i in ids])
 
     def configuration(self, q) -> np.ndarray:
         """Pinocchio's configuration of joint angles ``q`` (a planar base at the origin: the
         arm's dynamics do not depend on where the base stands)."""
-        out = self.pin.neutral(self.model)
-        for k, (iq, unit) in enumerate(zip(self.iq, self.unit, strict=True)):
-            if unit:
-                out[iq], out[iq + 1] = np.cos(q[k]), np.sin(q[k])
-            else:
-                out[iq] = q[k]
+        q = np.asarray(q, dtype=float)
+        out = self._neutral.copy()
+        out[self._plain_q] = q[self._plain]
+        if self._unit.size:
+            angles = q[self._unit]
+            out[self._unit_q], out[self._unit_q + 1] = np.cos(angles), np.sin(angles)
         return out
 
     def velocity(self, v, base: np.ndarray | None = None) -> np.ndarray:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -96,6 +97,11 @@ class BasePose:
     @property
     def position(self) -> np.ndarray:
         return np.array([self.x, self.y, self.z])
+
+    @cached_property
+    def rotation(self) -> np.ndarray:
+        """``E = Rz(yaw)``."""
+        return rot_z(self.yaw)
 
     def advanced(self, motion: BaseMotion, dt: float) -> BasePose:
         """The pose ``dt`` later with the body twist of ``motion`` held (an exact arc to
@@ -198,7 +204,7 @@ def tool_in_world(kin: ArmKinematics, q: np.ndarray, base: BasePose
                   ) -> tuple[np.ndarray, np.ndarray]:
     """The tool's position and orientation in odom (K1 moved by the base's pose)."""
     p, R = kin.pose(q)
-    E = rot_z(base.yaw)
+    E = base.rotation
     return base.position + E @ p, E @ R
 
 
