@@ -174,3 +174,23 @@ def test_the_iiwa_tracks_a_full_pose_in_the_world_while_its_base_converges():
     assert np.linalg.norm(e[:, 3:], axis=1).max() < 1e-2 / 3
     at3 = next(s for s in plat if s.header.stamp.sec == 3)
     assert np.abs(at3.error).max() > 0.05   # the base is still well off its path
+
+
+@pytest.mark.parametrize("robot", ["paper", "iiwa"])
+def test_demo_task_ee_gives_each_node_the_task_scenario(robot):
+    """``demo --task ee``'s parameters: 8 s by default, the arm on the circle fixed to the
+    base's path, the sim's arm starting where the scenario says (the iiwa near its tool
+    pose: from its joint scenario's pose the local IK ran into joint 1's limit, measured)."""
+    from mm_bringup.demo import node_params, parse_args
+
+    args = parse_args(["--task", "ee", "--robot", robot])
+    assert args.duration == 8.0 and parse_args([]).duration == 5.0
+    _, arm_p, sim_p = node_params(args)
+    assert arm_p["reference.type"] == "ee_circle" and sim_p["duration"] == 8.0
+    assert arm_p["task.rate"] == 1.0 and arm_p["task.max_velocity"] == [4.0]
+    if robot == "iiwa":
+        assert sim_p["initial_arm"] == pytest.approx(
+            [c + 0.3 for c in scenario.IIWA_TOOL_POSE])
+        assert arm_p["task.rest_pose"] == scenario.IIWA_TOOL_POSE
+    else:
+        assert sim_p["initial_arm"] == [1.0, 0.9, 0.4]

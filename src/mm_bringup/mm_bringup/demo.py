@@ -20,6 +20,7 @@ from argparse import ArgumentTypeError
 from collections.abc import Callable, Sequence
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 from mm_tools.cli import ArgumentParser, fail, positive_float
 
@@ -151,21 +152,29 @@ class StartUpError(RuntimeError):
     """A step before the run did not complete in time (its text says which)."""
 
 
+def node_params(args) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """The parameters of (platform_controller, arm_controller, sim) the arguments ask for."""
+    pf_params, arm_params, sim_params = scenario.ROBOTS[args.robot]
+    base = {} if args.base_motion is None else {"base_motion.source": args.base_motion}
+    if args.task == "ee":
+        return (pf_params(args.platform_law),
+                {**scenario.ee_arm_params(args.robot, args.arm_law), **base},
+                scenario.ee_sim_params(args.robot, args.duration, start_paused=True))
+    return (pf_params(args.platform_law), {**arm_params(args.arm_law), **base},
+            sim_params(args.duration, start_paused=True))
+
+
 def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:
     """Step 1: the recorder, both controllers and the sim (paused), as ``ros2 run`` would."""
     recorder = group.start("mm_bag", "record", ros_args=False,
                            args=["-o", str(group.workdir.parent), *SUITE_TOPICS])
-    pf_params, arm_params, sim_params = scenario.ROBOTS[args.robot]
-    base = {} if args.base_motion is None else {"base_motion.source": args.base_motion}
-    arm = (scenario.ee_arm_params(args.robot, args.arm_law) if args.task == "ee"
-           else arm_params(args.arm_law))
+    pf, arm, sim = node_params(args)
     return {"record": recorder,
             "platform": group.start("smc_platform_controller", "platform_controller",
-                                    params=pf_params(args.platform_law)),
+                                    params=pf),
             "arm": group.start("smc_arm_controller", "arm_controller",
-                               params={**arm, **base}),
-            "sim": group.start("mm_sim_bridge", "sim",
-                               params=sim_params(args.duration, start_paused=True))}
+                               params=arm),
+            "sim": group.start("mm_sim_bridge", "sim", params=sim)}
 
 
 def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: float,

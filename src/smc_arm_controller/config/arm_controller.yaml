@@ -26,7 +26,7 @@ arm_controller:
     publish_state: true
     # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
     time_source: "stamp"
-    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t), setpoint, or sine (setpoint + amplitude sin(2 pi frequency t)) (one of hold, paper, setpoint, sine)
+    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t), setpoint, sine (setpoint + amplitude sin(2 pi frequency t)); the tool in the world: ee_circle (the task.* circle) or ee_hold (the tool's first pose, held) (one of hold, paper, setpoint, sine, ee_circle, ee_hold)
     reference.type: "hold"
     # set-point [rad] of reference.type setpoint (the centre of sine), one per joint or one for all (in [-100, 100]; at least 1 elements)
     reference.setpoint: [0.0]
@@ -42,6 +42,46 @@ arm_controller:
     base_motion.filter: 0.0
     # source cmd_vel: geometry_msgs/TwistStamped instead of Twist
     base_motion.cmd_vel_stamped: false
+    # the URDF link (or frame) tracked in the world; empty: the last arm joint's child link, down its fixed joints (the paper robot: arm_tip)
+    task.tool_frame: ""
+    # the frame of task-space targets: the odometry's frame (a target in another frame is refused)
+    task.frame: "odom"
+    # ee_circle: the circle's centre [m] in the task frame (in [-10000, 10000]; 3 elements)
+    task.center: [0.0, 0.0, 0.8]
+    # ee_circle: radius [m] (in [0, 10000])
+    task.radius: 0.5
+    # ee_circle: angular rate [rad/s] (counter-clockwise) (in [-100, 100])
+    task.rate: 0.5
+    # ee_circle: the angle [rad] of the start point about the centre (in [-10, 10])
+    task.phase: 0.0
+    # ee_circle: amplitude [m] of a vertical sine on the circle (in [0, 10])
+    task.z_amplitude: 0.0
+    # ee_circle: its frequency [Hz] (in [0, 100])
+    task.z_frequency: 0.0
+    # ee_circle (arms of 6+ joints): the tool's orientation at the start, roll pitch yaw [rad] in the task frame; it turns with the circle (in [-10, 10]; 3 elements)
+    task.orientation: [3.141592653589793, 0.0, 0.0]
+    # K of the IK's pose loop [1/s] (T3) (in [0, 10000])
+    task.gain: 20.0
+    # the fastest [m/s] the reference closes a position error (T3): a far or unreachable target is approached at this speed, on top of the target's own motion (in [0.001, 100])
+    task.approach_speed: 0.5
+    # the same for an orientation error [rad/s] (in [0.001, 100])
+    task.approach_rate: 1.0
+    # lambda_0 of the damped least squares (T4); the damping acts where the Jacobian's smallest singular value is below 2 lambda_0 (in [1e-06, 10])
+    task.damping: 0.02
+    # arms with more joints than task axes: the pose the spare motion is pulled toward [rad], one per joint; empty: the pose at the start (in [-100, 100]; at least 0 elements)
+    task.rest_pose: []
+    # its gain [1/s] (T4) (in [0, 1000])
+    task.rest_gain: 1.0
+    # joint reference speed limit [rad/s], one per joint or one for all (also capped by the URDF's <limit velocity>) (in [0.001, 1000]; at least 1 elements)
+    task.max_velocity: [2.0]
+    # joint reference acceleration limit [rad/s^2], one per joint or one for all (in [0.001, 100000]; at least 1 elements)
+    task.max_acceleration: [20.0]
+    # position error [m] of the reference within which the tool counts as on target (task status) (in [1e-06, 10])
+    task.tolerance: 0.01
+    # the same for the orientation [rad] (in [1e-06, 3.2])
+    task.orientation_tolerance: 0.05
+    # a streamed target is extrapolated with the velocity of its last two samples for at most this long [s], then held (in [0.001, 100])
+    task.stream_timeout: 0.5
     # diagonal of the surface gain C of s = e' + C e (eq. 33); one value per joint, or one for all (in [0, 10000]; at least 1 elements)
     paper.C: [15.0]
     # eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38) (in [0, 10000]; 18 elements)
