@@ -180,7 +180,8 @@ def test_the_iiwa_tracks_a_full_pose_in_the_world_while_its_base_converges():
 def test_demo_task_ee_gives_each_node_the_task_scenario(robot):
     """``demo --task ee``'s parameters: 8 s by default, the arm on the circle fixed to the
     base's path, the sim's arm starting where the scenario says (the iiwa near its tool
-    pose: from its joint scenario's pose the local IK ran into joint 1's limit, measured)."""
+    pose: from its joint scenario's pose the local IK flipped the elbow and ran into joint 6's
+    limit, out of reach to the end, measured)."""
     from mm_bringup.demo import node_params, parse_args
 
     args = parse_args(["--task", "ee", "--robot", robot])
