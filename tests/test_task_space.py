@@ -195,3 +195,28 @@ def test_demo_task_ee_gives_each_node_the_task_scenario(robot):
         assert arm_p["task.rest_pose"] == scenario.IIWA_TOOL_POSE
     else:
         assert sim_p["initial_arm"] == [1.0, 0.9, 0.4]
+
+
+def test_parameter_changes_keep_the_task_and_its_target(arm):
+    """A law's gain changed at run time leaves the task-space reference as it is (ee_hold's
+    target not taken again); a task.* change rebuilds it from where the joint reference is,
+    the streamed target still the target."""
+    n = arm()
+    for k in range(5):
+        n.feed("/odom", odom_bytes(k * 1e-3))
+        n.feed("/joint_states", joint_bytes(k * 1e-3 + 1e-4))
+    held = states(n)[-1].task_reference
+    assert n.set(**{"ntsm.K": [25.0]}).successful
+    n.feed("/odom", odom_bytes(5e-3))
+    n.feed("/joint_states", joint_bytes(5e-3 + 1e-4, [1.0, 0.9, 0.41]))   # the arm moved a bit
+    assert states(n)[-1].task_reference == held
+    n.feed("/arm_controller/ee_reference", pose(0.5, -0.3, 0.9))
+    n.feed("/odom", odom_bytes(6e-3))
+    n.feed("/joint_states", joint_bytes(6e-3 + 1e-4))
+    before = states(n)[-1].reference
+    assert n.set(**{"task.gain": 10.0}).successful
+    n.feed("/odom", odom_bytes(7e-3))
+    n.feed("/joint_states", joint_bytes(7e-3 + 1e-4))
+    last = states(n)[-1]
+    assert np.allclose(last.task_reference, [0.5, -0.3, 0.9])
+    assert np.abs(np.array(last.reference) - before).max() < 1e-2   # continued, no jump

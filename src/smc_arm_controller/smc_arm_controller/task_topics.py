@@ -51,19 +51,26 @@ class TaskInput:
         self.reference: TaskReference | None = None
         self._kind, self._values, self._joints = "", None, ()
         self._pending: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._last: tuple[float, np.ndarray, np.ndarray] | None = None   # streamed
         self._streaming = False
         self._refused: set[str] = set()
         self.now = 0.0
         node.create_subscription(PoseStamped, "~/ee_reference", self._on_pose, RELIABLE)
 
     def configure(self, kind: str, values: ParamValues, joints: Sequence[str]) -> None:
-        """The parameters (a change restarts the task-space reference at the next state)."""
+        """The parameters. A change of the reference type, the ``task.*`` values or the
+        joints rebuilds the task-space reference at the next state, from where the joint
+        reference is (a streamed target stays the target); any other change leaves it."""
+        if (kind, values, tuple(joints)) == (self._kind, self._values, self._joints):
+            return
         self._kind, self._values, self._joints = kind, values, tuple(joints)
-        self.stop()
+        self.reference = None
+        if self._streaming and self._last is not None:
+            self._pending = self._last
 
     def stop(self) -> None:
-        """Back to the joint reference (a trajectory, a parameter change, a time reset)."""
-        self.reference, self._pending, self._streaming = None, None, False
+        """Back to the joint reference (a trajectory, a new reference, a time reset)."""
+        self.reference, self._pending, self._last, self._streaming = None, None, None, False
 
     @property
     def active(self) -> bool:
@@ -83,7 +90,7 @@ class TaskInput:
         if not self._streaming:
             self._node.get_logger().info("~/ee_reference: tracking the streamed tool target")
         self._streaming = True
-        self._pending = (self.now, *parsed)
+        self._pending = self._last = (self.now, *parsed)
 
     def sample(self, t: float, now: float, dt: float, q: np.ndarray,
                base: BaseMotionSubscriber | None, start: Desired) -> tuple[Desired, TaskReport]:
