@@ -56,6 +56,19 @@ def test_demo_prints_report_and_paths(demo_run):
         assert (bag.parent / png).stat().st_size > 10_000
 
 
+def test_the_bases_largest_tilt_is_the_sims_in_the_log_and_in_the_report(demo_run):
+    """The sim's line at exit and the report's ``base`` section (from /odom's orientations in
+    the bag) name the same largest tilt: every stepped state is published."""
+    from mm_analysis.report import analyse
+
+    bag, _, text = demo_run
+    m = re.search(r"sim: maximum tilt of the base ([0-9.]+) rad at t = ([0-9.]+) s", text)
+    assert m, text[-3000:]
+    result, _ = analyse(bag)
+    assert result["base"]["max_tilt"] == pytest.approx(float(m.group(1)), abs=1e-4)
+    assert 0.0 < result["base"]["max_tilt"] < 0.1
+
+
 def test_bag_layout_is_rosbag2_mcap(demo_run):
     bag, _, _ = demo_run
     with open(bag, "rb") as fh:

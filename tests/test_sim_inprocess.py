@@ -39,7 +39,7 @@ def test_a_side_push_that_tips_the_base_is_reported_and_the_base_braked():
         assert code == EXIT_DIVERGED
         assert n.log.count("tip-over: the base is tilted", "error") == 1
         assert world.wheel_targets == [0.0, 0.0]
-        assert world.tilt() > 0.2
+        assert world.tilt() > 0.2 and world.max_tilt[0] == world.tilt()
     finally:
         n.close()
 
@@ -61,6 +61,8 @@ def test_normal_driving_is_no_tip_over_and_reset_is_the_other_choice():
                 break
         assert n.log.count("resetting the world") == 1
         assert world.t == 0.0 and world.tilt() < 1e-6
+        tilt, at = world.max_tilt   # the run's largest tilt outlives the reset
+        assert tilt > 0.2 and 2.0 < at < 2.3
     finally:
         n.close()
 

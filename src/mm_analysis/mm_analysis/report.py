@@ -11,7 +11,8 @@ Metrics (per axis; computed from the steps with status OK, time from the state s
 ``rmse``, ``iae``, ``ise``, ``t_conv`` (first time after which |e| stays below the threshold:
 1e-3 rad for the arm, 1e-2 for the platform), ``max_after_conv`` (max |e| after t_conv),
 ``effort`` (integral of u^2), ``chattering`` (total variation of u per second),
-``saturated_fraction`` (share of steps at a limit).
+``saturated_fraction`` (share of steps at a limit). With ``/odom`` in the bag: the base's
+largest tilt (``base``: ``max_tilt`` [rad], ``t_max_tilt`` [s from the first odometry]).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from mm_bag.reader import NotABagError
 from smc_core import metrics
 
 ARM_STATE, PLATFORM_STATE = "/arm_controller/state", "/platform_controller/state"
+ODOM = "/odom"
 THRESHOLDS = {"arm": 1e-3, "platform": 1e-2}
 STATUS_OK = 0
 
@@ -108,11 +110,28 @@ def analyse(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.nd
         if a is not None:
             arrays[key] = a
             result[key] = controller_metrics(a, THRESHOLDS[key])
+    tilt = base_tilt([m for _, m in msgs.get(ODOM, [])])
+    if tilt is not None:
+        result["base"] = tilt
     ee = ee_arrays([m for _, m in msgs.get(ARM_STATE, [])])
     if ee is not None:
         arrays["ee"] = ee
         result["ee"] = ee_metrics(ee)
     return result, arrays
+
+
+def base_tilt(odoms: list[Any]) -> dict[str, float] | None:
+    """The base's largest tilt from upright (roll and pitch together: the angle between its z
+    axis and the vertical, from /odom's orientation) and when; None without odometry."""
+    if not odoms:
+        return None
+    q = np.array([[m.pose.pose.orientation.x, m.pose.pose.orientation.y,
+                   m.pose.pose.orientation.z, m.pose.pose.orientation.w] for m in odoms])
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    tilt = np.arccos(np.clip(1.0 - 2.0 * (q[:, 0] ** 2 + q[:, 1] ** 2), -1.0, 1.0))
+    i = int(np.argmax(tilt))
+    return {"max_tilt": float(tilt[i]), "t_max_tilt": _stamp(odoms[i]) - _stamp(odoms[0]),
+            "samples": len(odoms)}
 
 
 def format_tables(result: dict[str, Any]) -> str:
@@ -137,6 +156,10 @@ def format_tables(result: dict[str, Any]) -> str:
              "time at saturation"],
             [[n, v["effort"], v["chattering"], v["peak_abs"], v["saturated_fraction"]]
              for n, v in r["outputs"].items()]))
+    if "base" in result:
+        b = result["base"]
+        out.append(f"the base's largest tilt: {b['max_tilt']:.4f} rad at t = "
+                   f"{b['t_max_tilt']:.3f} s (from /odom)")
     if "ee" in result:
         r = result["ee"]
         out.append(f"### the tool in the world ({r['frame']}): {r['steps']} steps, time to "

@@ -274,7 +274,8 @@ def report(group: ProcessGroup, bag: Path) -> list[str]:
 
     for p in group.processes:
         for line in p.output().splitlines():
-            if ("published" in line and ":" in line) or line.startswith("record: wrote"):
+            if (("published" in line and ":" in line) or line.startswith("record: wrote")
+                    or line.startswith("sim: maximum tilt")):
                 print(f"  {line.strip()}")
     lost = (missing_from_bag(group.processes[0].output(),
                              [p.output() for p in group.processes[1:]])

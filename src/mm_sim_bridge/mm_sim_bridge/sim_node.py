@@ -243,6 +243,9 @@ class SimNode(Node):
     def destroy_node(self) -> None:
         flush_publishers(self)
         print(f"sim: published {self._counter.counts}", flush=True)
+        tilt, at = self.world.max_tilt
+        print(f"sim: maximum tilt of the base {tilt:.4f} rad at t = {at:.3f} s (tip_angle "
+              f"{self.p.tip_angle})", flush=True)
         if self.p.mode == "realtime" and self.latency.periods:
             print(f"sim: {self.latency.summary()}", flush=True)
             print(f"sim: {self.pacer.summary()}", flush=True)

@@ -93,6 +93,9 @@ class World:
             self.loaded_urdf = with_point_mass(self.loaded_urdf, c.robot.payload_link,
                                                c.payload)
         self.joint_names = c.robot.wheel_joints + c.robot.arm_joints
+        #: The largest tilt of the base [rad] (roll and pitch together) and its time, since
+        #: start (a reset on divergence keeps it).
+        self.max_tilt = (0.0, 0.0)
         self.client = pb.connect(pb.GUI if c.gui else pb.DIRECT)
         try:
             self._build()
@@ -235,6 +238,8 @@ class World:
         if not self.is_finite():
             return "physics state non-finite or exploding"
         tilt = self.tilt()
+        if tilt > self.max_tilt[0]:
+            self.max_tilt = (tilt, self.t)
         if tilt > tip_angle:
             return f"tip-over: the base is tilted {tilt:.3f} rad (> tip_angle {tip_angle})"
         return None
