@@ -242,15 +242,22 @@ class SimNode(Node):
 
     def destroy_node(self) -> None:
         flush_publishers(self)
-        print(f"sim: published {self._counter.counts}", flush=True)
-        tilt, at = self.world.max_tilt
-        print(f"sim: maximum tilt of the base {tilt:.4f} rad at t = {at:.3f} s (tip_angle "
-              f"{self.p.tip_angle})", flush=True)
-        if self.p.mode == "realtime" and self.latency.periods:
-            print(f"sim: {self.latency.summary()}", flush=True)
-            print(f"sim: {self.pacer.summary()}", flush=True)
+        for line in _exit_lines(self):
+            print(f"sim: {line}", flush=True)
         self.world.close()
         super().destroy_node()
+
+
+def _exit_lines(node: SimNode) -> list[str]:
+    """What the sim prints at exit: what it published, the base's largest tilt, and in
+    realtime mode the latency and pacing summaries."""
+    tilt, at = node.world.max_tilt
+    lines = [f"published {node._counter.counts}",
+             f"maximum tilt of the base {tilt:.4f} rad at t = {at:.3f} s (tip_angle "
+             f"{node.p.tip_angle})"]
+    if node.p.mode == "realtime" and node.latency.periods:
+        lines += [node.latency.summary(), node.pacer.summary()]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,180 @@
+"""The robot's static stability (no rclpy): the centre of mass of base and arm together at the
+joints' positions, the support polygon of its ground contacts, and the accelerations and
+slopes it bears before a contact lifts (quasi-static ZMP). Eqs. S1-S4 (docs/laws.md):
+
+    c(q), M: the centre of mass in base_link, the arm at q (Pinocchio, the URDF)      (S1)
+    P: the convex hull of the contacts (x, y), each a wheel's centre or a caster's
+       centre less its collision radius; the ground at their height z_g               (S2)
+    p_zmp = c_xy - (h / g) a,  h = c_z - z_g: the zero-moment point under a
+       horizontal acceleration a of the base (its frame)                               (S3)
+    d_e: the distance from c_xy to P's edge along the direction e (front +x, rear -x,
+       left +y, right -y); a forward acceleration moves p_zmp to the rear:
+       a_forward = g d_rear / h, a_brake = g d_front / h, a toward the left (a turn to
+       the left) g d_right / h, toward the right g d_left / h; a slope tilting the
+       robot toward e tips it at atan(d_e / h)                                         (S4)
+
+Rigid bodies on rigid ground, quasi-static: the arm's own accelerations, the wheels'
+compliance and a dynamic tip are not in it (hence a safety factor where it is used).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+GRAVITY = 9.8
+
+#: The directions of (S4), in base_link's frame.
+DIRECTIONS: dict[str, tuple[float, float]] = {"front": (1.0, 0.0), "rear": (-1.0, 0.0),
+                                               "left": (0.0, 1.0), "right": (0.0, -1.0)}
+
+
+class StabilityError(ValueError):
+    """A URDF the stability model cannot be built from (a link or joint it lacks, a contact
+    without a round collision shape, fewer than three contacts)."""
+
+
+def _collision_radius(root: ET.Element, link: str) -> float:
+    for node in root.iter("link"):
+        if node.get("name") != link:
+            continue
+        for geometry in node.iterfind("collision/geometry"):
+            for shape in ("sphere", "cylinder", "capsule"):
+                g = geometry.find(shape)
+                if g is not None and g.get("radius") is not None:
+                    return float(g.get("radius"))
+    raise StabilityError(f"link {link!r} has no sphere, cylinder or capsule collision shape "
+                         "(its ground contact is read from it)")
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(points, 12))))
+    if len(pts) < 3:
+        raise StabilityError(f"{len(pts)} distinct ground contacts: no support polygon")
+
+    def cross(o, a, b) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    upper: list = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0.0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0.0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def edge_distance(polygon: np.ndarray, c: np.ndarray, u: np.ndarray) -> float:
+    """How far from ``c`` along the unit direction ``u`` the polygon's edge is (negative when
+    ``c`` is outside it on that side)."""
+    best = math.inf
+    n = len(polygon)
+    for i in range(n):
+        a, b = polygon[i], polygon[(i + 1) % n]
+        edge = b - a
+        normal = np.array([edge[1], -edge[0]])   # outward for a counter-clockwise polygon
+        normal /= np.linalg.norm(normal)
+        along = float(normal @ u)
+        if along > 1e-12:
+            best = min(best, float(normal @ (a - c)) / along)
+    return best
+
+
+@dataclass(frozen=True)
+class Margins:
+    """(S3)-(S4) at one configuration."""
+
+    com: np.ndarray                 # c in base_link [m]
+    height: float                   # h [m]
+    distance: dict[str, float]      # d_e [m] per direction of DIRECTIONS
+    gravity: float
+
+    def tip_angle(self, direction: str) -> float:
+        """The slope [rad] tilting the robot toward ``direction`` that tips it (S4)."""
+        return math.atan2(self.distance[direction], self.height)
+
+    def acceleration(self, direction: str) -> float:
+        """The largest acceleration [m/s^2] of the base *toward* ``direction`` that keeps
+        the ZMP inside: the ZMP moves the other way (S4)."""
+        opposite = {"front": "rear", "rear": "front", "left": "right", "right": "left"}
+        return self.gravity * max(self.distance[opposite[direction]], 0.0) / self.height
+
+
+class StabilityModel:
+    """The robot of ``urdf`` standing on its contacts: the wheels (the child links of
+    ``wheel_joints``) and the casters (``caster_links``), in ``base_link``'s frame."""
+
+    def __init__(self, urdf: str, base_link: str, wheel_joints: Sequence[str],
+                 caster_links: Sequence[str], gravity: float = GRAVITY) -> None:
+        import pinocchio as pin
+
+        self._pin, self.gravity = pin, gravity
+        try:
+            root = ET.fromstring(urdf)
+            self.model = pin.buildModelFromXML(urdf)
+        except (ET.ParseError, RuntimeError, ValueError) as exc:
+            raise StabilityError(f"the URDF does not load: {str(exc).strip()}") from None
+        self.data = self.model.createData()
+        child = {j.get("name"): j.find("child").get("link") for j in root.iter("joint")
+                 if j.find("child") is not None}
+        missing = [j for j in wheel_joints if j not in child]
+        if missing:
+            raise StabilityError(f"wheel joints not in the URDF: {missing}")
+        links = [child[j] for j in wheel_joints] + list(caster_links)
+        for name in [base_link, *links]:
+            if not self.model.existFrame(name):
+                raise StabilityError(f"{name!r} is not a link of the URDF")
+        q0 = pin.neutral(self.model)
+        pin.framesForwardKinematics(self.model, self.data, q0)
+        self._base_inv = self.data.oMf[self.model.getFrameId(base_link)].inverse()
+        contacts = []
+        for link in links:
+            p = (self._base_inv * self.data.oMf[self.model.getFrameId(link)]).translation
+            contacts.append(p - np.array([0.0, 0.0, _collision_radius(root, link)]))
+        self.contacts = np.array(contacts)
+        self.ground = float(self.contacts[:, 2].mean())
+        self.polygon = convex_hull(self.contacts[:, :2])
+        self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
+
+    def configuration(self, joints: Mapping[str, float]) -> np.ndarray:
+        """Pinocchio's configuration with the named joints at their angles, the rest at
+        zero (``StabilityError`` for a joint the URDF lacks)."""
+        q = self._pin.neutral(self.model)
+        for name, value in joints.items():
+            if not self.model.existJointName(name):
+                raise StabilityError(f"joint {name!r} is not in the URDF")
+            j = self.model.joints[self.model.getJointId(name)]
+            if j.nq == 2:
+                q[j.idx_q], q[j.idx_q + 1] = math.cos(value), math.sin(value)
+            else:
+                q[j.idx_q] = value
+        return q
+
+    def com(self, joints: Mapping[str, float]) -> np.ndarray:
+        """(S1): the centre of mass in base_link, every body's included (Pinocchio's
+        ``centerOfMass`` leaves out the bodies fixed to the universe: the root link's)."""
+        pin, model, data = self._pin, self.model, self.data
+        pin.forwardKinematics(model, data, self.configuration(joints))
+        moment = np.zeros(3)
+        for i, inertia in enumerate(model.inertias):
+            moment += inertia.mass * data.oMi[i].act(inertia.lever)
+        return self._base_inv.act(moment / self.mass)
+
+    def margins(self, joints: Mapping[str, float]) -> Margins:
+        """(S2)-(S4) with the arm's joints at ``joints``."""
+        c = self.com(joints)
+        h = float(c[2] - self.ground)
+        if h <= 0.0:
+            raise StabilityError(f"the centre of mass is {h:.3f} m above the contacts")
+        dist = {name: edge_distance(self.polygon, c[:2], np.array(u))
+                for name, u in DIRECTIONS.items()}
+        return Margins(c, h, dist, self.gravity)
