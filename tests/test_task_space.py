@@ -220,3 +220,20 @@ def test_parameter_changes_keep_the_task_and_its_target(arm):
     last = states(n)[-1]
     assert np.allclose(last.task_reference, [0.5, -0.3, 0.9])
     assert np.abs(np.array(last.reference) - before).max() < 1e-2   # continued, no jump
+
+
+def test_a_stamped_stream_gives_the_target_its_velocity(arm):
+    """Two stamped poses 0.1 s apart: the target moves on with their velocity (0.5 m/s along
+    x) between samples, in the state inputs' time."""
+    n = arm()
+    for k in range(3):
+        n.feed("/odom", odom_bytes(k * 1e-3))
+        n.feed("/joint_states", joint_bytes(k * 1e-3 + 1e-4))
+    for t, x in ((0.1, 0.40), (0.2, 0.45)):
+        m = pose(x, -0.3, 0.9)
+        m.header.stamp.sec, m.header.stamp.nanosec = 0, int(t * 1e9)
+        n.feed("/arm_controller/ee_reference", m)
+    n.feed("/odom", odom_bytes(0.25))
+    n.feed("/joint_states", joint_bytes(0.25 + 1e-4))
+    assert np.allclose(states(n)[-1].task_reference, [0.45 + 0.5 * (0.25 + 1e-4 - 0.2),
+                                                      -0.3, 0.9])

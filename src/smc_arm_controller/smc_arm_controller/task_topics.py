@@ -6,6 +6,7 @@ reference from while the tool is tracked in the world."""
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
@@ -23,6 +24,7 @@ from smc_arm_controller.task_reference import (
 )
 from smc_core.params import ParamValues
 from smc_ros.qos import RELIABLE
+from smc_ros.topics import stamp_seconds
 
 Desired = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -50,8 +52,10 @@ class TaskInput:
         self._node, self._source = node, source
         self.reference: TaskReference | None = None
         self._kind, self._values, self._joints = "", None, ()
-        self._pending: tuple[float, np.ndarray, np.ndarray] | None = None
-        self._last: tuple[float, np.ndarray, np.ndarray] | None = None   # streamed
+        #: Streamed samples not yet given to the reference, and the last two given (a
+        #: rebuilt reference takes them again: the target and its velocity kept).
+        self._pending: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=2)
+        self._recent: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=2)
         self._streaming = False
         self._refused: set[str] = set()
         self.now = 0.0
@@ -65,12 +69,13 @@ class TaskInput:
             return
         self._kind, self._values, self._joints = kind, values, tuple(joints)
         self.reference = None
-        if self._streaming and self._last is not None:
-            self._pending = self._last
+        if self._streaming:
+            self._pending = deque(self._recent, maxlen=2)
 
     def stop(self) -> None:
         """Back to the joint reference (a trajectory, a new reference, a time reset)."""
-        self.reference, self._pending, self._last, self._streaming = None, None, None, False
+        self.reference, self._streaming = None, False
+        self._pending, self._recent = deque(maxlen=2), deque(maxlen=2)
 
     @property
     def active(self) -> bool:
@@ -90,7 +95,10 @@ class TaskInput:
         if not self._streaming:
             self._node.get_logger().info("~/ee_reference: tracking the streamed tool target")
         self._streaming = True
-        self._pending = self._last = (self.now, *parsed)
+        stamp = stamp_seconds(msg.header.stamp)   # zero: unstamped, the latest state's time
+        sample = (stamp if stamp > 0.0 else self.now, *parsed)
+        self._pending.append(sample)
+        self._recent.append(sample)
 
     def sample(self, t: float, now: float, dt: float, q: np.ndarray,
                base: BaseMotionSubscriber | None, start: Desired) -> tuple[Desired, TaskReport]:
@@ -104,9 +112,8 @@ class TaskInput:
                 still = np.zeros_like(start[0])
                 return (start[0], still, still.copy()), no_model_report(str(exc))
             self.reference = TaskReference(kin, self._values, self._kind, start[0], start[1])
-        if self._pending is not None:
-            self.reference.stream(*self._pending)
-            self._pending = None
+        while self._pending:
+            self.reference.stream(*self._pending.popleft())
         pose, motion, reason = self._base_state(base)
         return self.reference.sample(t, self.now, dt, q, pose, motion, reason)
 
