@@ -53,9 +53,10 @@ VPY="$VENV/bin/python"
 
 # --- 2. pinned requirements --------------------------------------------------------------------
 if [[ "$MODE" == wheels ]]; then
-  REQ_FILES=(requirements/ros-wheels.txt requirements/python.txt requirements/constraints.txt)
+  REQ_FILES=(requirements/ros-wheels.txt requirements/python.txt requirements/study.txt
+             requirements/constraints.txt)
 else
-  REQ_FILES=(requirements/python.txt)
+  REQ_FILES=(requirements/python.txt requirements/study.txt)
 fi
 REQ_HASH="$(cat "${REQ_FILES[@]}" | sha256sum | cut -d' ' -f1)-$MODE"
 if [[ "${SETUP_FORCE:-0}" == 1 || ! -f "$STAMPS/requirements" || "$(cat "$STAMPS/requirements")" != "$REQ_HASH" ]]; then
@@ -64,9 +65,9 @@ if [[ "${SETUP_FORCE:-0}" == 1 || ! -f "$STAMPS/requirements" || "$(cat "$STAMPS
   # pip compiles every installed module on one core; all cores do it in a third of the time.
   if [[ "$MODE" == wheels ]]; then
     "$VPY" -m pip install -q --no-compile -r requirements/ros-wheels.txt \
-      -r requirements/python.txt -c requirements/constraints.txt
+      -r requirements/python.txt -r requirements/study.txt -c requirements/constraints.txt
   else
-    "$VPY" -m pip install -q --no-compile -r requirements/python.txt
+    "$VPY" -m pip install -q --no-compile -r requirements/python.txt -r requirements/study.txt
     command -v colcon >/dev/null || "$VPY" -m pip install -q colcon-common-extensions==0.3.0
   fi
   # (a few modules that do not compile, as pip would skip them, are left as they are)

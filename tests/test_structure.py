@@ -186,3 +186,11 @@ def test_smc_core_is_the_math_and_mm_description_and_mm_tools_are_leaves():
     for pkg in ("mm_description", "mm_tools"):
         used = set().union(*(imported_packages(p, suite) for p in modules(pkg))) - {pkg}
         assert not used, f"{pkg} imports {used}"
+
+
+def test_ray_is_imported_by_the_studys_backend_only():
+    """Ray is an optional extra of the study, never a dependency of the nodes: one module
+    imports it, inside the function that runs the trials on it."""
+    hits = [str(p.relative_to(SRC)) for p in SRC.rglob("*.py")
+            if re.search(r"^\s*(import ray|from ray\b)", p.read_text(), re.M)]
+    assert hits == ["mm_analysis/mm_analysis/backends.py"], hits

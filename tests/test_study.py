@@ -124,8 +124,29 @@ def test_small_study_produces_the_table_and_the_improved_laws_beat_the_paper(tmp
     assert len(d) == 1 and 0.0 <= d[0]["payload"] <= TABLE1.m[2]
 
 
+def test_the_ray_backend_gives_the_process_pools_table(tmp_path):
+    """The same seed on a local Ray instance and on the process pool: the same trials and
+    the same summary, bit for bit, on the arm (RK4), the platform (a batch) and the robot
+    (PyBullet) suites; as from the command line (`study --backend ray`)."""
+    args = (["arm", "platform", "robot"], 2, 7, 1.0, ["nominal", "payload"])
+    pool = study.run_study(*args, jobs=2, progress=False)
+    out = tmp_path / "ray"
+    r = subprocess.run([sys.executable, str(executable("mm_analysis", "study")), "--n", "2",
+                        "--seed", "7", "--duration", "1", "--conditions", "nominal", "payload",
+                        "--backend", "ray", "--jobs", "2", "--no-plots", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    on_ray = json.loads((out / "study.json").read_text())
+    expected = json.loads(json.dumps(pool, default=float))
+    assert on_ray["suites"] == expected["suites"]
+    assert len(on_ray["suites"]["robot"]["trials"]["payload"]["smc+ntsm"]) == 2
+
+
 def test_study_rejects_bad_arguments():
     exe = str(executable("mm_analysis", "study"))
+    r = subprocess.run([sys.executable, exe, "--address", "auto"], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and "--address is for --backend ray" in r.stderr
     for bad in (["--n", "0"], ["--conditions", "meteor"]):
         r = subprocess.run([sys.executable, exe, *bad], capture_output=True, text=True,
                            timeout=60)

@@ -12,6 +12,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
+    # `study --backend ray` only (requirements/study.txt); the nodes never import it.
+    extras_require={'ray': ['ray==2.60.0']},
     zip_safe=True,
     maintainer='mm-smc maintainers',
     maintainer_email='maintainers@mm-smc.dev',

@@ -28,14 +28,14 @@ import json
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mm_tools.cli import ArgumentParser, nonnegative_int, positive_float, positive_int
+from mm_tools.cli import ArgumentParser, fail, nonnegative_int, positive_float, positive_int
 
+from mm_analysis.backends import BACKENDS, BackendError, run_all
 from mm_analysis.conditions import CONDITIONS, draws
 from mm_analysis.summary import METRICS, markdown, summarize
 from mm_analysis.trials import arm_trial, platform_batch, robot_trial
@@ -110,8 +110,11 @@ class Progress:
 
 def run_study(suites: Sequence[str], n: int, seed: int, duration: float,
               conditions: Sequence[str] | None = None, jobs: int = 1, dt_arm: float = 1e-3,
-              progress: bool = True) -> dict[str, Any]:
-    """Every (suite, condition, law) on the same ``n`` draws; returns trials and summaries."""
+              progress: bool = True, backend: str = "pool", address: str | None = None
+              ) -> dict[str, Any]:
+    """Every (suite, condition, law) on the same ``n`` draws; returns trials and summaries.
+    ``backend``/``jobs``/``address``: where the trials run (:mod:`mm_analysis.backends`;
+    the same table on each)."""
     work: list[Job] = []
     for suite in suites:
         for cond in CONDITIONS[suite]():
@@ -132,14 +135,8 @@ def run_study(suites: Sequence[str], n: int, seed: int, duration: float,
         if bar:
             bar.update(f"{job.suite}/{job.condition}/{job.law}")
 
-    if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [(job, pool.submit(_run, job, duration, dt_arm)) for job in work]
-            for job, fut in futures:
-                collect(job, fut.result())
-    else:
-        for job in work:
-            collect(job, _run(job, duration, dt_arm))
+    for job, res in run_all(_run, work, (duration, dt_arm), backend, jobs, address):
+        collect(job, res)
     out: dict[str, Any] = {"n": n, "seed": seed, "duration": duration, "suites": {}}
     for suite in suites:
         summary: dict[str, dict[str, Any]] = {}
@@ -220,7 +217,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--conditions", nargs="+", help="only these conditions (default: all)")
     ap.add_argument("--duration", type=positive_float, default=5.0,
                     help="simulated seconds per run")
-    ap.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
+    ap.add_argument("--jobs", type=positive_int, default=1,
+                    help="worker processes (pool), CPUs of the local Ray instance (ray)")
+    ap.add_argument("--backend", choices=BACKENDS, default="pool",
+                    help="where the trials run: a local process pool, or Ray (a local "
+                         "instance, or the cluster at --address); the same table either way")
+    ap.add_argument("--address", help="--backend ray: the cluster (e.g. HEAD:6379, auto, "
+                                      "ray://HEAD:10001)")
     ap.add_argument("--out", default="runs/study", help="output directory")
     ap.add_argument("--no-plots", action="store_true")
     args = ap.parse_args(argv)
@@ -228,8 +231,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     unknown = set(args.conditions or ()) - known
     if unknown:
         ap.error(f"unknown condition(s) {sorted(unknown)}; known: {sorted(known)}")
-    result = run_study(args.suites, args.n, args.seed, args.duration, args.conditions,
-                       args.jobs)
+    if args.address and args.backend != "ray":
+        ap.error("--address is for --backend ray")
+    try:
+        result = run_study(args.suites, args.n, args.seed, args.duration, args.conditions,
+                           args.jobs, backend=args.backend, address=args.address)
+    except BackendError as exc:
+        return fail("study", str(exc))
     print(report(result, Path(args.out), plots=not args.no_plots))
     print(f"study: wrote {args.out}/study.md, study.json"
           + ("" if args.no_plots else " and the plots"), flush=True)
