@@ -95,3 +95,103 @@ def test_a_description_without_contacts_is_refused():
         StabilityModel(urdf, "base_link", PAPER_ROBOT.wheel_joints, ["arm_link_1"])
     with pytest.raises(StabilityError, match="2 distinct ground contacts"):
         StabilityModel(urdf, "base_link", PAPER_ROBOT.wheel_joints, [])
+
+
+# -- the platform controller with stability.enabled ---------------------------------------------
+
+def _odom_bytes(t: float, x: float, v: float = 0.0) -> bytes:
+    from smc_ros import wire
+
+    sec, nanosec = wire.split_seconds(t)
+    return wire.encode_odometry(sec, nanosec, "odom", "base_link", (x, 0.0, 0.1),
+                                (0.0, 0.0, 0.0, 1.0), (v, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+def _joint_bytes(t: float, q) -> bytes:
+    from smc_ros import wire
+
+    sec, nanosec = wire.split_seconds(t)
+    names = list(PAPER_ROBOT.arm_joints)
+    return wire.encode_joint_state(sec, nanosec, "", names, list(q), [0.0] * 3, [0.0] * 3)
+
+
+def _cmds(n) -> list[tuple[float, float]]:
+    from geometry_msgs.msg import Twist
+
+    return [(m.linear.x, m.angular.z) for m in n.decoded("/cmd_vel", Twist)]
+
+
+def test_commands_stay_in_the_margins_and_the_watchdog_ramps_to_rest(make_node):
+    """Without the URDF yet, the fallback: the first command from rest rises at 1 m/s^2.
+    With it and the arm at q(0): the line at 1.5 m/s, then the odometry stops: every
+    watchdog tick brakes by at most (2.03 / 1.5) m/s^2 x 0.02 s, on to rest: a ramp, not a
+    step to zero."""
+    from std_msgs.msg import String
+
+    from smc_platform_controller.node import PlatformControllerNode
+
+    n = make_node(PlatformControllerNode, **{"stability.enabled": True, "law": "smc",
+                                             "reference.type": "line", "reference.v_r": 1.5,
+                                             "state_timeout": 0.1})
+    n.feed("/odom", _odom_bytes(1e-3, 0.0))
+    assert _cmds(n)[-1][0] == pytest.approx(1e-3, rel=1e-6)      # 1 m/s^2 x 1 ms
+    n.feed("/robot_description", String(data=urdf_path(PAPER_ROBOT).read_text()))
+    assert n.log.count("stability: the robot's margins from /robot_description") == 1
+    x = v = 0.0
+    for k in range(2, 1500):
+        t = k * 1e-3
+        n.feed("/joint_states", _joint_bytes(t, (1.0, 0.9, 0.4)))
+        n.feed("/odom", _odom_bytes(t, x, v))
+        v = _cmds(n)[-1][0]
+        x += v * 1e-3
+    assert v == pytest.approx(1.5)
+    n.watchdog(after=0.12)   # stale from 0.1 s: tripped, the first step of the ramp sent
+    speeds = [_cmds(n)[-1][0]]
+    for _ in range(80):
+        n.watchdog(after=0.02)
+        speeds.append(_cmds(n)[-1][0])
+    steps = -np.diff([1.5, *speeds])
+    brake = 2.03 / 1.5
+    assert steps.max() <= brake * 0.02 * 1.01 and steps.max() > 0.5 * brake * 0.02
+    assert speeds[0] > 1.4 and speeds[-1] == 0.0
+
+
+def test_a_hard_stop_with_the_arm_leaning_forward(make_node):
+    """The base on a line at 1.5 m/s with the arm leaning forward (braking margin 1.71 m/s^2),
+    told to stop at 3 s (the reference switched to hold): without the margins it brakes at
+    the wheels' 2 m/s^2 and tips over (0.2 rad); with them it ramps down and stays level
+    (largest tilt 7e-7 rad, measured)."""
+    from inprocess import InProcessLoop, TestableNode
+    from std_msgs.msg import String
+
+    from mm_bringup import scenario
+    from mm_sim_bridge.sim_node import EXIT_DIVERGED, SimNode
+    from smc_arm_controller.node import ArmControllerNode
+    from smc_platform_controller.node import PlatformControllerNode
+
+    tilts = {}
+    for enabled in (False, True):
+        nodes = [TestableNode(SimNode, scenario.sim_params(5.0, initial_arm=[math.pi / 2, 1.2,
+                                                                            0.3])),
+                 TestableNode(PlatformControllerNode, {
+                     "law": "smc", "reference.type": "line", "reference.v_r": 1.5,
+                     "stability.enabled": enabled}),
+                 TestableNode(ArmControllerNode, {"reference.type": "hold"})]
+        try:
+            sim, pf, _ = nodes
+            if enabled:
+                pf.feed("/robot_description", String(data=sim.node.world.urdf))
+            loop = InProcessLoop(*nodes)
+            code = None
+            for k in range(5000):
+                if k == 3000:
+                    assert pf.set(**{"reference.type": "hold"}).successful
+                code = loop.step()
+                if code is not None:
+                    break
+            tilts[enabled] = (sim.node.world.max_tilt[0], code)
+        finally:
+            for node in nodes:
+                node.close()
+    assert tilts[False][0] > 0.1 and tilts[False][1] == EXIT_DIVERGED
+    assert tilts[True][0] < 0.01 and tilts[True][1] is None

@@ -20,7 +20,7 @@ SRC = ROOT / "src"
 #: codec (``wire``), which the simulator's and the tools' cores share.
 NODE_MODULES = {
     "smc_ros": {"controller_node", "node_params", "qos", "run", "topics"},
-    "smc_platform_controller": {"node"},
+    "smc_platform_controller": {"node", "stability_topics"},
     "smc_arm_controller": {"node", "base_topics", "task_topics"},
     "mm_sim_bridge": {"sim_node", "sim_inputs", "state_publisher"},
     "mm_bag": {"record", "play"},

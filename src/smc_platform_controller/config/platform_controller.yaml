@@ -36,6 +36,20 @@ platform_controller:
     limits.alpha_max: 0.0
     # |v omega| (centripetal acceleration) limit [m/s^2], enforced by reducing |omega|; 0 disables (in [0, 1000])
     limits.lat_accel_max: 3.0
+    # keep every command inside the robot's stability margins (the URDF from /robot_description, the arm's pose from /joint_states) and ramp every stop
+    stability.enabled: false
+    # the margins are divided by this (in [1, 100])
+    stability.safety_factor: 1.5
+    # the deceleration [m/s^2] the robot's driver brakes at when commands stop: braking from any command sent must be safe (in [0, 100])
+    stability.driver_brake: 1.0
+    # the acceleration limit [m/s^2] in every direction until the URDF and the joint states have come (in [0.001, 100])
+    stability.fallback_accel: 1.0
+    # the URDF link the commands move
+    stability.base_link: "base_link"
+    # the URDF's driven wheel joints (their links' contacts) (at least 1 elements)
+    stability.wheel_joints: ["left_wheel_joint", "right_wheel_joint"]
+    # the URDF's caster links (their contacts) (at least 0 elements)
+    stability.caster_links: ["left_caster", "right_caster"]
     # gain k1 > 0 of k1 xe in v (eq. 12) (in [1e-09, 10000])
     paper.k1: 8.0
     # switching gain k2 > 0 of omega (eqs. 11-12) (in [1e-09, 10000])

@@ -87,6 +87,11 @@ class PlatformLaw(Law):
         ``a_max``/``alpha_max`` at the switch."""
         self._prev = old._prev
 
+    def sent(self, v: float, omega: float) -> None:
+        """The command actually sent (limited further by the node): the rate limits go on
+        from it."""
+        self._prev = (v, omega)
+
     def raw(self, xe, ye, the, v_r, omega_r, v_r_dot):
         """``(v, omega, sliding variables, singular flags)`` before the limits."""
         raise NotImplementedError

@@ -29,8 +29,9 @@ from smc_platform_controller.reference import (
     Streamed,
     make_reference,
 )
+from smc_platform_controller.stability_topics import STABILITY_SPECS, StabilityInput
 from smc_ros import wire
-from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
+from smc_ros.controller_node import WATCHDOG_PERIOD, SlidingModeControllerNode, bools, floats
 from smc_ros.qos import COMMAND_PUB, RELIABLE
 from smc_ros.run import destroyed_on_failure, run_node
 from smc_ros.topics import stamp_seconds
@@ -66,7 +67,7 @@ REFERENCE_SPECS: tuple[ParamSpec, ...] = (
 #: each law's.
 PARAM_GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("", NODE_SPECS), ParamGroup("reference", REFERENCE_SPECS), LIMITS,
-    *(cls.group() for cls in LAWS.values()))
+    ParamGroup("stability", STABILITY_SPECS), *(cls.group() for cls in LAWS.values()))
 
 QUATERNION_TOLERANCE = 1e-3
 
@@ -80,7 +81,10 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self.law: PlatformLaw | None = None
         self.reference: PlatformReference | None = None
         self._streamed: Streamed | None = None
+        self.stability: StabilityInput | None = None
         self.bind_parameters(PARAM_GROUPS)
+        if self.params.stability.enabled:
+            self.stability = StabilityInput(self, self.params.stability)
         self._stamped = bool(self.params.stamped)
         self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
                                                     "/cmd_vel", COMMAND_PUB)
@@ -109,6 +113,8 @@ class PlatformControllerNode(SlidingModeControllerNode):
             law.continue_from(self.law)
         self.law = law
         self._reference_values = (v.reference, v.initial_error)
+        if self.stability is not None:
+            self.stability.values = v.stability
 
     def on_time_reset(self) -> None:
         self.reference = None
@@ -151,7 +157,12 @@ class PlatformControllerNode(SlidingModeControllerNode):
                 x_r, y_r, th_r, v_r, w_r, v_r_dot = self.reference.sample(t)
             xe, ye, the = kanayama_error(x_r, y_r, th_r, x, y, th)
             out = self.law.compute(xe, ye, the, v_r, w_r, v_r_dot, dt)
-            v, w = float(out.v), float(out.omega)
+            v, w, kept = float(out.v), float(out.omega), False
+            if self.stability is not None:
+                v, w, kept = self.stability.limit(self.step_clock.last, v, w,
+                                                  (msg.linear[0], msg.angular[2]),
+                                                  self.watchdog.timeout)
+                self.law.sent(v, w)
             self.answer(self._command(v, w, msg.header))
             singular = bool(out.singular)
             status = SlidingModeState.STATUS_SINGULAR if singular else SlidingModeState.STATUS_OK
@@ -162,7 +173,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
                 sliding_names=self.law.SLIDING_NAMES, sliding_variable=floats(out.s),
                 output_names=OUTPUTS, output=[v, w],
                 output_raw=floats((out.v_raw, out.omega_raw)),
-                saturated=bools((out.sat_v, out.sat_omega)), status=status,
+                saturated=bools((out.sat_v or kept, out.sat_omega or kept)), status=status,
                 message="xe = 0: law (12) undefined, ye/xe term left out" if singular else ""))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
@@ -190,18 +201,25 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self.publish(self.cmd_pub, self._command(v, w, header))
 
     def send_safe(self, reason: str, status: int, header) -> None:
-        """Zero velocity (the base brakes)."""
-        self._send(0.0, 0.0, header)
+        """Zero velocity (the base brakes); with ``stability.enabled`` one step of a ramp
+        to rest from the last command, within the margins (S7)."""
+        v = w = 0.0
+        if self.stability is not None:
+            v, w = self.stability.brake(self.step_clock.last or 0.0, WATCHDOG_PERIOD)
+        self._send(v, w, header)
         nan = [math.nan] * 3
         self.publish_state(header, SlidingModeState(
             law=self.params.law, axis_names=AXES, reference=nan, feedback=nan, error=nan,
             error_dot=nan, sliding_names=self.law.SLIDING_NAMES,
             sliding_variable=[math.nan] * len(self.law.SLIDING_NAMES), output_names=OUTPUTS,
-            output=[0.0, 0.0], output_raw=[0.0, 0.0], saturated=[False, False],
+            output=[v, w], output_raw=[0.0, 0.0], saturated=[False, False],
             status=status, message=reason))
 
     def on_shutdown(self) -> None:
-        if self.watchdog.last_arrival is not None:
+        """A zero on the way out; with ``stability.enabled`` none: the robot's driver holds
+        the last command for its timeout and brakes at ``driver_brake`` (safe, S6), where a
+        zero would be braked at the driver's full acceleration."""
+        if self.watchdog.last_arrival is not None and self.stability is None:
             self._send(0.0, 0.0, self.last_header())
 
 

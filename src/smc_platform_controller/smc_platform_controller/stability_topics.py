@@ -1,0 +1,120 @@
+"""The platform controller's stability input (rclpy side): the robot's URDF on
+``/robot_description`` and the arm's pose on ``/joint_states``, turned into the envelope of
+the commands the robot bears (:mod:`smc_platform_controller.motion_limits`), with the last
+command sent (stops and catch-ups are ramps from it).
+
+Opt-in (``stability.enabled``): until the URDF and a joint state have come the envelope is
+the fixed ``stability.fallback_accel`` in every direction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from smc_core.params import ParamSpec, ParamValues
+from smc_platform_controller.motion_limits import Envelope, brake_step, limit
+from smc_platform_controller.stability import StabilityError, StabilityModel
+from smc_ros import wire
+from smc_ros.qos import BASE_MOTION_IN, DESCRIPTION
+from smc_ros.topics import create_wire_subscription
+
+#: ``stability.*``.
+STABILITY_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("enabled", False, "keep every command inside the robot's stability margins "
+              "(the URDF from /robot_description, the arm's pose from /joint_states) and "
+              "ramp every stop", read_only=True),
+    ParamSpec("safety_factor", 1.5, "the margins are divided by this", lo=1.0, hi=100.0),
+    ParamSpec("driver_brake", 1.0, "the deceleration [m/s^2] the robot's driver brakes at "
+              "when commands stop: braking from any command sent must be safe",
+              lo=0.0, hi=100.0),
+    ParamSpec("fallback_accel", 1.0, "the acceleration limit [m/s^2] in every direction "
+              "until the URDF and the joint states have come", lo=1e-3, hi=100.0),
+    ParamSpec("base_link", "base_link", "the URDF link the commands move", read_only=True),
+    ParamSpec("wheel_joints", ["left_wheel_joint", "right_wheel_joint"], "the URDF's driven "
+              "wheel joints (their links' contacts)", min_length=1, read_only=True),
+    ParamSpec("caster_links", ["left_caster", "right_caster"], "the URDF's caster links "
+              "(their contacts)", min_length=0, read_only=True, item=str),
+)
+
+#: How often the envelope follows the arm [s].
+UPDATE_PERIOD = 0.02
+
+
+def box(accel: float) -> Envelope:
+    """The envelope ``|v'| <= accel``, ``|v omega| <= accel``."""
+    square = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    return Envelope(square, np.zeros(2), 1.0 / accel)
+
+
+class StabilityInput:
+    def __init__(self, node: Node, v: ParamValues) -> None:
+        self._node, self.values = node, v
+        self.model: StabilityModel | None = None
+        self.envelope = box(v.fallback_accel)
+        self._joints: dict[str, float] = {}
+        self._updated = -math.inf
+        #: The last command sent and its time (None before the first).
+        self.last: tuple[float, float, float] | None = None
+        node.create_subscription(String, "/robot_description", self._on_description,
+                                 DESCRIPTION)
+        create_wire_subscription(node, JointState, "/joint_states", wire.decode_joint_state,
+                                 self._on_joints, BASE_MOTION_IN, self._refused)
+
+    def _refused(self, reason: str) -> None:
+        self._node.get_logger().warning(f"/joint_states: {reason}; not used",
+                                        throttle_duration_sec=5.0)
+
+    def _on_description(self, msg: String) -> None:
+        if self.model is not None:
+            return
+        v = self.values
+        try:
+            self.model = StabilityModel(msg.data, v.base_link, v.wheel_joints, v.caster_links)
+        except StabilityError as exc:
+            self._node.get_logger().error(f"stability: {exc}; the fallback limits stay")
+            return
+        self._node.get_logger().info("stability: the robot's margins from /robot_description")
+
+    def _on_joints(self, msg: wire.JointStateView) -> None:
+        if self.model is None or len(msg.position) != len(msg.name):
+            return
+        self._joints = {n: p for n, p in zip(msg.name, msg.position, strict=True)
+                        if math.isfinite(p) and self.model.model.existJointName(n)}
+
+    def _update(self, t: float) -> None:
+        if self.model is None or not self._joints or t - self._updated < UPDATE_PERIOD:
+            return
+        try:
+            margins = self.model.margins(self._joints)
+        except StabilityError as exc:
+            self._node.get_logger().error(f"stability: {exc}", throttle_duration_sec=5.0)
+            return
+        self.envelope = Envelope.of(margins, self.model.polygon, self.values.safety_factor)
+        self._updated = t
+
+    def limit(self, t: float, v: float, w: float, measured: tuple[float, float],
+              gap: float) -> tuple[float, float, bool]:
+        """The command to send at ``t`` for the law's ``(v, w)``: from the last one sent, or,
+        after more than ``gap`` without one (a stall, a partition, the first), from the
+        base's measured motion."""
+        self._update(t)
+        if self.last is None or not 0.0 < t - self.last[0] <= gap:
+            v0, w0, dt = measured[0], measured[1], 1e-3
+        else:
+            v0, w0, dt = self.last[1], self.last[2], t - self.last[0]
+        out = limit(self.envelope, v0, w0, v, w, dt, self.values.driver_brake)
+        self.last = (t, out[0], out[1])
+        return out
+
+    def brake(self, t: float, dt: float) -> tuple[float, float]:
+        """One step of a ramp to rest from the last command (the watchdog's output)."""
+        if self.last is None:
+            return 0.0, 0.0
+        v, w = brake_step(self.envelope, self.last[1], self.last[2], dt)
+        self.last = (t, v, w)
+        return v, w
