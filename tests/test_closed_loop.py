@@ -30,14 +30,14 @@ def last_ok(states):
 
 
 def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
-             sim_params: dict | None = None, during=None):
+             sim_params: dict | None = None, during=None, platform: dict | None = None):
     """The three processes in lockstep for ``duration``; ``during(sim, arm, joints)`` runs
-    while they do."""
+    while they do; ``platform``: more parameters of the platform controller."""
     arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
-    procs.start("smc_platform_controller", "platform_controller",
-                params=scenario.platform_params(platform_law))
+    pf = procs.start("smc_platform_controller", "platform_controller",
+                     params=scenario.platform_params(platform_law, **(platform or {})))
     arm = procs.start("smc_arm_controller", "arm_controller",
                       params=scenario.arm_params(arm_law))
     probe.wait_for_publishers("/cmd_vel", timeout=30.0)
@@ -48,8 +48,12 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     # matched this probe and the arm controller, so the probe records every step.
     probe.wait_for_publishers("/joint_states", timeout=30.0)
     probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
-    probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0) >= 2,
-                     30.0, "the sim's /joint_states matched to this probe and the arm")
+    readers = 3 if (platform or {}).get("stability.enabled") else 2
+    probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0)
+                     >= readers, 30.0, "the sim's /joint_states matched to its readers")
+    if readers == 3:
+        probe.wait_until(lambda: "stability: the robot's margins" in pf.output(), 30.0,
+                         "the platform controller's margins from the sim's URDF")
     resume(probe)
     if during is not None:
         during(sim, arm, joints)
@@ -171,6 +175,31 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     assert a == b   # bit-identical positions and velocities at every step
     # The second run was held up: the step the sim stopped in and the next one are slow.
     assert int(re.search(r"(\d+) steps over", counts[1]).group(1)) >= 2, counts[1]
+
+
+def test_lockstep_runs_with_the_stability_limits_are_deterministic(probe, tmp_path):
+    """stability.enabled: the envelope follows the joint state older than each odometry, so
+    two runs are the same run bit for bit while the limits bind (the start from rest is a
+    ramp inside the margins)."""
+    from harness import ProcessGroup
+
+    runs, limited = [], []
+    for k in range(2):
+        group = ProcessGroup(tmp_path / f"run{k}")
+        pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
+        try:
+            *_, joints = run_loop(group, probe, 0.5, platform={"stability.enabled": True})
+            runs.append(_by_stamp(list(joints)))
+            limited.append(sum(1 for m in pf_states if m.status == 0 and m.saturated[0]
+                               and abs(m.output[0]) < 1.49))
+        finally:
+            group.stop_all()
+        probe.received.clear()
+        for sub in list(probe.node.subscriptions):
+            probe.node.destroy_subscription(sub)
+    a, b = runs
+    assert len(a) == 501 and a == b
+    assert limited[0] == limited[1] > 50
 
 
 def run_iiwa(procs, probe, law: str, duration: float):

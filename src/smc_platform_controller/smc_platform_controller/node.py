@@ -84,7 +84,9 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self.stability: StabilityInput | None = None
         self.bind_parameters(PARAM_GROUPS)
         if self.params.stability.enabled:
-            self.stability = StabilityInput(self, self.params.stability)
+            self.stability = StabilityInput(self, self.params.stability,
+                                            self.params.time_source == "stamp",
+                                            lambda: self.step_clock.last or 0.0)
         self._stamped = bool(self.params.stamped)
         self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
                                                     "/cmd_vel", COMMAND_PUB)

@@ -4,12 +4,17 @@ the commands the robot bears (:mod:`smc_platform_controller.motion_limits`), wit
 command sent (stops and catch-ups are ramps from it).
 
 Opt-in (``stability.enabled``): until the URDF and a joint state have come the envelope is
-the fixed ``stability.fallback_accel`` in every direction.
+the fixed ``stability.fallback_accel`` in every direction. A state of time ``t`` takes the
+newest joint state *older* than ``t`` (a simulator publishes a step's joint states and
+odometry together, in either order at the controller: the rule makes a lockstep run the same
+run every time, as the arm controller's base input does).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 from rclpy.node import Node
@@ -52,11 +57,13 @@ def box(accel: float) -> Envelope:
 
 
 class StabilityInput:
-    def __init__(self, node: Node, v: ParamValues) -> None:
+    def __init__(self, node: Node, v: ParamValues, by_stamp: bool = True,
+                 state_time: Callable[[], float] = lambda: 0.0) -> None:
         self._node, self.values = node, v
+        self._by_stamp, self._state_time = by_stamp, state_time
         self.model: StabilityModel | None = None
         self.envelope = box(v.fallback_accel)
-        self._joints: dict[str, float] = {}
+        self._joints: deque[tuple[float, dict[str, float]]] = deque(maxlen=8)
         self._updated = -math.inf
         #: The last command sent and its time (None before the first).
         self.last: tuple[float, float, float] | None = None
@@ -83,14 +90,19 @@ class StabilityInput:
     def _on_joints(self, msg: wire.JointStateView) -> None:
         if self.model is None or len(msg.position) != len(msg.name):
             return
-        self._joints = {n: p for n, p in zip(msg.name, msg.position, strict=True)
-                        if math.isfinite(p) and self.model.model.existJointName(n)}
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = stamp if self._by_stamp else self._state_time()
+        if self._joints and t < self._joints[-1][0]:
+            self._joints.clear()   # time went back (a reset)
+        self._joints.append((t, {n: p for n, p in zip(msg.name, msg.position, strict=True)
+                                 if math.isfinite(p) and self.model.model.existJointName(n)}))
 
     def _update(self, t: float) -> None:
-        if self.model is None or not self._joints or t - self._updated < UPDATE_PERIOD:
+        older = [j for s, j in self._joints if s < t]
+        if self.model is None or not older or 0.0 <= t - self._updated < UPDATE_PERIOD:
             return
         try:
-            margins = self.model.margins(self._joints)
+            margins = self.model.margins(older[-1])
         except StabilityError as exc:
             self._node.get_logger().error(f"stability: {exc}", throttle_duration_sec=5.0)
             return
