@@ -195,3 +195,57 @@ def test_a_hard_stop_with_the_arm_leaning_forward(make_node):
                 node.close()
     assert tilts[False][0] > 0.1 and tilts[False][1] == EXIT_DIVERGED
     assert tilts[True][0] < 0.01 and tilts[True][1] is None
+
+
+def _partitioned(cut: set[str], at: float = 0.2, down: float = 2.0,
+                 duration: float = 3.0, **sim_extra) -> tuple[float, int | None]:
+    """The paper scenario in lockstep with the topics ``cut`` not reaching the sim for
+    ``down`` seconds from ``at``: the sim holds their last command for ``command_timeout``,
+    then brakes the base / idles the arm. The largest tilt and the sim's fault code."""
+    from inprocess import InProcessLoop, TestableNode
+
+    from mm_bringup import scenario
+    from mm_sim_bridge.sim_node import SimNode
+    from smc_arm_controller.node import ArmControllerNode
+    from smc_platform_controller.node import PlatformControllerNode
+
+    nodes = [TestableNode(SimNode, scenario.sim_params(duration, **sim_extra)),
+             TestableNode(PlatformControllerNode, scenario.platform_params()),
+             TestableNode(ArmControllerNode, scenario.arm_params())]
+    try:
+        sim = nodes[0]
+        loop = InProcessLoop(*nodes)
+        to_sim = [wanted for _, dst, wanted in loop.routes if dst is sim]
+        code = None
+        for k in range(round(duration / 1e-3)):
+            if k == round(at / 1e-3):
+                for wanted in to_sim:
+                    wanted.difference_update(cut)
+            if k == round((at + down) / 1e-3):
+                for wanted in to_sim:
+                    wanted.update(cut)
+            code = loop.step()
+            if code is not None:
+                break
+        return sim.node.world.max_tilt[0], code
+    finally:
+        for node in nodes:
+            node.close()
+
+
+def test_the_partition_tip_over_is_the_arms_held_effort_not_the_bases_hold_and_brake():
+    """#28's tip-over (the link down 2 s, 0.2 s into the paper scenario), in lockstep: the
+    base's command held 0.5 s and then braked, the arm still commanded, leaves the base level
+    (0.005 rad, as without a partition); the arm's last effort held 0.5 s, the base still
+    commanded, tips the robot over (0.204 rad at 0.58 s), as losing both does; held for 0.05 s
+    instead (command_timeout) it does not (0.11 rad, after the link is back: the arm's
+    catch-up)."""
+    from mm_sim_bridge.sim_node import EXIT_DIVERGED
+
+    base, arm = "/cmd_vel", "/effort_controller/commands"
+    tilt, code = _partitioned({base})
+    assert code is None and tilt < 0.02, tilt
+    tilt, code = _partitioned({arm})
+    assert code == EXIT_DIVERGED and tilt > 0.2, tilt
+    tilt, code = _partitioned({base, arm}, command_timeout=0.05)
+    assert code is None and tilt < 0.18, tilt

@@ -1,0 +1,96 @@
+"""Network partitions during the paper scenario, as #28's field report measured them: the sim
+on one host, both controllers on the other (two network namespaces, one veth, default Fast
+DDS over UDP), realtime at 250 Hz, the link down for ``--down`` seconds at ``--at`` seconds
+into the motion; prints each run's largest tilt of the base and whether it tipped over,
+with and without the platform's stability limits (``stability.enabled``).
+
+    sudo .venv/bin/python scripts/partition_runs.py --at 0.2 0.4 0.6 3.0 --runs 10
+
+Needs root (network namespaces) and iproute2/iptables, as the two-host tests do.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+import time
+from pathlib import Path
+from tempfile import TemporaryDirectory
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from netns import TwoHosts, available
+
+from mm_bringup import scenario
+from mm_bringup.procs import ProcessGroup, executable, write_params_file
+
+TILT = re.compile(r"maximum tilt of the base ([0-9.]+) rad at t = ([0-9.]+) s")
+
+
+def one_run(hosts: TwoHosts, workdir: Path, at: float, down: float, stability: bool,
+            duration: float) -> tuple[float, float, bool]:
+    group = ProcessGroup(workdir)
+
+    def node(host: str, pkg: str, exe: str, params: dict, label: str):
+        pfile = write_params_file(workdir / f"{label}.yaml", params)
+        cmd = [str(executable(pkg, exe)), "--ros-args", "--params-file", str(pfile)]
+        return group.start_command(hosts.command(host, cmd), label, hosts.env())
+
+    try:
+        node("base", "smc_platform_controller", "platform_controller",
+             scenario.platform_params(**{"stability.enabled": stability}), "platform")
+        node("base", "smc_arm_controller", "arm_controller", scenario.arm_params(), "arm")
+        sim = node("robot", "mm_sim_bridge", "sim", scenario.sim_params(
+            duration, mode="realtime", control_substeps=4), "sim")
+        deadline = time.monotonic() + 60.0
+        while "loop closed" not in sim.output():
+            if time.monotonic() > deadline or not sim.alive():
+                raise RuntimeError(sim.output()[-2000:])
+            time.sleep(0.01)
+        time.sleep(at)
+        hosts.link(False)
+        time.sleep(down)
+        hosts.link(True)
+        sim.wait(120)
+    finally:
+        group.stop_all()
+    out = sim.output()
+    m = TILT.search(out)
+    return (float(m.group(1)) if m else float("nan"), float(m.group(2)) if m else float("nan"),
+            "tip-over" in out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--at", type=float, nargs="+", default=[0.2, 0.4, 0.6, 3.0])
+    ap.add_argument("--down", type=float, default=2.0)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--duration", type=float, default=7.0)
+    ap.add_argument("--stability", choices=["off", "on", "both"], default="both")
+    args = ap.parse_args()
+    why = available()
+    if why:
+        print(f"partition_runs: {why}", file=sys.stderr)
+        return 2
+    modes = {"off": [False], "on": [True], "both": [False, True]}[args.stability]
+    hosts = TwoHosts(os.getpid())
+    try:
+        with TemporaryDirectory() as tmp:
+            for at in args.at:
+                for stability in modes:
+                    rows = [one_run(hosts, Path(tmp) / f"{at}-{stability}-{k}", at, args.down,
+                                    stability, args.duration) for k in range(args.runs)]
+                    tips = sum(r[2] for r in rows)
+                    tilts = " ".join(f"{r[0]:.3f}" for r in rows)
+                    print(f"link down {args.down} s at {at} s, stability "
+                          f"{'on ' if stability else 'off'}: tipped {tips}/{len(rows)}, "
+                          f"largest tilt [rad] {tilts}", flush=True)
+    finally:
+        hosts.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
