@@ -51,12 +51,7 @@ def converged_time(a: dict[str, Any]) -> float:
 def ee_metrics(a: dict[str, Any]) -> dict[str, Any]:
     t, e = a["t"], a["error"]
     t_conv = converged_time(a)
-    after = (metrics.max_after(t, e, t_conv) if math.isfinite(t_conv)
-             else np.full(e.shape[1], np.nan))
-    axes = {name: {"rmse": float(metrics.rmse(t, e)[i]), "iae": float(metrics.iae(t, e)[i]),
-                   "ise": float(metrics.ise(t, e)[i]), "max_after_conv": float(after[i]),
-                   "final_abs": float(abs(e[-1, i]))}
-            for i, name in enumerate(a["axes"])}
+    axes = metrics.error_table(t, e, t_conv, a["axes"])
     statuses = {int(s): int((a["status"] == s).sum()) for s in np.unique(a["status"])}
     return {"frame": a["frame"], "steps": int(t.size), "duration": float(t[-1] - t[0]),
             "threshold": THRESHOLD, "orientation_threshold": ORIENTATION_THRESHOLD,

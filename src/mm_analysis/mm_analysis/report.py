@@ -81,13 +81,7 @@ def state_arrays(states: list[Any]) -> dict[str, np.ndarray] | None:
 def controller_metrics(a: dict[str, Any], threshold: float) -> dict[str, Any]:
     t, e, u = a["t"], a["error"], a["output"]
     t_conv = metrics.time_to_below(t, e, threshold)
-    after = (metrics.max_after(t, e, t_conv) if math.isfinite(t_conv)
-             else np.full(e.shape[1], np.nan))
-    per_axis = {name: {"rmse": float(metrics.rmse(t, e)[i]), "iae": float(metrics.iae(t, e)[i]),
-                       "ise": float(metrics.ise(t, e)[i]),
-                       "max_after_conv": float(after[i]),
-                       "final_abs": float(abs(e[-1, i]))}
-                for i, name in enumerate(a["axes"])}
+    per_axis = metrics.error_table(t, e, t_conv, a["axes"])
     per_output = {name: {"effort": float(metrics.effort(t, u)[i]),
                          "chattering": float(metrics.total_variation_rate(t, u)[i]),
                          "peak_abs": float(np.abs(u[:, i]).max()),

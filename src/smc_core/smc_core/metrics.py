@@ -5,6 +5,9 @@ Every function takes a time vector ``t`` (s, increasing) and samples along axis 
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 
 
@@ -63,6 +66,21 @@ def max_after(t: np.ndarray, e: np.ndarray, t_from: float) -> np.ndarray:
     if not mask.any():
         return np.full(e.shape[1:] if e.ndim > 1 else (), np.nan)
     return e[mask].max(axis=0)
+
+
+def error_table(t: np.ndarray, e: np.ndarray, t_conv: float,
+                names: Sequence[str]) -> dict[str, dict[str, float]]:
+    """Per axis (a column of ``e``, named by ``names``): ``rmse``, ``iae``, ``ise``,
+    ``max_after_conv`` (max |e| from ``t_conv`` on; nan when it never converged) and
+    ``final_abs``: the reports' per-axis error metrics."""
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(e, dtype=float)
+    after = (max_after(t, e, t_conv) if math.isfinite(t_conv)
+             else np.full(e.shape[1], np.nan))
+    columns = {"rmse": rmse(t, e), "iae": iae(t, e), "ise": ise(t, e),
+               "max_after_conv": after, "final_abs": np.abs(e[-1])}
+    return {name: {key: float(v[i]) for key, v in columns.items()}
+            for i, name in enumerate(names)}
 
 
 def total_variation_rate(t: np.ndarray, u: np.ndarray) -> np.ndarray:
