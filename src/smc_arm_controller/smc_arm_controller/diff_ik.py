@@ -30,6 +30,7 @@ from smc_arm_controller.task import (
     TargetSample,
     log_rotation,
 )
+from smc_core.functions import rate_limit
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,8 @@ class DifferentialIK:
         self._rows = slice(0, 6 if settings.orientation else 3)
         self._bounded = bool(np.isfinite(settings.lower).any() or np.isfinite(settings.upper).any())
         self._inv_v_max, self._two_a = 1.0 / settings.v_max, 2.0 * settings.a_max
+        #: Below this smallest singular value the damping acts and the status says singular.
+        self._eps = 2.0 * settings.damping
 
     def _task_velocity(self, target: TargetSample, base: BasePose, motion: BaseMotion,
                        p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -105,8 +108,7 @@ class DifferentialIK:
         S2, U = np.linalg.eigh(J @ J.T)
         S2 = np.maximum(S2, 0.0)
         sigma_min = float(np.sqrt(S2[0]))
-        lam0 = self.s.damping
-        eps = 2.0 * lam0
+        lam0, eps = self.s.damping, self._eps
         lam2 = lam0 * lam0 * (1.0 - (sigma_min / eps) ** 2) if sigma_min < eps else 0.0
         JtU = J.T @ U
         dq = JtU @ ((U.T @ xdot) / (S2 + lam2))
@@ -122,8 +124,7 @@ class DifferentialIK:
         scale = float((np.abs(dq) * self._inv_v_max).max())
         if scale > 1.0:
             dq = dq / scale
-        step = s.a_max * dt
-        dq = self.dq + np.minimum(np.maximum(dq - self.dq, -step), step)
+        dq, _ = rate_limit(dq, self.dq, s.a_max * dt)
         if not self._bounded:
             return dq, False
         v_hi = np.sqrt(self._two_a * np.maximum(s.upper - self.q, 0.0))
@@ -159,7 +160,7 @@ class DifferentialIK:
         return IKStep(q, dq.copy(), ddq, self._status(e, sigma_min, at_limit), e, sigma_min)
 
     def _status(self, e: np.ndarray, sigma_min: float, at_limit: bool) -> int:
-        singular = sigma_min < 2.0 * self.s.damping
+        singular = sigma_min < self._eps
         ep, eo = e[:3], e[3:]
         on_target = math.sqrt(ep @ ep) <= self.s.tolerance and (
             eo.size == 0 or math.sqrt(eo @ eo) <= self.s.orientation_tolerance)

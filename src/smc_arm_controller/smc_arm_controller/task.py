@@ -63,10 +63,9 @@ def rot_z(a: float) -> np.ndarray:
 
 def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """URDF's convention: ``Rz(yaw) Ry(pitch) Rx(roll)``."""
-    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    return rot_z(yaw) @ Ry @ Rx
+    import pinocchio as pin
+
+    return pin.rpy.rpyToMatrix(roll, pitch, yaw)
 
 
 def log_rotation(R: np.ndarray) -> np.ndarray:
@@ -77,12 +76,10 @@ def log_rotation(R: np.ndarray) -> np.ndarray:
 
 
 def rotation_from_quaternion(x: float, y: float, z: float, w: float) -> np.ndarray:
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    """The rotation of a quaternion (normalised first)."""
+    import pinocchio as pin
+
+    return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
 
 
 @dataclass(frozen=True)
