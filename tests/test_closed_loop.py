@@ -159,9 +159,7 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
             counts.append(re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1))
         finally:
             group.stop_all()
-        probe.received.clear()
-        for sub in list(probe.node.subscriptions):
-            probe.node.destroy_subscription(sub)
+        probe.unsubscribe_all()
     a, b = runs
     print(f"lockstep: {counts}; first differing stamps: "
           f"{[t for t in sorted(a) if a[t] != b.get(t)][:5]}")
@@ -194,9 +192,7 @@ def test_lockstep_runs_with_the_stability_limits_are_deterministic(probe, tmp_pa
                                and abs(m.output[0]) < 1.49))
         finally:
             group.stop_all()
-        probe.received.clear()
-        for sub in list(probe.node.subscriptions):
-            probe.node.destroy_subscription(sub)
+        probe.unsubscribe_all()
     a, b = runs
     assert len(a) == 501 and a == b
     assert limited[0] == limited[1] > 50

@@ -68,6 +68,13 @@ class Probe:
                                                                    profile, raw=raw)
         return box
 
+    def unsubscribe_all(self) -> None:
+        """Drop every subscription and what it received (the next run starts afresh)."""
+        self.received.clear()
+        for sub in list(self.node.subscriptions):
+            self.node.destroy_subscription(sub)
+        self._subscriptions.clear()
+
     def publisher(self, topic: str, msg_type: type, qos: Any = None) -> Any:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
