@@ -63,7 +63,7 @@ class StabilityInput:
         self._by_stamp, self._state_time = by_stamp, state_time
         self.model: StabilityModel | None = None
         self.envelope = box(v.fallback_accel)
-        self._joints: deque[tuple[float, dict[str, float]]] = deque(maxlen=8)
+        self._joints: deque[tuple[float, tuple, tuple]] = deque(maxlen=8)
         self._updated = -math.inf
         #: The last command sent and its time (None before the first).
         self.last: tuple[float, float, float] | None = None
@@ -94,15 +94,17 @@ class StabilityInput:
         t = stamp if self._by_stamp else self._state_time()
         if self._joints and t < self._joints[-1][0]:
             self._joints.clear()   # time went back (a reset)
-        self._joints.append((t, {n: p for n, p in zip(msg.name, msg.position, strict=True)
-                                 if math.isfinite(p) and self.model.model.existJointName(n)}))
+        self._joints.append((t, msg.name, msg.position))   # read at the next update only
 
     def _update(self, t: float) -> None:
-        older = [j for s, j in self._joints if s < t]
+        older = [j for j in self._joints if j[0] < t]
         if self.model is None or not older or 0.0 <= t - self._updated < UPDATE_PERIOD:
             return
+        _, names, positions = older[-1]
+        joints = {n: p for n, p in zip(names, positions, strict=True)
+                  if math.isfinite(p) and self.model.model.existJointName(n)}
         try:
-            margins = self.model.margins(older[-1])
+            margins = self.model.margins(joints)
         except StabilityError as exc:
             self._node.get_logger().error(f"stability: {exc}", throttle_duration_sec=5.0)
             return
