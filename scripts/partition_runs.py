@@ -1,10 +1,13 @@
-"""Network partitions during the paper scenario, as #28's field report measured them: the sim
-on one host, both controllers on the other (two network namespaces, one veth, default Fast
-DDS over UDP), realtime at 250 Hz, the link down for ``--down`` seconds at ``--at`` seconds
-into the motion; prints each run's largest tilt of the base and whether it tipped over,
-with and without the platform's stability limits (``stability.enabled``).
+"""Network partitions and stalls during the paper scenario, as #28's field report measured
+them: the sim on one host, both controllers on the other (two network namespaces, one veth,
+default Fast DDS over UDP), realtime at 250 Hz, the link down for ``--down`` seconds at
+``--at`` seconds into the motion, or (``--stall``) the sim stopped (SIGSTOP) for that long;
+prints each run's largest tilt of the base and whether it tipped over, with the defaults or
+(``--defaults before``) with those before #28 (efforts held 0.5 s, no stability limits, no
+blend back to the arm's reference).
 
     sudo .venv/bin/python scripts/partition_runs.py --at 0.2 0.4 0.6 3.0 --runs 10
+    sudo .venv/bin/python scripts/partition_runs.py --stall --down 0.4 --at 0.2 3.0
 
 Needs root (network namespaces) and iproute2/iptables, as the two-host tests do.
 """
@@ -14,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import signal
 import sys
 import time
 from pathlib import Path
@@ -29,8 +33,13 @@ from mm_bringup.procs import ProcessGroup, executable, write_params_file
 TILT = re.compile(r"maximum tilt of the base ([0-9.]+) rad at t = ([0-9.]+) s")
 
 
-def one_run(hosts: TwoHosts, workdir: Path, at: float, down: float, stability: bool,
-            duration: float) -> tuple[float, float, bool]:
+#: The parameters before #28 (``--defaults before``), per node.
+BEFORE = {"platform": {"stability.enabled": False}, "arm": {"rejoin.gap": 0.0},
+          "sim": {"effort_timeout": 0.5}}
+
+
+def one_run(hosts: TwoHosts, workdir: Path, at: float, down: float, before: bool,
+            duration: float, stall: bool) -> tuple[float, float, bool]:
     group = ProcessGroup(workdir)
 
     def node(host: str, pkg: str, exe: str, params: dict, label: str):
@@ -38,21 +47,28 @@ def one_run(hosts: TwoHosts, workdir: Path, at: float, down: float, stability: b
         cmd = [str(executable(pkg, exe)), "--ros-args", "--params-file", str(pfile)]
         return group.start_command(hosts.command(host, cmd), label, hosts.env())
 
+    extra = BEFORE if before else {"platform": {}, "arm": {}, "sim": {}}
     try:
         node("base", "smc_platform_controller", "platform_controller",
-             scenario.platform_params(**{"stability.enabled": stability}), "platform")
-        node("base", "smc_arm_controller", "arm_controller", scenario.arm_params(), "arm")
+             scenario.platform_params(**extra["platform"]), "platform")
+        node("base", "smc_arm_controller", "arm_controller",
+             scenario.arm_params(**extra["arm"]), "arm")
         sim = node("robot", "mm_sim_bridge", "sim", scenario.sim_params(
-            duration, mode="realtime", control_substeps=4), "sim")
+            duration, mode="realtime", control_substeps=4, **extra["sim"]), "sim")
         deadline = time.monotonic() + 60.0
         while "loop closed" not in sim.output():
             if time.monotonic() > deadline or not sim.alive():
                 raise RuntimeError(sim.output()[-2000:])
             time.sleep(0.01)
         time.sleep(at)
-        hosts.link(False)
-        time.sleep(down)
-        hosts.link(True)
+        if stall:
+            sim.signal(signal.SIGSTOP)
+            time.sleep(down)
+            sim.signal(signal.SIGCONT)
+        else:
+            hosts.link(False)
+            time.sleep(down)
+            hosts.link(True)
         sim.wait(120)
     finally:
         group.stop_all()
@@ -68,25 +84,29 @@ def main() -> int:
     ap.add_argument("--down", type=float, default=2.0)
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--duration", type=float, default=7.0)
-    ap.add_argument("--stability", choices=["off", "on", "both"], default="both")
+    ap.add_argument("--defaults", choices=["now", "before", "both"], default="now")
+    ap.add_argument("--stall", action="store_true", help="stop the sim instead of the link")
     args = ap.parse_args()
     why = available()
     if why:
         print(f"partition_runs: {why}", file=sys.stderr)
         return 2
-    modes = {"off": [False], "on": [True], "both": [False, True]}[args.stability]
+    modes = {"now": [False], "before": [True], "both": [True, False]}[args.defaults]
+    what = "sim stopped" if args.stall else "link down"
     hosts = TwoHosts(os.getpid())
     try:
         with TemporaryDirectory() as tmp:
             for at in args.at:
-                for stability in modes:
-                    rows = [one_run(hosts, Path(tmp) / f"{at}-{stability}-{k}", at, args.down,
-                                    stability, args.duration) for k in range(args.runs)]
+                for before in modes:
+                    rows = [one_run(hosts, Path(tmp) / f"{at}-{before}-{k}", at, args.down,
+                                    before, max(args.duration, at + args.down + 4.0),
+                                    args.stall) for k in range(args.runs)]
                     tips = sum(r[2] for r in rows)
                     tilts = " ".join(f"{r[0]:.3f}" for r in rows)
-                    print(f"link down {args.down} s at {at} s, stability "
-                          f"{'on ' if stability else 'off'}: tipped {tips}/{len(rows)}, "
-                          f"largest tilt [rad] {tilts}", flush=True)
+                    print(f"{what} {args.down} s at {at} s, defaults "
+                          f"{'before' if before else 'now'}: tipped {tips}/{len(rows)}, "
+                          f"largest tilt [rad] {tilts} (max {max(r[0] for r in rows):.3f})",
+                          flush=True)
     finally:
         hosts.close()
     return 0

@@ -52,8 +52,11 @@ class Arm:
 
 @pytest.fixture
 def arm(make_node):
+    # These states come seconds apart: with the default rejoin.gap each would start a blend
+    # back to the reference (tested in test_rejoin.py and below), not the law's own command.
     def start(**params) -> Arm:
-        return Arm(make_node(ArmControllerNode, **{"reference.type": "paper", **params}))
+        return Arm(make_node(ArmControllerNode, **{"reference.type": "paper",
+                                                   "rejoin.gap": 0.0, **params}))
     return start
 
 

@@ -76,7 +76,8 @@ def test_no_odometry_is_the_fixed_base_model_with_one_warning(make_node):
 
 def test_stale_and_non_finite_odometry_fall_back_and_fresh_odometry_resumes(make_node):
     n = make_node(ArmControllerNode, **{"law": "ctc", "reference.type": "setpoint",
-                                        "reference.setpoint": Q})
+                                        "reference.setpoint": Q,
+                                        "rejoin.gap": 0.0})   # states 0.2 s apart: no blend
     n.feed("/odom", odom(0.99, 1.0, 1.0))
     n.feed("/joint_states", joint_state(1.0))
     assert states(n)[-1].message == ""

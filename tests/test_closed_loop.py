@@ -48,7 +48,7 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     # matched this probe and the arm controller, so the probe records every step.
     probe.wait_for_publishers("/joint_states", timeout=30.0)
     probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
-    readers = 3 if (platform or {}).get("stability.enabled") else 2
+    readers = 3 if (platform or {}).get("stability.enabled", True) else 2
     probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0)
                      >= readers, 30.0, "the sim's /joint_states matched to its readers")
     if readers == 3:

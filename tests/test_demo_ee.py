@@ -17,8 +17,9 @@ from mm_analysis.report import ARM_STATE, read_messages
 def test_demo_task_ee_the_arm_absorbs_the_bases_error(tmp_path):
     """The base starts from the paper's initial error; the tool's target is fixed to the
     base's reference path. Measured (DDS and in-process alike, perturbed too): the tool
-    within 5 mm of its target from 2.24-2.55 s on, at most 0.7 mm after 3 s, 8.2e-5 m at the
-    end, while the platform itself converges only at 4.6-4.8 s."""
+    within 5 mm of its target from 2.2-2.55 s on, at most 0.7 mm after 3 s, 8.2e-5 m at the
+    end, while the platform itself converges only at 3.74 s (with the stability limits; 4.6-4.8
+    s without)."""
     group = ProcessGroup(tmp_path / "proc")
     proc = group.start("mm_bringup", "demo", ros_args=False,
                        args=["--task", "ee", "--out", str(tmp_path), "--name", "ee"])
@@ -40,7 +41,7 @@ def test_demo_task_ee_the_arm_absorbs_the_bases_error(tmp_path):
     assert set(ee["axes"]["x"]) == set(r["arm"]["axes"]["arm_joint_1"])
     assert ee["duration"] > 7.9 and ee["frame"] == "odom"
     assert ee["t_conv"] <= 3.0 - 0.3, ee
-    assert platform["t_conv"] > 3.0 + 1.0, platform
+    assert platform["t_conv"] > 3.0 + 0.4, platform
     assert ee["final_distance"] < 1e-3 / 5
     a = ee_arrays([m for _, m in read_messages(bag, [ARM_STATE])[ARM_STATE]])
     late = a["t"] >= 3.0

@@ -32,7 +32,7 @@ UNDAMPED = {"joint_damping": 0.0, "joint_coulomb": 0.0}
 def test_exploding_physics_stops_the_sim(procs, probe):
     sim = procs.start("mm_sim_bridge", "sim", params={
         "lockstep_topics": [], "start_paused": True, "command_timeout": 1000.0,
-        "fixed_base": True, "effort_limit": 1e15, **UNDAMPED})
+        "effort_timeout": 1000.0, "fixed_base": True, "effort_limit": 1e15, **UNDAMPED})
     pub = probe.publisher("/effort_controller/commands", Float64MultiArray)
     probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
     resume(probe)

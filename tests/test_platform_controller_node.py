@@ -56,9 +56,12 @@ class Platform:
 
 @pytest.fixture
 def platform(make_node):
+    # The law's commands as they are: the stability limits (on by default; here without a
+    # URDF, so the 1 m/s^2 fallback) have their own tests (tests/test_stability.py).
     def start(stamped=False, **params) -> Platform:
         return Platform(make_node(PlatformControllerNode, **{
-            "stamped": stamped, "reference.type": "circle", **params}), stamped)
+            "stamped": stamped, "reference.type": "circle", "stability.enabled": False,
+            **params}), stamped)
     return start
 
 

@@ -96,7 +96,8 @@ def test_bad_commands_are_rejected_and_the_last_valid_one_kept():
     are clamped."""
     from geometry_msgs.msg import Twist
 
-    n = TestableNode(SimNode, {"effort_limit": 50.0, "command_timeout": 1000.0})
+    n = TestableNode(SimNode, {"effort_limit": 50.0, "command_timeout": 1000.0,
+                               "effort_timeout": 1000.0})
     try:
         eff = n.node.commands["/effort_controller/commands"]
         n.feed("/effort_controller/commands", _effort(1.0, 2.0, 3.0))
@@ -126,7 +127,9 @@ def test_bad_commands_are_rejected_and_the_last_valid_one_kept():
 
 
 def test_stale_commands_brake_the_base_and_hold_the_arm():
-    n = TestableNode(SimNode, {"command_timeout": 0.05, "initial_arm": list(PAPER_Q0)})
+    """The base's command is held for command_timeout (0.2 s here), the arm's effort only for
+    effort_timeout (0.05 s, the default): a torque is not safe to hold."""
+    n = TestableNode(SimNode, {"command_timeout": 0.2, "initial_arm": list(PAPER_Q0)})
     try:
         world = n.node.world
         from geometry_msgs.msg import Twist
@@ -138,12 +141,18 @@ def test_stale_commands_brake_the_base_and_hold_the_arm():
         for _ in range(40):
             assert n.node.advance() is None
         assert world.wheel_targets == [10.0, 10.0]   # 1 m/s on 0.1 m wheels
+        assert n.log.count("last command") == 0
+        for _ in range(20):   # past effort_timeout (sim time in lockstep)
+            n.node.advance()
         q_then = world.arm_positions()
-        for _ in range(60):   # past command_timeout (sim time in lockstep)
+        assert n.log.count("/effort_controller/commands: last command 0.05") == 1
+        assert n.log.count("(> effort_timeout 0.05 s): arm idle") == 1
+        assert world.wheel_targets == [10.0, 10.0] and n.log.count("/cmd_vel: last") == 0
+        for _ in range(150):   # past command_timeout
             n.node.advance()
         assert world.wheel_targets == [0.0, 0.0]
-        assert n.log.count("/cmd_vel: last command") == 1
-        assert n.log.count("/effort_controller/commands: last command") == 1
+        assert n.log.count("/cmd_vel: last command 0.2") == 1
+        assert n.log.count("(> command_timeout 0.2 s): braking") == 1
         for _ in range(500):
             n.node.advance()
         # Held where the arm was when its commands stopped (it fell a little before that).
@@ -154,7 +163,8 @@ def test_stale_commands_brake_the_base_and_hold_the_arm():
 
 def test_exploding_physics_resets_the_world_when_asked():
     n = TestableNode(SimNode, {"fixed_base": True, "effort_limit": 1e15,
-                               "command_timeout": 1000.0, "on_divergence": "reset",
+                               "command_timeout": 1000.0, "effort_timeout": 1000.0,
+                               "on_divergence": "reset",
                                "joint_damping": 0.0, "joint_coulomb": 0.0})
     try:
         n.feed("/effort_controller/commands", _effort(1e14, 1e14, 1e14))

@@ -32,6 +32,7 @@ from smc_ros.topics import stamp_seconds
 BIG = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE,
                  history=HistoryPolicy.KEEP_LAST)
 FREE_RUN = {"lockstep_topics": [], "start_paused": True, "command_timeout": 1000.0,
+            "effort_timeout": 1000.0,
             "joint_damping": 0.0, "joint_coulomb": 0.0,   # the model is frictionless
             "initial_arm": list(PAPER_Q0)}
 
@@ -274,7 +275,8 @@ def test_realtime_accounting_matches_stamped_answers_to_their_state(procs, probe
 
     sim = procs.start("mm_sim_bridge", "sim", params={
         "mode": "realtime", "dt": 0.01, "duration": 2.0, "cmd_vel_stamped": True,
-        "start_paused": True, "command_timeout": 1000.0})
+        "start_paused": True, "command_timeout": 1000.0,
+        "effort_timeout": 1000.0})
     vel = probe.publisher("/cmd_vel", TwistStamped)
     eff = probe.publisher("/effort_controller/commands", Float64MultiArray)
     seen: list = []

@@ -197,12 +197,17 @@ def test_a_hard_stop_with_the_arm_leaning_forward(make_node):
     assert tilts[True][0] < 0.01 and tilts[True][1] is None
 
 
-def _partitioned(cut: set[str], at: float = 0.2, down: float = 2.0,
-                 duration: float = 3.0, **sim_extra) -> tuple[float, int | None]:
-    """The paper scenario in lockstep with the topics ``cut`` not reaching the sim for
-    ``down`` seconds from ``at``: the sim holds their last command for ``command_timeout``,
-    then brakes the base / idles the arm. The largest tilt and the sim's fault code."""
+def _partitioned(cut: set[str] | None, at: float = 0.2, down: float = 2.0,
+                 duration: float = 3.0, pf_extra: dict | None = None,
+                 arm_extra: dict | None = None, **sim_extra) -> tuple[float, int | None]:
+    """The paper scenario in lockstep with a link cut for ``down`` seconds from ``at``:
+    ``cut`` the command topics that do not reach the sim (the controllers still see its
+    states), or None for a partition (nothing passes either way; the controllers' steady
+    clocks run with the sim's and their watchdogs fire). The sim holds each topic's last
+    command for its timeout, then brakes the base / holds the arm. The largest tilt and the
+    sim's fault code."""
     from inprocess import InProcessLoop, TestableNode
+    from std_msgs.msg import String
 
     from mm_bringup import scenario
     from mm_sim_bridge.sim_node import SimNode
@@ -210,20 +215,28 @@ def _partitioned(cut: set[str], at: float = 0.2, down: float = 2.0,
     from smc_platform_controller.node import PlatformControllerNode
 
     nodes = [TestableNode(SimNode, scenario.sim_params(duration, **sim_extra)),
-             TestableNode(PlatformControllerNode, scenario.platform_params()),
-             TestableNode(ArmControllerNode, scenario.arm_params())]
+             TestableNode(PlatformControllerNode, scenario.platform_params(**(pf_extra or {}))),
+             TestableNode(ArmControllerNode, scenario.arm_params(**(arm_extra or {})))]
     try:
-        sim = nodes[0]
+        sim, *controllers = nodes
+        if (pf_extra or {}).get("stability.enabled", True):
+            controllers[0].feed("/robot_description", String(data=sim.node.world.urdf))
         loop = InProcessLoop(*nodes)
-        to_sim = [wanted for _, dst, wanted in loop.routes if dst is sim]
+        links = [(wanted, set(wanted)) for src, dst, wanted in loop.routes
+                 if (src is sim) != (dst is sim) and (cut is None or dst is sim)]
         code = None
         for k in range(round(duration / 1e-3)):
-            if k == round(at / 1e-3):
-                for wanted in to_sim:
-                    wanted.difference_update(cut)
-            if k == round((at + down) / 1e-3):
-                for wanted in to_sim:
-                    wanted.update(cut)
+            down_now = round(at / 1e-3) <= k < round((at + down) / 1e-3)
+            for wanted, topics in links:
+                if down_now:
+                    wanted.difference_update(topics if cut is None else cut)
+                else:
+                    wanted.update(topics)
+            for c in controllers:
+                if down_now and cut is None:
+                    c.watchdog(1e-3)
+                else:
+                    c.now += 1e-3
             code = loop.step()
             if code is not None:
                 break
@@ -233,19 +246,42 @@ def _partitioned(cut: set[str], at: float = 0.2, down: float = 2.0,
             node.close()
 
 
+#: The suite's defaults before #28: the base's last command held 0.5 s, the arm's too, no
+#: stability limits, no blend back to the arm's reference.
+BEFORE = {"effort_timeout": 0.5, "pf_extra": {"stability.enabled": False},
+          "arm_extra": {"rejoin.gap": 0.0}}
+
+
 def test_the_partition_tip_over_is_the_arms_held_effort_not_the_bases_hold_and_brake():
-    """#28's tip-over (the link down 2 s, 0.2 s into the paper scenario), in lockstep: the
-    base's command held 0.5 s and then braked, the arm still commanded, leaves the base level
-    (0.005 rad, as without a partition); the arm's last effort held 0.5 s, the base still
-    commanded, tips the robot over (0.204 rad at 0.58 s), as losing both does; held for 0.05 s
-    instead (command_timeout) it does not (0.11 rad, after the link is back: the arm's
-    catch-up)."""
+    """#28's tip-over (the link down 2 s, 0.2 s into the paper scenario), in lockstep, with
+    the defaults it was measured with: the base's command held 0.5 s and then braked, the arm
+    still commanded, leaves the base level (0.005 rad, as without a partition); the arm's
+    last effort held 0.5 s, the base still commanded, tips the robot over (0.204 rad at
+    0.58 s), as losing both does; held for 0.05 s instead (effort_timeout) it does not."""
     from mm_sim_bridge.sim_node import EXIT_DIVERGED
 
     base, arm = "/cmd_vel", "/effort_controller/commands"
-    tilt, code = _partitioned({base})
+    tilt, code = _partitioned({base}, **BEFORE)
     assert code is None and tilt < 0.02, tilt
-    tilt, code = _partitioned({arm})
+    tilt, code = _partitioned({arm}, **BEFORE)
     assert code == EXIT_DIVERGED and tilt > 0.2, tilt
-    tilt, code = _partitioned({base, arm}, command_timeout=0.05)
+    tilt, code = _partitioned({base, arm}, **{**BEFORE, "effort_timeout": 0.05})
     assert code is None and tilt < 0.18, tilt
+
+
+@pytest.mark.parametrize("at", [0.2, 0.4, 0.6, 3.0])
+def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
+    """Nothing passes for 2 s, ``at`` seconds into the paper scenario (the controllers'
+    watchdogs fire, the sim brakes the base after command_timeout and holds the arm after
+    effort_timeout), then the link is back: with the defaults (stability limits, the arm's
+    blend back to its reference) the largest tilt is the run's without a partition (0.0053
+    rad, measured; limit 0.02); with the old defaults (:data:`BEFORE`) the robot tipped over
+    at 0.2 s (0.204 rad) and at 3.0 s (on link-up: 0.201 rad at 6.24 s, as #28's field runs
+    did), 0.061-0.071 rad at 0.4-0.6 s."""
+    from mm_sim_bridge.sim_node import EXIT_DIVERGED
+
+    tilt, code = _partitioned(None, at=at, duration=at + 4.0)
+    assert code is None and tilt < 0.02, tilt
+    if at == 3.0:   # the catch-up after link-up, as it was
+        tilt, code = _partitioned(None, at=at, duration=at + 4.0, **BEFORE)
+        assert code == EXIT_DIVERGED and tilt > 0.2, tilt

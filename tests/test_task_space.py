@@ -155,7 +155,8 @@ def test_the_iiwa_tracks_a_full_pose_in_the_world_while_its_base_converges():
              TestableNode(ArmControllerNode, scenario.ee_arm_params("iiwa"))]
     try:
         sim, platform, arm_node = nodes
-        arm_node.feed("/robot_description", String(data=sim.node.world.urdf))
+        for node in (platform, arm_node):   # as the sim's transient-local description would
+            node.feed("/robot_description", String(data=sim.node.world.urdf))
         loop = InProcessLoop(*nodes, keep=(STATE, "/platform_controller/state"))
         for _ in range(round(duration / 1e-3)):
             assert loop.step() is None, sim.log.lines

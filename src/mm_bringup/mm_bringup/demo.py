@@ -45,6 +45,8 @@ WRITER_MATCHES = {"sim": {"/clock": 2, "/joint_states": 2, "/odom": 2},
 
 #: The arm controller's log line once it has the robot's URDF from /robot_description.
 URDF_TAKEN = "URDF from /robot_description"
+#: The platform controller's, once its stability margins come from it.
+MARGINS_TAKEN = "stability: the robot's margins from /robot_description"
 
 
 def matched_subscribers(output: str) -> dict[str, int]:
@@ -182,7 +184,9 @@ def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: f
     """Step 2: every topic has its readers (the graph), the recorder has matched every
     publisher, and every writer has matched its readers (its own log): only then does a run
     lose none of its first messages. ``urdf_needed``: and the arm controller has the URDF
-    (its kinematics for the tool in the world)."""
+    (its kinematics for the tool in the world). And the platform controller has its
+    stability margins (before them it limits to the fallback: a run would hang on when the
+    URDF came)."""
     deadline = time.monotonic() + timeout
 
     def wait(done: Callable[[], bool], what: Callable[[], str]) -> None:
@@ -209,6 +213,8 @@ def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: f
     if urdf_needed:
         wait(lambda: URDF_TAKEN in procs["arm"].output(),
              lambda: "the arm controller never got the URDF on /robot_description")
+    wait(lambda: MARGINS_TAKEN in procs["platform"].output(),
+         lambda: "the platform controller never got its margins from /robot_description")
 
 
 def resume_sim(probe: Probe, sim: NodeProcess, sim_t: list[float], timeout: float) -> None:

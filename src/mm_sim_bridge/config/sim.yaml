@@ -64,8 +64,10 @@ sim:
     arm_joints: []
     # subscribe /cmd_vel as TwistStamped instead of Twist
     cmd_vel_stamped: false
-    # a command older than this [s: sim time in lockstep, wall time in realtime] is replaced by the idle action (base braked, arm_idle) (in [0.001, 10000])
+    # a velocity command older than this [s: sim time in lockstep, wall time in realtime] is replaced by braking (as ros2_control's cmd_vel_timeout) (in [0.001, 10000])
     command_timeout: 0.5
+    # an effort command older than this [s, same clock] is replaced by arm_idle: a torque is not safe to hold on a moving arm (held 0.5 s it tips the default robot over; torque-controlled arms' drivers stop within milliseconds of a lost command) (in [0.001, 10000])
+    effort_timeout: 0.05
     # arm torque without a fresh effort command: hold (a stiff PD hold where the arm is when its commands stop, the initial configuration before any) or zero (as ros2_controllers' effort controllers) (one of hold, zero)
     arm_idle: "hold"
     # command topics lockstep waits for, by their default or their remapped names (a topic that times out is not waited for again until it delivers) (at least 0 elements)

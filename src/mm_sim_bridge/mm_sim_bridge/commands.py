@@ -120,22 +120,26 @@ class CommandInputs:
             cmd.timed_out_logged = False
         self.on_resumed(topic)
 
-    def current(self, t: float, timeout: float) -> tuple[tuple[float, float] | None,
-                                                        Sequence[float] | None]:
+    def current(self, t: float, timeout: float, effort_timeout: float
+                ) -> tuple[tuple[float, float] | None, Sequence[float] | None]:
         """What one control period applies at time ``t`` (:meth:`clock`): the wheels'
-        ``(v, omega)`` and the arm's efforts, each the topic's latest command while it is
-        fresh (at most ``timeout`` old); ``None`` once it is older (the base brakes, the arm
+        ``(v, omega)`` while the latest velocity command is at most ``timeout`` old
+        (``command_timeout``) and the arm's efforts while the latest effort command is at most
+        ``effort_timeout`` old; ``None`` once a command is older (the base brakes, the arm
         idles), with one warning per topic until commands resume."""
+        limits = {CMD_VEL: timeout, EFFORT: effort_timeout}
         for topic, cmd in self.commands.items():
-            if cmd.value is not None and not cmd.fresh(t, timeout) and not cmd.timed_out_logged:
+            limit = limits[topic]
+            if cmd.value is not None and not cmd.fresh(t, limit) and not cmd.timed_out_logged:
+                name = "command_timeout" if topic == CMD_VEL else "effort_timeout"
                 self._logger().warning(
                     f"{self.names[topic]}: last command {t - cmd.t_received:.3f} s old "
-                    f"(> command_timeout {timeout} s): "
+                    f"(> {name} {limit} s): "
                     f"{'braking' if topic == CMD_VEL else 'arm idle'}")
                 cmd.timed_out_logged = True
         vel, eff = self.commands[CMD_VEL], self.commands[EFFORT]
         wheels = (float(vel.value[0]), float(vel.value[1])) if vel.fresh(t, timeout) else None
-        return wheels, (eff.value if eff.fresh(t, timeout) else None)
+        return wheels, (eff.value if eff.fresh(t, effort_timeout) else None)
 
     def undecodable(self, topic: str) -> Callable[[str], None]:
         return lambda reason: self.accept(topic, None, reason, "undecodable")

@@ -141,7 +141,8 @@ class SimNode(Node):
     def apply_commands(self) -> None:
         """The commands' policy (:meth:`CommandInputs.current`): fresh ones applied, a
         stale velocity brakes, a stale effort idles the arm (``arm_idle``)."""
-        wheels, tau = self.inputs.current(self.command_clock(), self.p.command_timeout)
+        wheels, tau = self.inputs.current(self.command_clock(), self.p.command_timeout,
+                                          self.p.effort_timeout)
         if wheels is not None:
             self.world.set_wheels(*wheels)
         else:

@@ -83,9 +83,13 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec("cmd_vel_stamped", False, "subscribe /cmd_vel as TwistStamped instead of Twist",
               read_only=True),
-    ParamSpec("command_timeout", 0.5, "a command older than this [s: sim time in lockstep, "
-              "wall time in realtime] is replaced by the idle action (base braked, arm_idle)",
-              lo=1e-3, hi=1e4),
+    ParamSpec("command_timeout", 0.5, "a velocity command older than this [s: sim time in "
+              "lockstep, wall time in realtime] is replaced by braking (as ros2_control's "
+              "cmd_vel_timeout)", lo=1e-3, hi=1e4),
+    ParamSpec("effort_timeout", 0.05, "an effort command older than this [s, same clock] is "
+              "replaced by arm_idle: a torque is not safe to hold on a moving arm (held 0.5 s "
+              "it tips the default robot over; torque-controlled arms' drivers stop within "
+              "milliseconds of a lost command)", lo=1e-3, hi=1e4),
     ParamSpec("arm_idle", "hold", "arm torque without a fresh effort command: hold (a stiff "
               "PD hold where the arm is when its commands stop, the initial configuration "
               "before any) or zero (as ros2_controllers' effort controllers)",

@@ -82,6 +82,10 @@ arm_controller:
     task.orientation_tolerance: 0.05
     # a streamed target is extrapolated with the velocity of its last two samples for at most this long [s], then held (in [0.001, 100])
     task.stream_timeout: 0.5
+    # a state this long [s] after the previous one (a partition, a stall: the reference moved on while the driver held the arm) starts a blend back to the reference instead of closing the whole error at once; 0: never (in [0, 3600])
+    rejoin.gap: 0.1
+    # the blend's largest acceleration [rad/s^2] on top of the reference's own (it sets the blend's duration) (in [0.001, 10000])
+    rejoin.acceleration: 2.0
     # diagonal of the surface gain C of s = e' + C e (eq. 33); one value per joint, or one for all (in [0, 10000]; at least 1 elements)
     paper.C: [15.0]
     # eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38) (in [0, 10000]; 18 elements)

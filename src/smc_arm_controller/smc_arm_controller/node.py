@@ -42,6 +42,7 @@ from smc_arm_controller.laws import (
 from smc_arm_controller.model import GRAVITY
 from smc_arm_controller.model_source import ModelSource
 from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
+from smc_arm_controller.rejoin import Rejoin
 from smc_arm_controller.task_reference import TASK_REFERENCES, TASK_SPECS, TaskReport, check_task
 from smc_arm_controller.task_topics import NO_TASK, TaskInput
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
@@ -116,10 +117,22 @@ BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
               "of Twist", read_only=True),
 )
 
+#: ``rejoin.*``: the bounded return to the reference after a gap in the state input (eqs.
+#: R1-R2).
+REJOIN_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("gap", 0.1, "a state this long [s] after the previous one (a partition, a "
+              "stall: the reference moved on while the driver held the arm) starts a blend "
+              "back to the reference instead of closing the whole error at once; 0: never",
+              lo=0.0, hi=3600.0),
+    ParamSpec("acceleration", 2.0, "the blend's largest acceleration [rad/s^2] on top of the "
+              "reference's own (it sets the blend's duration)", lo=1e-3, hi=1e4),
+)
+
 #: Every parameter of the node but the common ones: its own, ``reference.*``, each law's.
 PARAM_GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("", NODE_SPECS), ParamGroup("reference", REFERENCE_SPECS),
     ParamGroup("base_motion", BASE_MOTION_SPECS), ParamGroup("task", TASK_SPECS),
+    ParamGroup("rejoin", REJOIN_SPECS),
     *(cls.group() for cls in LAWS.values()))
 
 
@@ -136,6 +149,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._last_q: np.ndarray | None = None
         self._last_desired: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._latest_names: tuple[str, ...] | None = None
+        self.rejoin = Rejoin(REJOIN_SPECS[0].default, REJOIN_SPECS[1].default)
         start = {s.name: self.start_up_value(s.name, s.default) for s in NODE_SPECS}
         self.source = ModelSource(start["model"], start["robot_description"], start["joints"],
                                   start["gravity"], start["base_link"])
@@ -214,6 +228,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             self.step_clock.restart()  # a new reference starts now, from the next state
             self.reference = self._last_desired = None
             self.task.stop()
+            self.rejoin.cancel()
         elif self.law is not None and law is not None:
             law.continue_from(self.law)
         self.law = law
@@ -222,12 +237,14 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._picker = JointPicker(self._joints)
         self.task.configure(v.reference.type, v.task, self._joints)
         self._decimation = int(v.decimation)
+        self.rejoin.gap, self.rejoin.acceleration = v.rejoin.gap, v.rejoin.acceleration
         self._safe_mode = v.safe_effort
 
     def on_time_reset(self) -> None:
         self._trajectory = None
         self.reference = self._last_desired = None
         self.task.stop()
+        self.rejoin.cancel()
         if self.base is not None:
             self.base.reset()
         if self.law is not None:
@@ -250,11 +267,13 @@ class ArmControllerNode(SlidingModeControllerNode):
             q, dq = parsed
             t, dt = self.accept_input(msg.header)
             self._last_q = q
-            (q_d, dq_d, ddq_d), task = self._desired(t, dt, q)
+            desired, task = self._desired(t, dt, q)
+            q_d, dq_d, ddq_d = self.rejoin.apply(t, dt, q, dq, desired)
             base, note = (None, "") if self.base is None else self.base.motion(
                 self.step_clock.last, self.model.no_coupling)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3, base)
             self.answer(wire.encode_float64_multi_array(out.tau.tolist()))
+            note = "; ".join(m for m in (note, self.rejoin.message(t)) if m)
             self.publish_state(msg.header, _state(self.law.name, self._joints, q_d, q, out,
                                                   note, task, self.params.task.frame))
         except Exception as exc:
@@ -292,6 +311,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         now = self.get_clock().now().nanoseconds * 1e-9 if now is None else now
         self._trajectory, self._traj_start = traj, stamp_seconds(msg.header.stamp) or now
         self.task.stop()
+        self.rejoin.cancel()
         self.get_logger().info(f"following a JointTrajectory of {traj.t.size} points "
                                f"({traj.t[-1]:.2f} s)")
 

@@ -36,8 +36,8 @@ platform_controller:
     limits.alpha_max: 0.0
     # |v omega| (centripetal acceleration) limit [m/s^2], enforced by reducing |omega|; 0 disables (in [0, 1000])
     limits.lat_accel_max: 3.0
-    # keep every command inside the robot's stability margins (the URDF from /robot_description, the arm's pose from /joint_states) and ramp every stop
-    stability.enabled: false
+    # keep every command inside the robot's stability margins (the URDF from /robot_description, the arm's pose from /joint_states) and ramp every stop and start; false: the law's command as it is (limits.* only)
+    stability.enabled: true
     # the margins are divided by this (in [1, 100])
     stability.safety_factor: 1.5
     # the deceleration [m/s^2] the robot's driver brakes at when commands stop: braking from any command sent must be safe (in [0, 100])

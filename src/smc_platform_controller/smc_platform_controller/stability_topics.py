@@ -3,7 +3,7 @@
 the commands the robot bears (:mod:`smc_platform_controller.motion_limits`), with the last
 command sent (stops and catch-ups are ramps from it).
 
-Opt-in (``stability.enabled``): until the URDF and a joint state have come the envelope is
+On by default (``stability.enabled``): until the URDF and a joint state have come the envelope is
 the fixed ``stability.fallback_accel`` in every direction. A state of time ``t`` takes the
 newest joint state *older* than ``t`` (a simulator publishes a step's joint states and
 odometry together, in either order at the controller: the rule makes a lockstep run the same
@@ -30,9 +30,10 @@ from smc_ros.topics import create_wire_subscription
 
 #: ``stability.*``.
 STABILITY_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("enabled", False, "keep every command inside the robot's stability margins "
+    ParamSpec("enabled", True, "keep every command inside the robot's stability margins "
               "(the URDF from /robot_description, the arm's pose from /joint_states) and "
-              "ramp every stop", read_only=True),
+              "ramp every stop and start; false: the law's command as it is (limits.* only)",
+              read_only=True),
     ParamSpec("safety_factor", 1.5, "the margins are divided by this", lo=1.0, hi=100.0),
     ParamSpec("driver_brake", 1.0, "the deceleration [m/s^2] the robot's driver brakes at "
               "when commands stop: braking from any command sent must be safe",
@@ -65,8 +66,10 @@ class StabilityInput:
         self.envelope = box(v.fallback_accel)
         self._joints: deque[tuple[float, tuple, tuple]] = deque(maxlen=8)
         self._updated = -math.inf
-        #: The last command sent and its time (None before the first).
+        #: The last command of the law sent and its time (None before the first).
         self.last: tuple[float, float, float] | None = None
+        #: The safe output's ramp to rest: its last command.
+        self._ramp: tuple[float, float] | None = None
         node.create_subscription(String, "/robot_description", self._on_description,
                                  DESCRIPTION)
         create_wire_subscription(node, JointState, "/joint_states", wire.decode_joint_state,
@@ -122,13 +125,19 @@ class StabilityInput:
         else:
             v0, w0, dt = self.last[1], self.last[2], t - self.last[0]
         out = limit(self.envelope, v0, w0, v, w, dt, self.values.driver_brake)
-        self.last = (t, out[0], out[1])
+        self.last, self._ramp = (t, out[0], out[1]), None
         return out
 
     def brake(self, t: float, dt: float) -> tuple[float, float]:
-        """One step of a ramp to rest from the last command (the watchdog's output)."""
-        if self.last is None:
+        """One step of a ramp to rest from the last command (the watchdog's output, a
+        rejected input's). The ramp does not become the law's last command: the law's next
+        command is limited from the last one when its state comes within ``gap`` of the
+        previous state (a simulator that stalled: its world did not move, the ramp was never
+        applied; a lockstep run stays the same run), else from the measured twist (the
+        robot ran on the ramp meanwhile). So the choice hangs on the states' stamps only."""
+        start = self._ramp or (self.last[1:] if self.last is not None else None)
+        if start is None:
             return 0.0, 0.0
-        v, w = brake_step(self.envelope, self.last[1], self.last[2], dt)
-        self.last = (t, v, w)
+        v, w = brake_step(self.envelope, start[0], start[1], dt)
+        self._ramp = (v, w)
         return v, w
