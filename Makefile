@@ -4,8 +4,9 @@ ENV := source scripts/env.sh
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
 STUDY_ARGS ?=
+PROFILE_ARGS ?=
 
-.PHONY: setup build demo test unit lint bench study clean
+.PHONY: setup build demo test unit lint bench profile study clean
 
 setup:
 	@bash scripts/setup.sh
@@ -26,6 +27,9 @@ unit: setup
 
 bench: setup
 	@$(ENV) && python bench/run_all.py
+
+profile: setup
+	@$(ENV) && python bench/profile.py $(PROFILE_ARGS)
 
 study: setup
 	@$(ENV) && python -m mm_analysis.study $(STUDY_ARGS)

@@ -38,9 +38,18 @@ BEFORE = {"platform": {"stability.enabled": False}, "arm": {"rejoin.gap": 0.0},
           "sim": {"effort_timeout": 0.5}}
 
 
+#: ``--record``: what the robot's host receives and sends.
+RECORDED = ["/odom", "/joint_states", "/cmd_vel", "/effort_controller/commands",
+            "/arm_controller/state", "/platform_controller/state"]
+
+
 def one_run(hosts: TwoHosts, workdir: Path, at: float, down: float, before: bool,
-            duration: float, stall: bool) -> tuple[float, float, bool]:
+            duration: float, stall: bool, record: bool = False) -> tuple[float, float, bool]:
     group = ProcessGroup(workdir)
+    if record:
+        group.start_command(hosts.command("robot", [
+            str(executable("mm_bag", "record")), "-o", str(workdir / "bag"), *RECORDED]),
+            "record", hosts.env())
 
     def node(host: str, pkg: str, exe: str, params: dict, label: str):
         pfile = write_params_file(workdir / f"{label}.yaml", params)
@@ -86,6 +95,9 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=7.0)
     ap.add_argument("--defaults", choices=["now", "before", "both"], default="now")
     ap.add_argument("--stall", action="store_true", help="stop the sim instead of the link")
+    ap.add_argument("--keep", type=Path, help="keep each run's parameters and logs here")
+    ap.add_argument("--record", action="store_true", help="record a bag of each run on the "
+                    "robot's host (into --keep)")
     args = ap.parse_args()
     why = available()
     if why:
@@ -95,17 +107,18 @@ def main() -> int:
     what = "sim stopped" if args.stall else "link down"
     hosts = TwoHosts(os.getpid())
     try:
-        with TemporaryDirectory() as tmp:
+        with TemporaryDirectory() as scratch:
+            tmp = args.keep or scratch
             for at in args.at:
                 for before in modes:
                     rows = [one_run(hosts, Path(tmp) / f"{at}-{before}-{k}", at, args.down,
                                     before, max(args.duration, at + args.down + 4.0),
-                                    args.stall) for k in range(args.runs)]
+                                    args.stall, args.record) for k in range(args.runs)]
                     tips = sum(r[2] for r in rows)
-                    tilts = " ".join(f"{r[0]:.3f}" for r in rows)
+                    tilts = " ".join(f"{r[0]:.3f}@{r[1]:.2f}" for r in rows)
                     print(f"{what} {args.down} s at {at} s, defaults "
                           f"{'before' if before else 'now'}: tipped {tips}/{len(rows)}, "
-                          f"largest tilt [rad] {tilts} (max {max(r[0] for r in rows):.3f})",
+                          f"largest tilt [rad@s] {tilts} (max {max(r[0] for r in rows):.3f})",
                           flush=True)
     finally:
         hosts.close()

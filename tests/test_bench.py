@@ -22,3 +22,25 @@ def test_every_part_of_the_benchmark_runs():
     assert len(re.findall(r"arm \w+ +median +[0-9.]+ us", out)) == 4
     assert re.search(r"run 1: real-time factor [0-9.]+;", out)
     assert "no latency line" not in out
+
+
+def test_make_profile_writes_flame_graphs_and_the_per_step_breakdown(tmp_path):
+    """``make profile``, short: py-spy attached to the three processes of a lockstep run, a
+    flame graph and the collapsed stacks of each, and each one's CPU per step split into the
+    parts of a step (the parts adding up to the whole)."""
+    r = subprocess.run([sys.executable, str(ROOT / "bench" / "profile.py"), "--out",
+                        str(tmp_path), "--duration", "1.0", "--warmup", "1.5"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    names = ("arm_controller", "platform_controller", "sim")
+    for name in names:
+        assert (tmp_path / f"{name}.svg").read_text().startswith("<?xml")
+        assert (tmp_path / f"{name}.txt").stat().st_size > 1000
+    for name in names:
+        m = re.search(rf"  {name}: (\d+) us CPU per step = (.*) \(us; (\d+) samples\)",
+                      r.stdout)
+        assert m, r.stdout
+        parts = dict(p.rsplit(" ", 1) for p in m.group(2).split(", "))
+        assert "executor" in parts and "publish" in parts
+        assert abs(sum(map(int, parts.values())) - int(m.group(1))) <= len(parts)
+    assert "physics" in re.search(r"  sim: .*", r.stdout).group(0)

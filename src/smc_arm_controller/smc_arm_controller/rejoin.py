@@ -26,7 +26,7 @@ import numpy as np
 
 #: max |g''| on [0, 1]: g'' = -60 s + 180 s^2 - 120 s^3, extreme at s = 1/2 -+ 1/sqrt(12).
 G2_MAX = 10.0 / math.sqrt(3.0)
-#: max |f''| on [0, 1]: f'' = -36 s + 96 s^2 - 60 s^3 (at s = 0.2449...).
+#: max |f''| on [0, 1]: f'' = -36 s + 96 s^2 - 60 s^3 (3.94, at s = 0.25).
 _S = np.linspace(0.0, 1.0, 100001)
 F2_MAX = float(np.abs(-36.0 * _S + 96.0 * _S**2 - 60.0 * _S**3).max())
 del _S

@@ -1,0 +1,150 @@
+"""``make profile``: where the lockstep loop's time goes, per process and per part of a step.
+
+Runs the paper scenario in lockstep (sim, platform_controller, arm_controller as processes
+over DDS, 1 kHz) twice under py-spy (sampling, attached to the running processes): once
+writing a flame graph of each process (``<out>/<process>.svg``), once its collapsed stacks
+(``<out>/<process>.txt``), from which it prints each process's CPU per control step split into
+the parts of a step: the executor (waiting, taking, dispatching), the wire codec (decode,
+encode), the law (and the models it calls), ``~/state`` (the diagnostics message),
+publishing, the physics (PyBullet), and the rest. ``--echo`` profiles the loop against the
+do-nothing controllers of ``echo_controllers.py`` instead (the floor's own costs).
+
+    make profile                      # or: python bench/profile.py --out build/profile
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(120, 200)))
+
+#: The parts of a step, each recognised by the innermost frame of a sample that matches one
+#: of its patterns (``function (file)`` as py-spy names frames).
+PARTS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("physics", (r"pybullet", r"\(mm_sim_bridge/(world|body|wheels|state)\.py")),
+    ("~/state", (r"publish_state \(smc_ros/controller_node", r"_state \(smc_arm_controller",
+                 r"SlidingModeState", r"_safe_state", r"^floats ", r"^bools ")),
+    ("publish", (r"publish \(rclpy/publisher",)),
+    ("encode", (r"encode_\w+ \(smc_ros/wire", r"_Writer")),
+    ("decode", (r"decode_\w+ \(smc_ros/wire", r"\(smc_ros/wire")),
+    ("executor", (r"spin_until_stopped", r"wait_for_answers \(mm_sim_bridge/pacing",
+                  r"\(rclpy/")),
+    ("law", (r"\(smc_arm_controller/(laws|dynamics|model|coupling|base_input|reference|"
+             r"rejoin|task|diff_ik|kinematics|task_reference)\.py",
+             r"\(smc_platform_controller/(laws|motion_limits|stability|reference|"
+             r"kinematics)\.py", r"\(smc_core/", r"pinocchio")),
+    ("node", (r"\((smc_arm_controller|smc_platform_controller|smc_ros|mm_sim_bridge)/",)),
+)
+
+#: The order the parts are printed in.
+ORDER = ("executor", "decode", "law", "node", "encode", "publish", "~/state", "physics",
+         "other")
+
+
+def part_of(stack: list[str]) -> str:
+    for frame in reversed(stack):
+        for name, patterns in PARTS:
+            if any(re.search(p, frame) for p in patterns):
+                return name
+    return "other"
+
+
+def breakdown(collapsed: Path) -> Counter:
+    """Samples per part of a step from py-spy's raw (collapsed) output."""
+    counts: Counter = Counter()
+    for line in collapsed.read_text().splitlines():
+        stack, _, n = line.rpartition(" ")
+        if stack and n.isdigit():
+            counts[part_of(stack.split(";"))] += int(n)
+    return counts
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def spy(pid: int, out: Path, fmt: str, duration: float) -> subprocess.Popen:
+    return subprocess.Popen(
+        ["py-spy", "record", "--pid", str(pid), "--rate", "500", "--nonblocking",
+         "--duration", str(max(1, round(duration))), "--format", fmt, "--output", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def profiled_run(out: Path, fmt: str, duration: float, echo: bool, warmup: float = 3.0
+                 ) -> tuple[dict, str]:
+    """One lockstep run with every process sampled; CPU seconds per process during it."""
+    from mm_bringup import scenario
+    from mm_bringup.procs import ProcessGroup
+
+    ext = "svg" if fmt == "flamegraph" else "txt"
+    with tempfile.TemporaryDirectory() as tmp:
+        g = ProcessGroup(Path(tmp))
+        if echo:
+            script = str(Path(__file__).parent / "echo_controllers.py")
+            procs = {f"echo_{k}": g.start_command([sys.executable, script, k], f"echo_{k}")
+                     for k in ("platform", "arm")}
+            sim_extra = {"cmd_vel_stamped": True}
+        else:
+            procs = {"platform_controller": g.start("smc_platform_controller",
+                                                    "platform_controller",
+                                                    params=scenario.platform_params()),
+                     "arm_controller": g.start("smc_arm_controller", "arm_controller",
+                                               params=scenario.arm_params())}
+            sim_extra = {}
+        time.sleep(warmup)   # discovery before the run (a benchmark's warm-up)
+        procs["sim"] = g.start("mm_sim_bridge", "sim",
+                               params=scenario.sim_params(duration, **sim_extra))
+        time.sleep(1.0)   # past the sim's start-up
+        cpu0 = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
+        spies = [spy(p.pid, out / f"{n}.{ext}", fmt, duration) for n, p in procs.items()]
+        procs["sim"].wait(600)
+        cpu = {n: _cpu_seconds(p.pid) - cpu0[n] for n, p in procs.items() if p.alive()}
+        sim_out = procs["sim"].output()
+        for s in spies:
+            s.wait(60)
+        g.stop_all()
+    return cpu, sim_out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", type=Path, default=Path("build/profile"))
+    ap.add_argument("--duration", type=float, default=8.0, help="sim seconds per run")
+    ap.add_argument("--echo", action="store_true", help="against do-nothing controllers")
+    ap.add_argument("--warmup", type=float, default=3.0, help="wall seconds of discovery "
+                    "before each run")
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    profiled_run(args.out, "flamegraph", args.duration, args.echo, args.warmup)
+    cpu, sim_out = profiled_run(args.out, "raw", args.duration, args.echo, args.warmup)
+    steps = re.search(r"after (\d+) steps", sim_out)
+    n = int(steps.group(1)) if steps else round(args.duration * 1e3)
+    m = re.search(r"CPU (\d+) us per step", sim_out)
+    rtf = re.search(r"real-time factor ([0-9.]+)", sim_out)
+    print(f"profile: lockstep, {n} steps, real-time factor {rtf.group(1) if rtf else '?'}; "
+          f"flame graphs and collapsed stacks in {args.out}/")
+    for name in sorted(p.stem for p in args.out.glob("*.txt")):
+        counts = breakdown(args.out / f"{name}.txt")
+        total = sum(counts.values()) or 1
+        per_step = (int(m.group(1)) if name == "sim" and m
+                    else cpu.get(name, 0.0) / n * 1e6)
+        parts = ", ".join(f"{k} {per_step * counts[k] / total:.0f}" for k in ORDER
+                          if counts[k])
+        print(f"  {name}: {per_step:.0f} us CPU per step = {parts} (us; {total} samples)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
