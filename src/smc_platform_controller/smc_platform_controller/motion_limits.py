@@ -29,21 +29,28 @@ import numpy as np
 from smc_platform_controller.stability import Margins
 
 
+#: A line this close [m] to the polygon still touches it: an acceleration at the edge of its
+#: interval puts the ZMP on the polygon's boundary, up to rounding, and the other direction's
+#: interval there is a point, not empty (else a turn at full acceleration would drop to zero
+#: every other step).
+EDGE = 1e-9
+
+
 def _line_through(polygon: np.ndarray, axis: int, value: float) -> tuple[float, float] | None:
-    """Where the line ``coordinate[axis] == value`` crosses the convex polygon: the interval
-    of the other coordinate, or None when it misses it."""
+    """Where the line ``coordinate[axis] == value`` crosses the convex polygon (within
+    :data:`EDGE`): the interval of the other coordinate, or None when it misses it."""
     other = 1 - axis
     hits = []
     n = len(polygon)
     for i in range(n):
         a, b = polygon[i], polygon[(i + 1) % n]
         lo, hi = min(a[axis], b[axis]), max(a[axis], b[axis])
-        if not lo <= value <= hi:
+        if not lo - EDGE <= value <= hi + EDGE:
             continue
         if b[axis] == a[axis]:
             hits += [a[other], b[other]]
         else:
-            u = (value - a[axis]) / (b[axis] - a[axis])
+            u = min(max((value - a[axis]) / (b[axis] - a[axis]), 0.0), 1.0)
             hits.append(a[other] + u * (b[other] - a[other]))
     return (min(hits), max(hits)) if hits else None
 

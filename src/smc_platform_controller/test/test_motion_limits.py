@@ -69,3 +69,22 @@ def test_a_stop_is_a_ramp_at_the_safe_deceleration_on_the_same_path(model):
     assert w == 0.0
     # 1.5 m/s at the braking margin (2.0 m/s^2 at q(0), / 1.5, less under the turn): >1 s
     assert steps * dt > 1.5 / (2.03 / 1.5)
+
+
+def test_a_turn_at_full_acceleration_keeps_its_turn_rate_step_after_step(model):
+    """Accelerating at the edge of the forward interval puts the ZMP on the polygon's edge:
+    up to rounding the lateral interval there is a point, not empty. The paper scenario's
+    start (v = 1.5, omega = 2 asked from rest) once had omega dropping to zero and back every
+    few steps (total variation 27 rad/s per second instead of 0.9)."""
+    env = Envelope.of(model.margins(Q0), model.polygon, 1.5)
+    v0, w0, turn = 0.0, 2.0, []
+    for k in range(400):   # 1 ms steps from rest
+        v0, w0, _ = limit(env, v0, w0, 1.5, 2.0, 1e-3, driver_brake=1.0)
+        turn.append(w0)
+        assert inside(env, 0.0, v0 * w0)
+    # omega: 2 at low speed, then the lateral margin at full acceleration (down to 1.30 rad/s
+    # at 1.49 m/s), back to 2 once the speed stops growing (one step: the margin no longer
+    # shared with the forward acceleration); never zero
+    steps = np.abs(np.diff(turn))
+    assert v0 == 1.5 and min(turn) > 1.25 and min(turn[:50]) == 2.0
+    assert np.count_nonzero(steps > 0.05) == 1 and turn[-1] == 2.0
