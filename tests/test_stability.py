@@ -274,14 +274,15 @@ def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
     """Nothing passes for 2 s, ``at`` seconds into the paper scenario (the controllers'
     watchdogs fire, the sim brakes the base after command_timeout and holds the arm after
     effort_timeout), then the link is back: with the defaults (stability limits, the arm's
-    blend back to its reference) the largest tilt is the run's without a partition (0.0053
-    rad, measured; limit 0.02); with the old defaults (:data:`BEFORE`) the robot tipped over
+    blend back to its reference) the largest tilt is the run's without a partition (0.0051
+    rad, measured; at 0.2 s 0.015 rad, as the link goes down; limit 0.05, the issue's 0.1);
+    with the old defaults (:data:`BEFORE`) the robot tipped over
     at 0.2 s (0.204 rad) and at 3.0 s (on link-up: 0.201 rad at 6.24 s, as #28's field runs
     did), 0.061-0.071 rad at 0.4-0.6 s."""
     from mm_sim_bridge.sim_node import EXIT_DIVERGED
 
     tilt, code = _partitioned(None, at=at, duration=at + 4.0)
-    assert code is None and tilt < 0.02, tilt
+    assert code is None and tilt < 0.05, tilt
     if at == 3.0:   # the catch-up after link-up, as it was
         tilt, code = _partitioned(None, at=at, duration=at + 4.0, **BEFORE)
         assert code == EXIT_DIVERGED and tilt > 0.2, tilt
