@@ -165,3 +165,15 @@ def test_a_partition_brakes_within_command_timeout_and_no_old_command_comes_back
     # every one applied was fresh, by the sim's own count above.
     assert read_messages(bag, ["/cmd_vel"])["/cmd_vel"]
     assert math.isfinite(t_down)
+
+
+def test_a_partition_in_the_initial_turn_leaves_the_robot_level(hosts, tmp_path):
+    """#28's field case, once: the paper scenario realtime at 250 Hz over the two hosts, the
+    link down 2 s at 0.2 s into the motion. With the old defaults this tipped the robot over
+    in 3 of 3 runs (0.20-0.22 rad at 0.55-0.65 s); with the defaults, 0 of 30 (largest tilt
+    0.049 rad; `scripts/partition_runs.py` runs the whole table)."""
+    from partition_runs import one_run
+
+    tilt, _, tipped = one_run(hosts, tmp_path, at=0.2, down=2.0, before=False, duration=4.5,
+                              stall=False)
+    assert not tipped and tilt < 0.1, tilt
