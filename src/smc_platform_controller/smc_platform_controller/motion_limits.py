@@ -28,7 +28,6 @@ import numpy as np
 
 from smc_platform_controller.stability import Margins
 
-
 #: A line this close [m] to the polygon still touches it: an acceleration at the edge of its
 #: interval puts the ZMP on the polygon's boundary, up to rounding, and the other direction's
 #: interval there is a point, not empty (else a turn at full acceleration would drop to zero

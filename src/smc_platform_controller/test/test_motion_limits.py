@@ -78,7 +78,7 @@ def test_a_turn_at_full_acceleration_keeps_its_turn_rate_step_after_step(model):
     few steps (total variation 27 rad/s per second instead of 0.9)."""
     env = Envelope.of(model.margins(Q0), model.polygon, 1.5)
     v0, w0, turn = 0.0, 2.0, []
-    for k in range(400):   # 1 ms steps from rest
+    for _ in range(400):   # 1 ms steps from rest
         v0, w0, _ = limit(env, v0, w0, 1.5, 2.0, 1e-3, driver_brake=1.0)
         turn.append(w0)
         assert inside(env, 0.0, v0 * w0)
