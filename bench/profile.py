@@ -26,6 +26,8 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
+from run_all import start_controllers
+
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(120, 200)))
 
@@ -91,18 +93,8 @@ def profiled_run(out: Path, fmt: str, duration: float, echo: bool, warmup: float
     ext = "svg" if fmt == "flamegraph" else "txt"
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
-        if echo:
-            script = str(Path(__file__).parent / "echo_controllers.py")
-            procs = {f"echo_{k}": g.start_command([sys.executable, script, k], f"echo_{k}")
-                     for k in ("platform", "arm")}
-            sim_extra = {"cmd_vel_stamped": True}
-        else:
-            procs = {"platform_controller": g.start("smc_platform_controller",
-                                                    "platform_controller",
-                                                    params=scenario.platform_params()),
-                     "arm_controller": g.start("smc_arm_controller", "arm_controller",
-                                               params=scenario.arm_params())}
-            sim_extra = {}
+        procs = start_controllers(g, echo)
+        sim_extra = {"cmd_vel_stamped": True} if echo else {}
         time.sleep(warmup)   # discovery before the run (a benchmark's warm-up)
         procs["sim"] = g.start("mm_sim_bridge", "sim",
                                params=scenario.sim_params(duration, **sim_extra))

@@ -365,6 +365,23 @@ def bench_pingpong(raw: bool, n: int = 3000) -> float:
     return rate
 
 
+def start_controllers(g, echo: bool, robot: str = "paper", stamped: bool = False) -> dict:
+    """The loop's two controllers in the process group ``g``, by name: the suite's for
+    ``robot`` or, with ``echo``, the do-nothing ones of ``echo_controllers.py`` (whose
+    platform side answers stamped: run the sim with ``cmd_vel_stamped``)."""
+    from mm_bringup import scenario
+
+    if echo:
+        script = str(Path(__file__).parent / "echo_controllers.py")
+        return {f"echo_{k}": g.start_command([sys.executable, script, k], f"echo_{k}")
+                for k in ("platform", "arm")}
+    platform_params, arm_params, _ = scenario.ROBOTS[robot]
+    return {"platform_controller": g.start("smc_platform_controller", "platform_controller",
+                                           params=platform_params(stamped=stamped)),
+            "arm_controller": g.start("smc_arm_controller", "arm_controller",
+                                      params=arm_params())}
+
+
 def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper",
              **sim_extra: Any) -> tuple[str, dict[str, float]]:
     """Run the closed loop on ``robot`` (a demo robot; with ``echo``, against controllers that
@@ -374,20 +391,12 @@ def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper
     from mm_bringup.procs import ProcessGroup
 
     stamped = bool(sim_extra.get("cmd_vel_stamped"))
-    platform_params, arm_params, sim_params = scenario.ROBOTS[robot]
+    sim_params = scenario.ROBOTS[robot][2]
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
+        ctrl = start_controllers(g, echo, robot, stamped)
         if echo:
-            script = str(Path(__file__).parent / "echo_controllers.py")
-            ctrl = {f"echo_{k}": g.start_command([sys.executable, script, k], f"echo_{k}")
-                    for k in ("platform", "arm")}
             sim_extra = {**sim_extra, "cmd_vel_stamped": True}
-        else:
-            ctrl = {"platform_controller": g.start(
-                        "smc_platform_controller", "platform_controller",
-                        params=platform_params(stamped=stamped)),
-                    "arm_controller": g.start("smc_arm_controller", "arm_controller",
-                                              params=arm_params())}
         time.sleep(0.0 if SMOKE else 3.0)   # benchmark warm-up (discovery); not a test
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
         sim = g.start("mm_sim_bridge", "sim",
