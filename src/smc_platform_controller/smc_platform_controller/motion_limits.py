@@ -35,7 +35,7 @@ from smc_platform_controller.stability import Margins
 EDGE = 1e-9
 
 
-def _line_through(polygon: np.ndarray, axis: int, value: float) -> tuple[float, float] | None:
+def _line_through(polygon, axis: int, value: float) -> tuple[float, float] | None:
     """Where the line ``coordinate[axis] == value`` crosses the convex polygon (within
     :data:`EDGE`): the interval of the other coordinate, or None when it misses it."""
     other = 1 - axis
@@ -62,23 +62,32 @@ class Envelope:
     c: np.ndarray
     k: float
 
+    def __post_init__(self) -> None:
+        # The same numbers as Python floats: the intervals are taken a few times per command,
+        # and numpy's scalar indexing made that 26 us of the platform's step (now 9).
+        object.__setattr__(self, "_vertices", tuple((float(x), float(y))
+                                                     for x, y in self.polygon))
+        object.__setattr__(self, "_c", (float(self.c[0]), float(self.c[1])))
+
     @classmethod
     def of(cls, margins: Margins, polygon: np.ndarray, safety: float) -> Envelope:
         return cls(polygon, margins.com[:2].copy(), safety * margins.height / margins.gravity)
 
     def forward(self, lateral: float) -> tuple[float, float]:
         """The interval of ``v'`` with ``v omega = lateral`` (``(0, 0)``: none is safe)."""
-        span = _line_through(self.polygon, 1, self.c[1] - self.k * lateral)
+        cx, cy = self._c
+        span = _line_through(self._vertices, 1, cy - self.k * lateral)
         if span is None:
             return 0.0, 0.0
-        return (self.c[0] - span[1]) / self.k, (self.c[0] - span[0]) / self.k
+        return (cx - span[1]) / self.k, (cx - span[0]) / self.k
 
     def lateral(self, forward: float) -> tuple[float, float]:
         """The interval of ``v omega`` with ``v' = forward``."""
-        span = _line_through(self.polygon, 0, self.c[0] - self.k * forward)
+        cx, cy = self._c
+        span = _line_through(self._vertices, 0, cx - self.k * forward)
         if span is None:
             return 0.0, 0.0
-        return (self.c[1] - span[1]) / self.k, (self.c[1] - span[0]) / self.k
+        return (cy - span[1]) / self.k, (cy - span[0]) / self.k
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
