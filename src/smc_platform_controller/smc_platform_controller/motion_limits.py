@@ -64,7 +64,7 @@ class Envelope:
 
     def __post_init__(self) -> None:
         # The same numbers as Python floats: the intervals are taken a few times per command,
-        # and numpy's scalar indexing made that 26 us of the platform's step (now 9).
+        # and numpy's scalar indexing made a command's limit 26 us (13.5 on floats).
         object.__setattr__(self, "_vertices", tuple((float(x), float(y))
                                                      for x, y in self.polygon))
         object.__setattr__(self, "_c", (float(self.c[0]), float(self.c[1])))
@@ -75,19 +75,21 @@ class Envelope:
 
     def forward(self, lateral: float) -> tuple[float, float]:
         """The interval of ``v'`` with ``v omega = lateral`` (``(0, 0)``: none is safe)."""
-        cx, cy = self._c
-        span = _line_through(self._vertices, 1, cy - self.k * lateral)
-        if span is None:
-            return 0.0, 0.0
-        return (cx - span[1]) / self.k, (cx - span[0]) / self.k
+        return self._interval(1, lateral)
 
     def lateral(self, forward: float) -> tuple[float, float]:
         """The interval of ``v omega`` with ``v' = forward``."""
-        cx, cy = self._c
-        span = _line_through(self._vertices, 0, cx - self.k * forward)
+        return self._interval(0, forward)
+
+    def _interval(self, axis: int, a: float) -> tuple[float, float]:
+        """The other axis's accelerations with ``a`` along ``axis`` (0 forward, 1 lateral):
+        the ZMP's line ``c[axis] - k a`` through the polygon, mapped back by S5."""
+        c = self._c
+        span = _line_through(self._vertices, axis, c[axis] - self.k * a)
         if span is None:
             return 0.0, 0.0
-        return (cy - span[1]) / self.k, (cy - span[0]) / self.k
+        other = c[1 - axis]
+        return (other - span[1]) / self.k, (other - span[0]) / self.k
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
