@@ -26,9 +26,11 @@ import numpy as np
 
 #: max |g''| on [0, 1]: g'' = -60 s + 180 s^2 - 120 s^3, extreme at s = 1/2 -+ 1/sqrt(12).
 G2_MAX = 10.0 / math.sqrt(3.0)
-#: max |f''| on [0, 1]: f'' = -36 s + 96 s^2 - 60 s^3 (3.94, at s = 0.25).
-_S = np.linspace(0.0, 1.0, 100001)
-F2_MAX = float(np.abs(-36.0 * _S + 96.0 * _S**2 - 60.0 * _S**3).max())
+#: max |f''| on [0, 1]: f'' = -36 s + 96 s^2 - 60 s^3, extreme where its derivative
+#: -36 + 192 s - 180 s^2 is zero, at s = (8 - sqrt 19) / 15 = 0.243 (3.94; at the other root,
+#: 0.824, f'' is 0.78).
+_S = (8.0 - math.sqrt(19.0)) / 15.0
+F2_MAX = 36.0 * _S - 96.0 * _S**2 + 60.0 * _S**3
 del _S
 
 Desired = tuple[np.ndarray, np.ndarray, np.ndarray]

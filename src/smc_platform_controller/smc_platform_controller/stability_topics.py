@@ -26,7 +26,7 @@ from smc_platform_controller.motion_limits import Envelope, brake_step, limit
 from smc_platform_controller.stability import StabilityError, StabilityModel
 from smc_ros import wire
 from smc_ros.qos import BASE_MOTION_IN, DESCRIPTION
-from smc_ros.topics import create_wire_subscription
+from smc_ros.topics import create_wire_subscription, stamp_seconds
 
 #: ``stability.*``.
 STABILITY_SPECS: tuple[ParamSpec, ...] = (
@@ -93,15 +93,16 @@ class StabilityInput:
     def _on_joints(self, msg: wire.JointStateView) -> None:
         if self.model is None or len(msg.position) != len(msg.name):
             return
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        t = stamp if self._by_stamp else self._state_time()
+        t = stamp_seconds(msg.header.stamp) if self._by_stamp else self._state_time()
         if self._joints and t < self._joints[-1][0]:
             self._joints.clear()   # time went back (a reset)
         self._joints.append((t, msg.name, msg.position))   # read at the next update only
 
     def _update(self, t: float) -> None:
+        if self.model is None or 0.0 <= t - self._updated < UPDATE_PERIOD:
+            return   # checked before the search below: this runs for every command
         older = [j for j in self._joints if j[0] < t]
-        if self.model is None or not older or 0.0 <= t - self._updated < UPDATE_PERIOD:
+        if not older:
             return
         _, names, positions = older[-1]
         joints = {n: p for n, p in zip(names, positions, strict=True)
