@@ -281,8 +281,11 @@ def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
     did), 0.061-0.071 rad at 0.4-0.6 s."""
     from mm_sim_bridge.sim_node import EXIT_DIVERGED
 
-    tilt, code = _partitioned(None, at=at, duration=at + 4.0)
+    # 7 s, as the field runs: a limiter that left the base hunting for its path after
+    # link-up let the arm's reach spin it out and tip it near 6 s (measured on a branch: up to
+    # 0.17 rad at 6.1 s after the 0.2 s partition, in-process too)
+    tilt, code = _partitioned(None, at=at, duration=7.0)
     assert code is None and tilt < 0.05, tilt
     if at == 3.0:   # the catch-up after link-up, as it was
-        tilt, code = _partitioned(None, at=at, duration=at + 4.0, **BEFORE)
+        tilt, code = _partitioned(None, at=at, duration=7.0, **BEFORE)
         assert code == EXIT_DIVERGED and tilt > 0.2, tilt
