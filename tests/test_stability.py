@@ -17,7 +17,12 @@ import pytest
 
 from mm_description.robots import IIWA_ROBOT, PAPER_ROBOT, urdf_path
 from mm_sim_bridge.world import World, WorldConfig
-from smc_platform_controller.stability import DIRECTIONS, StabilityError, StabilityModel
+from smc_platform_controller.stability import (
+    DIRECTIONS,
+    StabilityError,
+    StabilityModel,
+    traction_polygon,
+)
 
 G = 9.8
 #: The sweep of the slope [rad/s] (slow: quasi-static) and the tilt that counts as tipped.
@@ -289,3 +294,54 @@ def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
     if at == 3.0:   # the catch-up after link-up, as it was
         tilt, code = _partitioned(None, at=at, duration=7.0, **BEFORE)
         assert code == EXIT_DIVERGED and tilt > 0.2, tilt
+
+
+def test_the_traction_region_is_where_both_wheels_stay_loaded():
+    """(S2b) The paper robot (wheels at the front corners, casters behind): the triangle of
+    the wheel contacts and the diagonals' crossing. A support triangle is its own region (no
+    contact can be spared), and wheels on edges (not corners) do not cut it."""
+    m = StabilityModel(urdf_path(PAPER_ROBOT).read_text(), "base_link",
+                       PAPER_ROBOT.wheel_joints, PAPER_ROBOT.caster_links)
+    assert np.allclose(m.traction, [[0.0, -0.25], [0.0, 0.25], [-0.3125, 0.0]])
+    tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert np.allclose(traction_polygon(tri, tri[:2]), tri)
+    square = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    assert np.allclose(traction_polygon(square, np.array([[0.0, -1.0], [0.0, 1.0]])), square)
+
+
+def _yaw_rate_error(q: tuple[float, ...], v: float, omega: float) -> float:
+    """The base on a steady circle (ramped up over 1 s) with the arm held at ``q``: the
+    largest error of its yaw rate against the command after 1.5 s."""
+    world = World(WorldConfig(initial_arm=q))
+    try:
+        hold, dt, worst = np.array(q), world.config.dt, 0.0
+        for k in range(round(3.5 / dt)):
+            s = min(k * dt, 1.0)
+            world.set_wheels(v * s, omega * s)
+            world.step(world.hold_torque(hold))
+            if k * dt > 1.5:
+                worst = max(worst, abs(world.state().twist_body[5] - omega))
+        return worst
+    finally:
+        world.close()
+
+
+@pytest.mark.parametrize("q", [(0.0, 1.6, 0.0), (-0.5, 1.6, 2.0), (1.0, 0.9, 0.4)])
+def test_the_base_spins_out_where_the_traction_region_ends(q):
+    """The turn's lateral acceleration unloads the inner wheel long before the robot would
+    tip; with one wheel on the ground and frictionless casters nothing holds the yaw and the
+    base spins out. The traction region's edge (S2b, no safety factor: 2.26, 2.20 and 3.67
+    m/s^2 here; the support polygon allows 4.25, 4.62 and 4.89) is where: at 0.85 of it the
+    base holds its turn, at 1.15 it spins out. Measured, yaw-rate error at 0.85/0.95/1.05/
+    1.15 of it: 0.29/0.41/5.3/5.1, 0.31/0.49/7.7/7.7 and 0.07/6.7/6.4/5.6 rad/s (with the
+    arm at q(0) the onset is between 0.85 and 0.95)."""
+    from smc_platform_controller.motion_limits import Envelope
+
+    m = StabilityModel(urdf_path(PAPER_ROBOT).read_text(), "base_link",
+                       PAPER_ROBOT.wheel_joints, PAPER_ROBOT.caster_links)
+    margins = m.margins(dict(zip(PAPER_ROBOT.arm_joints, q, strict=True)))
+    limit = Envelope.of(margins, m.traction, 1.0).lateral(0.0)[1]
+    assert 2.0 < limit < 0.8 * Envelope.of(margins, m.polygon, 1.0).lateral(0.0)[1]
+    v = 1.5
+    assert _yaw_rate_error(q, v, 0.85 * limit / v) < 0.5
+    assert _yaw_rate_error(q, v, 1.15 * limit / v) > 2.0

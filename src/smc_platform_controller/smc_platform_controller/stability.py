@@ -1,6 +1,6 @@
 """The robot's static stability (no rclpy): the centre of mass of base and arm together at the
 joints' positions, the support polygon of its ground contacts, and the accelerations and
-slopes it bears before a contact lifts (quasi-static ZMP). Eqs. S1-S4 (docs/laws.md):
+slopes it bears before a contact lifts (quasi-static ZMP). Eqs. S1-S4, S2b (docs/laws.md):
 
     c(q), M: the centre of mass in base_link, the arm at q (Pinocchio, the URDF)      (S1)
     P: the convex hull of the contacts (x, y), each a wheel's centre or a caster's
@@ -12,6 +12,9 @@ slopes it bears before a contact lifts (quasi-static ZMP). Eqs. S1-S4 (docs/laws
        a_forward = g d_rear / h, a_brake = g d_front / h, a toward the left (a turn to
        the left) g d_right / h, toward the right g d_left / h; a slope tilting the
        robot toward e tips it at atan(d_e / h)                                         (S4)
+    T: P cut, for each driven wheel at a corner of P, by the chord joining its two
+       neighbours (the wheel's side kept): where the ZMP keeps every driven wheel
+       loaded (beyond a chord the other contacts carry the robot without it)          (S2b)
 
 Rigid bodies on rigid ground, quasi-static: the arm's own accelerations, the wheels'
 compliance and a dynamic tip are not in it (hence a safety factor where it is used).
@@ -71,6 +74,41 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
             upper.pop()
         upper.append(p)
     return np.array(lower[:-1] + upper[:-1])
+
+
+def _clip(polygon: list, a: np.ndarray, b: np.ndarray, keep: np.ndarray) -> list:
+    """The convex ``polygon`` cut by the line through ``a`` and ``b``: the side of ``keep``."""
+    normal = np.array([b[1] - a[1], a[0] - b[0]])
+    side = float(normal @ (keep - a))
+    inside = [side * float(normal @ (p - a)) >= -1e-12 for p in polygon]
+    out = []
+    for k, p in enumerate(polygon):
+        q, q_in = polygon[(k + 1) % len(polygon)], inside[(k + 1) % len(polygon)]
+        if inside[k]:
+            out.append(p)
+        if inside[k] != q_in:
+            dp, dq = float(normal @ (p - a)), float(normal @ (q - a))
+            out.append(p + (q - p) * dp / (dp - dq))
+    return out
+
+
+def traction_polygon(polygon: np.ndarray, wheels: np.ndarray) -> np.ndarray:
+    """(S2b): where the zero-moment point leaves every driven wheel loaded. A rigid base on
+    more than three contacts can stand without one of them whenever the ZMP is inside the
+    hull of the others; for a wheel at a corner of ``polygon`` that is everything beyond the
+    chord joining its two neighbours. So the region is ``polygon`` cut, for each wheel at a
+    corner, by that chord (the wheel's side kept); a wheel not at a corner (on an edge, in
+    between) cannot be kept loaded by the ZMP alone and is left out. Counter-clockwise."""
+    pts = [np.asarray(p, dtype=float) for p in polygon]
+    region = list(pts)
+    n = len(pts)
+    for w in wheels:
+        k = next((i for i, p in enumerate(pts) if np.allclose(p, w[:2], atol=1e-9)), None)
+        if k is None or n <= 3:
+            continue
+        region = _clip(region, pts[k - 1], pts[(k + 1) % n], pts[k])
+    unique = [p for i, p in enumerate(region) if not np.allclose(p, region[i - 1], atol=1e-12)]
+    return np.array(unique)
 
 
 def edge_distance(polygon: np.ndarray, c: np.ndarray, u: np.ndarray) -> float:
@@ -143,6 +181,11 @@ class StabilityModel:
         self.contacts = np.array(contacts)
         self.ground = float(self.contacts[:, 2].mean())
         self.polygon = convex_hull(self.contacts[:, :2])
+        #: (S2b) where the ZMP keeps the driven wheels loaded (with one unloaded, frictionless
+        #: casters hold no yaw: the base spins out). Checked against the simulator; not yet the
+        #: commands' envelope (#28: with it the paper scenario's platform converges in 4.5 s
+        #: instead of 2.8 without the safety factor, not in 5 s with it)
+        self.traction = traction_polygon(self.polygon, self.contacts[:len(wheel_joints)])
         self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
 
     def configuration(self, joints: Mapping[str, float]) -> np.ndarray:
