@@ -28,7 +28,10 @@ def states_of_run(arm_params: dict, duration: float, robot: str = "paper",
              TestableNode(PlatformControllerNode, scenario.platform_params()),
              TestableNode(ArmControllerNode, arm_params)]
     try:
-        sim, _, arm = nodes
+        sim, platform, arm = nodes
+        # the platform's stability margins from the sim's URDF, as /robot_description gives
+        # them (without it the platform keeps to its 1 m/s^2 fallback: a gentler path)
+        platform.feed("/robot_description", String(data=sim.node.world.urdf))
         if robot == "iiwa":
             arm.feed("/robot_description", String(data=sim.node.world.urdf))
         loop = InProcessLoop(*nodes, keep=(STATE,))
@@ -55,8 +58,8 @@ def run(arm_params: dict, duration: float, robot: str = "paper") -> tuple[np.nda
 def test_the_feedforward_alone_holds_the_arm_while_the_base_drives():
     """ctc with its feedback gains at (nearly) zero: only the model acts. The base drives the
     paper's circle from its initial error (hard turns at 2-3 rad/s). With the coupling the
-    joints stay within 0.027 rad of the pose in 3 s (measured); without it the arm is flung
-    6.9 rad away."""
+    joints stay within 0.029 rad of the pose in 3 s (measured); without it the arm is flung
+    6.6 rad away."""
     hold = {"law": "ctc", "reference.type": "setpoint", "reference.setpoint": [1.0, 0.9, 0.4],
             "ctc.kp": [0.0], "ctc.kd": [1e-6]}
     _, with_ff, _ = run(hold, 3.0)
@@ -69,8 +72,9 @@ def test_the_feedforward_alone_holds_the_arm_while_the_base_drives():
 
 @pytest.mark.parametrize("law", ["ntsm", "linear", "ctc"])
 def test_the_iiwa_on_its_circle_tracks_at_least_5x_closer_with_the_feedforward(law):
-    """Measured over 3 s (max |e| from 2 s on): ntsm 4.9e-5 vs 2.1e-3, linear 2.4e-5 vs
-    2.3e-4, ctc 3.1e-4 vs 3.0e-2 rad."""
+    """Measured over 3 s (max |e| from 2 s on): ntsm 9.0e-5 vs 2.0e-3, linear 7.0e-5 vs
+    2.1e-3, ctc 4.5e-4 vs 2.9e-2 rad (the platform on its margins from the URDF; on its
+    1 m/s^2 fallback, a gentler path, linear's was 2.4e-5 vs 2.3e-4)."""
     t, on, _ = run(scenario.iiwa_arm_params(law), 3.0, "iiwa")
     t_off, off, _ = run(scenario.iiwa_arm_params(law, **{"base_motion.source": "off"}), 3.0,
                         "iiwa")
