@@ -4,10 +4,11 @@ controllers). Prints, for each pose and command, the centre of mass (base_link, 
 stability model), the largest error of the measured yaw rate against the commanded one after
 the ramp, and the largest tilt.
 
-With the centre of mass far behind the axle the wheels cannot hold the turn: the lateral
-force at the axle turns the base about its centre of mass (the casters are frictionless),
-and above a lateral acceleration the stability margins still allow, the base spins out
-(docs/laws.md, "the change of omega").
+A turn's lateral acceleration moves the zero-moment point outward; once it crosses the
+diagonal from the inner caster to the outer wheel the inner wheel carries nothing, and one
+wheel with frictionless casters holds no yaw: the base spins out, well inside the support
+polygon's margins (the traction region, S2b; docs/laws.md, "The spin-out, and why omega's
+change is not bounded yet").
 
     python scripts/spin_out.py                      # the poses and commands measured there
     python scripts/spin_out.py --pose 0 1.6 0 --v 1.5 --omega 1.2 1.4 1.6

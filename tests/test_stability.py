@@ -309,23 +309,6 @@ def test_the_traction_region_is_where_both_wheels_stay_loaded():
     assert np.allclose(traction_polygon(square, np.array([[0.0, -1.0], [0.0, 1.0]])), square)
 
 
-def _yaw_rate_error(q: tuple[float, ...], v: float, omega: float) -> float:
-    """The base on a steady circle (ramped up over 1 s) with the arm held at ``q``: the
-    largest error of its yaw rate against the command after 1.5 s."""
-    world = World(WorldConfig(initial_arm=q))
-    try:
-        hold, dt, worst = np.array(q), world.config.dt, 0.0
-        for k in range(round(3.5 / dt)):
-            s = min(k * dt, 1.0)
-            world.set_wheels(v * s, omega * s)
-            world.step(world.hold_torque(hold))
-            if k * dt > 1.5:
-                worst = max(worst, abs(world.state().twist_body[5] - omega))
-        return worst
-    finally:
-        world.close()
-
-
 @pytest.mark.parametrize("q", [(0.0, 1.6, 0.0), (-0.5, 1.6, 2.0), (1.0, 0.9, 0.4)])
 def test_the_base_spins_out_where_the_traction_region_ends(q):
     """The turn's lateral acceleration unloads the inner wheel long before the robot would
@@ -335,6 +318,8 @@ def test_the_base_spins_out_where_the_traction_region_ends(q):
     base holds its turn, at 1.15 it spins out. Measured, yaw-rate error at 0.85/0.95/1.05/
     1.15 of it: 0.29/0.41/5.3/5.1, 0.31/0.49/7.7/7.7 and 0.07/6.7/6.4/5.6 rad/s (with the
     arm at q(0) the onset is between 0.85 and 0.95)."""
+    from spin_out import drive  # scripts/spin_out.py: the drive with the arm held
+
     from smc_platform_controller.motion_limits import Envelope
 
     m = StabilityModel(urdf_path(PAPER_ROBOT).read_text(), "base_link",
@@ -343,5 +328,5 @@ def test_the_base_spins_out_where_the_traction_region_ends(q):
     limit = Envelope.of(margins, m.traction, 1.0).lateral(0.0)[1]
     assert 2.0 < limit < 0.8 * Envelope.of(margins, m.polygon, 1.0).lateral(0.0)[1]
     v = 1.5
-    assert _yaw_rate_error(q, v, 0.85 * limit / v) < 0.5
-    assert _yaw_rate_error(q, v, 1.15 * limit / v) > 2.0
+    assert drive(q, v, 0.85 * limit / v, duration=3.5)[0] < 0.5
+    assert drive(q, v, 1.15 * limit / v, duration=3.5)[0] > 2.0

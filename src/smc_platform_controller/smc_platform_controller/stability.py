@@ -79,16 +79,15 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 def _clip(polygon: list, a: np.ndarray, b: np.ndarray, keep: np.ndarray) -> list:
     """The convex ``polygon`` cut by the line through ``a`` and ``b``: the side of ``keep``."""
     normal = np.array([b[1] - a[1], a[0] - b[0]])
-    side = float(normal @ (keep - a))
-    inside = [side * float(normal @ (p - a)) >= -1e-12 for p in polygon]
+    normal *= np.sign(normal @ (keep - a))          # positive on the kept side
+    d = [float(normal @ (p - a)) for p in polygon]
     out = []
     for k, p in enumerate(polygon):
-        q, q_in = polygon[(k + 1) % len(polygon)], inside[(k + 1) % len(polygon)]
-        if inside[k]:
+        n = (k + 1) % len(polygon)
+        if d[k] >= -1e-12:
             out.append(p)
-        if inside[k] != q_in:
-            dp, dq = float(normal @ (p - a)), float(normal @ (q - a))
-            out.append(p + (q - p) * dp / (dp - dq))
+        if (d[k] >= -1e-12) != (d[n] >= -1e-12):
+            out.append(p + (polygon[n] - p) * d[k] / (d[k] - d[n]))
     return out
 
 
@@ -100,13 +99,11 @@ def traction_polygon(polygon: np.ndarray, wheels: np.ndarray) -> np.ndarray:
     corner, by that chord (the wheel's side kept); a wheel not at a corner (on an edge, in
     between) cannot be kept loaded by the ZMP alone and is left out. Counter-clockwise."""
     pts = [np.asarray(p, dtype=float) for p in polygon]
-    region = list(pts)
-    n = len(pts)
-    for w in wheels:
+    region, n = list(pts), len(pts)
+    for w in wheels if n > 3 else ():   # a triangle: no contact can be spared
         k = next((i for i, p in enumerate(pts) if np.allclose(p, w[:2], atol=1e-9)), None)
-        if k is None or n <= 3:
-            continue
-        region = _clip(region, pts[k - 1], pts[(k + 1) % n], pts[k])
+        if k is not None:
+            region = _clip(region, pts[k - 1], pts[(k + 1) % n], pts[k])
     unique = [p for i, p in enumerate(region) if not np.allclose(p, region[i - 1], atol=1e-12)]
     return np.array(unique)
 
