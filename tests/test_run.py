@@ -7,6 +7,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import time
 
 CHILD = """
 import os, signal, sys, time
@@ -82,3 +83,29 @@ def test_run_node_finishes_the_stop():
     r = _slow_exit("run_node")
     assert r.returncode == 0, (r.returncode, r.stderr)
     assert "main done" in r.stdout
+
+
+STUCK_TEARDOWN = """
+import re, sys, time
+from smc_ros.run import teardown_limit
+with teardown_limit(float(sys.argv[1])):
+    print("tearing down", flush=True)
+    if sys.argv[2] == "stuck":   # native code holding the GIL: no signal handler would run
+        re.match(r"(a+)+$", "a" * 64 + "b")
+    else:
+        time.sleep(0.1)
+time.sleep(float(sys.argv[1]) + 0.3)   # a cancelled limit does not fire later
+print("done", flush=True)
+"""
+
+
+def test_a_stuck_teardown_ends_with_its_stacks_and_exit_code_1():
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-c", STUCK_TEARDOWN, "0.5", "stuck"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "done" not in r.stdout, (r.returncode, r.stdout)
+    assert "Timeout (0:00:00.500000)!" in r.stderr and "<module>" in r.stderr, r.stderr
+    assert time.monotonic() - t0 < 20.0
+    r = subprocess.run([sys.executable, "-c", STUCK_TEARDOWN, "0.5", "quick"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "done" in r.stdout and r.stderr == "", (r.returncode, r.stderr)

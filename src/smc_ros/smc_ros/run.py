@@ -7,6 +7,7 @@ gets a chance to publish a last safe command through ``on_shutdown``.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -106,6 +107,28 @@ class StopFlag:
         would kill a process that stopped cleanly, with -2 instead of its exit code. SIGTERM
         keeps its default action: a supervisor's escalation still ends a stuck exit."""
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+#: Seconds the middleware's teardown (executor, node, context; the node's publishers flushed
+#: first, at most ``FLUSH_TIMEOUT``) may take before the process ends anyway.
+TEARDOWN_LIMIT = 6.0
+
+
+@contextlib.contextmanager
+def teardown_limit(seconds: float = TEARDOWN_LIMIT):
+    """Bounds the teardown: past ``seconds`` the Python stacks of every thread go to stderr
+    and the process exits with 1 (``faulthandler``: its own thread, so it fires even when
+    the teardown is stuck in native code holding the GIL, where a signal handler never runs).
+    Seen about once in 40 demo runs on this VM: an arm controller whose node destruction
+    spun in the middleware after the simulator had exited, until the demo killed it. A
+    supervisor then sees a failure with its traceback, not a process it must kill."""
+    import faulthandler
+
+    faulthandler.dump_traceback_later(seconds, exit=True, file=sys.stderr)
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
 
 
 def init_ros(argv: list[str] | None = None) -> StopFlag:
@@ -224,8 +247,10 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None,
             on_shutdown = getattr(node, "on_shutdown", None)
             if on_shutdown is not None and rclpy.ok():
                 on_shutdown()
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)   # before the node it serves goes away
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with teardown_limit():
+            if node is not None:
+                if executor is not None:
+                    executor.shutdown(timeout_sec=1.0)   # before the node it serves goes away
+                node.destroy_node()
+            rclpy.try_shutdown()
     return code

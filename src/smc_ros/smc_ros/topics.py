@@ -18,28 +18,56 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 #: Seconds a stopping process waits at most for its readers' acknowledgements (all
-#: publishers together): long enough for a live recorder that is behind to take everything.
-FLUSH_TIMEOUT = 10.0
+#: publishers together). A reader acknowledges what has reached it (not what its process has
+#: taken), so a live recorder acknowledges within milliseconds; below ros2 launch's
+#: ``sigterm_timeout`` (5 s) and the demo's 10 s, so that a reader that never will (one whose
+#: process ended, still matched until the writer learns it) does not get the stopping node
+#: killed.
+FLUSH_TIMEOUT = 3.0
+
+#: The wait goes in slices this long [s], each asking again whether all is acknowledged: a
+#: reader unmatched during a wait did not always end it (seen: an arm controller waiting out
+#: the whole timeout with every remaining reader up to date).
+FLUSH_SLICE = 0.05
 
 
-def flush_publishers(node: Node, timeout: float = FLUSH_TIMEOUT) -> None:
+def flush_publishers(node: Node, timeout: float = FLUSH_TIMEOUT) -> list[str]:
     """Wait until every reliable reader has acknowledged what ``node`` published, so nothing
     a stopping process sent (its final safe command, the end of a run a recorder is still
     taking) is lost with it. Returns as soon as all is acknowledged; ``timeout`` bounds the
-    whole wait for a reader that never will (one whose process was killed stays matched
-    until its lease runs out)."""
+    whole wait. The topics still not acknowledged then are logged in one warning (a reader
+    may lack their last messages) and returned."""
     import time
 
-
     deadline = time.monotonic() + timeout
-    for pub in list(node.publishers):
+    pending = [pub for pub in list(node.publishers) if _has_readers(pub)]
+    while pending:
         left = deadline - time.monotonic()
         if left <= 0.0:
             break
-        try:
-            pub.wait_for_all_acked(Duration(seconds=left))
-        except Exception:
-            pass
+        pending = [pub for pub in pending
+                   if not _acked(pub, min(FLUSH_SLICE, left / len(pending)))]
+    topics = [pub.topic_name for pub in pending]
+    if topics:
+        node.get_logger().warning(
+            f"on the way out: not every reader acknowledged {', '.join(topics)} within "
+            f"{timeout:g} s; a reader that stopped meanwhile, or is behind, may lack the "
+            "last messages")
+    return topics
+
+
+def _has_readers(pub) -> bool:
+    try:
+        return pub.get_subscription_count() > 0
+    except Exception:   # already destroyed
+        return False
+
+
+def _acked(pub, seconds: float) -> bool:
+    try:
+        return bool(pub.wait_for_all_acked(Duration(seconds=seconds)))
+    except Exception:   # destroyed meanwhile, or a middleware that cannot say: not waited for
+        return True
 
 
 def create_matched_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile,
