@@ -55,6 +55,8 @@ class TestableNode:
             raise
         self.node.get_logger = lambda: self.log
         self.node.steady_now = lambda: self.now
+        # ~/state as if read (no middleware here, so no matched reader)
+        self.node.state_wanted = lambda: self.node.publish_state_enabled
         self.out: dict[str, list[Any]] = defaultdict(list)
         self._pub_names: dict[int, str] = {}
         self._subs: dict[str, Any] = {}
@@ -74,6 +76,11 @@ class TestableNode:
         return [deserialize_message(m, msg_type) if isinstance(m, bytes) else m
                 for m in self.out[topic]]
 
+    def subscriptions(self) -> list[Any]:
+        """The node's subscriptions: the executor's and the polled inputs'."""
+        polled = [p.sub for p in getattr(self.node, "polled_inputs", [])]
+        return [*self.node.subscriptions, *polled]
+
     def feed(self, topic: str, msg: Any) -> None:
         """Deliver ``msg`` (a message, or bytes on a raw subscription) to the node's
         subscription of ``topic``, as the executor would: a raw (wire) subscription gets the
@@ -82,7 +89,7 @@ class TestableNode:
 
         sub = self._subs.get(topic)
         if sub is None:
-            subs = [s for s in self.node.subscriptions if s.topic_name == topic]
+            subs = [s for s in self.subscriptions() if s.topic_name == topic]
             assert subs, f"{self.node.get_name()} has no subscription of {topic}"
             sub = self._subs[topic] = subs[0]
         if sub.raw and not isinstance(msg, bytes):
@@ -141,7 +148,7 @@ class InProcessLoop:
         self.kept: dict[str, list[Any]] = {topic: [] for topic in keep}
         pairs = ([(sim, c) for c in controllers] + [(c, sim) for c in controllers]
                  + [(a, b) for a in controllers for b in controllers if a is not b])
-        self.routes = [(src, dst, {s.topic_name for s in dst.node.subscriptions})
+        self.routes = [(src, dst, {s.topic_name for s in dst.subscriptions()})
                        for src, dst in pairs]
 
     def step(self) -> int | None:

@@ -19,7 +19,7 @@ SRC = ROOT / "src"
 #: rclpy-free core. smc_ros is the node plumbing: all of it needs rclpy but its byte-level
 #: codec (``wire``), which the simulator's and the tools' cores share.
 NODE_MODULES = {
-    "smc_ros": {"controller_node", "node_params", "qos", "run", "topics"},
+    "smc_ros": {"controller_node", "node_params", "outputs", "qos", "run", "topics"},
     "smc_platform_controller": {"node", "stability_topics"},
     "smc_arm_controller": {"node", "base_topics", "task_topics"},
     "mm_sim_bridge": {"sim_node", "sim_inputs", "state_publisher"},

@@ -24,7 +24,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import rclpy
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
@@ -41,7 +40,7 @@ from mm_sim_bridge.world import World, WorldConfig
 from smc_core.params import NodeValues, ParamGroup
 from smc_ros import wire
 from smc_ros.node_params import ParameterBinder
-from smc_ros.run import StopFlag, destroyed_on_failure, run_node
+from smc_ros.run import ContextWatch, StopFlag, destroyed_on_failure, run_node
 from smc_ros.topics import PublishCounter, flush_publishers
 
 EXIT_DIVERGED = 3
@@ -66,6 +65,7 @@ class SimNode(Node):
         self.steps = 0
         self.gate = StepGate(bool(p.start_paused))
         self.stop: StopFlag | None = None
+        self._rcl_ok = ContextWatch(context=self.context)
         self._counter = PublishCounter()
         self.inputs = CommandInputs(self.get_logger, len(self.arm_joints), lambda: self.p,
                                     self.command_clock, lambda: self.world.t)
@@ -176,7 +176,7 @@ class SimNode(Node):
                                "wall-clock rate")
 
     def running(self) -> bool:
-        return rclpy.ok() and not (self.stop is not None and self.stop.requested)
+        return not (self.stop is not None and self.stop.requested) and self._rcl_ok.ok()
 
     def run(self, executor, stop: StopFlag | None = None) -> int:
         self.stop = stop

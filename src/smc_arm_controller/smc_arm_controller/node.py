@@ -253,6 +253,8 @@ class ArmControllerNode(SlidingModeControllerNode):
     # -- inputs ---------------------------------------------------------------------------------
     def _on_state(self, msg: wire.JointStateView) -> None:
         try:
+            if self.base is not None:
+                self.base.take()   # the base's samples since the previous state
             self._count += 1
             if self._count % self._decimation:
                 return
@@ -274,7 +276,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3, base)
             self.answer(wire.encode_float64_multi_array(out.tau.tolist()))
             note = "; ".join(m for m in (note, self.rejoin.message(t)) if m)
-            self.publish_state(msg.header, _state(self.law.name, self._joints, q_d, q, out,
+            self.publish_state(msg.header, lambda: _state(self.law.name, self._joints, q_d, q, out,
                                                   note, task, self.params.task.frame))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
@@ -326,7 +328,7 @@ class ArmControllerNode(SlidingModeControllerNode):
     def send_safe(self, reason: str, status: int, header) -> None:
         tau = self.safe_effort()
         self.publish(self.cmd_pub, wire.encode_float64_multi_array(tau.tolist()))
-        self.publish_state(header, _safe_state(self.params.law, self._joints, tau, status,
+        self.publish_state(header, lambda: _safe_state(self.params.law, self._joints, tau, status,
                                                reason))
 
     def on_shutdown(self) -> None:

@@ -12,7 +12,7 @@ platform_controller:
     initial_error: [0.0, 0.0, 0.0]
     # state input older than this [s, steady clock] trips the watchdog (safe output until fresh input arrives) (in [0.001, 3600])
     state_timeout: 0.25
-    # publish ~/state (SlidingModeState) every step
+    # publish ~/state (SlidingModeState) every step (built only while a reader is matched)
     publish_state: true
     # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
     time_source: "stamp"

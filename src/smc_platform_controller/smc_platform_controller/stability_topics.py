@@ -26,7 +26,7 @@ from smc_platform_controller.motion_limits import Envelope, brake_step, limit
 from smc_platform_controller.stability import StabilityError, StabilityModel
 from smc_ros import wire
 from smc_ros.qos import BASE_MOTION_IN, DESCRIPTION
-from smc_ros.topics import create_wire_subscription, stamp_seconds
+from smc_ros.topics import stamp_seconds
 
 #: ``stability.*``.
 STABILITY_SPECS: tuple[ParamSpec, ...] = (
@@ -72,8 +72,11 @@ class StabilityInput:
         self._ramp: tuple[float, float] | None = None
         node.create_subscription(String, "/robot_description", self._on_description,
                                  DESCRIPTION)
-        create_wire_subscription(node, JointState, "/joint_states", wire.decode_joint_state,
-                                 self._on_joints, BASE_MOTION_IN, self._refused)
+        # Taken at each update only (every UPDATE_PERIOD), never dispatched: the ten samples
+        # it keeps hold the newest one older than the state (a step back).
+        self._joint_input = node.create_polled_input(
+            JointState, "/joint_states", wire.decode_joint_state, self._on_joints,
+            BASE_MOTION_IN, self._refused)
 
     def _refused(self, reason: str) -> None:
         self._node.get_logger().warning(f"/joint_states: {reason}; not used",
@@ -101,6 +104,7 @@ class StabilityInput:
     def _update(self, t: float) -> None:
         if self.model is None or 0.0 <= t - self._updated < UPDATE_PERIOD:
             return   # checked before the search below: this runs for every command
+        self._joint_input.take()
         older = [j for j in self._joints if j[0] < t]
         if not older:
             return

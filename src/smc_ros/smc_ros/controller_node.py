@@ -19,18 +19,16 @@ from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from mm_interfaces.msg import SlidingModeState
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_core.timing import LogThrottle, StepClock, Watchdog
 from smc_ros import wire
 from smc_ros.node_params import ParameterBinder
-from smc_ros.qos import LATEST, RELIABLE_PUB
+from smc_ros.outputs import ControllerOutputs
+from smc_ros.qos import LATEST
 from smc_ros.topics import (
-    PublishCounter,
     SilentInput,
-    create_matched_publisher,
     create_wire_subscription,
     flush_publishers,
     stamp_seconds,
@@ -40,7 +38,8 @@ from smc_ros.topics import (
 COMMON_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("state_timeout", 0.25, "state input older than this [s, steady clock] trips the "
               "watchdog (safe output until fresh input arrives)", lo=1e-3, hi=3600.0),
-    ParamSpec("publish_state", True, "publish ~/state (SlidingModeState) every step"),
+    ParamSpec("publish_state", True, "publish ~/state (SlidingModeState) every step "
+              "(built only while a reader is matched)"),
     ParamSpec("time_source", "stamp", "time of a state input: its header stamp (a stamp "
               "going back, to 0 included, is a reset) or the node clock at arrival (for "
               "drivers that do not stamp; sim time with use_sim_time)",
@@ -58,7 +57,7 @@ SILENT_AFTER = 5.0
 UNSTAMPED_AFTER = 50
 
 
-class SlidingModeControllerNode(Node):
+class SlidingModeControllerNode(ControllerOutputs, Node):
     """Subclasses implement ``validate_parameters(values, previous) -> prepared`` (raising
     ``ValueError``), ``install_parameters(values, previous, prepared)`` and
     ``send_safe(reason, status, header)``, and call :meth:`bind_parameters` at the end of
@@ -66,9 +65,7 @@ class SlidingModeControllerNode(Node):
 
     def __init__(self, name: str, **kwargs: Any):
         super().__init__(name, **kwargs)
-        self._counter = PublishCounter()
         self._last_header = wire.Header(wire.Time(0, 0))
-        self._answer: bytes | None = None   # the last computed command (see on_repeat)
         self._zero_stamps = 0
         self.step_clock = StepClock()
         self._throttle = LogThrottle(1.0)   # bad-input lines
@@ -78,25 +75,8 @@ class SlidingModeControllerNode(Node):
         self.publish_state_enabled = True
         self._time_source = "stamp"
         self._silence: SilentInput | None = None
-        self.state_pub = self.create_output_publisher(SlidingModeState, "~/state")
+        self.init_outputs()
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
-
-    def create_output_publisher(self, msg_type: type, topic: str, qos=RELIABLE_PUB):
-        """A reliable output publisher (deep history; commands: :data:`COMMAND_PUB`, whose
-        samples expire) that logs each change of its matched subscriber count
-        (:func:`create_matched_publisher`); its QoS can be overridden by parameters."""
-        return create_matched_publisher(
-            self, msg_type, topic, qos,
-            qos_overriding_options=QoSOverridingOptions.with_default_policies())
-
-    def publish(self, pub, msg) -> None:
-        """Publish and count (the counts are printed at exit, to check recordings)."""
-        self._counter.publish(pub, msg)
-
-    def answer(self, msg: bytes) -> None:
-        """Publish the command computed from a state input, and keep it for a repeat."""
-        self._answer = msg
-        self._counter.publish(self.cmd_pub, msg)
 
     def on_repeat(self) -> bool:
         """The same state input again (a simulator republishing a state whose answer was
@@ -116,6 +96,7 @@ class SlidingModeControllerNode(Node):
                 self.get_logger().info(line)
 
     def destroy_node(self) -> None:
+        self.release_polled_inputs()   # destroyed with the node's own
         flush_publishers(self)
         print(f"{self.get_name()}: published {self._counter.counts}", flush=True)
         super().destroy_node()
@@ -245,16 +226,6 @@ class SlidingModeControllerNode(Node):
     def on_undecodable(self, reason: str) -> None:
         """Bytes on the state topic that are no valid message: safe output."""
         self.reject_input(reason, self.last_header(), kind="undecodable")
-
-    # -- diagnostics ------------------------------------------------------------------------
-    def publish_state(self, header: wire.Header, state: SlidingModeState) -> None:
-        """Publish ``state`` on ``~/state`` with the input's stamp and frame (when enabled)."""
-        if not self.publish_state_enabled:
-            return
-        state.header.stamp.sec, state.header.stamp.nanosec = header.stamp.sec, header.stamp.nanosec
-        state.header.frame_id = header.frame_id
-        self._counter.publish(self.state_pub, state)
-
 
 def floats(values) -> list[float]:
     """A numpy array or a sequence of numbers as a message's ``float64[]``."""

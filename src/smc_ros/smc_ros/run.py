@@ -138,8 +138,27 @@ def init_ros(argv: list[str] | None = None) -> StopFlag:
     return StopFlag()
 
 
+class ContextWatch:
+    """``rclpy.ok()`` asked at most every ``period`` seconds: it takes a lock and calls into
+    rcl (a few us), which a loop asking between any two messages pays at every step."""
+
+    def __init__(self, period: float = 0.01, context=None) -> None:
+        self.period, self._context = period, context
+        self._ok, self._next = True, 0.0
+
+    def ok(self) -> bool:
+        import time
+
+        now = time.monotonic()
+        if now >= self._next:
+            self._ok = rclpy.ok(context=self._context)
+            self._next = now + self.period
+        return self._ok
+
+
 def spin_until_stopped(executor, stop: StopFlag, period: float = 0.1) -> None:
-    while not stop.requested and rclpy.ok():
+    context = ContextWatch()
+    while not stop.requested and context.ok():
         executor.spin_once(timeout_sec=period)
 
 

@@ -4,6 +4,7 @@ what was published."""
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -164,6 +165,51 @@ def create_wire_subscription(node: Node, msg_type: type, topic: str,
         qos_overriding_options=QoSOverridingOptions.with_default_policies())
     watch_publisher_types(node, sub.topic_name, msg_type, fix)
     return sub
+
+
+class PolledSubscription:
+    """A wire subscription (:func:`create_wire_subscription`, the same arguments) that the
+    executor does not dispatch: its samples wait in the middleware's history (the QoS depth)
+    until :meth:`take` runs them through the same decode and callback, oldest first. For an
+    input read when another one arrives (the platform's joint states at its odometry, the
+    arm's odometry at its joint states): a dispatched message costs its process a wake-up
+    and the executor's work, about 75 us here, where a take costs a few. Its QoS parameters
+    and its warnings (an incompatible QoS or type) are those of any wire subscription.
+    With an rclpy that does not let a subscription leave its node's list, it stays
+    dispatched and :meth:`take` finds nothing: the same inputs, at the dispatch's cost."""
+
+    def __init__(self, node: Node, *args: Any, **kwargs: Any) -> None:
+        self._node = node
+        self.sub = create_wire_subscription(node, *args, **kwargs)
+        self.detached = False
+        try:
+            node._subscriptions.remove(self.sub)   # out of the executor's view
+            self.sub.callback_group.entities.discard(weakref.ref(self.sub))
+            node._wake_executor()
+            self.detached = True
+        except (AttributeError, ValueError):
+            pass
+
+    def take(self, limit: int = 64) -> int:
+        """Run the samples that came since the last take (at most ``limit``); their count."""
+        if not self.detached:
+            return 0
+        handle, msg_type, callback = self.sub.handle, self.sub.msg_type, self.sub.callback
+        n = 0
+        while n < limit:
+            with handle:
+                taken = handle.take_message(msg_type, True)
+            if taken is None:
+                break
+            callback(taken[0])
+            n += 1
+        return n
+
+    def release(self) -> None:
+        """Back into the node's list, so that destroying the node destroys it."""
+        if self.detached:
+            self._node._subscriptions.append(self.sub)
+            self.detached = False
 
 
 def watch_publisher_types(node: Node, topic: str, msg_type: type, fix: str = "",
