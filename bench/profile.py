@@ -35,7 +35,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(120, 20
 #: of its patterns (``function (file)`` as py-spy names frames).
 PARTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("physics", (r"pybullet", r"\(mm_sim_bridge/(world|body|wheels|state)\.py")),
-    ("~/state", (r"publish_state \(smc_ros/controller_node", r"_state \(smc_arm_controller",
+    ("~/state", (r"publish_state \(smc_ros/outputs", r"(?<![A-Za-z])_state \(smc_arm_controller",
                  r"SlidingModeState", r"_safe_state", r"^floats ", r"^bools ")),
     ("publish", (r"publish \(rclpy/publisher",)),
     ("encode", (r"encode_\w+ \(smc_ros/wire", r"_Writer")),
@@ -110,6 +110,27 @@ def profiled_run(out: Path, fmt: str, duration: float, echo: bool, warmup: float
     return cpu, sim_out
 
 
+def per_step(out: Path, cpu: dict, sim_out: str, duration: float
+             ) -> tuple[int, str, dict[str, tuple[float, dict[str, float], int]]]:
+    """Steps, real-time factor and, per process, its CPU per step [us] with that split into
+    the parts of a step [us] and the samples behind it, from a ``raw`` run in ``out``."""
+    steps = re.search(r"after (\d+) steps", sim_out)
+    n = int(steps.group(1)) if steps else round(duration * 1e3)
+    m = re.search(r"CPU (\d+) us per step", sim_out)
+    rtf = re.search(r"real-time factor ([0-9.]+)", sim_out)
+    result = {}
+    for name in sorted(p.stem for p in out.glob("*.txt")):
+        counts = breakdown(out / f"{name}.txt")
+        total = sum(counts.values()) or 1
+        us = int(m.group(1)) if name == "sim" and m else cpu.get(name, 0.0) / n * 1e6
+        result[name] = (us, {k: us * counts[k] / total for k in ORDER if counts[k]}, total)
+    return n, rtf.group(1) if rtf else "?", result
+
+
+def format_parts(us: float, parts: dict[str, float]) -> str:
+    return f"{us:.0f} us CPU per step = " + ", ".join(f"{k} {v:.0f}" for k, v in parts.items())
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=Path("build/profile"))
@@ -121,20 +142,11 @@ def main() -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     profiled_run(args.out, "flamegraph", args.duration, args.echo, args.warmup)
     cpu, sim_out = profiled_run(args.out, "raw", args.duration, args.echo, args.warmup)
-    steps = re.search(r"after (\d+) steps", sim_out)
-    n = int(steps.group(1)) if steps else round(args.duration * 1e3)
-    m = re.search(r"CPU (\d+) us per step", sim_out)
-    rtf = re.search(r"real-time factor ([0-9.]+)", sim_out)
-    print(f"profile: lockstep, {n} steps, real-time factor {rtf.group(1) if rtf else '?'}; "
+    n, rtf, procs = per_step(args.out, cpu, sim_out, args.duration)
+    print(f"profile: lockstep, {n} steps, real-time factor {rtf}; "
           f"flame graphs and collapsed stacks in {args.out}/")
-    for name in sorted(p.stem for p in args.out.glob("*.txt")):
-        counts = breakdown(args.out / f"{name}.txt")
-        total = sum(counts.values()) or 1
-        per_step = (int(m.group(1)) if name == "sim" and m
-                    else cpu.get(name, 0.0) / n * 1e6)
-        parts = ", ".join(f"{k} {per_step * counts[k] / total:.0f}" for k in ORDER
-                          if counts[k])
-        print(f"  {name}: {per_step:.0f} us CPU per step = {parts} (us; {total} samples)")
+    for name, (us, parts, total) in procs.items():
+        print(f"  {name}: {format_parts(us, parts)} (us; {total} samples)")
     return 0
 
 

@@ -10,7 +10,13 @@ Not part of ``make test`` (timings belong here, not in tests). Prints:
    suite's nodes exchange them); and one run of the 7-DOF worked example (KUKA iiwa,
    Pinocchio model) beside it;
 4. realtime mode at 1 kHz (and 500, 250 Hz): state-to-command latency and missed control
-   periods.
+   periods;
+5. where a step's time goes: one lockstep run of the suite and one of the floor under
+   py-spy (``bench/profile.py``), each process's CPU per step split into executor, decode,
+   law, node, encode, publish, ``~/state``, physics;
+6. the targets against the floor: the suite's lockstep real-time factor over the floor's,
+   the sim's own CPU per step with the do-nothing controllers, the suite's missed 1 kHz
+   periods over the floor's.
 
 ``--smoke`` runs every part with tiny sizes (figures meaningless): the test suite's check
 that the benchmark still runs.
@@ -412,7 +418,12 @@ def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper
     return out, cpu
 
 
-def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> None:
+def _missed(out: str) -> tuple[int, int] | None:
+    m = re.search(r"missed periods (\d+) of (\d+)", out)
+    return (int(m.group(1)), int(m.group(2))) if m else None
+
+
+def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str, float]:
     print(f"\n3. closed loop over DDS: sim + platform_controller + arm_controller, lockstep, "
           f"1 kHz, 5 s; {runs} runs (this VM's speed drifts between runs)")
     rtfs = []
@@ -428,6 +439,8 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> None:
     out, cpu = run_loop("lockstep", LOOP_S, echo=True)
     m = re.search(r"real-time factor ([0-9.]+)", out)
     floor = float(m.group(1)) if m else float("nan")
+    figures = {"rtf": med, "rtf_floor": floor, "sim_floor_us": cpu.get("sim", math.nan)
+               / (LOOP_S * 1e3) * 1e6}
     print(f"   the same loop with controllers that do no work (bench/echo_controllers.py): "
           f"real-time factor {floor:.2f}; CPU per step: " + ", ".join(
               f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
@@ -445,6 +458,8 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> None:
           "matched to its state), 10 s at 1 kHz (the target) and at 500 and 250 Hz")
     for substeps in (1,) if SMOKE else (1, 2, 4):
         out, _ = run_loop("realtime", RT_S, cmd_vel_stamped=True, control_substeps=substeps)
+        if substeps == 1:
+            figures["missed"] = _missed(out)
         lat = re.search(r"sim: command latency.*", out)
         over = re.search(r"sim: (\d+ overruns.*)", out)
         print(f"   {1000 // substeps} Hz: {lat.group(0)[5:] if lat else 'no latency line'}")
@@ -452,12 +467,53 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> None:
     print("   the floor: the same sim at 1 kHz against two controllers that do no work "
           "(bench/echo_controllers.py: bytes in, a fixed answer out)")
     out, cpu = run_loop("realtime", RT_S, echo=True)
+    figures["missed_floor"] = _missed(out)
     lat = re.search(r"sim: command latency.*", out)
     over = re.search(r"sim: (\d+ overruns.*)", out)
     print(f"   1000 Hz, echo: {lat.group(0)[5:] if lat else 'no latency line'}")
     print(f"      {over.group(1) if over else ''}; CPU per period: " + ", ".join(
         f"{n} {c / (RT_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
     print("   (targets at 1 kHz: p99 < 1 ms, < 0.1 % missed)")
+    return figures
+
+
+def bench_breakdown() -> None:
+    """5: one lockstep run of the suite and one of the floor under py-spy
+    (``bench/profile.py``): each process's CPU per step, split into the parts of a step."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("mm_profile",
+                                                  Path(__file__).parent / "profile.py")
+    prof = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(prof)
+    print("\n5. where a step's time goes (lockstep under py-spy, which slows the loop; "
+          "parts by the innermost frame of each sample, us per step)")
+    duration = 1.5 if SMOKE else LOOP_S   # py-spy samples a second at least
+    for echo in (False, True):
+        with tempfile.TemporaryDirectory() as tmp:
+            cpu, sim_out = prof.profiled_run(Path(tmp), "raw", duration, echo,
+                                             warmup=1.5 if SMOKE else 3.0)
+            n, rtf, procs = prof.per_step(Path(tmp), cpu, sim_out, duration)
+        print(f"   {'the floor (do-nothing controllers)' if echo else 'the suite'}: {n} steps, "
+              f"real-time factor {rtf} under the sampler")
+        for name, (us, parts, _) in procs.items():
+            print(f"      {name}: {prof.format_parts(us, parts)}")
+
+
+def print_targets(f: dict) -> None:
+    """The loop's targets against its floor, each from two figures measured in this run."""
+    def ratio(missed, floor) -> str:
+        if not missed or not floor:
+            return "n/a"
+        return f"{missed[0] / max(floor[0], 1):.2f} ({missed[0]} vs {floor[0]} missed)"
+
+    print("\n6. the loop against its floor, measured in this run")
+    print(f"   lockstep real-time factor, suite / do-nothing controllers: "
+          f"{f['rtf'] / f['rtf_floor']:.2f} (target >= 0.9)")
+    print(f"   the sim's own CPU per step with do-nothing controllers: "
+          f"{f['sim_floor_us']:.0f} us (target <= 250)")
+    print(f"   realtime 1 kHz missed periods, suite / floor: "
+          f"{ratio(f.get('missed'), f.get('missed_floor'))} (target <= 1.5)")
 
 
 def main() -> int:
@@ -468,7 +524,9 @@ def main() -> int:
     print("\n3a. DDS floor")
     bench_pingpong(raw=False)
     rate = bench_pingpong(raw=True)
-    bench_loop(rate)
+    figures = bench_loop(rate)
+    bench_breakdown()
+    print_targets(figures)
     return 0
 
 
