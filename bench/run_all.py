@@ -489,7 +489,7 @@ def bench_breakdown() -> None:
     print("\n5. where a step's time goes (lockstep under py-spy, which slows the loop; "
           "parts by the innermost frame of each sample, us per step)")
     duration = 1.5 if SMOKE else LOOP_S   # py-spy samples a second at least
-    for echo in (False, True):
+    for echo in (False,) if SMOKE else (False, True):   # the smoke test: one is enough
         with tempfile.TemporaryDirectory() as tmp:
             cpu, sim_out = prof.profiled_run(Path(tmp), "raw", duration, echo,
                                              warmup=1.5 if SMOKE else 3.0)

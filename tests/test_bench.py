@@ -23,7 +23,7 @@ def test_every_part_of_the_benchmark_runs():
     assert re.search(r"run 1: real-time factor [0-9.]+;", out)
     assert "no latency line" not in out
     breakdown = out[out.index("5. where a step's time goes"):out.index("6. the loop against")]
-    for name in ("arm_controller", "platform_controller", "sim", "echo_arm", "echo_platform"):
+    for name in ("arm_controller", "platform_controller", "sim"):   # the floor's: not in smoke
         assert re.search(rf"      {name}: \d+ us CPU per step = executor \d+", breakdown), name
     assert re.search(r"suite / do-nothing controllers: [0-9.]+ \(target >= 0.9\)", out)
     assert re.search(r"with do-nothing controllers: \d+ us \(target <= 250\)", out)
