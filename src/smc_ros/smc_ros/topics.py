@@ -19,12 +19,12 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 #: Seconds a stopping process waits at most for its readers' acknowledgements (all
-#: publishers together). A reader acknowledges what has reached it (not what its process has
-#: taken), so a live recorder acknowledges within milliseconds; below ros2 launch's
-#: ``sigterm_timeout`` (5 s) and the demo's 10 s, so that a reader that never will (one whose
-#: process ended, still matched until the writer learns it) does not get the stopping node
-#: killed.
-FLUSH_TIMEOUT = 3.0
+#: publishers together). A reliable reader acknowledges on the writer's heartbeat (every 3 s
+#: with Fast DDS's defaults), what has reached it, not what its process has taken: past one
+#: heartbeat period, and below ros2 launch's ``sigterm_timeout`` (5 s), so that a reader that
+#: never will (one whose process ended, still matched until the writer learns it) does not
+#: get the stopping node killed.
+FLUSH_TIMEOUT = 4.0
 
 #: The wait goes in slices this long [s], each asking again whether all is acknowledged: a
 #: reader unmatched during a wait did not always end it (seen: an arm controller waiting out
