@@ -26,9 +26,9 @@ def stamp_seconds(stamp) -> float:
 #: get the stopping node killed.
 FLUSH_TIMEOUT = 4.0
 
-#: The wait goes in slices this long [s], each asking again whether all is acknowledged: a
-#: reader unmatched during a wait did not always end it (seen: an arm controller waiting out
-#: the whole timeout with every remaining reader up to date).
+#: The wait goes in slices this long [s], each asking again whether all is acknowledged (seen
+#: once in 40 demo runs: an arm controller held for the whole timeout in one wait, after the
+#: sim's reader had gone; with slices, none in the 40 runs after).
 FLUSH_SLICE = 0.05
 
 
@@ -182,13 +182,14 @@ class PolledSubscription:
         self._node = node
         self.sub = create_wire_subscription(node, *args, **kwargs)
         self.detached = False
-        try:
-            node._subscriptions.remove(self.sub)   # out of the executor's view
-            self.sub.callback_group.entities.discard(weakref.ref(self.sub))
+        subscriptions = getattr(node, "_subscriptions", None)
+        entities = getattr(self.sub.callback_group, "entities", None)
+        if isinstance(subscriptions, list) and self.sub in subscriptions and isinstance(
+                entities, set) and hasattr(node, "_wake_executor"):
+            subscriptions.remove(self.sub)   # out of the executor's view
+            entities.discard(weakref.ref(self.sub))
             node._wake_executor()
             self.detached = True
-        except (AttributeError, ValueError):
-            pass
 
     def take(self, limit: int = 64) -> int:
         """Run the samples that came since the last take (at most ``limit``); their count."""
