@@ -17,7 +17,7 @@ from smc_arm_controller.task import BasePose
 from smc_core.functions import yaw_from_quaternion
 from smc_ros import wire
 from smc_ros.qos import BASE_MOTION_IN
-from smc_ros.topics import stamp_seconds
+from smc_ros.topics import create_wire_subscription, stamp_seconds
 
 TOPICS = {"odom": "/odom", "cmd_vel": "/cmd_vel"}
 
@@ -37,18 +37,14 @@ class BaseMotionSubscriber:
         else:
             msg_type = TwistStamped if stamped else Twist
             decode = wire.decode_twist_stamped if stamped else wire.decode_twist
-        # Taken at each state (:meth:`take`), never dispatched: the ten samples it keeps
-        # hold every one since the previous state.
-        self._polled = node.create_polled_input(msg_type, topic, decode, self._on_twist,
-                                                BASE_MOTION_IN, self._refused)
+        # Dispatched, not polled at each state: polled, one of two lockstep runs under the
+        # full test suite's load parted at the third step (the coupling's input differed).
+        create_wire_subscription(node, msg_type, topic, decode, self._on_twist,
+                                 BASE_MOTION_IN, self._refused)
         self._since: float | None = None   # the state time the current fallback began at
         self._warned = False
         #: The frame of the odometry's pose (its header's frame_id), once one came.
         self.frame_id: str | None = None
-
-    def take(self) -> None:
-        """The samples that came since the last state, in their order."""
-        self._polled.take()
 
     def _refused(self, reason: str) -> None:
         self._node.get_logger().warning(f"{self.input.source}: {reason}; not used",

@@ -253,8 +253,6 @@ class ArmControllerNode(SlidingModeControllerNode):
     # -- inputs ---------------------------------------------------------------------------------
     def _on_state(self, msg: wire.JointStateView) -> None:
         try:
-            if self.base is not None:
-                self.base.take()   # the base's samples since the previous state
             self._count += 1
             if self._count % self._decimation:
                 return

@@ -171,8 +171,8 @@ class PolledSubscription:
     """A wire subscription (:func:`create_wire_subscription`, the same arguments) that the
     executor does not dispatch: its samples wait in the middleware's history (the QoS depth)
     until :meth:`take` runs them through the same decode and callback, oldest first. For an
-    input read when another one arrives (the platform's joint states at its odometry, the
-    arm's odometry at its joint states): a dispatched message costs its process a wake-up
+    input read now and then at another one's arrival (the platform's joint states, at each
+    update of its stability margins): a dispatched message costs its process a wake-up
     and the executor's work, about 75 us here, where a take costs a few. Its QoS parameters
     and its warnings (an incompatible QoS or type) are those of any wire subscription.
     With an rclpy that does not let a subscription leave its node's list, it stays
