@@ -161,6 +161,30 @@ def test_commands_stay_in_the_margins_and_the_watchdog_ramps_to_rest(make_node):
     assert speeds[0] > 1.4 and speeds[-1] == 0.0
 
 
+def test_copies_of_a_state_never_push_the_step_befores_joint_state_out(make_node):
+    """A lockstep sim held up sends its state again and again: the envelope at the next
+    update still follows the joint state of the step before (the newest older than the
+    odometry), as without the copies; the poll's history (POLLED_IN) holds them all."""
+    from std_msgs.msg import String
+
+    from smc_platform_controller.node import PlatformControllerNode
+    from smc_ros.qos import POLLED_IN
+
+    urdf = String(data=urdf_path(PAPER_ROBOT).read_text())
+    centres = []
+    for before, copies in ((1.6, 1), (1.6, 50), (0.2, 1)):
+        n = make_node(PlatformControllerNode, **{"law": "smc", "reference.type": "line"})
+        n.feed("/robot_description", urdf)
+        n.feed("/joint_states", _joint_bytes(0.999, (0.0, before, 0.0)))   # the step before's
+        for _ in range(copies):   # this step's, sent again and again
+            n.feed("/joint_states", _joint_bytes(1.0, (0.0, 0.2, 0.0)))
+        n.feed("/odom", _odom_bytes(1.0, 0.0))
+        centres.append(n.node.stability.envelope.c)
+    one, many, other = centres
+    assert np.array_equal(one, many) and np.abs(one - other).max() > 0.01   # q2 moves the CoM
+    assert POLLED_IN.depth >= 1000   # 3 ms copies of a state held up for 3 s
+
+
 def test_a_hard_stop_with_the_arm_leaning_forward(make_node):
     """The base on a line at 1.5 m/s with the arm leaning forward (braking margin 1.71 m/s^2),
     told to stop at 3 s (the reference switched to hold): without the margins it brakes at

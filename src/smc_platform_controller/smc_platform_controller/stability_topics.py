@@ -25,7 +25,7 @@ from smc_core.params import ParamSpec, ParamValues
 from smc_platform_controller.motion_limits import Envelope, brake_step, limit
 from smc_platform_controller.stability import StabilityError, StabilityModel
 from smc_ros import wire
-from smc_ros.qos import BASE_MOTION_IN, DESCRIPTION
+from smc_ros.qos import DESCRIPTION, POLLED_IN
 from smc_ros.topics import stamp_seconds
 
 #: ``stability.*``.
@@ -72,11 +72,12 @@ class StabilityInput:
         self._ramp: tuple[float, float] | None = None
         node.create_subscription(String, "/robot_description", self._on_description,
                                  DESCRIPTION)
-        # Taken at each update only (every UPDATE_PERIOD), never dispatched: the ten samples
-        # it keeps hold the newest one older than the state (a step back).
+        # Taken at each update only (every UPDATE_PERIOD), never dispatched: the samples it
+        # keeps (POLLED_IN) hold the step before's even when this node was held up while the
+        # sim sent its state again and again.
         self._joint_input = node.create_polled_input(
             JointState, "/joint_states", wire.decode_joint_state, self._on_joints,
-            BASE_MOTION_IN, self._refused)
+            POLLED_IN, self._refused)
 
     def _refused(self, reason: str) -> None:
         self._node.get_logger().warning(f"/joint_states: {reason}; not used",
@@ -97,8 +98,11 @@ class StabilityInput:
         if self.model is None or len(msg.position) != len(msg.name):
             return
         t = stamp_seconds(msg.header.stamp) if self._by_stamp else self._state_time()
-        if self._joints and t < self._joints[-1][0]:
-            self._joints.clear()   # time went back (a reset)
+        if self._joints and t <= self._joints[-1][0]:
+            if t == self._joints[-1][0]:   # a copy (the sim sending a state again): the same
+                self._joints.pop()         # step, so no copy pushes the step before's out
+            else:
+                self._joints.clear()   # time went back (a reset)
         self._joints.append((t, msg.name, msg.position))   # read at the next update only
 
     def _update(self, t: float) -> None:

@@ -31,6 +31,13 @@ COMMANDS_IN = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
 #: itself: a lockstep run is the same run every time).
 BASE_MOTION_IN = COMMANDS_IN
 
+#: An input taken now and then by polling (:class:`smc_ros.topics.PolledSubscription`): best
+#: effort as :data:`LATEST`, a thousand kept, so that the samples between two takes are all
+#: there, even when the node was held up while a lockstep sim sent its state again every
+#: few ms (a copy each time): the step before's is never pushed out.
+POLLED_IN = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
 #: Per-step outputs (states, diagnostics): reliable with a deep history, so a reliable reader
 #: that falls behind for a while (a recorder, a plotting tool) still gets every sample.
 RELIABLE_PUB = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,

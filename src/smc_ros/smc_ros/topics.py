@@ -169,14 +169,15 @@ def create_wire_subscription(node: Node, msg_type: type, topic: str,
 
 class PolledSubscription:
     """A wire subscription (:func:`create_wire_subscription`, the same arguments) that the
-    executor does not dispatch: its samples wait in the middleware's history (the QoS depth)
-    until :meth:`take` runs them through the same decode and callback, oldest first. For an
-    input read now and then at another one's arrival (the platform's joint states, at each
-    update of its stability margins): a dispatched message costs its process a wake-up
-    and the executor's work, about 75 us here, where a take costs a few. Its QoS parameters
-    and its warnings (an incompatible QoS or type) are those of any wire subscription.
-    With an rclpy that does not let a subscription leave its node's list, it stays
-    dispatched and :meth:`take` finds nothing: the same inputs, at the dispatch's cost."""
+    executor does not dispatch: its samples wait in the middleware's history (its QoS
+    depth, :data:`~smc_ros.qos.POLLED_IN`) until :meth:`take` runs them through the same
+    decode and callback, oldest first. For an input read now and then at another one's
+    arrival (the platform's joint states, at each update of its stability margins): a
+    dispatched message costs its process a wake-up and the executor's work, about 75 us
+    here, where a take costs a few. Its QoS parameters and its warnings (an incompatible
+    QoS or type) are those of any wire subscription. With an rclpy that does not let a
+    subscription leave its node's list, it stays dispatched and :meth:`take` finds
+    nothing: the same inputs, at the dispatch's cost."""
 
     def __init__(self, node: Node, *args: Any, **kwargs: Any) -> None:
         self._node = node
@@ -191,7 +192,7 @@ class PolledSubscription:
             node._wake_executor()
             self.detached = True
 
-    def take(self, limit: int = 64) -> int:
+    def take(self, limit: int = 100_000) -> int:
         """Run the samples that came since the last take (at most ``limit``); their count."""
         if not self.detached:
             return 0
