@@ -37,8 +37,9 @@ class BaseMotionSubscriber:
         else:
             msg_type = TwistStamped if stamped else Twist
             decode = wire.decode_twist_stamped if stamped else wire.decode_twist
-        # Dispatched, not polled at each state: polled, one of two lockstep runs under the
-        # full test suite's load parted at the third step (the coupling's input differed).
+        # Dispatched, not polled at each state: polled (ten deep), a lockstep determinism run
+        # parted at the third step in the coupling's input, most likely because copies of a
+        # state re-sent while this node was held up pushed the step before's sample out.
         create_wire_subscription(node, msg_type, topic, decode, self._on_twist,
                                  BASE_MOTION_IN, self._refused)
         self._since: float | None = None   # the state time the current fallback began at

@@ -274,8 +274,8 @@ class ArmControllerNode(SlidingModeControllerNode):
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3, base)
             self.answer(wire.encode_float64_multi_array(out.tau.tolist()))
             note = "; ".join(m for m in (note, self.rejoin.message(t)) if m)
-            self.publish_state(msg.header, lambda: _state(self.law.name, self._joints, q_d, q, out,
-                                                  note, task, self.params.task.frame))
+            self.publish_state(msg.header, lambda: _state(
+                self.law.name, self._joints, q_d, q, out, note, task, self.params.task.frame))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
 
@@ -326,8 +326,8 @@ class ArmControllerNode(SlidingModeControllerNode):
     def send_safe(self, reason: str, status: int, header) -> None:
         tau = self.safe_effort()
         self.publish(self.cmd_pub, wire.encode_float64_multi_array(tau.tolist()))
-        self.publish_state(header, lambda: _safe_state(self.params.law, self._joints, tau, status,
-                                               reason))
+        self.publish_state(header, lambda: _safe_state(self.params.law, self._joints, tau,
+                                                       status, reason))
 
     def on_shutdown(self) -> None:
         """Last command on the way out: the safe effort."""

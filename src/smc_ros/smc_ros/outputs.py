@@ -1,6 +1,6 @@
 """The controller nodes' publishing side and their polled inputs (a mixin of
-:class:`~smc_ros.controller_node.SlidingModeControllerNode`): the command and its repeat,
-``~/state`` only while read, outputs counted for the exit line."""
+:class:`~smc_ros.controller_node.SlidingModeControllerNode`): the command (kept for a
+repeat), ``~/state`` only while read, outputs counted for the exit line."""
 
 from __future__ import annotations
 
@@ -34,8 +34,8 @@ class ControllerOutputs:
             qos_overriding_options=QoSOverridingOptions.with_default_policies())
 
     def create_polled_input(self, *args: Any, **kwargs: Any) -> PolledSubscription:
-        """An input read at the state input's arrival (:class:`PolledSubscription`, arguments
-        of :func:`create_wire_subscription`): it costs no wake-up and no dispatch of its own."""
+        """An input the node takes when it needs it (:class:`PolledSubscription`, arguments of
+        :func:`create_wire_subscription`): it costs no wake-up and no dispatch of its own."""
         polled = PolledSubscription(self, *args, **kwargs)
         self.polled_inputs.append(polled)
         return polled

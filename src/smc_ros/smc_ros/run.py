@@ -10,6 +10,7 @@ import atexit
 import contextlib
 import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -147,8 +148,6 @@ class ContextWatch:
         self._ok, self._next = True, 0.0
 
     def ok(self) -> bool:
-        import time
-
         now = time.monotonic()
         if now >= self._next:
             self._ok = rclpy.ok(context=self._context)
