@@ -226,15 +226,24 @@ def test_a_hard_stop_with_the_arm_leaning_forward(make_node):
     assert tilts[True][0] < 0.01 and tilts[True][1] is None
 
 
+def _largest_yaw_rate(odometry: list) -> float:
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    return max((abs(deserialize_message(m, Odometry).twist.twist.angular.z) for m in odometry),
+               default=0.0)
+
+
 def _partitioned(cut: set[str] | None, at: float = 0.2, down: float = 2.0,
                  duration: float = 3.0, pf_extra: dict | None = None,
-                 arm_extra: dict | None = None, **sim_extra) -> tuple[float, int | None]:
+                 arm_extra: dict | None = None, **sim_extra
+                 ) -> tuple[float, int | None, float]:
     """The paper scenario in lockstep with a link cut for ``down`` seconds from ``at``:
     ``cut`` the command topics that do not reach the sim (the controllers still see its
     states), or None for a partition (nothing passes either way; the controllers' steady
     clocks run with the sim's and their watchdogs fire). The sim holds each topic's last
-    command for its timeout, then brakes the base / holds the arm. The largest tilt and the
-    sim's fault code."""
+    command for its timeout, then brakes the base / holds the arm. The largest tilt, the
+    sim's fault code and the base's largest yaw rate (a spin-out shows there)."""
     from inprocess import InProcessLoop, TestableNode
     from std_msgs.msg import String
 
@@ -250,7 +259,7 @@ def _partitioned(cut: set[str] | None, at: float = 0.2, down: float = 2.0,
         sim, *controllers = nodes
         if (pf_extra or {}).get("stability.enabled", True):
             controllers[0].feed("/robot_description", String(data=sim.node.world.urdf))
-        loop = InProcessLoop(*nodes)
+        loop = InProcessLoop(*nodes, keep=("/odom",))
         links = [(wanted, set(wanted)) for src, dst, wanted in loop.routes
                  if (src is sim) != (dst is sim) and (cut is None or dst is sim)]
         code = None
@@ -269,7 +278,7 @@ def _partitioned(cut: set[str] | None, at: float = 0.2, down: float = 2.0,
             code = loop.step()
             if code is not None:
                 break
-        return sim.node.world.max_tilt[0], code
+        return sim.node.world.max_tilt[0], code, _largest_yaw_rate(loop.kept["/odom"])
     finally:
         for node in nodes:
             node.close()
@@ -290,11 +299,11 @@ def test_the_partition_tip_over_is_the_arms_held_effort_not_the_bases_hold_and_b
     from mm_sim_bridge.sim_node import EXIT_DIVERGED
 
     base, arm = "/cmd_vel", "/effort_controller/commands"
-    tilt, code = _partitioned({base}, **BEFORE)
+    tilt, code, _ = _partitioned({base}, **BEFORE)
     assert code is None and tilt < 0.02, tilt
-    tilt, code = _partitioned({arm}, **BEFORE)
+    tilt, code, _ = _partitioned({arm}, **BEFORE)
     assert code == EXIT_DIVERGED and tilt > 0.2, tilt
-    tilt, code = _partitioned({base, arm}, **{**BEFORE, "effort_timeout": 0.05})
+    tilt, code, _ = _partitioned({base, arm}, **{**BEFORE, "effort_timeout": 0.05})
     assert code is None and tilt < 0.18, tilt
 
 
@@ -313,10 +322,14 @@ def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
     # 7 s, as the field runs: a limiter that left the base hunting for its path after
     # link-up let the arm's reach spin it out and tip it near 6 s (measured on a branch: up to
     # 0.17 rad at 6.1 s after the 0.2 s partition, in-process too)
-    tilt, code = _partitioned(None, at=at, duration=7.0)
+    tilt, code, yaw_rate = _partitioned(None, at=at, duration=7.0)
     assert code is None and tilt < 0.05, tilt
+    # and no spin-out: the turn rate stays what was commanded (at most omega_max, 3 rad/s;
+    # measured 2.0-2.8). Before the traction region and the yaw bound were in the limits
+    # the base spun at up to 8.9 rad/s after the partition at 0.2 s (in-process, 7 s)
+    assert yaw_rate < 3.3, yaw_rate
     if at == 3.0:   # the catch-up after link-up, as it was
-        tilt, code = _partitioned(None, at=at, duration=7.0, **BEFORE)
+        tilt, code, _ = _partitioned(None, at=at, duration=7.0, **BEFORE)
         assert code == EXIT_DIVERGED and tilt > 0.2, tilt
 
 
@@ -354,3 +367,52 @@ def test_the_base_spins_out_where_the_traction_region_ends(q):
     v = 1.5
     assert drive(q, v, 0.85 * limit / v, duration=3.5)[0] < 0.5
     assert drive(q, v, 1.15 * limit / v, duration=3.5)[0] > 2.0
+
+
+@pytest.mark.parametrize("traction", [True, False])
+def test_a_hard_turn_with_the_arm_reaching_back_is_held_not_spun_out(traction):
+    """The arm held reaching back (q = (0, 1.6, 0): the centre of mass 13 cm behind the
+    axle), the platform told to drive a circle at 1.5 m/s and 1.6 rad/s (2.4 m/s^2, past
+    this pose's spin-out onset of 2.25 but inside the support polygon's 2.83 at the safety
+    factor): with the traction region in the limits (the default) the command stays at
+    what keeps both wheels loaded (measured: v omega at most 1.4 m/s^2) and the base turns
+    as commanded; with the support polygon alone the base spins out (yaw rate off by 7.2
+    rad/s; before the yaw bound was in the limits it also tipped over, 0.200 rad)."""
+    from geometry_msgs.msg import Twist
+    from inprocess import InProcessLoop, TestableNode
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+
+    from mm_bringup import scenario
+    from mm_sim_bridge.sim_node import SimNode
+    from smc_arm_controller.node import ArmControllerNode
+    from smc_platform_controller.node import PlatformControllerNode
+
+    nodes = [TestableNode(SimNode, scenario.sim_params(4.0, initial_arm=[0.0, 1.6, 0.0])),
+             TestableNode(PlatformControllerNode, {
+                 "law": "smc", "reference.type": "circle", "reference.v_r": 1.5,
+                 "reference.omega_r": 1.6, "stability.traction": traction}),
+             TestableNode(ArmControllerNode, {"reference.type": "hold"})]
+    try:
+        sim, pf, arm = nodes
+        pf.feed("/robot_description", String(data=sim.node.world.urdf))
+        loop = InProcessLoop(*nodes, keep=("/odom", "/cmd_vel"))
+        for _ in range(4000):
+            pf.now += 1e-3
+            arm.now += 1e-3
+            assert loop.step() is None
+        turn = [deserialize_message(m, Odometry).twist.twist.angular.z
+                for m in loop.kept["/odom"]]
+        cmds = [deserialize_message(m, Twist) for m in loop.kept["/cmd_vel"]]
+    finally:
+        for node in nodes:
+            node.close()
+    # each command against the turn rate of the state after it, over the last 2 s
+    n = min(len(turn) - 1, len(cmds))
+    error = np.abs(np.array(turn[1:n + 1]) - [c.angular.z for c in cmds[:n]])[n // 2:]
+    lateral = max(abs(c.linear.x * c.angular.z) for c in cmds)
+    if traction:
+        assert error.max() < 0.3 and lateral < 1.9, (error.max(), lateral)
+    else:
+        assert error.max() > 2.0, error.max()

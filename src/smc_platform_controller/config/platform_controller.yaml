@@ -40,9 +40,15 @@ platform_controller:
     stability.enabled: true
     # the margins are divided by this (in [1, 100])
     stability.safety_factor: 1.5
+    # keep the zero-moment point where every driven wheel stays loaded (the traction region of the URDF's contacts), not only inside the support polygon: with one wheel unloaded the base spins out
+    stability.traction: true
+    # the traction region's margins are divided by this (in [1, 100])
+    stability.traction_factor: 1.2
+    # the yaw acceleration [rad/s^2] every command held leaves room for, either way (a centre of mass off the axle swings sideways when the turn rate changes) (in [0, 1000])
+    stability.yaw_reserve: 6.0
     # the deceleration [m/s^2] the robot's driver brakes at when commands stop: braking from any command sent must be safe (in [0, 100])
     stability.driver_brake: 1.0
-    # the acceleration limit [m/s^2] in every direction until the URDF and the joint states have come (in [0.001, 100])
+    # the acceleration limit [m/s^2] in every direction until the URDF and the joint states have come (of the centre of mass, taken 0.1 m behind the axle: the turn rate's change and the spin bounded too) (in [0.001, 100])
     stability.fallback_accel: 1.0
     # the URDF link the commands move
     stability.base_link: "base_link"

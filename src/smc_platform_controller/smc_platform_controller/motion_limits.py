@@ -1,22 +1,35 @@
 """Commands the robot can bear (no rclpy): the platform's (v, omega) kept inside the stability
 margins of :mod:`smc_platform_controller.stability`, eqs. S5-S7 (docs/laws.md).
 
-The base's acceleration in its own frame is ``a = (v', v omega)`` (forward, and centripetal
-toward the left). With the safety factor ``s`` the zero-moment point must stay inside the
-support polygon ``P``:
+The centre of mass ``c`` (x, y in the base's frame, the axle's middle the origin) of a base
+at ``(v, omega)`` accelerating at ``(v', alpha = omega')`` accelerates at
 
-    c_xy - s (h / g) a  in  P                                                        (S5)
+    a = (v' - alpha c_y - omega^2 c_x,  v omega + alpha c_x - omega^2 c_y)            (S5a)
 
-For a given lateral acceleration this is an interval of ``v'``, for a given ``v'`` one of
-``v omega`` (a line through a convex polygon). Each step the command is limited so that
+(the axle's own acceleration, the yaw acceleration swinging ``c`` about the axle, the spin
+pulling it toward the axle). With the safety factor ``s`` the zero-moment point must stay
+inside the support polygon ``P`` (no contact lifts) and, with the factor ``s_t``, inside the
+traction region ``T`` (every driven wheel loaded, S2b):
 
-    v' is inside the interval for the lateral acceleration being held, and
-    v omega is inside the intervals for this step's v', for v' = 0 (the command held)
-    and for a braking of ``driver_brake`` (a robot driver that loses its commands holds
-    the last one for its timeout, then brakes: that must be safe too)               (S6)
+    c_xy - s (h / g) a  in  P,     c_xy - s_t (h / g) a  in  T                         (S5)
 
-and a stop is a ramp: toward zero at the largest deceleration (S5) allows, the curvature
-``omega / v`` kept (the base stays on its path while it slows)                       (S7)
+Each step, from the command ``(v0, omega0)`` sent ``dt`` earlier (S6):
+
+    omega  first, the speed held at v0: this step (alpha = (omega - omega0)/dt), the
+       command held afterwards with any yaw acceleration |alpha| <= alpha_r, and the
+       driver's braking at ``driver_brake`` from it (a robot driver that loses its commands
+       holds the last one for its timeout, then brakes: that must be safe) inside; omega
+       moves toward the law's turn rate only, never away;
+    v  then, omega as found: this step (v' = (v - v0)/dt), the command held with
+       |alpha| <= alpha_r and the braking inside
+
+so every command held leaves room to change the turn rate at ``alpha_r`` either way: at
+the lateral limit turning less swings the centre of mass outward (``alpha c_x``, c behind
+the axle), and without that reserve the base could not leave its turn. Each condition is a
+line of accelerations through convex regions, an interval; ``omega^2`` is linearised about
+omega0 within a step, and the turn rate found is then checked with the spin as it is. A
+stop is a ramp: toward zero at the largest deceleration S5 allows, the curvature
+``omega / v`` kept (the base stays on its path)                                          (S7)
 """
 
 from __future__ import annotations
@@ -28,100 +41,187 @@ import numpy as np
 
 from smc_platform_controller.stability import Margins
 
-#: A line this close [m] to the polygon still touches it: an acceleration at the edge of its
-#: interval puts the ZMP on the polygon's boundary, up to rounding, and the other direction's
-#: interval there is a point, not empty (else a turn at full acceleration would drop to zero
-#: every other step).
+#: A point this close [m] outside a region still counts as inside: an acceleration at the
+#: edge of its interval puts the ZMP on the boundary, up to rounding, and the other
+#: direction's interval there is a point, not empty (else a turn at full acceleration would
+#: drop to zero every other step).
 EDGE = 1e-9
 
-
-def _line_through(polygon, axis: int, value: float) -> tuple[float, float] | None:
-    """Where the line ``coordinate[axis] == value`` crosses the convex polygon (within
-    :data:`EDGE`): the interval of the other coordinate, or None when it misses it."""
-    other = 1 - axis
-    hits = []
-    n = len(polygon)
-    for i in range(n):
-        a, b = polygon[i], polygon[(i + 1) % n]
-        lo, hi = min(a[axis], b[axis]), max(a[axis], b[axis])
-        if not lo - EDGE <= value <= hi + EDGE:
-            continue
-        if b[axis] == a[axis]:
-            hits += [a[other], b[other]]
-        else:
-            u = min(max((value - a[axis]) / (b[axis] - a[axis]), 0.0), 1.0)
-            hits.append(a[other] + u * (b[other] - a[other]))
-    return (min(hits), max(hits)) if hits else None
+Interval = tuple[float, float]
+Accel = tuple[float, float]
 
 
 @dataclass(frozen=True)
 class Envelope:
-    """(S5) for one configuration of the arm: ``c`` the centre of mass (x, y), ``k = s h/g``."""
+    """(S5) for one configuration of the arm: ``c`` the centre of mass (x, y), ``k = s h/g``
+    for the support polygon; with ``traction`` (S2b) also ``c - k_traction a`` inside it.
+    Polygons counter-clockwise."""
 
     polygon: np.ndarray
     c: np.ndarray
     k: float
+    traction: np.ndarray | None = None
+    k_traction: float = 0.0
 
     def __post_init__(self) -> None:
-        # The same numbers as Python floats: the intervals are taken a few times per command,
-        # and numpy's scalar indexing made a command's limit 26 us (13.5 on floats).
-        object.__setattr__(self, "_vertices", tuple((float(x), float(y))
-                                                     for x, y in self.polygon))
-        object.__setattr__(self, "_c", (float(self.c[0]), float(self.c[1])))
+        # Python floats: the spans are taken a dozen times per command, and numpy's scalar
+        # indexing is slow. Each edge as a half-plane n . z <= b (outward unit n, b with
+        # EDGE), for z = c - k a: k n . a >= n . c - b, kept as (k n_x, k n_y, b - n . c).
+        cx, cy = float(self.c[0]), float(self.c[1])
+        regions = [(self.polygon, self.k)]
+        if self.traction is not None:
+            regions.append((self.traction, self.k_traction))
+        planes = []
+        for polygon, k in regions:
+            pts = [(float(x), float(y)) for x, y in polygon]
+            for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1], strict=True):
+                nx, ny = by - ay, ax - bx
+                norm = math.hypot(nx, ny)
+                nx, ny = nx / norm, ny / norm
+                planes.append((k * nx, k * ny, nx * ax + ny * ay + EDGE - nx * cx - ny * cy))
+        object.__setattr__(self, "_planes", tuple(planes))
+        # how far [m] the ZMP moves per (rad/s)^2 of spin: the linearised spin's error bound
+        object.__setattr__(self, "spin_error", max(k for _, k in regions) * math.hypot(cx, cy))
+        object.__setattr__(self, "cx", cx)
+        object.__setattr__(self, "cy", cy)
 
     @classmethod
-    def of(cls, margins: Margins, polygon: np.ndarray, safety: float) -> Envelope:
-        return cls(polygon, margins.com[:2].copy(), safety * margins.height / margins.gravity)
+    def of(cls, margins: Margins, polygon: np.ndarray, safety: float,
+           traction: np.ndarray | None = None, traction_safety: float = 1.0) -> Envelope:
+        h, g = margins.height, margins.gravity
+        return cls(polygon, margins.com[:2].copy(), safety * h / g, traction,
+                   traction_safety * h / g)
 
-    def forward(self, lateral: float) -> tuple[float, float]:
-        """The interval of ``v'`` with ``v omega = lateral`` (``(0, 0)``: none is safe)."""
-        return self._interval(1, lateral)
+    def span(self, a0: Accel, da: Accel) -> Interval | None:
+        """The ``t`` for which the acceleration ``a0 + t da`` keeps the ZMP inside every
+        region (S5): an interval (unbounded along an open direction), or None."""
+        return self.window(((a0[0], a0[1], da[0], da[1]),))
 
-    def lateral(self, forward: float) -> tuple[float, float]:
-        """The interval of ``v omega`` with ``v' = forward``."""
-        return self._interval(0, forward)
+    def window(self, lines) -> Interval | None:
+        """The ``t`` for which every line ``(a0_x, a0_y, da_x, da_y)`` of accelerations
+        ``a0 + t da`` keeps the ZMP inside every region (S5), or None."""
+        lo, hi = -math.inf, math.inf
+        for kx, ky, base in self._planes:
+            for a0x, a0y, dx, dy in lines:
+                nd = -(kx * dx + ky * dy)
+                room = base + kx * a0x + ky * a0y
+                if nd > 0.0:
+                    if room < hi * nd:
+                        hi = room / nd
+                elif nd < 0.0:
+                    if room < lo * nd:
+                        lo = room / nd
+                elif room < 0.0:
+                    return None
+        return (lo, hi) if lo <= hi else None
 
-    def _interval(self, axis: int, a: float) -> tuple[float, float]:
-        """The other axis's accelerations with ``a`` along ``axis`` (0 forward, 1 lateral):
-        the ZMP's line ``c[axis] - k a`` through the polygon, mapped back by S5."""
-        c = self._c
-        span = _line_through(self._vertices, axis, c[axis] - self.k * a)
-        if span is None:
-            return 0.0, 0.0
-        other = c[1 - axis]
-        return (other - span[1]) / self.k, (other - span[0]) / self.k
+    def contains(self, *accels: Accel) -> bool:
+        """Whether every acceleration of ``accels`` keeps the ZMP inside every region."""
+        return all(base + kx * ax + ky * ay >= 0.0 for kx, ky, base in self._planes
+                   for ax, ay in accels)
+
+    def forward(self, lateral: float) -> Interval:
+        """The interval of the centre of mass's forward acceleration with its lateral one at
+        ``lateral`` (``(0, 0)``: none is safe)."""
+        return self.span((0.0, lateral), (1.0, 0.0)) or (0.0, 0.0)
+
+    def lateral(self, forward: float) -> Interval:
+        """The interval of the lateral acceleration with the forward one at ``forward``."""
+        return self.span((forward, 0.0), (0.0, 1.0)) or (0.0, 0.0)
+
+    def accel(self, v_dot: float, alpha: float, v: float, w: float) -> Accel:
+        """(S5a): the centre of mass's acceleration."""
+        cx, cy, w2 = self.cx, self.cy, w * w
+        return v_dot - alpha * cy - w2 * cx, v * w + alpha * cx - w2 * cy
+
+
+#: The least deceleration [m/s^2] of a stop (S7) where none keeps the ZMP inside (the arm
+#: moved the margins since the command): the stop still ends.
+BRAKE_FLOOR = 0.1
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
+def _brakes(v0: float, v: float, driver_brake: float) -> tuple[float, ...]:
+    """The driver's braking decelerations to check: against the motion, both ways where the
+    command may cross zero speed in this step, none at rest."""
+    if v0 * v > 0.0 or (v0 == 0.0) != (v == 0.0):
+        return (-math.copysign(driver_brake, v0 or v),)
+    return () if v0 == v == 0.0 else (driver_brake, -driver_brake)
+
+
+def _turn_rate(env: Envelope, v0: float, w0: float, w: float, dt: float, brakes: tuple,
+               alpha_r: float) -> float:
+    """(S6) omega, the speed held at ``v0``: this step (``alpha = (omega - w0)/dt``), the
+    command held with ``alpha_r`` either way after it, and the braking; ``omega^2``
+    linearised about ``w0`` (``2 w0 omega - w0^2``), then the result checked with the spin
+    as it is (``(omega - w0)^2 |c|`` more: the change halved until it holds)."""
+    cx, cy, w2 = env.cx, env.cy, w0 * w0
+    spin = (-2.0 * w0 * cx, v0 - 2.0 * w0 * cy)     # d a / d omega but for the step's alpha
+    lines = [(w0 * cy / dt + w2 * cx, -w0 * cx / dt + w2 * cy,
+              spin[0] - cy / dt, spin[1] + cx / dt)]
+    lines += [(-r * cy + w2 * cx, r * cx + w2 * cy, *spin) for r in (alpha_r, -alpha_r)]
+    lines += [(b + w2 * cx, w2 * cy, *spin) for b in brakes]
+    span = env.window(lines)
+    lo, hi = sorted((w0, w))
+    if span is None or max(span[0], lo) > min(span[1], hi):
+        # w0 outside (the margins moved, a start from the measured twist): toward the
+        # admissible turn rates (or zero) at alpha_r
+        target = _clip(w0, *span) if span is not None else 0.0
+        return w0 + _clip(target - w0, -alpha_r * dt, alpha_r * dt)
+    w_new = _clip(_clip(w, *span), lo, hi)   # toward the law's, never away
+    acc = env.accel
+    for _ in range(8):
+        if (w_new - w0) ** 2 * env.spin_error <= EDGE:   # within the edge's tolerance
+            return w_new
+        if env.contains(acc(0.0, (w_new - w0) / dt, v0, w_new),
+                        *(acc(0.0, r, v0, w_new) for r in (alpha_r, -alpha_r)),
+                        *(acc(b, 0.0, v0, w_new) for b in brakes)):
+            return w_new
+        w_new = w0 + 0.5 * (w_new - w0)
+    return w0
+
+
 def limit(env: Envelope, v0: float, w0: float, v: float, w: float, dt: float,
-          driver_brake: float) -> tuple[float, float, bool]:
+          driver_brake: float, alpha_r: float = 6.0) -> tuple[float, float, bool]:
     """(S6): the command ``(v, w)`` after ``(v0, w0)`` sent ``dt`` earlier, kept inside the
-    envelope; and whether it had to change."""
-    lo, hi = env.forward(v0 * w0)
-    v_new = _clip(v, v0 + min(lo, 0.0) * dt, v0 + max(hi, 0.0) * dt)
-    a_x = (v_new - v0) / dt if dt > 0.0 else 0.0
-    brake = -math.copysign(driver_brake, v_new) if v_new else 0.0
-    # The held command (v' = 0), this step and the driver's braking: the admissible set is
-    # convex, so these three bound every acceleration in between.
-    spans = [env.lateral(a) for a in (a_x, 0.0, brake)]
-    lat_lo = min(max(lo for lo, _ in spans), 0.0)
-    lat_hi = max(min(hi for _, hi in spans), 0.0)
-    w_new = w
-    if abs(v_new) > 1e-9:
-        w_new = _clip(w, *sorted((lat_lo / v_new, lat_hi / v_new)))
+    envelope with ``alpha_r`` [rad/s^2] of yaw acceleration in reserve; and whether it had to
+    change. The turn rate first (the speed held), then the speed (the turn rate found)."""
+    dt = max(dt, 1e-6)
+    brakes = _brakes(v0, v, driver_brake)
+    w_new = _turn_rate(env, v0, w0, w, dt, brakes, alpha_r)
+    # v, omega as found: this step, the command held with alpha_r either way, braking
+    cx, cy, w2 = env.cx, env.cy, w_new * w_new
+    alpha = (w_new - w0) / dt
+    lines = [(-v0 / dt - alpha * cy - w2 * cx, alpha * cx - w2 * cy, 1.0 / dt, w_new)]
+    lines += [(-r * cy - w2 * cx, r * cx - w2 * cy, 0.0, w_new) for r in (alpha_r, -alpha_r)]
+    lines += [(b - w2 * cx, -w2 * cy, 0.0, w_new) for b in brakes]
+    span = env.window(lines)
+    if span is not None and span[0] <= v0 <= span[1]:
+        v_new = _clip(v, *span)
+    else:   # the command held is outside already: no faster, and slowing no faster than
+        # a stop (S7)
+        v_new = _clip(v, *sorted((v0, brake_step(env, v0, w0, dt)[0])))
     return v_new, w_new, (v_new != v or w_new != w)
 
 
 def brake_step(env: Envelope, v0: float, w0: float, dt: float, alpha: float = 4.0
                ) -> tuple[float, float]:
     """(S7): one step of a stop from ``(v0, w0)``: ``v`` toward zero at the largest safe
-    deceleration, ``omega`` scaled with it; a turn on the spot slows at ``alpha``."""
-    lo, hi = env.forward(v0 * w0)
+    deceleration (at least :data:`BRAKE_FLOOR`), ``omega`` scaled with it (``alpha = omega
+    v'/v`` in S5a too); a turn on the spot slows at ``alpha`` or what S5a bears, if less."""
+    cx, cy = env.cx, env.cy
+    a0 = env.accel(0.0, 0.0, v0, w0)
     if abs(v0) > 1e-9:
-        decel = -lo if v0 > 0.0 else hi
-        v = max(abs(v0) - max(decel, 0.0) * dt, 0.0) * math.copysign(1.0, v0)
+        # decelerating at d: v' = -d sgn(v0) and, the curvature kept, alpha = -(w0/|v0|) d
+        u, r = math.copysign(1.0, v0), w0 / abs(v0)
+        span = env.span(a0, (-u + r * cy, -r * cx))
+        decel = max(span[1] if span else 0.0, BRAKE_FLOOR)
+        v = max(abs(v0) - decel * dt, 0.0) * u
         return v, w0 * v / v0
-    return 0.0, math.copysign(max(abs(w0) - alpha * dt, 0.0), w0)
+    u = math.copysign(1.0, w0)
+    span = env.span(a0, (u * cy, -u * cx))   # alpha = -u d on the spot
+    slow = min(alpha, max(span[1] if span else 0.0, BRAKE_FLOOR))
+    return 0.0, u * max(abs(w0) - slow * dt, 0.0)

@@ -179,9 +179,8 @@ class StabilityModel:
         self.ground = float(self.contacts[:, 2].mean())
         self.polygon = convex_hull(self.contacts[:, :2])
         #: (S2b) where the ZMP keeps the driven wheels loaded (with one unloaded, frictionless
-        #: casters hold no yaw: the base spins out). Checked against the simulator; not yet the
-        #: commands' envelope (#28: with it the paper scenario's platform converges in 4.5 s
-        #: instead of 2.8 without the safety factor, not in 5 s with it)
+        #: casters hold no yaw: the base spins out); checked against the simulator, and the
+        #: commands' second region (motion_limits, ``stability.traction``)
         self.traction = traction_polygon(self.polygon, self.contacts[:len(wheel_joints)])
         self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
 

@@ -35,11 +35,21 @@ STABILITY_SPECS: tuple[ParamSpec, ...] = (
               "ramp every stop and start; false: the law's command as it is (limits.* only)",
               read_only=True),
     ParamSpec("safety_factor", 1.5, "the margins are divided by this", lo=1.0, hi=100.0),
+    ParamSpec("traction", True, "keep the zero-moment point where every driven wheel stays "
+              "loaded (the traction region of the URDF's contacts), not only inside the "
+              "support polygon: with one wheel unloaded the base spins out"),
+    ParamSpec("traction_factor", 1.2, "the traction region's margins are divided by this",
+              lo=1.0, hi=100.0),
+    ParamSpec("yaw_reserve", 6.0, "the yaw acceleration [rad/s^2] every command held leaves "
+              "room for, either way (a centre of mass off the axle swings sideways when the "
+              "turn rate changes)", lo=0.0, hi=1000.0),
     ParamSpec("driver_brake", 1.0, "the deceleration [m/s^2] the robot's driver brakes at "
               "when commands stop: braking from any command sent must be safe",
               lo=0.0, hi=100.0),
     ParamSpec("fallback_accel", 1.0, "the acceleration limit [m/s^2] in every direction "
-              "until the URDF and the joint states have come", lo=1e-3, hi=100.0),
+              "until the URDF and the joint states have come (of the centre of mass, taken "
+              "0.1 m behind the axle: the turn rate's change and the spin bounded too)",
+              lo=1e-3, hi=100.0),
     ParamSpec("base_link", "base_link", "the URDF link the commands move", read_only=True),
     ParamSpec("wheel_joints", ["left_wheel_joint", "right_wheel_joint"], "the URDF's driven "
               "wheel joints (their links' contacts)", min_length=1, read_only=True),
@@ -51,10 +61,18 @@ STABILITY_SPECS: tuple[ParamSpec, ...] = (
 UPDATE_PERIOD = 0.02
 
 
+#: Where the fallback takes the centre of mass [m]: this far behind the axle, so that the
+#: turn rate's change and the spin are bounded too before the URDF and the arm's pose are
+#: known (with ``fallback_accel`` 1 m/s^2: 10 rad/s^2, and 3.2 rad/s on the spot).
+FALLBACK_LEVER = 0.1
+
+
 def box(accel: float) -> Envelope:
-    """The envelope ``|v'| <= accel``, ``|v omega| <= accel``."""
+    """The envelope ``|a_x| <= accel``, ``|a_y| <= accel`` for the centre of mass's
+    acceleration (S5a), the centre of mass :data:`FALLBACK_LEVER` behind the axle."""
+    c = np.array([-FALLBACK_LEVER, 0.0])
     square = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-    return Envelope(square, np.zeros(2), 1.0 / accel)
+    return Envelope(square + c, c, 1.0 / accel)
 
 
 class StabilityInput:
@@ -120,7 +138,10 @@ class StabilityInput:
         except StabilityError as exc:
             self._node.get_logger().error(f"stability: {exc}", throttle_duration_sec=5.0)
             return
-        self.envelope = Envelope.of(margins, self.model.polygon, self.values.safety_factor)
+        v = self.values
+        self.envelope = Envelope.of(margins, self.model.polygon, v.safety_factor,
+                                    self.model.traction if v.traction else None,
+                                    v.traction_factor)
         self._updated = t
 
     def limit(self, t: float, v: float, w: float, measured: tuple[float, float],
@@ -133,7 +154,8 @@ class StabilityInput:
             v0, w0, dt = measured[0], measured[1], 1e-3
         else:
             v0, w0, dt = self.last[1], self.last[2], t - self.last[0]
-        out = limit(self.envelope, v0, w0, v, w, dt, self.values.driver_brake)
+        out = limit(self.envelope, v0, w0, v, w, dt, self.values.driver_brake,
+                    self.values.yaw_reserve)
         self.last, self._ramp = (t, out[0], out[1]), None
         return out
 
