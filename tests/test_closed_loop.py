@@ -103,8 +103,8 @@ def test_on_the_moving_base_each_model_based_law_tracks_as_on_a_still_one(procs,
     """Over DDS, the base on the paper's circle from its initial error: with the coupling
     feed-forward (the default, from /odom) each law reaches max |e| < 1e-3 within 1.2x of
     its base-holding time and ends within 2x of its base-holding error (measured here:
-    ntsm 0.605 s / 7.9e-5, linear 0.487 s / 3.1e-5, ctc 0.677 s / 5.5e-5; without it
-    3.47 s, 3.52 s, never)."""
+    ntsm 0.605 s / 7.9e-5, linear 0.436 s / 3.2e-5, ctc 0.697 s / 5.6e-5; without it
+    2.10 s, 2.17 s, never)."""
     _, arm_states, _, _ = run_loop(procs, probe, 5.0, arm_law=law)
     t = np.array([t_of(s) for s in arm_states])
     e = np.array([np.abs(s.error).max() for s in arm_states])

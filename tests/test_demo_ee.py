@@ -16,10 +16,9 @@ from mm_analysis.report import ARM_STATE, read_messages
 
 def test_demo_task_ee_the_arm_absorbs_the_bases_error(tmp_path):
     """The base starts from the paper's initial error; the tool's target is fixed to the
-    base's reference path. Measured (DDS and in-process alike, perturbed too): the tool
-    within 5 mm of its target from 2.2-2.55 s on, at most 0.7 mm after 3 s, 8.2e-5 m at the
-    end, while the platform itself converges only at 3.74 s (with the stability limits; 4.6-4.8
-    s without)."""
+    base's reference path. Measured over DDS: the tool within 5 mm of its target from 2.26 s
+    on, at most 0.14 mm after 3 s, 8.2e-5 m at the end, while the platform itself converges
+    only at 3.94 s (with the stability limits; 4.6-4.8 s without)."""
     group = ProcessGroup(tmp_path / "proc")
     proc = group.start("mm_bringup", "demo", ros_args=False,
                        args=["--task", "ee", "--out", str(tmp_path), "--name", "ee"])

@@ -312,8 +312,8 @@ def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
     """Nothing passes for 2 s, ``at`` seconds into the paper scenario (the controllers'
     watchdogs fire, the sim brakes the base after command_timeout and holds the arm after
     effort_timeout), then the link is back: with the defaults (stability limits, the arm's
-    blend back to its reference) the largest tilt is the run's without a partition (0.0051
-    rad, measured; at 0.2 s 0.015 rad, as the link goes down; limit 0.05, the issue's 0.1);
+    blend back to its reference) the largest tilt is the run's without a partition (0.0050
+    rad, measured; at 0.2 s 0.0075 rad, as the link goes down; limit 0.05, the issue's 0.1);
     with the old defaults (:data:`BEFORE`) the robot tipped over
     at 0.2 s (0.204 rad) and at 3.0 s (on link-up: 0.201 rad at 6.24 s, as #28's field runs
     did), 0.061-0.071 rad at 0.4-0.6 s."""
@@ -325,8 +325,8 @@ def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
     tilt, code, yaw_rate = _partitioned(None, at=at, duration=7.0)
     assert code is None and tilt < 0.05, tilt
     # and no spin-out: the turn rate stays what was commanded (at most omega_max, 3 rad/s;
-    # measured 2.0-2.8). Before the traction region and the yaw bound were in the limits
-    # the base spun at up to 8.9 rad/s after the partition at 0.2 s (in-process, 7 s)
+    # measured 2.0-2.5). With the support polygon alone the base spun at up to 8.9 rad/s
+    # after the partition at 0.2 s (9.7 with the yaw bound)
     assert yaw_rate < 3.3, yaw_rate
     if at == 3.0:   # the catch-up after link-up, as it was
         tilt, code, _ = _partitioned(None, at=at, duration=7.0, **BEFORE)
@@ -375,9 +375,10 @@ def test_a_hard_turn_with_the_arm_reaching_back_is_held_not_spun_out(traction):
     axle), the platform told to drive a circle at 1.5 m/s and 1.6 rad/s (2.4 m/s^2, past
     this pose's spin-out onset of 2.25 but inside the support polygon's 2.83 at the safety
     factor): with the traction region in the limits (the default) the command stays at
-    what keeps both wheels loaded (measured: v omega at most 1.4 m/s^2) and the base turns
-    as commanded; with the support polygon alone the base spins out (yaw rate off by 7.2
-    rad/s; before the yaw bound was in the limits it also tipped over, 0.200 rad)."""
+    what keeps both wheels loaded (measured: v omega at most 1.2 m/s^2) and the base turns
+    as commanded; with the support polygon alone the base spins out (yaw rate off by 3.4
+    rad/s in the second half, 5.2 at most; before the yaw bound was in the limits it also
+    tipped over, 0.200 rad)."""
     from geometry_msgs.msg import Twist
     from inprocess import InProcessLoop, TestableNode
     from nav_msgs.msg import Odometry

@@ -146,9 +146,8 @@ def test_a_task_reference_needs_the_odometry(arm):
 
 def test_the_iiwa_tracks_a_full_pose_in_the_world_while_its_base_converges():
     """--robot iiwa --task ee in-process, lockstep, 4 s: from 3 s on the tool within 5 mm and
-    0.01 rad of its target (measured: below 5 mm from 2.66 s; after 3 s at most 0.68 mm and
-    5.3e-4 rad, the same under the perturbed physics) while the platform has not converged
-    (its max |e| at 3 s 0.1-0.2)."""
+    0.01 rad of its target (measured over DDS: below 5 mm from 2.58 s; after 3 s at most
+    0.54 mm and 6.4e-4 rad) while the platform has not converged (it does at 5.65 s)."""
     duration = 4.0
     nodes = [TestableNode(SimNode, scenario.ee_sim_params("iiwa", duration)),
              TestableNode(PlatformControllerNode, scenario.platform_params()),
