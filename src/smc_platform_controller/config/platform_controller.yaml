@@ -48,7 +48,7 @@ platform_controller:
     stability.yaw_reserve: 6.0
     # the deceleration [m/s^2] the robot's driver brakes at when commands stop: braking from any command sent must be safe (in [0, 100])
     stability.driver_brake: 1.0
-    # the acceleration limit [m/s^2] in every direction until the URDF and the joint states have come (of the centre of mass, taken 0.1 m behind the axle: the turn rate's change and the spin bounded too) (in [0.001, 100])
+    # the acceleration limit [m/s^2] in every direction until the URDF and the joint states have come (of the centre of mass, taken 0.1 m behind the axle: at 1 m/s^2 the turn rate's change within 10 rad/s^2, a turn held at up to 0.4 m/s^2 with the default yaw_reserve) (in [0.001, 100])
     stability.fallback_accel: 1.0
     # the URDF link the commands move
     stability.base_link: "base_link"

@@ -48,7 +48,8 @@ STABILITY_SPECS: tuple[ParamSpec, ...] = (
               lo=0.0, hi=100.0),
     ParamSpec("fallback_accel", 1.0, "the acceleration limit [m/s^2] in every direction "
               "until the URDF and the joint states have come (of the centre of mass, taken "
-              "0.1 m behind the axle: the turn rate's change and the spin bounded too)",
+              "0.1 m behind the axle: at 1 m/s^2 the turn rate's change within 10 rad/s^2, "
+              "a turn held at up to 0.4 m/s^2 with the default yaw_reserve)",
               lo=1e-3, hi=100.0),
     ParamSpec("base_link", "base_link", "the URDF link the commands move", read_only=True),
     ParamSpec("wheel_joints", ["left_wheel_joint", "right_wheel_joint"], "the URDF's driven "
@@ -63,7 +64,9 @@ UPDATE_PERIOD = 0.02
 
 #: Where the fallback takes the centre of mass [m]: this far behind the axle, so that the
 #: turn rate's change and the spin are bounded too before the URDF and the arm's pose are
-#: known (with ``fallback_accel`` 1 m/s^2: 10 rad/s^2, and 3.2 rad/s on the spot).
+#: known (with ``fallback_accel`` 1 m/s^2: alpha within 10 rad/s^2, 3.2 rad/s on the spot,
+#: and the yaw reserve of 6 rad/s^2 takes 0.6 m/s^2 of the lateral 1: a turn is held at up
+#: to 0.4 m/s^2 of v omega).
 FALLBACK_LEVER = 0.1
 
 
