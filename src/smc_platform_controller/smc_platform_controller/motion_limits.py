@@ -35,6 +35,7 @@ stop is a ramp: toward zero at the largest deceleration S5 allows, the curvature
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -97,7 +98,7 @@ class Envelope:
         region (S5): an interval (unbounded along an open direction), or None."""
         return self.window(((a0[0], a0[1], da[0], da[1]),))
 
-    def window(self, lines) -> Interval | None:
+    def window(self, lines: Sequence[tuple[float, float, float, float]]) -> Interval | None:
         """The ``t`` for which every line ``(a0_x, a0_y, da_x, da_y)`` of accelerations
         ``a0 + t da`` keeps the ZMP inside every region (S5), or None."""
         lo, hi = -math.inf, math.inf
