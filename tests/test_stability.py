@@ -326,7 +326,8 @@ def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
     assert code is None and tilt < 0.05, tilt
     # and no spin-out: the turn rate stays what was commanded (at most omega_max, 3 rad/s;
     # measured 2.0-2.5). With the support polygon alone the base spun at up to 8.9 rad/s
-    # after the partition at 0.2 s (9.7 with the yaw bound but not the traction region)
+    # after the partition at 0.2 s (9.7 with the yaw bound but not the traction region,
+    # 2.2 with the physics perturbed: a spin-out hangs on the last bits)
     assert yaw_rate < 3.3, yaw_rate
     if at == 3.0:   # the catch-up after link-up, as it was
         tilt, code, _ = _partitioned(None, at=at, duration=7.0, **BEFORE)
