@@ -7,16 +7,20 @@ Not part of ``make test`` (timings belong here, not in tests). Prints:
 3. the closed loop over DDS (sim + both controllers, lockstep, 1 kHz, 5 s, three runs):
    real-time factor, and the ratio to a raw rclpy two-process ping-pong measured here (the
    floor for a Python loop over DDS; with message objects and with serialized bytes, as the
-   suite's nodes exchange them); and one run of the 7-DOF worked example (KUKA iiwa,
-   Pinocchio model) beside it;
+   suite's nodes exchange them); the same loop against controllers that do no work
+   (``echo_controllers.py``), once as they are and once taking the suite's second inputs
+   too (the suite's data flow without its work); the sim's DDS traffic alone
+   (``bare_sim.py``); and one run of the 7-DOF worked example (KUKA iiwa, Pinocchio model);
 4. realtime mode at 1 kHz (and 500, 250 Hz): state-to-command latency and missed control
    periods;
 5. where a step's time goes: one lockstep run of the suite and one of the floor under
    py-spy (``bench/profile.py``), each process's CPU per step split into executor, decode,
    law, node, encode, publish, ``~/state``, physics;
-6. the targets against the floor: the suite's lockstep real-time factor over the floor's,
-   the sim's own CPU per step with the do-nothing controllers, the suite's missed 1 kHz
-   periods over the floor's.
+6. the targets against the floor: the suite's lockstep real-time factor over the floor's
+   (and the suite's data flow's over the floor's: what controllers doing no work but taking
+   the suite's inputs reach), the sim's own CPU per step with the do-nothing controllers
+   (and what its traffic and its physics alone cost), the suite's missed 1 kHz periods over
+   the floor's.
 
 ``--smoke`` runs every part with tiny sizes (figures meaningless): the test suite's check
 that the benchmark still runs.
@@ -33,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -251,7 +256,8 @@ def bench_laws() -> None:
               "(target <= 10 us)")
 
 
-def bench_offline() -> None:
+def bench_offline() -> float:
+    """2; returns PyBullet's step and state read [us], the physics floor of a sim step."""
     from mm_sim_bridge.world import World, WorldConfig
     from smc_arm_controller.laws import make_law as make_arm
     from smc_arm_controller.reference import PaperReference
@@ -298,6 +304,7 @@ def bench_offline() -> None:
     w.close()
     print(f"   PyBullet robot stepping, dt 1e-3:     {n_steps * 1e-3 / dt_w:.2f}  "
           f"({n_steps / dt_w:.0f} steps/s; reading the state {st * 1e6:.0f} us)")
+    return (dt_w / n_steps + st) * 1e6
 
 
 def _exe(pkg: str, name: str) -> str:
@@ -371,15 +378,18 @@ def bench_pingpong(raw: bool, n: int = 3000) -> float:
     return rate
 
 
-def start_controllers(g, echo: bool, robot: str = "paper", stamped: bool = False) -> dict:
+def start_controllers(g, echo: bool, robot: str = "paper", stamped: bool = False,
+                      suite_inputs: bool = False) -> dict:
     """The loop's two controllers in the process group ``g``, by name: the suite's for
     ``robot`` or, with ``echo``, the do-nothing ones of ``echo_controllers.py`` (whose
-    platform side answers stamped: run the sim with ``cmd_vel_stamped``)."""
+    platform side answers stamped: run the sim with ``cmd_vel_stamped``), with
+    ``suite_inputs`` taking the suite's second inputs too."""
     from mm_bringup import scenario
 
     if echo:
         script = str(Path(__file__).parent / "echo_controllers.py")
-        return {f"echo_{k}": g.start_command([sys.executable, script, k], f"echo_{k}")
+        extra = ["--suite-inputs"] if suite_inputs else []
+        return {f"echo_{k}": g.start_command([sys.executable, script, k, *extra], f"echo_{k}")
                 for k in ("platform", "arm")}
     platform_params, arm_params, _ = scenario.ROBOTS[robot]
     return {"platform_controller": g.start("smc_platform_controller", "platform_controller",
@@ -389,10 +399,13 @@ def start_controllers(g, echo: bool, robot: str = "paper", stamped: bool = False
 
 
 def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper",
+             suite_inputs: bool = False, after: Callable[[], None] | None = None,
              **sim_extra: Any) -> tuple[str, dict[str, float]]:
     """Run the closed loop on ``robot`` (a demo robot; with ``echo``, against controllers that
-    do no work: ``echo_controllers.py``); returns the sim's output and each process's CPU
-    seconds spent during the run (the sim's from its first step, as it reports it)."""
+    do no work: ``echo_controllers.py``, with ``suite_inputs`` taking the suite's second
+    inputs too); returns the sim's output and each process's CPU seconds spent during the
+    run (the sim's from its first step, as it reports it). ``after()`` runs once the sim
+    has ended, the controllers still up."""
     from mm_bringup import scenario
     from mm_bringup.procs import ProcessGroup
 
@@ -400,7 +413,7 @@ def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper
     sim_params = scenario.ROBOTS[robot][2]
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
-        ctrl = start_controllers(g, echo, robot, stamped)
+        ctrl = start_controllers(g, echo, robot, stamped, suite_inputs)
         if echo:
             sim_extra = {**sim_extra, "cmd_vel_stamped": True}
         time.sleep(0.0 if SMOKE else 3.0)   # benchmark warm-up (discovery); not a test
@@ -414,6 +427,8 @@ def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper
         steps = re.search(r"after (\d+) steps", out)
         if m and steps:
             cpu["sim"] = int(m.group(1)) * 1e-6 * int(steps.group(1))
+        if after is not None:
+            after()
         g.stop_all()
     return out, cpu
 
@@ -436,7 +451,8 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
             f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items())
             + f"; wall per step {1e3 / rtf:.0f} us on {os.cpu_count()} cores")
     med = float(np.median(rtfs))
-    out, cpu = run_loop("lockstep", LOOP_S, echo=True)
+    bare: list[float] = []
+    out, cpu = run_loop("lockstep", LOOP_S, echo=True, after=lambda: bare.append(bare_sim()))
     m = re.search(r"real-time factor ([0-9.]+)", out)
     floor = float(m.group(1)) if m else float("nan")
     figures = {"rtf": med, "rtf_floor": floor, "sim_floor_us": cpu.get("sim", math.nan)
@@ -444,6 +460,18 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
     print(f"   the same loop with controllers that do no work (bench/echo_controllers.py): "
           f"real-time factor {floor:.2f}; CPU per step: " + ", ".join(
               f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
+    out, cpu = run_loop("lockstep", LOOP_S, echo=True, suite_inputs=True)
+    m = re.search(r"real-time factor ([0-9.]+)", out)
+    figures["rtf_flow"] = float(m.group(1)) if m else float("nan")
+    print(f"   the same with the do-nothing controllers taking the suite's second inputs too "
+          f"(the arm /odom, the platform /joint_states polled; --suite-inputs): real-time "
+          f"factor {figures['rtf_flow']:.2f}; CPU per step: " + ", ".join(
+              f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
+    figures["bare_us"] = bare[0].get("executor", math.nan)
+    print(f"   the sim's traffic alone (bench/bare_sim.py: the two states out, both answers in, "
+          f"nothing else, against the do-nothing controllers): CPU per step "
+          f"{figures['bare_us']:.0f} us waiting in the executor as the sim, "
+          f"{bare[0].get('waitset', math.nan):.0f} us in a dedicated wait set")
     print(f"   median real-time factor {med:.2f} (target >= 1.0, stretch 2.0): ratio to the "
           f"loop with idle controllers {med / floor:.2f}; the ping-pong floor allows "
           f"{pingpong_rate / 1000:.2f}: ratio {med / (pingpong_rate / 1000):.2f}")
@@ -477,9 +505,27 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
     return figures
 
 
-def bench_breakdown() -> None:
+def bare_sim(steps: int = 3000) -> dict[str, float]:
+    """CPU us per step of ``bare_sim.py`` (the sim's DDS traffic and nothing else) against the
+    do-nothing controllers running meanwhile, by way of waiting: ``executor`` (the suite's,
+    as the sim waits) and ``waitset``."""
+    out = subprocess.run([sys.executable, str(Path(__file__).parent / "bare_sim.py"),
+                          str(sized(steps))], capture_output=True, text=True, timeout=300)
+    ways = {m.group(1): float(m.group(2))
+            for m in re.finditer(r"^(executor|waitset) (\d+) ", out.stdout, re.M)}
+    if "executor" not in ways:
+        print(f"   bare_sim.py failed: {out.stderr.strip()[-300:]}")
+    return ways
+
+
+#: The parts of a controller's step that are its own Python (not the middleware's work).
+OWN_WORK = ("decode", "law", "node", "encode", "~/state")
+
+
+def bench_breakdown() -> dict[str, float]:
     """5: one lockstep run of the suite and one of the floor under py-spy
-    (``bench/profile.py``): each process's CPU per step, split into the parts of a step."""
+    (``bench/profile.py``): each process's CPU per step, split into the parts of a step.
+    Returns each suite controller's own Python per step [us] (:data:`OWN_WORK`)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("mm_profile",
@@ -489,6 +535,7 @@ def bench_breakdown() -> None:
     print("\n5. where a step's time goes (lockstep under py-spy, which slows the loop; "
           "parts by the innermost frame of each sample, us per step)")
     duration = 1.5 if SMOKE else LOOP_S   # py-spy samples a second at least
+    own: dict[str, float] = {}
     for echo in (False,) if SMOKE else (False, True):   # the smoke test: one is enough
         with tempfile.TemporaryDirectory() as tmp:
             cpu, sim_out = prof.profiled_run(Path(tmp), "raw", duration, echo,
@@ -498,6 +545,9 @@ def bench_breakdown() -> None:
               f"real-time factor {rtf} under the sampler")
         for name, (us, parts, _) in procs.items():
             print(f"      {name}: {prof.format_parts(us, parts)}")
+            if not echo and name != "sim":
+                own[name] = sum(parts.get(k, 0.0) for k in OWN_WORK)
+    return own
 
 
 def print_targets(f: dict) -> None:
@@ -509,9 +559,19 @@ def print_targets(f: dict) -> None:
 
     print("\n6. the loop against its floor, measured in this run")
     print(f"   lockstep real-time factor, suite / do-nothing controllers: "
-          f"{f['rtf'] / f['rtf_floor']:.2f} (target >= 0.9)")
+          f"{f['rtf'] / f['rtf_floor']:.2f} (target >= 0.9); do-nothing controllers with the "
+          f"suite's inputs / without: {f['rtf_flow'] / f['rtf_floor']:.2f} (the most any "
+          "controllers taking what the suite's take can reach)")
+    budget = 1e3 / f["rtf_floor"] * (1 / 0.9 - 1)   # a step is 1 ms of sim time
+    print(f"   at 0.9 the suite's step may take {budget:.0f} us of wall time more than the "
+          f"floor's ({1e3 / f['rtf_floor']:.0f} us); the controllers' own Python per step "
+          "(decode, law, node, encode, ~/state, as sampled in 5.): " + ", ".join(
+              f"{n} {us:.0f} us" for n, us in sorted(f.get("own", {}).items())))
+    floor = f["bare_us"] + f["physics_us"]
     print(f"   the sim's own CPU per step with do-nothing controllers: "
-          f"{f['sim_floor_us']:.0f} us (target <= 250)")
+          f"{f['sim_floor_us']:.0f} us (target <= 250); its traffic alone "
+          f"{f['bare_us']:.0f} us + PyBullet's step and state read {f['physics_us']:.0f} us "
+          f"= {floor:.0f} us before any of its own Python")
     print(f"   realtime 1 kHz missed periods, suite / floor: "
           f"{ratio(f.get('missed'), f.get('missed_floor'))} (target <= 1.5)")
 
@@ -520,12 +580,13 @@ def main() -> int:
     print(f"bench on {platform.node()}: {os.cpu_count()} cores, {platform.processor() or ''} "
           f"Python {platform.python_version()}")
     bench_laws()
-    bench_offline()
+    physics_us = bench_offline()
     print("\n3a. DDS floor")
     bench_pingpong(raw=False)
     rate = bench_pingpong(raw=True)
     figures = bench_loop(rate)
-    bench_breakdown()
+    figures["physics_us"] = physics_us
+    figures["own"] = bench_breakdown()
     print_targets(figures)
     return 0
 

@@ -25,8 +25,21 @@ def test_every_part_of_the_benchmark_runs():
     breakdown = out[out.index("5. where a step's time goes"):out.index("6. the loop against")]
     for name in ("arm_controller", "platform_controller", "sim"):   # the floor's: not in smoke
         assert re.search(rf"      {name}: \d+ us CPU per step = executor \d+", breakdown), name
-    assert re.search(r"suite / do-nothing controllers: [0-9.]+ \(target >= 0.9\)", out)
-    assert re.search(r"with do-nothing controllers: \d+ us \(target <= 250\)", out)
+    assert re.search(r"suite / do-nothing controllers: [0-9.]+ \(target >= 0.9\); "
+                     r"do-nothing controllers with the suite's inputs / without: [0-9.]+ ", out)
+    # The floors under the targets: the do-nothing controllers with the suite's data flow
+    # closed the loop, and the sim's traffic alone was measured.
+    assert re.search(r"--suite-inputs\): real-time factor [0-9.]+; CPU per step: "
+                     r"echo_platform \d+ us, echo_arm \d+ us, sim \d+ us", out)
+    assert re.search(r"the sim's traffic alone .*: CPU per step \d+ us waiting in the "
+                     r"executor as the sim, \d+ us in a dedicated wait set", out), out[-1500:]
+    assert re.search(r"at 0.9 the suite's step may take \d+ us of wall time more than the "
+                     r"floor's \(\d+ us\); the controllers' own Python per step .*: "
+                     r"arm_controller \d+ us, platform_controller \d+ us", out), out[-800:]
+    m = re.search(r"with do-nothing controllers: \d+ us \(target <= 250\); its traffic "
+                  r"alone (\d+) us \+ PyBullet's step and state read (\d+) us = (\d+) us", out)
+    assert m, out[-800:]
+    assert int(m.group(1)) > 0 and int(m.group(2)) > 0
     assert re.search(r"missed periods, suite / floor: [0-9.]+ \(\d+ vs \d+ missed\) "
                      r"\(target <= 1.5\)", out), out[-600:]
 
