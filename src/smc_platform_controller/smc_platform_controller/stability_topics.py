@@ -81,6 +81,11 @@ def box(accel: float) -> Envelope:
 class StabilityInput:
     def __init__(self, node: Node, v: ParamValues, by_stamp: bool = True,
                  state_time: Callable[[], float] = lambda: 0.0) -> None:
+        # Pinocchio (the model's kinematics) imported now, with the node: imported when the
+        # first /robot_description came, it held up the answers to the states arriving then
+        # by 0.1-0.3 s (a lockstep sim waited; on a robot, commands were late).
+        import pinocchio  # noqa: F401
+
         self._node, self.values = node, v
         self._by_stamp, self._state_time = by_stamp, state_time
         self.model: StabilityModel | None = None
