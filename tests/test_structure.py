@@ -104,6 +104,49 @@ def test_every_imported_suite_package_is_an_exec_depend():
     assert not missing, "\n".join(missing)
 
 
+#: Third-party Python modules the packages import, by the rosdep key a manifest names them
+#: with.
+ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml",
+               "matplotlib": "python3-matplotlib"}
+#: ROS packages imported under their own names (their rosdep key).
+ROS_PACKAGES = {"rclpy", "ament_index_python", "rcl_interfaces", "rosgraph_msgs", "std_srvs",
+                "tf2_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs",
+                "trajectory_msgs", "pinocchio"}
+#: Imported, installed from PyPI (``requirements/``): no rosdep key a manifest could name
+#: (an unknown key fails a user's ``rosdep install``).
+PIP_ONLY = {"pybullet", "mcap", "mcap_ros2", "ray"}
+
+
+def external_imports(pkg: str) -> set[str]:
+    """The top-level modules a package imports that are neither the standard library's nor
+    the suite's."""
+    found: set[str] = set()
+    for path in modules(pkg):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                found |= {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                found.add(node.module.split(".")[0])
+    suite = {p for layer in layers() for p in layer}
+    return found - set(sys.stdlib_module_names) - suite - {pkg}
+
+
+def test_every_imported_ros_package_and_library_is_an_exec_depend():
+    """What a package imports from outside the suite is in its manifest, so that
+    ``rosdep install`` on an apt-installed Jazzy brings it (a node that imports a message
+    package its manifest does not name starts only where something else brought it)."""
+    wrong = []
+    for pkg in python_packages():
+        imported = external_imports(pkg)
+        unknown = imported - ROSDEP_KEYS.keys() - ROS_PACKAGES - PIP_ONLY
+        wrong += [f"{pkg}: imports {m}: add it to ROSDEP_KEYS, ROS_PACKAGES or PIP_ONLY"
+                  for m in sorted(unknown)]
+        keys = {ROSDEP_KEYS.get(m, m) for m in imported - PIP_ONLY - unknown}
+        wrong += [f"{pkg}: imports {k} without <exec_depend>"
+                  for k in sorted(keys - exec_depends(pkg))]
+    assert not wrong, "\n".join(wrong)
+
+
 def core_modules() -> list[str]:
     names = []
     for pkg in python_packages():
