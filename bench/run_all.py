@@ -451,7 +451,7 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
             f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items())
             + f"; wall per step {1e3 / rtf:.0f} us on {os.cpu_count()} cores")
     med = float(np.median(rtfs))
-    bare: list[float] = []
+    bare: list[dict[str, float]] = []
     out, cpu = run_loop("lockstep", LOOP_S, echo=True, after=lambda: bare.append(bare_sim()))
     m = re.search(r"real-time factor ([0-9.]+)", out)
     floor = float(m.group(1)) if m else float("nan")
