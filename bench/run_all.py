@@ -15,7 +15,8 @@ Not part of ``make test`` (timings belong here, not in tests). Prints:
    periods;
 5. where a step's time goes: one lockstep run of the suite and one of the floor under
    py-spy (``bench/profile.py``), each process's CPU per step split into executor, decode,
-   law, node, encode, publish, ``~/state``, physics;
+   law, node, encode, publish, ``~/state``, physics; and (5b) each controller's own work
+   per step without the middleware and without a sampler (``own_work.py``, in one process);
 6. the targets against the floor: the suite's lockstep real-time factor over the floor's
    (and the suite's data flow's over the floor's: what controllers doing no work but taking
    the suite's inputs reach), the sim's own CPU per step with the do-nothing controllers
@@ -518,14 +519,9 @@ def bare_sim(steps: int = 3000) -> dict[str, float]:
     return ways
 
 
-#: The parts of a controller's step that are its own Python (not the middleware's work).
-OWN_WORK = ("decode", "law", "node", "encode", "~/state")
-
-
-def bench_breakdown() -> dict[str, float]:
+def bench_breakdown() -> None:
     """5: one lockstep run of the suite and one of the floor under py-spy
-    (``bench/profile.py``): each process's CPU per step, split into the parts of a step.
-    Returns each suite controller's own Python per step [us] (:data:`OWN_WORK`)."""
+    (``bench/profile.py``): each process's CPU per step, split into the parts of a step."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("mm_profile",
@@ -535,7 +531,6 @@ def bench_breakdown() -> dict[str, float]:
     print("\n5. where a step's time goes (lockstep under py-spy, which slows the loop; "
           "parts by the innermost frame of each sample, us per step)")
     duration = 1.5 if SMOKE else LOOP_S   # py-spy samples a second at least
-    own: dict[str, float] = {}
     for echo in (False,) if SMOKE else (False, True):   # the smoke test: one is enough
         with tempfile.TemporaryDirectory() as tmp:
             cpu, sim_out = prof.profiled_run(Path(tmp), "raw", duration, echo,
@@ -545,9 +540,23 @@ def bench_breakdown() -> dict[str, float]:
               f"real-time factor {rtf} under the sampler")
         for name, (us, parts, _) in procs.items():
             print(f"      {name}: {prof.format_parts(us, parts)}")
-            if not echo and name != "sim":
-                own[name] = sum(parts.get(k, 0.0) for k in OWN_WORK)
-    return own
+
+
+def bench_own_work(steps: int = 3000) -> dict[str, float]:
+    """5b: each controller's own work per step (``own_work.py``: the paper scenario closed
+    in one process, no middleware, no sampler); the mean [us] per controller."""
+    out = subprocess.run([sys.executable, str(Path(__file__).parent / "own_work.py"),
+                          str(sized(steps))], capture_output=True, text=True, timeout=300)
+    figures = {m.group(1): (float(m.group(2)), float(m.group(3))) for m in re.finditer(
+        r"^(\w+_controller) ([0-9.]+) ([0-9.]+)$", out.stdout, re.M)}
+    print(f"\n5b. the controllers' own work per step (bench/own_work.py: the paper scenario "
+          f"in lockstep in one process, {sized(steps)} steps; decode, law, encode and glue, "
+          "without the middleware and without a sampler)")
+    if not figures:
+        print(f"   own_work.py failed: {out.stderr.strip()[-300:]}")
+    for name, (mean, median) in sorted(figures.items()):
+        print(f"   {name}: mean {mean:.0f} us, median {median:.0f} us")
+    return {name: mean for name, (mean, _) in figures.items()}
 
 
 def print_targets(f: dict) -> None:
@@ -562,11 +571,15 @@ def print_targets(f: dict) -> None:
           f"{f['rtf'] / f['rtf_floor']:.2f} (target >= 0.9); do-nothing controllers with the "
           f"suite's inputs / without: {f['rtf_flow'] / f['rtf_floor']:.2f} (the most any "
           "controllers taking what the suite's take can reach)")
-    budget = 1e3 / f["rtf_floor"] * (1 / 0.9 - 1)   # a step is 1 ms of sim time
-    print(f"   at 0.9 the suite's step may take {budget:.0f} us of wall time more than the "
-          f"floor's ({1e3 / f['rtf_floor']:.0f} us); the controllers' own Python per step "
-          "(decode, law, node, encode, ~/state, as sampled in 5.): " + ", ".join(
-              f"{n} {us:.0f} us" for n, us in sorted(f.get("own", {}).items())))
+    # The wall time of a step [us] (1 ms of sim time each): the suite's is at least the data
+    # flow's plus the slower controller's own work (the sim waits for both answers, and a
+    # controller answers after its work; the other runs meanwhile on the second core).
+    floor_wall, flow_wall = 1e3 / f["rtf_floor"], 1e3 / f["rtf_flow"]
+    own = max(f.get("own", {}).values(), default=math.nan)
+    print(f"   the most the suite can reach: {floor_wall / (flow_wall + own):.2f} of the floor "
+          f"(a step of the data flow's loop, {flow_wall:.0f} us, + the slower controller's own "
+          f"work, {own:.0f} us (5b.), in series at every step; the floor's step "
+          f"{floor_wall:.0f} us)")
     floor = f["bare_us"] + f["physics_us"]
     print(f"   the sim's own CPU per step with do-nothing controllers: "
           f"{f['sim_floor_us']:.0f} us (target <= 250); its traffic alone "
@@ -586,7 +599,8 @@ def main() -> int:
     rate = bench_pingpong(raw=True)
     figures = bench_loop(rate)
     figures["physics_us"] = physics_us
-    figures["own"] = bench_breakdown()
+    bench_breakdown()
+    figures["own"] = bench_own_work()
     print_targets(figures)
     return 0
 

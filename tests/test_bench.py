@@ -33,9 +33,11 @@ def test_every_part_of_the_benchmark_runs():
                      r"echo_platform \d+ us, echo_arm \d+ us, sim \d+ us", out)
     assert re.search(r"the sim's traffic alone .*: CPU per step \d+ us waiting in the "
                      r"executor as the sim, \d+ us in a dedicated wait set", out), out[-1500:]
-    assert re.search(r"at 0.9 the suite's step may take \d+ us of wall time more than the "
-                     r"floor's \(\d+ us\); the controllers' own Python per step .*: "
-                     r"arm_controller \d+ us, platform_controller \d+ us", out), out[-800:]
+    for name in ("arm_controller", "platform_controller"):   # 5b: measured in one process
+        assert re.search(rf"^   {name}: mean \d+ us, median \d+ us$", out, re.M), name
+    assert re.search(r"the most the suite can reach: [0-9.]+ of the floor \(a step of the "
+                     r"data flow's loop, \d+ us, \+ the slower controller's own work, \d+ us",
+                     out), out[-800:]
     m = re.search(r"with do-nothing controllers: \d+ us \(target <= 250\); its traffic "
                   r"alone (\d+) us \+ PyBullet's step and state read (\d+) us = (\d+) us", out)
     assert m, out[-800:]

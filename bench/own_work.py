@@ -1,0 +1,77 @@
+"""The controllers' own work per control step, without the middleware and without a sampler:
+the paper scenario closed in lockstep in one process (``tests/inprocess.py``: the nodes as
+built by ``ros2 run``, their inputs fed as the serialized bytes the sim writes, their outputs
+captured), each controller's handling of its inputs timed: decode, law, encode and the node's
+glue, as in the loop over DDS where nobody reads ``~/state``. What stays of a controller's
+step once the executor and publishing are taken away.
+
+    python bench/own_work.py [STEPS]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+
+def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, float]]:
+    """Per controller: the mean and the median [us] of its work per step, over ``steps``
+    steps after ``warmup``."""
+    from inprocess import InProcessLoop, TestableNode
+    from std_msgs.msg import String
+
+    from mm_bringup import scenario
+    from mm_sim_bridge.sim_node import SimNode
+    from smc_arm_controller.node import ArmControllerNode
+    from smc_platform_controller.node import PlatformControllerNode
+
+    total = steps + warmup
+    names = {"platform_controller": PlatformControllerNode, "arm_controller": ArmControllerNode}
+    params = {"platform_controller": scenario.platform_params(),
+              "arm_controller": scenario.arm_params()}
+    sim = TestableNode(SimNode, scenario.sim_params(total * 1e-3 + 1.0))
+    nodes = {n: TestableNode(cls, params[n]) for n, cls in names.items()}
+    try:
+        for t in nodes.values():
+            t.node.state_wanted = lambda: False   # no reader of ~/state, as in the bench loop
+        nodes["platform_controller"].feed("/robot_description",
+                                          String(data=sim.node.world.urdf))
+        loop = InProcessLoop(sim, *nodes.values())
+        by_node = {id(t): n for n, t in nodes.items()}
+        spent = {n: np.zeros(total) for n in nodes}
+        for k in range(total):
+            sim.node.publish_state()
+            for src, dst, wanted in loop.routes:
+                name = by_node.get(id(dst))
+                for topic in [t for t in src.out if t in wanted]:
+                    for msg in src.out[topic]:
+                        t0 = time.perf_counter()
+                        dst.feed(topic, msg)
+                        if name is not None:
+                            spent[name][k] += time.perf_counter() - t0
+            for t in (sim, *nodes.values()):
+                t.out.clear()
+                t.now += 1e-3
+            if sim.node.advance() is not None:
+                raise RuntimeError(f"the in-process loop failed at step {k}")
+        return {n: (float(np.mean(s[warmup:])) * 1e6, float(np.median(s[warmup:])) * 1e6)
+                for n, s in spent.items()}
+    finally:
+        for t in (sim, *nodes.values()):
+            t.close()
+
+
+def main() -> int:
+    steps = int(sys.argv[1]) if len(sys.argv) > 1 else 3000
+    for name, (mean, median) in measure(steps).items():
+        print(f"{name} {mean:.1f} {median:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
