@@ -12,7 +12,7 @@ Not part of ``make test`` (timings belong here, not in tests). Prints:
    too (the suite's data flow without its work); the sim's DDS traffic alone
    (``bare_sim.py``); and one run of the 7-DOF worked example (KUKA iiwa, Pinocchio model);
 4. realtime mode at 1 kHz (and 500, 250 Hz): state-to-command latency and missed control
-   periods;
+   periods, the suite's and the floor's (do-nothing controllers) at each rate;
 5. where a step's time goes: one lockstep run of the suite and one of the floor under
    py-spy (``bench/profile.py``), each process's CPU per step split into executor, decode,
    law, node, encode, publish, ``~/state``, physics; and (5b) each controller's own work
@@ -485,23 +485,28 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
                                        for n, c in cpu.items()))
     print("\n4. realtime mode (the sim keeps wall-clock pace; cmd_vel stamped, so its latency is "
           "matched to its state), 10 s at 1 kHz (the target) and at 500 and 250 Hz")
-    for substeps in (1,) if SMOKE else (1, 2, 4):
+    rates = (1,) if SMOKE else (1, 2, 4)
+    missed: dict[int, tuple] = {}
+    for substeps in rates:
         out, _ = run_loop("realtime", RT_S, cmd_vel_stamped=True, control_substeps=substeps)
-        if substeps == 1:
-            figures["missed"] = _missed(out)
+        missed[substeps] = (_missed(out),)
         lat = re.search(r"sim: command latency.*", out)
         over = re.search(r"sim: (\d+ overruns.*)", out)
         print(f"   {1000 // substeps} Hz: {lat.group(0)[5:] if lat else 'no latency line'}")
         print(f"      {over.group(1) if over else ''}")
-    print("   the floor: the same sim at 1 kHz against two controllers that do no work "
+    print("   the floor: the same sim against two controllers that do no work "
           "(bench/echo_controllers.py: bytes in, a fixed answer out)")
-    out, cpu = run_loop("realtime", RT_S, echo=True)
-    figures["missed_floor"] = _missed(out)
-    lat = re.search(r"sim: command latency.*", out)
-    over = re.search(r"sim: (\d+ overruns.*)", out)
-    print(f"   1000 Hz, echo: {lat.group(0)[5:] if lat else 'no latency line'}")
-    print(f"      {over.group(1) if over else ''}; CPU per period: " + ", ".join(
-        f"{n} {c / (RT_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
+    for substeps in rates:
+        out, cpu = run_loop("realtime", RT_S, echo=True, control_substeps=substeps)
+        missed[substeps] += (_missed(out),)
+        lat = re.search(r"sim: command latency.*", out)
+        over = re.search(r"sim: (\d+ overruns.*)", out)
+        print(f"   {1000 // substeps} Hz, echo: {lat.group(0)[5:] if lat else 'no latency line'}")
+        print(f"      {over.group(1) if over else ''}; CPU per period: " + ", ".join(
+            f"{n} {c / (RT_S * 1e3 / substeps) * 1e6:.0f} us" for n, c in cpu.items()))
+    figures["missed"], figures["missed_floor"] = missed[1]
+    print("   missed periods, suite / floor: " + ", ".join(
+        f"{1000 // k} Hz {missed_ratio(*missed[k])}" for k in rates))
     print("   (targets at 1 kHz: p99 < 1 ms, < 0.1 % missed)")
     return figures
 
@@ -559,12 +564,15 @@ def bench_own_work(steps: int = 3000) -> dict[str, float]:
     return {name: mean for name, (mean, _) in figures.items()}
 
 
+def missed_ratio(missed: tuple[int, int] | None, floor: tuple[int, int] | None) -> str:
+    """The suite's missed periods over the floor's, with both counts."""
+    if not missed or not floor:
+        return "n/a"
+    return f"{missed[0] / max(floor[0], 1):.2f} ({missed[0]} vs {floor[0]} missed)"
+
+
 def print_targets(f: dict) -> None:
     """The loop's targets against its floor, each from two figures measured in this run."""
-    def ratio(missed, floor) -> str:
-        if not missed or not floor:
-            return "n/a"
-        return f"{missed[0] / max(floor[0], 1):.2f} ({missed[0]} vs {floor[0]} missed)"
 
     print("\n6. the loop against its floor, measured in this run")
     print(f"   lockstep real-time factor, suite / do-nothing controllers: "
@@ -586,7 +594,7 @@ def print_targets(f: dict) -> None:
           f"{f['bare_us']:.0f} us + PyBullet's step and state read {f['physics_us']:.0f} us "
           f"= {floor:.0f} us before any of its own Python")
     print(f"   realtime 1 kHz missed periods, suite / floor: "
-          f"{ratio(f.get('missed'), f.get('missed_floor'))} (target <= 1.5)")
+          f"{missed_ratio(f.get('missed'), f.get('missed_floor'))} (target <= 1.5)")
 
 
 def main() -> int:

@@ -22,6 +22,9 @@ def test_every_part_of_the_benchmark_runs():
     assert len(re.findall(r"arm \w+ +median +[0-9.]+ us", out)) == 4
     assert re.search(r"run 1: real-time factor [0-9.]+;", out)
     assert "no latency line" not in out
+    assert re.search(r"1000 Hz, echo: command latency", out)   # the floor at each rate run
+    assert re.search(r"   missed periods, suite / floor: 1000 Hz [0-9.]+ \(\d+ vs \d+ missed\)",
+                     out), out[-1500:]
     breakdown = out[out.index("5. where a step's time goes"):out.index("6. the loop against")]
     for name in ("arm_controller", "platform_controller", "sim"):   # the floor's: not in smoke
         assert re.search(rf"      {name}: \d+ us CPU per step = executor \d+", breakdown), name
