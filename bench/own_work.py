@@ -3,7 +3,8 @@ the paper scenario closed in lockstep in one process (``tests/inprocess.py``: th
 built by ``ros2 run``, their inputs fed as the serialized bytes the sim writes, their outputs
 captured), each controller's handling of its inputs timed: decode, law, encode and the node's
 glue, as in the loop over DDS where nobody reads ``~/state``. What stays of a controller's
-step once the executor and publishing are taken away.
+step once the executor and publishing are taken away. And the sim's codec (``sim_codec``):
+its two commands decoded and taken, its two states encoded.
 
     python bench/own_work.py [STEPS]
 """
@@ -21,7 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, float]]:
     """Per controller: the mean and the median [us] of its work per step, over ``steps``
-    steps after ``warmup``."""
+    steps after ``warmup``; and the sim's codec: ``sim_codec`` (its two commands decoded and
+    taken, its two states encoded), the work any sim does per step beside its physics."""
     from inprocess import InProcessLoop, TestableNode
     from std_msgs.msg import String
 
@@ -29,6 +31,20 @@ def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, floa
     from mm_sim_bridge.sim_node import SimNode
     from smc_arm_controller.node import ArmControllerNode
     from smc_platform_controller.node import PlatformControllerNode
+    from smc_ros import wire
+
+    encoding = [0.0]
+
+    def timed(encode):
+        def run(*args):
+            t0 = time.perf_counter()
+            data = encode(*args)
+            encoding[0] += time.perf_counter() - t0
+            return data
+        return run
+
+    wire.encode_joint_state = timed(wire.encode_joint_state)   # the sim's two states
+    wire.encode_odometry = timed(wire.encode_odometry)
 
     total = steps + warmup
     names = {"platform_controller": PlatformControllerNode, "arm_controller": ArmControllerNode}
@@ -43,9 +59,12 @@ def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, floa
                                           String(data=sim.node.world.urdf))
         loop = InProcessLoop(sim, *nodes.values())
         by_node = {id(t): n for n, t in nodes.items()}
-        spent = {n: np.zeros(total) for n in nodes}
+        by_node[id(sim)] = "sim_codec"
+        spent = {n: np.zeros(total) for n in (*nodes, "sim_codec")}
         for k in range(total):
+            encoding[0] = 0.0
             sim.node.publish_state()
+            spent["sim_codec"][k] = encoding[0]
             for src, dst, wanted in loop.routes:
                 name = by_node.get(id(dst))
                 for topic in [t for t in src.out if t in wanted]:

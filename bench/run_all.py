@@ -548,19 +548,22 @@ def bench_breakdown() -> None:
 
 
 def bench_own_work(steps: int = 3000) -> dict[str, float]:
-    """5b: each controller's own work per step (``own_work.py``: the paper scenario closed
-    in one process, no middleware, no sampler); the mean [us] per controller."""
+    """5b: each controller's own work per step and the sim's codec (``own_work.py``: the
+    paper scenario closed in one process, no middleware, no sampler); the means [us]."""
     out = subprocess.run([sys.executable, str(Path(__file__).parent / "own_work.py"),
                           str(sized(steps))], capture_output=True, text=True, timeout=300)
     figures = {m.group(1): (float(m.group(2)), float(m.group(3))) for m in re.finditer(
-        r"^(\w+_controller) ([0-9.]+) ([0-9.]+)$", out.stdout, re.M)}
+        r"^(\w+_controller|sim_codec) ([0-9.]+) ([0-9.]+)$", out.stdout, re.M)}
     print(f"\n5b. the controllers' own work per step (bench/own_work.py: the paper scenario "
           f"in lockstep in one process, {sized(steps)} steps; decode, law, encode and glue, "
-          "without the middleware and without a sampler)")
+          "without the middleware and without a sampler), and the sim's codec")
     if not figures:
         print(f"   own_work.py failed: {out.stderr.strip()[-300:]}")
     for name, (mean, median) in sorted(figures.items()):
-        print(f"   {name}: mean {mean:.0f} us, median {median:.0f} us")
+        what = ("its two commands decoded and taken, its two states encoded"
+                if name == "sim_codec" else "")
+        print(f"   {name}: mean {mean:.0f} us, median {median:.0f} us"
+              + (f" ({what})" if what else ""))
     return {name: mean for name, (mean, _) in figures.items()}
 
 
@@ -583,16 +586,19 @@ def print_targets(f: dict) -> None:
     # flow's plus the slower controller's own work (the sim waits for both answers, and a
     # controller answers after its work; the other runs meanwhile on the second core).
     floor_wall, flow_wall = 1e3 / f["rtf_floor"], 1e3 / f["rtf_flow"]
-    own = max(f.get("own", {}).values(), default=math.nan)
+    own = max((us for n, us in f.get("own", {}).items() if n.endswith("_controller")),
+              default=math.nan)
     print(f"   the most the suite can reach: {floor_wall / (flow_wall + own):.2f} of the floor "
           f"(a step of the data flow's loop, {flow_wall:.0f} us, + the slower controller's own "
           f"work, {own:.0f} us (5b.), in series at every step; the floor's step "
           f"{floor_wall:.0f} us)")
-    floor = f["bare_us"] + f["physics_us"]
+    codec = f.get("own", {}).get("sim_codec", math.nan)
+    floor = f["bare_us"] + f["physics_us"] + codec
     print(f"   the sim's own CPU per step with do-nothing controllers: "
           f"{f['sim_floor_us']:.0f} us (target <= 250); its traffic alone "
           f"{f['bare_us']:.0f} us + PyBullet's step and state read {f['physics_us']:.0f} us "
-          f"= {floor:.0f} us before any of its own Python")
+          f"+ its codec {codec:.0f} us (5b.) = {floor:.0f} us, the least a sim of this robot "
+          "in rclpy spends per step here")
     print(f"   realtime 1 kHz missed periods, suite / floor: "
           f"{missed_ratio(f.get('missed'), f.get('missed_floor'))} (target <= 1.5)")
 

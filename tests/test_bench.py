@@ -42,9 +42,11 @@ def test_every_part_of_the_benchmark_runs():
                      r"data flow's loop, \d+ us, \+ the slower controller's own work, \d+ us",
                      out), out[-800:]
     m = re.search(r"with do-nothing controllers: \d+ us \(target <= 250\); its traffic "
-                  r"alone (\d+) us \+ PyBullet's step and state read (\d+) us = (\d+) us", out)
+                  r"alone (\d+) us \+ PyBullet's step and state read (\d+) us \+ its codec "
+                  r"(\d+) us \(5b.\) = (\d+) us", out)
     assert m, out[-800:]
-    assert int(m.group(1)) > 0 and int(m.group(2)) > 0
+    assert all(int(v) > 0 for v in m.groups())
+    assert re.search(r"^   sim_codec: mean \d+ us, median \d+ us \(its two commands", out, re.M)
     assert re.search(r"missed periods, suite / floor: [0-9.]+ \(\d+ vs \d+ missed\) "
                      r"\(target <= 1.5\)", out), out[-600:]
 
