@@ -5,7 +5,11 @@ until both do-nothing controllers (``echo_controllers.py``) have answered, on
 ``/cmd_vel`` and ``/effort_controller/commands`` (the sim's command QoS). No physics, no
 Python between the messages. Two ways of waiting: the suite's executor (rclpy's
 EventsExecutor, dispatching the answers to callbacks, as the sim) and a dedicated rcl wait
-set with the answers taken by hand (the cheapest wait rclpy offers).
+set with the answers taken by hand (the cheapest wait rclpy offers). A third run,
+``physics``, waits in the executor and steps the paper robot in PyBullet (and reads its
+state) at every step too: the traffic and the physics, and nothing else. (PyBullet's step
+costs about three times as much here between two waits as in a tight loop, caches cold:
+part 2 of ``make bench`` times the tight loop.)
 
 ``bare_sim.py STEPS`` prints one line per way: ``<way> <CPU us per step> <wall us per step>``.
 """
@@ -81,8 +85,13 @@ def run(steps: int, way: str) -> tuple[float, float]:
             executor.spin_once(timeout_sec=timeout)
 
     messages = [_state_bytes(k) for k in range(100)]
+    physics = _paper_world() if way == "physics" else None
 
     def step(k: int) -> None:
+        if physics is not None:
+            world, tau = physics
+            world.step(tau)
+            world.state()
         before = list(got)
         a, b = messages[k % len(messages)]
         js.publish(a)
@@ -99,14 +108,27 @@ def run(steps: int, way: str) -> tuple[float, float]:
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     executor.shutdown()
     node.destroy_node()
+    if physics is not None:
+        physics[0].close()
     return cpu / steps, wall / steps
+
+
+def _paper_world():
+    """The paper robot in PyBullet as the demo's sim has it, and a zero arm torque."""
+    import numpy as np
+
+    from mm_sim_bridge.world import World, WorldConfig
+    from smc_arm_controller.rollout import PAPER_Q0
+
+    world = World(WorldConfig(initial_arm=PAPER_Q0, joint_damping=0.0, joint_coulomb=0.0))
+    return world, np.zeros(3)
 
 
 def main() -> int:
     steps = int(sys.argv[1]) if len(sys.argv) > 1 else 3000
     rclpy.init()
     try:
-        for way in ("executor", "waitset"):
+        for way in ("executor", "waitset", "physics"):
             cpu, wall = run(steps, way)
             print(f"{way} {cpu * 1e6:.0f} {wall * 1e6:.0f}", flush=True)
     finally:

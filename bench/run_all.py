@@ -472,7 +472,9 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
     print(f"   the sim's traffic alone (bench/bare_sim.py: the two states out, both answers in, "
           f"nothing else, against the do-nothing controllers): CPU per step "
           f"{figures['bare_us']:.0f} us waiting in the executor as the sim, "
-          f"{bare[0].get('waitset', math.nan):.0f} us in a dedicated wait set")
+          f"{bare[0].get('waitset', math.nan):.0f} us in a dedicated wait set; with PyBullet "
+          f"stepping the paper robot in the same loop {bare[0].get('physics', math.nan):.0f} us")
+    figures["bare_physics_us"] = bare[0].get("physics", math.nan)
     print(f"   median real-time factor {med:.2f} (target >= 1.0, stretch 2.0): ratio to the "
           f"loop with idle controllers {med / floor:.2f}; the ping-pong floor allows "
           f"{pingpong_rate / 1000:.2f}: ratio {med / (pingpong_rate / 1000):.2f}")
@@ -514,11 +516,11 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
 def bare_sim(steps: int = 3000) -> dict[str, float]:
     """CPU us per step of ``bare_sim.py`` (the sim's DDS traffic and nothing else) against the
     do-nothing controllers running meanwhile, by way of waiting: ``executor`` (the suite's,
-    as the sim waits) and ``waitset``."""
+    as the sim waits) and ``waitset``; ``physics``: the executor's, PyBullet stepped too."""
     out = subprocess.run([sys.executable, str(Path(__file__).parent / "bare_sim.py"),
                           str(sized(steps))], capture_output=True, text=True, timeout=300)
     ways = {m.group(1): float(m.group(2))
-            for m in re.finditer(r"^(executor|waitset) (\d+) ", out.stdout, re.M)}
+            for m in re.finditer(r"^(executor|waitset|physics) (\d+) ", out.stdout, re.M)}
     if "executor" not in ways:
         print(f"   bare_sim.py failed: {out.stderr.strip()[-300:]}")
     return ways
@@ -593,12 +595,13 @@ def print_targets(f: dict) -> None:
           f"work, {own:.0f} us (5b.), in series at every step; the floor's step "
           f"{floor_wall:.0f} us)")
     codec = f.get("own", {}).get("sim_codec", math.nan)
-    floor = f["bare_us"] + f["physics_us"] + codec
+    floor = f["bare_physics_us"] + codec
     print(f"   the sim's own CPU per step with do-nothing controllers: "
           f"{f['sim_floor_us']:.0f} us (target <= 250); its traffic alone "
-          f"{f['bare_us']:.0f} us + PyBullet's step and state read {f['physics_us']:.0f} us "
-          f"+ its codec {codec:.0f} us (5b.) = {floor:.0f} us, the least a sim of this robot "
-          "in rclpy spends per step here")
+          f"{f['bare_us']:.0f} us, with PyBullet's step in the same loop "
+          f"{f['bare_physics_us']:.0f} us (the step alone in a tight loop "
+          f"{f['physics_us']:.0f} us, part 2), + its codec {codec:.0f} us (5b.) = "
+          f"{floor:.0f} us, the least a sim of this robot in rclpy spends per step here")
     print(f"   realtime 1 kHz missed periods, suite / floor: "
           f"{missed_ratio(f.get('missed'), f.get('missed_floor'))} (target <= 1.5)")
 

@@ -35,15 +35,17 @@ def test_every_part_of_the_benchmark_runs():
     assert re.search(r"--suite-inputs\): real-time factor [0-9.]+; CPU per step: "
                      r"echo_platform \d+ us, echo_arm \d+ us, sim \d+ us", out)
     assert re.search(r"the sim's traffic alone .*: CPU per step \d+ us waiting in the "
-                     r"executor as the sim, \d+ us in a dedicated wait set", out), out[-1500:]
+                     r"executor as the sim, \d+ us in a dedicated wait set; with PyBullet "
+                     r"stepping the paper robot in the same loop \d+ us", out), out[-1500:]
     for name in ("arm_controller", "platform_controller"):   # 5b: measured in one process
         assert re.search(rf"^   {name}: mean \d+ us, median \d+ us$", out, re.M), name
     assert re.search(r"the most the suite can reach: [0-9.]+ of the floor \(a step of the "
                      r"data flow's loop, \d+ us, \+ the slower controller's own work, \d+ us",
                      out), out[-800:]
     m = re.search(r"with do-nothing controllers: \d+ us \(target <= 250\); its traffic "
-                  r"alone (\d+) us \+ PyBullet's step and state read (\d+) us \+ its codec "
-                  r"(\d+) us \(5b.\) = (\d+) us", out)
+                  r"alone (\d+) us, with PyBullet's step in the same loop (\d+) us \(the step "
+                  r"alone in a tight loop (\d+) us, part 2\), \+ its codec (\d+) us \(5b.\) = "
+                  r"(\d+) us", out)
     assert m, out[-800:]
     assert all(int(v) > 0 for v in m.groups())
     assert re.search(r"^   sim_codec: mean \d+ us, median \d+ us \(its two commands", out, re.M)
