@@ -19,6 +19,7 @@ from __future__ import annotations
 import sys
 import time
 
+import numpy as np
 import rclpy
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
@@ -26,11 +27,13 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from mm_description.robots import PAPER_ROBOT
 from smc_ros import wire
 from smc_ros.qos import COMMANDS_IN, RELIABLE_PUB
 from smc_ros.run import make_executor
 
-JOINTS = ["left_wheel_joint", "right_wheel_joint", "joint1", "joint2", "joint3"]
+#: The joint states' names, as the sim publishes them: the wheels, then the arm.
+JOINTS = [*PAPER_ROBOT.wheel_joints, *PAPER_ROBOT.arm_joints]
 
 
 def _state_bytes(k: int) -> tuple[bytes, bytes]:
@@ -85,7 +88,7 @@ def run(steps: int, way: str) -> tuple[float, float]:
             executor.spin_once(timeout_sec=timeout)
 
     messages = [_state_bytes(k) for k in range(100)]
-    physics = _paper_world() if way == "physics" else None
+    physics = (paper_world(), np.zeros(len(PAPER_ROBOT.arm_joints))) if way == "physics" else None
 
     def step(k: int) -> None:
         if physics is not None:
@@ -113,15 +116,13 @@ def run(steps: int, way: str) -> tuple[float, float]:
     return cpu / steps, wall / steps
 
 
-def _paper_world():
-    """The paper robot in PyBullet as the demo's sim has it, and a zero arm torque."""
-    import numpy as np
-
+def paper_world():
+    """The paper robot in PyBullet as the paper scenario's sim has it (its arm pose,
+    frictionless joints): ``make bench``'s physics, here and in part 2."""
     from mm_sim_bridge.world import World, WorldConfig
     from smc_arm_controller.rollout import PAPER_Q0
 
-    world = World(WorldConfig(initial_arm=PAPER_Q0, joint_damping=0.0, joint_coulomb=0.0))
-    return world, np.zeros(3)
+    return World(WorldConfig(initial_arm=PAPER_Q0, joint_damping=0.0, joint_coulomb=0.0))
 
 
 def main() -> int:

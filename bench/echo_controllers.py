@@ -8,7 +8,7 @@ beat here.
 ``--suite-inputs``: the same answers, but each also takes the second input its suite
 counterpart takes (the data flow of the suite without any work on it): the arm /odom,
 dispatched (the coupling's base motion, :data:`~smc_ros.qos.BASE_MOTION_IN`), the platform
-/joint_states, polled every 20 odometries (the stability margins' arm pose,
+/joint_states, polled as often as the stability margins update (their arm pose,
 :data:`~smc_ros.qos.POLLED_IN`). The sim writes each state to one more reader then, as it
 does in the suite."""
 
@@ -20,14 +20,15 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from smc_platform_controller.stability_topics import UPDATE_PERIOD
 from smc_ros import wire
 from smc_ros.qos import BASE_MOTION_IN, LATEST, POLLED_IN, RELIABLE_PUB
 from smc_ros.run import run_node
 from smc_ros.topics import PolledSubscription
 
-#: The platform's polled input is taken at every this many odometries (its margins' update
-#: every 20 ms at 1 kHz).
-POLL_EVERY = 20
+#: The platform's polled input is taken at every this many odometries: its margins' update
+#: period at the bench's 1 kHz.
+POLL_EVERY = round(UPDATE_PERIOD / 1e-3)
 
 
 def _ignore(_data) -> None:

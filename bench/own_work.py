@@ -43,15 +43,14 @@ def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, floa
             return data
         return run
 
-    wire.encode_joint_state = timed(wire.encode_joint_state)   # the sim's two states
-    wire.encode_odometry = timed(wire.encode_odometry)
-
     total = steps + warmup
     names = {"platform_controller": PlatformControllerNode, "arm_controller": ArmControllerNode}
     params = {"platform_controller": scenario.platform_params(),
               "arm_controller": scenario.arm_params()}
     sim = TestableNode(SimNode, scenario.sim_params(total * 1e-3 + 1.0))
     nodes = {n: TestableNode(cls, params[n]) for n, cls in names.items()}
+    encoders = wire.encode_joint_state, wire.encode_odometry   # the sim's two states
+    wire.encode_joint_state, wire.encode_odometry = map(timed, encoders)
     try:
         for t in nodes.values():
             t.node.state_wanted = lambda: False   # no reader of ~/state, as in the bench loop
@@ -83,6 +82,7 @@ def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, floa
     finally:
         for t in (sim, *nodes.values()):
             t.close()
+        wire.encode_joint_state, wire.encode_odometry = encoders
 
 
 def main() -> int:

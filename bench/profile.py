@@ -26,7 +26,7 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from run_all import start_controllers
+from run_all import _cpu_seconds, start_controllers
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(120, 200)))
@@ -70,11 +70,6 @@ def breakdown(collapsed: Path) -> Counter:
         if stack and n.isdigit():
             counts[part_of(stack.split(";"))] += int(n)
     return counts
-
-
-def _cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def spy(pid: int, out: Path, fmt: str, duration: float) -> subprocess.Popen:

@@ -258,11 +258,11 @@ def bench_laws() -> None:
 
 
 def bench_offline() -> float:
-    """2; returns PyBullet's step and state read [us], the physics floor of a sim step."""
-    from mm_sim_bridge.world import World, WorldConfig
+    """2; returns PyBullet's step and state read in a tight loop [us] (caches warm)."""
+    from bare_sim import paper_world
+
     from smc_arm_controller.laws import make_law as make_arm
     from smc_arm_controller.reference import PaperReference
-    from smc_arm_controller.rollout import PAPER_Q0
     from smc_arm_controller.rollout import simulate as sim_arm
     from smc_platform_controller.laws import make_law as make_pf
     from smc_platform_controller.reference import make_reference
@@ -291,8 +291,7 @@ def bench_offline() -> float:
     t0 = time.perf_counter()
     sim_pf(make_pf("smc"), make_reference("circle", 0, -1, 0), (1, 0, 1), duration=10 * d)
     print(f"   platform simulate, dt 1e-3:           {10 * d / (time.perf_counter() - t0):.2f}")
-    # The paper's scenario: its arm pose, frictionless joints.
-    w = World(WorldConfig(initial_arm=PAPER_Q0, joint_damping=0.0, joint_coulomb=0.0))
+    w = paper_world()
     n_steps, n_reads = sized(5000), sized(1000)
     t0 = time.perf_counter()
     for _ in range(n_steps):
@@ -439,52 +438,70 @@ def _missed(out: str) -> tuple[int, int] | None:
     return (int(m.group(1)), int(m.group(2))) if m else None
 
 
+def _rtf(out: str) -> float:
+    """The real-time factor the sim's last line reports (NaN without one)."""
+    m = re.search(r"real-time factor ([0-9.]+)", out)
+    return float(m.group(1)) if m else float("nan")
+
+
+def _per_period(cpu: dict[str, float], periods: float) -> str:
+    """Each process's CPU seconds over ``periods`` control periods, in us."""
+    return ", ".join(f"{n} {c / periods * 1e6:.0f} us" for n, c in cpu.items())
+
+
+def _realtime_lines(out: str) -> tuple[str, str]:
+    """The sim's latency summary and its overrun line of a realtime run."""
+    lat = re.search(r"sim: command latency.*", out)
+    over = re.search(r"sim: (\d+ overruns.*)", out)
+    return (lat.group(0)[5:] if lat else "no latency line"), (over.group(1) if over else "")
+
+
 def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str, float]:
+    """3: the lockstep loop, its floors, the 7-DOF example; the figures part 6 needs."""
     print(f"\n3. closed loop over DDS: sim + platform_controller + arm_controller, lockstep, "
           f"1 kHz, 5 s; {runs} runs (this VM's speed drifts between runs)")
+    steps = LOOP_S * 1e3
     rtfs = []
     for k in range(runs):
         out, cpu = run_loop("lockstep", LOOP_S)
-        m = re.search(r"real-time factor ([0-9.]+)", out)
-        rtf = float(m.group(1)) if m else float("nan")
-        rtfs.append(rtf)
-        print(f"   run {k + 1}: real-time factor {rtf:.2f}; CPU per control step: " + ", ".join(
-            f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items())
-            + f"; wall per step {1e3 / rtf:.0f} us on {os.cpu_count()} cores")
+        rtfs.append(_rtf(out))
+        print(f"   run {k + 1}: real-time factor {rtfs[-1]:.2f}; CPU per control step: "
+              + _per_period(cpu, steps)
+              + f"; wall per step {1e3 / rtfs[-1]:.0f} us on {os.cpu_count()} cores")
     med = float(np.median(rtfs))
     bare: list[dict[str, float]] = []
     out, cpu = run_loop("lockstep", LOOP_S, echo=True, after=lambda: bare.append(bare_sim()))
-    m = re.search(r"real-time factor ([0-9.]+)", out)
-    floor = float(m.group(1)) if m else float("nan")
-    figures = {"rtf": med, "rtf_floor": floor, "sim_floor_us": cpu.get("sim", math.nan)
-               / (LOOP_S * 1e3) * 1e6}
+    floor = _rtf(out)
+    figures = {"rtf": med, "rtf_floor": floor,
+               "sim_floor_us": cpu.get("sim", math.nan) / steps * 1e6}
     print(f"   the same loop with controllers that do no work (bench/echo_controllers.py): "
-          f"real-time factor {floor:.2f}; CPU per step: " + ", ".join(
-              f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
+          f"real-time factor {floor:.2f}; CPU per step: " + _per_period(cpu, steps))
     out, cpu = run_loop("lockstep", LOOP_S, echo=True, suite_inputs=True)
-    m = re.search(r"real-time factor ([0-9.]+)", out)
-    figures["rtf_flow"] = float(m.group(1)) if m else float("nan")
+    figures["rtf_flow"] = _rtf(out)
     print(f"   the same with the do-nothing controllers taking the suite's second inputs too "
           f"(the arm /odom, the platform /joint_states polled; --suite-inputs): real-time "
-          f"factor {figures['rtf_flow']:.2f}; CPU per step: " + ", ".join(
-              f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us" for n, c in cpu.items()))
+          f"factor {figures['rtf_flow']:.2f}; CPU per step: " + _per_period(cpu, steps))
     figures["bare_us"] = bare[0].get("executor", math.nan)
+    figures["bare_physics_us"] = bare[0].get("physics", math.nan)
     print(f"   the sim's traffic alone (bench/bare_sim.py: the two states out, both answers in, "
           f"nothing else, against the do-nothing controllers): CPU per step "
           f"{figures['bare_us']:.0f} us waiting in the executor as the sim, "
           f"{bare[0].get('waitset', math.nan):.0f} us in a dedicated wait set; with PyBullet "
-          f"stepping the paper robot in the same loop {bare[0].get('physics', math.nan):.0f} us")
-    figures["bare_physics_us"] = bare[0].get("physics", math.nan)
+          f"stepping the paper robot in the same loop {figures['bare_physics_us']:.0f} us")
     print(f"   median real-time factor {med:.2f} (target >= 1.0, stretch 2.0): ratio to the "
           f"loop with idle controllers {med / floor:.2f}; the ping-pong floor allows "
           f"{pingpong_rate / 1000:.2f}: ratio {med / (pingpong_rate / 1000):.2f}")
     out, cpu = run_loop("lockstep", LOOP_S, robot="iiwa")
-    m = re.search(r"real-time factor ([0-9.]+)", out)
-    rtf7 = float(m.group(1)) if m else float("nan")
+    rtf7 = _rtf(out)
     print(f"   the 7-DOF worked example (demo --robot iiwa: KUKA iiwa, model pinocchio, ntsm): "
           f"real-time factor {rtf7:.2f}, ratio to the paper robot's median {rtf7 / med:.2f}; "
-          "CPU per step: " + ", ".join(f"{n} {c / (LOOP_S * 1e3) * 1e6:.0f} us"
-                                       for n, c in cpu.items()))
+          "CPU per step: " + _per_period(cpu, steps))
+    return figures
+
+
+def bench_realtime() -> dict[str, tuple | None]:
+    """4: realtime mode at 1 kHz, 500 and 250 Hz, the suite's and the floor's; the missed
+    1 kHz periods of each (part 6)."""
     print("\n4. realtime mode (the sim keeps wall-clock pace; cmd_vel stamped, so its latency is "
           "matched to its state), 10 s at 1 kHz (the target) and at 500 and 250 Hz")
     rates = (1,) if SMOKE else (1, 2, 4)
@@ -492,25 +509,21 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
     for substeps in rates:
         out, _ = run_loop("realtime", RT_S, cmd_vel_stamped=True, control_substeps=substeps)
         missed[substeps] = (_missed(out),)
-        lat = re.search(r"sim: command latency.*", out)
-        over = re.search(r"sim: (\d+ overruns.*)", out)
-        print(f"   {1000 // substeps} Hz: {lat.group(0)[5:] if lat else 'no latency line'}")
-        print(f"      {over.group(1) if over else ''}")
+        lat, over = _realtime_lines(out)
+        print(f"   {1000 // substeps} Hz: {lat}")
+        print(f"      {over}")
     print("   the floor: the same sim against two controllers that do no work "
           "(bench/echo_controllers.py: bytes in, a fixed answer out)")
     for substeps in rates:
         out, cpu = run_loop("realtime", RT_S, echo=True, control_substeps=substeps)
         missed[substeps] += (_missed(out),)
-        lat = re.search(r"sim: command latency.*", out)
-        over = re.search(r"sim: (\d+ overruns.*)", out)
-        print(f"   {1000 // substeps} Hz, echo: {lat.group(0)[5:] if lat else 'no latency line'}")
-        print(f"      {over.group(1) if over else ''}; CPU per period: " + ", ".join(
-            f"{n} {c / (RT_S * 1e3 / substeps) * 1e6:.0f} us" for n, c in cpu.items()))
-    figures["missed"], figures["missed_floor"] = missed[1]
+        lat, over = _realtime_lines(out)
+        print(f"   {1000 // substeps} Hz, echo: {lat}")
+        print(f"      {over}; CPU per period: " + _per_period(cpu, RT_S * 1e3 / substeps))
     print("   missed periods, suite / floor: " + ", ".join(
         f"{1000 // k} Hz {missed_ratio(*missed[k])}" for k in rates))
     print("   (targets at 1 kHz: p99 < 1 ms, < 0.1 % missed)")
-    return figures
+    return {"missed": missed[1][0], "missed_floor": missed[1][1]}
 
 
 def bare_sim(steps: int = 3000) -> dict[str, float]:
@@ -615,7 +628,7 @@ def main() -> int:
     bench_pingpong(raw=False)
     rate = bench_pingpong(raw=True)
     figures = bench_loop(rate)
-    figures["physics_us"] = physics_us
+    figures.update(bench_realtime(), physics_us=physics_us)
     bench_breakdown()
     figures["own"] = bench_own_work()
     print_targets(figures)
