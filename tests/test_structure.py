@@ -44,18 +44,21 @@ def modules(pkg: str) -> list[Path]:
     return sorted((SRC / pkg / pkg).rglob("*.py"))
 
 
-def imported_packages(path: Path, suite: set[str]) -> set[str]:
-    """Suite packages a module imports (module level and inside functions alike)."""
+def top_level_imports(path: Path) -> set[str]:
+    """The top-level modules a module imports (module level and inside functions alike;
+    relative imports left out)."""
     found = set()
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
+            found |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names = [node.module]
-        else:
-            continue
-        found |= {n.split(".")[0] for n in names} & suite
+            found.add(node.module.split(".")[0])
     return found
+
+
+def imported_packages(path: Path, suite: set[str]) -> set[str]:
+    """Suite packages a module imports."""
+    return top_level_imports(path) & suite
 
 
 def started_packages(path: Path, suite: set[str]) -> set[str]:
@@ -120,13 +123,7 @@ PIP_ONLY = {"pybullet", "mcap", "mcap_ros2", "ray"}
 def external_imports(pkg: str) -> set[str]:
     """The top-level modules a package imports that are neither the standard library's nor
     the suite's."""
-    found: set[str] = set()
-    for path in modules(pkg):
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            if isinstance(node, ast.Import):
-                found |= {a.name.split(".")[0] for a in node.names}
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                found.add(node.module.split(".")[0])
+    found = set().union(*(top_level_imports(path) for path in modules(pkg)))
     suite = {p for layer in layers() for p in layer}
     return found - set(sys.stdlib_module_names) - suite - {pkg}
 
