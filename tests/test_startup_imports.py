@@ -1,5 +1,5 @@
 """Start-up work happens at start-up: a controller that will build a Pinocchio model from
-the robot's URDF imports Pinocchio with the node (0.1-0.3 s here), not in the callback of
+the robot's URDF imports Pinocchio with the node (0.1-0.2 s here), not in the callback of
 the first ``/robot_description``, where it held up the answers to the states arriving then
 (a lockstep sim waited for them; on a robot the commands were late). Each case in a fresh
 interpreter, so that what the node imported is its own doing."""

@@ -46,8 +46,8 @@ class ModelSource:
                 raise ValueError(f"robot_description: {exc}") from None
         else:
             self.error = "waiting for the robot's URDF on /robot_description"
-            # Pinocchio imported now, with the node, not when the URDF comes (0.1-0.3 s that
-            # held up the answers to the states arriving then).
+            # Pinocchio imported now, with the node, not when the URDF comes (0.1-0.2 s here
+            # that held up the answers to the states arriving then).
             import pinocchio  # noqa: F401
 
     @property

@@ -83,7 +83,7 @@ class StabilityInput:
                  state_time: Callable[[], float] = lambda: 0.0) -> None:
         # Pinocchio (the model's kinematics) imported now, with the node: imported when the
         # first /robot_description came, it held up the answers to the states arriving then
-        # by 0.1-0.3 s (a lockstep sim waited; on a robot, commands were late).
+        # by 0.1-0.2 s here (a lockstep sim waited; on a robot, commands were late).
         import pinocchio  # noqa: F401
 
         self._node, self.values = node, v
