@@ -25,7 +25,6 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from mm_description.robots import PAPER_ROBOT
 from smc_ros import wire
@@ -57,8 +56,8 @@ def run(steps: int, way: str) -> tuple[float, float]:
         return callback
 
     subs = [node.create_subscription(TwistStamped, "/cmd_vel", on(0), COMMANDS_IN, raw=True),
-            node.create_subscription(Float64MultiArray, "/effort_controller/commands", on(1),
-                                     COMMANDS_IN, raw=True)]
+            node.create_subscription(JointState, "/effort_controller/commands", on(1),
+                                     COMMANDS_IN, raw=True)]   # stamped, as the suite's
     executor = make_executor()
     executor.add_node(node)
     deadline = time.monotonic() + 30.0

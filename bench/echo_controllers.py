@@ -1,9 +1,9 @@
 """The floor of the closed loop: two "controllers" that do no work at all. One process per
 controller, as the real ones: ``echo_controllers.py platform`` answers every /odom with a
 TwistStamped carrying the odometry's stamp (zero velocity), ``echo_controllers.py arm`` every
-/joint_states with zero efforts, both straight from and to the bytes (no decoding, no law,
-no ~/state). ``make bench`` runs the realtime sim against them: what no Python controller can
-beat here.
+/joint_states with zero efforts (a JointState carrying the state's stamp), both straight from
+and to the bytes (no decoding, no law, no ~/state): stamped as the suite's commands are.
+``make bench`` runs the realtime sim against them: what no Python controller can beat here.
 
 ``--suite-inputs``: the same answers, but each also takes the second input its suite
 counterpart takes (the data flow of the suite without any work on it): the arm /odom,
@@ -18,8 +18,8 @@ import rclpy
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
+from mm_description.robots import PAPER_ROBOT
 from smc_platform_controller.stability_topics import UPDATE_PERIOD
 from smc_ros import wire
 from smc_ros.qos import BASE_MOTION_IN, LATEST, POLLED_IN, RELIABLE_PUB
@@ -53,11 +53,12 @@ def make_node():
 
         node.create_subscription(Odometry, "/odom", answer, LATEST, raw=True)
     else:
-        pub = node.create_publisher(Float64MultiArray, "/effort_controller/commands",
-                                    RELIABLE_PUB)
-        zeros = wire.encode_float64_multi_array([0.0, 0.0, 0.0])
-        node.create_subscription(JointState, "/joint_states", lambda data: pub.publish(zeros),
-                                 LATEST, raw=True)
+        pub = node.create_publisher(JointState, "/effort_controller/commands", RELIABLE_PUB)
+        # frame_id "", the paper arm's names, no positions or velocities, zero efforts
+        tail = wire.encode_joint_state(0, 0, "", list(PAPER_ROBOT.arm_joints), (), (),
+                                       [0.0] * len(PAPER_ROBOT.arm_joints))[12:]
+        node.create_subscription(JointState, "/joint_states",
+                                 lambda data: pub.publish(data[:12] + tail), LATEST, raw=True)
         if suite_inputs:
             node.create_subscription(Odometry, "/odom", _ignore, BASE_MOTION_IN, raw=True)
     return node

@@ -45,9 +45,10 @@ def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, floa
 
     total = steps + warmup
     names = {"platform_controller": PlatformControllerNode, "arm_controller": ArmControllerNode}
-    params = {"platform_controller": scenario.platform_params(),
-              "arm_controller": scenario.arm_params()}
-    sim = TestableNode(SimNode, scenario.sim_params(total * 1e-3 + 1.0))
+    pf, arm, sim_params = scenario.stamped(   # as the demo runs them
+        scenario.platform_params(), scenario.arm_params(), scenario.sim_params(total * 1e-3 + 1.0))
+    params = {"platform_controller": pf, "arm_controller": arm}
+    sim = TestableNode(SimNode, sim_params)
     nodes = {n: TestableNode(cls, params[n]) for n, cls in names.items()}
     encoders = wire.encode_joint_state, wire.encode_odometry   # the sim's two states
     wire.encode_joint_state, wire.encode_odometry = map(timed, encoders)

@@ -89,10 +89,10 @@ def profiled_run(out: Path, fmt: str, duration: float, echo: bool, warmup: float
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
         procs = start_controllers(g, echo)
-        sim_extra = {"cmd_vel_stamped": True} if echo else {}
         time.sleep(warmup)   # discovery before the run (a benchmark's warm-up)
         procs["sim"] = g.start("mm_sim_bridge", "sim",
-                               params=scenario.sim_params(duration, **sim_extra))
+                               params={**scenario.sim_params(duration),
+                                                **scenario.STAMPED[2]})
         time.sleep(1.0)   # past the sim's start-up
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
         spies = [spy(p.pid, out / f"{n}.{ext}", fmt, duration) for n, p in procs.items()]

@@ -378,12 +378,12 @@ def bench_pingpong(raw: bool, n: int = 3000) -> float:
     return rate
 
 
-def start_controllers(g, echo: bool, robot: str = "paper", stamped: bool = False,
-                      suite_inputs: bool = False) -> dict:
+def start_controllers(g, echo: bool, robot: str = "paper", suite_inputs: bool = False
+                      ) -> dict:
     """The loop's two controllers in the process group ``g``, by name: the suite's for
-    ``robot`` or, with ``echo``, the do-nothing ones of ``echo_controllers.py`` (whose
-    platform side answers stamped: run the sim with ``cmd_vel_stamped``), with
-    ``suite_inputs`` taking the suite's second inputs too."""
+    ``robot`` or, with ``echo``, the do-nothing ones of ``echo_controllers.py`` (both
+    stamped, as the scenario's), with ``suite_inputs`` taking the suite's second inputs
+    too."""
     from mm_bringup import scenario
 
     if echo:
@@ -392,10 +392,10 @@ def start_controllers(g, echo: bool, robot: str = "paper", stamped: bool = False
         return {f"echo_{k}": g.start_command([sys.executable, script, k, *extra], f"echo_{k}")
                 for k in ("platform", "arm")}
     platform_params, arm_params, _ = scenario.ROBOTS[robot]
+    pf, arm, _ = scenario.stamped(platform_params(), arm_params(), {})   # as the demo's
     return {"platform_controller": g.start("smc_platform_controller", "platform_controller",
-                                           params=platform_params(stamped=stamped)),
-            "arm_controller": g.start("smc_arm_controller", "arm_controller",
-                                      params=arm_params())}
+                                           params=pf),
+            "arm_controller": g.start("smc_arm_controller", "arm_controller", params=arm)}
 
 
 def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper",
@@ -409,17 +409,15 @@ def run_loop(mode: str, duration: float, echo: bool = False, robot: str = "paper
     from mm_bringup import scenario
     from mm_bringup.procs import ProcessGroup
 
-    stamped = bool(sim_extra.get("cmd_vel_stamped"))
     sim_params = scenario.ROBOTS[robot][2]
     with tempfile.TemporaryDirectory() as tmp:
         g = ProcessGroup(Path(tmp))
-        ctrl = start_controllers(g, echo, robot, stamped, suite_inputs)
-        if echo:
-            sim_extra = {**sim_extra, "cmd_vel_stamped": True}
+        ctrl = start_controllers(g, echo, robot, suite_inputs)
         time.sleep(0.0 if SMOKE else 3.0)   # benchmark warm-up (discovery); not a test
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in ctrl.items()}
         sim = g.start("mm_sim_bridge", "sim",
-                      params=sim_params(duration, mode=mode, **sim_extra))
+                      params={**sim_params(duration, mode=mode, **sim_extra),
+                              **scenario.STAMPED[2]})
         sim.wait(600)
         cpu = {n: _cpu_seconds(p.pid) - cpu0[n] for n, p in ctrl.items()}
         out = sim.output()
@@ -502,12 +500,12 @@ def bench_loop(pingpong_rate: float, runs: int = 1 if SMOKE else 3) -> dict[str,
 def bench_realtime() -> dict[str, tuple | None]:
     """4: realtime mode at 1 kHz, 500 and 250 Hz, the suite's and the floor's; the missed
     1 kHz periods of each (part 6)."""
-    print("\n4. realtime mode (the sim keeps wall-clock pace; cmd_vel stamped, so its latency is "
-          "matched to its state), 10 s at 1 kHz (the target) and at 500 and 250 Hz")
+    print("\n4. realtime mode (the sim keeps wall-clock pace; the commands stamped, so their "
+          "latency is matched to its state), 10 s at 1 kHz (the target) and at 500 and 250 Hz")
     rates = (1,) if SMOKE else (1, 2, 4)
     missed: dict[int, tuple] = {}
     for substeps in rates:
-        out, _ = run_loop("realtime", RT_S, cmd_vel_stamped=True, control_substeps=substeps)
+        out, _ = run_loop("realtime", RT_S, control_substeps=substeps)
         missed[substeps] = (_missed(out),)
         lat, over = _realtime_lines(out)
         print(f"   {1000 // substeps} Hz: {lat}")

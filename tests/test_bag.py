@@ -117,8 +117,8 @@ def test_every_published_message_is_in_the_bag_and_decodes_both_ways(demo_run):
             if hasattr(native, "header"):
                 assert native.header.stamp.sec == ros_msg.header.stamp.sec
                 assert native.header.stamp.nanosec == ros_msg.header.stamp.nanosec
-            if channel.topic == "/effort_controller/commands":
-                assert list(native.data) == list(ros_msg.data)
+            if channel.topic == "/effort_controller/commands":   # a stamped JointState
+                assert list(native.effort) == list(ros_msg.effort) and native.effort
     for topic, n in published.items():
         assert decoded.get(topic, 0) == n, (topic, decoded.get(topic), n)
 

@@ -42,7 +42,8 @@ def test_the_odometry_before_the_state_is_the_coupling_feed_forward(make_node):
     off = make_node(ArmControllerNode, **params, **{"base_motion.source": "off"})
     assert not [s for s in off.subscriptions() if s.topic_name == "/odom"]
     (odom_sub,) = [s for s in on.subscriptions() if s.topic_name == "/odom"]
-    assert odom_sub.qos_profile.depth == 10   # the step before's sample is never overwritten
+    # the step before's sample is never overwritten, even by a thousand copies of a state
+    assert odom_sub.qos_profile.depth == 1000
     for n in (on, off):
         n.feed("/joint_states", joint_state(0.998))   # the reference starts here
     on.feed("/odom", odom(0.998, 1.0, 1.0))

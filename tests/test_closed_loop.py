@@ -3,71 +3,15 @@
 from __future__ import annotations
 
 import re
-import signal
 
 import numpy as np
 import pytest
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
+from loop import BIG, by_stamp, held_up, last_ok, ok, run_loop
 from sim_helpers import resume, t_of
 
 from mm_bringup import scenario
 from mm_bringup.demo import matched_subscribers
 from mm_interfaces.msg import SlidingModeState
-
-BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
-                 history=HistoryPolicy.KEEP_LAST)
-
-
-def ok(states) -> list:
-    """The controller states computed on a state input (not safe outputs)."""
-    return [s for s in states if s.status == SlidingModeState.STATUS_OK]
-
-
-def last_ok(states):
-    """The latest OK state received, or None."""
-    return next((s for s in reversed(states) if s.status == SlidingModeState.STATUS_OK), None)
-
-
-def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
-             sim_params: dict | None = None, during=None, platform: dict | None = None):
-    """The three processes in lockstep for ``duration``; ``during(sim, arm, joints)`` runs
-    while they do; ``platform``: more parameters of the platform controller."""
-    arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
-    pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
-    joints = probe.subscribe("/joint_states", JointState, qos=BIG)
-    pf = procs.start("smc_platform_controller", "platform_controller",
-                     params=scenario.platform_params(platform_law, **(platform or {})))
-    arm = procs.start("smc_arm_controller", "arm_controller",
-                      params=scenario.arm_params(arm_law))
-    probe.wait_for_publishers("/cmd_vel", timeout=30.0)
-    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
-    sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
-        duration, start_paused=True, **(sim_params or {})))
-    # Start once this probe sees the sim's publishers and the sim's /joint_states writer has
-    # matched this probe and the arm controller, so the probe records every step.
-    probe.wait_for_publishers("/joint_states", timeout=30.0)
-    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
-    readers = 3 if (platform or {}).get("stability.enabled", True) else 2
-    probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0)
-                     >= readers, 30.0, "the sim's /joint_states matched to its readers")
-    if readers == 3:
-        probe.wait_until(lambda: "stability: the robot's margins" in pf.output(), 30.0,
-                         "the platform controller's margins from the sim's URDF")
-    resume(probe)
-    if during is not None:
-        during(sim, arm, joints)
-    probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")   # keeps spinning
-    rc = sim.wait(timeout=5.0)
-    assert rc == 0, sim.output()
-    probe.wait_until(lambda: all(s is not None and t_of(s) >= duration - 1e-6
-                                 for s in (last_ok(pf_states), last_ok(arm_states))), 30.0,
-                     "final controller states")
-    assert "(0 lockstep timeouts," in sim.output()
-    # After the sim stopped, both controllers' watchdogs trip (stale state input).
-    probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG
-                                 for s in pf_states + arm_states), 10.0, "watchdog states")
-    return sim, ok(arm_states), ok(pf_states), joints
 
 
 @pytest.mark.slow
@@ -115,23 +59,6 @@ def test_on_the_moving_base_each_model_based_law_tracks_as_on_a_still_one(procs,
     assert {s.message for s in arm_states if t_of(s) > 0.0} == {""}   # fed forward throughout
 
 
-def _by_stamp(joints) -> dict[float, tuple]:
-    out: dict[float, tuple] = {}
-    for m in joints:
-        out.setdefault(round(t_of(m), 6), (tuple(m.position), tuple(m.velocity)))
-    return out
-
-
-def held_up(probe, proc, seconds: float) -> None:
-    """Stop ``proc`` (SIGSTOP: the scheduler, a debugger) for ``seconds`` of wall time, the
-    probe spinning meanwhile."""
-    proc.signal(signal.SIGSTOP)
-    try:
-        probe.spin(seconds)
-    finally:
-        proc.signal(signal.SIGCONT)
-
-
 @pytest.mark.slow
 def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     """Two runs of the same inputs give the same run bit for bit, although the second
@@ -141,7 +68,7 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     take for answers."""
     from harness import ProcessGroup
 
-    def stalls(sim, arm, joints):   # both within the first 0.1 s of the run's 1 s
+    def stalls(sim, arm, joints, pf):   # both within the first 0.1 s of the run's 1 s
         held_up(probe, sim, 0.4)
         probe.spin(0.02)
         held_up(probe, arm, 0.4)
@@ -152,7 +79,7 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
         try:
             sim, arm, pf, joints = run_loop(group, probe, 1.0, during=during,
                                             sim_params={"lockstep_retry": retry})
-            runs.append(_by_stamp(list(joints)))
+            runs.append(by_stamp(list(joints)))
             outputs.append([{round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
                              for m in reversed(states)} for states in (arm, pf)])
             logs.append(sim.output())
@@ -187,7 +114,7 @@ def test_lockstep_runs_with_the_stability_limits_are_deterministic(probe, tmp_pa
         pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
         try:
             *_, joints = run_loop(group, probe, 0.5, platform={"stability.enabled": True})
-            runs.append(_by_stamp(list(joints)))
+            runs.append(by_stamp(list(joints)))
             limited.append(sum(1 for m in pf_states if m.status == 0 and m.saturated[0]
                                and abs(m.output[0]) < 1.49))
         finally:

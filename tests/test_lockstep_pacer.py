@@ -11,6 +11,7 @@ import pytest
 from mm_sim_bridge import pacing
 from mm_sim_bridge.commands import EFFORT, CommandInputs
 from mm_sim_bridge.pacing import LockstepPacer
+from smc_ros import wire
 
 RETRY = 0.006
 
@@ -32,6 +33,7 @@ class Controller:
                  delays: list[float], lost: frozenset[int] = frozenset()) -> None:
         self.clock, self.inputs, self.values = clock, inputs, values
         self.delays, self.lost = list(delays), lost
+        self.stamped = inputs.stamped[EFFORT]   # each command stamped as the state it answers
         self.state = -1
         self.copies = 0                       # copies of states published, in all
         self.events: list[tuple[float, float]] = []
@@ -44,22 +46,25 @@ class Controller:
         if copy not in self.lost:
             delay = self.delays[copy] if copy < len(self.delays) else 0.001
             after = self.events[-1][0] + 1e-4 if self.events else 0.0
-            self.events.append((max(self.clock.t + delay, after), self.values[self.state]))
+            self.events.append((max(self.clock.t + delay, after), self.values[self.state],
+                                self.state))
         for after, value in self.then:
             self.send(after, value)
         self.then = []
 
     def send(self, after: float, value: float) -> None:
-        """A command not answering a state (a watchdog's safe output), ``after`` from now."""
-        self.events.append((self.clock.t + after, value))
+        """A command not answering a state (a watchdog's safe output, stamped as the last state
+        the controller had), ``after`` from now."""
+        self.events.append((self.clock.t + after, value, self.state))
         self.events.sort(key=lambda e: e[0])
 
     def spin_once(self, timeout_sec: float) -> None:
         self.spins += 1
         if self.events and self.events[0][0] <= self.clock.t + timeout_sec:
-            t, value = self.events.pop(0)
+            t, value, state = self.events.pop(0)
             self.clock.t = max(self.clock.t, t)
-            self.inputs.on_effort((value,))
+            header = wire.Header(wire.Time(state, 0)) if self.stamped else None
+            self.inputs.on_effort((value,), header)
         else:
             self.clock.t += timeout_sec
 
@@ -77,10 +82,11 @@ def loop(monkeypatch):
     clock = Clock()
     monkeypatch.setattr(pacing, "time", clock)
 
-    def build(values, delays, lost=frozenset()):
-        inputs = CommandInputs(lambda: None, 1, lambda: {"effort_limit": 1e3,
-                                                         "command_timeout": 10.0},
+    def build(values, delays, lost=frozenset(), stamped=False):
+        inputs = CommandInputs(lambda: None, ["j"], lambda: {"effort_limit": 1e3,
+                                                           "command_timeout": 10.0},
                                clock.monotonic, lambda: 0.0)
+        inputs.stamped[EFFORT] = stamped
         ctrl = Controller(clock, inputs, values, delays, lost)
         pacer = LockstepPacer(Node(), inputs, [EFFORT], ctrl.publish, lambda: True)
 
@@ -90,7 +96,7 @@ def loop(monkeypatch):
             ``held_after`` after."""
             ctrl.state = state
             clock.t += held_before
-            before = pacer.open(ctrl)
+            before = pacer.open(ctrl, float(state))
             ctrl.publish()
             clock.t += held_after
             pacer.wait_for_answers(ctrl, before, 1.0, RETRY, 0.0)
@@ -180,7 +186,7 @@ def test_a_step_on_time_costs_no_extra_spin(loop):
 
 
 def test_in_lockstep_the_first_command_after_a_state_is_its_answer():
-    inputs = CommandInputs(lambda: None, 1, lambda: {"effort_limit": 1e3}, lambda: 0.0,
+    inputs = CommandInputs(lambda: None, ["j"], lambda: {"effort_limit": 1e3}, lambda: 0.0,
                            lambda: 0.0)
     inputs.open_window([EFFORT])
     inputs.on_effort((2.0,))          # the answer
@@ -198,3 +204,40 @@ def test_an_answer_to_a_copy_later_than_lockstep_retry_is_taken_before_the_next_
     assert step(0) == 1.0 and (pacer.retries, pacer.absorbed) == (1, 0)
     assert clock.t < 0.02 and pacer.slow_steps == 0
     assert step(1) == 2.0 and step(2) == 3.0
+
+
+@pytest.mark.parametrize("stamped", [False, True])
+def test_an_answer_to_a_copy_held_up_past_the_next_state_is_set_aside_when_stamped(
+        loop, stamped):
+    # The cause of #39's parted run: state 0's answer comes at 11 ms (after its copy at 6 ms);
+    # the controller is held up and answers the copy at 40 ms, after state 1 went out (at
+    # about 22 ms, past the wait for the copies' answers and the quiet before a state), and
+    # ahead of state 1's answer. Unstamped, nothing tells the two apart: state 1 steps with
+    # state 0's command. Stamped, the copy's answer is stamped as state 0: set aside.
+    step, ctrl, pacer, clock, inputs = loop({0: 1.0, 1: 2.0, 2: 3.0},
+                                            delays=[0.011, 0.034], stamped=stamped)
+    assert step(0) == 1.0 and pacer.retries == 1 and clock.t < 0.03
+    if not stamped:
+        assert step(1) == 1.0
+        return
+    assert step(1) == 2.0 and step(2) == 3.0
+    # the copy's answer, and those to state 1's copies (it waited 18 ms for its answer)
+    assert inputs.other_state == 1 + pacer.retries - 1 and pacer.absorbed == 0
+
+
+def test_stamped_watchdog_outputs_around_a_held_up_sim_are_set_aside(loop):
+    # Held up before state 1 went out (the safe outputs, stamped as state 0, wait in the
+    # queue) and after (another after the answer, stamped as state 1): every state steps
+    # with its own answer, no state is sent twice, nothing queued is taken first.
+    step, ctrl, pacer, _, inputs = loop({0: 1.0, 1: 2.0, 2: 3.0}, delays=[0.001] * 3,
+                                        stamped=True)
+    assert step(0) == 1.0
+    for k in range(5):
+        ctrl.send(0.26 + 0.02 * k, 0.0)
+    ctrl.then = [(0.25, 0.0)]
+    assert step(1, held_before=0.4, held_after=0.4) == 2.0
+    assert step(2) == 3.0 and not ctrl.events
+    # The five before state 1, and the one after its answer (stamped as state 1, taken in
+    # state 2's wait): set aside.
+    assert ctrl.copies == 3 and pacer.retries == 0 and inputs.other_state == 6
+    assert inputs.not_applied == 0 and pacer.absorbed == 0

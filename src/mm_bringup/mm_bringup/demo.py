@@ -157,13 +157,16 @@ class StartUpError(RuntimeError):
 def node_params(args) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """The parameters of (platform_controller, arm_controller, sim) the arguments ask for."""
     pf_params, arm_params, sim_params = scenario.ROBOTS[args.robot]
-    base = {} if args.base_motion is None else {"base_motion.source": args.base_motion}
+    base = {} if args.base_motion is None else {
+        "base_motion.source": args.base_motion,   # the platform's commands are stamped
+        "base_motion.cmd_vel_stamped": True}
     if args.task == "ee":
-        return (pf_params(args.platform_law),
-                {**scenario.ee_arm_params(args.robot, args.arm_law), **base},
-                scenario.ee_sim_params(args.robot, args.duration, start_paused=True))
-    return (pf_params(args.platform_law), {**arm_params(args.arm_law), **base},
-            sim_params(args.duration, start_paused=True))
+        return scenario.stamped(
+            pf_params(args.platform_law),
+            {**scenario.ee_arm_params(args.robot, args.arm_law), **base},
+            scenario.ee_sim_params(args.robot, args.duration, start_paused=True))
+    return scenario.stamped(pf_params(args.platform_law), {**arm_params(args.arm_law), **base},
+                            sim_params(args.duration, start_paused=True))
 
 
 def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:

@@ -35,6 +35,22 @@ def sim_params(duration: float = 5.0, **extra: Any) -> dict[str, Any]:
             "joint_damping": 0.0, "joint_coulomb": 0.0, **extra}
 
 
+#: The parameters of (platform_controller, arm_controller, sim) by which every command carries
+#: the stamp of the state it answers (TwistStamped, as Jazzy's diff_drive_controller takes it;
+#: the efforts as a JointState by joint name), so the lockstep sim matches each answer to its
+#: state exactly: a run is the same run under any stall, resend or late answer. The demo runs
+#: so; the nodes' defaults stay the ros2_controllers' unstamped Twist and effort array.
+STAMPED = ({"stamped": True}, {"stamped": True},
+           {"cmd_vel_stamped": True, "effort_stamped": True})
+
+
+def stamped(platform: dict[str, Any], arm: dict[str, Any], sim: dict[str, Any]
+            ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """The three nodes' parameters with :data:`STAMPED` on top."""
+    pf_s, arm_s, sim_s = STAMPED
+    return {**platform, **pf_s}, {**arm, **arm_s}, {**sim, **sim_s}
+
+
 # -- the worked example: the KUKA LBR iiwa 7 on the same platform -----------------------------
 #: The 7-DOF arm's reference: sinusoids of 0.2 rad at 0.2 Hz about a bent pose well inside
 #: the joint limits (away from the stretched-out singularity).

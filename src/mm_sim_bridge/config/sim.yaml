@@ -62,8 +62,10 @@ sim:
     joint_noise: 0.0
     # the arm joints (torque mode) in the order of the effort command and /joint_states: own URDF, required; a shipped robot, a permutation of its arm joints; empty: the shipped robot's own order (at least 0 elements)
     arm_joints: []
-    # subscribe /cmd_vel as TwistStamped instead of Twist
+    # subscribe /cmd_vel as TwistStamped instead of Twist (lockstep: its answer to a state is the command stamped as that state)
     cmd_vel_stamped: false
+    # subscribe the effort command as sensor_msgs/JointState (efforts by joint name, stamped as the state they answer) instead of Float64MultiArray in arm_joints order
+    effort_stamped: false
     # a velocity command older than this [s: sim time in lockstep, wall time in realtime] is replaced by braking (as ros2_control's cmd_vel_timeout) (in [0.001, 10000])
     command_timeout: 0.5
     # an effort command older than this [s, same clock] is replaced by arm_idle: a torque is not safe to hold on a moving arm (held 0.5 s it tips the default robot over; torque-controlled arms' drivers stop within milliseconds of a lost command) (in [0.001, 10000])
@@ -72,7 +74,7 @@ sim:
     arm_idle: "hold"
     # command topics lockstep waits for, by their default or their remapped names (a topic that times out is not waited for again until it delivers) (at least 0 elements)
     lockstep_topics: ["/cmd_vel", "/effort_controller/commands"]
-    # wall time [s] after which lockstep publishes the same state again while an answer is missing (a lost sample over a lossy link) (in [0.001, 10])
+    # wall time [s] after which lockstep publishes the same state again while an answer is missing (a lost sample over a lossy link); each later copy waits twice as long, up to 0.1 s (in [0.001, 10])
     lockstep_retry: 0.01
     # wall time [s] lockstep waits for commands before stepping anyway (counted and logged) (in [0.001, 600])
     lockstep_timeout: 1.0

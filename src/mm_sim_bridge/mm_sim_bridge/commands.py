@@ -5,7 +5,12 @@ as an answer for lockstep.
 
 In lockstep the answer to a state is the first command of each topic after the state went out
 (:meth:`CommandInputs.open_window`): later ones before the step (a controller's watchdog output
-sent while the sim was held up, the answers to a state sent again) are counted, not applied."""
+sent while the sim was held up, the answers to a state sent again) are counted, not applied. On
+a stamped topic (TwistStamped, JointState efforts) the answer is the first command stamped as
+that state: a command stamped otherwise (a watchdog's safe output, stamped as the last state its
+controller had; a late answer to an earlier state's copy) answers another state and is counted,
+not applied, nor taken for the answer. That match is exact: with both topics stamped a lockstep
+run is the same run under any stall, resend or late answer."""
 
 from __future__ import annotations
 
@@ -29,6 +34,9 @@ class Command:
         self.timed_out_logged = False
         #: Lockstep: the arrival count when the state went out (None: no answer awaited).
         self.window: int | None = None
+        #: Lockstep, a stamped topic: the stamp ``(sec, nanosec)`` of the state awaiting its
+        #: answer (None: any stamp).
+        self.window_stamp: tuple[int, int] | None = None
 
     def fresh(self, t: float, timeout: float) -> bool:
         return self.value is not None and t - self.t_received <= timeout
@@ -54,21 +62,26 @@ def lockstep_keys(topics: Sequence[str], resolve: Callable[[str], str]) -> list[
 
 
 class CommandInputs:
-    """Both command topics. ``clock()`` is the clock of ``command_timeout`` (sim time in
-    lockstep, the steady clock in realtime), ``sim_time()`` the world's time; ``on_arrival``
-    sees every answer (the realtime latency accounting); ``names`` maps each topic to the name
-    it is subscribed under (remappings)."""
+    """Both command topics, for the arm joints ``arm_joints`` (the effort command's order).
+    ``clock()`` is the clock of ``command_timeout`` (sim time in lockstep, the steady clock in
+    realtime), ``sim_time()`` the world's time; ``on_arrival`` sees every answer (the realtime
+    latency accounting); ``names`` maps each topic to the name it is subscribed under
+    (remappings); ``stamped`` says which topics carry the stamp of the state they answer."""
 
-    def __init__(self, logger, n_arm: int, params: Callable[[], dict],
+    def __init__(self, logger, arm_joints: Sequence[str], params: Callable[[], dict],
                  clock: Callable[[], float], sim_time: Callable[[], float],
                  on_arrival: Callable[[str, wire.Header | None], None] | None = None) -> None:
         self.commands = {CMD_VEL: Command(), EFFORT: Command()}
         self.names = {CMD_VEL: CMD_VEL, EFFORT: EFFORT}
-        self._logger, self._n_arm, self._params = logger, n_arm, params
+        self.stamped = {CMD_VEL: False, EFFORT: False}
+        self.arm_joints = list(arm_joints)
+        self._n_arm = len(self.arm_joints)
+        self._logger, self._params = logger, params
         self._clock, self._sim_time, self.on_arrival = clock, sim_time, on_arrival
         self._throttle = LogThrottle(1.0)
         self.stale = 0           # stamped commands rejected as stale
         self.not_applied = 0     # lockstep: commands after a state's answer, before the step
+        self.other_state = 0     # lockstep, stamped: commands stamped as another state
         #: Called with a topic when it delivers after having been given up (lockstep).
         self.on_resumed: Callable[[str], None] = lambda topic: None
 
@@ -82,17 +95,25 @@ class CommandInputs:
         for c in self.commands.values():
             c.clear()
 
-    def open_window(self, topics: Sequence[str]) -> dict[str, int]:
-        """A state goes out: the next command of each of ``topics`` is its answer. Returns the
-        arrival counts."""
+    def open_window(self, topics: Sequence[str],
+                    stamp: tuple[int, int] | None = None) -> dict[str, int]:
+        """A state (stamped ``stamp``) goes out: the next command of each of ``topics`` is its
+        answer, on a stamped topic the next one stamped ``stamp``. Returns the arrival
+        counts."""
         for t in topics:
-            self.commands[t].window = self.commands[t].arrivals
+            cmd = self.commands[t]
+            cmd.window = cmd.arrivals
+            cmd.window_stamp = stamp if self.stamped[t] else None
         return self.arrivals()
+
+    def exact(self, topics: Sequence[str]) -> bool:
+        """Every one of ``topics`` is stamped: answers are matched to states by their stamps."""
+        return all(self.stamped[t] for t in topics)
 
     def close_window(self) -> None:
         """The step is taken: commands are applied as they come until the next state."""
         for c in self.commands.values():
-            c.window = None
+            c.window = c.window_stamp = None
 
     def log_kind(self, key: str, text: str) -> None:
         """One warning per kind of bad input per second."""
@@ -103,6 +124,10 @@ class CommandInputs:
     def accept(self, topic: str, value: Sequence[float] | None, reason: str = "",
                kind: str = "", header: wire.Header | None = None) -> None:
         cmd = self.commands[topic]
+        if (cmd.window_stamp is not None and header is not None
+                and (header.stamp.sec, header.stamp.nanosec) != cmd.window_stamp):
+            self.other_state += 1   # answers another state: neither applied nor the answer
+            return
         cmd.arrivals += 1   # an answer for lockstep even when rejected
         if cmd.window is not None and cmd.arrivals - cmd.window > 1:
             self.not_applied += 1   # this state was answered already
@@ -160,22 +185,42 @@ class CommandInputs:
     def on_cmd_vel(self, msg: wire.TwistView) -> None:
         v = (msg.linear[0], msg.angular[2])
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
-            self.accept(CMD_VEL, None, f"non-finite v/omega {list(v)}", "nonfinite")
+            self.accept(CMD_VEL, None, f"non-finite v/omega {list(v)}", "nonfinite",
+                        msg.header)
             return
         self.accept(CMD_VEL, v, header=msg.header)
 
-    def on_effort(self, data: tuple[float, ...]) -> None:
+    def on_effort_state(self, msg: wire.JointStateView) -> None:
+        """A JointState effort command (``effort_stamped``): the efforts by joint name, every
+        arm joint once, in any order."""
+        names, effort, header = msg.name, msg.effort, msg.header
+        if len(effort) != len(names):
+            self.accept(EFFORT, None, f"{len(names)} names but {len(effort)} efforts",
+                        "length", header)
+            return
+        index = {n: i for i, n in enumerate(names)}
+        unknown = [n for n in names if n not in self.arm_joints]
+        missing = [j for j in self.arm_joints if j not in index]
+        if unknown or missing or len(index) != len(names):
+            self.accept(EFFORT, None, f"the efforts name {list(names)}: "
+                        + (f"not arm joints {unknown}; " if unknown else "")
+                        + (f"missing {missing}; " if missing else "")
+                        + f"expected each of {self.arm_joints} once", "names", header)
+            return
+        self.on_effort(tuple(effort[index[j]] for j in self.arm_joints), header)
+
+    def on_effort(self, data: tuple[float, ...], header: wire.Header | None = None) -> None:
         p = self._params()
         if len(data) != self._n_arm:
             self.accept(EFFORT, None, f"expected {self._n_arm} efforts, got "
-                                      f"{len(data)}", "length")
+                                      f"{len(data)}", "length", header)
             return
         if not all(map(math.isfinite, data)):
-            self.accept(EFFORT, None, f"non-finite efforts {list(data)}", "nonfinite")
+            self.accept(EFFORT, None, f"non-finite efforts {list(data)}", "nonfinite", header)
             return
         limit = p["effort_limit"]
         if not all(-limit <= x <= limit for x in data):
             self.log_kind(f"{EFFORT}:clamped", f"{self.names[EFFORT]}: efforts "
                                                  f"{list(data)} clamped to +-{limit} N m")
             data = tuple(min(max(x, -limit), limit) for x in data)
-        self.accept(EFFORT, list(data))
+        self.accept(EFFORT, list(data), header=header)

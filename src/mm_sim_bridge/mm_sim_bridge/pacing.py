@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 
 from mm_sim_bridge.commands import CommandInputs
 from mm_sim_bridge.realtime import deadline
+from smc_ros.wire import split_seconds
 
 #: A step longer than this [s] of wall time (from one state going out to the next: the sim
 #: held up on a loaded machine or in a debugger, a controller held up): a controller whose
@@ -18,6 +19,11 @@ SLOW_STEP = 0.05
 QUIET = 0.005
 #: A state goes out again after a slow wait at most this many times.
 MAX_RESENDS = 3
+#: While an answer is missing the state goes out again after ``lockstep_retry``, then after
+#: twice as long each time, up to this [s]: a controller held up for a while gets a handful of
+#: copies, not hundreds (each one a sample in every reader's history: the side inputs keep a
+#: thousand, and a state's answer needs the step before's sample still there).
+MAX_RETRY_INTERVAL = 0.1
 
 
 class LockstepPacer:
@@ -43,6 +49,13 @@ class LockstepPacer:
     well (its step counts from the held state's first copy). A sim held up before a state went
     out (paused, stepped by hand, in a debugger) takes what queued up meanwhile first, then
     sends that state twice.
+
+    All of that is for unstamped commands, matched by arrival alone: an answer to a copy that
+    comes after the next state went out (a controller held up just then) is still taken for
+    that state's. When every awaited topic is stamped (TwistStamped, JointState efforts), the
+    answer to a state is the first command stamped as it (:meth:`CommandInputs.open_window`):
+    whatever else comes answers another state and is set aside, so none of the rules above is
+    needed, and a run is the same run under any stall, resend or late answer.
     """
 
     def __init__(self, node, inputs: CommandInputs, topics: Sequence[str],
@@ -58,6 +71,7 @@ class LockstepPacer:
         self._opened_at = time.monotonic()   # the last state out
         self._send_twice = False        # this state: apply the answers to its copy
         self._take_first = False        # the next state: take what came before it
+        self._stamp: tuple[int, int] | None = None   # the stamp of the state awaiting answers
         inputs.on_resumed = self._resumed
 
     def _resumed(self, topic: str) -> None:
@@ -80,18 +94,38 @@ class LockstepPacer:
             node.get_logger().warning(f"no publisher on {missing} after {timeout} s: "
                                       "starting anyway")
 
-    def open(self, executor) -> dict[str, int]:
-        """Before a state goes out: after a slow step, take the commands that queued up
-        meanwhile (they answer no coming state) and have the state sent twice. Then await
-        the answer of every awaited topic. Returns the arrival counts."""
+    @property
+    def exact(self) -> bool:
+        """Every awaited topic is stamped: answers are matched to their states by stamp."""
+        return self._inputs.exact(self.awaited)
+
+    def awaiting(self) -> str:
+        """The awaited topics and how their answers are matched to states (start-up line)."""
+        names = str(self.names(self.awaited))
+        if not self.awaited:
+            return names
+        if self.exact:
+            return names + " (each answer matched to its state by its stamp)"
+        return names + (" (unstamped: answers matched by arrival, so an answer held up past "
+                        "the next state can be taken for its; stamped commands, "
+                        "cmd_vel_stamped and effort_stamped, are matched exactly)")
+
+    def open(self, executor, t: float | None = None) -> dict[str, int]:
+        """Before the state of time ``t`` goes out: after a slow step (unstamped topics
+        awaited), take the commands that queued up meanwhile (they answer no coming state)
+        and have the state sent twice. Then await the answer of every awaited topic (on a
+        stamped one, the answer stamped ``t``). Returns the arrival counts."""
+        stamp = None if t is None else split_seconds(t)
         slow = time.monotonic() - self._opened_at > SLOW_STEP
-        if slow or self._take_first:
+        exact = self.exact
+        if not exact and (slow or self._take_first):
             slow = self._take_queued(executor) or slow   # held up while taking: slow too
         if slow:
             self.slow_steps += 1
-        self._send_twice, self._take_first = slow, False
+        self._send_twice, self._take_first = slow and not exact, False
+        self._stamp = stamp
         self._opened_at = time.monotonic()
-        return self._inputs.open_window(self.awaited)
+        return self._inputs.open_window(self.awaited, stamp)
 
     def _take_queued(self, executor) -> bool:
         """Spin until no command came for :data:`QUIET` seconds, again from the start after
@@ -124,14 +158,17 @@ class LockstepPacer:
     def wait_for_answers(self, executor, before: dict[str, int], limit: float, retry: float,
                          sim_time: float) -> None:
         """Until every awaited topic has answered since ``before`` (arrival counts), for up
-        to ``limit`` seconds, publishing the state again every ``retry`` seconds."""
+        to ``limit`` seconds, publishing the state again after ``retry`` seconds, then after
+        twice as long each time (up to :data:`MAX_RETRY_INTERVAL`)."""
         end = time.monotonic() + limit
+        interval = retry
         next_retry = time.monotonic() + retry
         commands = self._inputs.commands
         copies, resends, sent_at = 1, 0, self._opened_at
+        exact = self.exact
         while self._running():
             pending = [t for t in self.awaited if commands[t].arrivals <= before[t]]
-            if not pending and resends < MAX_RESENDS and (
+            if not exact and not pending and resends < MAX_RESENDS and (
                     self._send_twice or time.monotonic() - sent_at > SLOW_STEP):
                 # A slow step: every awaited controller has sent something, maybe a watchdog
                 # output before it took the state. What queued up is taken, the state sent
@@ -142,11 +179,11 @@ class LockstepPacer:
                 self._take_queued(executor)
                 sent_at, resends = time.monotonic(), resends + 1
                 self._publish_state()
-                before = self._inputs.open_window(self.awaited)
-                copies, next_retry = 1, sent_at + retry
+                before = self._inputs.open_window(self.awaited, self._stamp)
+                copies, interval, next_retry = 1, retry, sent_at + retry
                 continue
             if not pending:
-                if copies > 1:
+                if copies > 1 and not exact:
                     self._answers_to_copies(executor, before, copies, retry)
                 return
             now = time.monotonic()
@@ -166,7 +203,8 @@ class LockstepPacer:
                 self._publish_state()
                 self.retries += 1
                 copies += 1
-                next_retry = now + retry
+                interval = min(2.0 * interval, max(retry, MAX_RETRY_INTERVAL))
+                next_retry = now + interval
             # spin_once returns as soon as it has run a callback: the timeout only bounds how
             # late the deadline and stop checks above come.
             executor.spin_once(timeout_sec=min(0.01, max(0.0, end - now)))
@@ -225,7 +263,8 @@ def finish_line(steps: int, lockstep: LockstepPacer, inputs: CommandInputs, dura
             f"({lockstep.timeouts} lockstep timeouts, {lockstep.retries} states sent "
             f"again, {lockstep.absorbed} answers to them taken, "
             f"{inputs.stale} stale commands rejected, {inputs.not_applied} commands "
-            f"after an answer not applied, {lockstep.slow_steps} steps over "
+            f"after an answer not applied, {inputs.other_state} commands for another state "
+            f"set aside, {lockstep.slow_steps} steps over "
             f"{SLOW_STEP * 1e3:g} ms) in {wall:.2f} s wall: "
             f"real-time factor {real_time_factor:.3f}, CPU {cpu_per_step * 1e6:.0f} us per "
             "step")

@@ -67,7 +67,7 @@ class SimNode(Node):
         self.stop: StopFlag | None = None
         self._rcl_ok = ContextWatch(context=self.context)
         self._counter = PublishCounter()
-        self.inputs = CommandInputs(self.get_logger, len(self.arm_joints), lambda: self.p,
+        self.inputs = CommandInputs(self.get_logger, self.arm_joints, lambda: self.p,
                                     self.command_clock, lambda: self.world.t)
         self.lockstep = LockstepPacer(self, self.inputs, self._lockstep_keys(
             p.lockstep_topics), self.publish_state, self.running)
@@ -77,13 +77,12 @@ class SimNode(Node):
             self.inputs.on_arrival = self.latency.on_answer
         self.pacer = RealtimePacer(p.dt * p.control_substeps)
         self.outputs = StatePublisher(self, self._counter, self.world.urdf)
-        subscribe_commands(self, self.inputs, p.cmd_vel_stamped)
+        subscribe_commands(self, self.inputs, p.cmd_vel_stamped, p.effort_stamped)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(Trigger, "~/step", self._on_step)
-        awaited = self.lockstep.names(self.lockstep.awaited) if not self._realtime else "nothing"
         self.get_logger().info(f"sim: {p.mode}, dt {p.dt} s x {p.control_substeps}, awaiting "
-                               f"{awaited}")
+                               + ("nothing" if self._realtime else self.lockstep.awaiting()))
 
     @property
     def commands(self) -> dict[str, Command]:
@@ -167,7 +166,7 @@ class SimNode(Node):
         """Realtime start: the first state goes out (again and again) until every awaited
         topic has answered it, so no period runs open-loop while the controllers are still
         discovering the sim."""
-        before = self.lockstep.open(executor)
+        before = self.lockstep.open(executor, self.world.t)
         self.publish_state()
         self.wait_for_answers(executor, before)
         self.lockstep.close()   # from here on every command is applied as it comes
@@ -203,7 +202,7 @@ class SimNode(Node):
                 if self.steps == 0:   # the real-time factor counts from the first step
                     timer.restart()
                 continue
-            before = self.lockstep.open(executor) if lockstep else {}
+            before = self.lockstep.open(executor, self.world.t) if lockstep else {}
             self.publish_state()
             if duration > 0.0 and self.world.t >= duration - 1e-9:
                 self.get_logger().info(finish_line(

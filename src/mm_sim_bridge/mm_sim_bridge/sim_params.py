@@ -81,8 +81,12 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               "command and /joint_states: own URDF, required; a shipped robot, a permutation "
               "of its arm joints; empty: the shipped robot's own order", min_length=0, item=str,
               read_only=True),
-    ParamSpec("cmd_vel_stamped", False, "subscribe /cmd_vel as TwistStamped instead of Twist",
+    ParamSpec("cmd_vel_stamped", False, "subscribe /cmd_vel as TwistStamped instead of Twist "
+              "(lockstep: its answer to a state is the command stamped as that state)",
               read_only=True),
+    ParamSpec("effort_stamped", False, "subscribe the effort command as sensor_msgs/JointState "
+              "(efforts by joint name, stamped as the state they answer) instead of "
+              "Float64MultiArray in arm_joints order", read_only=True),
     ParamSpec("command_timeout", 0.5, "a velocity command older than this [s: sim time in "
               "lockstep, wall time in realtime] is replaced by braking (as ros2_control's "
               "cmd_vel_timeout)", lo=1e-3, hi=1e4),
@@ -99,7 +103,8 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               "that times out is not waited for again until it delivers)", min_length=0,
               read_only=True),
     ParamSpec("lockstep_retry", 0.01, "wall time [s] after which lockstep publishes the same "
-              "state again while an answer is missing (a lost sample over a lossy link)",
+              "state again while an answer is missing (a lost sample over a lossy link); "
+              "each later copy waits twice as long, up to 0.1 s",
               lo=1e-3, hi=10.0),
     ParamSpec("lockstep_timeout", 1.0, "wall time [s] lockstep waits for commands before "
               "stepping anyway (counted and logged)", lo=1e-3, hi=600.0),

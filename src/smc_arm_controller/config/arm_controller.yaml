@@ -16,6 +16,8 @@ arm_controller:
     gravity: 9.8
     # model pinocchio: the URDF link whose twist the base-motion input gives (odometry's child frame)
     base_link: "base_link"
+    # publish the efforts as sensor_msgs/JointState (header: the answered state's stamp, name: joints, effort) instead of std_msgs/Float64MultiArray (topic_based_ros2_control's command form; a lockstep simulator matches each answer to its state by the stamp)
+    stamped: false
     # compute on every N-th JointState (in [1, 1000])
     decimation: 1
     # command while the watchdog is tripped or input is invalid: gravity compensation at the last valid state, or zero (one of gravity, zero)

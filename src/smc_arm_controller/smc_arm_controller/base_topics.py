@@ -17,7 +17,7 @@ from smc_arm_controller.task import BasePose
 from smc_core.functions import yaw_from_quaternion
 from smc_ros import wire
 from smc_ros.qos import BASE_MOTION_IN
-from smc_ros.topics import create_wire_subscription, stamp_seconds
+from smc_ros.topics import stamp_seconds
 
 TOPICS = {"odom": "/odom", "cmd_vel": "/cmd_vel"}
 
@@ -37,11 +37,15 @@ class BaseMotionSubscriber:
         else:
             msg_type = TwistStamped if stamped else Twist
             decode = wire.decode_twist_stamped if stamped else wire.decode_twist
-        # Dispatched, not polled at each state: polled (ten deep), a lockstep determinism run
-        # parted at the third step in the coupling's input, most likely because copies of a
-        # state re-sent while this node was held up pushed the step before's sample out.
-        create_wire_subscription(node, msg_type, topic, decode, self._on_twist,
-                                 BASE_MOTION_IN, self._refused)
+        # Taken at each state (polled), not dispatched: a state of time t takes the newest
+        # sample older than t, the step before's, and the executor may run the next state
+        # before that sample's callback (seen under load: the state of 8 ms answered with the
+        # odometry of 6 ms). What has arrived is taken first, so it is always there (the sim
+        # publishes a step's odometry before the next step's joint states). A thousand deep
+        # (BASE_MOTION_IN): copies of a state re-sent while this node was held up must not
+        # push the step before's sample out.
+        self._sub = node.create_polled_input(msg_type, topic, decode, self._on_twist,
+                                             BASE_MOTION_IN, self._refused)
         self._since: float | None = None   # the state time the current fallback began at
         self._warned = False
         #: The frame of the odometry's pose (its header's frame_id), once one came.
@@ -72,6 +76,7 @@ class BaseMotionSubscriber:
         ``no_coupling``: why the model cannot use it (then never a motion)."""
         if no_coupling:
             return None, f"fixed-base model: {no_coupling}"
+        self._sub.take()
         motion = self.input.motion(t)
         if motion is not None:
             if self._warned:
@@ -90,6 +95,7 @@ class BaseMotionSubscriber:
 
     def pose(self, t: float) -> tuple[BasePose | None, str]:
         """The base's pose at the state of time ``t`` (odometry only) and, without one, why."""
+        self._sub.take()
         pose = self.input.pose(t)
         return pose, "" if pose is not None else self.input.reason
 

@@ -77,6 +77,10 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               lo=0.0, hi=100.0, read_only=True),
     ParamSpec("base_link", "base_link", "model pinocchio: the URDF link whose twist the "
               "base-motion input gives (odometry's child frame)", read_only=True),
+    ParamSpec("stamped", False, "publish the efforts as sensor_msgs/JointState (header: the "
+              "answered state's stamp, name: joints, effort) instead of "
+              "std_msgs/Float64MultiArray (topic_based_ros2_control's command form; a lockstep "
+              "simulator matches each answer to its state by the stamp)", read_only=True),
     ParamSpec("decimation", 1, "compute on every N-th JointState", lo=1, hi=1000),
     ParamSpec("safe_effort", "gravity", "command while the watchdog is tripped or input is "
               "invalid: gravity compensation at the last valid state, or zero",
@@ -163,8 +167,10 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self.source.wants_description:
             self.create_subscription(String, "/robot_description", self._on_description,
                                      DESCRIPTION)
-        self.cmd_pub = self.create_output_publisher(Float64MultiArray,
-                                                    "/effort_controller/commands", COMMAND_PUB)
+        self._stamped = bool(self.params.stamped)
+        self.cmd_pub = self.create_output_publisher(
+            JointState if self._stamped else Float64MultiArray, "/effort_controller/commands",
+            COMMAND_PUB)
         self.subscribe_state(JointState, "/joint_states", wire.decode_joint_state,
                              self._on_state)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
@@ -272,7 +278,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             base, note = (None, "") if self.base is None else self.base.motion(
                 self.step_clock.last, self.model.no_coupling)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3, base)
-            self.answer(wire.encode_float64_multi_array(out.tau.tolist()))
+            self.answer(effort_command(out.tau, msg.header, self._joints, self._stamped))
             note = "; ".join(m for m in (note, self.rejoin.message(t)) if m)
             self.publish_state(msg.header, lambda: _state(
                 self.law.name, self._joints, q_d, q, out, note, task, self.params.task.frame))
@@ -325,15 +331,25 @@ class ArmControllerNode(SlidingModeControllerNode):
 
     def send_safe(self, reason: str, status: int, header) -> None:
         tau = self.safe_effort()
-        self.publish(self.cmd_pub, wire.encode_float64_multi_array(tau.tolist()))
+        self.publish(self.cmd_pub, effort_command(tau, header, self._joints, self._stamped))
         self.publish_state(header, lambda: _safe_state(self.params.law, self._joints, tau,
                                                        status, reason))
 
     def on_shutdown(self) -> None:
         """Last command on the way out: the safe effort."""
         if self.watchdog.last_arrival is not None:
-            self.publish(self.cmd_pub,
-                         wire.encode_float64_multi_array(self.safe_effort().tolist()))
+            self.publish(self.cmd_pub, effort_command(self.safe_effort(), self.last_header(),
+                                                      self._joints, self._stamped))
+
+
+def effort_command(tau: np.ndarray, header: wire.Header, joints: list[str], stamped: bool
+                   ) -> bytes:
+    """The effort command: Float64MultiArray in ``joints`` order, or (``stamped``) a
+    JointState stamped as the state it answers."""
+    if stamped:
+        return wire.encode_joint_state(header.stamp.sec, header.stamp.nanosec, header.frame_id,
+                                       joints, (), (), tau.tolist())
+    return wire.encode_float64_multi_array(tau.tolist())
 
 
 def check_values(v: NodeValues, model: str) -> None:

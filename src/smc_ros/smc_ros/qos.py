@@ -20,16 +20,12 @@ LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                     history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
 #: The sim's command inputs: best effort as :data:`LATEST` (a lost command is replaced by the
-#: next one, never repaired late), but ten kept, so that in lockstep the first command after
-#: a state (its answer) is not overwritten by a later one before the sim takes it.
-COMMANDS_IN = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+#: next one, never repaired late), but a thousand kept, so that in lockstep the first command
+#: after a state (its answer) is not overwritten by later ones before the sim takes it: a sim
+#: held up gets a watchdog output from each controller every 20 ms once its state_timeout has
+#: passed (ten kept, a stall of 0.45 s pushed the answer out).
+COMMANDS_IN = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
                          history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
-
-#: The arm controller's base-motion input (``/odom`` or ``/cmd_vel`` beside its joint
-#: states): best effort as :data:`LATEST`, ten kept, so that no sample of the step before a
-#: state is overwritten before the node takes it (the state uses the newest one older than
-#: itself: a lockstep run is the same run every time).
-BASE_MOTION_IN = COMMANDS_IN
 
 #: An input taken now and then by polling (:class:`smc_ros.topics.PolledSubscription`): best
 #: effort as :data:`LATEST`, a thousand kept, so that the samples between two takes are all
@@ -37,6 +33,14 @@ BASE_MOTION_IN = COMMANDS_IN
 #: few ms (a copy each time): the step before's is never pushed out.
 POLLED_IN = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
                        history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
+#: The arm controller's base-motion input (``/odom`` or ``/cmd_vel`` beside its joint
+#: states): as :data:`POLLED_IN`, a thousand kept. A state uses the newest sample older than
+#: itself (the step before's); while the node is held up (descheduled, stopped) its samples
+#: wait in the middleware's history, and a lockstep sim sends the current state again and
+#: again meanwhile: ten kept, the copies pushed the step before's sample out and the state was
+#: answered with an older base motion (a lockstep run parted from its twin).
+BASE_MOTION_IN = POLLED_IN
 
 #: Per-step outputs (states, diagnostics): reliable with a deep history, so a reliable reader
 #: that falls behind for a while (a recorder, a plotting tool) still gets every sample.

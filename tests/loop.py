@@ -1,0 +1,87 @@
+"""The paper scenario closed over DDS in lockstep (sim, platform_controller, arm_controller as
+three processes), shared by the closed-loop tests and the lockstep stress test."""
+
+from __future__ import annotations
+
+import signal
+
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from sim_helpers import resume, t_of
+
+from mm_bringup import scenario
+from mm_bringup.demo import matched_subscribers
+from mm_interfaces.msg import SlidingModeState
+
+BIG = QoSProfile(depth=50000, reliability=ReliabilityPolicy.RELIABLE,
+                 history=HistoryPolicy.KEEP_LAST)
+
+
+def ok(states) -> list:
+    """The controller states computed on a state input (not safe outputs)."""
+    return [s for s in states if s.status == SlidingModeState.STATUS_OK]
+
+
+def last_ok(states):
+    """The latest OK state received, or None."""
+    return next((s for s in reversed(states) if s.status == SlidingModeState.STATUS_OK), None)
+
+
+def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
+             sim_params: dict | None = None, during=None, platform: dict | None = None):
+    """The three processes in lockstep for ``duration``, their commands stamped (as the
+    demo's); ``during(sim, arm, joints, pf)`` runs
+    while they do; ``platform``: more parameters of the platform controller."""
+    arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
+    pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
+    joints = probe.subscribe("/joint_states", JointState, qos=BIG)
+    pf_params, arm_params, sim_params = scenario.stamped(   # as the demo runs them
+        scenario.platform_params(platform_law, **(platform or {})),
+        scenario.arm_params(arm_law),
+        scenario.sim_params(duration, start_paused=True, **(sim_params or {})))
+    pf = procs.start("smc_platform_controller", "platform_controller", params=pf_params)
+    arm = procs.start("smc_arm_controller", "arm_controller", params=arm_params)
+    probe.wait_for_publishers("/cmd_vel", timeout=30.0)
+    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
+    sim = procs.start("mm_sim_bridge", "sim", params=sim_params)
+    # Start once this probe sees the sim's publishers and the sim's /joint_states writer has
+    # matched this probe and the arm controller, so the probe records every step.
+    probe.wait_for_publishers("/joint_states", timeout=30.0)
+    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+    readers = 3 if (platform or {}).get("stability.enabled", True) else 2
+    probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0)
+                     >= readers, 30.0, "the sim's /joint_states matched to its readers")
+    if readers == 3:
+        probe.wait_until(lambda: "stability: the robot's margins" in pf.output(), 30.0,
+                         "the platform controller's margins from the sim's URDF")
+    resume(probe)
+    if during is not None:
+        during(sim, arm, joints, pf)
+    probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")   # keeps spinning
+    rc = sim.wait(timeout=5.0)
+    assert rc == 0, sim.output()
+    probe.wait_until(lambda: all(s is not None and t_of(s) >= duration - 1e-6
+                                 for s in (last_ok(pf_states), last_ok(arm_states))), 30.0,
+                     "final controller states")
+    assert "(0 lockstep timeouts," in sim.output()
+    # After the sim stopped, both controllers' watchdogs trip (stale state input).
+    probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG
+                                 for s in pf_states + arm_states), 10.0, "watchdog states")
+    return sim, ok(arm_states), ok(pf_states), joints
+
+
+def by_stamp(joints) -> dict[float, tuple]:
+    out: dict[float, tuple] = {}
+    for m in joints:
+        out.setdefault(round(t_of(m), 6), (tuple(m.position), tuple(m.velocity)))
+    return out
+
+
+def held_up(probe, proc, seconds: float) -> None:
+    """Stop ``proc`` (SIGSTOP: the scheduler, a debugger) for ``seconds`` of wall time, the
+    probe spinning meanwhile."""
+    proc.signal(signal.SIGSTOP)
+    try:
+        probe.spin(seconds)
+    finally:
+        proc.signal(signal.SIGCONT)

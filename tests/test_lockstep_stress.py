@@ -1,0 +1,97 @@
+"""Lockstep determinism under stress: runs of the paper scenario, each with random stalls
+(SIGSTOP of the sim or a controller, for up to 0.4 s: longer than the controllers'
+state_timeout, so their watchdogs send safe outputs), states sent again every 1-3 ms while an
+answer is late, two busy loops beside them, are the plain run bit for bit."""
+
+from __future__ import annotations
+
+import random
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+from loop import by_stamp, run_loop
+from sim_helpers import t_of
+
+#: Stressed runs compared with the plain one.
+RUNS = 20
+#: Stalls per run, each of one process, starting within this many seconds of wall time after
+#: the run starts, lasting up to MAX_STALL.
+STALLS, WITHIN, MAX_STALL = 3, 0.8, 0.4
+
+
+def stall_plan(seed: int) -> tuple[float, list[tuple[str, float, float]]]:
+    """The retry period and the stalls ``(process, start, length)`` of run ``seed``."""
+    rng = random.Random(seed)
+    retry = rng.choice((0.001, 0.002, 0.003))
+    stalls = sorted(((rng.choice(("sim", "arm", "platform")), rng.uniform(0.0, WITHIN),
+                      rng.uniform(0.01, MAX_STALL)) for _ in range(STALLS)),
+                    key=lambda s: s[1])
+    return retry, stalls
+
+
+def stalled(probe, plan: list[tuple[str, float, float]]):
+    def during(sim, arm, joints, pf) -> None:
+        procs = {"sim": sim, "arm": arm, "platform": pf}
+        t0 = time.monotonic()
+        for name, start, length in plan:
+            probe.spin(max(0.0, t0 + start - time.monotonic()))
+            proc = procs[name]
+            proc.signal(signal.SIGSTOP)
+            try:
+                probe.spin(length)
+            finally:
+                proc.signal(signal.SIGCONT)
+    return during
+
+
+@pytest.fixture
+def busy_loops():
+    loops = [subprocess.Popen(["yes"], stdout=subprocess.DEVNULL) for _ in range(2)]
+    try:
+        yield
+    finally:
+        for p in loops:
+            p.kill()
+            p.wait()
+
+
+@pytest.mark.slow
+@pytest.mark.serial
+def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, tmp_path, busy_loops):
+    from harness import ProcessGroup
+
+    def one_run(k: int, retry: float, during) -> tuple[dict, dict, str]:
+        group = ProcessGroup(tmp_path / f"run{k}")
+        try:
+            # Stalls of one process may follow each other: the sim waits for them.
+            sim, arm, pf, joints = run_loop(group, probe, 1.0, during=during, sim_params={
+                "lockstep_retry": retry, "lockstep_timeout": 10.0})
+            counts = re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1)
+            seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
+                           for m in states} for name, states in (("arm", arm), ("pf", pf))}
+            return by_stamp(list(joints)), seen, counts
+        finally:
+            group.stop_all()
+            probe.unsubscribe_all()
+
+    plain, plain_seen, _ = one_run(0, 0.01, None)
+    assert len(plain) == 1001
+    parted = []
+    for seed in range(1, RUNS + 1):
+        retry, plan = stall_plan(seed)
+        run, seen, counts = one_run(seed, retry, stalled(probe, plan))
+        first = next((t for t in sorted(plain) if plain[t] != run.get(t)), None)
+        shown = [(n, round(s, 3), round(d, 3)) for n, s, d in plan]
+        print(f"run {seed}: retry {retry}, stalls {shown}: {counts}; "
+              f"{'identical' if first is None else f'parted at t = {first}'}")
+        if first is not None:
+            parted.append((seed, first))
+            for name, a in plain_seen.items():   # where each controller's input/output parts
+                b = seen[name]
+                t = next((t for t in sorted(a) if a[t] != b.get(t)), None)
+                print(f"  {name}: first differing input/output at {t}: {a.get(t)} != "
+                      f"{b.get(t)}")
+    assert not parted, f"runs parted from the plain run (seed, first differing stamp): {parted}"
