@@ -5,8 +5,13 @@ DEMO_ARGS ?=
 PYTEST_ARGS ?=
 STUDY_ARGS ?=
 PROFILE_ARGS ?=
+# pytest-xdist workers (each on a DDS domain of its own: tests/conftest.py)
+TEST_JOBS ?= 2
+# the tests on both cores; the ones that load the machine on purpose (marked serial) after,
+# alone
+PYTEST := python -m pytest --durations=15
 
-.PHONY: setup build demo test unit lint bench profile study clean
+.PHONY: setup build demo test check unit lint bench profile study clean
 
 setup:
 	@bash scripts/setup.sh
@@ -20,7 +25,14 @@ lint: setup
 	@$(ENV) && ruff check src tests bench scripts
 
 test: setup
-	@$(ENV) && ruff check src tests bench scripts && python -m pytest $(PYTEST_ARGS)
+	@$(ENV) && ruff check src tests bench scripts \
+	  && $(PYTEST) -n $(TEST_JOBS) --dist loadfile -m "not serial" $(PYTEST_ARGS) \
+	  && $(PYTEST) -m serial $(PYTEST_ARGS)
+
+# The inner loop: ruff, the packages' unit tests and the in-process tests (no processes, no DDS)
+check: setup
+	@$(ENV) && ruff check src tests bench scripts \
+	  && $(PYTEST) -n $(TEST_JOBS) -m "not process and not serial" $(PYTEST_ARGS)
 
 unit: setup
 	@$(ENV) && python -m pytest src $(PYTEST_ARGS)

@@ -2,10 +2,16 @@
 
 Runs before any test module imports rclpy: each pytest session gets its own ROS_DOMAIN_ID
 (unless one is set) and discovery stays on localhost, so parallel sessions (and other ROS
-users on the machine) never see each other's topics; participants announce themselves more
+users on the machine) never see each other's topics; with pytest-xdist (``-n 2``: ``make
+test``) every worker is a session of its own, on the session's domain plus its worker number,
+so the DDS tests of two workers never meet either. Participants announce themselves more
 often and reliable writers send heartbeats sooner than Fast DDS's defaults
 (tests/fastdds_discovery.xml), so process tests do not wait 3 s for discovery or for a
 stopping node's acknowledgements.
+
+Every test that starts processes or talks over DDS (it uses the ``procs`` or ``probe``
+fixture, or its module is in :data:`PROCESS_MODULES`) is marked ``process``: ``make check``
+runs the rest (``-m "not process"``).
 """
 
 from __future__ import annotations
@@ -17,9 +23,15 @@ from pathlib import Path
 import pytest
 
 # A domain the user set is honoured (a random one could collide with someone else's on a
-# shared host); otherwise one of our own for this session.
-_DOMAIN = os.environ.get("ROS_DOMAIN_ID") or str(random.SystemRandom().randint(1, 100)
-                                                 + (os.getpid() % 100))
+# shared host); otherwise one of our own for this session. The controller of an xdist run
+# picks it (its workers inherit its environment: MM_TEST_DOMAIN) and each worker adds its
+# number (gw0, gw1, ...), so two workers' processes never discover each other. Domains stay
+# within 0-101, where every participant's ports are valid on Linux.
+WORKERS_MAX = 8
+_BASE = os.environ.setdefault("MM_TEST_DOMAIN", os.environ.get("ROS_DOMAIN_ID") or str(
+    random.SystemRandom().randint(1, 101 - WORKERS_MAX)))
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "")
+_DOMAIN = str(int(_BASE) + (int(_WORKER[2:]) if _WORKER.startswith("gw") else 0))
 os.environ["ROS_DOMAIN_ID"] = _DOMAIN
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
@@ -119,12 +131,27 @@ def pytest_runtest_makereport(item, call):
         report.sections.append((f"log of {proc.log_path.name}", text[-4000:]))
 
 
+#: The fixtures by which a test starts processes or talks over DDS.
+PROCESS_FIXTURES = {"procs", "probe"}
+#: The modules whose tests start processes of their own (command-line tools, the demo, the
+#: setup, fresh interpreters, a process pool) without those fixtures.
+PROCESS_MODULES = {"test_bag", "test_bench", "test_cli_errors", "test_demo_ee", "test_flush",
+                   "test_network", "test_polled_input", "test_procs", "test_run",
+                   "test_simulate_cli", "test_startup_imports", "test_structure",
+                   "test_study", "test_workspace"}
+
+
 def pytest_collection_modifyitems(config, items):
-    """Tests marked ``netns`` (two network namespaces) need root: where they cannot run they
-    are deselected, and the terminal summary says so and how to run them (never a silent
-    pass)."""
+    """Every test using :data:`PROCESS_FIXTURES` is marked ``process`` (what ``make check``
+    leaves out). Tests marked ``netns`` (two network namespaces) need root: where they cannot
+    run they are deselected, and the terminal summary says so and how to run them (never a
+    silent pass)."""
     from netns import available
 
+    for item in items:
+        if (PROCESS_FIXTURES & set(getattr(item, "fixturenames", ()))
+                or item.path.stem in PROCESS_MODULES):
+            item.add_marker(pytest.mark.process)
     why = available()
     if why is None:
         return
