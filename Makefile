@@ -29,10 +29,11 @@ test: setup
 	  && $(PYTEST) -n $(TEST_JOBS) --dist loadfile -m "not serial" $(PYTEST_ARGS) \
 	  && $(PYTEST) -m serial $(PYTEST_ARGS)
 
-# The inner loop: ruff, the packages' unit tests and the in-process tests (no processes, no DDS)
+# The inner loop: ruff, the packages' unit tests and the in-process tests (no processes, no DDS),
+# but those that run the closed loop for more than a few seconds (slow)
 check: setup
 	@$(ENV) && ruff check src tests bench scripts \
-	  && $(PYTEST) -n $(TEST_JOBS) -m "not process and not serial" $(PYTEST_ARGS)
+	  && $(PYTEST) -n $(TEST_JOBS) -m "not process and not serial and not slow" $(PYTEST_ARGS)
 
 unit: setup
 	@$(ENV) && python -m pytest src $(PYTEST_ARGS)

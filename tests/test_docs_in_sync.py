@@ -1,4 +1,6 @@
-"""The installed config YAML files and the README tables match the parameter specs."""
+"""The installed config YAML files and the parameter tables (docs/parameters.md) match the
+parameter specs; the README stays a front door (at most 15 KB) and every relative link in it
+and in docs/ resolves, anchors included."""
 
 import subprocess
 import sys
@@ -20,9 +22,11 @@ def test_a_missing_table_marker_fails_the_check(tmp_path, monkeypatch):
     import gen_docs
 
     readme = (ROOT / "README.md").read_text()
-    assert readme.count("<!-- params:sim -->") == 1
+    tables = (ROOT / "docs" / "parameters.md").read_text()
+    assert tables.count("<!-- params:sim -->") == 1
     (tmp_path / "README.md").write_text(readme)
     (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "parameters.md").write_text(tables)
     monkeypatch.setattr(gen_docs, "ROOT", tmp_path)
     (tmp_path / "src").mkdir()
     for (pkg, node), _ in {**gen_docs.node_specs(), **gen_docs.extra_specs()}.items():
@@ -30,7 +34,7 @@ def test_a_missing_table_marker_fails_the_check(tmp_path, monkeypatch):
         (tmp_path / "src" / pkg / "config").mkdir(parents=True)
         (tmp_path / "src" / pkg / "config" / f"{node}.yaml").write_text(cfg.read_text())
     assert gen_docs.main(check=True) == 0
-    (tmp_path / "README.md").write_text(readme.replace("<!-- params:sim -->", ""))
+    (tmp_path / "docs" / "parameters.md").write_text(tables.replace("<!-- params:sim -->", ""))
     assert gen_docs.main(check=True) == 1
 
 
@@ -100,3 +104,48 @@ def test_every_command_the_docs_give_exists():
     assert set(re.findall(r"`make ([a-z]+)", text)) <= targets
     for module in set(re.findall(r"python -m ([a-z_.]+)", text)):
         assert importlib.util.find_spec(module) is not None, module
+
+
+#: The README is the front door: what the suite is, the two commands, a first run, a real
+#: robot, your robot, the tool in the world, where the rest is.
+README_MAX_BYTES = 15 * 1024
+
+
+def test_the_readme_is_a_front_door():
+    readme = ROOT / "README.md"
+    assert readme.stat().st_size <= README_MAX_BYTES, readme.stat().st_size
+    text = readme.read_text()
+    for section in ("## Two commands on a fresh machine", "## A first run", "## On a real robot",
+                    "## Your robot", "## The tool in the world", "## Where everything else is"):
+        assert section in text, section
+    assert "make demo" in text and "make test" in text
+
+
+def anchor(title: str) -> str:
+    """The anchor GitHub gives a Markdown heading."""
+    import re
+
+    slug = re.sub(r"[^\w\- ]", "", title.strip().lower().replace("`", ""))
+    return slug.replace(" ", "-")
+
+
+def test_every_relative_link_in_the_readme_and_docs_resolves():
+    import re
+
+    docs = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+    broken = []
+    for doc in docs:
+        text = re.sub(r"```.*?```", "", doc.read_text(), flags=re.S)   # not in code blocks
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            if re.match(r"[a-z]+:", target):   # http:, https:, mailto:
+                continue
+            path, _, frag = target.partition("#")
+            dest = (doc.parent / path).resolve() if path else doc
+            if not dest.exists():
+                broken.append(f"{doc.relative_to(ROOT)}: {target} (no such file)")
+                continue
+            if frag and dest.suffix == ".md":
+                titles = re.findall(r"^#+ (.+)$", dest.read_text(), re.M)
+                if frag not in {anchor(t) for t in titles}:
+                    broken.append(f"{doc.relative_to(ROOT)}: {target} (no such heading)")
+    assert not broken, "\n".join(broken)

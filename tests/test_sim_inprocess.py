@@ -179,6 +179,7 @@ def test_exploding_physics_resets_the_world_when_asked():
         n.close()
 
 
+@pytest.mark.slow
 def test_no_parameters_at_all_keep_the_robot_still_and_upright_for_60_s():
     """sim, platform_controller and arm_controller with no parameters (the default robot, the
     controllers holding what they first see), closed in lockstep for 60 s of sim time: the

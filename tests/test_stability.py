@@ -126,6 +126,7 @@ def _cmds(n) -> list[tuple[float, float]]:
     return [(m.linear.x, m.angular.z) for m in n.decoded("/cmd_vel", Twist)]
 
 
+@pytest.mark.slow
 def test_commands_stay_in_the_margins_and_the_watchdog_ramps_to_rest(make_node):
     """Without the URDF yet, the fallback: the first command from rest rises at 1 m/s^2.
     With it and the arm at q(0): the line at 1.5 m/s, then the odometry stops: every
@@ -290,6 +291,7 @@ BEFORE = {"effort_timeout": 0.5, "pf_extra": {"stability.enabled": False},
           "arm_extra": {"rejoin.gap": 0.0}}
 
 
+@pytest.mark.slow
 def test_the_partition_tip_over_is_the_arms_held_effort_not_the_bases_hold_and_brake():
     """#28's tip-over (the link down 2 s, 0.2 s into the paper scenario), in lockstep, with
     the defaults it was measured with: the base's command held 0.5 s and then braked, the arm
@@ -307,6 +309,7 @@ def test_the_partition_tip_over_is_the_arms_held_effort_not_the_bases_hold_and_b
     assert code is None and tilt < 0.18, tilt
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("at", [0.2, 0.4, 0.6, 3.0])
 def test_a_partition_leaves_the_robot_level_with_the_defaults(at):
     """Nothing passes for 2 s, ``at`` seconds into the paper scenario (the controllers'
@@ -347,6 +350,7 @@ def test_the_traction_region_is_where_both_wheels_stay_loaded():
     assert np.allclose(traction_polygon(square, np.array([[0.0, -1.0], [0.0, 1.0]])), square)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("q", [(0.0, 1.6, 0.0), (-0.5, 1.6, 2.0), (1.0, 0.9, 0.4)])
 def test_the_base_spins_out_where_the_traction_region_ends(q):
     """The turn's lateral acceleration unloads the inner wheel long before the robot would

@@ -1,4 +1,4 @@
-"""The layout: packages depend one way (the order the README writes down), their manifests
+"""The layout: packages depend one way (the order docs/design.md writes down), their manifests
 name what they import, and every core that says it is rclpy-free imports with rclpy hidden."""
 
 from __future__ import annotations
@@ -29,10 +29,10 @@ NODE_MODULES = {
 
 
 def layers() -> list[list[str]]:
-    """The dependency order from the README's architecture section, lowest first."""
-    text = (ROOT / "README.md").read_text()
+    """The dependency order from docs/design.md's package section, lowest first."""
+    text = (ROOT / "docs" / "design.md").read_text()
     m = re.search(r"^Dependency order, lowest first: (.+)$", text, re.M)
-    assert m, "README: no 'Dependency order, lowest first: ...' line"
+    assert m, "docs/design.md: no 'Dependency order, lowest first: ...' line"
     return [[p.strip(" `") for p in layer.split(",")] for layer in m.group(1).split("→")]
 
 
