@@ -27,10 +27,45 @@ MASSES = (3.0, 1.5)               # arm link masses [kg]
 CASTER = "rear_caster"            # a passive sphere, frictionless in the sim (caster_links)
 
 
-def urdf(wheel: str = "sphere", caster: bool = False) -> str:
+#: The mesh wheels' width [m] (their tyre's extent along the spin axis).
+WHEEL_WIDTH = 0.06
+
+
+def wheel_mesh(path, sides: int = 48) -> str:
+    """A tyre as a vendor's mesh: a closed prism of ``sides`` faces about its own z axis,
+    radius :data:`WHEEL_RADIUS`, width :data:`WHEEL_WIDTH`, written to ``path`` as a binary
+    STL (``.stl``) or an OBJ (``.obj``); returns ``path``'s name."""
+    import struct
+    from pathlib import Path
+
+    r, h = WHEEL_RADIUS, WHEEL_WIDTH / 2
+    rim = [(r * math.cos(2 * math.pi * k / sides), r * math.sin(2 * math.pi * k / sides))
+           for k in range(sides)]
+    tris = []
+    for k in range(sides):
+        (x0, y0), (x1, y1) = rim[k], rim[(k + 1) % sides]
+        tris += [((x0, y0, -h), (x1, y1, -h), (x1, y1, h)), ((x0, y0, -h), (x1, y1, h),
+                                                            (x0, y0, h)),
+                 ((0.0, 0.0, h), (x0, y0, h), (x1, y1, h)), ((0.0, 0.0, -h), (x1, y1, -h),
+                                                             (x0, y0, -h))]
+    path = Path(path)
+    if path.suffix == ".stl":
+        data = bytes(80) + struct.pack("<I", len(tris)) + b"".join(
+            struct.pack("<12fH", 0.0, 0.0, 0.0, *(c for v in t for c in v), 0) for t in tris)
+        path.write_bytes(data)
+    else:
+        verts = [v for t in tris for v in t]
+        path.write_text("".join(f"v {x!r} {y!r} {z!r}\n" for x, y, z in verts) + "".join(
+            f"f {3 * i + 1} {3 * i + 2} {3 * i + 3}\n" for i in range(len(tris))))
+    return path.name
+
+
+def urdf(wheel: str = "sphere", caster: bool = False, mesh: str = "") -> str:
     """The URDF text; ``wheel``: the wheels' collision shape, ``sphere``, ``cylinder`` or
     ``capsule`` (as nearly every real robot's URDF has it: along the wheel's own z, its spin
-    axis); ``caster``: a passive sphere caster behind the rear axle (:data:`CASTER`)."""
+    axis), ``mesh`` (the tyre ``mesh`` names, :func:`wheel_mesh`) or ``visual`` (no
+    collision, the tyre ``mesh`` as the visual only); ``caster``: a passive sphere caster
+    behind the rear axle (:data:`CASTER`)."""
     box = (0.6, 0.4, 0.15)
     parts = ['<?xml version="1.0"?>', '<robot name="skid_steer_arm">',
              '<link name="chassis">' + inertial(30.0, (0, 0, 0), *box_inertia(30.0, *box))
@@ -49,8 +84,12 @@ def urdf(wheel: str = "sphere", caster: bool = False) -> str:
             f'<link name="{link}">' + inertial(1.5, (0, 0, 0), *(0.4 * 1.5 * r * r,) * 3)
             + (f'<collision><geometry><sphere radius="{r}"/></geometry></collision></link>'
                if wheel == "sphere" else
-               f'<collision><geometry><{wheel} radius="{r}" length="0.06"/></geometry>'
-               '</collision></link>')
+               f'<collision><geometry><mesh filename="{mesh}"/></geometry></collision></link>'
+               if wheel == "mesh" else
+               f'<visual><geometry><mesh filename="{mesh}"/></geometry></visual></link>'
+               if wheel == "visual" else
+               f'<collision><geometry><{wheel} radius="{r}" length="{WHEEL_WIDTH}"/>'
+               '</geometry></collision></link>')
             + f'<joint name="{joint}" type="continuous"><parent link="chassis"/>'
             f'<child link="{link}"/><origin xyz="{x} {y} {-AXLE_BELOW_CENTRE}" '
             f'rpy="{roll} 0 0"/><axis xyz="0 0 1"/></joint>')

@@ -44,13 +44,19 @@ def urdf_file(tmp_path_factory) -> str:
     return str(path)
 
 
-@pytest.fixture(scope="module", params=["sphere", "cylinder"])
+@pytest.fixture(scope="module", params=["sphere", "cylinder", "mesh", "visual"])
 def wheel_urdf(tmp_path_factory, request) -> str:
     """The robot with sphere wheels, and built as real robots' URDFs are: cylinder wheels, a
-    sphere caster, the arm's links with mesh shapes beside the file (relative paths)."""
+    sphere caster, the arm's links with mesh shapes beside the file (relative paths); and as
+    vendors describe theirs: the tyres as an STL mesh collision (``mesh``), or as an OBJ mesh
+    visual with no collision at all (``visual``), beside the file."""
     folder = tmp_path_factory.mktemp("own_robot")
     path = folder / f"skid_steer_arm_{request.param}.urdf"
-    text = own_robot.urdf(wheel=request.param)
+    mesh = ""
+    if request.param in ("mesh", "visual"):
+        mesh = own_robot.wheel_mesh(folder / ("tyre.stl" if request.param == "mesh"
+                                              else "tyre.obj"))
+    text = own_robot.urdf(wheel=request.param, mesh=mesh)
     if request.param == "cylinder":
         text = own_robot.urdf(wheel="cylinder", caster=True)
         (folder / "meshes").mkdir()
@@ -72,7 +78,9 @@ def test_the_geometry_and_the_joints_come_from_the_urdf(wheel_urdf):
     n = TestableNode(SimNode, own_robot.sim_params(urdf_file))
     try:
         world = n.node.world
-        assert world.body.wheel_radius == pytest.approx(own_robot.WHEEL_RADIUS, abs=1e-12)
+        # an STL's vertices are 32-bit floats: 0.1 is 0.1 within 1.5e-9 there
+        tol = 1e-8 if "_mesh" in urdf_file else 1e-12
+        assert world.body.wheel_radius == pytest.approx(own_robot.WHEEL_RADIUS, abs=tol)
         assert world.body.wheel_separation == pytest.approx(own_robot.TRACK, abs=1e-9)
         assert world.body.wheel_signs == [1.0, 1.0, -1.0, -1.0]
         assert world.urdf == Path(urdf_file).read_text()
@@ -202,10 +210,10 @@ CASES = {
     "initial arm": ({"initial_arm": [0.0, 0.0, 0.0]}, "initial_arm has 3 elements for 2"),
     "massless root": (("<mass value=\"30\"/>", "<mass value=\"0\"/>"),
                       "the root link 'chassis' has no mass"),
-    "boxy wheel": (('<sphere radius="0.1"/></geometry></collision></link><joint name="front_left',
-                    '<box size="0.2 0.05 0.2"/></geometry></collision></link><joint '
-                    'name="front_left'),
-                   "the wheel of 'front_left_wheel_joint' has no sphere, cylinder or capsule"),
+    "shapeless wheel": (('<collision><geometry><sphere radius="0.1"/></geometry></collision>'
+                         '</link><joint name="front_left', '</link><joint name="front_left'),
+                        "the wheel of 'front_left_wheel_joint' (link 'front_left_wheel') has "
+                        "no collision or visual shape"),
     "wheel axis": (('rpy="-1.5707963267948966 0 0"/><axis xyz="0 0 1"/>',
                     'rpy="-1.5707963267948966 0 0"/><axis xyz="1 0 0"/>'),
                    "does not spin about base_link's y axis"),
@@ -327,7 +335,7 @@ def test_meshes_by_relative_path_file_uri_and_package_uri_load_and_a_missing_one
     share = tmp_path / "share" / "my_robot_description"
     (share / "meshes").mkdir(parents=True)
     (share / "meshes" / "link.obj").write_text(CUBE_OBJ)
-    monkeypatch.setattr("mm_sim_bridge.description.package_share",
+    monkeypatch.setattr("mm_description.wheels.package_share",
                         lambda name: share if name == "my_robot_description" else None)
     text = _with_meshes(own_robot.urdf(wheel="cylinder"), {
         "arm_link_1": "meshes/link.obj",

@@ -11,6 +11,7 @@
   <exec_depend>smc_core</exec_depend>
   <exec_depend>mm_tools</exec_depend>
   <exec_depend>mm_interfaces</exec_depend>
+  <exec_depend>mm_description</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -6,11 +6,17 @@ The robot is data: the simulator knows it only through its URDF and the names in
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from mm_description.wheels import mesh_path, package_share, wheel_size
+
+__all__ = ["DescriptionError", "mesh_path", "package_share", "with_massless_links_explicit",
+           "with_meshes_resolved", "with_point_mass", "with_wheel_cylinders"]
 
 
 class DescriptionError(ValueError):
@@ -99,39 +105,6 @@ def with_massless_links_explicit(urdf: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def package_share(name: str) -> Path | None:
-    """``share/<name>`` of an installed ament package (what ``package://name/`` means), or
-    None where there is no such package (or no ament index)."""
-    try:
-        from ament_index_python.packages import (
-            PackageNotFoundError,
-            get_package_share_directory,
-        )
-    except ImportError:
-        return None
-    try:
-        return Path(get_package_share_directory(name))
-    except (PackageNotFoundError, ValueError):
-        return None
-
-
-def mesh_path(uri: str, base_dir: Path | None,
-              share: Callable[[str], Path | None] | None = None) -> Path | None:
-    """The file a URDF ``<mesh filename>`` names: ``package://PKG/rest`` in PKG's share
-    directory (the ament index), ``file://path``, an absolute path, or a path relative to
-    the URDF file's directory ``base_dir``; None where it cannot be resolved."""
-    if uri.startswith("package://"):
-        package, _, rest = uri[len("package://"):].partition("/")
-        root = (share or package_share)(package)
-        return None if root is None else root / rest
-    if uri.startswith("file://"):
-        return Path(uri[len("file://"):])
-    path = Path(uri)
-    if path.is_absolute():
-        return path
-    return None if base_dir is None else base_dir / path
-
-
 def with_meshes_resolved(urdf: str, base_dir: Path | None,
                          share: Callable[[str], Path | None] | None = None
                          ) -> tuple[str, list[str]]:
@@ -163,3 +136,44 @@ def with_meshes_resolved(urdf: str, base_dir: Path | None,
                     if entry not in missing:
                         missing.append(entry)
     return (ET.tostring(root, encoding="unicode") if changed else urdf), missing
+
+
+#: The shapes PyBullet rolls as a wheel (loaded as implicit shapes, their radius read back).
+ROUND = ("sphere", "cylinder", "capsule")
+
+
+def with_wheel_cylinders(urdf: str, wheel_joints: Sequence[str]) -> tuple[str, list[str]]:
+    """``urdf`` (its meshes by absolute path: :func:`with_meshes_resolved`) with every driven
+    wheel whose collision is not a sphere, cylinder or capsule (a mesh, a box, or none: then
+    its visual) rolling on PyBullet's implicit cylinder of its size (W1-W3,
+    :func:`mm_description.wheels.wheel_size`) about its spin axis, as cylinder wheels do: a
+    mesh's facets would bump along the ground. Returns the text and one line per wheel
+    replaced; :class:`~mm_description.wheels.WheelError` for a wheel without any shape."""
+    try:
+        root = ET.fromstring(urdf)
+    except ET.ParseError:
+        return urdf, []   # left to the loader, which reports it
+    links = {n.get("name"): n for n in root.iter("link")}
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    lines: list[str] = []
+    for joint in wheel_joints:
+        if joint not in joints or joints[joint].find("child") is None:
+            continue   # the loader names it
+        link = links.get(joints[joint].find("child").get("link"))
+        shapes = [] if link is None else [next(iter(g), None) for g in
+                                          link.iterfind("collision/geometry")]
+        if link is None or (shapes and all(s is not None and s.tag in ROUND for s in shapes)):
+            continue
+        size = wheel_size(root, joint, lambda uri: Path(uri))
+        for element in link.findall("collision"):
+            link.remove(element)
+        ax, ay, az = size.axis
+        pitch, yaw = math.atan2(math.hypot(ax, ay), az), math.atan2(ay, ax)
+        collision = ET.SubElement(link, "collision")
+        ET.SubElement(collision, "origin", xyz=" ".join(repr(v) for v in size.centre),
+                      rpy=f"0 {pitch!r} {yaw!r}")
+        ET.SubElement(ET.SubElement(collision, "geometry"), "cylinder",
+                      radius=repr(size.radius), length=repr(size.width))
+        lines.append(f"{joint}: its {size.source} simulated as a cylinder of radius "
+                     f"{size.radius:.4f} m, width {size.width:.4f} m")
+    return (ET.tostring(root, encoding="unicode") if lines else urdf), lines

@@ -57,8 +57,8 @@ class SimNode(Node):
         self.robot: RobotSpec = robot
         self.world = World(WorldConfig.from_params(p, robot=robot, urdf=urdf,
                                                    urdf_dir=urdf_directory(p)))
-        for line in self.world.warnings:
-            self.get_logger().warning(line)
+        for level, line in self.world.notes:
+            getattr(self.get_logger(), level)(line)
         self.arm_joints = list(robot.arm_joints)
         self.rng = np.random.default_rng(p.seed)
         self._realtime = p.mode == "realtime"   # read-only parameter

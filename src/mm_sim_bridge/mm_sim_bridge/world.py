@@ -17,11 +17,13 @@ from typing import Any
 import numpy as np
 
 from mm_description.robots import PAPER_ROBOT, RobotSpec, urdf_path
-from mm_sim_bridge.body import Body, load
+from mm_description.wheels import WheelError
+from mm_sim_bridge.body import Body, RobotBuildError, load
 from mm_sim_bridge.description import (
     with_massless_links_explicit,
     with_meshes_resolved,
     with_point_mass,
+    with_wheel_cylinders,
 )
 from mm_sim_bridge.quiet import quiet_stderr
 from mm_sim_bridge.sim_params import SIM_SPECS
@@ -88,6 +90,10 @@ class World:
         #: :attr:`missing_meshes`), the unknown payload added, massless links made explicit.
         resolved, self.missing_meshes = with_meshes_resolved(
             self.urdf, Path(c.urdf_dir) if c.urdf_dir else None)
+        try:   # mesh, box or shapeless wheels roll on cylinders of their size
+            resolved, self.wheel_lines = with_wheel_cylinders(resolved, c.robot.wheel_joints)
+        except WheelError as exc:   # no shape to read a radius from
+            raise RobotBuildError(str(exc)) from None
         self.loaded_urdf = with_massless_links_explicit(resolved)
         if c.payload:
             self.loaded_urdf = with_point_mass(self.loaded_urdf, c.robot.payload_link,
@@ -105,11 +111,17 @@ class World:
 
     @property
     def warnings(self) -> list[str]:
-        """What the node logs once the world is built."""
+        """What the node logs as warnings once the world is built."""
         if not self.missing_meshes:
             return []
         return ["meshes not found, left out (those links simulate from their <inertial>): "
                 + ", ".join(self.missing_meshes)]
+
+    @property
+    def notes(self) -> list[tuple[str, str]]:
+        """Everything the node logs once the world is built, ``(level, text)``: the warnings,
+        and a line per wheel that rolls on a cylinder of its size."""
+        return [("warning", w) for w in self.warnings] + [("info", w) for w in self.wheel_lines]
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:

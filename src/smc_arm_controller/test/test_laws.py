@@ -148,6 +148,7 @@ def test_model_mismatch_changes_the_plant_not_the_controller():
     assert math.isclose(make_law("ntsm").model.R(q)[1, 1], ArmModel().R(q)[1, 1])
 
 
+@pytest.mark.slow
 def test_on_a_moving_base_the_feedforward_gives_each_model_based_law_its_fixed_base_run():
     """The base on the paper's circle (v = omega = 1) and accelerating (offline plant with the
     coupling of eq. C2), 3 s: without the feed-forward ctc does not converge (1e-2 rad) and

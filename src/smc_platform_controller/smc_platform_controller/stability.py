@@ -3,8 +3,9 @@ joints' positions, the support polygon of its ground contacts, and the accelerat
 slopes it bears before a contact lifts (quasi-static ZMP). Eqs. S1-S4, S2b (docs/laws.md):
 
     c(q), M: the centre of mass in base_link, the arm at q (Pinocchio, the URDF)      (S1)
-    P: the convex hull of the contacts (x, y), each a wheel's centre or a caster's
-       centre less its collision radius; the ground at their height z_g               (S2)
+    P: the convex hull of the contacts (x, y), each a wheel's lowest point (its size, of
+       any shape: mm_description.wheels) or a caster's centre less its collision radius;
+       the ground at their height z_g                                                 (S2)
     p_zmp = c_xy - (h / g) a,  h = c_z - z_g: the zero-moment point under a
        horizontal acceleration a of the base (its frame)                               (S3)
     d_e: the distance from c_xy to P's edge along the direction e (front +x, rear -x,
@@ -28,6 +29,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from mm_description.wheels import WheelError, wheel_size
 
 GRAVITY = 9.8
 
@@ -172,9 +175,17 @@ class StabilityModel:
         pin.framesForwardKinematics(self.model, self.data, q0)
         self._base_inv = self.data.oMf[self.model.getFrameId(base_link)].inverse()
         contacts = []
-        for link in links:
-            p = (self._base_inv * self.data.oMf[self.model.getFrameId(link)]).translation
-            contacts.append(p - np.array([0.0, 0.0, _collision_radius(root, link)]))
+        for k, link in enumerate(links):
+            frame = self._base_inv * self.data.oMf[self.model.getFrameId(link)]
+            if k < len(wheel_joints):   # a wheel of any shape: its size (W1-W3)
+                try:
+                    size = wheel_size(root, wheel_joints[k])
+                except WheelError as exc:
+                    raise StabilityError(str(exc)) from None
+                p, r = frame.act(np.array(size.centre)), size.radius
+            else:
+                p, r = frame.translation, _collision_radius(root, link)
+            contacts.append(p - np.array([0.0, 0.0, r]))
         self.contacts = np.array(contacts)
         self.ground = float(self.contacts[:, 2].mean())
         self.polygon = convex_hull(self.contacts[:, :2])
