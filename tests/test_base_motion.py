@@ -124,3 +124,43 @@ def test_the_commanded_base_velocity_is_a_source_too(make_node, stamped):
     n.feed("/cmd_vel", msg)
     n.feed("/joint_states", joint_state(1.0))
     assert states(n)[-1].message == ""
+
+
+def test_a_command_waiting_when_the_next_state_comes_is_that_states_base_motion(procs, probe):
+    """Over DDS (the base-motion input is taken when a state comes, not dispatched): an
+    unstamped command that reached the arm controller after the state of 1.0 s and before
+    the state of 1.001 s is the latter's base motion, as it was when the command was
+    dispatched on arrival: it takes the earlier state's time, not the state's own (which
+    would leave the state of 1.001 s on the fixed-base model, a step behind)."""
+    from geometry_msgs.msg import Twist
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from mm_bringup.demo import matched_subscribers
+
+    got = probe.subscribe("/arm_controller/state", SlidingModeState)
+    arm = procs.start("smc_arm_controller", "arm_controller", params={
+        "law": "linear", "reference.type": "setpoint", "reference.setpoint": Q,
+        "base_motion.source": "cmd_vel"})
+    js = probe.publisher("/joint_states", JointState)
+    vel = probe.publisher("/cmd_vel", Twist)
+    for topic in ("/joint_states", "/cmd_vel"):
+        probe.wait_for_subscribers(topic, timeout=30.0)
+    probe.wait_until(lambda: matched_subscribers(arm.output()).get(
+        "/arm_controller/state", 0) >= 1, 30.0, "the arm's ~/state matched to this probe")
+
+    def state_at(t: float) -> SlidingModeState:
+        js.publish(deserialize_message(joint_state(t), JointState))
+        probe.wait_until(lambda: any(abs(s.header.stamp.nanosec * 1e-9
+                                         + s.header.stamp.sec - t) < 1e-9 for s in got),
+                         10.0, f"the state of {t} s answered")
+        return next(s for s in got if abs(s.header.stamp.nanosec * 1e-9
+                                          + s.header.stamp.sec - t) < 1e-9)
+
+    first = state_at(1.0)
+    assert first.message.startswith("fixed-base model: no /cmd_vel yet")
+    command = Twist()
+    command.linear.x, command.angular.z = 1.0, 1.0
+    vel.publish(command)
+    probe.spin(0.01)   # a lockstep step's time between the answer and the next state
+    assert state_at(1.001).message == ""   # the command fed forward

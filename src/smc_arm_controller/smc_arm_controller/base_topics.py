@@ -46,6 +46,13 @@ class BaseMotionSubscriber:
         # push the step before's sample out.
         self._sub = node.create_polled_input(msg_type, topic, decode, self._on_twist,
                                              BASE_MOTION_IN, self._refused)
+        # The state whose time is the latest (_state_t) and the one before it (_label_t):
+        # what a take finds waiting came before the state being answered, so an unstamped
+        # sample (every sample with time_source: clock) gets the time of the state before,
+        # as it did when it was dispatched on arrival.
+        self._state_t: float | None = None
+        self._label_t: float | None = None
+        self._taking = False
         self._since: float | None = None   # the state time the current fallback began at
         self._warned = False
         #: The frame of the odometry's pose (its header's frame_id), once one came.
@@ -58,6 +65,7 @@ class BaseMotionSubscriber:
     def _on_twist(self, msg) -> None:
         header = getattr(msg, "header", None)
         t = (stamp_seconds(header.stamp) if header is not None and self._by_stamp
+             else self._label_t if self._taking and self._label_t is not None
              else self._state_time())
         pose = None
         position = getattr(msg, "position", None)
@@ -76,7 +84,7 @@ class BaseMotionSubscriber:
         ``no_coupling``: why the model cannot use it (then never a motion)."""
         if no_coupling:
             return None, f"fixed-base model: {no_coupling}"
-        self._sub.take()
+        self._take(t)
         motion = self.input.motion(t)
         if motion is not None:
             if self._warned:
@@ -95,12 +103,23 @@ class BaseMotionSubscriber:
 
     def pose(self, t: float) -> tuple[BasePose | None, str]:
         """The base's pose at the state of time ``t`` (odometry only) and, without one, why."""
-        self._sub.take()
+        self._take(t)
         pose = self.input.pose(t)
         return pose, "" if pose is not None else self.input.reason
 
+    def _take(self, t: float) -> None:
+        """The samples that have arrived, before the state of time ``t`` is answered."""
+        if t != self._state_t:
+            self._label_t, self._state_t = self._state_t, t
+        self._taking = True
+        try:
+            self._sub.take()
+        finally:
+            self._taking = False
+
     def reset(self) -> None:
         self.input.reset()
+        self._state_t = self._label_t = None
         self._since, self._warned = None, False
 
 
