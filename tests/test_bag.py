@@ -54,6 +54,12 @@ def test_demo_prints_report_and_paths(demo_run):
     assert f"bag:   {bag.parent}" in text
     for png in ("platform.png", "arm.png"):
         assert (bag.parent / png).stat().st_size > 10_000
+    # its output is a file here, not a terminal: the progress goes in lines of their own
+    # (no carriage returns piling one line up), the last one saying it is done
+    raw = (bag.parent.parent / "proc" / "demo_0.log").read_bytes()   # as written, no newline
+    assert b"\r" not in raw                                         # translation
+    progress = [line for line in text.splitlines() if line.startswith("  sim t = ")]
+    assert progress and progress[-1].endswith(" s wall") and "done in" in progress[-1]
 
 
 def test_the_bases_largest_tilt_is_the_sims_in_the_log_and_in_the_report(demo_run):

@@ -105,6 +105,11 @@ def test_the_sims_checks_follow_its_remapped_command_topics(procs, probe):
     out = sim.output()
     assert "awaiting ['/robot/cmd_vel', '/robot/effort']" in out
     assert "no publisher" not in out and "lockstep: no answer" not in out, out
+    # publish_tf is on by default: where tf2_msgs is missing (the PyPI wheels) one line says so
+    import importlib.util
+
+    from mm_sim_bridge.state_publisher import TF_OFF
+    assert out.count(TF_OFF) == (importlib.util.find_spec("tf2_msgs") is None)
     assert time.monotonic() - t0 < 25.0
     # The commands on the remapped topic drove the base (0.5 m/s, after the wheel ramp).
     assert odoms[-1].pose.pose.position.x > 0.2

@@ -242,19 +242,26 @@ def resume_sim(probe: Probe, sim: NodeProcess, sim_t: list[float], timeout: floa
             raise StartUpError("the sim did not resume (~/pause false unanswered)")
 
 
+#: The progress line's period [s]: on a terminal, rewritten in place; otherwise (a log file, a
+#: pipe) a line of its own this often, so that no line grows thousands of characters long.
+PROGRESS_PERIOD = {True: 0.5, False: 5.0}
+
+
 def follow(probe: Probe, sim: NodeProcess, sim_t: list[float], duration: float) -> None:
     """Step 4: a progress line until the sim ends its run."""
     t_start, last_print = time.monotonic(), 0.0
+    tty = sys.stdout.isatty()
+    start, end = ("\r", "") if tty else ("", "\n")
     while sim.alive():
         probe.spin(0.05)
         now = time.monotonic()
-        if now - last_print > 0.5:
+        if now - last_print > PROGRESS_PERIOD[tty]:
             wall = now - t_start
             rtf = sim_t[0] / wall if wall > 0 else 0.0
-            print(f"\r  sim t = {sim_t[0]:6.2f} s / {duration:.2f} s   "
-                  f"(real-time factor {rtf:.2f})", end="", flush=True)
+            print(f"{start}  sim t = {sim_t[0]:6.2f} s / {duration:.2f} s   "
+                  f"(real-time factor {rtf:.2f})", end=end, flush=True)
             last_print = now
-    print(f"\r  sim t = {duration:6.2f} s / {duration:.2f} s   done in "
+    print(f"{start}  sim t = {duration:6.2f} s / {duration:.2f} s   done in "
           f"{time.monotonic() - t_start:.1f} s wall", flush=True)
 
 

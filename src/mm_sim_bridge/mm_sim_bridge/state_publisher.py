@@ -24,9 +24,17 @@ except ImportError:  # pragma: no cover - depends on the installation
     TFMessage = None
 
 
+#: What the sim says at start when ``publish_tf`` asks for /tf and tf2_msgs is not there.
+TF_OFF = ("publish_tf: /tf is off: tf2_msgs is not importable here (the ROS 2 wheels from "
+          "PyPI have none; an installed Jazzy does); /odom carries the same pose")
+
+
 class StatePublisher:
-    def __init__(self, node, counter: PublishCounter, urdf: str) -> None:
+    def __init__(self, node, counter: PublishCounter, urdf: str, tf: bool = False) -> None:
+        """``tf``: /tf asked for (``publish_tf``): one line at start if it cannot be."""
         self._counter = counter
+        if tf and TFMessage is None:
+            node.get_logger().info(TF_OFF)
         # The robot's URDF for the controllers (model pinocchio), RViz, Foxglove: latched.
         self.description_pub = node.create_publisher(String, "/robot_description",
                                                      DESCRIPTION)
