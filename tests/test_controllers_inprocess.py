@@ -251,3 +251,22 @@ def test_no_state_input_at_all_is_one_warning_naming_the_topic(make_node, cls, t
     n.watchdog(10.0)
     assert n.log.count(f"no state input after 5 s: no publisher on {topic}: check the topic "
                        "name and the remappings", "warning") == 1
+
+
+def test_an_integer_for_a_float_parameter_is_taken_at_run_time_as_at_start(make_node):
+    """``ros2 param set /platform_controller limits.v_max 1`` sends an integer: taken as 1.0,
+    as ``-p limits.v_max:=1`` is at start-up; so is an integer array for a float list. An
+    integer stays refused where it is out of range, and text stays refused everywhere."""
+    from smc_platform_controller.node import PlatformControllerNode
+
+    pf = make_node(PlatformControllerNode, **{"limits.v_max": 1})   # start-up: 1.0
+    assert pf.node.params.limits.v_max == 1.0
+    assert pf.set(**{"limits.v_max": 2}).successful
+    value = pf.node.get_parameter("limits.v_max")
+    assert value.value == 2.0 and isinstance(value.value, float)
+    assert pf.node.params.limits.v_max == 2.0
+    assert not pf.set(**{"limits.v_max": -1}).successful          # its range still holds
+    arm = make_node(ArmControllerNode)
+    assert arm.set(**{"ntsm.K": [40, 41, 42]}).successful
+    assert arm.node.get_parameter("ntsm.K").value == [40.0, 41.0, 42.0]
+    assert not arm.set(**{"ntsm.K": "fast"}).successful

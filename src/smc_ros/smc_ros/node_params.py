@@ -118,8 +118,24 @@ class ParameterBinder:
             raise ValueError(f"invalid parameters: {exc}") from None
         if self._install is not None:
             self._install(self.values, None, prepared)
+        node.add_pre_set_parameters_callback(self._as_declared)
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._post_set)
+
+    def _as_declared(self, params: list[Parameter]) -> list[Parameter]:
+        """An integer (or integer array) for a float parameter, as ``ros2 param set NODE
+        limits.v_max 1`` sends it, is taken as the float it means, as at start-up (rclpy
+        would refuse it: expected DOUBLE, got INTEGER)."""
+        out = []
+        for p in params:
+            spec = self._specs.get(p.name)
+            if spec is not None and spec.kind is float and p.type_ == Parameter.Type.INTEGER:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            elif (spec is not None and spec.kind is list and spec.item_kind is float
+                  and p.type_ == Parameter.Type.INTEGER_ARRAY):
+                p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
+            out.append(p)
+        return out
 
     def _declare(self, name: str, spec: ParamSpec, value: Any) -> None:
         node, kind = self._node, _ros_type(spec)
