@@ -677,3 +677,31 @@ def test_a_second_ctrl_c_on_the_demo_still_stops_every_process_and_closes_the_ba
     assert "### arm controller" in stdout
     leftover = subprocess.run(["pgrep", "-f", str(logs)], capture_output=True, text=True)
     assert leftover.stdout.strip() == "", "processes left running"
+
+
+def test_a_latched_topic_published_before_the_recorder_started_is_recorded(procs, probe,
+                                                                           tmp_path):
+    """`record /robot_description /odom`: the URDF was published once, transient local, before
+    the recorder started (as robot_state_publisher and the sim publish it). The recorder takes
+    each topic's durability from its publishers (as rosbag2 does), so it is in the bag; /odom,
+    asked for by name with no publisher, is named at the end."""
+    from std_msgs.msg import String
+
+    from mm_analysis.report import read_messages
+    from smc_ros.qos import DESCRIPTION
+
+    urdf = probe.publisher("/robot_description", String, qos=DESCRIPTION)
+    urdf.publish(String(data="<robot name='latched'/>"))
+    bag = tmp_path / "latched.mcap"
+    rec = procs.start("mm_bag", "record", ros_args=False, args=[
+        "-o", str(bag), "--flush-period", "0.1", "--compression", "none",
+        "/robot_description", "/odom"])
+    probe.wait_until(lambda: "matched /robot_description" in rec.output(), 30.0,
+                     "the recorder matched to the URDF's publisher")
+    probe.wait_until(lambda: b"<robot name='latched'/>" in bag.read_bytes(), 10.0,
+                     "the URDF flushed to the bag (uncompressed)")
+    rec.signal(signal.SIGINT)
+    assert rec.wait(30) == 0, rec.output()
+    msgs = read_messages(bag)
+    assert [m.data for _, m in msgs["/robot_description"]] == ["<robot name='latched'/>"]
+    assert "record: no message on /odom" in rec.output()

@@ -25,7 +25,7 @@ import rclpy
 from mm_tools.cli import ArgumentParser, fail, nonnegative_float, positive_float
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from mm_bag.writer import BagWriter, QosOffer, TopicInfo
 from smc_ros.run import init_ros
@@ -45,6 +45,22 @@ SUITE_TOPICS: dict[str, str] = {
 
 RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
+
+
+def record_qos(offers: list) -> QoSProfile:
+    """The subscription's QoS for publishers offering ``offers`` (rclpy QoS profiles), as
+    rosbag2 adapts it: transient local when every publisher is (a latched topic, as
+    /robot_description: its message published before the recorder started arrives too),
+    best effort when every publisher is (a reliable reader matches no best-effort writer);
+    otherwise :data:`RECORD_QOS` (reliable, volatile)."""
+    latched = bool(offers) and all(
+        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
+    best_effort = bool(offers) and all(
+        q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offers)
+    return QoSProfile(
+        depth=RECORD_QOS.depth, history=HistoryPolicy.KEEP_LAST,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 def import_type(type_name: str):
@@ -115,9 +131,10 @@ class Recorder(Node):
                 self.subscribed.add(topic)
                 continue
             self.types[topic] = type_name
+            qos = record_qos([i.qos_profile for i in self.get_publishers_info_by_topic(topic)])
             self.subscriptions_by_topic[topic] = self.create_subscription(
                 msg_type, topic, lambda data, info, t=topic: self._on_message(t, data, info),
-                RECORD_QOS, raw=True)
+                qos, raw=True)
             self.subscribed.add(topic)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
@@ -291,6 +308,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         counts = {t.name: t.count for t in writer.topics.values()}
         print(f"record: wrote {sum(counts.values())} messages to {writer.bag_path}: {counts}",
               flush=True)
+        silent = [t for t in args.topics or () if not counts.get(t)]
+        if silent:   # asked for by name, and nothing came
+            print(f"record: no message on {', '.join(silent)}", flush=True)
         if node is not None:
             if node.failure is not None:
                 status = 1
