@@ -30,8 +30,8 @@ def last_ok(states):
 def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
              sim_params: dict | None = None, during=None, platform: dict | None = None):
     """The three processes in lockstep for ``duration``, their commands stamped (as the
-    demo's); ``during(sim, arm, joints, pf)`` runs
-    while they do; ``platform``: more parameters of the platform controller."""
+    demo's); ``during(sim, arm, joints, pf)`` runs while they do; ``platform``: more
+    parameters of the platform controller."""
     arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)

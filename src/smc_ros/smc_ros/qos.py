@@ -23,7 +23,7 @@ LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
 #: next one, never repaired late), but a thousand kept, so that in lockstep the first command
 #: after a state (its answer) is not overwritten by later ones before the sim takes it: a sim
 #: held up gets a watchdog output from each controller every 20 ms once its state_timeout has
-#: passed (ten kept, a stall of 0.45 s pushed the answer out).
+#: passed (with ten kept, a stall of more than about 0.45 s would push the answer out).
 COMMANDS_IN = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
                          history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
