@@ -10,6 +10,7 @@ the test holds 3 %)."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pybullet as pb
@@ -94,12 +95,27 @@ def test_the_paper_arm_at_q0_tips_the_robot_at_0_21_rad_forward():
 
 def test_a_description_without_contacts_is_refused():
     urdf = urdf_path(PAPER_ROBOT).read_text()
-    with pytest.raises(StabilityError, match="'nosuch' is not a link"):
+    with pytest.raises(StabilityError, match="not in the URDF: nosuch"):
         StabilityModel(urdf, "base_link", PAPER_ROBOT.wheel_joints, ["nosuch"])
-    with pytest.raises(StabilityError, match="arm_link_1' has no sphere"):
+    with pytest.raises(StabilityError, match="'arm_link_1' has no collision shape"):
         StabilityModel(urdf, "base_link", PAPER_ROBOT.wheel_joints, ["arm_link_1"])
+    # no caster touching the ground: the casters' collisions taken out
+    bare = re.sub(r'(<link name="(left|right)_caster">.*?)<collision>.*?</collision>', r"\1",
+                  urdf)
     with pytest.raises(StabilityError, match="2 distinct ground contacts"):
-        StabilityModel(urdf, "base_link", PAPER_ROBOT.wheel_joints, [])
+        StabilityModel(bare, "base_link", PAPER_ROBOT.wheel_joints, [])
+
+
+def test_the_casters_found_are_the_casters_named():
+    """(G1): with caster_links empty the paper robot's two casters are found in its collision
+    geometry (nothing else reaches the ground), and the model is the named one's."""
+    urdf = urdf_path(PAPER_ROBOT).read_text()
+    named = StabilityModel(urdf, "base_link", PAPER_ROBOT.wheel_joints, PAPER_ROBOT.caster_links)
+    found = StabilityModel(urdf, "base_link", PAPER_ROBOT.wheel_joints, [])
+    assert sorted(found.found.supports) == ["left_caster", "right_caster"]
+    assert found.found.found and not named.found.found
+    assert np.allclose(found.polygon, named.polygon)
+    assert np.allclose(found.traction, named.traction)
 
 
 # -- the platform controller with stability.enabled ---------------------------------------------

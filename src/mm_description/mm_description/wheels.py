@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 Vec = tuple[float, float, float]
+Mat = list[list[float]]
 
 #: Points on each rim circle of a cylinder or capsule taken off the spin axis (only then are
 #: they sampled; one along the axis is exact).
@@ -135,7 +136,7 @@ def _collada(data: bytes) -> list[Vec]:
 
 
 # -- geometry --------------------------------------------------------------------------------
-def _rpy(rpy: Sequence[float]) -> list[list[float]]:
+def _rpy(rpy: Sequence[float]) -> Mat:
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
                               math.cos(y), math.sin(y))
@@ -149,14 +150,14 @@ def _floats(text: str | None, n: int, default: float = 0.0) -> list[float]:
     return values if len(values) == n else [default] * n
 
 
-def _origin(element: ET.Element) -> tuple[list[list[float]], list[float]]:
+def _origin(element: ET.Element) -> tuple[Mat, list[float]]:
     o = element.find("origin")
     xyz = _floats(None if o is None else o.get("xyz"), 3)
     rpy = _floats(None if o is None else o.get("rpy"), 3)
     return _rpy(rpy), xyz
 
 
-def _apply(R: list[list[float]], t: list[float], p: Sequence[float]) -> Vec:
+def _apply(R: Mat, t: Sequence[float], p: Sequence[float]) -> Vec:
     return tuple(sum(R[i][j] * p[j] for j in range(3)) + t[i] for i in range(3))
 
 

@@ -22,6 +22,20 @@ class RobotBuildError(ValueError):
     """The URDF does not load or lacks a joint or link its spec names."""
 
 
+@dataclass(frozen=True)
+class Held:
+    """A movable joint that is neither a wheel nor an arm joint (a torso, a head, a finger):
+    held at a position by a motor at the URDF's effort limit."""
+
+    index: int
+    lower: float     # the URDF's limits (lower > upper: none given)
+    upper: float
+    effort: float    # the URDF's effort limit (0: none given)
+
+    def clamp(self, q: float) -> float:
+        return min(max(q, self.lower), self.upper) if self.lower <= self.upper else q
+
+
 @dataclass
 class Body:
     """A loaded robot: PyBullet ids and the geometry read from its URDF."""
@@ -38,6 +52,7 @@ class Body:
     wheel_separation: float
     base_height: float       # base_link above the ground with the wheels on it [m]
     link_in_com: tuple       # base_link in the root's inertial (centre of mass) frame
+    held: dict[str, Held]    # every other movable joint, by name (URDF order)
 
 
 def _index(client: int, robot: int) -> tuple[dict[str, int], dict[str, int]]:
@@ -117,12 +132,18 @@ def load(client: int, urdf: str, spec: RobotSpec, fixed_base: bool,
     if left_y <= right_y:
         raise RobotBuildError("left_wheel_joints are not on the left of right_wheel_joints "
                               f"(y in base_link: {left_y:.3f} m vs {right_y:.3f} m)")
+    driven = set(wheel_ids) | {joints[n] for n in spec.arm_joints}
+    held = {}
+    for name, j in joints.items():
+        info = pb.getJointInfo(robot, j, physicsClientId=client)
+        if j not in driven and info[2] in (pb.JOINT_REVOLUTE, pb.JOINT_PRISMATIC):
+            held[name] = Held(j, float(info[8]), float(info[9]), float(info[10]))
     body = Body(client=client, robot=robot, joint_index=joints, link_index=links,
                 arm_ids=[joints[n] for n in spec.arm_joints], wheel_ids=wheel_ids,
                 wheel_signs=signs, n_left=n_left, wheel_radius=radii[0],
                 wheel_separation=left_y - right_y,
                 base_height=radii[0] - sum(c[2] for c in centres) / len(centres),
-                link_in_com=link_in_com)
+                link_in_com=link_in_com, held=held)
     x, y, yaw = pose
     pos, orn = pb.multiplyTransforms([x, y, body.base_height],
                                      pb.getQuaternionFromEuler([0, 0, yaw]),
@@ -148,9 +169,11 @@ def _load_checked(client: int, urdf: str, spec: RobotSpec, fixed_base: bool
                 raise RobotBuildError(f"the URDF does not load: {exc}") from None
     if not fixed_base and pb.getDynamicsInfo(robot, -1, physicsClientId=client)[0] <= 0.0:
         root = pb.getBodyInfo(robot, physicsClientId=client)[0].decode()
-        raise RobotBuildError(f"the root link {root!r} has no mass: PyBullet would weld it to "
-                              "the world; give it an <inertial> (or set fixed_base)")
+        raise RobotBuildError(f"the root link {root!r} has no mass, nor any link fixed to it: "
+                              "PyBullet would weld it to the world; give it an <inertial> "
+                              "(or set fixed_base)")
     joints, links = _index(client, robot)
+    links[pb.getBodyInfo(robot, physicsClientId=client)[0].decode()] = -1   # the root
     missing = [n for n in (*spec.wheel_joints, *spec.arm_joints) if n not in joints]
     missing += [n for n in (*spec.caster_links, spec.payload_link) if n and n not in links]
     if missing:

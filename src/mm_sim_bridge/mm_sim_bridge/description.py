@@ -16,7 +16,8 @@ import numpy as np
 from mm_description.wheels import mesh_path, package_share, wheel_size
 
 __all__ = ["DescriptionError", "mesh_path", "package_share", "with_massless_links_explicit",
-           "with_meshes_resolved", "with_point_mass", "with_wheel_cylinders"]
+           "with_meshes_resolved", "with_point_mass", "with_support_spheres",
+           "with_wheel_cylinders"]
 
 
 class DescriptionError(ValueError):
@@ -81,27 +82,69 @@ def with_point_mass(urdf: str, link: str, mass: float) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+#: The mass [kg] given to a massless root link carried by a link with mass fixed to it (the
+#: KDL workaround: ``base_footprint`` above ``base_link``): PyBullet welds a massless root to
+#: the world, and gives one without ``<inertial>`` 1 kg and a unit inertia.
+ROOT_MASS = 1e-3
+
+
+def _mass(link: ET.Element) -> float:
+    m = link.find("inertial/mass")
+    return 0.0 if m is None else float(m.get("value", 0.0))
+
+
 def with_massless_links_explicit(urdf: str) -> str:
-    """``urdf`` with a zero ``<inertial>`` on every link that has none but the root.
+    """``urdf`` with a zero ``<inertial>`` on every link that has none but the root, and a
+    massless root link carried by a link with mass fixed to it given :data:`ROOT_MASS`.
 
     The URDF format reads a link without ``<inertial>`` as massless (Pinocchio, and so the
     arm controller's model, do); PyBullet gives it 1 kg and a unit inertia instead. A
-    massless root link cannot be made explicit this way (PyBullet would weld a massless
-    root to the world): the loader refuses that robot with a message."""
+    massless root with no mass fixed to it cannot be made explicit this way (PyBullet would
+    weld it to the world): the loader refuses that robot with a message."""
     try:
         root = ET.fromstring(urdf)
     except ET.ParseError:
         return urdf   # left to the loader, which reports it
-    children = {c.get("link") for j in root.iter("joint") for c in j.findall("child")}
-    bare = [e for e in root.iter("link")
+    joints = [j for j in root.iter("joint") if j.find("child") is not None
+              and j.find("parent") is not None]
+    children = {j.find("child").get("link") for j in joints}
+    links = {e.get("name"): e for e in root.iter("link")}
+    bare = [e for e in links.values()
             if e.find("inertial") is None and e.get("name") in children]
-    if not bare:
+    tops = [e for n, e in links.items() if n not in children and _mass(e) <= 0.0]
+    carried = False
+    if len(tops) == 1:
+        fixed, stack = [], [tops[0].get("name")]
+        while stack:   # the links fixed to the root, through fixed joints only
+            name = stack.pop()
+            for j in joints:
+                if j.find("parent").get("link") == name and j.get("type") == "fixed":
+                    fixed.append(j.find("child").get("link"))
+                    stack.append(fixed[-1])
+        carried = any(_mass(links[n]) > 0.0 for n in fixed if n in links)
+    alone = len(tops) == 1 and not carried and tops[0].find("inertial") is None
+    if not bare and not carried and not alone:
         return urdf
+    if alone:   # explicit: PyBullet would give it 1 kg; the loader refuses it instead
+        new = ET.Element("inertial")
+        ET.SubElement(new, "mass", value="0")
+        ET.SubElement(new, "inertia", ixx="0", ixy="0", ixz="0", iyy="0", iyz="0", izz="0")
+        tops[0].insert(0, new)
     for element in bare:
         new = ET.Element("inertial")
         ET.SubElement(new, "mass", value="0")
         ET.SubElement(new, "inertia", ixx="0", ixy="0", ixz="0", iyy="0", iyz="0", izz="0")
         element.insert(0, new)
+    if carried:
+        top = tops[0]
+        for old in top.findall("inertial"):
+            top.remove(old)
+        new = ET.Element("inertial")
+        ET.SubElement(new, "mass", value=repr(ROOT_MASS))
+        small = repr(ROOT_MASS * 1e-3)
+        ET.SubElement(new, "inertia", ixx=small, ixy="0", ixz="0", iyy=small, iyz="0",
+                      izz=small)
+        top.insert(0, new)
     return ET.tostring(root, encoding="unicode")
 
 
@@ -136,6 +179,33 @@ def with_meshes_resolved(urdf: str, base_dir: Path | None,
                     if entry not in missing:
                         missing.append(entry)
     return (ET.tostring(root, encoding="unicode") if changed else urdf), missing
+
+
+#: The radius [m] of the spheres a mesh support touches the ground with.
+SUPPORT_SPHERE = 0.005
+
+
+def with_support_spheres(urdf: str, local: dict[str, Sequence[Sequence[float]]]) -> str:
+    """``urdf`` with, for each support link of ``local`` (its contact points in its own
+    frame), a massless child link per point carrying a sphere of :data:`SUPPORT_SPHERE` whose
+    lowest point is the contact point, named ``<link>__contact_<k>``. PyBullet collides a
+    mesh by its convex hull grown by a 1 mm margin: a base on casters inside its mesh would
+    stand that much high, its wheels in the air. The simulator then keeps the mesh itself off
+    the ground (a collision filter) and the spheres carry the robot."""
+    if not local:
+        return urdf
+    root = ET.fromstring(urdf)
+    for link, points in local.items():
+        for k, (x, y, z) in enumerate(points):
+            name = f"{link}__contact_{k}"
+            ET.SubElement(ET.SubElement(root, "link", name=name), "collision").append(
+                ET.fromstring(f'<geometry><sphere radius="{SUPPORT_SPHERE!r}"/></geometry>'))
+            joint = ET.SubElement(root, "joint", name=f"{name}_joint", type="fixed")
+            ET.SubElement(joint, "parent", link=link)
+            ET.SubElement(joint, "child", link=name)
+            ET.SubElement(joint, "origin", xyz=f"{x!r} {y!r} {z + SUPPORT_SPHERE!r}",
+                          rpy="0 0 0")
+    return ET.tostring(root, encoding="unicode")
 
 
 #: The shapes PyBullet rolls as a wheel (loaded as implicit shapes, their radius read back).

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
@@ -33,7 +34,7 @@ from mm_sim_bridge.pacing import LockstepPacer, RealtimePacer, finish_line
 from mm_sim_bridge.realtime import CommandLatency
 from mm_sim_bridge.robot_config import robot_from_params, urdf_directory
 from mm_sim_bridge.sim_inputs import subscribe_commands
-from mm_sim_bridge.sim_params import SIM_SPECS, check_values
+from mm_sim_bridge.sim_params import HELD_PREFIX, SIM_SPECS, check_values, initial_positions
 from mm_sim_bridge.state_publisher import StatePublisher
 from mm_sim_bridge.stepping import RunTimer, StepGate
 from mm_sim_bridge.world import World, WorldConfig
@@ -47,6 +48,22 @@ EXIT_DIVERGED = 3
 __all__ = ["CMD_VEL", "EFFORT", "EXIT_DIVERGED", "Command", "SimNode", "main"]
 
 
+def _declare_held(node: Node, positions: dict[str, float]) -> None:
+    """``initial_positions.<joint>`` declared (read-only) for every held joint, with the
+    position it is held at: ``ros2 param get`` shows them."""
+    for name, q in positions.items():
+        node.declare_parameter(f"{HELD_PREFIX}{name}", q, ParameterDescriptor(
+            description=f"the position [m or rad] the sim holds {name} at", read_only=True))
+
+
+def _log_notes(node: Node, notes: list[tuple[str, str]]) -> None:
+    for level, line in notes:   # one call site per severity (rclpy's rule)
+        if level == "warning":
+            node.get_logger().warning(line)
+        else:
+            node.get_logger().info(line)
+
+
 class SimNode(Node):
     @destroyed_on_failure
     def __init__(self, **kwargs: Any):
@@ -55,10 +72,11 @@ class SimNode(Node):
         p = self.binder.values
         robot, urdf = robot_from_params(p)   # the robot parameters are read-only
         self.robot: RobotSpec = robot
-        self.world = World(WorldConfig.from_params(p, robot=robot, urdf=urdf,
-                                                   urdf_dir=urdf_directory(p)))
-        for level, line in self.world.notes:
-            getattr(self.get_logger(), level)(line)
+        self.world = World(WorldConfig.from_params(
+            p, robot=robot, urdf=urdf, urdf_dir=urdf_directory(p),
+            initial_positions=initial_positions(getattr(self, "_parameter_overrides", {}))))
+        _declare_held(self, self.world.held_positions)
+        _log_notes(self, self.world.notes)
         self.arm_joints = list(robot.arm_joints)
         self.rng = np.random.default_rng(p.seed)
         self._realtime = p.mode == "realtime"   # read-only parameter

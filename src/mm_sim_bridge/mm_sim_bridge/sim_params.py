@@ -134,3 +134,21 @@ def check_values(values: Mapping[str, Any], robot_joints: Callable[[Mapping[str,
         raise ValueError(f"initial_arm has {len(values['initial_arm'])} elements for "
                          f"{len(joints)} arm joints")
     lockstep_keys(values["lockstep_topics"])
+
+
+#: ``initial_positions.<joint>``: a held joint's position (a map in a params file).
+HELD_PREFIX = "initial_positions."
+
+
+def initial_positions(overrides: dict[str, Any]) -> dict[str, float]:
+    """``initial_positions.<joint>`` from the start-up overrides (``-p``, a params file's
+    map; rclpy ``Parameter`` objects): the held joints' positions, declared by the node once
+    the robot is built (ValueError for a value that is no number)."""
+    out = {}
+    for key, param in overrides.items():
+        if key.startswith(HELD_PREFIX):
+            value = param.value
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{key} must be a number, got {value!r}")
+            out[key[len(HELD_PREFIX):]] = float(value)
+    return out

@@ -38,7 +38,7 @@ class StateReader:
         self.body, self.joint_names = body, joint_names
         self._g = np.array([0.0, 0.0, -gravity])
         c, r = body.client, body.robot
-        self._ids = body.wheel_ids + body.arm_ids
+        self._ids = body.wheel_ids + body.arm_ids + [h.index for h in body.held.values()]
         n = pb.getNumJoints(r, physicsClientId=c)
         info = [pb.getJointInfo(r, j, physicsClientId=c) for j in range(n)]
         self._axis = {j: info[j][13] for j in body.arm_ids}
@@ -86,7 +86,8 @@ class StateReader:
                           orientation=tuple(orn), twist_body=twist,
                           joint_names=self.joint_names, q=np.array([s[0] for s in js]),
                           dq=np.array([s[1] for s in js]),
-                          effort=np.array([*(s[3] for s in js[:n_wheels]), *arm_effort]))
+                          effort=np.array([*(s[3] for s in js[:n_wheels]), *arm_effort,
+                                           *(s[3] for s in js[n_wheels + len(arm_effort):])]))
 
     def arm(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm joint positions and velocities."""

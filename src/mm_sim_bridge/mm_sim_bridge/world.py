@@ -11,19 +11,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from mm_description.robots import PAPER_ROBOT, RobotSpec, urdf_path
-from mm_description.wheels import WheelError
-from mm_sim_bridge.body import Body, RobotBuildError, load
-from mm_sim_bridge.description import (
-    with_massless_links_explicit,
-    with_meshes_resolved,
-    with_point_mass,
-    with_wheel_cylinders,
+from mm_sim_bridge.body import Body, load
+from mm_sim_bridge.fitting import (
+    Prepared,
+    StableGains,
+    fit_supports,
+    held_positions,
+    hold_joints,
+    prepare,
+    stable_gains,
 )
 from mm_sim_bridge.quiet import quiet_stderr
 from mm_sim_bridge.sim_params import SIM_SPECS
@@ -65,6 +66,9 @@ class WorldConfig:
     wheel_accel_limit: float = _spec("wheel_accel_limit")
     brake_accel_limit: float = _spec("brake_accel_limit")
     max_wheel_speed: float = _spec("max_wheel_speed")
+    #: The joints held still (neither wheels nor arm) and their positions; the rest at the
+    #: URDF's zero clamped to its limits.
+    initial_positions: dict[str, float] = field(default_factory=dict)
     robot: RobotSpec = PAPER_ROBOT
     urdf: str = ""                                     # empty: the robot's installed file
     urdf_dir: str = ""                 # the URDF file's directory: its relative mesh paths
@@ -86,19 +90,14 @@ class World:
         c = self.config
         #: The URDF as given (published on /robot_description: the controllers' model).
         self.urdf = c.urdf or urdf_path(c.robot).read_text()
-        #: The URDF as loaded: meshes by absolute path (those not found left out, named in
-        #: :attr:`missing_meshes`), the unknown payload added, massless links made explicit.
-        resolved, self.missing_meshes = with_meshes_resolved(
-            self.urdf, Path(c.urdf_dir) if c.urdf_dir else None)
-        try:   # mesh, box or shapeless wheels roll on cylinders of their size
-            resolved, self.wheel_lines = with_wheel_cylinders(resolved, c.robot.wheel_joints)
-        except WheelError as exc:   # no shape to read a radius from
-            raise RobotBuildError(str(exc)) from None
-        self.loaded_urdf = with_massless_links_explicit(resolved)
-        if c.payload:
-            self.loaded_urdf = with_point_mass(self.loaded_urdf, c.robot.payload_link,
-                                               c.payload)
-        self.joint_names = c.robot.wheel_joints + c.robot.arm_joints
+        #: The URDF as loaded (:func:`mm_sim_bridge.fitting.prepare`): meshes by absolute
+        #: path, wheels on cylinders, mesh supports on spheres, massless links explicit,
+        #: the payload added; the contacts and the rest configuration.
+        self.prepared: Prepared = prepare(self.urdf, c)
+        self.loaded_urdf = self.prepared.loaded_urdf
+        self.missing_meshes, self.wheel_lines = (self.prepared.missing_meshes,
+                                                 self.prepared.wheel_lines)
+        self.contacts, self.rest = self.prepared.contacts, self.prepared.rest
         #: The largest tilt of the base [rad] (roll and pitch together) and its time, since
         #: start (a reset on divergence keeps it).
         self.max_tilt = (0.0, 0.0)
@@ -120,8 +119,18 @@ class World:
     @property
     def notes(self) -> list[tuple[str, str]]:
         """Everything the node logs once the world is built, ``(level, text)``: the warnings,
-        and a line per wheel that rolls on a cylinder of its size."""
-        return [("warning", w) for w in self.warnings] + [("info", w) for w in self.wheel_lines]
+        a line per wheel that rolls on a cylinder of its size, the wheels' geometry and the
+        ground contacts with their loads at rest, a warning per wheel hardly loaded."""
+        b, r = self.body, self.config.robot
+        held = ", ".join(f"{n} {q:.4g}" for n, q in self.held_positions.items())
+        return ([("warning", w) for w in self.warnings]
+                + [("info", w) for w in self.wheel_lines]
+                + [("info", f"wheels: radius {b.wheel_radius:.4f} m, separation "
+                    f"{b.wheel_separation:.4f} m"),
+                   ("info", self.contacts.summary(r.wheel_joints))]
+                + [("warning", w) for w in self.contacts.light_wheels(r.wheel_joints)]
+                + ([("info", f"held at their positions: {held}")] if held else [])
+                + [("info", line) for line in self._stable.lines])
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:
@@ -150,9 +159,9 @@ class World:
         for w in b.wheel_ids:
             pb.changeDynamics(b.robot, w, lateralFriction=c.wheel_friction,
                               rollingFriction=0.0, spinningFriction=0.0, physicsClientId=cid)
-        for name in c.robot.caster_links:
-            pb.changeDynamics(b.robot, b.link_index[name], lateralFriction=0.0,
-                              rollingFriction=0.0, spinningFriction=0.0, physicsClientId=cid)
+        self.held_positions = held_positions(b, self.rest, c.initial_positions)
+        fit_supports(b, self.ground, self.prepared, c.payload)
+        hold_joints(b, self.held_positions)
         # Pure torque mode on the arm: disable the default velocity motors.
         pb.setJointMotorControlArray(b.robot, b.arm_ids, pb.VELOCITY_CONTROL,
                                      forces=[0.0] * len(b.arm_ids), physicsClientId=cid)
@@ -162,8 +171,11 @@ class World:
                              "joints")
         for jid, q in zip(b.arm_ids, q0, strict=True):
             pb.resetJointState(b.robot, jid, q, 0.0, physicsClientId=cid)
+        self._stable: StableGains = stable_gains(b, c, self.prepared.urdf_dynamics)
         self.wheels = WheelMotors(b, c.dt, c.wheel_torque_limit, c.wheel_accel_limit,
                                   c.brake_accel_limit, c.max_wheel_speed)
+        #: Published in /joint_states: the wheels, the arm, the joints held.
+        self.joint_names = c.robot.wheel_joints + c.robot.arm_joints + tuple(b.held)
         self.reader = StateReader(b, self.joint_names, c.gravity)
         self.t = 0.0
         self._state: RobotState | None = None
@@ -211,8 +223,8 @@ class World:
         """A stiff PD torque holding the arm at ``q_hold`` (the "hold" idle mode), gravity
         compensated."""
         q, dq = self.reader.arm()
-        kp, kd = self.config.hold_gains
-        tau = kp * (q_hold - q) - kd * dq
+        g = self._stable
+        tau = g.kp * (q_hold - q) - g.kd * dq
         limit = self.config.arm_hold_force
         return np.clip(tau, -limit, limit) + self.reader.gravity_torque()
 
@@ -223,10 +235,10 @@ class World:
         c = self.config
         for _ in range(substeps):
             applied = self.tau
-            if c.joint_damping > 0.0 or c.joint_coulomb > 0.0:
+            if self._stable.damped:
                 dq = self.reader.arm()[1]
-                applied = (applied - c.joint_damping * dq
-                           - c.joint_coulomb * np.tanh(dq / COULOMB_VELOCITY))
+                applied = (applied - self._stable.damping * dq
+                           - self._stable.coulomb * np.tanh(dq / COULOMB_VELOCITY))
             pb.setJointMotorControlArray(self.robot, self.arm_ids, pb.TORQUE_CONTROL,
                                          forces=applied.tolist(), physicsClientId=self.client)
             self.wheels.apply()

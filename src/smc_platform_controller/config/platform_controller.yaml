@@ -54,8 +54,8 @@ platform_controller:
     stability.base_link: "base_link"
     # the URDF's driven wheel joints (their links' contacts) (at least 1 elements)
     stability.wheel_joints: ["left_wheel_joint", "right_wheel_joint"]
-    # the URDF's caster links (their contacts) (at least 0 elements)
-    stability.caster_links: ["left_caster", "right_caster"]
+    # the URDF's caster links (their contacts); empty: every link whose collision geometry touches the ground at rest is a support (a caster inside the base's mesh makes the base link one) (at least 0 elements)
+    stability.caster_links: []
     # gain k1 > 0 of k1 xe in v (eq. 12) (in [1e-09, 10000])
     paper.k1: 8.0
     # switching gain k2 > 0 of omega (eqs. 11-12) (in [1e-09, 10000])

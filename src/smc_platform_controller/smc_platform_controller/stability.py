@@ -3,9 +3,10 @@ joints' positions, the support polygon of its ground contacts, and the accelerat
 slopes it bears before a contact lifts (quasi-static ZMP). Eqs. S1-S4, S2b (docs/laws.md):
 
     c(q), M: the centre of mass in base_link, the arm at q (Pinocchio, the URDF)      (S1)
-    P: the convex hull of the contacts (x, y), each a wheel's lowest point (its size, of
-       any shape: mm_description.wheels) or a caster's centre less its collision radius;
-       the ground at their height z_g                                                 (S2)
+    P: the convex hull of the contacts (x, y): each wheel's lowest point (its size, of
+       any shape) and the passive supports' contact points, named (caster_links) or found
+       in the collision geometry (G1-G2 of mm_description.contacts, the simulator's own
+       function); the ground at their height z_g                                      (S2)
     p_zmp = c_xy - (h / g) a,  h = c_z - z_g: the zero-moment point under a
        horizontal acceleration a of the base (its frame)                               (S3)
     d_e: the distance from c_xy to P's edge along the direction e (front +x, rear -x,
@@ -30,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mm_description.wheels import WheelError, wheel_size
+from mm_description.contacts import ContactError, ground_contacts, rest_positions
 
 GRAVITY = 9.8
 
@@ -42,19 +43,6 @@ DIRECTIONS: dict[str, tuple[float, float]] = {"front": (1.0, 0.0), "rear": (-1.0
 class StabilityError(ValueError):
     """A URDF the stability model cannot be built from (a link or joint it lacks, a contact
     without a round collision shape, fewer than three contacts)."""
-
-
-def _collision_radius(root: ET.Element, link: str) -> float:
-    for node in root.iter("link"):
-        if node.get("name") != link:
-            continue
-        for geometry in node.iterfind("collision/geometry"):
-            for shape in ("sphere", "cylinder", "capsule"):
-                g = geometry.find(shape)
-                if g is not None and g.get("radius") is not None:
-                    return float(g.get("radius"))
-    raise StabilityError(f"link {link!r} has no sphere, cylinder or capsule collision shape "
-                         "(its ground contact is read from it)")
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
@@ -162,31 +150,18 @@ class StabilityModel:
         except (ET.ParseError, RuntimeError, ValueError) as exc:
             raise StabilityError(f"the URDF does not load: {str(exc).strip()}") from None
         self.data = self.model.createData()
-        child = {j.get("name"): j.find("child").get("link") for j in root.iter("joint")
-                 if j.find("child") is not None}
-        missing = [j for j in wheel_joints if j not in child]
-        if missing:
-            raise StabilityError(f"wheel joints not in the URDF: {missing}")
-        links = [child[j] for j in wheel_joints] + list(caster_links)
-        for name in [base_link, *links]:
-            if not self.model.existFrame(name):
-                raise StabilityError(f"{name!r} is not a link of the URDF")
-        q0 = pin.neutral(self.model)
-        pin.framesForwardKinematics(self.model, self.data, q0)
+        if not self.model.existFrame(base_link):
+            raise StabilityError(f"{base_link!r} is not a link of the URDF")
+        try:   # at rest: every joint at zero, clamped to its limits
+            found = ground_contacts(root, base_link, wheel_joints, caster_links,
+                                    rest_positions(root))
+        except ContactError as exc:
+            raise StabilityError(str(exc)) from None
+        #: The contacts as found (G1-G3): which links, their loads at rest.
+        self.found = found
+        pin.framesForwardKinematics(self.model, self.data, pin.neutral(self.model))
         self._base_inv = self.data.oMf[self.model.getFrameId(base_link)].inverse()
-        contacts = []
-        for k, link in enumerate(links):
-            frame = self._base_inv * self.data.oMf[self.model.getFrameId(link)]
-            if k < len(wheel_joints):   # a wheel of any shape: its size (W1-W3)
-                try:
-                    size = wheel_size(root, wheel_joints[k])
-                except WheelError as exc:
-                    raise StabilityError(str(exc)) from None
-                p, r = frame.act(np.array(size.centre)), size.radius
-            else:
-                p, r = frame.translation, _collision_radius(root, link)
-            contacts.append(p - np.array([0.0, 0.0, r]))
-        self.contacts = np.array(contacts)
+        self.contacts = np.array(found.points)
         self.ground = float(self.contacts[:, 2].mean())
         self.polygon = convex_hull(self.contacts[:, :2])
         #: (S2b) where the ZMP keeps the driven wheels loaded (with one unloaded, frictionless

@@ -54,8 +54,10 @@ STABILITY_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("base_link", "base_link", "the URDF link the commands move", read_only=True),
     ParamSpec("wheel_joints", ["left_wheel_joint", "right_wheel_joint"], "the URDF's driven "
               "wheel joints (their links' contacts)", min_length=1, read_only=True),
-    ParamSpec("caster_links", ["left_caster", "right_caster"], "the URDF's caster links "
-              "(their contacts)", min_length=0, read_only=True, item=str),
+    ParamSpec("caster_links", [], "the URDF's caster links (their contacts); empty: every "
+              "link whose collision geometry touches the ground at rest is a support (a "
+              "caster inside the base's mesh makes the base link one)", min_length=0,
+              read_only=True, item=str),
 )
 
 #: How often the envelope follows the arm [s].
@@ -118,7 +120,11 @@ class StabilityInput:
         except StabilityError as exc:
             self._node.get_logger().error(f"stability: {exc}; the fallback limits stay")
             return
-        self._node.get_logger().info("stability: the robot's margins from /robot_description")
+        log = self._node.get_logger()
+        log.info("stability: the robot's margins from /robot_description; "
+                 + self.model.found.summary(v.wheel_joints))
+        for line in self.model.found.light_wheels(v.wheel_joints):
+            log.warning(f"stability: {line}")
 
     def _on_joints(self, msg: wire.JointStateView) -> None:
         if self.model is None or len(msg.position) != len(msg.name):

@@ -1,0 +1,182 @@
+"""#37: a robot described as vendors describe theirs (tests/vendor_robot.py) loads unmodified:
+its meshes by ``package://`` through the ament index, its casters found inside the base's
+collision mesh, its massless root accepted, its torso, head and fingers held and published,
+the same contacts in the simulator and in the stability model."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+import pytest
+import vendor_robot as vr
+
+from mm_description.contacts import ground_contacts, rest_positions
+from mm_sim_bridge.body import RobotBuildError
+from mm_sim_bridge.robot_config import robot_from_params
+from mm_sim_bridge.sim_params import SIM_SPECS
+from mm_sim_bridge.world import World, WorldConfig
+from smc_platform_controller.stability import StabilityModel
+
+WHEELS = [*vr.LEFT, *vr.RIGHT]
+
+
+@pytest.fixture
+def vendor(tmp_path, monkeypatch) -> Path:
+    """The robot installed as a vendor's description package (its meshes found by
+    ``package://vendor_mm_description/...`` through AMENT_PREFIX_PATH)."""
+    path = vr.install(tmp_path)
+    monkeypatch.setenv("AMENT_PREFIX_PATH",
+                       f"{tmp_path}{os.pathsep}{os.environ.get('AMENT_PREFIX_PATH', '')}")
+    return path
+
+
+def _world(path: Path, **config) -> World:
+    values = {s.name: s.default for s in SIM_SPECS}
+    values.update(vr.sim_params(path))
+    spec, text = robot_from_params(values)
+    return World(WorldConfig(robot=spec, urdf=text, urdf_dir=str(path.parent), **config))
+
+
+def _normal_forces(world: World) -> dict[str, float]:
+    names = {v: k for k, v in world.link_index.items()}
+    out: dict[str, float] = {}
+    for c in pb.getContactPoints(world.robot, world.ground, physicsClientId=world.client):
+        name = names[c[3]].split("__contact_")[0]
+        out[name] = out.get(name, 0.0) + c[9]
+    return out
+
+
+def test_the_casters_inside_the_base_mesh_are_found_and_carry_what_the_model_says(vendor):
+    """(G1-G3): no caster link, yet the base's four caster feet are its supports; the
+    wheels carry 36 % each at rest (rigid wheels, sprung supports), in the model and in the
+    simulator (measured 39 % and 32 %: its contact solver splits the two wheels' share
+    unevenly, their sum 71.7 % against 72.5 %)."""
+    text = vendor.read_text()
+    c = ground_contacts(text, "base_link", WHEELS)
+    assert c.found and list(c.supports) == ["base_link"]
+    feet = sorted((round(x, 6), round(y, 6)) for x, y, _ in c.supports["base_link"])
+    assert feet == sorted(vr.CASTERS)
+    assert c.loads == pytest.approx((0.3627, 0.3627), abs=2e-3)
+    assert c.mass == pytest.approx(101.7)
+    world = _world(vendor)
+    try:
+        hold = np.zeros(len(vr.ARM))
+        for _ in range(1000):
+            world.step(world.hold_torque(hold))
+        forces = _normal_forces(world)
+        weight = c.mass * 9.8
+        wheels = sum(forces.get(n.removesuffix("_joint") + "_link", 0.0) for n in WHEELS)
+        assert wheels / weight == pytest.approx(sum(c.loads), abs=0.03)
+        assert min(forces.get(n.removesuffix("_joint") + "_link", 0.0) for n in WHEELS) \
+            > 0.25 * weight
+        assert world.tilt() < 0.005
+        assert np.abs(world.arm_positions()).max() < 1e-3
+        lines = [t for _, t in world.notes]
+        assert any("supports (found in the collision geometry): base_link (4 points" in t
+                   for t in lines), lines
+        assert any("wheels: radius 0.0760 m, separation 0.3600 m" in t for t in lines)
+    finally:
+        world.close()
+
+
+def test_the_stability_model_reads_the_same_contacts_from_the_topic_urdf(vendor):
+    """The platform controller's model from the URDF as published (package:// meshes):
+    the caster rectangle is its support polygon, the wheels inside it."""
+    m = StabilityModel(vendor.read_text(), "base_link", WHEELS, [])
+    xs, ys = m.polygon[:, 0], m.polygon[:, 1]
+    assert sorted(set(np.round(xs, 6))) == [-0.17, 0.17]
+    assert sorted(set(np.round(ys, 6))) == [-0.2, 0.2]
+    margins = m.margins({})
+    assert margins.distance["front"] == pytest.approx(0.17 - margins.com[0], abs=1e-6)
+    # naming the base link as the caster gives the same polygon
+    named = StabilityModel(vendor.read_text(), "base_link", WHEELS, ["base_link"])
+    assert np.allclose(named.polygon, m.polygon)
+
+
+@pytest.mark.parametrize("seed", [0.0, 1e-9])
+def test_the_vendor_robot_drives_on_its_found_casters(vendor, seed):
+    """Open loop: 0.5 m/s, then a circle at 0.5 rad/s: the base follows (the issue's fourth
+    trial stood still with its wheels spinning) and stays level; with the start perturbed by
+    1e-9 m the same within the margins."""
+    world = _world(vendor, initial_pose=(seed, 0.0, 0.0))
+    try:
+        hold = np.zeros(len(vr.ARM))
+        for _ in range(300):
+            world.step(world.hold_torque(hold))
+        world.set_wheels(0.5, 0.0)
+        for _ in range(1000):
+            world.step(world.hold_torque(hold))
+        assert world.state().twist_body[0] == pytest.approx(0.5, abs=0.02)
+        world.set_wheels(0.5, 0.5)
+        for _ in range(2000):
+            world.step(world.hold_torque(hold))
+        twist = world.state().twist_body
+        assert twist[0] == pytest.approx(0.5, abs=0.02)
+        assert twist[5] == pytest.approx(0.5, abs=0.03)
+        assert world.max_tilt[0] < 0.02
+    finally:
+        world.close()
+
+
+def test_the_other_joints_are_held_and_published(vendor):
+    """Torso, head and fingers: held by position motors at ``initial_positions`` (else the
+    URDF's zero within its limits), published with the wheels and the arm."""
+    world = _world(vendor, initial_positions={vr.TORSO: 0.2, "head_tilt_joint": 0.3})
+    try:
+        assert world.joint_names == (*WHEELS, *vr.ARM, *vr.OTHERS)
+        hold = np.zeros(len(vr.ARM))
+        for _ in range(1000):
+            world.step(world.hold_torque(hold))
+        q = dict(zip(world.joint_names, world.state().q, strict=True))
+        assert q[vr.TORSO] == pytest.approx(0.2, abs=2e-3)
+        assert q["head_tilt_joint"] == pytest.approx(0.3, abs=1e-2)
+        assert abs(q["head_pan_joint"]) < 1e-2 and abs(q["l_gripper_finger_joint"]) < 2e-3
+        assert any("held at their positions: torso_lift_joint 0.2" in t for _, t in world.notes)
+    finally:
+        world.close()
+    with pytest.raises(ValueError, match="initial_positions names nosuch_joint: not a joint"):
+        _world(vendor, initial_positions={"nosuch_joint": 0.1})
+
+
+def test_rest_positions_clamp_to_the_limits(vendor):
+    import xml.etree.ElementTree as ET
+
+    rest = rest_positions(ET.fromstring(vendor.read_text()), {vr.TORSO: 1.0,
+                                                              "head_pan_joint": -3.0})
+    assert rest[vr.TORSO] == 0.35 and rest["head_pan_joint"] == -1.57
+    assert rest["l_wheel_joint"] == 0.0
+
+
+def test_a_wheel_in_the_air_is_named(tmp_path, monkeypatch):
+    """Wheels 5 mm above the caster feet: the model gives them nothing at rest and says so
+    (one warning per wheel); the sim logs it as a warning."""
+    path = vr.install(tmp_path, wheel_lift=0.005)
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path))
+    c = ground_contacts(path.read_text(), "base_link", WHEELS)
+    lines = c.light_wheels(WHEELS)
+    assert len(lines) == 2 and "'l_wheel_joint' carries 0.0 %" in lines[0]
+    world = _world(path)
+    try:
+        assert sum(level == "warning" and "hardly touches" in t
+                   for level, t in world.notes) == 2
+    finally:
+        world.close()
+
+
+def test_a_massless_root_with_nothing_fixed_below_is_still_refused(tmp_path):
+    """The KDL root is accepted because base_link (70 kg) is fixed to it; a massless root
+    with only moving children stays refused (PyBullet would weld it to the world)."""
+    text = vr.urdf().replace('type="fixed"><parent link="base_footprint"/>',
+                             'type="prismatic"><parent link="base_footprint"/>', 1)
+    text = text.replace('<child link="base_link"/><origin xyz="0 0 0.076" rpy="0 0 0"/>',
+                        '<child link="base_link"/><origin xyz="0 0 0.076" rpy="0 0 0"/>'
+                        '<axis xyz="0 0 1"/><limit lower="0" upper="0" effort="1" '
+                        'velocity="1"/>', 1)
+    vr.write_meshes(tmp_path)
+    path = tmp_path / "rootless.urdf"
+    path.write_text(text)
+    with pytest.raises(RobotBuildError, match="has no mass, nor any link fixed to it"):
+        _world(path)
