@@ -50,6 +50,10 @@ platform_controller:
     stability.driver_brake: 1.0
     # the acceleration limit [m/s^2] in every direction until the URDF and the joint states have come (of the centre of mass, taken 0.1 m behind the axle: at 1 m/s^2 the turn rate's change within 10 rad/s^2, a turn held at up to 0.4 m/s^2 with the default yaw_reserve) (in [0.001, 100])
     stability.fallback_accel: 1.0
+    # the arm's joints: the base's motion is kept where the torques it demands of them (at their measured pose) stay within each joint's <limit effort> less its gravity torque and arm_reserve; empty: no such bound (at least 0 elements)
+    stability.arm_joints: ["arm_joint_1", "arm_joint_2", "arm_joint_3"]
+    # the fraction of each arm joint's torque limit kept for the arm's own control (the base's motion may take the rest beyond gravity) (in [0, 0.95])
+    stability.arm_reserve: 0.3
     # the URDF link the commands move
     stability.base_link: "base_link"
     # the URDF's driven wheel joints (their links' contacts) (at least 1 elements)

@@ -49,25 +49,46 @@ from smc_platform_controller.stability import Margins
 EDGE = 1e-9
 
 Interval = tuple[float, float]
-Accel = tuple[float, float]
+#: The base's motion as the envelope sees it, ``(v', alpha, omega^2, v omega)``: the centre
+#: of mass's acceleration (S5a) and the arm's coupling torques (S8) are linear in these.
+Features = tuple[float, float, float, float]
+#: A line of features ``f0 + t df``: the eight numbers ``(*f0, *df)``.
+Line = tuple[float, float, float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class TorqueBounds:
+    """(S8) at one pose of the arm: the coupling torques ``tau_c = K f`` the base's motion
+    ``f`` demands of the arm joints (rows of ``K``: one per joint) must stay within
+    ``[lo, hi]`` (the joint's limit less its gravity torque and the reserve), each row taken
+    relative to ``scale`` (the joint's limit: the tolerance EDGE is then a fraction of it)."""
+
+    K: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    scale: np.ndarray
 
 
 @dataclass(frozen=True)
 class Envelope:
     """(S5) for one configuration of the arm: ``c`` the centre of mass (x, y), ``k = s h/g``
-    for the support polygon; with ``traction`` (S2b) also ``c - k_traction a`` inside it.
-    Polygons counter-clockwise."""
+    for the support polygon; with ``traction`` (S2b) also ``c - k_traction a`` inside it;
+    with ``torque`` the arm's coupling torques within their bounds (S8). Polygons
+    counter-clockwise. Every condition is a half-space of the features ``f`` (``w . f + b
+    >= 0``)."""
 
     polygon: np.ndarray
     c: np.ndarray
     k: float
     traction: np.ndarray | None = None
     k_traction: float = 0.0
+    torque: TorqueBounds | None = None
 
     def __post_init__(self) -> None:
         # Python floats: the spans are taken a dozen times per command, and numpy's scalar
         # indexing is slow. Each edge as a half-plane n . z <= b (outward unit n, b with
-        # EDGE), for z = c - k a: k n . a >= n . c - b, kept as (k n_x, k n_y, b - n . c).
+        # EDGE), for z = c - k a: k n . a >= n . c - b; a = (f1 - f2 c_y - f3 c_x,
+        # f4 + f2 c_x - f3 c_y) (S5a) makes it a half-space of f.
         cx, cy = float(self.c[0]), float(self.c[1])
         regions = [(self.polygon, self.k)]
         if self.traction is not None:
@@ -78,34 +99,47 @@ class Envelope:
             for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1], strict=True):
                 nx, ny = by - ay, ax - bx
                 norm = math.hypot(nx, ny)
-                nx, ny = nx / norm, ny / norm
-                planes.append((k * nx, k * ny, nx * ax + ny * ay + EDGE - nx * cx - ny * cy))
+                kx, ky = k * nx / norm, k * ny / norm
+                planes.append((kx, ky * cx - kx * cy, -kx * cx - ky * cy, ky,
+                               (nx * ax + ny * ay) / norm + EDGE - (nx * cx + ny * cy) / norm))
+        t = self.torque
+        if t is not None:
+            for row, lo, hi, scale in zip(t.K, t.lo, t.hi, t.scale, strict=True):
+                w = [float(v) / float(scale) for v in row]
+                planes.append((*w, EDGE - float(lo) / float(scale)))
+                planes.append((*(-v for v in w), EDGE + float(hi) / float(scale)))
         object.__setattr__(self, "_planes", tuple(planes))
-        # how far [m] the ZMP moves per (rad/s)^2 of spin: the linearised spin's error bound
-        object.__setattr__(self, "spin_error", max(k for _, k in regions) * math.hypot(cx, cy))
+        # how far a plane moves per (rad/s)^2 of spin: the linearised spin's error bound
+        object.__setattr__(self, "spin_error", max(abs(p[2]) for p in planes))
         object.__setattr__(self, "cx", cx)
         object.__setattr__(self, "cy", cy)
+        # the yaw acceleration the envelope bears at rest, either way: a yaw reserve beyond
+        # half of it (an arm too weak for the reserve asked) would leave no command at all
+        rest = self.span((0.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0))
+        object.__setattr__(self, "alpha_room",
+                           0.0 if rest is None else max(0.5 * min(-rest[0], rest[1]), 0.0))
 
     @classmethod
     def of(cls, margins: Margins, polygon: np.ndarray, safety: float,
-           traction: np.ndarray | None = None, traction_safety: float = 1.0) -> Envelope:
+           traction: np.ndarray | None = None, traction_safety: float = 1.0,
+           torque: TorqueBounds | None = None) -> Envelope:
         h, g = margins.height, margins.gravity
         return cls(polygon, margins.com[:2].copy(), safety * h / g, traction,
-                   traction_safety * h / g)
+                   traction_safety * h / g, torque)
 
-    def span(self, a0: Accel, da: Accel) -> Interval | None:
-        """The ``t`` for which the acceleration ``a0 + t da`` keeps the ZMP inside every
-        region (S5): an interval (unbounded along an open direction), or None."""
-        return self.window(((a0[0], a0[1], da[0], da[1]),))
+    def span(self, f0: Features, df: Features) -> Interval | None:
+        """The ``t`` for which the motion ``f0 + t df`` keeps every condition (S5, S8): an
+        interval (unbounded along an open direction), or None."""
+        return self.window(((*f0, *df),))
 
-    def window(self, lines: Sequence[tuple[float, float, float, float]]) -> Interval | None:
-        """The ``t`` for which every line ``(a0_x, a0_y, da_x, da_y)`` of accelerations
-        ``a0 + t da`` keeps the ZMP inside every region (S5), or None."""
+    def window(self, lines: Sequence[Line]) -> Interval | None:
+        """The ``t`` for which every line ``f0 + t df`` of motions keeps every condition
+        (S5, S8), or None."""
         lo, hi = -math.inf, math.inf
-        for kx, ky, base in self._planes:
-            for a0x, a0y, dx, dy in lines:
-                nd = -(kx * dx + ky * dy)
-                room = base + kx * a0x + ky * a0y
+        for w1, w2, w3, w4, base in self._planes:
+            for a1, a2, a3, a4, d1, d2, d3, d4 in lines:
+                nd = -(w1 * d1 + w2 * d2 + w3 * d3 + w4 * d4)
+                room = base + w1 * a1 + w2 * a2 + w3 * a3 + w4 * a4
                 if nd > 0.0:
                     if room < hi * nd:
                         hi = room / nd
@@ -116,24 +150,25 @@ class Envelope:
                     return None
         return (lo, hi) if lo <= hi else None
 
-    def contains(self, *accels: Accel) -> bool:
-        """Whether every acceleration of ``accels`` keeps the ZMP inside every region."""
-        return all(base + kx * ax + ky * ay >= 0.0 for kx, ky, base in self._planes
-                   for ax, ay in accels)
+    def contains(self, *motions: Features) -> bool:
+        """Whether every motion of ``motions`` keeps every condition."""
+        return all(base + w1 * f1 + w2 * f2 + w3 * f3 + w4 * f4 >= 0.0
+                   for w1, w2, w3, w4, base in self._planes for f1, f2, f3, f4 in motions)
 
     def forward(self, lateral: float) -> Interval:
         """The interval of the centre of mass's forward acceleration with its lateral one at
-        ``lateral`` (``(0, 0)``: none is safe)."""
-        return self.span((0.0, lateral), (1.0, 0.0)) or (0.0, 0.0)
+        ``lateral``, the base not turning faster or slower (``(0, 0)``: none is safe)."""
+        return self.span((0.0, 0.0, 0.0, lateral), (1.0, 0.0, 0.0, 0.0)) or (0.0, 0.0)
 
     def lateral(self, forward: float) -> Interval:
-        """The interval of the lateral acceleration with the forward one at ``forward``."""
-        return self.span((forward, 0.0), (0.0, 1.0)) or (0.0, 0.0)
+        """The interval of the lateral acceleration (``v omega``, the spin negligible) with
+        the forward one at ``forward``."""
+        return self.span((forward, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)) or (0.0, 0.0)
 
-    def accel(self, v_dot: float, alpha: float, v: float, w: float) -> Accel:
-        """(S5a): the centre of mass's acceleration."""
-        cx, cy, w2 = self.cx, self.cy, w * w
-        return v_dot - alpha * cy - w2 * cx, v * w + alpha * cx - w2 * cy
+    @staticmethod
+    def motion(v_dot: float, alpha: float, v: float, w: float) -> Features:
+        """The features of the base at ``(v, w)`` accelerating at ``(v_dot, alpha)``."""
+        return v_dot, alpha, w * w, v * w
 
 
 #: The least deceleration [m/s^2] of a stop (S7) where none keeps the ZMP inside (the arm
@@ -159,12 +194,12 @@ def _turn_rate(env: Envelope, v0: float, w0: float, w: float, dt: float, brakes:
     command held with ``alpha_r`` either way after it, and the braking; ``omega^2``
     linearised about ``w0`` (``2 w0 omega - w0^2``), then the result checked with the spin
     as it is (``(omega - w0)^2 |c|`` more: the change halved until it holds)."""
-    cx, cy, w2 = env.cx, env.cy, w0 * w0
-    spin = (-2.0 * w0 * cx, v0 - 2.0 * w0 * cy)     # d a / d omega but for the step's alpha
-    lines = [(w0 * cy / dt + w2 * cx, -w0 * cx / dt + w2 * cy,
-              spin[0] - cy / dt, spin[1] + cx / dt)]
-    lines += [(-r * cy + w2 * cx, r * cx + w2 * cy, *spin) for r in (alpha_r, -alpha_r)]
-    lines += [(b + w2 * cx, w2 * cy, *spin) for b in brakes]
+    w2 = w0 * w0
+    # omega^2 ~ 2 w0 omega - w0^2 and v omega = v0 omega: each line f0 + omega df
+    spin = (0.0, 0.0, 2.0 * w0, v0)
+    lines = [(0.0, -w0 / dt, -w2, 0.0, 0.0, 1.0 / dt, 2.0 * w0, v0)]
+    lines += [(0.0, r, -w2, 0.0, *spin) for r in (alpha_r, -alpha_r)]
+    lines += [(b, 0.0, -w2, 0.0, *spin) for b in brakes]
     span = env.window(lines)
     lo, hi = sorted((w0, w))
     if span is None or max(span[0], lo) > min(span[1], hi):
@@ -173,7 +208,7 @@ def _turn_rate(env: Envelope, v0: float, w0: float, w: float, dt: float, brakes:
         target = _clip(w0, *span) if span is not None else 0.0
         return w0 + _clip(target - w0, -alpha_r * dt, alpha_r * dt)
     w_new = _clip(_clip(w, *span), lo, hi)   # toward the law's, never away
-    acc = env.accel
+    acc = env.motion
     for _ in range(8):
         if (w_new - w0) ** 2 * env.spin_error <= EDGE:   # within the edge's tolerance
             return w_new
@@ -188,17 +223,21 @@ def _turn_rate(env: Envelope, v0: float, w0: float, w: float, dt: float, brakes:
 def limit(env: Envelope, v0: float, w0: float, v: float, w: float, dt: float,
           driver_brake: float, alpha_r: float = 6.0) -> tuple[float, float, bool]:
     """(S6): the command ``(v, w)`` after ``(v0, w0)`` sent ``dt`` earlier, kept inside the
-    envelope with ``alpha_r`` [rad/s^2] of yaw acceleration in reserve; and whether it had to
-    change. The turn rate first (the speed held), then the speed (the turn rate found)."""
+    envelope with ``alpha_r`` [rad/s^2] of yaw acceleration in reserve (at most half of what
+    the envelope bears at rest: an arm's torque bound, S8, can bear less than the reserve
+    asked); and whether it had to change. The turn rate first (the speed held), then the
+    speed (the turn rate found)."""
     dt = max(dt, 1e-6)
+    alpha_r = min(alpha_r, env.alpha_room)
     brakes = _brakes(v0, v, driver_brake)
     w_new = _turn_rate(env, v0, w0, w, dt, brakes, alpha_r)
-    # v, omega as found: this step, the command held with alpha_r either way, braking
-    cx, cy, w2 = env.cx, env.cy, w_new * w_new
+    # v, omega as found: this step, the command held with alpha_r either way, braking;
+    # each line f0 + v df
+    w2 = w_new * w_new
     alpha = (w_new - w0) / dt
-    lines = [(-v0 / dt - alpha * cy - w2 * cx, alpha * cx - w2 * cy, 1.0 / dt, w_new)]
-    lines += [(-r * cy - w2 * cx, r * cx - w2 * cy, 0.0, w_new) for r in (alpha_r, -alpha_r)]
-    lines += [(b - w2 * cx, -w2 * cy, 0.0, w_new) for b in brakes]
+    lines = [(-v0 / dt, alpha, w2, 0.0, 1.0 / dt, 0.0, 0.0, w_new)]
+    lines += [(0.0, r, w2, 0.0, 0.0, 0.0, 0.0, w_new) for r in (alpha_r, -alpha_r)]
+    lines += [(b, 0.0, w2, 0.0, 0.0, 0.0, 0.0, w_new) for b in brakes]
     span = env.window(lines)
     if span is not None and span[0] <= v0 <= span[1]:
         v_new = _clip(v, *span)
@@ -213,16 +252,15 @@ def brake_step(env: Envelope, v0: float, w0: float, dt: float, alpha: float = 4.
     """(S7): one step of a stop from ``(v0, w0)``: ``v`` toward zero at the largest safe
     deceleration (at least :data:`BRAKE_FLOOR`), ``omega`` scaled with it (``alpha = omega
     v'/v`` in S5a too); a turn on the spot slows at ``alpha`` or what S5a bears, if less."""
-    cx, cy = env.cx, env.cy
-    a0 = env.accel(0.0, 0.0, v0, w0)
+    f0 = env.motion(0.0, 0.0, v0, w0)
     if abs(v0) > 1e-9:
         # decelerating at d: v' = -d sgn(v0) and, the curvature kept, alpha = -(w0/|v0|) d
         u, r = math.copysign(1.0, v0), w0 / abs(v0)
-        span = env.span(a0, (-u + r * cy, -r * cx))
+        span = env.span(f0, (-u, -r, 0.0, 0.0))
         decel = max(span[1] if span else 0.0, BRAKE_FLOOR)
         v = max(abs(v0) - decel * dt, 0.0) * u
         return v, w0 * v / v0
     u = math.copysign(1.0, w0)
-    span = env.span(a0, (u * cy, -u * cx))   # alpha = -u d on the spot
+    span = env.span(f0, (0.0, -u, 0.0, 0.0))   # alpha = -u d on the spot
     slow = min(alpha, max(span[1] if span else 0.0, BRAKE_FLOOR))
     return 0.0, u * max(abs(w0) - slow * dt, 0.0)

@@ -21,8 +21,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from mm_description.robots import PAPER_ROBOT
 from smc_core.params import ParamSpec, ParamValues
-from smc_platform_controller.motion_limits import Envelope, brake_step, limit
+from smc_platform_controller.arm_load import ArmLoad, ArmLoadError
+from smc_platform_controller.motion_limits import Envelope, TorqueBounds, brake_step, limit
 from smc_platform_controller.stability import StabilityError, StabilityModel
 from smc_ros import wire
 from smc_ros.qos import DESCRIPTION, POLLED_IN
@@ -51,6 +53,13 @@ STABILITY_SPECS: tuple[ParamSpec, ...] = (
               "0.1 m behind the axle: at 1 m/s^2 the turn rate's change within 10 rad/s^2, "
               "a turn held at up to 0.4 m/s^2 with the default yaw_reserve)",
               lo=1e-3, hi=100.0),
+    ParamSpec("arm_joints", list(PAPER_ROBOT.arm_joints), "the arm's joints: the base's "
+              "motion is kept where the torques it demands of them (at their measured pose) "
+              "stay within each joint's <limit effort> less its gravity torque and "
+              "arm_reserve; empty: no such bound", min_length=0, read_only=True, item=str),
+    ParamSpec("arm_reserve", 0.3, "the fraction of each arm joint's torque limit kept for the "
+              "arm's own control (the base's motion may take the rest beyond gravity)",
+              lo=0.0, hi=0.95, read_only=True),
     ParamSpec("base_link", "base_link", "the URDF link the commands move", read_only=True),
     ParamSpec("wheel_joints", ["left_wheel_joint", "right_wheel_joint"], "the URDF's driven "
               "wheel joints (their links' contacts)", min_length=1, read_only=True),
@@ -91,6 +100,8 @@ class StabilityInput:
         self._node, self.values = node, v
         self._by_stamp, self._state_time = by_stamp, state_time
         self.model: StabilityModel | None = None
+        #: (S8) the arm's torque bounds (None: no arm named, or it could not be modelled).
+        self.arm: ArmLoad | None = None
         self.envelope = box(v.fallback_accel)
         self._joints: deque[tuple[float, tuple, tuple]] = deque(maxlen=8)
         self._updated = -math.inf
@@ -125,6 +136,23 @@ class StabilityInput:
                  + self.model.found.summary(v.wheel_joints))
         for line in self.model.found.light_wheels(v.wheel_joints):
             log.warning(f"stability: {line}")
+        self.arm = self._arm_load(msg.data)
+
+    def _arm_load(self, urdf: str) -> ArmLoad | None:
+        v, log = self.values, self._node.get_logger()
+        if not v.arm_joints:
+            return None
+        try:
+            arm = ArmLoad(urdf, v.base_link, v.arm_joints, v.arm_reserve, self.model.gravity)
+        except ArmLoadError as exc:
+            log.error(f"stability: no arm-torque bound: {exc}")
+            return None
+        if arm.unlimited:
+            log.warning("stability: no <limit effort> in the URDF for "
+                        f"{', '.join(arm.unlimited)}: their torques are not bounded")
+        log.info(f"stability: the base's motion kept within the arm's torque limits less "
+                 f"{100 * v.arm_reserve:.0f} % ({', '.join(arm.joints)})")
+        return arm
 
     def _on_joints(self, msg: wire.JointStateView) -> None:
         if self.model is None or len(msg.position) != len(msg.name):
@@ -155,8 +183,22 @@ class StabilityInput:
         v = self.values
         self.envelope = Envelope.of(margins, self.model.polygon, v.safety_factor,
                                     self.model.traction if v.traction else None,
-                                    v.traction_factor)
+                                    v.traction_factor, self._torque(joints))
         self._updated = t
+
+    def _torque(self, joints: dict[str, float]) -> TorqueBounds | None:
+        """(S8) at the arm's measured pose (its other joints locked where measured)."""
+        if self.arm is None:
+            return None
+        missing = [n for n in self.arm.joints if n not in joints]
+        if missing:
+            self._node.get_logger().warning(
+                f"stability: /joint_states lacks {', '.join(missing)}: no arm-torque bound "
+                "this update", throttle_duration_sec=5.0)
+            return None
+        wheels = self.values.wheel_joints   # their angles change nothing: no rebuilds
+        self.arm.lock({n: q for n, q in joints.items() if n not in wheels})
+        return self.arm.bounds([joints[n] for n in self.arm.joints])
 
     def limit(self, t: float, v: float, w: float, measured: tuple[float, float],
               gap: float) -> tuple[float, float, bool]:
