@@ -6,7 +6,11 @@ glue, as in the loop over DDS where nobody reads ``~/state``. What stays of a co
 step once the executor and publishing are taken away. And the sim's codec (``sim_codec``):
 its two commands decoded and taken, its two states encoded.
 
-    python bench/own_work.py [STEPS]
+    python bench/own_work.py [STEPS] [ROBOT]   # ROBOT: paper (default) or iiwa
+
+On the iiwa (7-DOF) the platform controller bounds the base's motion by the arm's torque
+limits too (eq. S8: ``stability.arm_joints`` the iiwa's): the step #37 asks at most 100 us
+(median) of.
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
-def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, float]]:
+def measure(steps: int = 3000, warmup: int = 200, robot: str = "paper"
+            ) -> dict[str, tuple[float, float]]:
     """Per controller: the mean and the median [us] of its work per step, over ``steps``
     steps after ``warmup``; and the sim's codec: ``sim_codec`` (its two commands decoded and
     taken, its two states encoded), the work any sim does per step beside its physics."""
@@ -45,8 +50,13 @@ def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, floa
 
     total = steps + warmup
     names = {"platform_controller": PlatformControllerNode, "arm_controller": ArmControllerNode}
+    from mm_description.robots import ROBOTS
+
+    make_pf, make_arm, make_sim = scenario.ROBOTS[robot]
+    arm_joints = list(ROBOTS["iiwa" if robot == "iiwa" else "paper"].arm_joints)
     pf, arm, sim_params = scenario.stamped(   # as the demo runs them
-        scenario.platform_params(), scenario.arm_params(), scenario.sim_params(total * 1e-3 + 1.0))
+        make_pf(**{"stability.arm_joints": arm_joints}), make_arm(),
+        make_sim(total * 1e-3 + 1.0))
     params = {"platform_controller": pf, "arm_controller": arm}
     sim = TestableNode(SimNode, sim_params)
     nodes = {n: TestableNode(cls, params[n]) for n, cls in names.items()}
@@ -88,7 +98,8 @@ def measure(steps: int = 3000, warmup: int = 200) -> dict[str, tuple[float, floa
 
 def main() -> int:
     steps = int(sys.argv[1]) if len(sys.argv) > 1 else 3000
-    for name, (mean, median) in measure(steps).items():
+    robot = sys.argv[2] if len(sys.argv) > 2 else "paper"
+    for name, (mean, median) in measure(steps, robot=robot).items():
         print(f"{name} {mean:.1f} {median:.1f}")
     return 0
 

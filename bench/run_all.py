@@ -577,6 +577,16 @@ def bench_own_work(steps: int = 3000) -> dict[str, float]:
                 if name == "sim_codec" else "")
         print(f"   {name}: mean {mean:.0f} us, median {median:.0f} us"
               + (f" ({what})" if what else ""))
+    iiwa = subprocess.run([sys.executable, str(Path(__file__).parent / "own_work.py"),
+                           str(sized(steps)), "iiwa"], capture_output=True, text=True,
+                          timeout=300)
+    found = re.search(r"^platform_controller ([0-9.]+) ([0-9.]+)$", iiwa.stdout, re.M)
+    if found:
+        print(f"   platform_controller on the iiwa (7 joints, the base's motion within their "
+              f"torque limits, S8): mean {float(found.group(1)):.0f} us, median "
+              f"{float(found.group(2)):.0f} us (target: median 100)")
+    else:
+        print(f"   own_work.py iiwa failed: {iiwa.stderr.strip()[-300:]}")
     return {name: mean for name, (mean, _) in figures.items()}
 
 

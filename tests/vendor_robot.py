@@ -197,9 +197,12 @@ def sim_params(path: str, **extra) -> dict:
 
 def platform_params(**extra) -> dict:
     """The platform controller's: the wheel joints, no casters (found from the URDF), the
-    robot's own speed limits."""
+    robot's own speed and acceleration limits (its driver's: the simulator's wheel motors
+    change speed at up to 20 rad/s^2, 1.52 m/s^2 at this radius, shared by v' and
+    alpha * separation / 2: 0.75 + 4 * 0.18 = 1.47)."""
     return {"stability.wheel_joints": [*LEFT, *RIGHT], "stability.caster_links": [],
-            "limits.v_max": 1.0, "limits.omega_max": 1.5, **extra}
+            "limits.v_max": 1.0, "limits.omega_max": 1.5, "limits.a_max": 0.75,
+            "limits.alpha_max": 4.0, **extra}
 
 
 def arm_params(**extra) -> dict:

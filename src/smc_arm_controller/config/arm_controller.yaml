@@ -104,6 +104,8 @@ arm_controller:
     ntsm.Ks: [20.0]
     # boundary-layer width of sat(s/phi); 0 = pure sgn(s) (in [0, 10])
     ntsm.phi: 0.01
+    # keep each joint's reaching acceleration e''* within what its torque limit leaves after the model's torque for the reference (and the base's coupling): a weak joint then follows the sliding mode at the acceleration it can make, not bang-bang between its limits (false: the law as published, its torque clamped afterwards)
+    ntsm.bounded: true
     # diagonal of the surface gain C of s = e' + C e; one value per joint, or one for all (in [0, 10000]; at least 1 elements)
     linear.C: [15.0]
     # reaching law (one of sat, super_twisting)

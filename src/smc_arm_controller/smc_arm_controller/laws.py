@@ -119,9 +119,13 @@ class ArmLaw(Law):
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
         e, e_dot = q - q_d, dq - dq_d
+        coupled = base is not None and self.COUPLED and not base.still
+        #: The coupling feed-forward of this step (C2; zeros without one): seen by a law
+        #: that bounds its own acceleration to what the actuators have left.
+        self.feed_forward = self.model.coupling(q, dq, base) if coupled else np.zeros(self.n)
         tau_raw, s = self.raw(q, dq, e, e_dot, ddq_d, dt)
-        if base is not None and self.COUPLED and not base.still:
-            tau_raw = tau_raw + self.model.coupling(q, dq, base)
+        if coupled:
+            tau_raw = tau_raw + self.feed_forward
         tau, saturated = clamp(tau_raw, self.torque_limits)
         return ArmLawOutput(tau=tau, tau_raw=tau_raw, saturated=saturated, s=s,
                             e=e, e_dot=e_dot)
@@ -190,10 +194,19 @@ class NtsmLaw(ArmLaw):
         _joints("Ks", 20.0, "proportional reaching gain Ks [rad/s^2 per rad of s]", 0.0, 1e5),
         ParamSpec("phi", 0.01, "boundary-layer width of sat(s/phi); 0 = pure sgn(s)",
                   lo=0.0, hi=10.0),
+        ParamSpec("bounded", True, "keep each joint's reaching acceleration e''* within what "
+                  "its torque limit leaves after the model's torque for the reference (and "
+                  "the base's coupling): a weak joint then follows the sliding mode at the "
+                  "acceleration it can make, not bang-bang between its limits (false: the "
+                  "law as published, its torque clamped afterwards)"),
     )
 
-    def configure(self, beta, p, q, K, Ks, phi) -> None:
+    #: The share of each torque limit the bounded reaching acceleration may use.
+    AUTHORITY = 0.95
+
+    def configure(self, beta, p, q, K, Ks, phi, bounded) -> None:
         _check_pq({"p": p, "q": q})
+        self.bounded = bool(bounded)
         self.beta = self.vector("beta", beta)
         self.pq = p / q
         self.K = self.vector("K", K)
@@ -209,7 +222,21 @@ class NtsmLaw(ArmLaw):
                - self.K * switching(s, self.phi) - self.Ks * s)
         m = self.model
         tau = m.inverse_dynamics(q, dq, ddq_d + dde)
-        return tau, s
+        limit = self.AUTHORITY * self.torque_limits
+        ff = getattr(self, "feed_forward", 0.0)
+        if not self.bounded or np.all(np.abs(tau + ff) <= limit):
+            return tau, s   # within the actuators (the common case): the law as published
+        # (N1) tau0 = R q_d'' + C q' + g (+ the coupling added by compute): what the
+        # reference needs; each joint's e''* within (+-a L - tau0 - ff) / R_ii, a side
+        # already past its limit held at zero (the law may only ease that joint)
+        tau0 = m.inverse_dynamics(q, dq, ddq_d)
+        R = m.R(q)
+        diag = np.diag(R)
+        rest = tau0 + ff
+        lo = np.minimum((-limit - rest) / diag, 0.0)
+        hi = np.maximum((limit - rest) / diag, 0.0)
+        dde = np.clip(dde, lo, hi)
+        return tau0 + R @ dde, s
 
 
 class LinearLaw(ArmLaw):
