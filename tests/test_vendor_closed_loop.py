@@ -32,8 +32,6 @@ def run_vendor(procs, probe, prefix, v_r: float, omega_r: float, duration: float
     arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
     probe.subscribe("/joint_states", JointState, qos=QoSProfile(depth=10))
-    from nav_msgs.msg import Odometry
-    odom = probe.subscribe("/odom", Odometry, qos=BIG)
     pf_params, arm_params, sim_params = scenario.stamped(
         vr.platform_params(**{"law": "smc", "reference.type": "circle",
                               "reference.v_r": v_r, "reference.omega_r": omega_r,
@@ -73,15 +71,6 @@ def run_vendor(procs, probe, prefix, v_r: float, omega_r: float, duration: float
                "saturated": dict(zip(vr.ARM, sat.round(4).tolist(), strict=True)),
                "arm_log": arm.output()[-2000:], "pf_log": pf.output()[-2000:]}
     print({k: v for k, v in figures.items() if not k.endswith("_log")})
-    if os.environ.get("VENDOR_DUMP"):
-        import json
-        with open(os.environ["VENDOR_DUMP"], "w") as fh:
-            json.dump({"arm": [(t_of(s), list(s.output), list(s.output_raw), list(s.error))
-                               for s in arm_ok],
-                       "pf": [(t_of(s), list(s.output), list(s.output_raw), list(s.error))
-                              for s in pf_ok],
-                       "odom": [(t_of(m), m.twist.twist.linear.x, m.twist.twist.angular.z)
-                                for m in odom]}, fh)
     return figures
 
 
@@ -100,10 +89,7 @@ def test_the_vendor_robot_drives_its_circle_with_its_arm_held(procs, probe, tmp_
     Measured: largest tilt 0.0030 / 0.0033 rad, the arm's max |e| after 2 s 3.2e-4 / 6.5e-4
     rad, no arm joint saturated, the platform's max |e| at the end 0.0027 / 0.020 (within
     0.05 for good from 4.37 s / 5.18 s)."""
-    arm = ({"base_motion.source": os.environ["VENDOR_SOURCE"],
-            "base_motion.cmd_vel_stamped": True} if os.environ.get("VENDOR_SOURCE")
-           else FEED_FORWARD)
-    f = run_vendor(procs, probe, tmp_path, rate, rate, arm=arm, start=start)
+    f = run_vendor(procs, probe, tmp_path, rate, rate, arm=FEED_FORWARD, start=start)
     assert f["tilt"] < 0.05
     assert f["arm_after_2s"] < 1e-2
     assert max(f["saturated"].values()) < 0.05
