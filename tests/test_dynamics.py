@@ -140,3 +140,27 @@ def test_per_joint_gains_broadcast_or_are_refused_with_the_count(iiwa):
         make_law("ctc", iiwa, [200.0, 200.0, 100.0])
     with pytest.raises(ValueError, match=r"law paper is the 3-DOF arm's .* 7 joints: use ntsm"):
         make_law("paper", iiwa, [300.0])
+
+
+def test_the_other_joints_are_taken_where_measured():
+    """#37: of the vendor-style robot's other joints the torso (below the arm) and the fingers
+    (on it) change the arm's dynamics, the head and the wheels do not; the model takes them
+    where measured, rebuilt only when one moved (a lifted torso leaves gravity's torques on
+    the arm as they were: it only translates the arm)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    import vendor_robot as vr
+
+    m = PinocchioModel(vr.urdf("/nowhere"), vr.ARM)
+    assert set(m.others) == {vr.TORSO, "l_gripper_finger_joint", "r_gripper_finger_joint"}
+    q = np.zeros(len(vr.ARM))
+    q[1] = -0.5
+    g0 = m.g(q)
+    assert m.lock({vr.TORSO: 0.3, "l_wheel_joint": 5.0}) is True
+    assert np.allclose(m.g(q), g0)
+    assert m.lock({vr.TORSO: 0.3 + 1e-6}) is False
+    assert m.lock({vr.TORSO: 0.3, "l_gripper_finger_joint": 0.05,
+                   "r_gripper_finger_joint": 0.05}) is True
+    assert m.locked["l_gripper_finger_joint"] == 0.05

@@ -18,7 +18,7 @@ the gravity torques ``g(q)``, and the inverse and forward dynamics of
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -81,6 +81,11 @@ class PinocchioModel:
             if full.joints[full.getJointId(j)].nv != 1:
                 raise ModelError(f"joint {j} is not a revolute, continuous or prismatic "
                                  "joint (one degree of freedom)")
+        self._full, self._planar_full, self._gravity = full, planar, gravity
+        #: The other joints that move the arm's links or ride on them (a torso below, fingers
+        #: above; not the wheels): locked where measured (:meth:`lock`), zero until then.
+        self.others = _related(full, self.joints)
+        self.locked: dict[str, float] = {}
         self._fixed = Chain(pin, full, self.joints, gravity, 0)
         self.model, self.data = self._fixed.model, self._fixed.data
         self.n = len(self.joints)
@@ -96,6 +101,21 @@ class PinocchioModel:
             self.no_coupling = str(exc)
         else:
             self._to_root = planar_map(pin, X)
+
+    def lock(self, positions: Mapping[str, float], tolerance: float = 1e-4) -> bool:
+        """The other joints (:attr:`others`) at their measured ``positions``: the chains are
+        rebuilt when one moved more than ``tolerance`` [rad or m]; whether they were."""
+        now = {n: float(positions[n]) for n in self.others if n in positions}
+        if all(abs(now.get(n, 0.0) - self.locked.get(n, 0.0)) <= tolerance
+               for n in {*now, *self.locked}):
+            return False
+        pin = self._pin
+        self._fixed = Chain(pin, self._full, self.joints, self._gravity, 0, now)
+        self.model, self.data = self._fixed.model, self._fixed.data
+        if self._planar is not None:
+            self._planar = Chain(pin, self._planar_full, self.joints, self._gravity, 3, now)
+        self.locked = now
+        return True
 
     # -- the interface -----------------------------------------------------------------------
     def configuration(self, q) -> np.ndarray:
@@ -157,3 +177,22 @@ class PinocchioModel:
         f = self._fixed
         return self._pin.aba(self.model, self.data, f.configuration(q), f.velocity(qd),
                              f.velocity(tau))[f.order]
+
+
+def _related(model, joints: Sequence[str]) -> tuple[str, ...]:
+    """The movable joints of ``model`` other than ``joints`` that are ancestors or
+    descendants of one of them (their positions change the arm's dynamics)."""
+    names = list(model.names)
+    arm = {model.getJointId(j) for j in joints}
+
+    def chain(i: int) -> set[int]:
+        out = set()
+        while i > 0:
+            out.add(i)
+            i = model.parents[i]
+        return out
+
+    ancestors = set().union(*(chain(i) for i in arm))
+    return tuple(names[i] for i in range(1, len(names))
+                 if i not in arm and model.joints[i].nq > 0
+                 and (i in ancestors or chain(i) & arm))

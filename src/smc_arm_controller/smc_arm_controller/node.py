@@ -271,6 +271,10 @@ class ArmControllerNode(SlidingModeControllerNode):
                 self.reject_input(parsed, msg.header)
                 return
             q, dq = parsed
+            others = getattr(self.model, "others", ())
+            if others:   # a torso, fingers: the model takes them where measured
+                where = {n: i for i, n in enumerate(names)}
+                self.model.lock({n: msg.position[where[n]] for n in others if n in where})
             t, dt = self.accept_input(msg.header)
             self._last_q = q
             desired, task = self._desired(t, dt, q)
