@@ -180,3 +180,25 @@ def test_a_massless_root_with_nothing_fixed_below_is_still_refused(tmp_path):
     path.write_text(text)
     with pytest.raises(RobotBuildError, match="has no mass, nor any link fixed to it"):
         _world(path)
+
+
+def test_the_arm_controller_takes_the_torso_where_measured(make_node):
+    """The arm controller on the vendor robot's URDF (from /robot_description): a joint state
+    with the torso lifted 0.2 m and the fingers open locks its model's chain there; the head
+    and the wheels are no part of the arm's model."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from smc_arm_controller.node import ArmControllerNode
+
+    n = make_node(ArmControllerNode, **vr.arm_params(**{"rejoin.gap": 0.0}))
+    n.feed("/robot_description", String(data=vr.urdf("/nowhere")))
+    names = [*WHEELS, *vr.ARM, *vr.OTHERS]
+    position = [3.0, -2.0, *[0.0] * len(vr.ARM), 0.2, 0.5, 0.1, 0.04, 0.04]
+    msg = JointState(name=names, position=position, velocity=[0.0] * len(names),
+                     effort=[0.0] * len(names))
+    msg.header.stamp.sec = 1
+    n.feed("/joint_states", msg)
+    model = n.node.model
+    assert model.locked == {vr.TORSO: 0.2, "l_gripper_finger_joint": 0.04,
+                            "r_gripper_finger_joint": 0.04}

@@ -28,7 +28,7 @@ arm_controller:
     publish_state: true
     # time of a state input: its header stamp (a stamp going back, to 0 included, is a reset) or the node clock at arrival (for drivers that do not stamp; sim time with use_sim_time) (one of stamp, clock)
     time_source: "stamp"
-    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t), setpoint, sine (setpoint + amplitude sin(2 pi frequency t)); the tool in the world: ee_circle (the task.* circle) or ee_hold (the tool's first pose, held) (one of hold, paper, setpoint, sine, ee_circle, ee_hold)
+    # reference until a JointTrajectory arrives: hold (the joint positions of the first state seen), paper (sin t, cos t, t cos t; past its 5 s the amplitude levels off at 6 rad), setpoint, sine (setpoint + amplitude sin(2 pi frequency t)); the tool in the world: ee_circle (the task.* circle) or ee_hold (the tool's first pose, held) (one of hold, paper, setpoint, sine, ee_circle, ee_hold)
     reference.type: "hold"
     # set-point [rad] of reference.type setpoint (the centre of sine), one per joint or one for all (in [-100, 100]; at least 1 elements)
     reference.setpoint: [0.0]

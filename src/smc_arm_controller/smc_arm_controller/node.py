@@ -92,7 +92,8 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
 REFERENCE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("type", "hold",
               "reference until a JointTrajectory arrives: hold (the joint positions of the "
-              "first state seen), paper (sin t, cos t, t cos t), setpoint, sine "
+              "first state seen), paper (sin t, cos t, t cos t; past its 5 s the amplitude "
+              "levels off at 6 rad), setpoint, sine "
               "(setpoint + amplitude sin(2 pi frequency t)); the tool in the world: "
               "ee_circle (the task.* circle) or ee_hold (the tool's first pose, held)",
               choices=tuple(REFERENCES) + TASK_REFERENCES),
@@ -138,6 +139,16 @@ PARAM_GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("base_motion", BASE_MOTION_SPECS), ParamGroup("task", TASK_SPECS),
     ParamGroup("rejoin", REJOIN_SPECS),
     *(cls.group() for cls in LAWS.values()))
+
+
+def _others_locked(model, names: tuple[str, ...], position, q: np.ndarray) -> np.ndarray:
+    """``q``, once the model's other joints (a torso, fingers) are locked where this state
+    measures them."""
+    others = getattr(model, "others", ())
+    if others:
+        where = {n: i for i, n in enumerate(names)}
+        model.lock({n: position[where[n]] for n in others if n in where})
+    return q
 
 
 class ArmControllerNode(SlidingModeControllerNode):
@@ -271,12 +282,8 @@ class ArmControllerNode(SlidingModeControllerNode):
                 self.reject_input(parsed, msg.header)
                 return
             q, dq = parsed
-            others = getattr(self.model, "others", ())
-            if others:   # a torso, fingers: the model takes them where measured
-                where = {n: i for i, n in enumerate(names)}
-                self.model.lock({n: msg.position[where[n]] for n in others if n in where})
             t, dt = self.accept_input(msg.header)
-            self._last_q = q
+            self._last_q = _others_locked(self.model, names, msg.position, q)
             desired, task = self._desired(t, dt, q)
             q_d, dq_d, ddq_d = self.rejoin.apply(t, dt, q, dq, desired)
             base, note = (None, "") if self.base is None else self.base.motion(

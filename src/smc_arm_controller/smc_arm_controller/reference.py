@@ -1,7 +1,8 @@
 """Desired joint motions ``(q_d, q_d', q_d'')`` for the arm (no rclpy).
 
 * :class:`PaperReference`: section 3.3, ``q_d = (sin t, cos t, t cos t)`` with analytic
-  derivatives.
+  derivatives, on the paper's 5 s horizon; beyond it the third joint's growing amplitude
+  levels off (bounded, C1).
 * :class:`Setpoint`: a constant configuration.
 * :class:`Sine`: ``q_d = c + A sin(2 pi f t)`` per joint (smooth, bounded: any arm).
 * :class:`JointTrajectory`: waypoints ``(time_from_start, positions[, velocities])`` like
@@ -31,15 +32,30 @@ class Reference:
 
 
 class PaperReference(Reference):
-    """``q_d = (sin t, cos t, t cos t)`` (section 3.3)."""
+    """``q_d = (sin t, cos t, a(t) cos t)`` (section 3.3: ``a = t`` on the paper's horizon
+    ``T`` = 5 s). Beyond ``T`` the amplitude levels off, ``a = T + tau (1 - exp(-(t - T) /
+    tau))`` (tau = 1 s: at most 6 rad; ``a`` and ``a'`` continuous at ``T``, so ``q_d`` and
+    ``q_d'`` are): ``t cos t`` itself swings the arm ever faster (at 34 s a realtime run's
+    reaction tipped the base over)."""
 
     name = "paper"
+    #: The paper's horizon [s] and the time constant [s] of the amplitude's levelling off.
+    HORIZON, TAU = 5.0, 1.0
+
+    def amplitude(self, t: float) -> tuple[float, float, float]:
+        """``a, a', a''`` at ``t``."""
+        T, tau = self.HORIZON, self.TAU
+        if t <= T:
+            return t, 1.0, 0.0
+        decay = math.exp(-(t - T) / tau)
+        return T + tau * (1.0 - decay), decay, -decay / tau
 
     def sample(self, t: float) -> Desired:
         s, c = math.sin(t), math.cos(t)
-        q = np.array([s, c, t * c])
-        dq = np.array([c, -s, c - t * s])
-        ddq = np.array([-s, -c, -2.0 * s - t * c])
+        a, da, dda = self.amplitude(t)
+        q = np.array([s, c, a * c])
+        dq = np.array([c, -s, da * c - a * s])
+        ddq = np.array([-s, -c, dda * c - 2.0 * da * s - a * c])
         return q, dq, ddq
 
 

@@ -19,7 +19,23 @@ def test_paper_reference_values_and_derivatives():
     q, dq, _ddq = PaperReference().sample(0.0)
     np.testing.assert_allclose(q, [0, 1, 0])
     np.testing.assert_allclose(dq, [1, 0, 1])
-    _fd_check(PaperReference(), np.linspace(0.1, 5, 13))
+    _fd_check(PaperReference(), np.linspace(0.1, 4.99, 13))   # a'' steps at 5 s
+
+
+def test_paper_reference_stays_bounded_beyond_its_horizon():
+    """#41 item 5: past 5 s the third joint's amplitude levels off at 6 rad (C1 at 5 s); as
+    printed it would be 1e4 rad at 1e4 s."""
+    ref = PaperReference()
+    before, after = ref.sample(5.0 - 1e-9), ref.sample(5.0 + 1e-9)
+    np.testing.assert_allclose(before[0], after[0], atol=1e-8)
+    np.testing.assert_allclose(before[1], after[1], atol=1e-8)
+    _fd_check(ref, np.linspace(5.01, 40.0, 17))
+    for t in np.linspace(5.0, 1e4, 1001):
+        q, dq, ddq = ref.sample(float(t))
+        assert np.abs(q).max() <= 6.0 + 1e-12
+        assert np.abs(dq).max() <= 7.0 and np.abs(ddq).max() <= 9.0
+    q, _, _ = ref.sample(1e4)
+    assert abs(q[2]) == pytest.approx(6.0 * abs(np.cos(1e4)), abs=1e-9)
 
 
 def test_setpoint():
