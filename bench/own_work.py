@@ -50,13 +50,9 @@ def measure(steps: int = 3000, warmup: int = 200, robot: str = "paper"
 
     total = steps + warmup
     names = {"platform_controller": PlatformControllerNode, "arm_controller": ArmControllerNode}
-    from mm_description.robots import ROBOTS
-
-    make_pf, make_arm, make_sim = scenario.ROBOTS[robot]
-    arm_joints = list(ROBOTS["iiwa" if robot == "iiwa" else "paper"].arm_joints)
+    make_pf, make_arm, make_sim = scenario.ROBOTS[robot]   # S8 on the robot's arm joints
     pf, arm, sim_params = scenario.stamped(   # as the demo runs them
-        make_pf(**{"stability.arm_joints": arm_joints}), make_arm(),
-        make_sim(total * 1e-3 + 1.0))
+        make_pf(), make_arm(), make_sim(total * 1e-3 + 1.0))
     params = {"platform_controller": pf, "arm_controller": arm}
     sim = TestableNode(SimNode, sim_params)
     nodes = {n: TestableNode(cls, params[n]) for n, cls in names.items()}

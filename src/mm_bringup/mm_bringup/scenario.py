@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from mm_description.robots import IIWA_ROBOT
 from smc_arm_controller.rollout import PAPER_Q0
 from smc_platform_controller.kinematics import reference_from_error
 from smc_platform_controller.rollout import PAPER_INITIAL_ERROR
@@ -77,9 +78,15 @@ def iiwa_sim_params(duration: float = 5.0, **extra: Any) -> dict[str, Any]:
 
 
 #: Per robot: the parameters of (platform_controller, arm_controller, sim).
+def iiwa_platform_params(law: str = "smc", **extra: Any) -> dict[str, Any]:
+    """The platform keeps the base's motion within what the iiwa's joints bear (S8)."""
+    return platform_params(law, **{"stability.arm_joints": list(IIWA_ROBOT.arm_joints),
+                                    **extra})
+
+
 ROBOTS = {
     "paper": (platform_params, arm_params, sim_params),
-    "iiwa": (platform_params, iiwa_arm_params, iiwa_sim_params),
+    "iiwa": (iiwa_platform_params, iiwa_arm_params, iiwa_sim_params),
 }
 
 

@@ -145,7 +145,8 @@ class StabilityInput:
         try:
             arm = ArmLoad(urdf, v.base_link, v.arm_joints, v.arm_reserve, self.model.gravity)
         except ArmLoadError as exc:
-            log.error(f"stability: no arm-torque bound: {exc}")
+            log.error(f"stability: no arm-torque bound: {exc} (stability.arm_joints names "
+                      "the arm's joints; [] for none)")
             return None
         if arm.unlimited:
             log.warning("stability: no <limit effort> in the URDF for "
