@@ -149,11 +149,23 @@ def test_a_command_waiting_when_the_next_state_comes_is_that_states_base_motion(
     probe.wait_until(lambda: matched_subscribers(arm.output()).get(
         "/arm_controller/state", 0) >= 1, 30.0, "the arm's ~/state matched to this probe")
 
+    def answered(t: float) -> bool:
+        return any(abs(s.header.stamp.nanosec * 1e-9 + s.header.stamp.sec - t) < 1e-9
+                   for s in got)
+
     def state_at(t: float) -> SlidingModeState:
-        js.publish(deserialize_message(joint_state(t), JointState))
-        probe.wait_until(lambda: any(abs(s.header.stamp.nanosec * 1e-9
-                                         + s.header.stamp.sec - t) < 1e-9 for s in got),
-                         10.0, f"the state of {t} s answered")
+        # Sent again every 0.5 s until answered, as the lockstep sim does (lockstep_retry):
+        # a reader that has not matched this writer yet drops the first sample (seen once
+        # in a fresh clone's make test: "1 publisher(s) on /joint_states but no message
+        # arrived"), though the writer had matched the reader.
+        for _ in range(20):
+            js.publish(deserialize_message(joint_state(t), JointState))
+            try:
+                probe.wait_until(lambda: answered(t), 0.5, f"the state of {t} s answered")
+                break
+            except TimeoutError:
+                continue
+        assert answered(t), f"the state of {t} s unanswered after 10 s"
         return next(s for s in got if abs(s.header.stamp.nanosec * 1e-9
                                           + s.header.stamp.sec - t) < 1e-9)
 
