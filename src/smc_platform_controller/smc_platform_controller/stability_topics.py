@@ -127,23 +127,26 @@ class StabilityInput:
             return
         v = self.values
         try:
-            self.model = StabilityModel(msg.data, v.base_link, v.wheel_joints, v.caster_links)
+            model = StabilityModel(msg.data, v.base_link, v.wheel_joints, v.caster_links)
         except StabilityError as exc:
             self._node.get_logger().error(f"stability: {exc}; the fallback limits stay")
             return
+        # the arm's bound (S8) first, the model last: the first envelope has both, and the
+        # line below (which a supervisor may start the run on) comes once both are there
+        self.arm = self._arm_load(msg.data, model.gravity)
+        self.model = model
         log = self._node.get_logger()
         log.info("stability: the robot's margins from /robot_description; "
-                 + self.model.found.summary(v.wheel_joints))
-        for line in self.model.found.light_wheels(v.wheel_joints):
+                 + model.found.summary(v.wheel_joints))
+        for line in model.found.light_wheels(v.wheel_joints):
             log.warning(f"stability: {line}")
-        self.arm = self._arm_load(msg.data)
 
-    def _arm_load(self, urdf: str) -> ArmLoad | None:
+    def _arm_load(self, urdf: str, gravity: float) -> ArmLoad | None:
         v, log = self.values, self._node.get_logger()
         if not v.arm_joints:
             return None
         try:
-            arm = ArmLoad(urdf, v.base_link, v.arm_joints, v.arm_reserve, self.model.gravity)
+            arm = ArmLoad(urdf, v.base_link, v.arm_joints, v.arm_reserve, gravity)
         except ArmLoadError as exc:
             log.error(f"stability: no arm-torque bound: {exc} (stability.arm_joints names "
                       "the arm's joints; [] for none)")
