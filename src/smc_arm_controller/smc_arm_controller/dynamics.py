@@ -30,7 +30,9 @@ from smc_core.pin_chain import (
     ModelError,
     base_placement,
     effort_limits,
+    moved,
     planar_map,
+    related_joints,
     urdf_joint_limits,
 )
 
@@ -84,7 +86,7 @@ class PinocchioModel:
         self._full, self._planar_full, self._gravity = full, planar, gravity
         #: The other joints that move the arm's links or ride on them (a torso below, fingers
         #: above; not the wheels): locked where measured (:meth:`lock`), zero until then.
-        self.others = _related(full, self.joints)
+        self.others = related_joints(full, self.joints)
         self.locked: dict[str, float] = {}
         self._fixed = Chain(pin, full, self.joints, gravity, 0)
         self.model, self.data = self._fixed.model, self._fixed.data
@@ -106,8 +108,7 @@ class PinocchioModel:
         """The other joints (:attr:`others`) at their measured ``positions``: the chains are
         rebuilt when one moved more than ``tolerance`` [rad or m]; whether they were."""
         now = {n: float(positions[n]) for n in self.others if n in positions}
-        if all(abs(now.get(n, 0.0) - self.locked.get(n, 0.0)) <= tolerance
-               for n in {*now, *self.locked}):
+        if not moved(now, self.locked, tolerance):
             return False
         pin = self._pin
         self._fixed = Chain(pin, self._full, self.joints, self._gravity, 0, now)
@@ -177,22 +178,3 @@ class PinocchioModel:
         f = self._fixed
         return self._pin.aba(self.model, self.data, f.configuration(q), f.velocity(qd),
                              f.velocity(tau))[f.order]
-
-
-def _related(model, joints: Sequence[str]) -> tuple[str, ...]:
-    """The movable joints of ``model`` other than ``joints`` that are ancestors or
-    descendants of one of them (their positions change the arm's dynamics)."""
-    names = list(model.names)
-    arm = {model.getJointId(j) for j in joints}
-
-    def chain(i: int) -> set[int]:
-        out = set()
-        while i > 0:
-            out.add(i)
-            i = model.parents[i]
-        return out
-
-    ancestors = set().union(*(chain(i) for i in arm))
-    return tuple(names[i] for i in range(1, len(names))
-                 if i not in arm and model.joints[i].nq > 0
-                 and (i in ancestors or chain(i) & arm))

@@ -7,7 +7,10 @@ definition both controllers use. The arm controller's dynamics
   configuration), optionally on a planar root joint that moves the URDF's root link;
 - :func:`base_placement`, :func:`planar_map`: ``base_link`` in the root's frame, and the
   map of a base twist given in ``base_link`` to the planar joint's;
-- :func:`urdf_joint_limits`, :func:`effort_limits`: the URDF's ``<limit>`` attributes.
+- :func:`urdf_joint_limits`, :func:`effort_limits`: the URDF's ``<limit>`` attributes;
+- :func:`related_joints`, :func:`moved`: the other joints whose positions change the arm's
+  dynamics (a torso below it, fingers on it), and whether they moved since the chain was
+  built (it is rebuilt with them where measured).
 """
 
 from __future__ import annotations
@@ -129,3 +132,29 @@ def planar_map(pin, X) -> np.ndarray:
     cols = [X.act(pin.Motion(np.array([e[0], e[1], 0.0]), np.array([0.0, 0.0, e[2]])))
             for e in np.eye(3)]
     return np.array([[m.linear[0], m.linear[1], m.angular[2]] for m in cols]).T
+
+
+def related_joints(model, joints: Sequence[str], first: int = 1) -> tuple[str, ...]:
+    """The movable joints of ``model`` (from index ``first``: 2 past a planar root) other
+    than ``joints`` that are ancestors or descendants of one of them: their positions change
+    the arm's dynamics (a torso, fingers); a head beside the arm or the wheels do not."""
+    names = list(model.names)
+    arm = {model.getJointId(j) for j in joints}
+
+    def chain(i: int) -> set[int]:
+        out = set()
+        while i > 0:
+            out.add(i)
+            i = model.parents[i]
+        return out
+
+    ancestors = set().union(*(chain(i) for i in arm))
+    return tuple(names[i] for i in range(first, len(names))
+                 if i not in arm and model.joints[i].nq > 0
+                 and (i in ancestors or chain(i) & arm))
+
+
+def moved(now: Mapping[str, float], locked: Mapping[str, float], tolerance: float) -> bool:
+    """Whether a joint of ``now`` or ``locked`` (zero where absent) moved more than
+    ``tolerance`` [rad or m] between them."""
+    return any(abs(now.get(n, 0.0) - locked.get(n, 0.0)) > tolerance for n in {*now, *locked})

@@ -24,7 +24,15 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from smc_core.pin_chain import Chain, ModelError, base_placement, planar_map, urdf_joint_limits
+from smc_core.pin_chain import (
+    Chain,
+    ModelError,
+    base_placement,
+    moved,
+    planar_map,
+    related_joints,
+    urdf_joint_limits,
+)
 from smc_platform_controller.motion_limits import TorqueBounds
 
 #: The unit motions whose torques give K's columns: (v, omega) and (v', alpha).
@@ -57,6 +65,9 @@ class ArmLoad:
         self.unlimited = [j for j in self.joints if "effort" not in limits.get(j, {})]
         self.limit = np.array([limits.get(j, {}).get("effort", np.inf) for j in self.joints])
         self._base_link = base_link
+        #: The other joints that change the arm's dynamics (a torso, fingers; not the
+        #: wheels or a head): locked where measured (:meth:`lock`).
+        self.others = related_joints(self._planar, self.joints, first=2)
         self._locked: dict[str, float] = {}
         self._build({})
 
@@ -72,13 +83,11 @@ class ArmLoad:
         self._zero = np.zeros(3)
 
     def lock(self, positions: Mapping[str, float], tolerance: float = 1e-4) -> None:
-        """The other joints (a torso, a head) at their measured ``positions``: the chain is
+        """The other joints (:attr:`others`) at their measured ``positions``: the chain is
         rebuilt when one moved more than ``tolerance``."""
-        others = {n: float(q) for n, q in positions.items()
-                  if n not in self.joints and n in self._planar.names}
-        if any(abs(others.get(n, 0.0) - self._locked.get(n, 0.0)) > tolerance
-               for n in {*others, *self._locked}):
-            self._build(others)
+        now = {n: float(positions[n]) for n in self.others if n in positions}
+        if moved(now, self._locked, tolerance):
+            self._build(now)
 
     def matrix(self, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """``K(q)`` (S8a; one row per arm joint, columns ``v', alpha, omega^2, v omega``)

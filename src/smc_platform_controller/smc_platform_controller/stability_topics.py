@@ -200,8 +200,7 @@ class StabilityInput:
                 f"stability: /joint_states lacks {', '.join(missing)}: no arm-torque bound "
                 "this update", throttle_duration_sec=5.0)
             return None
-        wheels = self.values.wheel_joints   # their angles change nothing: no rebuilds
-        self.arm.lock({n: q for n, q in joints.items() if n not in wheels})
+        self.arm.lock(joints)
         return self.arm.bounds([joints[n] for n in self.arm.joints])
 
     def limit(self, t: float, v: float, w: float, measured: tuple[float, float],

@@ -131,3 +131,14 @@ def test_the_chain_locks_the_other_joints_where_measured():
     zb = b.rnea(q[1:], np.zeros(2), np.zeros(2), np.zeros(3), np.zeros(3))
     assert np.allclose(za, zb)
     assert planar_map(pin, pin.SE3.Identity()) == pytest.approx(np.eye(3))
+
+
+def test_only_the_joints_that_move_the_arm_are_locked():
+    """The paper robot's wheels (continuous, turning all the time) are no part of the arm's
+    chain: locking them never rebuilds it; the bounds at a pose stay as they were."""
+    urdf = urdf_path(PAPER_ROBOT).read_text()
+    load = ArmLoad(urdf, "base_link", PAPER_ROBOT.arm_joints, 0.3, 9.8)
+    assert load.others == ()
+    chain = load.chain
+    load.lock({"left_wheel_joint": 12.0, "right_wheel_joint": -3.0})
+    assert load.chain is chain
