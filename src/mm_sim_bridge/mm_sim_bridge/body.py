@@ -25,15 +25,11 @@ class RobotBuildError(ValueError):
 @dataclass(frozen=True)
 class Held:
     """A movable joint that is neither a wheel nor an arm joint (a torso, a head, a finger):
-    held at a position by a motor at the URDF's effort limit."""
+    held at a position by a motor at the URDF's effort limit (its position at rest, within
+    its limits: :func:`mm_description.contacts.rest_positions`)."""
 
     index: int
-    lower: float     # the URDF's limits (lower > upper: none given)
-    upper: float
     effort: float    # the URDF's effort limit (0: none given)
-
-    def clamp(self, q: float) -> float:
-        return min(max(q, self.lower), self.upper) if self.lower <= self.upper else q
 
 
 @dataclass
@@ -137,7 +133,7 @@ def load(client: int, urdf: str, spec: RobotSpec, fixed_base: bool,
     for name, j in joints.items():
         info = pb.getJointInfo(robot, j, physicsClientId=client)
         if j not in driven and info[2] in (pb.JOINT_REVOLUTE, pb.JOINT_PRISMATIC):
-            held[name] = Held(j, float(info[8]), float(info[9]), float(info[10]))
+            held[name] = Held(j, float(info[10]))
     body = Body(client=client, robot=robot, joint_index=joints, link_index=links,
                 arm_ids=[joints[n] for n in spec.arm_joints], wheel_ids=wheel_ids,
                 wheel_signs=signs, n_left=n_left, wheel_radius=radii[0],

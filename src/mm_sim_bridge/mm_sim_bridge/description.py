@@ -15,9 +15,17 @@ import numpy as np
 
 from mm_description.wheels import mesh_path, package_share, wheel_size
 
-__all__ = ["DescriptionError", "mesh_path", "package_share", "with_massless_links_explicit",
-           "with_meshes_resolved", "with_point_mass", "with_support_spheres",
-           "with_wheel_cylinders"]
+__all__ = [
+    "DescriptionError",
+    "mesh_path",
+    "package_share",
+    "support_sphere",
+    "with_massless_links_explicit",
+    "with_meshes_resolved",
+    "with_point_mass",
+    "with_support_spheres",
+    "with_wheel_cylinders",
+]
 
 
 class DescriptionError(ValueError):
@@ -185,6 +193,11 @@ def with_meshes_resolved(urdf: str, base_dir: Path | None,
 SUPPORT_SPHERE = 0.005
 
 
+def support_sphere(link: str, k: int) -> str:
+    """The link :func:`with_support_spheres` adds for ``link``'s contact point ``k``."""
+    return f"{link}__contact_{k}"
+
+
 def with_support_spheres(urdf: str, local: dict[str, Sequence[Sequence[float]]]) -> str:
     """``urdf`` with, for each support link of ``local`` (its contact points in its own
     frame), a massless child link per point carrying a sphere of :data:`SUPPORT_SPHERE` whose
@@ -197,7 +210,7 @@ def with_support_spheres(urdf: str, local: dict[str, Sequence[Sequence[float]]])
     root = ET.fromstring(urdf)
     for link, points in local.items():
         for k, (x, y, z) in enumerate(points):
-            name = f"{link}__contact_{k}"
+            name = support_sphere(link, k)
             ET.SubElement(ET.SubElement(root, "link", name=name), "collision").append(
                 ET.fromstring(f'<geometry><sphere radius="{SUPPORT_SPHERE!r}"/></geometry>'))
             joint = ET.SubElement(root, "joint", name=f"{name}_joint", type="fixed")

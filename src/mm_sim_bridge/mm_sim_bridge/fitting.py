@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from mm_description.contacts import ContactError, Contacts, ground_contacts, res
 from mm_description.wheels import WheelError
 from mm_sim_bridge.body import Body, RobotBuildError
 from mm_sim_bridge.description import (
+    support_sphere,
     with_massless_links_explicit,
     with_meshes_resolved,
     with_point_mass,
@@ -59,7 +60,23 @@ class Prepared:
     contacts: Contacts
     spheres: dict[str, tuple]            # mesh supports: their contact points (own frame)
     urdf_dynamics: np.ndarray            # the arm joints' URDF damping and friction (2 x n)
-    sphere_links: list[str] = field(default_factory=list)
+
+    @property
+    def sphere_links(self) -> list[str]:
+        """The links carrying the mesh supports' spheres."""
+        return [support_sphere(n, k) for n, pts in self.spheres.items()
+                for k in range(len(pts))]
+
+
+def _dynamics(root: ET.Element, joints: Sequence[str]) -> np.ndarray:
+    """The ``<dynamics damping friction>`` of ``joints`` (2 x n; zero where not given)."""
+    found = {j.get("name"): j.find("dynamics") for j in root.iter("joint")}
+
+    def value(name: str, key: str) -> float:
+        element = found.get(name)
+        return 0.0 if element is None else float(element.get(key) or 0.0)
+
+    return np.array([[value(n, key) for n in joints] for key in ("damping", "friction")])
 
 
 def prepare(urdf: str, c: Any) -> Prepared:
@@ -73,10 +90,6 @@ def prepare(urdf: str, c: Any) -> Prepared:
         parsed = ET.fromstring(resolved)
     except ET.ParseError as exc:
         raise RobotBuildError(f"the URDF does not load: {exc}") from None
-    dynamics = {j.get("name"): j.find("dynamics") for j in parsed.iter("joint")}
-    urdf_dynamics = np.array([[float(getattr(dynamics.get(n), "get", lambda *_: 0.0)(key, 0.0)
-                                     or 0.0) for n in c.robot.arm_joints]
-                              for key in ("damping", "friction")])
     rest = rest_positions(parsed, {
         **dict(zip(c.robot.arm_joints, c.initial_arm or (), strict=False)),
         **c.initial_positions})
@@ -89,9 +102,8 @@ def prepare(urdf: str, c: Any) -> Prepared:
     loaded = with_massless_links_explicit(with_support_spheres(resolved, spheres))
     if c.payload:
         loaded = with_point_mass(loaded, c.robot.payload_link, c.payload)
-    return Prepared(loaded, missing, wheel_lines, rest, contacts, spheres, urdf_dynamics,
-                    [f"{n}__contact_{k}" for n, pts in spheres.items()
-                     for k in range(len(pts))])
+    return Prepared(loaded, missing, wheel_lines, rest, contacts, spheres,
+                    _dynamics(parsed, c.robot.arm_joints))
 
 
 def fit_supports(b: Body, ground: int, p: Prepared, payload: float) -> None:
@@ -113,14 +125,15 @@ def fit_supports(b: Body, ground: int, p: Prepared, payload: float) -> None:
 
 def held_positions(b: Body, rest: Mapping[str, float], given: Mapping[str, float]
                    ) -> dict[str, float]:
-    """Each held joint's position: ``initial_positions`` (``given``), else the URDF's zero,
-    clamped to its limits; ValueError naming a joint of ``given`` that is not held."""
+    """Each held joint's position at ``rest`` (``initial_positions``, ``given``, else the
+    URDF's zero, within its limits); ValueError naming a joint of ``given`` that is not
+    held."""
     unknown = sorted(set(given) - set(b.held))
     if unknown:
         raise ValueError(
             f"initial_positions names {', '.join(unknown)}: not a joint the sim holds "
             f"(held: {', '.join(b.held) or 'none'}; the arm's start is initial_arm)")
-    return {n: rest.get(n, h.clamp(float(given.get(n, 0.0)))) for n, h in b.held.items()}
+    return {n: rest[n] for n in b.held}
 
 
 def hold_joints(b: Body, positions: Mapping[str, float]) -> None:
