@@ -40,6 +40,7 @@ from mm_description.wheels import (
     _floats,
     _origin,
     _shape_points,
+    joint_axis,
     mesh_path,
     wheel_size,
 )
@@ -133,9 +134,7 @@ def link_frames(root: ET.Element, positions: Mapping[str, float] | None = None
         for j in children.get(parent, []):
             R, t = _origin(j)
             R, t = _mul(R0, R), _apply(R0, list(t0), t)
-            a = _floats(j.find("axis").get("xyz") if j.find("axis") is not None else None, 3)
-            norm = math.sqrt(sum(v * v for v in a)) or 1.0
-            axis = (1.0, 0.0, 0.0) if not any(a) else tuple(v / norm for v in a)
+            axis = joint_axis(j)
             q = positions.get(j.get("name"), 0.0)
             kind = j.get("type")
             if kind in ("revolute", "continuous") and q:

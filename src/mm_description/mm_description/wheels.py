@@ -136,7 +136,8 @@ def _collada(data: bytes) -> list[Vec]:
 
 
 # -- geometry --------------------------------------------------------------------------------
-def _rpy(rpy: Sequence[float]) -> Mat:
+def rpy_matrix(rpy: Sequence[float]) -> Mat:
+    """The rotation of a URDF ``rpy`` (fixed-axis roll, pitch, yaw: ``Rz Ry Rx``)."""
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
                               math.cos(y), math.sin(y))
@@ -154,7 +155,7 @@ def _origin(element: ET.Element) -> tuple[Mat, list[float]]:
     o = element.find("origin")
     xyz = _floats(None if o is None else o.get("xyz"), 3)
     rpy = _floats(None if o is None else o.get("rpy"), 3)
-    return _rpy(rpy), xyz
+    return rpy_matrix(rpy), xyz
 
 
 def _apply(R: Mat, t: Sequence[float], p: Sequence[float]) -> Vec:
@@ -163,6 +164,17 @@ def _apply(R: Mat, t: Sequence[float], p: Sequence[float]) -> Vec:
 
 def _dot(a: Sequence[float], b: Sequence[float]) -> float:
     return sum(x * y for x, y in zip(a, b, strict=True))
+
+
+def joint_axis(joint: ET.Element) -> Vec:
+    """A joint's ``<axis>``, unit (the URDF's default ``1 0 0`` where none or a zero one is
+    given)."""
+    axis = joint.find("axis")
+    a = _floats(None if axis is None else axis.get("xyz"), 3)
+    if not any(a):
+        return (1.0, 0.0, 0.0)
+    norm = math.sqrt(_dot(a, a))
+    return tuple(v / norm for v in a)
 
 
 def _circle(radius: float, z: float) -> list[Vec]:
@@ -220,9 +232,7 @@ def wheel_size(root: ET.Element, joint: str,
         raise WheelError(f"wheel joint {joint!r} is not in the URDF")
     link_name = node.find("child").get("link")
     link = next((n for n in root.iter("link") if n.get("name") == link_name), None)
-    a = _floats(node.find("axis").get("xyz") if node.find("axis") is not None else None, 3)
-    norm = math.sqrt(_dot(a, a)) or 1.0
-    axis = (1.0, 0.0, 0.0) if not any(a) else tuple(v / norm for v in a)
+    axis = joint_axis(node)
     for tag in ("collision", "visual"):
         elements = [] if link is None else link.findall(tag)
         if not elements:

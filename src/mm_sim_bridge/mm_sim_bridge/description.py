@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mm_description.wheels import mesh_path, package_share, wheel_size
+from mm_description.wheels import mesh_path, package_share, rpy_matrix, wheel_size
 
 __all__ = [
     "DescriptionError",
@@ -39,14 +39,6 @@ def _floats(text: str | None, n: int) -> np.ndarray:
     return np.array(values)
 
 
-def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
 def _shift(mass: float, d: np.ndarray) -> np.ndarray:
     """Parallel-axis term of a mass ``d`` away from the new centre."""
     return mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
@@ -69,7 +61,8 @@ def with_point_mass(urdf: str, link: str, mass: float) -> str:
     if inertial is not None:
         origin = inertial.find("origin")
         c1 = _floats(origin.get("xyz") if origin is not None else None, 3)
-        rot = _rpy_matrix(_floats(origin.get("rpy") if origin is not None else None, 3))
+        rot = np.array(rpy_matrix(_floats(origin.get("rpy") if origin is not None else None,
+                                          3)))
         m1 = float(inertial.find("mass").get("value"))
         i = inertial.find("inertia")
         g = {k: float(i.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
@@ -94,6 +87,15 @@ def with_point_mass(urdf: str, link: str, mass: float) -> str:
 #: KDL workaround: ``base_footprint`` above ``base_link``): PyBullet welds a massless root to
 #: the world, and gives one without ``<inertial>`` 1 kg and a unit inertia.
 ROOT_MASS = 1e-3
+
+
+def _inertial(mass: str, inertia: str) -> ET.Element:
+    """An ``<inertial>`` of ``mass`` [kg] and a diagonal inertia ``inertia`` [kg m^2]."""
+    new = ET.Element("inertial")
+    ET.SubElement(new, "mass", value=mass)
+    ET.SubElement(new, "inertia", ixx=inertia, ixy="0", ixz="0", iyy=inertia, iyz="0",
+                  izz=inertia)
+    return new
 
 
 def _mass(link: ET.Element) -> float:
@@ -134,25 +136,14 @@ def with_massless_links_explicit(urdf: str) -> str:
     if not bare and not carried and not alone:
         return urdf
     if alone:   # explicit: PyBullet would give it 1 kg; the loader refuses it instead
-        new = ET.Element("inertial")
-        ET.SubElement(new, "mass", value="0")
-        ET.SubElement(new, "inertia", ixx="0", ixy="0", ixz="0", iyy="0", iyz="0", izz="0")
-        tops[0].insert(0, new)
+        tops[0].insert(0, _inertial("0", "0"))
     for element in bare:
-        new = ET.Element("inertial")
-        ET.SubElement(new, "mass", value="0")
-        ET.SubElement(new, "inertia", ixx="0", ixy="0", ixz="0", iyy="0", iyz="0", izz="0")
-        element.insert(0, new)
+        element.insert(0, _inertial("0", "0"))
     if carried:
         top = tops[0]
         for old in top.findall("inertial"):
             top.remove(old)
-        new = ET.Element("inertial")
-        ET.SubElement(new, "mass", value=repr(ROOT_MASS))
-        small = repr(ROOT_MASS * 1e-3)
-        ET.SubElement(new, "inertia", ixx=small, ixy="0", ixz="0", iyy=small, iyz="0",
-                      izz=small)
-        top.insert(0, new)
+        top.insert(0, _inertial(repr(ROOT_MASS), repr(ROOT_MASS * 1e-3)))
     return ET.tostring(root, encoding="unicode")
 
 
