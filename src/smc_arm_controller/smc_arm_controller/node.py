@@ -19,6 +19,7 @@ per-step ones as bytes, through :mod:`smc_ros.wire`).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -141,12 +142,18 @@ PARAM_GROUPS: tuple[ParamGroup, ...] = (
     *(cls.group() for cls in LAWS.values()))
 
 
+@functools.lru_cache(maxsize=8)
+def _indices(names: tuple[str, ...]) -> dict[str, int]:
+    """Each name's index (a driver sends the same order every state: built once)."""
+    return {n: i for i, n in enumerate(names)}
+
+
 def _others_locked(model, names: tuple[str, ...], position, q: np.ndarray) -> np.ndarray:
     """``q``, once the model's other joints (a torso, fingers) are locked where this state
     measures them."""
     others = getattr(model, "others", ())
     if others:
-        where = {n: i for i, n in enumerate(names)}
+        where = _indices(names)
         model.lock({n: position[where[n]] for n in others if n in where})
     return q
 
