@@ -86,9 +86,10 @@ def test_the_vendor_robot_drives_its_circle_with_its_arm_held(procs, probe, tmp_
                                                               start):
     """(a) the circle v_r = omega_r = 0.5 (also with the start perturbed by 1e-9 m: the
     margin rule) and (b) the paper's v_r = omega_r = 1 from the initial error (0.3, 0, 0.3).
-    Measured: largest tilt 0.0030 / 0.0033 rad, the arm's max |e| after 2 s 3.2e-4 / 6.5e-4
-    rad, no arm joint saturated, the platform's max |e| at the end 0.0027 / 0.020 (within
-    0.05 for good from 4.37 s / 5.18 s)."""
+    Measured: largest tilt 0.0030 / 0.0036 rad, the arm's max |e| after 2 s 3.2e-4 / 6.8e-4
+    rad, no arm joint saturated, the platform's max |e| at the end 0.0027 / 0.022 (within
+    0.05 for good from 4.37 s / 4.17 s); the perturbed start the same to 1e-9 (beside two
+    busy loops too)."""
     f = run_vendor(procs, probe, tmp_path, rate, rate, arm=FEED_FORWARD, start=start)
     assert f["tilt"] < 0.05
     assert f["arm_after_2s"] < 1e-2
