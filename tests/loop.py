@@ -64,6 +64,7 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
                                  for s in (last_ok(pf_states), last_ok(arm_states))), 30.0,
                      "final controller states")
     assert "(0 lockstep timeouts," in sim.output()
+    assert " 0 on a command of another state)" in sim.output()   # each step on its answer
     # After the sim stopped, both controllers' watchdogs trip (stale state input).
     probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG
                                  for s in pf_states + arm_states), 10.0, "watchdog states")

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from inprocess import TestableNode, joint_state_view, odom_view
 from std_msgs.msg import Float64MultiArray
 
@@ -112,22 +112,31 @@ def test_unstamped_inputs_are_named_once(make_node):
 
 
 # -- the watchdog's output: the input's clock, rate-limited lines (item 4) -------------------
-def test_watchdog_states_carry_the_last_inputs_stamp_and_frame(make_node):
-    n = make_node(PlatformControllerNode, state_timeout=0.25)
+def test_watchdog_states_carry_the_inputs_clock_and_frame_never_a_states_stamp(make_node):
+    """The safe output is stamped on the state inputs' clock: the last state's time advanced
+    by the steady time since it came. Never that state's own stamp: a lockstep sim takes the
+    first command stamped as a state for its answer (#39: after a lost answer, a safe output
+    stamped as the state was taken for it)."""
+    n = make_node(PlatformControllerNode, state_timeout=0.25, stamped=True)
     for k in range(6):   # a paused simulator stepped by hand: one state every 0.4 s
         n.node._on_odom(odom_view(2.5 + 0.001 * k, 0.0, 0.0, 0.0))
         n.watchdog(0.4)
     states = n.decoded(PF_STATE, SlidingModeState)
     trips = [s for s in states if s.status == SlidingModeState.STATUS_WATCHDOG]
+    sent = n.decoded("/cmd_vel", TwistStamped)
+    commands = [c for c, s in zip(sent, states, strict=True)
+                if s.status == SlidingModeState.STATUS_WATCHDOG]
     # Tripped from 0.25 s after each state: the ticks at 0.26, 0.28, ..., 0.40 s send the
-    # safe output, stamped and framed as that state.
+    # safe output, framed as that state and stamped that much after it.
     assert len(trips) == 6 * 8
-    for k, s in enumerate(trips):
+    for k, (s, c) in enumerate(zip(trips, commands, strict=True)):
         assert s.header.frame_id == "odom"
-        stamp = s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
-        assert abs(stamp - (2.5 + 0.001 * (k // 8))) < 1e-6
+        age = 0.26 + 0.02 * (k % 8)
+        for stamp in (s.header.stamp, c.header.stamp):
+            t = stamp.sec + stamp.nanosec * 1e-9
+            assert abs(t - (2.5 + 0.001 * (k // 8) + age)) < 1e-6
     assert n.log.count("watchdog tripped") == 1 and n.log.count("control resumed") == 1
-    assert twists(n)[-1] == (0.0, 0.0)
+    assert (sent[-1].twist.linear.x, sent[-1].twist.angular.z) == (0.0, 0.0)
 
 
 def test_a_controller_held_up_takes_the_waiting_state_before_its_watchdog_judges(make_node):

@@ -39,6 +39,9 @@ class Controller:
         self.events: list[tuple[float, float]] = []
         self.spins = 0
         self.then: list[tuple[float, float]] = []   # sent after the next answer
+        #: Nanoseconds a safe output's stamp adds to the state's: the controllers stamp it
+        #: with the state's time advanced by its age (smc_ros' unanswered_header).
+        self.safe_ns = 250_000_000
 
     def publish(self) -> None:                # the sim's publish_state
         copy = self.copies
@@ -47,23 +50,23 @@ class Controller:
             delay = self.delays[copy] if copy < len(self.delays) else 0.001
             after = self.events[-1][0] + 1e-4 if self.events else 0.0
             self.events.append((max(self.clock.t + delay, after), self.values[self.state],
-                                self.state))
+                                self.state, 0))
         for after, value in self.then:
             self.send(after, value)
         self.then = []
 
     def send(self, after: float, value: float) -> None:
-        """A command not answering a state (a watchdog's safe output, stamped as the last state
-        the controller had), ``after`` from now."""
-        self.events.append((self.clock.t + after, value, self.state))
+        """A command not answering a state (a watchdog's safe output, stamped with the last
+        state's time plus :attr:`safe_ns`), ``after`` from now."""
+        self.events.append((self.clock.t + after, value, self.state, self.safe_ns))
         self.events.sort(key=lambda e: e[0])
 
     def spin_once(self, timeout_sec: float) -> None:
         self.spins += 1
         if self.events and self.events[0][0] <= self.clock.t + timeout_sec:
-            t, value, state = self.events.pop(0)
+            t, value, state, ns = self.events.pop(0)
             self.clock.t = max(self.clock.t, t)
-            header = wire.Header(wire.Time(state, 0)) if self.stamped else None
+            header = wire.Header(wire.Time(state, ns)) if self.stamped else None
             self.inputs.on_effort((value,), header)
         else:
             self.clock.t += timeout_sec
@@ -241,3 +244,51 @@ def test_stamped_watchdog_outputs_around_a_held_up_sim_are_set_aside(loop):
     # state 2's wait): set aside.
     assert ctrl.copies == 3 and pacer.retries == 0 and inputs.other_state == 6
     assert inputs.not_applied == 0 and pacer.absorbed == 0
+
+
+@pytest.mark.parametrize("safe_ns", [0, 250_000_000])
+def test_a_lost_answer_then_a_watchdog_output_stamped_as_the_state_was_taken_for_it(
+        loop, safe_ns):
+    # #39's parted runs: state 0's answer is lost (sent before the sim's command reader had
+    # matched the controller's writer); the sim is held up for 0.4 s right after publishing,
+    # and meanwhile the controller's watchdog trips and sends its safe output (0.0) at 0.25 s.
+    # Stamped as the state (the watchdog's stamp before the fix), the safe output was the
+    # first command stamped as state 0: taken for its answer, the step ran on it. Stamped with
+    # the state's time advanced by its age, it is set aside; the copy's answer is taken.
+    step, ctrl, pacer, _, inputs = loop({0: 1.0, 1: 2.0}, delays=[0.001] * 3,
+                                        lost=frozenset({0}), stamped=True)
+    ctrl.safe_ns = safe_ns
+    ctrl.then = [(0.25, 0.0)]
+    if safe_ns == 0:
+        assert step(0, held_after=0.4) == 0.0 and pacer.retries == 0
+        return
+    assert step(0, held_after=0.4) == 1.0 and step(1) == 2.0
+    assert pacer.retries == 1 and inputs.other_state == 1 and inputs.not_applied == 0
+
+
+def test_a_step_on_a_command_of_another_state_is_counted_and_logged(monkeypatch):
+    # A stamped answer rejected (non-finite) still answers the state, and leaves the command
+    # before in place: the step runs on it, and says so.
+    lines: list[str] = []
+
+    class Logging:
+        def get_logger(self):
+            class Log:
+                def warning(self, text: str) -> None:
+                    lines.append(text)
+            return Log()
+
+    inputs = CommandInputs(lambda: Logging().get_logger(), ["j"],
+                           lambda: {"effort_limit": 1e3, "command_timeout": 10.0},
+                           lambda: 0.0, lambda: 0.0)
+    inputs.stamped[EFFORT] = True
+    pacer = LockstepPacer(Logging(), inputs, [EFFORT], lambda: None, lambda: True)
+    for k, value in enumerate((1.0, float("nan"), 3.0)):
+        pacer.open(None, float(k))
+        inputs.on_effort((value,), wire.Header(wire.Time(k, 0)))
+        pacer.close()
+        assert inputs[EFFORT].value == [3.0 if k == 2 else 1.0]
+    assert pacer.mismatched == 1
+    assert [t for t in lines if t.startswith("lockstep:")] == [
+        "lockstep: the step of the state stamped (1, 0) applies commands stamped "
+        "{'/effort_controller/commands': (0, 0)} (mismatch #1)"]

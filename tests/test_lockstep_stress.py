@@ -63,7 +63,7 @@ def busy_loops():
 def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, tmp_path, busy_loops):
     from harness import ProcessGroup
 
-    def one_run(k: int, retry: float, during) -> tuple[dict, dict, str]:
+    def one_run(k: int, retry: float, during) -> tuple[dict, dict, str, list[str]]:
         group = ProcessGroup(tmp_path / f"run{k}")
         try:
             # Stalls of one process may follow each other: the sim waits for them.
@@ -72,23 +72,25 @@ def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, tmp_path, bus
             counts = re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1)
             seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
                            for m in states} for name, states in (("arm", arm), ("pf", pf))}
-            return by_stamp(list(joints)), seen, counts
+            notes = [line for line in sim.output().splitlines() if "lockstep:" in line]
+            return by_stamp(list(joints)), seen, counts, notes
         finally:
             group.stop_all()
             probe.unsubscribe_all()
 
-    plain, plain_seen, _ = one_run(0, 0.01, None)
+    plain, plain_seen, _, _ = one_run(0, 0.01, None)
     assert len(plain) == 1001
     parted = []
     for seed in range(1, RUNS + 1):
         retry, plan = stall_plan(seed)
-        run, seen, counts = one_run(seed, retry, stalled(probe, plan))
+        run, seen, counts, notes = one_run(seed, retry, stalled(probe, plan))
         first = next((t for t in sorted(plain) if plain[t] != run.get(t)), None)
         shown = [(n, round(s, 3), round(d, 3)) for n, s, d in plan]
         print(f"run {seed}: retry {retry}, stalls {shown}: {counts}; "
               f"{'identical' if first is None else f'parted at t = {first}'}")
         if first is not None:
             parted.append((seed, first))
+            print("\n".join(f"  sim: {line}" for line in notes))
             for name, a in plain_seen.items():   # where each controller's input/output parts
                 b = seen[name]
                 t = next((t for t in sorted(a) if a[t] != b.get(t)), None)

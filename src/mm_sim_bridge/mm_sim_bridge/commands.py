@@ -7,7 +7,7 @@ In lockstep the answer to a state is the first command of each topic after the s
 (:meth:`CommandInputs.open_window`): later ones before the step (a controller's watchdog output
 sent while the sim was held up, the answers to a state sent again) are counted, not applied. On
 a stamped topic (TwistStamped, JointState efforts) the answer is the first command stamped as
-that state: a command stamped otherwise (a watchdog's safe output, stamped as the last state its
+that state: a command stamped otherwise (a watchdog's safe output, stamped after the last state its
 controller had; a late answer to an earlier state's copy) answers another state and is counted,
 not applied, nor taken for the answer. That match is exact: with both topics stamped a lockstep
 run is the same run under any stall, resend or late answer."""
@@ -37,12 +37,14 @@ class Command:
         #: Lockstep, a stamped topic: the stamp ``(sec, nanosec)`` of the state awaiting its
         #: answer (None: any stamp).
         self.window_stamp: tuple[int, int] | None = None
+        #: The stamp ``(sec, nanosec)`` of the command held (None: unstamped or none).
+        self.stamp: tuple[int, int] | None = None
 
     def fresh(self, t: float, timeout: float) -> bool:
         return self.value is not None and t - self.t_received <= timeout
 
     def clear(self) -> None:
-        self.value, self.t_received = None, -math.inf
+        self.value, self.t_received, self.stamp = None, -math.inf, None
 
 
 def lockstep_keys(topics: Sequence[str], resolve: Callable[[str], str]) -> list[str]:
@@ -140,6 +142,7 @@ class CommandInputs:
         if header is not None and topic == CMD_VEL and self._is_stale(header):
             return
         cmd.value, cmd.t_received = value, self._clock()
+        cmd.stamp = None if header is None else (header.stamp.sec, header.stamp.nanosec)
         if cmd.timed_out_logged:
             self._logger().info(f"{self.names[topic]}: commands resumed")
             cmd.timed_out_logged = False

@@ -356,7 +356,7 @@ class ArmControllerNode(SlidingModeControllerNode):
     def on_shutdown(self) -> None:
         """Last command on the way out: the safe effort."""
         if self.watchdog.last_arrival is not None:
-            self.publish(self.cmd_pub, effort_command(self.safe_effort(), self.last_header(),
+            self.publish(self.cmd_pub, effort_command(self.safe_effort(), self.unanswered_header(),
                                                       self._joints, self._stamped))
 
 

@@ -222,7 +222,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
         the last command for its timeout and brakes at ``driver_brake`` (safe, S6), where a
         zero would be braked at the driver's full acceleration."""
         if self.watchdog.last_arrival is not None and self.stability is None:
-            self._send(0.0, 0.0, self.last_header())
+            self._send(0.0, 0.0, self.unanswered_header())
 
 
 def main(argv: list[str] | None = None) -> int:

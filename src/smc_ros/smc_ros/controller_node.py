@@ -66,6 +66,7 @@ class SlidingModeControllerNode(ControllerOutputs, Node):
     def __init__(self, name: str, **kwargs: Any):
         super().__init__(name, **kwargs)
         self._last_header = wire.Header(wire.Time(0, 0))
+        self._last_input_at: float | None = None   # steady time the latest state came
         self._zero_stamps = 0
         self.step_clock = StepClock()
         self._throttle = LogThrottle(1.0)   # bad-input lines
@@ -141,10 +142,22 @@ class SlidingModeControllerNode(ControllerOutputs, Node):
         an rclpy ``Clock.now()`` is much slower)."""
         return time.monotonic()
 
-    def last_header(self) -> wire.Header:
-        """The header of the latest state input (stamp and frame), for outputs not caused by
-        an input (the watchdog's): one topic, one clock. Zero before any input."""
-        return self._last_header
+    def unanswered_header(self) -> wire.Header:
+        """The header of an output that answers no state input (the watchdog's, an
+        undecodable input's, the last one on the way out): the latest state's frame, stamped
+        with that state's time advanced by the steady time since it came (at least 1 ns):
+        the inputs' clock now, as far as this node can tell; zero before any input.
+
+        Never the stamp of the state itself: a lockstep simulator takes the first command
+        stamped as a state for its answer, and when the answer was lost (sent before the
+        sim's reader had matched this writer) a safe output stamped as that state, sent while
+        the sim was held up, was taken for it (#39, the parted runs)."""
+        last = self._last_header
+        if self._last_input_at is None:
+            return last
+        age = max(1, round((self.steady_now() - self._last_input_at) * 1e9))
+        ns = last.stamp.sec * 1_000_000_000 + last.stamp.nanosec + age
+        return wire.Header(wire.Time(*divmod(ns, 1_000_000_000)), last.frame_id)
 
     def input_time(self, header: wire.Header) -> float:
         """The time of a state input: its stamp (``time_source: stamp``, zero included, as a
@@ -169,7 +182,7 @@ class SlidingModeControllerNode(ControllerOutputs, Node):
         than the previous one (a simulator reset, a bag replayed again) restarts the reference
         time and calls :meth:`on_time_reset`, with one warning."""
         self._feed_watchdog()
-        self._last_header = header
+        self._last_header, self._last_input_at = header, self.steady_now()
         stamp = self.input_time(header)
         previous = self.step_clock.last
         t, dt, backwards = self.step_clock.advance(stamp)
@@ -221,11 +234,11 @@ class SlidingModeControllerNode(ControllerOutputs, Node):
                 self.get_logger().warning(line)
         # The answer is kept: the same state sent again after a pause (a lockstep sim held
         # up) gets the same command, not a second step of the law at the same time.
-        self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, self.last_header())
+        self.send_safe(reason, SlidingModeState.STATUS_WATCHDOG, self.unanswered_header())
 
     def on_undecodable(self, reason: str) -> None:
         """Bytes on the state topic that are no valid message: safe output."""
-        self.reject_input(reason, self.last_header(), kind="undecodable")
+        self.reject_input(reason, self.unanswered_header(), kind="undecodable")
 
 def floats(values) -> list[float]:
     """A numpy array or a sequence of numbers as a message's ``float64[]``."""
