@@ -278,7 +278,7 @@ def test_a_step_on_a_command_of_another_state_is_counted_and_logged(monkeypatch)
                     lines.append(text)
             return Log()
 
-    inputs = CommandInputs(lambda: Logging().get_logger(), ["j"],
+    inputs = CommandInputs(Logging().get_logger, ["j"],
                            lambda: {"effort_limit": 1e3, "command_timeout": 10.0},
                            lambda: 0.0, lambda: 0.0)
     inputs.stamped[EFFORT] = True
@@ -288,7 +288,7 @@ def test_a_step_on_a_command_of_another_state_is_counted_and_logged(monkeypatch)
         inputs.on_effort((value,), wire.Header(wire.Time(k, 0)))
         pacer.close()
         assert inputs[EFFORT].value == [3.0 if k == 2 else 1.0]
-    assert pacer.mismatched == 1
+    assert inputs.mismatched == 1
     assert [t for t in lines if t.startswith("lockstep:")] == [
         "lockstep: the step of the state stamped (1, 0) applies commands stamped "
         "{'/effort_controller/commands': (0, 0)} (mismatch #1)"]

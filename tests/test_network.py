@@ -157,8 +157,9 @@ def test_a_partition_brakes_within_command_timeout_and_no_old_command_comes_back
     # No burst of old commands after link-up: the sim takes its commands best effort (no
     # repair traffic), and a stamped command answering a state older than command_timeout is
     # rejected, never applied. What still arrives old is what the controllers sent during
-    # the partition (their watchdog's zero commands carry the last state's stamp) and what
-    # the link's queue held: a handful, against 77-79 replayed with reliable readers.
+    # the partition (their watchdog's zero commands, stamped on the states' clock when
+    # sent) and what the link's queue held: a handful, against 77-79 replayed with reliable
+    # readers.
     m = re.search(r"(\d+) stale commands rejected,", out)
     assert m and int(m.group(1)) <= 3, out
     # The recorder beside the sim (a reliable reader) took the commands: after link-up

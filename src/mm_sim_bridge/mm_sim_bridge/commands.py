@@ -84,6 +84,7 @@ class CommandInputs:
         self.stale = 0           # stamped commands rejected as stale
         self.not_applied = 0     # lockstep: commands after a state's answer, before the step
         self.other_state = 0     # lockstep, stamped: commands stamped as another state
+        self.mismatched = 0      # lockstep, stamped: steps on a command of another state
         #: Called with a topic when it delivers after having been given up (lockstep).
         self.on_resumed: Callable[[str], None] = lambda topic: None
 
@@ -112,8 +113,17 @@ class CommandInputs:
         """Every one of ``topics`` is stamped: answers are matched to states by their stamps."""
         return all(self.stamped[t] for t in topics)
 
-    def close_window(self) -> None:
-        """The step is taken: commands are applied as they come until the next state."""
+    def close_window(self, stamped: Sequence[str] = (),
+                     stamp: tuple[int, int] | None = None) -> None:
+        """The step is taken: commands are applied as they come until the next state. The
+        command of each of ``stamped`` is its answer to the state stamped ``stamp``; one that
+        is not (a rejected answer left the one before in place) is counted and logged."""
+        other = {self.names[t]: self.commands[t].stamp for t in stamped
+                 if stamp is not None and self.commands[t].stamp != stamp}
+        if other:
+            self.mismatched += 1
+            self._logger().warning(f"lockstep: the step of the state stamped {stamp} applies "
+                                   f"commands stamped {other} (mismatch #{self.mismatched})")
         for c in self.commands.values():
             c.window = c.window_stamp = None
 

@@ -68,7 +68,6 @@ class LockstepPacer:
         self.retries = 0                # states published again
         self.absorbed = 0               # answers to those copies taken before the step
         self.slow_steps = 0             # steps longer than SLOW_STEP
-        self.mismatched = 0             # exact: steps taken with a command of another state
         self._opened_at = time.monotonic()   # the last state out
         self._send_twice = False        # this state: apply the answers to its copy
         self._take_first = False        # the next state: take what came before it
@@ -153,19 +152,9 @@ class LockstepPacer:
                 return held_any
 
     def close(self) -> None:
-        """The answers are in (or given up): the step is taken. Matched by stamp, the command
-        each awaited topic holds is its answer to this state; one that is not (a rejected
-        answer left the one before in place) is counted and logged."""
-        if self.exact and self._stamp is not None:
-            commands = self._inputs.commands
-            other = {t: commands[t].stamp for t in self.awaited
-                     if commands[t].stamp != self._stamp}
-            if other:
-                self.mismatched += 1
-                self._node.get_logger().warning(
-                    f"lockstep: the step of the state stamped {self._stamp} applies commands "
-                    f"stamped {other} (mismatch #{self.mismatched})")
-        self._inputs.close_window()
+        """The answers are in (or given up): the step is taken (matched by stamp, each
+        awaited topic's command checked to be stamped as the state)."""
+        self._inputs.close_window(self.awaited if self.exact else (), self._stamp)
 
     def wait_for_answers(self, executor, before: dict[str, int], limit: float, retry: float,
                          sim_time: float) -> None:
@@ -277,7 +266,7 @@ def finish_line(steps: int, lockstep: LockstepPacer, inputs: CommandInputs, dura
             f"{inputs.stale} stale commands rejected, {inputs.not_applied} commands "
             f"after an answer not applied, {inputs.other_state} commands for another state "
             f"set aside, {lockstep.slow_steps} steps over "
-            f"{SLOW_STEP * 1e3:g} ms, {lockstep.mismatched} on a command of another state) "
+            f"{SLOW_STEP * 1e3:g} ms, {inputs.mismatched} on a command of another state) "
             f"in {wall:.2f} s wall: "
             f"real-time factor {real_time_factor:.3f}, CPU {cpu_per_step * 1e6:.0f} us per "
             "step")
