@@ -71,18 +71,36 @@ def _acked(pub, seconds: float) -> bool:
         return True
 
 
+class MatchLog:
+    """Which changes of a publisher's matched subscriber count are worth an INFO line: each
+    new highest count (``/joint_states: 2 subscriber(s)``): the consumers connecting at start
+    (a simulator, a robot's controller, a recorder), what a supervisor waits for; every other
+    change (a CLI tool that comes and goes, a reader lost) is DEBUG, so tools looking at a
+    running system do not fill every node's log."""
+
+    def __init__(self) -> None:
+        self.highest = 0
+
+    def level(self, count: int) -> str:
+        if count > self.highest:
+            self.highest = count
+            return "info"
+        return "debug"
+
+
 def create_matched_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile,
                              **kwargs: Any):
-    """A publisher that logs each change of its matched subscriber count
-    (``/joint_states: 2 subscriber(s)``): an operator sees the consumers (a simulator, a
-    robot's controller, a recorder) connect and go, and a supervisor knows a message
-    published now reaches them (a reader can see a writer before that writer has matched
-    it; the first messages would then be lost to it)."""
+    """A publisher that logs the changes of its matched subscriber count
+    (``/joint_states: 2 subscriber(s)``, :class:`MatchLog`): an operator sees the consumers
+    connect and go, and a supervisor knows a message published now reaches them (a reader can
+    see a writer before that writer has matched it; the first messages would then be lost
+    to it)."""
     pub = None
+    log = MatchLog()
 
     def matched(status) -> None:
-        node.get_logger().info(f"{pub.topic_name if pub else topic}: "
-                               f"{status.current_count} subscriber(s)")
+        getattr(node.get_logger(), log.level(status.current_count))(
+            f"{pub.topic_name if pub else topic}: {status.current_count} subscriber(s)")
 
     pub = node.create_publisher(msg_type, topic, qos,
                                 event_callbacks=PublisherEventCallbacks(matched=matched),
