@@ -222,3 +222,18 @@ def test_gravity_is_the_sites_in_the_sim_and_in_the_arm_model(make_node):
     np.testing.assert_allclose(tau, arm.node.model.g(q), rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(default.node.model.g(q) * 3.71 / 9.8, tau, rtol=1e-6, atol=1e-6)
     assert np.abs(tau).max() > 5.0
+
+
+def test_the_sim_says_when_it_is_paused_and_resumed(make_node):
+    """#41 item 9: one line per change of ~/pause, with the world's time; none for a request
+    that changes nothing."""
+    from std_srvs.srv import SetBool
+
+    from mm_sim_bridge.sim_node import SimNode
+
+    n = make_node(SimNode, mode="lockstep", start_paused=True)
+    for on in (True, False, False, True):
+        res = n.node._on_pause(SetBool.Request(data=on), SetBool.Response())
+        assert res.success and res.message == ("paused" if on else "running")
+    assert n.log.count("sim: resumed at t = 0.000 s (~/pause)", "info") == 1
+    assert n.log.count("sim: paused at t = 0.000 s (~/pause)", "info") == 1

@@ -56,6 +56,16 @@ def _declare_held(node: Node, positions: dict[str, float]) -> None:
             description=f"the position [m or rad] the sim holds {name} at", read_only=True))
 
 
+def _pause(node: SimNode, on: bool) -> str:
+    """``~/pause``: the gate set, and one line when that changed it, with the world's time."""
+    was = node.gate.paused
+    message = node.gate.pause(on)
+    if was != node.gate.paused:
+        node.get_logger().info(f"sim: {'resumed' if was else 'paused'} at t = "
+                               f"{node.world.t:.3f} s (~/pause)")
+    return message
+
+
 def _log_notes(node: Node, notes: list[tuple[str, str]]) -> None:
     for level, line in notes:   # one call site per severity (rclpy's rule)
         if level == "warning":
@@ -137,7 +147,7 @@ class SimNode(Node):
         self.get_logger().info("reset: initial state restored, sim time 0")
 
     def _on_pause(self, req, res):
-        res.success, res.message = True, self.gate.pause(bool(req.data))
+        res.success, res.message = True, _pause(self, bool(req.data))
         return res
 
     def _on_step(self, req, res):
