@@ -107,6 +107,11 @@ if [[ "$(id -u)" == 0 ]] && ! command -v iptables >/dev/null && command -v apt-g
   fi
 fi
 
+# colcon warns on every build about a prefix without local_setup.* (the venv holding the
+# wheels): the venv's environment is what scripts/env.sh sets up; say so where colcon looks.
+if [[ "$MODE" == wheels && ! -e "$VENV/local_setup.sh" ]]; then
+  printf '%s\n' "# The ROS 2 wheels' prefix: scripts/env.sh sets up its environment." > "$VENV/local_setup.sh"
+fi
 # --- 4. colcon build --------------------------------------------------------------------------
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh" --no-install
@@ -123,11 +128,25 @@ if ((need_build)); then
     COLCON=("$VENV/bin/colcon")
   fi
   # colcon's ament_python build runs `setup.py` with colcon's own interpreter: the venv's.
-  "${COLCON[@]}" --log-base log build --base-paths src --build-base build --install-base install \
+  # Byte-compiled at install as any install is (with PYTHONDONTWRITEBYTECODE set, setuptools
+  # skips it with two warnings per package, and colcon lists every package as "had stderr").
+  env -u PYTHONDONTWRITEBYTECODE "${COLCON[@]}" --log-base log build --base-paths src --build-base build --install-base install \
     --event-handlers console_cohesion- summary+ status- \
     --cmake-args -DPython3_EXECUTABLE="$VPY" -DBUILD_TESTING=OFF
   touch "$STAMPS/build"
 else
   log "build up to date"
+fi
+# --- 5. `ros2 run` where ros2cli is missing (the wheels have none) ------------------------------
+SHIM="$VENV/bin/ros2"
+if [[ "$MODE" == wheels ]] && ! "$VPY" -c 'import ros2cli' 2>/dev/null \
+    && { [[ ! -e "$SHIM" ]] || grep -q 'mm_tools.ros2_shim' "$SHIM"; }; then
+  cat > "$SHIM" <<SH
+#!/usr/bin/env bash
+# Written by scripts/setup.sh: ros2cli is not installed here, so \`ros2 run\` and
+# \`ros2 pkg executables|list\` come from the workspace (source scripts/env.sh first).
+exec "$VPY" -m mm_tools.ros2_shim "\$@"
+SH
+  chmod +x "$SHIM"
 fi
 log "ready: source scripts/env.sh to use the workspace"
