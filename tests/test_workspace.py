@@ -98,3 +98,21 @@ def test_second_setup_run_reinstalls_nothing() -> None:
     assert "requirements up to date" in out
     assert "build up to date" in out
     assert "installing" not in out and "colcon build" not in out
+
+
+def test_a_build_as_the_setup_runs_it_prints_no_warning(tmp_path) -> None:
+    """#41 item 9: colcon's build of a package, as scripts/setup.sh runs it (the venv's
+    environment, PYTHONDONTWRITEBYTECODE unset), says nothing but progress: no warning about
+    the venv's prefix in AMENT_PREFIX_PATH, no "had stderr output"."""
+    colcon = Path(sys.executable).with_name("colcon")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    out = subprocess.run(
+        [str(colcon if colcon.exists() else "colcon"), "--log-base", str(tmp_path / "log"),
+         "build", "--base-paths", str(ROOT / "src" / "mm_tools"), "--build-base",
+         str(tmp_path / "build"), "--install-base", str(tmp_path / "install"),
+         "--event-handlers", "console_cohesion-", "summary+", "status-"],
+        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    text = out.stdout + out.stderr
+    assert out.returncode == 0, text
+    assert "Summary: 1 package finished" in text
+    assert "WARNING" not in text and "stderr output" not in text, text
