@@ -166,8 +166,10 @@ def test_a_paused_sim_stepped_by_hand_keeps_one_clock_per_topic(procs, probe):
                                  for s in arm_states), 10.0, "a watchdog state")
     for states, frame in ((pf_states, "odom"), (arm_states, "")):
         assert states
-        for s in states:   # sim time (at most 6 steps of 1 ms), never wall time
-            assert stamp_seconds(s.header.stamp) < 0.01, (s.status, s.header.stamp)
+        for s in states:   # sim time, never wall time: at most 6 steps of 1 ms, a watchdog
+            # state's stamp the last state's advanced by the time since it came (< 0.5 s)
+            limit = 0.01 if s.status == SlidingModeState.STATUS_OK else 0.6
+            assert stamp_seconds(s.header.stamp) < limit, (s.status, s.header.stamp)
             assert s.header.frame_id == frame
     for proc in (pf, arm):
         assert proc.output().count("watchdog tripped") == 1, proc.output()

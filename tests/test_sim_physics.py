@@ -308,3 +308,49 @@ def test_realtime_accounting_matches_stamped_answers_to_their_state(procs, probe
     assert vel_missed == periods   # never the answer to its own period's state
     assert 19_000 < vel_p50 < 30_000   # two periods of 10 ms and a little
     assert eff_p50 < 9_000 and eff_missed < periods // 4
+
+
+def test_a_paused_realtime_run_counts_no_overrun_and_its_rate_leaves_the_pause_out(
+        procs, probe):
+    """#41 item 4: paused, stepped by hand and resumed, a realtime run's figures add up: the
+    pause is said and left out of the real-time factor, and no overrun comes of it."""
+    import re
+
+    sim = procs.start("mm_sim_bridge", "sim", params={
+        "mode": "realtime", "dt": 0.01, "duration": 2.0, "start_paused": True,
+        "command_timeout": 1000.0, "effort_timeout": 1000.0})
+    eff = probe.publisher("/effort_controller/commands", Float64MultiArray)
+    vel = probe.publisher("/cmd_vel", Twist)
+    states: list[float] = []
+
+    def answer(m: JointState) -> None:   # a controller answering every state at once
+        states.append(t_of(m))
+        eff.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))
+        vel.publish(Twist())
+
+    probe.node.create_subscription(JointState, "/joint_states", answer, 100)
+    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+    probe.wait_for_subscribers("/effort_controller/commands", timeout=30.0)
+    probe.wait_for_publishers("/joint_states", timeout=30.0)
+    resume(probe)
+    probe.wait_until(lambda: states and states[-1] >= 0.5, 30.0, "half a second run")
+    resume(probe, paused=True)
+    probe.spin(1.5)
+    for _ in range(3):
+        assert trigger(probe, "/sim/step").success
+    resume(probe)
+    probe.wait_until(lambda: not sim.alive(), 60.0, "the end of the run")
+    out = sim.output()
+    assert "sim: paused at t = " in out and out.count("sim: resumed at t = ") == 2
+    m = re.search(r"in ([0-9.]+) s wall \(([0-9.]+) s of it paused\): real-time factor "
+                  r"([0-9.]+)", out)
+    assert m, out
+    wall, paused, rtf = map(float, m.groups())
+    d = re.search(r"(\d+) overruns \(the sim itself later than a period end; ([0-9.]+) ms", out)
+    assert d, out
+    dropped = float(d.group(2)) * 1e-3
+    print(f"wall {wall} s, paused {paused} s, rtf {rtf}, {d.group(1)} overruns, "
+          f"{dropped:.3f} s dropped")
+    assert paused >= 1.5 and wall > paused + 1.9
+    assert dropped < 0.5                        # the 1.5 s pause is no overrun
+    assert rtf == pytest.approx(2.0 / (wall - paused), rel=0.02) and 0.7 < rtf < 1.1

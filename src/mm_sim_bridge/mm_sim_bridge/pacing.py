@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 
 from mm_sim_bridge.commands import CommandInputs
 from mm_sim_bridge.realtime import deadline
+from mm_sim_bridge.stepping import RunTimer
 from smc_ros.wire import split_seconds
 
 #: A step longer than this [s] of wall time (from one state going out to the next: the sim
@@ -258,8 +259,11 @@ class RealtimePacer:
 
 
 def finish_line(steps: int, lockstep: LockstepPacer, inputs: CommandInputs, duration: float,
-                real_time_factor: float, wall: float, cpu_per_step: float) -> str:
-    """The sim's last log line of a run: steps, the lockstep and command counters, speed."""
+                timer: RunTimer) -> str:
+    """The sim's last log line of a run: steps, the lockstep and command counters, speed (the
+    real-time factor over the time it ran: the pauses left out, and said)."""
+    wall, running = timer.wall(), timer.running()
+    paused = f" ({timer.paused:.2f} s of it paused)" if timer.paused > 0.0 else ""
     return (f"duration {duration} s reached after {steps} steps "
             f"({lockstep.timeouts} lockstep timeouts, {lockstep.retries} states sent "
             f"again, {lockstep.absorbed} answers to them taken, "
@@ -267,6 +271,6 @@ def finish_line(steps: int, lockstep: LockstepPacer, inputs: CommandInputs, dura
             f"after an answer not applied, {inputs.other_state} commands for another state "
             f"set aside, {lockstep.slow_steps} steps over "
             f"{SLOW_STEP * 1e3:g} ms, {inputs.mismatched} on a command of another state) "
-            f"in {wall:.2f} s wall: "
-            f"real-time factor {real_time_factor:.3f}, CPU {cpu_per_step * 1e6:.0f} us per "
-            "step")
+            f"in {wall:.2f} s wall{paused}: "
+            f"real-time factor {duration / running:.3f}, "
+            f"CPU {timer.cpu_per_step(steps) * 1e6:.0f} us per step")

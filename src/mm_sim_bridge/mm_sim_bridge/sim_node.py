@@ -225,17 +225,19 @@ class SimNode(Node):
             if self.steps % 50 == 0:
                 executor.spin_once(timeout_sec=0.0)
             if not self.gate.take():
+                t0 = time.monotonic()
                 executor.spin_once(timeout_sec=0.01)
                 self.pacer.restart(self.world.t)
                 if self.steps == 0:   # the real-time factor counts from the first step
                     timer.restart()
+                else:
+                    timer.paused_for(time.monotonic() - t0)
                 continue
             before = self.lockstep.open(executor, self.world.t) if lockstep else {}
             self.publish_state()
             if duration > 0.0 and self.world.t >= duration - 1e-9:
                 self.get_logger().info(finish_line(
-                    self.steps, self.lockstep, self.inputs, duration,
-                    self.world.t / timer.wall(), timer.wall(), timer.cpu_per_step(self.steps)))
+                    self.steps, self.lockstep, self.inputs, duration, timer))
                 return 0
             if lockstep:
                 self.wait_for_answers(executor, before)

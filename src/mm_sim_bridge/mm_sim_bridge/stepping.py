@@ -32,16 +32,27 @@ class StepGate:
 
 
 class RunTimer:
-    """Wall and CPU seconds since the run's first step (restarted while paused at step 0)."""
+    """Wall and CPU seconds since the run's first step (restarted while paused at step 0),
+    and how much of that wall time the sim was paused (not stepping: no overrun, no part of
+    the real-time factor)."""
 
     def __init__(self) -> None:
         self.restart()
 
     def restart(self) -> None:
         self.wall0, self.cpu0 = time.monotonic(), time.process_time()
+        self.paused = 0.0
+
+    def paused_for(self, seconds: float) -> None:
+        """``seconds`` of wall time passed paused."""
+        self.paused += seconds
 
     def wall(self) -> float:
         return time.monotonic() - self.wall0
+
+    def running(self) -> float:
+        """Wall seconds spent running (or stepped by ``~/step``), the pauses left out."""
+        return max(self.wall() - self.paused, 1e-9)
 
     def cpu_per_step(self, steps: int) -> float:
         return (time.process_time() - self.cpu0) / max(steps, 1)
