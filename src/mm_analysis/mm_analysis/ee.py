@@ -22,15 +22,15 @@ THRESHOLD, ORIENTATION_THRESHOLD = 5e-3, 1e-2
 STATUS_OK = 0
 
 
-def ee_arrays(states: list[Any]) -> dict[str, Any] | None:
-    """Arrays of the steps with a task-space error (None: the run tracked joints only, or
-    its bag predates the task fields)."""
+def ee_arrays(states: list[Any], t0: float = 0.0) -> dict[str, Any] | None:
+    """Arrays of the steps with a task-space error, time from ``t0`` (None: the run tracked
+    joints only, or its bag predates the task fields)."""
     rows = [m for m in states if m.status == STATUS_OK and len(getattr(m, "task_error", ()))
             and all(map(math.isfinite, m.task_error))]
     if not rows:
         return None
     return {
-        "t": np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in rows]),
+        "t": np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in rows]) - t0,
         "axes": list(rows[0].task_names), "frame": rows[0].task_frame,
         "reference": np.array([list(m.task_reference) for m in rows]),
         "feedback": np.array([list(m.task_feedback) for m in rows]),

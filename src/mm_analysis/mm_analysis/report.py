@@ -7,12 +7,16 @@ plots: the paper's Figures 4-5 (x_r vs x, y_r vs y), 6-8 (each joint desired vs 
 XY path, errors, sliding variables and commands; with a task-space reference the tool's path
 against its target in the odom frame and its error (:mod:`mm_analysis.ee`, the ``ee`` section).
 
+One time base in every section (and the plots): seconds from ``t0``, the earliest stamp of
+the controllers' states and the odometry in the bag (0 for a run recorded from its start;
+a bag recorded from a running system starts at its sim or ROS time), said in the header.
+
 Metrics (per axis; computed from the steps with status OK, time from the state stamps):
 ``rmse``, ``iae``, ``ise``, ``t_conv`` (first time after which |e| stays below the threshold:
 1e-3 rad for the arm, 1e-2 for the platform), ``max_after_conv`` (max |e| after t_conv),
 ``effort`` (integral of u^2), ``chattering`` (total variation of u per second),
 ``saturated_fraction`` (share of steps at a limit). With ``/odom`` in the bag: the base's
-largest tilt (``base``: ``max_tilt`` [rad], ``t_max_tilt`` [s from the first odometry]).
+largest tilt (``base``: ``max_tilt`` [rad], ``t_max_tilt`` [s]).
 """
 
 from __future__ import annotations
@@ -58,13 +62,19 @@ def _stamp(msg: Any) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def state_arrays(states: list[Any]) -> dict[str, np.ndarray] | None:
-    """Arrays of the OK steps of a controller's SlidingModeState stream."""
+def first_stamp(*streams: list[Any]) -> float:
+    """The earliest header stamp of the messages (each stream in time order); 0 without any."""
+    firsts = [min(_stamp(m) for m in s[:50]) for s in streams if s]
+    return min(firsts) if firsts else 0.0
+
+
+def state_arrays(states: list[Any], t0: float = 0.0) -> dict[str, np.ndarray] | None:
+    """Arrays of the OK steps of a controller's SlidingModeState stream, time from ``t0``."""
     ok = [m for m in states if m.status == STATUS_OK]
     if not ok:
         return None
     return {
-        "t": np.array([_stamp(m) for m in ok]),
+        "t": np.array([_stamp(m) for m in ok]) - t0,
         "reference": np.array([list(m.reference) for m in ok]),
         "feedback": np.array([list(m.feedback) for m in ok]),
         "error": np.array([list(m.error) for m in ok]),
@@ -99,24 +109,27 @@ def analyse(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.nd
     result: dict[str, Any] = {"bag": str(path), "warnings": warnings,
                               "message_counts": {k: len(v) for k, v in sorted(msgs.items())}}
     arrays: dict[str, dict[str, np.ndarray]] = {}
+    streams = {t: [m for _, m in msgs.get(t, [])] for t in (ARM_STATE, PLATFORM_STATE, ODOM)}
+    t0 = result["t0"] = first_stamp(*streams.values())
     for key, topic in (("arm", ARM_STATE), ("platform", PLATFORM_STATE)):
-        a = state_arrays([m for _, m in msgs.get(topic, [])])
+        a = state_arrays(streams[topic], t0)
         if a is not None:
             arrays[key] = a
             result[key] = controller_metrics(a, THRESHOLDS[key])
-    tilt = base_tilt([m for _, m in msgs.get(ODOM, [])])
+    tilt = base_tilt(streams[ODOM], t0)
     if tilt is not None:
         result["base"] = tilt
-    ee = ee_arrays([m for _, m in msgs.get(ARM_STATE, [])])
+    ee = ee_arrays(streams[ARM_STATE], t0)
     if ee is not None:
         arrays["ee"] = ee
         result["ee"] = ee_metrics(ee)
     return result, arrays
 
 
-def base_tilt(odoms: list[Any]) -> dict[str, float] | None:
+def base_tilt(odoms: list[Any], t0: float = 0.0) -> dict[str, float] | None:
     """The base's largest tilt from upright (roll and pitch together: the angle between its z
-    axis and the vertical, from /odom's orientation) and when; None without odometry."""
+    axis and the vertical, from /odom's orientation) and when (from ``t0``); None without
+    odometry."""
     if not odoms:
         return None
     q = np.array([[m.pose.pose.orientation.x, m.pose.pose.orientation.y,
@@ -124,14 +137,15 @@ def base_tilt(odoms: list[Any]) -> dict[str, float] | None:
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     tilt = np.arccos(np.clip(1.0 - 2.0 * (q[:, 0] ** 2 + q[:, 1] ** 2), -1.0, 1.0))
     i = int(np.argmax(tilt))
-    return {"max_tilt": float(tilt[i]), "t_max_tilt": _stamp(odoms[i]) - _stamp(odoms[0]),
+    return {"max_tilt": float(tilt[i]), "t_max_tilt": _stamp(odoms[i]) - t0,
             "samples": len(odoms)}
 
 
 def format_tables(result: dict[str, Any]) -> str:
     from mm_tools.cli import markdown_rows
 
-    out = []
+    out = [f"times in s from t0 = {result.get('t0', 0.0):.3f} s, the bag's first stamp "
+           "(states and odometry)"]
     for key in ("platform", "arm"):
         if key not in result:
             out.append(f"{key}: no {key} controller states in the bag")
