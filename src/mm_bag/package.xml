@@ -9,6 +9,11 @@
 
   <exec_depend>mm_tools</exec_depend>
   <exec_depend>smc_ros</exec_depend>
+  <exec_depend>mm_description</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -21,6 +21,7 @@ setup(
         'console_scripts': [
             'record=mm_bag.record:main',
             'play=mm_bag.play:main',
+            'tf=mm_bag.tf:main',
         ],
     },
 )

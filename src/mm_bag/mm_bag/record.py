@@ -11,6 +11,11 @@ first write fails (a full disk), it exits with status 2 before recording anythin
 space falls below ``--min-free`` during the run it finishes the file (summary written) and
 exits with status 1; a write error mid-run (the disk filled anyway) stops it the same way,
 with the error and the number of messages that could not be written. Never silently.
+
+``/tf`` and ``/tf_static`` (in the default set) are not subscribed to but derived as the
+recorder records, from ``/robot_description``, ``/joint_states`` and ``/odom`` (recorded with
+them): every link's transform, stamped on the bag's log clock (:mod:`mm_bag.tf`), so a bag
+replays in 3D in Foxglove or Lichtblick with or without tf2_msgs installed.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from mm_bag import tf
 from mm_bag.writer import BagWriter, QosOffer, TopicInfo
 from smc_ros.run import init_ros
 
@@ -41,6 +47,9 @@ SUITE_TOPICS: dict[str, str] = {
     "/platform_controller/state": "mm_interfaces/msg/SlidingModeState",
     "/arm_controller/joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
     "/platform_controller/reference": "mm_interfaces/msg/PlatformReference",
+    tf.DESCRIPTION: "std_msgs/msg/String",
+    tf.TF: tf.TF_TYPE,
+    tf.TF_STATIC: tf.TF_TYPE,
 }
 
 RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
@@ -97,6 +106,14 @@ class Recorder(Node):
                  min_free: float = 0.0):
         super().__init__("recorder")
         self.writer = writer
+        #: /tf and /tf_static asked for: derived from the URDF, joint states and odometry,
+        #: which are recorded with them.
+        self.tf: tf.TfDeriver | None = None
+        if tf.TF in topics or tf.TF_STATIC in topics:
+            self.tf = tf.TfDeriver()
+            topics = {t: v for t, v in topics.items() if t not in (tf.TF, tf.TF_STATIC)}
+            for t in (tf.DESCRIPTION, tf.JOINT_STATES, tf.ODOM):
+                topics.setdefault(t, None)
         self.min_free = min_free
         self.failure: str | None = None     # why recording stopped early, if it did
         self.lost = 0                       # messages received after the failure
@@ -200,9 +217,27 @@ class Recorder(Node):
                 self._channel(topic)
             received = info.get("received_timestamp") or time.time_ns()
             self.writer.write(topic, data, received, info.get("source_timestamp") or received)
+            if self.tf is not None:
+                self._derive(topic, data, received)
         except OSError as exc:
             self.lost += 1
             self._fail(f"writing {self.writer.path} failed: {exc}")
+
+
+    def _derive(self, topic: str, data: bytes, received: int) -> None:
+        """/tf and /tf_static from a recorded message (a URDF that does not parse: one error,
+        no transforms; the inputs are recorded all the same and ``mm_bag tf`` can add them)."""
+        try:
+            derived = self.tf.take(topic, data, received)
+        except Exception as exc:
+            self.get_logger().error(f"record: no /tf from {topic}: {exc!r}; recording the "
+                                    "rest (mm_bag tf adds the transforms later)")
+            self.tf = None
+            return
+        if derived and tf.TF not in self.writer.topics:
+            tf.add_topics(self.writer)
+        for name, payload in derived:
+            self.writer.write(name, payload, received)
 
 
 def build_parser() -> ArgumentParser:

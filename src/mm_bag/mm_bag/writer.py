@@ -36,10 +36,21 @@ ROS_DISTRO = "jazzy"
 BAG_VERSION = 9
 
 
-def _msg_path(pkg: str, name: str) -> Path:
-    from ament_index_python.packages import get_package_share_directory
+#: Definitions of types whose package may be missing (the ROS 2 wheels have no tf2_msgs): the
+#: root ``.msg`` text; its nested types come from packages that are installed.
+KNOWN_DEFINITIONS = {"tf2_msgs/TFMessage": "geometry_msgs/TransformStamped[] transforms\n"}
 
-    return Path(get_package_share_directory(pkg)) / "msg" / f"{name}.msg"
+
+def _msg_text(pkg: str, name: str) -> str:
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        return (Path(get_package_share_directory(pkg)) / "msg" / f"{name}.msg").read_text()
+    except (PackageNotFoundError, FileNotFoundError):
+        known = KNOWN_DEFINITIONS.get(f"{pkg}/{name}")
+        if known is None:
+            raise
+        return known
 
 
 def _nested_types(text: str, pkg: str) -> list[str]:
@@ -70,7 +81,7 @@ def _nested_types(text: str, pkg: str) -> list[str]:
 def message_definition(type_name: str) -> str:
     """The concatenated ``ros2msg`` definition of ``pkg/msg/Type`` (as rosbag2 writes it)."""
     pkg, _, name = type_name.split("/")
-    root = _msg_path(pkg, name).read_text()
+    root = _msg_text(pkg, name)
     seen: list[str] = []
     queue = _nested_types(root, pkg)
     texts: dict[str, str] = {}
@@ -80,7 +91,7 @@ def message_definition(type_name: str) -> str:
             continue
         seen.append(dep)
         dpkg, dname = dep.split("/")
-        texts[dep] = _msg_path(dpkg, dname).read_text()
+        texts[dep] = _msg_text(dpkg, dname)
         queue.extend(t for t in _nested_types(texts[dep], dpkg) if t not in seen)
     parts = [root.rstrip("\n")]
     for dep in seen:
@@ -126,6 +137,8 @@ class TopicInfo:
     type_hash: str = ""
     count: int = 0
     channel_id: int = -1
+    #: The channel's metadata as another bag had it (copied as is; else from the above).
+    metadata: dict[str, str] | None = None
 
 
 class BagWriter:
@@ -180,8 +193,8 @@ class BagWriter:
                 data=message_definition(info.type).encode())
         info.channel_id = self._writer.register_channel(
             topic=info.name, message_encoding="cdr", schema_id=self._schemas[info.type],
-            metadata={"offered_qos_profiles": qos_yaml(info.offers),
-                      "topic_type_hash": info.type_hash})
+            metadata=info.metadata or {"offered_qos_profiles": qos_yaml(info.offers),
+                                        "topic_type_hash": info.type_hash})
         self.topics[info.name] = info
         return info
 

@@ -1,0 +1,115 @@
+"""#38 item 1: the transforms a bag carries (derived from its /robot_description,
+/joint_states and /odom, :mod:`mm_bag.tf`) compose, from ``odom``, to every link's pose as
+PyBullet has its URDF frame, for the paper robot and the iiwa, the base driving and the arm
+moving; encoded as tf2_msgs/TFMessage without tf2_msgs (decoded here by mcap_ros2 from the
+schema text alone)."""
+
+from __future__ import annotations
+
+import math
+
+import pybullet as pb
+import pytest
+from geometry_msgs.msg import Twist
+from inprocess import TestableNode
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+from std_msgs.msg import Float64MultiArray
+
+from mm_bag import tf
+from mm_bag.writer import message_definition
+from mm_bringup import scenario
+from mm_description.tf_tree import Frame, link_poses
+from mm_sim_bridge.sim_node import SimNode
+
+#: Per robot: the sim's parameters and the torque on the arm's first joint once the sim's
+#: hold is released (the arm turns and sags while the base drives its circle).
+ROBOTS = {"paper": ({"initial_arm": [0.3, 0.5, -0.4]}, 5.0),
+          "iiwa": (scenario.iiwa_sim_params(), 5.0)}
+
+
+def decode_tf():
+    schema = Schema(id=1, name=tf.TF_TYPE, encoding="ros2msg",
+                    data=message_definition(tf.TF_TYPE).encode())
+    return DecoderFactory().decoder_for("cdr", schema)
+
+
+def frames_of(decoded) -> list[Frame]:
+    return [Frame(t.header.frame_id, t.child_frame_id,
+                  (t.transform.translation.x, t.transform.translation.y,
+                   t.transform.translation.z),
+                  (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+                   t.transform.rotation.w)) for t in decoded.transforms]
+
+
+def pybullet_frames(world) -> dict[str, tuple]:
+    """Every link's URDF frame in the world (the odom frame), as PyBullet has it."""
+    cid, robot = world.client, world.robot
+    com = pb.getBasePositionAndOrientation(robot, physicsClientId=cid)
+    dyn = pb.getDynamicsInfo(robot, -1, physicsClientId=cid)
+    root = pb.getBodyInfo(robot, physicsClientId=cid)[0].decode()
+    out = {root: pb.multiplyTransforms(*com, *pb.invertTransform(dyn[3], dyn[4]))}
+    for j in range(pb.getNumJoints(robot, physicsClientId=cid)):
+        name = pb.getJointInfo(robot, j, physicsClientId=cid)[12].decode()
+        s = pb.getLinkState(robot, j, computeForwardKinematics=True, physicsClientId=cid)
+        out[name] = (s[4], s[5])
+    return out
+
+
+def angle_between(q1, q2) -> float:
+    """The rotation angle of ``q1^-1 q2`` (by atan2: acos of the dot product loses digits
+    near zero)."""
+    from mm_description.tf_tree import quat_multiply
+
+    x, y, z, w = quat_multiply((-q1[0], -q1[1], -q1[2], q1[3]), q2)
+    return 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
+
+
+@pytest.mark.parametrize("robot", list(ROBOTS))
+def test_the_bags_transforms_compose_to_pybullets_link_frames(robot):
+    params, spin = ROBOTS[robot]
+    sim = TestableNode(SimNode, {**params, "robot": robot, "lockstep_topics": []})
+    try:
+        world = sim.node.world
+        deriver = tf.TfDeriver(world.urdf)
+        decode = decode_tf()
+        static = frames_of(decode(deriver.static(0)[0][1]))
+        cmd = Twist()
+        cmd.linear.x, cmd.angular.z = 0.5, 0.8
+        worst, checked = (0.0, 0.0), 0
+        for k in range(1500):
+            sim.feed("/cmd_vel", cmd)
+            if k >= 300:   # held where it starts, then its first joint driven (hold released)
+                tau = [0.0] * len(world.arm_positions())
+                tau[0] = spin
+                sim.feed("/effort_controller/commands", Float64MultiArray(data=tau))
+            sim.node.publish_state()
+            if k % 250 == 249:
+                moving = []
+                for topic in ("/joint_states", "/odom"):
+                    for name, data in deriver.take(topic, sim.out[topic][-1], k):
+                        assert name == tf.TF
+                        moving += frames_of(decode(data))
+                poses = link_poses(static + moving, "odom")
+                truth = pybullet_frames(world)
+                assert set(truth) <= set(poses), set(truth) - set(poses)
+                for link, (p, q) in truth.items():
+                    mine = poses[link]
+                    worst = (max(worst[0], math.dist(p, mine[0])),
+                             max(worst[1], angle_between(q, mine[1])))
+                checked += 1
+            sim.out.clear()
+            assert sim.node.advance() is None
+        print(f"{robot}: {checked} states, {len(truth)} links: worst {worst[0]:.2e} m, "
+              f"{worst[1]:.2e} rad")
+        assert worst[0] < 1e-6 and worst[1] < 1e-6
+        state = world.state()
+        assert math.hypot(*state.pose[:2]) > 0.3   # the base drove
+    finally:
+        sim.close()
+
+
+def test_the_tf_schema_is_tf2_msgs_own_over_geometry_msgs():
+    text = message_definition(tf.TF_TYPE)
+    assert text.startswith("geometry_msgs/TransformStamped[] transforms\n")
+    assert "MSG: geometry_msgs/TransformStamped" in text and "MSG: std_msgs/Header" in text
