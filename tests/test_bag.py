@@ -119,6 +119,8 @@ def test_every_published_message_is_in_the_bag_and_decodes_both_ways(demo_run):
         schemas = {s.id: s.name for s in reader.get_summary().schemas.values()}
         for schema, channel, message, ros_msg in reader.iter_decoded_messages():
             decoded[channel.topic] = decoded.get(channel.topic, 0) + 1
+            if channel.topic in ("/tf", "/tf_static"):   # derived; tf2_msgs may be missing
+                continue
             native = deserialize_message(message.data, import_type(schemas[schema.id]))
             if hasattr(native, "header"):
                 assert native.header.stamp.sec == ros_msg.header.stamp.sec
@@ -705,3 +707,50 @@ def test_a_latched_topic_published_before_the_recorder_started_is_recorded(procs
     msgs = read_messages(bag)
     assert [m.data for _, m in msgs["/robot_description"]] == ["<robot name='latched'/>"]
     assert "record: no message on /odom" in rec.output()
+
+
+def test_the_demo_bag_replays_in_3d(demo_run, tmp_path):
+    """#38 item 1, read by an outside reader (mcap_ros2, from the file's schemas alone): the
+    demo's bag has /robot_description once, /tf_static with every fixed joint, and /tf with
+    every movable joint at every joint state and odom -> base_link at every odometry, stamped
+    on the log clock. ``mm_bag tf`` derives the same again from the bag."""
+    from mm_bag.tf import main as tf_main
+    from mm_description.tf_tree import TfTree
+
+    bag, _, _ = demo_run
+
+    def read(path):
+        with open(path, "rb") as fh:
+            out: dict[str, list] = {}
+            for _s, ch, m, msg in make_reader(fh, decoder_factories=[DecoderFactory()]
+                                              ).iter_decoded_messages():
+                out.setdefault(ch.topic, []).append((m.log_time, msg))
+            return out
+
+    msgs = read(bag)
+    assert len(msgs["/robot_description"]) == 1 and len(msgs["/tf_static"]) == 1
+    tree = TfTree(msgs["/robot_description"][0][1].data)
+    static = {(t.header.frame_id, t.child_frame_id) for t in msgs["/tf_static"][0][1].transforms}
+    assert static == {(f.parent, f.child) for f in tree.fixed()} and static
+    joints = [(log, m) for log, m in msgs["/tf"] if m.transforms[0].header.frame_id != "odom"]
+    odoms = [(log, m) for log, m in msgs["/tf"] if m.transforms[0].header.frame_id == "odom"]
+    assert len(joints) == len(msgs["/joint_states"]) and len(odoms) == len(msgs["/odom"])
+    movable = {(j.parent, j.child) for j in tree.joints if j.name in tree.movable}
+    for log, m in joints + odoms:   # one clock: the viewer plays on log time
+        assert {t.header.stamp.sec * 10**9 + t.header.stamp.nanosec for t in m.transforms} \
+            == {log}
+    assert all({(t.header.frame_id, t.child_frame_id) for t in m.transforms} == movable
+               for _, m in joints)
+    assert all(m.transforms[0].child_frame_id == "base_link" for _, m in odoms)
+    copy = tmp_path / "again.mcap"
+    copy.write_bytes(bag.read_bytes())
+    assert tf_main([str(copy)]) == 0
+    again = read(copy)
+    def flat(m) -> list[tuple]:   # the decoded objects compare by identity
+        return [(t.header.stamp.sec, t.header.stamp.nanosec, t.header.frame_id,
+                 t.child_frame_id, t.transform.translation.x, t.transform.translation.y,
+                 t.transform.translation.z, t.transform.rotation.x, t.transform.rotation.y,
+                 t.transform.rotation.z, t.transform.rotation.w) for t in m.transforms]
+
+    assert [flat(m) for _, m in again["/tf"]] == [flat(m) for _, m in msgs["/tf"]]
+    assert {t: len(v) for t, v in again.items()} == {t: len(v) for t, v in msgs.items()}

@@ -113,3 +113,42 @@ def test_the_tf_schema_is_tf2_msgs_own_over_geometry_msgs():
     text = message_definition(tf.TF_TYPE)
     assert text.startswith("geometry_msgs/TransformStamped[] transforms\n")
     assert "MSG: geometry_msgs/TransformStamped" in text and "MSG: std_msgs/Header" in text
+
+
+def test_the_tf_channels_type_hash_is_jazzys():
+    from rosbags.typesys import Stores, get_typestore
+
+    assert get_typestore(Stores.ROS2_JAZZY).hash_rihs01(tf.TF_TYPE) == tf.TF_TYPE_HASH
+
+
+def test_mm_bag_tf_adds_the_transforms_and_the_urdf_to_a_bag_without_them(tmp_path, capsys):
+    from mm_bag.reader import read_bag
+    from mm_bag.writer import BagWriter, QosOffer, TopicInfo
+
+    sim = TestableNode(SimNode, {"lockstep_topics": []})
+    try:
+        bag = tmp_path / "old.mcap"
+        w = BagWriter(bag)
+        w.add_topic(TopicInfo("/joint_states", "sensor_msgs/msg/JointState", [QosOffer()]))
+        w.add_topic(TopicInfo("/odom", "nav_msgs/msg/Odometry", [QosOffer()]))
+        for k in range(20):
+            sim.node.publish_state()
+            for topic in ("/joint_states", "/odom"):
+                w.write(topic, sim.out[topic][-1], 10**9 + k * 10**6)
+            sim.out.clear()
+            sim.node.advance()
+        w.close()
+        urdf = tmp_path / "robot.urdf"
+        urdf.write_text(sim.node.world.urdf)
+    finally:
+        sim.close()
+    assert tf.main([str(bag)]) == 2
+    assert "has no /robot_description: give the robot's URDF with --urdf" in (
+        capsys.readouterr().err)
+    assert tf.main([str(bag), "--urdf", str(urdf)]) == 0
+    assert "added 40 /tf and 1 /tf_static messages" in capsys.readouterr().out
+    contents = read_bag(bag)
+    counts = {t: sum(m.topic == t for m in contents.messages) for t in contents.types}
+    assert counts == {"/joint_states": 20, "/odom": 20, "/tf": 40, "/tf_static": 1,
+                      "/robot_description": 1}
+    assert not list(tmp_path.glob(".*tf-tmp*"))   # nothing left behind

@@ -216,15 +216,16 @@ class Recorder(Node):
             if topic not in self.writer.topics:
                 self._channel(topic)
             received = info.get("received_timestamp") or time.time_ns()
-            self.writer.write(topic, data, received, info.get("source_timestamp") or received)
+            sent = info.get("source_timestamp") or received
+            self.writer.write(topic, data, received, sent)
             if self.tf is not None:
-                self._derive(topic, data, received)
+                self._derive(topic, data, received, sent)
         except OSError as exc:
             self.lost += 1
             self._fail(f"writing {self.writer.path} failed: {exc}")
 
 
-    def _derive(self, topic: str, data: bytes, received: int) -> None:
+    def _derive(self, topic: str, data: bytes, received: int, sent: int) -> None:
         """/tf and /tf_static from a recorded message (a URDF that does not parse: one error,
         no transforms; the inputs are recorded all the same and ``mm_bag tf`` can add them)."""
         try:
@@ -236,8 +237,8 @@ class Recorder(Node):
             return
         if derived and tf.TF not in self.writer.topics:
             tf.add_topics(self.writer)
-        for name, payload in derived:
-            self.writer.write(name, payload, received)
+        for name, payload in derived:   # logged as received, sent when their source was
+            self.writer.write(name, payload, received, sent)
 
 
 def build_parser() -> ArgumentParser:

@@ -33,6 +33,9 @@ from mm_description.tf_tree import Frame, TfTree
 TF, TF_STATIC, DESCRIPTION = "/tf", "/tf_static", "/robot_description"
 JOINT_STATES, ODOM = "/joint_states", "/odom"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
+#: Its type hash in Jazzy (REP 2011's RIHS01 of its type description; the channels carry it, as
+#: rosbag2's do; a test recomputes it with rosbags).
+TF_TYPE_HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
 #: ``/tf_static`` as robot_state_publisher offers it (a late reader gets it).
 STATIC_OFFER = QosOffer(depth=1, durability="transient_local")
 
@@ -110,21 +113,22 @@ class TfDeriver:
 
 def add_topics(writer: BagWriter) -> None:
     """The channels of the derived topics."""
-    writer.add_topic(TopicInfo(TF, TF_TYPE, [QosOffer(depth=100)]))
-    writer.add_topic(TopicInfo(TF_STATIC, TF_TYPE, [STATIC_OFFER]))
+    writer.add_topic(TopicInfo(TF, TF_TYPE, [QosOffer(depth=100)], TF_TYPE_HASH))
+    writer.add_topic(TopicInfo(TF_STATIC, TF_TYPE, [STATIC_OFFER], TF_TYPE_HASH))
 
 
-def derived(messages, urdf: str | None) -> Iterator[tuple[str, bytes, int]]:
-    """``(topic, data, log_ns)`` of a bag's transforms (``messages``: its RawMessages in
-    log-time order; ``urdf``: given when the bag has no /robot_description)."""
+def derived(messages, urdf: str | None) -> Iterator[tuple[str, bytes, int, int]]:
+    """``(topic, data, log_ns, publish_ns)`` of a bag's transforms (``messages``: its
+    RawMessages in log-time order; ``urdf``: given when the bag has no /robot_description),
+    each logged and sent as the message it comes from."""
     deriver = TfDeriver(urdf)
     first = True
     for m in messages:
         if first and urdf is not None:
-            yield from ((t, d, m.log_ns) for t, d in deriver.static(m.log_ns))
+            yield from ((t, d, m.log_ns, m.publish_ns) for t, d in deriver.static(m.log_ns))
         first = False
         for topic, data in deriver.take(m.topic, m.data, m.log_ns):
-            yield topic, data, m.log_ns
+            yield topic, data, m.log_ns, m.publish_ns
 
 
 def rewrite_with_tf(bag: Path, urdf: str | None) -> dict[str, int]:
@@ -159,12 +163,12 @@ def rewrite_with_tf(bag: Path, urdf: str | None) -> dict[str, int]:
     pending = next(extra, None)
     for m in kept:
         while pending is not None and pending[2] <= m.log_ns:
-            writer.write(pending[0], pending[1], pending[2])
+            writer.write(*pending)
             counts[pending[0]] += 1
             pending = next(extra, None)
         writer.write(m.topic, m.data, m.log_ns, m.publish_ns)
     while pending is not None:
-        writer.write(pending[0], pending[1], pending[2])
+        writer.write(*pending)
         counts[pending[0]] += 1
         pending = next(extra, None)
     writer.close()
