@@ -22,6 +22,11 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <!-- the live view's Foxglove WebSocket server comes from PyPI (foxglove-sdk, in
+       requirements/python.txt): rosdep has no key for it -->
 
   <test_depend>python3-pytest</test_depend>
 

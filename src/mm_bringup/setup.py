@@ -20,6 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'demo=mm_bringup.demo:main',
+            'live=mm_bringup.live:main',
         ],
     },
 )
