@@ -52,6 +52,7 @@ def test_demo_prints_report_and_paths(demo_run):
     bag, _, text = demo_run
     assert "### platform controller: law 'smc'" in text and "### arm controller: law 'ntsm'" in text
     assert f"bag:   {bag.parent}" in text
+    assert f"look:  open {bag.parent} in Foxglove or Lichtblick" in text   # how to look
     for png in ("platform.png", "arm.png"):
         assert (bag.parent / png).stat().st_size > 10_000
     # its output is a file here, not a terminal: the progress goes in lines of their own

@@ -75,6 +75,9 @@ def build_parser() -> ArgumentParser:
                          "absorbs the base's error)")
     ap.add_argument("--out", default="runs", help="directory for the bag, plots and logs")
     ap.add_argument("--name", type=run_name, help="run name (default: demo-<date>-<time>)")
+    ap.add_argument("--live", action="store_true",
+                    help="serve the run to Foxglove or Lichtblick while it lasts (ros2 run "
+                         "mm_bringup live: ws://127.0.0.1:8765)")
     ap.add_argument("--startup-timeout", type=positive_float, default=60.0,
                     help="wall seconds for every process to start and see the others")
     return ap
@@ -174,7 +177,8 @@ def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:
     recorder = group.start("mm_bag", "record", ros_args=False,
                            args=["-o", str(group.workdir.parent), *SUITE_TOPICS])
     pf, arm, sim = node_params(args)
-    return {"record": recorder,
+    live = {"live": group.start("mm_bringup", "live")} if getattr(args, "live", False) else {}
+    return {**live, "record": recorder,
             "platform": group.start("smc_platform_controller", "platform_controller",
                                     params=pf),
             "arm": group.start("smc_arm_controller", "arm_controller",
@@ -307,6 +311,10 @@ def report(group: ProcessGroup, bag: Path) -> list[str]:
         for p in plots:
             print(f"plot:  {p}")
         print(f"logs:  {group.workdir}")
+        print(f"look:  open {bag} in Foxglove or Lichtblick: the 3D panel shows the robot "
+              "(the bag has /tf and /robot_description); live beside a run: ros2 run "
+              "mm_bringup live (or demo --live), then a Foxglove WebSocket connection to "
+              "ws://127.0.0.1:8765")
     return failed
 
 
