@@ -52,7 +52,7 @@ def test_demo_prints_report_and_paths(demo_run):
     bag, _, text = demo_run
     assert "### platform controller: law 'smc'" in text and "### arm controller: law 'ntsm'" in text
     assert f"bag:   {bag.parent}" in text
-    assert f"look:  open {bag.parent} in Foxglove or Lichtblick" in text   # how to look
+    assert f"look:  open {bag.parent} in Foxglove or Lichtblick with the layout" in text
     for png in ("platform.png", "arm.png"):
         assert (bag.parent / png).stat().st_size > 10_000
     # its output is a file here, not a terminal: the progress goes in lines of their own
@@ -743,6 +743,10 @@ def test_the_demo_bag_replays_in_3d(demo_run, tmp_path):
     assert all({(t.header.frame_id, t.child_frame_id) for t in m.transforms} == movable
                for _, m in joints)
     assert all(m.transforms[0].child_frame_id == "base_link" for _, m in odoms)
+    # the layout's 3D panel: the platform's reference path and pose every 0.1 s
+    markers = msgs["/platform_controller/markers"]
+    assert DURATION * 10 - 1 <= len(markers) <= DURATION * 10 + 2
+    assert [m.ns for m in markers[-1][1].markers] == ["reference_path", "reference_pose"]
     copy = tmp_path / "again.mcap"
     copy.write_bytes(bag.read_bytes())
     assert tf_main([str(copy)]) == 0

@@ -13,6 +13,7 @@ from geometry_msgs.msg import PoseStamped
 from inprocess import InProcessLoop, TestableNode
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 from mm_interfaces.msg import SlidingModeState
 from mm_sim_bridge.sim_node import SimNode
@@ -20,7 +21,7 @@ from smc_arm_controller.node import ArmControllerNode
 from smc_platform_controller.node import PlatformControllerNode
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "task.md"
-STATE = "/arm_controller/state"
+STATE, MARKERS = "/arm_controller/state", "/arm_controller/markers"
 
 
 def example() -> tuple[dict[str, dict], dict, str]:
@@ -47,7 +48,8 @@ def test_the_task_pages_target_example_runs_as_written_on_the_default_robot():
              TestableNode(PlatformControllerNode, params["platform_controller"]),
              TestableNode(ArmControllerNode, params["arm_controller"])]
     try:
-        loop = InProcessLoop(*nodes, keep=(STATE,))
+        loop = InProcessLoop(*nodes, keep=(STATE, MARKERS))
+        nodes[2].node.markers.pub.get_subscription_count = lambda: 1   # a viewer watching
         urdf = String(data=nodes[0].node.world.urdf)   # /robot_description, latched
         for n in nodes[1:]:
             n.feed("/robot_description", urdf)
@@ -68,6 +70,16 @@ def test_the_task_pages_target_example_runs_as_written_on_the_default_robot():
         print(f"tool {list(last.task_feedback)} ({distance:.2e} m off), base moved {drift:.2e} m")
         assert last.task_status == SlidingModeState.TASK_TRACKING
         assert distance < 5e-3 and drift < 1e-2
+        # ~/markers (#38): the target and the tool, in odom, every 0.1 s
+        arrays = [deserialize_message(m, MarkerArray) if isinstance(m, bytes) else m
+                  for m in loop.kept[MARKERS]]
+        assert 30 <= len(arrays) <= 36
+        target, tool = arrays[-1].markers
+        assert target.header.frame_id == "odom" == tool.header.frame_id
+        p = target.pose.position
+        assert (p.x, p.y, p.z) == goal
+        assert math.dist((tool.pose.position.x, tool.pose.position.y, tool.pose.position.z),
+                         goal) < 5e-3
     finally:
         for n in nodes:
             n.close()

@@ -12,6 +12,7 @@
   <exec_depend>smc_core</exec_depend>
   <exec_depend>mm_tools</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>

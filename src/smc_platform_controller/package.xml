@@ -13,6 +13,7 @@
   <exec_depend>mm_interfaces</exec_depend>
   <exec_depend>mm_description</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

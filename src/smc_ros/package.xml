@@ -10,6 +10,7 @@
   <exec_depend>smc_core</exec_depend>
   <exec_depend>mm_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -47,6 +47,8 @@ SUITE_TOPICS: dict[str, str] = {
     "/platform_controller/state": "mm_interfaces/msg/SlidingModeState",
     "/arm_controller/joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
     "/platform_controller/reference": "mm_interfaces/msg/PlatformReference",
+    "/platform_controller/markers": "visualization_msgs/msg/MarkerArray",
+    "/arm_controller/markers": "visualization_msgs/msg/MarkerArray",
     tf.DESCRIPTION: "std_msgs/msg/String",
     tf.TF: tf.TF_TYPE,
     tf.TF_STATIC: tf.TF_TYPE,

@@ -311,8 +311,9 @@ def report(group: ProcessGroup, bag: Path) -> list[str]:
         for p in plots:
             print(f"plot:  {p}")
         print(f"logs:  {group.workdir}")
-        print(f"look:  open {bag} in Foxglove or Lichtblick: the 3D panel shows the robot "
-              "(the bag has /tf and /robot_description); live beside a run: ros2 run "
+        print(f"look:  open {bag} in Foxglove or Lichtblick with the layout "
+              "share/mm_bringup/layouts/mm_smc.json: the robot in 3D beside its references "
+              "(the bag has /tf, /robot_description, ~/markers); live beside a run: ros2 run "
               "mm_bringup live (or demo --live), then a Foxglove WebSocket connection to "
               "ws://127.0.0.1:8765")
     return failed

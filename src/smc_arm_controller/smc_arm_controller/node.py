@@ -49,6 +49,7 @@ from smc_arm_controller.task_topics import NO_TASK, TaskInput
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
+from smc_ros.markers import MarkerOutput, marker
 from smc_ros.qos import COMMAND_PUB, DESCRIPTION, RELIABLE
 from smc_ros.run import destroyed_on_failure, run_node
 from smc_ros.topics import stamp_seconds
@@ -189,6 +190,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.cmd_pub = self.create_output_publisher(
             JointState if self._stamped else Float64MultiArray, "/effort_controller/commands",
             COMMAND_PUB)
+        self.markers = MarkerOutput(self)
         self.subscribe_state(JointState, "/joint_states", wire.decode_joint_state,
                              self._on_state)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
@@ -300,6 +302,8 @@ class ArmControllerNode(SlidingModeControllerNode):
             note = "; ".join(m for m in (note, self.rejoin.message(t)) if m)
             self.publish_state(msg.header, lambda: _state(
                 self.law.name, self._joints, q_d, q, out, note, task, self.params.task.frame))
+            if len(task.reference) >= 3 and self.markers.due(t):
+                self.markers.publish(task_markers(task, msg.header, self.params.task.frame))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
 
@@ -358,6 +362,18 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self.watchdog.last_arrival is not None:
             self.publish(self.cmd_pub, effort_command(self.safe_effort(), self.unanswered_header(),
                                                       self._joints, self._stamped))
+
+
+def task_markers(task, header: wire.Header, frame: str) -> list:
+    """``~/markers``: the tool's target (a sphere) and the tool (a smaller one) in the task's
+    frame."""
+    from visualization_msgs.msg import Marker
+
+    in_frame = wire.Header(header.stamp, frame)
+    return [marker(Marker.SPHERE, "tool_target", in_frame, [task.reference[:3]],
+                   (1.0, 0.5, 0.0, 0.8), 0.06),
+            marker(Marker.SPHERE, "tool", in_frame, [task.feedback[:3]], (0.2, 0.9, 0.2, 0.8),
+                   0.04)]
 
 
 def effort_command(tau: np.ndarray, header: wire.Header, joints: list[str], stamped: bool

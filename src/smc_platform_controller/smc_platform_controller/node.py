@@ -32,6 +32,7 @@ from smc_platform_controller.reference import (
 from smc_platform_controller.stability_topics import STABILITY_SPECS, StabilityInput
 from smc_ros import wire
 from smc_ros.controller_node import WATCHDOG_PERIOD, SlidingModeControllerNode, bools, floats
+from smc_ros.markers import MarkerOutput, marker
 from smc_ros.qos import COMMAND_PUB, RELIABLE
 from smc_ros.run import destroyed_on_failure, run_node
 from smc_ros.topics import stamp_seconds
@@ -90,6 +91,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self._stamped = bool(self.params.stamped)
         self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
                                                     "/cmd_vel", COMMAND_PUB)
+        self.markers = MarkerOutput(self)
         self.subscribe_state(Odometry, "/odom", wire.decode_odometry, self._on_odom)
         self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
                                  RELIABLE)
@@ -177,6 +179,9 @@ class PlatformControllerNode(SlidingModeControllerNode):
                 output_raw=floats((out.v_raw, out.omega_raw)),
                 saturated=bools((out.sat_v or kept, out.sat_omega or kept)), status=status,
                 message="xe = 0: law (12) undefined, ye/xe term left out" if singular else ""))
+            if self._streamed is None and self.markers.due(t):
+                self.markers.publish(reference_markers(self.reference, t, msg.header,
+                                                       (x_r, y_r, th_r)))
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
 
@@ -223,6 +228,27 @@ class PlatformControllerNode(SlidingModeControllerNode):
         zero would be braked at the driver's full acceleration."""
         if self.watchdog.last_arrival is not None and self.stability is None:
             self._send(0.0, 0.0, self.unanswered_header())
+
+
+#: The reference path drawn from this long before the current time to this long after [s].
+PATH_BEHIND, PATH_AHEAD, PATH_STEP = 2.0, 4.0, 0.05
+
+
+def reference_markers(reference: PlatformReference, t: float, header: wire.Header,
+                      pose: tuple[float, float, float]) -> list:
+    """``~/markers``: the reference path around ``t`` (a line) and the reference pose now (an
+    arrow), in the odometry's frame."""
+    from visualization_msgs.msg import Marker
+
+    times = [max(0.0, t - PATH_BEHIND) + k * PATH_STEP
+             for k in range(int((PATH_BEHIND + PATH_AHEAD) / PATH_STEP) + 1)]
+    path = [(*reference.sample(s)[:2], 0.0) for s in times]
+    x_r, y_r, th_r = pose
+    heading = (0.0, 0.0, math.sin(th_r / 2.0), math.cos(th_r / 2.0))
+    return [marker(Marker.LINE_STRIP, "reference_path", header, path, (0.1, 0.6, 1.0, 0.8),
+                   0.02),
+            marker(Marker.ARROW, "reference_pose", header, [(x_r, y_r, 0.0)],
+                   (0.1, 0.6, 1.0, 1.0), 0.4, heading)]
 
 
 def main(argv: list[str] | None = None) -> int:
