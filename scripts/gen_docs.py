@@ -36,6 +36,8 @@ def extra_specs():
         out[("mm_sim_bridge", "sim")] = [(s.name, s) for s in SIM_SPECS]
     except ImportError:
         pass
+    from mm_bringup.live import LIVE_SPECS
+    out[("mm_bringup", "live")] = [(s.name, s) for s in LIVE_SPECS]
     return out
 
 

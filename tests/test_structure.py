@@ -19,12 +19,13 @@ SRC = ROOT / "src"
 #: rclpy-free core. smc_ros is the node plumbing: all of it needs rclpy but its byte-level
 #: codec (``wire``), which the simulator's and the tools' cores share.
 NODE_MODULES = {
-    "smc_ros": {"controller_node", "node_params", "outputs", "qos", "run", "topics"},
+    "smc_ros": {"controller_node", "markers", "node_params", "outputs", "qos", "run",
+                "topics"},
     "smc_platform_controller": {"node", "stability_topics"},
     "smc_arm_controller": {"node", "base_topics", "task_topics"},
     "mm_sim_bridge": {"sim_node", "sim_inputs", "state_publisher"},
     "mm_bag": {"record", "play"},
-    "mm_bringup": {"demo", "probe"},
+    "mm_bringup": {"demo", "live", "probe"},
 }
 
 
@@ -114,10 +115,10 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml",
 #: ROS packages imported under their own names (their rosdep key).
 ROS_PACKAGES = {"rclpy", "ament_index_python", "rcl_interfaces", "rosgraph_msgs", "std_srvs",
                 "tf2_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs",
-                "trajectory_msgs", "pinocchio"}
+                "trajectory_msgs", "visualization_msgs", "pinocchio"}
 #: Imported, installed from PyPI (``requirements/``): no rosdep key a manifest could name
 #: (an unknown key fails a user's ``rosdep install``).
-PIP_ONLY = {"pybullet", "mcap", "mcap_ros2", "ray"}
+PIP_ONLY = {"pybullet", "mcap", "mcap_ros2", "ray", "foxglove"}
 
 
 def external_imports(pkg: str) -> set[str]:

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>smc_ros</exec_depend>
+  <exec_depend>smc_core</exec_depend>
   <exec_depend>mm_tools</exec_depend>
   <exec_depend>smc_arm_controller</exec_depend>
   <exec_depend>smc_platform_controller</exec_depend>

@@ -11,6 +11,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/layouts', ['layouts/mm_smc.json']),
+        ('share/' + package_name + '/config', ['config/live.yaml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -18,13 +18,22 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mm_bag import tf
 from mm_bag.writer import message_definition
+from smc_core.params import ParamGroup, ParamSpec
+from smc_ros.node_params import ParameterBinder
 from smc_ros.run import run_node
+
+#: The live node's parameters.
+LIVE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("port", 8765, "the WebSocket server's TCP port (0: a free one, logged)", lo=0,
+              hi=65535, read_only=True),
+    ParamSpec("host", "127.0.0.1", "the address served (127.0.0.1: this machine only; "
+              "0.0.0.0: every interface)", read_only=True),
+)
 
 #: What is served as published: topic -> type.
 SERVED = {tf.DESCRIPTION: "std_msgs/msg/String", tf.JOINT_STATES: "sensor_msgs/msg/JointState",
@@ -46,14 +55,8 @@ class LiveNode(Node):
         super().__init__("live", **kwargs)
         import foxglove
 
-        self.declare_parameter("port", 8765, ParameterDescriptor(
-            description="the WebSocket server's TCP port (0: a free one)", read_only=True,
-            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)]))
-        self.declare_parameter("host", "127.0.0.1", ParameterDescriptor(
-            description="the address served (127.0.0.1: this machine only; 0.0.0.0: every "
-                        "interface)", read_only=True))
-        host = str(self.get_parameter("host").value)
-        port = int(self.get_parameter("port").value)
+        p = ParameterBinder(self, [ParamGroup("", LIVE_SPECS)]).values
+        host, port = str(p.host), int(p.port)
         try:
             self.server = foxglove.start_server(name="mm_smc live", host=host, port=port)
         except Exception as exc:   # the port taken, an address not on this machine

@@ -225,13 +225,8 @@ class SimNode(Node):
             if self.steps % 50 == 0:
                 executor.spin_once(timeout_sec=0.0)
             if not self.gate.take():
-                t0 = time.monotonic()
-                executor.spin_once(timeout_sec=0.01)
+                timer.wait_paused(lambda: executor.spin_once(timeout_sec=0.01), self.steps == 0)
                 self.pacer.restart(self.world.t)
-                if self.steps == 0:   # the real-time factor counts from the first step
-                    timer.restart()
-                else:
-                    timer.paused_for(time.monotonic() - t0)
                 continue
             before = self.lockstep.open(executor, self.world.t) if lockstep else {}
             self.publish_state()

@@ -4,6 +4,7 @@ while paused, and the run's wall and CPU time from its first step."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 
 class StepGate:
@@ -43,9 +44,15 @@ class RunTimer:
         self.wall0, self.cpu0 = time.monotonic(), time.process_time()
         self.paused = 0.0
 
-    def paused_for(self, seconds: float) -> None:
-        """``seconds`` of wall time passed paused."""
-        self.paused += seconds
+    def wait_paused(self, spin: Callable[[], None], first: bool) -> None:
+        """One wait while paused (``spin``): paused time, or before the ``first`` step the
+        run's start moved (the real-time factor counts from the first step)."""
+        t0 = time.monotonic()
+        spin()
+        if first:
+            self.restart()
+        else:
+            self.paused += time.monotonic() - t0
 
     def wall(self) -> float:
         return time.monotonic() - self.wall0

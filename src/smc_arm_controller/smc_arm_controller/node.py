@@ -190,7 +190,6 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.cmd_pub = self.create_output_publisher(
             JointState if self._stamped else Float64MultiArray, "/effort_controller/commands",
             COMMAND_PUB)
-        self.markers = MarkerOutput(self)
         self.subscribe_state(JointState, "/joint_states", wire.decode_joint_state,
                              self._on_state)
         self.create_subscription(JointTrajectoryMsg, "~/joint_trajectory",
@@ -302,8 +301,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             note = "; ".join(m for m in (note, self.rejoin.message(t)) if m)
             self.publish_state(msg.header, lambda: _state(
                 self.law.name, self._joints, q_d, q, out, note, task, self.params.task.frame))
-            if len(task.reference) >= 3 and self.markers.due(t):
-                self.markers.publish(task_markers(task, msg.header, self.params.task.frame))
+            task_markers(self.markers, task, t, msg.header, self.params.task.frame)
         except Exception as exc:
             self.reject_input(f"internal error: {exc!r}", msg.header)
 
@@ -343,7 +341,6 @@ class ArmControllerNode(SlidingModeControllerNode):
         self.get_logger().info(f"following a JointTrajectory of {traj.t.size} points "
                                f"({traj.t[-1]:.2f} s)")
 
-    # -- safety ---------------------------------------------------------------------------------
     def safe_effort(self) -> np.ndarray:
         """Gravity compensation at the last valid state (clamped), or zero."""
         if self._safe_mode == "gravity" and self._last_q is not None and self.law is not None:
@@ -364,16 +361,19 @@ class ArmControllerNode(SlidingModeControllerNode):
                                                       self._joints, self._stamped))
 
 
-def task_markers(task, header: wire.Header, frame: str) -> list:
-    """``~/markers``: the tool's target (a sphere) and the tool (a smaller one) in the task's
-    frame."""
+def task_markers(markers: MarkerOutput, task, t: float, header: wire.Header, frame: str
+                 ) -> None:
+    """``~/markers`` while a task is tracked: the tool's target (a sphere) and the tool (a
+    smaller one) in the task's frame."""
     from visualization_msgs.msg import Marker
 
+    if len(task.reference) < 3 or not markers.due(t):
+        return
     in_frame = wire.Header(header.stamp, frame)
-    return [marker(Marker.SPHERE, "tool_target", in_frame, [task.reference[:3]],
-                   (1.0, 0.5, 0.0, 0.8), 0.06),
-            marker(Marker.SPHERE, "tool", in_frame, [task.feedback[:3]], (0.2, 0.9, 0.2, 0.8),
-                   0.04)]
+    markers.publish([marker(Marker.SPHERE, "tool_target", in_frame, [task.reference[:3]],
+                            (1.0, 0.5, 0.0, 0.8), 0.06),
+                     marker(Marker.SPHERE, "tool", in_frame, [task.feedback[:3]],
+                            (0.2, 0.9, 0.2, 0.8), 0.04)])
 
 
 def effort_command(tau: np.ndarray, header: wire.Header, joints: list[str], stamped: bool

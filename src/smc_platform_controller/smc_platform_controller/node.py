@@ -32,7 +32,7 @@ from smc_platform_controller.reference import (
 from smc_platform_controller.stability_topics import STABILITY_SPECS, StabilityInput
 from smc_ros import wire
 from smc_ros.controller_node import WATCHDOG_PERIOD, SlidingModeControllerNode, bools, floats
-from smc_ros.markers import MarkerOutput, marker
+from smc_ros.markers import marker
 from smc_ros.qos import COMMAND_PUB, RELIABLE
 from smc_ros.run import destroyed_on_failure, run_node
 from smc_ros.topics import stamp_seconds
@@ -91,7 +91,6 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self._stamped = bool(self.params.stamped)
         self.cmd_pub = self.create_output_publisher(TwistStamped if self._stamped else Twist,
                                                     "/cmd_vel", COMMAND_PUB)
-        self.markers = MarkerOutput(self)
         self.subscribe_state(Odometry, "/odom", wire.decode_odometry, self._on_odom)
         self.create_subscription(PlatformReferenceMsg, "~/reference", self._on_reference,
                                  RELIABLE)

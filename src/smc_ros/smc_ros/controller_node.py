@@ -24,6 +24,7 @@ from mm_interfaces.msg import SlidingModeState
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_core.timing import LogThrottle, StepClock, Watchdog
 from smc_ros import wire
+from smc_ros.markers import MarkerOutput
 from smc_ros.node_params import ParameterBinder
 from smc_ros.outputs import ControllerOutputs
 from smc_ros.qos import LATEST
@@ -77,6 +78,7 @@ class SlidingModeControllerNode(ControllerOutputs, Node):
         self._time_source = "stamp"
         self._silence: SilentInput | None = None
         self.init_outputs()
+        self.markers = MarkerOutput(self)   # what the controller aims at, for 3D viewers
         self.create_timer(WATCHDOG_PERIOD, self._on_watchdog_timer, clock=self._steady)
 
     def on_repeat(self) -> bool:
