@@ -112,13 +112,39 @@ fi
 if [[ "$MODE" == wheels && ! -e "$VENV/local_setup.sh" ]]; then
   printf '%s\n' "# The ROS 2 wheels' prefix: scripts/env.sh sets up its environment." > "$VENV/local_setup.sh"
 fi
+# --- 3c. the 3D page's script (report --html): three.js and urdf-loader from npm, pinned ---------
+WEB="$ROOT/src/mm_analysis/web"
+if command -v npm >/dev/null; then
+  if [[ ! -f "$WEB/viewer.bundle.js" || "$WEB/viewer.js" -nt "$WEB/viewer.bundle.js" \
+        || "$WEB/package-lock.json" -nt "$WEB/viewer.bundle.js" ]]; then
+    log "building the 3D page's script (npm ci, esbuild)"
+    if (cd "$WEB" && npm ci --no-audit --no-fund --loglevel=error >/dev/null \
+        && ./node_modules/.bin/esbuild viewer.js --bundle --format=iife --minify \
+             --legal-comments=none --log-level=warning --outfile=viewer.bundle.js); then
+      rm -f "$STAMPS/build"   # installed with mm_analysis
+    else
+      log "could not build the 3D page's script: report --html will say so"
+    fi
+  fi
+else
+  log "no npm: no 3D page (report --html says so); the rest is unaffected"
+fi
+# Chromium renders the 3D page in its test (software WebGL), where it can be installed.
+if [[ "$(id -u)" == 0 ]] && ! command -v chromium >/dev/null && command -v apt-get >/dev/null; then
+  log "installing chromium (the 3D page's test)"
+  if ! { apt-get install -y -qq chromium >/dev/null 2>&1 \
+         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq chromium >/dev/null 2>&1; }; }; then
+    log "could not install chromium: the 3D page's test will say so"
+  fi
+fi
+
 # --- 4. colcon build --------------------------------------------------------------------------
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh" --no-install
 need_build=0
 if [[ "${SETUP_FORCE:-0}" == 1 || ! -f "$STAMPS/build" || ! -d "$ROOT/install" ]]; then
   need_build=1
-elif [[ -n "$(find src -newer "$STAMPS/build" -print -quit)" ]]; then
+elif [[ -n "$(find src -path '*/node_modules' -prune -o -newer "$STAMPS/build" -print -quit)" ]]; then
   need_build=1
 fi
 if ((need_build)); then

@@ -152,19 +152,23 @@ def pytest_collection_modifyitems(config, items):
         if (PROCESS_FIXTURES & set(getattr(item, "fixturenames", ()))
                 or item.path.stem in PROCESS_MODULES):
             item.add_marker(pytest.mark.process)
-    why = available()
-    if why is None:
-        return
-    kept = [i for i in items if i.get_closest_marker("netns") is None]
-    dropped = [i for i in items if i.get_closest_marker("netns") is not None]
-    if dropped:
-        config.hook.pytest_deselected(items=dropped)
-        items[:] = kept
-        config._mm_netns_note = (f"{len(dropped)} two-host network tests NOT RUN: {why} "
-                                 "(pytest -m netns as root runs them)")
+    import shutil
+
+    config._mm_notes = []
+    for marker, why, what in (
+            ("netns", available(), "two-host network tests"),
+            ("browser", None if shutil.which("chromium") else "no chromium (apt-get install "
+             "chromium; the setup does as root)", "3D page tests in headless Chromium")):
+        if why is None:
+            continue
+        dropped = [i for i in items if i.get_closest_marker(marker) is not None]
+        if dropped:
+            config.hook.pytest_deselected(items=dropped)
+            items[:] = [i for i in items if i.get_closest_marker(marker) is None]
+            config._mm_notes.append(f"{len(dropped)} {what} NOT RUN: {why} "
+                                    f"(pytest -m {marker} runs them where they can)")
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
-    note = getattr(config, "_mm_netns_note", None)
-    if note:
+    for note in getattr(config, "_mm_notes", []):
         terminalreporter.write_line(note, yellow=True, bold=True)

@@ -759,3 +759,46 @@ def test_the_demo_bag_replays_in_3d(demo_run, tmp_path):
 
     assert [flat(m) for _, m in again["/tf"]] == [flat(m) for _, m in msgs["/tf"]]
     assert {t: len(v) for t, v in again.items()} == {t: len(v) for t, v in msgs.items()}
+
+
+def _screenshot(page: Path, fragment: str, out: Path) -> str:
+    """Headless Chromium (software WebGL) renders ``page#fragment`` into ``out``; its log."""
+    r = subprocess.run(
+        ["chromium", "--headless", "--no-sandbox", "--use-angle=swiftshader",
+         "--enable-unsafe-swiftshader", "--window-size=800,600", "--virtual-time-budget=4000",
+         "--enable-logging=stderr", "--v=0", f"--screenshot={out}",
+         f"{page.as_uri()}#{fragment}"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and out.is_file(), r.stderr[-2000:]
+    return r.stderr
+
+
+@pytest.mark.browser
+def test_the_demo_runs_3d_page_shows_the_robot_moving(demo_run, tmp_path):
+    """#38 item 3: report --html writes view.html, one file that opens from file:// (no
+    server, no network); headless Chromium shows the robot at t = 0 and at the run's end in
+    visibly different poses, and the page logs no error."""
+    from PIL import Image
+
+    bag, _, _ = demo_run
+    r = _run("mm_analysis.report", str(bag.parent), "--no-plots", "--html", "--out",
+             str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    page = tmp_path / "view.html"
+    assert f"view: {page}" in r.stdout
+    html = page.read_text()
+    assert "http://" not in html.split("<script>")[0] and "<script src" not in html
+    shots = {}
+    for t in (0.0, DURATION):
+        log = _screenshot(page, f"t={t}", tmp_path / f"t{t}.png")
+        console = [line for line in log.splitlines() if ":CONSOLE" in line]
+        assert any("viewer: ready" in line for line in console), log[-2000:]
+        assert not [line for line in console if "ERROR" in line or "Uncaught" in line], console
+        shots[t] = Image.open(tmp_path / f"t{t}.png").convert("RGB")
+    for img in shots.values():   # not a blank canvas: the robot's orange arm is in view
+        px = np.asarray(img).reshape(-1, 3).astype(int)
+        assert len(np.unique(px, axis=0)) > 200
+        orange = (px[:, 0] > 200) & (px[:, 1] > 120) & (px[:, 1] < 200) & (px[:, 2] < 120)
+        assert orange.sum() > 500
+    a, b = (np.asarray(shots[t]).astype(int) for t in (0.0, DURATION))
+    changed = np.any(a != b, axis=2).mean()
+    assert changed > 0.02, changed   # another pose (and the slider moved)

@@ -1,7 +1,11 @@
 
+import os
+
 from setuptools import find_packages, setup
 
 package_name = 'mm_analysis'
+# The 3D page's script (report --html), built by scripts/setup.sh with npm where it can.
+BUNDLE = 'web/viewer.bundle.js'
 
 setup(
     name=package_name,
@@ -10,6 +14,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        *([('share/' + package_name + '/web', [BUNDLE])] if os.path.exists(BUNDLE) else []),
     ],
     install_requires=['setuptools'],
     # `study --backend ray` only (requirements/study.txt); the nodes never import it.

@@ -41,20 +41,32 @@ THRESHOLDS = {"arm": 1e-3, "platform": 1e-2}
 STATUS_OK = 0
 
 
+#: What the report decodes, and with the 3D page (decoding is most of their time: the bag's
+#: /tf, twice as many messages as the joint states, is counted, not decoded).
+REPORT_TOPICS = (ARM_STATE, PLATFORM_STATE, ODOM)
+VIEW_TOPICS = (*REPORT_TOPICS, "/joint_states", "/robot_description")
+
+
 def read_messages(path: str | Path, topics: Sequence[str] | None = None,
-                  warnings: list[str] | None = None) -> dict[str, list[tuple[int, Any]]]:
+                  warnings: list[str] | None = None, counts: dict[str, int] | None = None
+                  ) -> dict[str, list[tuple[int, Any]]]:
     """``{topic: [(log_time_ns, decoded message), ...]}`` of a bag directory or ``.mcap``
-    file (decoded with mcap_ros2); what a crash left is read up to the damage, with a line in
-    ``warnings``. Raises :class:`~mm_bag.reader.NotABagError`."""
+    file (decoded with mcap_ros2) for ``topics`` (default: all); what a crash left is read up
+    to the damage, with a line in ``warnings``; ``counts`` gets every topic's message count.
+    Raises :class:`~mm_bag.reader.NotABagError`."""
     from mm_bag.reader import decoder, read_bag
 
-    contents = read_bag(path, topics)
+    contents = read_bag(path)
     if warnings is not None:
         warnings.extend(contents.warnings)
-    decoders = {t: decoder(contents, t) for t in contents.types}
+    wanted = set(contents.types if topics is None else topics) & set(contents.types)
+    decoders = {t: decoder(contents, t) for t in wanted}
     out: dict[str, list[tuple[int, Any]]] = {}
     for m in contents.messages:
-        out.setdefault(m.topic, []).append((m.log_ns, decoders[m.topic](m.data)))
+        if counts is not None:
+            counts[m.topic] = counts.get(m.topic, 0) + 1
+        if m.topic in wanted:
+            out.setdefault(m.topic, []).append((m.log_ns, decoders[m.topic](m.data)))
     return out
 
 
@@ -102,12 +114,19 @@ def controller_metrics(a: dict[str, Any], threshold: float) -> dict[str, Any]:
             "steps_not_ok": a["not_ok"]}
 
 
-def analyse(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
-    """Metrics and arrays per controller; ``result["warnings"]`` names damaged files."""
+def analyse(path: str | Path, msgs: dict[str, list[tuple[int, Any]]] | None = None,
+            topics: Sequence[str] = REPORT_TOPICS
+            ) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
+    """Metrics and arrays per controller; ``result["warnings"]`` names damaged files;
+    ``msgs`` gets the decoded messages of ``topics`` (:data:`VIEW_TOPICS` for the 3D page)."""
     warnings: list[str] = []
-    msgs = read_messages(path, warnings=warnings)
+    counts: dict[str, int] = {}
+    read = read_messages(path, topics, warnings, counts)
+    if msgs is not None:
+        msgs.update(read)
+    msgs = read
     result: dict[str, Any] = {"bag": str(path), "warnings": warnings,
-                              "message_counts": {k: len(v) for k, v in sorted(msgs.items())}}
+                              "message_counts": dict(sorted(counts.items()))}
     arrays: dict[str, dict[str, np.ndarray]] = {}
     streams = {t: [m for _, m in msgs.get(t, [])] for t in (ARM_STATE, PLATFORM_STATE, ODOM)}
     t0 = result["t0"] = first_stamp(*streams.values())
@@ -242,9 +261,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", help="directory for the PNG plots (default: next to the bag)")
     ap.add_argument("--json", action="store_true", help="print the metrics as JSON only")
     ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--html", action="store_true",
+                    help="also write view.html: the run in 3D, one file that opens from "
+                         "file:// (next to the plots)")
     args = ap.parse_args(argv)
+    msgs: dict[str, list[tuple[int, Any]]] = {}
     try:
-        result, arrays = analyse(args.bag)
+        result, arrays = analyse(args.bag, msgs, VIEW_TOPICS if args.html else REPORT_TOPICS)
     except NotABagError as exc:
         return fail("report", f"{exc}")
     for line in result["warnings"]:
@@ -256,6 +279,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     plots = [] if args.no_plots else write_plots(
         arrays, args.out or default_plot_dir(args.bag))
     result["plots"] = [str(p) for p in plots]
+    if args.html:
+        from mm_analysis.view import write_view
+
+        out = Path(args.out or default_plot_dir(args.bag))
+        out.mkdir(parents=True, exist_ok=True)
+        try:
+            result["view"] = str(write_view(msgs, out, Path(args.bag).name))
+        except ValueError as exc:
+            return fail("report", f"--html: {exc}")
     if args.json:
         print(json.dumps(_json_safe(result), indent=2))
     else:
@@ -264,6 +296,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                   for k, v in result["message_counts"].items()))
         for p in plots:
             print(f"plot: {p}")
+        if "view" in result:
+            print(f"view: {result['view']} (the run in 3D: open it in a browser; "
+                  "#t=SECONDS for a time)")
     return 0
 
 

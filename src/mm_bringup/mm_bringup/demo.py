@@ -290,7 +290,8 @@ def stop_all(group: ProcessGroup) -> list[str]:
 def report(group: ProcessGroup, bag: Path) -> list[str]:
     """Step 6: what each node published and the recorder wrote, the bag checked against
     it, and the report with its plots. Returns what failed (a recording that lost data)."""
-    from mm_analysis.report import analyse, format_tables, write_plots
+    from mm_analysis.report import VIEW_TOPICS, analyse, format_tables, write_plots
+    from mm_analysis.view import write_view
 
     for p in group.processes:
         for line in p.output().splitlines():
@@ -303,14 +304,20 @@ def report(group: ProcessGroup, bag: Path) -> list[str]:
     failed = ["recording incomplete: " + ", ".join(
         f"{t} {got} of {sent}" for t, (got, sent) in lost.items())] if lost else []
     if (bag / f"{bag.name}_0.mcap").exists():
-        result, arrays = analyse(bag)
+        msgs: dict = {}
+        result, arrays = analyse(bag, msgs, VIEW_TOPICS)
         plots = write_plots(arrays, bag)
+        try:
+            view = f"view:  {write_view(msgs, bag, bag.name)} (the run in 3D: open it in a browser)"
+        except ValueError as exc:
+            view = f"view:  none ({exc})"
         print()
         print(format_tables(result))
         print(f"\nbag:   {bag}")
         for p in plots:
             print(f"plot:  {p}")
         print(f"logs:  {group.workdir}")
+        print(view)
         print(f"look:  open {bag} in Foxglove or Lichtblick with the layout "
               "share/mm_bringup/layouts/mm_smc.json: the robot in 3D beside its references "
               "(the bag has /tf, /robot_description, ~/markers); live beside a run: ros2 run "
