@@ -10,6 +10,8 @@
   <exec_depend>mm_sim_bridge</exec_depend>
   <exec_depend>smc_core</exec_depend>
   <exec_depend>mm_tools</exec_depend>
+  <exec_depend>mm_description</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>smc_arm_controller</exec_depend>
   <exec_depend>smc_platform_controller</exec_depend>
   <exec_depend>mm_bag</exec_depend>
