@@ -495,6 +495,18 @@ def test_rosbags_opens_the_bag_directory(demo_run):
         n = sum(1 for _ in reader.messages())
     assert {t: counts[t] for t in published} == published
     assert n == sum(counts.values())
+    # #38: its /tf decodes with rosbags' own Jazzy types (tf2_msgs/msg/TFMessage)
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag.parent) as reader:
+        tf_conns = [c for c in reader.connections if c.topic in ("/tf", "/tf_static")]
+        assert {c.msgtype for c in tf_conns} == {"tf2_msgs/msg/TFMessage"}
+        frames = set()
+        for conn, _t, raw in reader.messages(connections=tf_conns):
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            frames |= {(t.header.frame_id, t.child_frame_id) for t in msg.transforms}
+    assert ("odom", "base_link") in frames and ("base_link", "left_wheel") in frames
 
 
 def test_the_demo_fails_loudly_when_the_bag_misses_messages():
