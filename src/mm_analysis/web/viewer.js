@@ -59,6 +59,21 @@ loader.loadMeshCb = (path, manager, done) => {
 const robot = loader.parse(data.urdf);
 world.add(robot);
 
+// A link drawn by nothing (a URDF with inertias only): a rod from its frame to each child
+// joint, so the arm is seen moving.
+const rod = new THREE.MeshStandardMaterial({ color: 0xe8a040 });
+Object.values(robot.joints).forEach((joint) => {
+  const link = joint.parent;
+  if (!link || link.children.some((c) => c.isURDFVisual)) return;
+  const length = joint.position.length();
+  if (length < 1e-3) return;
+  const mesh = new THREE.Mesh(new THREE.CylinderGeometry(0.03, 0.03, length, 16), rod);
+  mesh.position.copy(joint.position).multiplyScalar(0.5);
+  mesh.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0),
+    joint.position.clone().normalize());
+  link.add(mesh);
+});
+
 const frames = data.frames;
 const t0 = frames[0].t;
 const t1 = frames[frames.length - 1].t;
