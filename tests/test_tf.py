@@ -68,12 +68,36 @@ def angle_between(q1, q2) -> float:
 @pytest.mark.parametrize("robot", list(ROBOTS))
 def test_the_bags_transforms_compose_to_pybullets_link_frames(robot):
     params, spin = ROBOTS[robot]
-    sim = TestableNode(SimNode, {**params, "robot": robot, "lockstep_topics": []})
+    compare_with_pybullet(robot, {**params, "robot": robot}, spin)
+
+
+def test_a_vendor_robots_transforms_hang_from_its_root_not_base_link(tmp_path, monkeypatch):
+    """The vendor-style robot: a massless base_footprint root over base_link, a torso, head
+    and fingers held by the sim. Odometry's child frame is base_link, which hangs below the
+    root by a fixed joint: the odometry's transform goes to the root (one parent per frame)."""
+    import os
+
+    import vendor_robot as vr
+
+    path = vr.install(tmp_path)
+    monkeypatch.setenv("AMENT_PREFIX_PATH",
+                       f"{tmp_path}{os.pathsep}{os.environ.get('AMENT_PREFIX_PATH', '')}")
+    parents = compare_with_pybullet("vendor", vr.sim_params(path), 2.0)
+    assert parents["base_footprint"] == "odom" and parents["base_link"] == "base_footprint"
+
+
+def compare_with_pybullet(robot: str, params: dict, spin: float) -> dict[str, str]:
+    """Drive the sim in-process, compose its transforms (as a bag carries them) from odom at
+    six states and compare with PyBullet's link frames; returns each frame's parent."""
+    sim = TestableNode(SimNode, {**params, "lockstep_topics": []})
     try:
         world = sim.node.world
         deriver = tf.TfDeriver(world.urdf)
         decode = decode_tf()
         static = frames_of(decode(deriver.static(0)[0][1]))
+        import xml.etree.ElementTree as ET
+
+        described = {link.get("name") for link in ET.fromstring(world.urdf).iter("link")}
         cmd = Twist()
         cmd.linear.x, cmd.angular.z = 0.5, 0.8
         worst, checked = (0.0, 0.0), 0
@@ -91,7 +115,9 @@ def test_the_bags_transforms_compose_to_pybullets_link_frames(robot):
                         assert name == tf.TF
                         moving += frames_of(decode(data))
                 poses = link_poses(static + moving, "odom")
-                truth = pybullet_frames(world)
+                truth = {k: v for k, v in pybullet_frames(world).items()
+                         if k in described}   # not the sim's own support spheres
+                assert set(truth) == described, described - set(truth)
                 assert set(truth) <= set(poses), set(truth) - set(poses)
                 for link, (p, q) in truth.items():
                     mine = poses[link]
@@ -105,6 +131,10 @@ def test_the_bags_transforms_compose_to_pybullets_link_frames(robot):
         assert worst[0] < 1e-6 and worst[1] < 1e-6
         state = world.state()
         assert math.hypot(*state.pose[:2]) > 0.3   # the base drove
+        parents = {}
+        for f in static + moving:
+            assert parents.setdefault(f.child, f.parent) == f.parent   # a tree
+        return parents
     finally:
         sim.close()
 
@@ -152,3 +182,25 @@ def test_mm_bag_tf_adds_the_transforms_and_the_urdf_to_a_bag_without_them(tmp_pa
     assert counts == {"/joint_states": 20, "/odom": 20, "/tf": 40, "/tf_static": 1,
                       "/robot_description": 1}
     assert not list(tmp_path.glob(".*tf-tmp*"))   # nothing left behind
+
+
+def test_odometry_of_base_link_below_a_footprint_root_places_the_root():
+    """A driver whose odometry names base_link (diff_drive_controller's base_frame_id) on a
+    URDF rooted at base_footprint: the odometry's transform goes to the root, so every frame
+    keeps one parent; composed, base_link is where the odometry says."""
+    from mm_description.tf_tree import TfTree, compose, quat_from_rpy
+
+    tree = TfTree('<robot name="r"><link name="base_footprint"/><link name="base_link"/>'
+                  '<link name="arm"/><joint name="f" type="fixed"><parent link="base_footprint"/>'
+                  '<child link="base_link"/><origin xyz="0 0 0.076" rpy="0 0 0.3"/></joint>'
+                  '<joint name="a" type="revolute"><parent link="base_link"/><child link="arm"/>'
+                  '<axis xyz="0 0 1"/><limit effort="1" velocity="1" lower="-1" upper="1"/>'
+                  '</joint></robot>')
+    pose = ((1.0, 2.0, 0.176), quat_from_rpy(0.0, 0.0, 0.7))
+    frame, placed = tree.root_pose("base_link", pose)
+    assert frame == "base_footprint"
+    again = compose(placed, tree.fixed_offset("base_link"))
+    assert max(abs(a - b) for a, b in zip(again[0] + again[1], pose[0] + pose[1],
+                                          strict=True)) < 1e-12
+    assert tree.root_pose("arm", pose) == ("arm", pose)   # a moving joint between: as given
+    assert tree.root_pose("base_footprint", pose) == ("base_footprint", pose)

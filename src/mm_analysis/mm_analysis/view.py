@@ -59,15 +59,19 @@ def run_data(msgs: dict[str, list[tuple[int, Any]]]) -> dict[str, Any]:
         raise ValueError("the bag has no /joint_states or no /odom: nothing to pose the robot by")
     streams = [[m for _, m in msgs.get(t, [])] for t in (ARM_STATE, PLATFORM_STATE, ODOM)]
     t0 = first_stamp(*streams)
-    movable = set(TfTree(urdf).movable)
+    tree = TfTree(urdf)
+    movable = set(tree.movable)
     names = [n for n in joints_msgs[0].name if n in movable]
     frames = []
     for js in _every([m for m in joints_msgs if _stamp(m) in odom_by_stamp], MAX_FRAMES):
-        o = odom_by_stamp[_stamp(js)].pose.pose
+        odom = odom_by_stamp[_stamp(js)]
+        o = odom.pose.pose
+        # the URDF's root is what the page places (odometry may name a link below it)
+        _, (p, q) = tree.root_pose(odom.child_frame_id or "base_link", (
+            (o.position.x, o.position.y, o.position.z),
+            (o.orientation.x, o.orientation.y, o.orientation.z, o.orientation.w)))
         position = dict(zip(js.name, js.position, strict=False))
-        frames.append({"t": _stamp(js) - t0, "p": [o.position.x, o.position.y, o.position.z],
-                       "q": [o.orientation.x, o.orientation.y, o.orientation.z,
-                             o.orientation.w],
+        frames.append({"t": _stamp(js) - t0, "p": list(p), "q": list(q),
                        "j": [float(position[n]) for n in names]})
     if not frames:
         raise ValueError("no /joint_states stamped as an /odom: nothing to pose the robot by")

@@ -101,8 +101,11 @@ class TfDeriver:
 
             o = deserialize_message(data, Odometry)
             p, q = o.pose.pose.position, o.pose.pose.orientation
-            frame = Frame(o.header.frame_id or "odom", o.child_frame_id or "base_link",
-                          (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+            child, (t, r) = ((o.child_frame_id or "base_link"), ((p.x, p.y, p.z),
+                                                                (q.x, q.y, q.z, q.w)))
+            if self.tree is not None:   # odom -> the root where base_link hangs below it
+                child, (t, r) = self.tree.root_pose(child, (t, r))
+            frame = Frame(o.header.frame_id or "odom", child, t, r)
             return [(TF, encode_tf([frame], log_ns))]
         return []
 

@@ -115,6 +115,28 @@ class TfTree:
         return [Frame(j.parent, j.child, j.xyz, j.rotation) for j in self.joints
                 if j.kind == "fixed"]
 
+    def fixed_offset(self, link: str) -> tuple[Vec, Quat] | None:
+        """``link``'s pose in the root frame when only fixed joints lie between them (the
+        root a massless ``base_footprint`` above ``base_link``), else None."""
+        by_child = {j.child: j for j in self.joints}
+        pose: tuple[Vec, Quat] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+        while link != self.root:
+            j = by_child.get(link)
+            if j is None or j.kind != "fixed":
+                return None
+            pose = compose((j.xyz, j.rotation), pose)
+            link = j.parent
+        return pose
+
+    def root_pose(self, link: str, pose: tuple[Vec, Quat]) -> tuple[str, tuple[Vec, Quat]]:
+        """The frame to place and its pose, given ``link``'s ``pose`` (odometry's child
+        frame): the root's, where ``link`` hangs below it by fixed joints (one parent per
+        frame, as a TF tree needs), else ``link``'s own."""
+        offset = self.fixed_offset(link) if link != self.root else None
+        if offset is None:
+            return link, pose
+        return self.root, compose(pose, invert(offset))
+
     def moving(self, positions: Mapping[str, float]) -> list[Frame]:
         """The transform of each movable joint in ``positions`` (F1, F2): ``/tf``."""
         out = []
@@ -136,6 +158,13 @@ def compose(a: tuple[Vec, Quat], b: tuple[Vec, Quat]) -> tuple[Vec, Quat]:
     (ta, qa), (tb, qb) = a, b
     rotated = quat_multiply(quat_multiply(qa, (*tb, 0.0)), (-qa[0], -qa[1], -qa[2], qa[3]))
     return (tuple(ta[i] + rotated[i] for i in range(3)), quat_multiply(qa, qb))
+
+
+def invert(a: tuple[Vec, Quat]) -> tuple[Vec, Quat]:
+    t, q = a
+    qi = (-q[0], -q[1], -q[2], q[3])
+    back = compose(((0.0, 0.0, 0.0), qi), (t, (0.0, 0.0, 0.0, 1.0)))[0]
+    return (-back[0], -back[1], -back[2]), qi
 
 
 def link_poses(frames: Sequence[Frame], root: str) -> dict[str, tuple[Vec, Quat]]:

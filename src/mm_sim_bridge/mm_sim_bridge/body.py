@@ -49,6 +49,7 @@ class Body:
     base_height: float       # base_link above the ground with the wheels on it [m]
     link_in_com: tuple       # base_link in the root's inertial (centre of mass) frame
     held: dict[str, Held]    # every other movable joint, by name (URDF order)
+    base_frame: str = "base_link"   # the link whose pose /odom carries (its child frame)
 
 
 def _index(client: int, robot: int) -> tuple[dict[str, int], dict[str, int]]:
@@ -139,7 +140,9 @@ def load(client: int, urdf: str, spec: RobotSpec, fixed_base: bool,
                 wheel_signs=signs, n_left=n_left, wheel_radius=radii[0],
                 wheel_separation=left_y - right_y,
                 base_height=radii[0] - sum(c[2] for c in centres) / len(centres),
-                link_in_com=link_in_com, held=held)
+                link_in_com=link_in_com, held=held,
+                base_frame=spec.base_link or pb.getBodyInfo(
+                    robot, physicsClientId=client)[0].decode())
     x, y, yaw = pose
     pos, orn = pb.multiplyTransforms([x, y, body.base_height],
                                      pb.getQuaternionFromEuler([0, 0, yaw]),

@@ -104,7 +104,8 @@ class SimNode(Node):
         if self._realtime:
             self.inputs.on_arrival = self.latency.on_answer
         self.pacer = RealtimePacer(p.dt * p.control_substeps)
-        self.outputs = StatePublisher(self, self._counter, self.world.urdf, p.publish_tf)
+        self.outputs = StatePublisher(self, self._counter, self.world.urdf, p.publish_tf,
+                                      self.world.body.base_frame)
         subscribe_commands(self, self.inputs, p.cmd_vel_stamped, p.effort_stamped)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)

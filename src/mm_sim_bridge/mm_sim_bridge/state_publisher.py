@@ -30,9 +30,11 @@ TF_OFF = ("publish_tf: /tf is off: tf2_msgs is not importable here (the ROS 2 wh
 
 
 class StatePublisher:
-    def __init__(self, node, counter: PublishCounter, urdf: str, tf: bool = False) -> None:
-        """``tf``: /tf asked for (``publish_tf``): one line at start if it cannot be."""
-        self._counter = counter
+    def __init__(self, node, counter: PublishCounter, urdf: str, tf: bool = False,
+                 base_frame: str = "base_link") -> None:
+        """``tf``: /tf asked for (``publish_tf``): one line at start if it cannot be;
+        ``base_frame``: the link whose pose /odom carries (its child frame)."""
+        self._counter, self.base_frame = counter, base_frame
         if tf and TFMessage is None:
             node.get_logger().info(TF_OFF)
         # The robot's URDF for the controllers (model pinocchio), RViz, Foxglove: latched.
@@ -52,7 +54,7 @@ class StatePublisher:
         self._counter.publish(self.js_pub, wire.encode_joint_state(
             sec, nanosec, "", s.joint_names, q.tolist(), s.dq.tolist(), s.effort.tolist()))
         self._counter.publish(self.odom_pub, wire.encode_odometry(
-            sec, nanosec, "odom", "base_link", s.position, s.orientation, s.twist_body[:3],
+            sec, nanosec, "odom", self.base_frame, s.position, s.orientation, s.twist_body[:3],
             s.twist_body[3:]))
         if self.clock_pub.get_subscription_count() > 0:   # use_sim_time nodes, recorders
             self._counter.publish(self.clock_pub, wire.encode_clock(sec, nanosec))
@@ -60,7 +62,7 @@ class StatePublisher:
             msg = TransformStamped()
             msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
             msg.header.frame_id = "odom"
-            msg.child_frame_id = "base_link"
+            msg.child_frame_id = self.base_frame
             tr = msg.transform
             tr.translation.x, tr.translation.y, tr.translation.z = s.position
             r = tr.rotation
