@@ -8,6 +8,7 @@ import math
 import re
 from pathlib import Path
 
+import pytest
 import yaml
 from geometry_msgs.msg import PoseStamped
 from inprocess import InProcessLoop, TestableNode
@@ -38,6 +39,7 @@ def example() -> tuple[dict[str, dict], dict, str]:
     return params, target, pub
 
 
+@pytest.mark.slow
 def test_the_task_pages_target_example_runs_as_written_on_the_default_robot():
     params, target, pub = example()
     assert set(params) == {"sim", "platform_controller", "arm_controller"}
