@@ -204,3 +204,22 @@ def test_odometry_of_base_link_below_a_footprint_root_places_the_root():
                                           strict=True)) < 1e-12
     assert tree.root_pose("arm", pose) == ("arm", pose)   # a moving joint between: as given
     assert tree.root_pose("base_footprint", pose) == ("base_footprint", pose)
+
+
+def test_joint_states_before_the_urdf_get_no_transforms_and_are_counted():
+    """The recorder names them at its end (``record: N joint state(s) came before
+    /robot_description``): transforms missing from a bag are never silent."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from mm_description.robots import PAPER_ROBOT, share_directory
+
+    urdf = (share_directory() / "urdf" / PAPER_ROBOT.urdf).read_text()
+    js = serialize_message(JointState(name=["arm_joint_1"], position=[0.3]))
+    deriver = tf.TfDeriver()
+    assert deriver.take("/joint_states", js, 1) == [] and deriver.before_description == 1
+    assert [t for t, _ in deriver.take("/robot_description",
+                                       serialize_message(String(data=urdf)), 2)] == [tf.TF_STATIC]
+    assert [t for t, _ in deriver.take("/joint_states", js, 3)] == [tf.TF]
+    assert deriver.before_description == 1

@@ -74,9 +74,12 @@ def _stamp(msg: Any) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def first_stamp(*streams: list[Any]) -> float:
-    """The earliest header stamp of the messages (each stream in time order); 0 without any."""
-    firsts = [min(_stamp(m) for m in s[:50]) for s in streams if s]
+def time_origin(msgs: dict[str, list[tuple[int, Any]]]) -> float:
+    """``t0``, the report's time base: the earliest header stamp of the controllers' states
+    and the odometry among a bag's decoded messages (each topic in time order); 0 without
+    any."""
+    firsts = [min(_stamp(m) for _, m in msgs[t][:50])
+              for t in (ARM_STATE, PLATFORM_STATE, ODOM) if msgs.get(t)]
     return min(firsts) if firsts else 0.0
 
 
@@ -129,7 +132,7 @@ def analyse(path: str | Path, msgs: dict[str, list[tuple[int, Any]]] | None = No
                               "message_counts": dict(sorted(counts.items()))}
     arrays: dict[str, dict[str, np.ndarray]] = {}
     streams = {t: [m for _, m in msgs.get(t, [])] for t in (ARM_STATE, PLATFORM_STATE, ODOM)}
-    t0 = result["t0"] = first_stamp(*streams.values())
+    t0 = result["t0"] = time_origin(msgs)
     for key, topic in (("arm", ARM_STATE), ("platform", PLATFORM_STATE)):
         a = state_arrays(streams[topic], t0)
         if a is not None:

@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
-from mm_analysis.report import ARM_STATE, ODOM, PLATFORM_STATE, _stamp, first_stamp
+from mm_analysis.report import ARM_STATE, ODOM, PLATFORM_STATE, _stamp, time_origin
 from mm_description.tf_tree import TfTree
 from mm_description.wheels import mesh_path
 
@@ -57,8 +57,7 @@ def run_data(msgs: dict[str, list[tuple[int, Any]]]) -> dict[str, Any]:
     odom_by_stamp = {_stamp(m): m for _, m in msgs.get(ODOM, [])}
     if not joints_msgs or not odom_by_stamp:
         raise ValueError("the bag has no /joint_states or no /odom: nothing to pose the robot by")
-    streams = [[m for _, m in msgs.get(t, [])] for t in (ARM_STATE, PLATFORM_STATE, ODOM)]
-    t0 = first_stamp(*streams)
+    t0 = time_origin(msgs)
     tree = TfTree(urdf)
     movable = set(tree.movable)
     names = [n for n in joints_msgs[0].name if n in movable]

@@ -346,6 +346,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         counts = {t.name: t.count for t in writer.topics.values()}
         print(f"record: wrote {sum(counts.values())} messages to {writer.bag_path}: {counts}",
               flush=True)
+        if node is not None and node.tf is not None and node.tf.before_description:
+            print(f"record: {node.tf.before_description} joint state(s) came before "
+                  "/robot_description: no /tf for them", flush=True)
         silent = [t for t in args.topics or () if not counts.get(t)]
         if silent:   # asked for by name, and nothing came
             print(f"record: no message on {', '.join(silent)}", flush=True)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import os
 import struct
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 from mm_tools.cli import ArgumentParser, existing_file, fail
@@ -120,20 +120,6 @@ def add_topics(writer: BagWriter) -> None:
     writer.add_topic(TopicInfo(TF_STATIC, TF_TYPE, [STATIC_OFFER], TF_TYPE_HASH))
 
 
-def derived(messages, urdf: str | None) -> Iterator[tuple[str, bytes, int, int]]:
-    """``(topic, data, log_ns, publish_ns)`` of a bag's transforms (``messages``: its
-    RawMessages in log-time order; ``urdf``: given when the bag has no /robot_description),
-    each logged and sent as the message it comes from."""
-    deriver = TfDeriver(urdf)
-    first = True
-    for m in messages:
-        if first and urdf is not None:
-            yield from ((t, d, m.log_ns, m.publish_ns) for t, d in deriver.static(m.log_ns))
-        first = False
-        for topic, data in deriver.take(m.topic, m.data, m.log_ns):
-            yield topic, data, m.log_ns, m.publish_ns
-
-
 def rewrite_with_tf(bag: Path, urdf: str | None) -> dict[str, int]:
     """The bag again with its transforms (and ``urdf`` as /robot_description if given),
     replacing it; returns the counts of the added topics."""
@@ -161,19 +147,14 @@ def rewrite_with_tf(bag: Path, urdf: str | None) -> dict[str, int]:
         writer.add_topic(TopicInfo(DESCRIPTION, "std_msgs/msg/String", [STATIC_OFFER]))
         if kept:
             writer.write(DESCRIPTION, serialize_message(String(data=urdf)), kept[0].log_ns)
-    extra = iter(derived(kept, urdf))
+    deriver = TfDeriver(urdf)
     counts = {TF: 0, TF_STATIC: 0}
-    pending = next(extra, None)
-    for m in kept:
-        while pending is not None and pending[2] <= m.log_ns:
-            writer.write(*pending)
-            counts[pending[0]] += 1
-            pending = next(extra, None)
+    for k, m in enumerate(kept):   # each transform logged and sent as the message it comes from
+        derived = deriver.static(m.log_ns) if k == 0 else []
+        for topic, data in derived + deriver.take(m.topic, m.data, m.log_ns):
+            writer.write(topic, data, m.log_ns, m.publish_ns)
+            counts[topic] += 1
         writer.write(m.topic, m.data, m.log_ns, m.publish_ns)
-    while pending is not None:
-        writer.write(*pending)
-        counts[pending[0]] += 1
-        pending = next(extra, None)
     writer.close()
     if bare:
         os.replace(writer.path, bag)

@@ -177,7 +177,7 @@ def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:
     recorder = group.start("mm_bag", "record", ros_args=False,
                            args=["-o", str(group.workdir.parent), *SUITE_TOPICS])
     pf, arm, sim = node_params(args)
-    live = {"live": group.start("mm_bringup", "live")} if getattr(args, "live", False) else {}
+    live = {"live": group.start("mm_bringup", "live")} if args.live else {}
     return {**live, "record": recorder,
             "platform": group.start("smc_platform_controller", "platform_controller",
                                     params=pf),

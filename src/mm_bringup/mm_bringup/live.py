@@ -68,8 +68,7 @@ class LiveNode(Node):
             self.channels[topic] = foxglove.Channel(topic, schema=schema,
                                                     message_encoding="cdr")
         self.deriver = tf.TfDeriver()
-        self.latched: dict[str, bytes] = {}
-        self.served = 0
+        self.description: bytes | None = None   # sent again with /tf_static (latched)
         for topic, type_name in SERVED.items():
             qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
             if topic == tf.DESCRIPTION:
@@ -85,13 +84,12 @@ class LiveNode(Node):
 
     def _log(self, topic: str, data: bytes, now: int) -> None:
         self.channels[topic].log(data, log_time=now)
-        self.served += 1
 
     def _on(self, topic: str, data: bytes) -> None:
         now = time.time_ns()
         self._log(topic, data, now)
         if topic == tf.DESCRIPTION:
-            self.latched[topic] = data
+            self.description = data
         try:
             derived = self.deriver.take(topic, data, now)
         except Exception as exc:   # a URDF that does not parse: the rest is still served
@@ -99,17 +97,15 @@ class LiveNode(Node):
                                     throttle_duration_sec=5.0)
             return
         for name, payload in derived:
-            if name == tf.TF_STATIC:
-                self.latched[name] = payload
             self._log(name, payload, now)
 
     def _resend(self) -> None:
         """The latched topics again, for a viewer that connected since."""
         now = time.time_ns()
-        for topic, data in self.latched.items():
-            if topic == tf.TF_STATIC and self.deriver.tree is not None:
-                data = tf.encode_tf(self.deriver.tree.fixed(), now)
-            self._log(topic, data, now)
+        if self.description is not None:
+            self._log(tf.DESCRIPTION, self.description, now)
+        for name, payload in self.deriver.static(now):
+            self._log(name, payload, now)
 
     def destroy_node(self) -> None:
         self.server.stop()

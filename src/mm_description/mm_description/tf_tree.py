@@ -22,7 +22,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from mm_description.wheels import joint_axis, rpy_matrix
+from mm_description.wheels import joint_axis, origin_xyz_rpy, rpy_matrix
 
 Vec = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -73,11 +73,6 @@ class _Joint:
     axis_in_parent: Vec       # R_rpy axis (prismatic motion)
 
 
-def _floats(text: str | None) -> list[float]:
-    values = [float(v) for v in text.split()] if text else []
-    return values if len(values) == 3 else [0.0, 0.0, 0.0]
-
-
 class TfTree:
     """The transforms of a URDF's joints (``urdf``: its text)."""
 
@@ -93,9 +88,7 @@ class TfTree:
             if kind not in (*self.MOVABLE, "fixed"):
                 self.skipped.append(name)
                 continue
-            o = j.find("origin")
-            xyz = _floats(None if o is None else o.get("xyz"))
-            rpy = _floats(None if o is None else o.get("rpy"))
+            xyz, rpy = origin_xyz_rpy(j)
             axis = joint_axis(j)
             R = rpy_matrix(rpy)
             in_parent = tuple(sum(R[i][k] * axis[k] for k in range(3)) for i in range(3))
@@ -109,6 +102,8 @@ class TfTree:
         self.root = roots[0] if roots else ""
         #: The movable joints' names, in the URDF's order.
         self.movable = [j.name for j in self.joints if j.kind in self.MOVABLE]
+        self._by_child = {j.child: j for j in self.joints}
+        self._offsets: dict[str, tuple[Vec, Quat] | None] = {}   # fixed_offset, per link
 
     def fixed(self) -> list[Frame]:
         """Every fixed joint's transform (F3): ``/tf_static``."""
@@ -117,11 +112,16 @@ class TfTree:
 
     def fixed_offset(self, link: str) -> tuple[Vec, Quat] | None:
         """``link``'s pose in the root frame when only fixed joints lie between them (the
-        root a massless ``base_footprint`` above ``base_link``), else None."""
-        by_child = {j.child: j for j in self.joints}
+        root a massless ``base_footprint`` above ``base_link``), else None. Walked once per
+        link (odometry asks at every sample)."""
+        if link not in self._offsets:
+            self._offsets[link] = self._fixed_chain(link)
+        return self._offsets[link]
+
+    def _fixed_chain(self, link: str) -> tuple[Vec, Quat] | None:
         pose: tuple[Vec, Quat] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
         while link != self.root:
-            j = by_child.get(link)
+            j = self._by_child.get(link)
             if j is None or j.kind != "fixed":
                 return None
             pose = compose((j.xyz, j.rotation), pose)

@@ -151,10 +151,15 @@ def _floats(text: str | None, n: int, default: float = 0.0) -> list[float]:
     return values if len(values) == n else [default] * n
 
 
-def _origin(element: ET.Element) -> tuple[Mat, list[float]]:
+def origin_xyz_rpy(element: ET.Element) -> tuple[list[float], list[float]]:
+    """An element's ``<origin>``: ``xyz`` and ``rpy`` (zeros where absent)."""
     o = element.find("origin")
-    xyz = _floats(None if o is None else o.get("xyz"), 3)
-    rpy = _floats(None if o is None else o.get("rpy"), 3)
+    return (_floats(None if o is None else o.get("xyz"), 3),
+            _floats(None if o is None else o.get("rpy"), 3))
+
+
+def _origin(element: ET.Element) -> tuple[Mat, list[float]]:
+    xyz, rpy = origin_xyz_rpy(element)
     return rpy_matrix(rpy), xyz
 
 

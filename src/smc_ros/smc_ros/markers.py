@@ -59,9 +59,11 @@ class MarkerOutput:
         self._last: float | None = None
 
     def due(self, t: float) -> bool:
-        if self.pub.get_subscription_count() == 0:
-            return False
+        """Input time ``t`` is a period on from the last array and a reader is matched (the
+        time first: the matched count is a middleware call, at every state otherwise)."""
         if self._last is not None and 0.0 <= t - self._last < PERIOD:
+            return False
+        if self.pub.get_subscription_count() == 0:
             return False
         self._last = t
         return True
