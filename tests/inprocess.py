@@ -10,7 +10,7 @@ from typing import Any
 
 import rclpy
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from smc_ros import wire
 
@@ -85,8 +85,6 @@ class TestableNode:
         """Deliver ``msg`` (a message, or bytes on a raw subscription) to the node's
         subscription of ``topic``, as the executor would: a raw (wire) subscription gets the
         serialized bytes and runs its whole decode path."""
-        from rclpy.serialization import serialize_message
-
         sub = self._subs.get(topic)
         if sub is None:
             subs = [s for s in self.subscriptions() if s.topic_name == topic]

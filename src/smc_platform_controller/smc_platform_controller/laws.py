@@ -98,7 +98,9 @@ class PlatformLaw(Law):
 
     def compute(self, xe, ye, the, v_r, omega_r, v_r_dot=0.0, dt: float = 0.0
                 ) -> PlatformLawOutput:
-        scalar = all(isinstance(a, float) for a in (xe, ye, the, v_r, omega_r, v_r_dot))
+        scalar = (isinstance(xe, float) and isinstance(ye, float) and isinstance(the, float)
+                  and isinstance(v_r, float) and isinstance(omega_r, float)
+                  and isinstance(v_r_dot, float))
         if scalar:   # one robot (the node): plain floats all the way
             xe, ye, the = float(xe), float(ye), float(the)
             v_r, omega_r, v_r_dot = float(v_r), float(omega_r), float(v_r_dot)

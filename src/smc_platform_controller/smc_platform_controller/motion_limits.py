@@ -52,8 +52,9 @@ Interval = tuple[float, float]
 #: The base's motion as the envelope sees it, ``(v', alpha, omega^2, v omega)``: the centre
 #: of mass's acceleration (S5a) and the arm's coupling torques (S8) are linear in these.
 Features = tuple[float, float, float, float]
-#: A line of features ``f0 + t df``: the eight numbers ``(*f0, *df)``.
-Line = tuple[float, float, float, float, float, float, float, float]
+#: Lines of features of one direction ``df``: ``(df, f0, reserve, brakes)``
+#: (:meth:`Envelope.window`).
+Group = tuple[Features, Features, float | None, Sequence[float]]
 
 
 @dataclass(frozen=True)
@@ -102,15 +103,17 @@ class Envelope:
                 kx, ky = k * nx / norm, k * ny / norm
                 planes.append((kx, ky * cx - kx * cy, -kx * cx - ky * cy, ky,
                                (nx * ax + ny * ay) / norm + EDGE - (nx * cx + ny * cy) / norm))
+        rows = []
         t = self.torque
-        if t is not None:
+        if t is not None:   # each joint's two bounds share their row: w . f + b_lo >= 0 and
+            # b_hi - w . f >= 0
             for row, lo, hi, scale in zip(t.K, t.lo, t.hi, t.scale, strict=True):
                 w = [float(v) / float(scale) for v in row]
-                planes.append((*w, EDGE - float(lo) / float(scale)))
-                planes.append((*(-v for v in w), EDGE + float(hi) / float(scale)))
+                rows.append((*w, EDGE - float(lo) / float(scale), EDGE + float(hi) / float(scale)))
         object.__setattr__(self, "_planes", tuple(planes))
+        object.__setattr__(self, "_rows", tuple(rows))
         # how far a plane moves per (rad/s)^2 of spin: the linearised spin's error bound
-        object.__setattr__(self, "spin_error", max(abs(p[2]) for p in planes))
+        object.__setattr__(self, "spin_error", max(abs(p[2]) for p in planes + rows))
         object.__setattr__(self, "cx", cx)
         object.__setattr__(self, "cy", cy)
         # the yaw acceleration the envelope bears at rest, either way: a yaw reserve beyond
@@ -130,16 +133,27 @@ class Envelope:
     def span(self, f0: Features, df: Features) -> Interval | None:
         """The ``t`` for which the motion ``f0 + t df`` keeps every condition (S5, S8): an
         interval (unbounded along an open direction), or None."""
-        return self.window(((*f0, *df),))
+        return self.window(((df, f0, None, ()),))
 
-    def window(self, lines: Sequence[Line]) -> Interval | None:
-        """The ``t`` for which every line ``f0 + t df`` of motions keeps every condition
-        (S5, S8), or None."""
+    def window(self, groups: Sequence[Group]) -> Interval | None:
+        """The ``t`` for which every line of motions keeps every condition (S5, S8), or
+        None. The lines come in groups ``(df, f0, reserve, brakes)`` of one direction
+        ``df``: ``f0 + t df`` alone (``reserve`` None, no brakes), or the command held
+        afterwards, ``f0 + (0, +-reserve, 0, 0) + t df`` (its yaw reserve either way) and
+        ``f0 + (b, 0, 0, 0) + t df`` for each braking ``b``. Along a group a condition's rate
+        is one number and only the start with the least room can bind: the same interval
+        as line by line, in fewer steps."""
         lo, hi = -math.inf, math.inf
-        for w1, w2, w3, w4, base in self._planes:
-            for a1, a2, a3, a4, d1, d2, d3, d4 in lines:
+        for (d1, d2, d3, d4), (a1, a2, a3, a4), reserve, brakes in groups:
+            for w1, w2, w3, w4, base in self._planes:
                 nd = -(w1 * d1 + w2 * d2 + w3 * d3 + w4 * d4)
                 room = base + w1 * a1 + w2 * a2 + w3 * a3 + w4 * a4
+                if reserve is not None:
+                    least = -abs(w2) * reserve
+                    for b in brakes:
+                        if w1 * b < least:
+                            least = w1 * b
+                    room += least
                 if nd > 0.0:
                     if room < hi * nd:
                         hi = room / nd
@@ -148,12 +162,48 @@ class Envelope:
                         lo = room / nd
                 elif room < 0.0:
                     return None
+            for w1, w2, w3, w4, b_lo, b_hi in self._rows:
+                # the lower bound: room b_lo + w . f, rate w . df; the upper: b_hi - w . f,
+                # rate -w . df
+                dd = w1 * d1 + w2 * d2 + w3 * d3 + w4 * d4
+                at = w1 * a1 + w2 * a2 + w3 * a3 + w4 * a4
+                r_lo, r_hi = b_lo + at, b_hi - at
+                if reserve is not None:
+                    most = abs(w2) * reserve
+                    least = -most
+                    for b in brakes:
+                        r = w1 * b
+                        if r < least:
+                            least = r
+                        if r > most:
+                            most = r
+                    r_lo += least
+                    r_hi -= most
+                if dd < 0.0:   # the lower bound closes ahead, the upper behind
+                    if r_lo < hi * -dd:
+                        hi = r_lo / -dd
+                    if r_hi < lo * dd:
+                        lo = r_hi / dd
+                elif dd > 0.0:
+                    if r_hi < hi * dd:
+                        hi = r_hi / dd
+                    if r_lo < lo * -dd:
+                        lo = r_lo / -dd
+                elif r_lo < 0.0 or r_hi < 0.0:
+                    return None
         return (lo, hi) if lo <= hi else None
 
     def contains(self, *motions: Features) -> bool:
         """Whether every motion of ``motions`` keeps every condition."""
-        return all(base + w1 * f1 + w2 * f2 + w3 * f3 + w4 * f4 >= 0.0
-                   for w1, w2, w3, w4, base in self._planes for f1, f2, f3, f4 in motions)
+        if not all(base + w1 * f1 + w2 * f2 + w3 * f3 + w4 * f4 >= 0.0
+                   for w1, w2, w3, w4, base in self._planes for f1, f2, f3, f4 in motions):
+            return False
+        for w1, w2, w3, w4, b_lo, b_hi in self._rows:
+            for f1, f2, f3, f4 in motions:
+                r = w1 * f1 + w2 * f2 + w3 * f3 + w4 * f4
+                if b_lo + r < 0.0 or b_hi - r < 0.0:
+                    return False
+        return True
 
     def forward(self, lateral: float) -> Interval:
         """The interval of the centre of mass's forward acceleration with its lateral one at
@@ -196,10 +246,8 @@ def _turn_rate(env: Envelope, v0: float, w0: float, w: float, dt: float, brakes:
     as it is (``(omega - w0)^2 |c|`` more: the change halved until it holds)."""
     w2 = w0 * w0
     # omega^2 ~ 2 w0 omega - w0^2 and v omega = v0 omega: each line f0 + omega df
-    spin = (0.0, 0.0, 2.0 * w0, v0)
-    lines = [(0.0, -w0 / dt, -w2, 0.0, 0.0, 1.0 / dt, 2.0 * w0, v0)]
-    lines += [(0.0, r, -w2, 0.0, *spin) for r in (alpha_r, -alpha_r)]
-    lines += [(b, 0.0, -w2, 0.0, *spin) for b in brakes]
+    lines = (((0.0, 1.0 / dt, 2.0 * w0, v0), (0.0, -w0 / dt, -w2, 0.0), None, ()),
+             ((0.0, 0.0, 2.0 * w0, v0), (0.0, 0.0, -w2, 0.0), alpha_r, brakes))
     span = env.window(lines)
     lo, hi = sorted((w0, w))
     if span is None or max(span[0], lo) > min(span[1], hi):
@@ -235,9 +283,8 @@ def limit(env: Envelope, v0: float, w0: float, v: float, w: float, dt: float,
     # each line f0 + v df
     w2 = w_new * w_new
     alpha = (w_new - w0) / dt
-    lines = [(-v0 / dt, alpha, w2, 0.0, 1.0 / dt, 0.0, 0.0, w_new)]
-    lines += [(0.0, r, w2, 0.0, 0.0, 0.0, 0.0, w_new) for r in (alpha_r, -alpha_r)]
-    lines += [(b, 0.0, w2, 0.0, 0.0, 0.0, 0.0, w_new) for b in brakes]
+    lines = (((1.0 / dt, 0.0, 0.0, w_new), (-v0 / dt, alpha, w2, 0.0), None, ()),
+             ((0.0, 0.0, 0.0, w_new), (0.0, 0.0, w2, 0.0), alpha_r, brakes))
     span = env.window(lines)
     if span is not None and span[0] <= v0 <= span[1]:
         v_new = _clip(v, *span)

@@ -127,9 +127,10 @@ class PlatformControllerNode(SlidingModeControllerNode):
     # -- inputs ---------------------------------------------------------------------------------
     def _parse(self, msg: wire.OdometryView) -> tuple[float, float, float] | str:
         (x, y, _), (ox, oy, oz, ow) = msg.position, msg.orientation
-        values = (x, y, ox, oy, oz, ow)
-        if not all(math.isfinite(v) for v in values):
-            return f"Odometry pose has non-finite values {values}"
+        isfinite = math.isfinite
+        if not (isfinite(x) and isfinite(y) and isfinite(ox) and isfinite(oy) and isfinite(oz)
+                and isfinite(ow)):
+            return f"Odometry pose has non-finite values {(x, y, ox, oy, oz, ow)}"
         norm = math.sqrt(ox * ox + oy * oy + oz * oz + ow * ow)
         if norm < 1e-6:
             return "Odometry orientation is a zero quaternion"

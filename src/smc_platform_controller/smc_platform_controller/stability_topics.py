@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from rclpy.node import Node
@@ -103,7 +104,7 @@ class StabilityInput:
         #: (S8) the arm's torque bounds (None: no arm named, or it could not be modelled).
         self.arm: ArmLoad | None = None
         self.envelope = box(v.fallback_accel)
-        self._joints: deque[tuple[float, tuple, tuple]] = deque(maxlen=8)
+        self._joints: deque[tuple[float, Any]] = deque(maxlen=8)
         self._updated = -math.inf
         #: The last command of the law sent and its time (None before the first).
         self.last: tuple[float, float, float] | None = None
@@ -115,7 +116,7 @@ class StabilityInput:
         # keeps (POLLED_IN) hold the step before's even when this node was held up while the
         # sim sent its state again and again.
         self._joint_input = node.create_polled_input(
-            JointState, "/joint_states", wire.decode_joint_state, self._on_joints,
+            JointState, "/joint_states", wire.decode_joint_state_header, self._on_joints,
             POLLED_IN, self._refused)
 
     def _refused(self, reason: str) -> None:
@@ -158,8 +159,10 @@ class StabilityInput:
                  f"{100 * v.arm_reserve:.0f} % ({', '.join(arm.joints)})")
         return arm
 
-    def _on_joints(self, msg: wire.JointStateView) -> None:
-        if self.model is None or len(msg.position) != len(msg.name):
+    def _on_joints(self, msg: wire.LaterJointState | wire.JointStateView) -> None:
+        # its header only: the body is decoded for the sample an update reads (one in
+        # UPDATE_PERIOD's worth)
+        if self.model is None:
             return
         t = stamp_seconds(msg.header.stamp) if self._by_stamp else self._state_time()
         if self._joints and t <= self._joints[-1][0]:
@@ -167,7 +170,7 @@ class StabilityInput:
                 self._joints.pop()         # step, so no copy pushes the step before's out
             else:
                 self._joints.clear()   # time went back (a reset)
-        self._joints.append((t, msg.name, msg.position))   # read at the next update only
+        self._joints.append((t, msg))   # read at the next update only
 
     def _update(self, t: float) -> None:
         if self.model is None or 0.0 <= t - self._updated < UPDATE_PERIOD:
@@ -176,8 +179,18 @@ class StabilityInput:
         older = [j for j in self._joints if j[0] < t]
         if not older:
             return
-        _, names, positions = older[-1]
-        joints = {n: p for n, p in zip(names, positions, strict=True)
+        msg = older[-1][1]
+        try:   # an rclpy-deserialized message (another encapsulation) is whole already
+            view = msg.view() if isinstance(msg, wire.LaterJointState) else msg
+        except wire.WireError as exc:
+            self._refused(f"malformed JointState: {exc}")
+            self._joints.remove(older[-1])
+            return
+        if len(view.position) != len(view.name):
+            self._refused(f"{len(view.name)} names but {len(view.position)} positions")
+            self._joints.remove(older[-1])
+            return
+        joints = {n: p for n, p in zip(view.name, view.position, strict=True)
                   if math.isfinite(p) and self.model.model.existJointName(n)}
         try:
             margins = self.model.margins(joints)

@@ -59,14 +59,13 @@ class MarkerOutput:
         self._last: float | None = None
 
     def due(self, t: float) -> bool:
-        """Input time ``t`` is a period on from the last array and a reader is matched (the
-        time first: the matched count is a middleware call, at every state otherwise)."""
+        """Input time ``t`` is a period on from the last look and a reader is matched (the
+        time first: the matched count is a middleware call, at every state otherwise, and
+        looked at once a period whether a reader was there or not)."""
         if self._last is not None and 0.0 <= t - self._last < PERIOD:
             return False
-        if self.pub.get_subscription_count() == 0:
-            return False
         self._last = t
-        return True
+        return self.pub.get_subscription_count() > 0
 
     def publish(self, markers: Sequence[Marker]) -> None:
         self._node.publish(self.pub, MarkerArray(markers=list(markers)))

@@ -78,6 +78,21 @@ class JointStateView:
         self.position, self.velocity, self.effort = position, velocity, effort
 
 
+class LaterJointState:
+    """sensor_msgs/JointState with only its header read (:func:`decode_joint_state_header`):
+    :meth:`view` decodes the rest when it is needed (an input kept for later, most of whose
+    samples are never read)."""
+
+    __slots__ = ("_buf", "header")
+
+    def __init__(self, header: Header, buf: bytes) -> None:
+        self.header, self._buf = header, buf
+
+    def view(self) -> JointStateView:
+        """The whole message (:class:`WireError` when its body is malformed)."""
+        return decode_joint_state(self._buf)
+
+
 class OdometryView:
     """nav_msgs/Odometry without the covariances: ``position`` (x, y, z), ``orientation``
     (x, y, z, w), ``linear`` and ``angular`` of the twist."""
@@ -149,18 +164,25 @@ def _strings(buf: bytes, off: int) -> tuple[list[str], int]:
     return out, off
 
 
-#: The last name list decoded, by offset and bytes: a JointState stream repeats its names in
-#: every message, so they are compared (one memcmp) instead of decoded again.
-_last_names: list[Any] = [-1, b"", (), 0]
+#: The name lists decoded last, by offset and bytes, newest first: a JointState stream repeats
+#: its names in every message, so they are compared (one memcmp) instead of decoded again.
+#: A few streams at once (a process that reads the joint states and a stamped effort command,
+#: or several robots) each keep theirs.
+_last_names: list[tuple[int, bytes, tuple[str, ...], int]] = []
+NAME_STREAMS = 4
 
 
 def _names(buf: bytes, off: int) -> tuple[tuple[str, ...], int]:
-    last = _last_names
-    if last[0] == off and buf.startswith(last[1], off):
-        return last[2], last[3]
-    names, end = _strings(buf, off)
-    last[:] = [off, bytes(buf[off:end]), tuple(names), end]
-    return last[2], end
+    cache = _last_names
+    for k, (at, raw, names, end) in enumerate(cache):
+        if at == off and buf.startswith(raw, off):
+            if k:
+                cache.insert(0, cache.pop(k))
+            return names, end
+    decoded, end = _strings(buf, off)
+    cache.insert(0, (off, bytes(buf[off:end]), tuple(decoded), end))
+    del cache[NAME_STREAMS:]
+    return cache[0][2], end
 
 
 def _doubles(buf: bytes, off: int) -> tuple[tuple[float, ...], int]:
@@ -196,6 +218,13 @@ def decode_joint_state(buf: bytes) -> JointStateView:
     velocity, off = _doubles(buf, off)
     effort, off = _doubles(buf, off)
     return JointStateView(header, name, position, velocity, effort)
+
+
+def decode_joint_state_header(buf: bytes) -> LaterJointState:
+    """A JointState's header now, its body at :meth:`LaterJointState.view`."""
+    _start(buf)
+    header, _ = _header(buf, _PAYLOAD)
+    return LaterJointState(header, bytes(buf))
 
 
 def decode_odometry(buf: bytes) -> OdometryView:
@@ -371,12 +400,24 @@ def encode_twist(linear_x: float, angular_z: float) -> bytes:
     return CDR_LE + _D6.pack(linear_x, 0.0, 0.0, 0.0, 0.0, angular_z)
 
 
+#: A TwistStamped's bytes after its stamp up to its twist (the frame, its padding), by frame:
+#: a controller sends every command in the same frame.
+_TWIST_FRAMES: dict[str, bytes] = {}
+
+
 def encode_twist_stamped(sec: int, nanosec: int, frame_id: str, linear_x: float,
                          angular_z: float) -> bytes:
-    w = _Writer()
-    w.header(sec, nanosec, frame_id)
-    w.raw(_D6.pack(linear_x, 0.0, 0.0, 0.0, 0.0, angular_z), 8)
-    return w.bytes()
+    middle = _TWIST_FRAMES.get(frame_id)
+    if middle is None:
+        w = _Writer()
+        w.parts, w.pos = [], _PAYLOAD + 8   # after the encapsulation and the stamp
+        w.string(frame_id)
+        w._pad(8)
+        if len(_TWIST_FRAMES) >= 64:
+            _TWIST_FRAMES.clear()
+        middle = _TWIST_FRAMES[frame_id] = b"".join(w.parts)
+    return b"".join((CDR_LE, _TIME.pack(sec, nanosec), middle,
+                     _D6.pack(linear_x, 0.0, 0.0, 0.0, 0.0, angular_z)))
 
 
 def encode_float64_multi_array(data: Sequence[float]) -> bytes:
