@@ -202,6 +202,34 @@ def test_copies_of_a_state_never_push_the_step_befores_joint_state_out(make_node
     assert POLLED_IN.depth >= 1000   # 3 ms copies of a state held up for 3 s
 
 
+def test_a_malformed_joint_state_is_named_and_the_one_before_it_used(make_node):
+    """The envelope's joint states are kept with their header only; the body of the one an
+    update reads is decoded then: a body cut short or with fewer positions than names is
+    one warning line, and the update takes the sample before it."""
+    from std_msgs.msg import String
+
+    from smc_platform_controller.node import PlatformControllerNode
+    from smc_ros import wire
+
+    urdf = String(data=urdf_path(PAPER_ROBOT).read_text())
+    sec, nanosec = wire.split_seconds(0.9995)
+    short = wire.encode_joint_state(sec, nanosec, "", list(PAPER_ROBOT.arm_joints),
+                                    [0.0, 0.2], [0.0] * 3, [0.0] * 3)
+    for bad, line in ((_joint_bytes(0.9995, (0.0, 0.2, 0.0))[:60], "malformed JointState"),
+                      (short, "3 names but 2 positions")):
+        centres = []
+        for feed_bad in (False, True):
+            n = make_node(PlatformControllerNode, **{"law": "smc", "reference.type": "line"})
+            n.feed("/robot_description", urdf)
+            n.feed("/joint_states", _joint_bytes(0.999, (0.0, 1.6, 0.0)))
+            if feed_bad:
+                n.feed("/joint_states", bad)
+            n.feed("/odom", _odom_bytes(1.0, 0.0))
+            centres.append(n.node.stability.envelope.c)
+            assert (n.log.count(line) == 1) == feed_bad, n.log
+        assert np.array_equal(*centres)
+
+
 def test_a_hard_stop_with_the_arm_leaning_forward(make_node):
     """The base on a line at 1.5 m/s with the arm leaning forward (braking margin 1.71 m/s^2),
     told to stop at 3 s (the reference switched to hold): without the margins it brakes at

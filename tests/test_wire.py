@@ -174,6 +174,39 @@ def test_repeated_names_are_reused_only_when_their_bytes_repeat():
     assert wire.decode_joint_state(js(["x", "y"], 1.0, "odom")).name == ("x", "y")
 
 
+def test_two_streams_at_once_keep_their_name_lists():
+    """A process that reads two JointState streams (joint states and a stamped effort
+    command; several robots) alternately: each stream's names are reused, none decoded
+    wrong, and a fifth stream pushes the oldest out, never a wrong match."""
+    def js(names, x):
+        return serialize_message(JointState(name=names, position=[x] * len(names)))
+
+    streams = [["a", "b", "c"], ["a", "b"], ["w_l", "w_r", "a", "b", "c"], ["x"], ["y", "z"]]
+    firsts = [wire.decode_joint_state(js(n, 0.0)).name for n in streams[:2]]
+    for k in range(6):
+        for n, first in zip(streams[:2], firsts, strict=True):
+            got = wire.decode_joint_state(js(n, float(k)))
+            assert got.name == tuple(n) and got.name is first and got.position[0] == k
+    for _ in range(3):
+        for n in streams:
+            assert wire.decode_joint_state(js(n, 1.0)).name == tuple(n)
+    assert len(wire._last_names) <= wire.NAME_STREAMS
+
+
+def test_a_header_now_and_the_body_later():
+    msg = JointState(name=["a", "b"], position=[1.0, 2.0])
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 12, 345, "base"
+    data = serialize_message(msg)
+    later = wire.decode_joint_state_header(data)
+    stamp = later.header.stamp
+    assert (stamp.sec, stamp.nanosec, later.header.frame_id) == (12, 345, "base")
+    assert later.view().name == ("a", "b") and later.view().position == (1.0, 2.0)
+    # a body cut short: the header reads, the body raises when asked
+    cut = wire.decode_joint_state_header(data[:40])
+    with pytest.raises(wire.WireError):
+        cut.view()
+
+
 def test_clock_and_seconds():
     from rosgraph_msgs.msg import Clock
 

@@ -176,19 +176,8 @@ class StabilityInput:
         if self.model is None or 0.0 <= t - self._updated < UPDATE_PERIOD:
             return   # checked before the search below: this runs for every command
         self._joint_input.take()
-        older = [j for j in self._joints if j[0] < t]
-        if not older:
-            return
-        msg = older[-1][1]
-        try:   # an rclpy-deserialized message (another encapsulation) is whole already
-            view = msg.view() if isinstance(msg, wire.LaterJointState) else msg
-        except wire.WireError as exc:
-            self._refused(f"malformed JointState: {exc}")
-            self._joints.remove(older[-1])
-            return
-        if len(view.position) != len(view.name):
-            self._refused(f"{len(view.name)} names but {len(view.position)} positions")
-            self._joints.remove(older[-1])
+        view = self._newest_before(t)
+        if view is None:
             return
         joints = {n: p for n, p in zip(view.name, view.position, strict=True)
                   if math.isfinite(p) and self.model.model.existJointName(n)}
@@ -202,6 +191,23 @@ class StabilityInput:
                                     self.model.traction if v.traction else None,
                                     v.traction_factor, self._torque(joints))
         self._updated = t
+
+    def _newest_before(self, t: float) -> wire.JointStateView | None:
+        """The newest joint state older than ``t`` whose body reads (a malformed one: one
+        line, dropped, and the one before it taken)."""
+        for sample in reversed([j for j in self._joints if j[0] < t]):
+            msg = sample[1]
+            try:   # an rclpy-deserialized message (another encapsulation) is whole already
+                view = msg.view() if isinstance(msg, wire.LaterJointState) else msg
+                if len(view.position) != len(view.name):
+                    raise wire.WireError(f"{len(view.name)} names but {len(view.position)} "
+                                         "positions")
+            except wire.WireError as exc:
+                self._refused(f"malformed JointState: {exc}")
+                self._joints.remove(sample)
+                continue
+            return view
+        return None
 
     def _torque(self, joints: dict[str, float]) -> TorqueBounds | None:
         """(S8) at the arm's measured pose (its other joints locked where measured)."""

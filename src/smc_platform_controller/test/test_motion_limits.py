@@ -204,3 +204,84 @@ def test_a_command_outside_the_margins_is_brought_back_not_chased(model):
     assert inside(env, 0.0, RESERVE, vs[-1], ws[-1], 1e-7)
     first = next(i for i, (a, b) in enumerate(path) if inside(env, 0.0, 0.0, a, b))
     assert first * dt < 0.5
+
+
+def _line_by_line(env: Envelope, lines) -> tuple[float, float] | None:
+    """The interval of ``t`` where every line ``f0 + t df`` keeps every condition, taken
+    one line and one half-space at a time from S5a, S5 and S8 written out here (the
+    regions' edges and the torque rows), not from the envelope's own planes."""
+    cx, cy = (float(x) for x in env.c)
+    lo, hi = -math.inf, math.inf
+
+    def cut(room: float, rate: float) -> bool:   # room + t rate >= 0
+        nonlocal lo, hi
+        if rate > 0.0:
+            lo = max(lo, -room / rate)
+        elif rate < 0.0:
+            hi = min(hi, -room / rate)
+        return rate != 0.0 or room >= 0.0
+
+    regions = [(env.polygon, env.k)] + ([(env.traction, env.k_traction)]
+                                        if env.traction is not None else [])
+    for f0, df in lines:
+        def accel(f):   # S5a
+            return np.array([f[0] - f[1] * cy - f[2] * cx, f[3] + f[1] * cx - f[2] * cy])
+
+        a0, da = accel(f0), accel(df)
+        for polygon, k in regions:
+            for i in range(len(polygon)):
+                p, q = polygon[i], polygon[(i + 1) % len(polygon)]
+                n = np.array([q[1] - p[1], p[0] - q[0]]) / math.hypot(*(q - p))
+                # z = c - k a inside the edge: n . (z - p) <= EDGE
+                if not cut(1e-9 - n @ (env.c - k * a0 - p), k * n @ da):
+                    return None
+        t = env.torque
+        if t is not None:
+            for row, b_lo, b_hi, scale in zip(t.K, t.lo, t.hi, t.scale, strict=True):
+                tau0, dtau = row @ np.asarray(f0) / scale, row @ np.asarray(df) / scale
+                if not (cut(1e-9 + tau0 - b_lo / scale, dtau)
+                        and cut(1e-9 + b_hi / scale - tau0, -dtau)):
+                    return None
+    return (lo, hi) if lo <= hi else None
+
+
+def test_the_grouped_window_is_the_interval_line_by_line():
+    """Envelope.window takes the held command's lines (its yaw reserve either way, its
+    brakes) as one group of one direction: the interval is the one every line gives on
+    its own, for envelopes with and without traction and torque rows."""
+    from smc_platform_controller.motion_limits import TorqueBounds
+
+    rng = np.random.default_rng(7)
+    square = np.array([[-0.3, -0.25], [0.3, -0.25], [0.3, 0.25], [-0.3, 0.25]])
+    checked = empty = 0
+    for trial in range(400):
+        c = rng.normal(0.0, 0.05, 2)
+        n = int(rng.integers(0, 8))
+        K = rng.normal(0.0, 5.0, (n, 4))
+        limit_ = np.abs(rng.normal(30.0, 10.0, n)) + 1.0
+        g = rng.normal(0.0, 5.0, n)
+        torque = TorqueBounds(K, np.minimum(-0.7 * limit_ - g, 0.0),
+                              np.maximum(0.7 * limit_ - g, 0.0), limit_) if n else None
+        k = float(rng.uniform(0.02, 0.1))
+        env = Envelope(square, c, k, square * 0.8 if trial % 2 else None, 1.2 * k, torque)
+        for _ in range(5):
+            f0 = tuple(rng.normal(0.0, 1.0, 4))
+            df = tuple(rng.normal(0.0, 1.0, 4))
+            g0 = tuple(rng.normal(0.0, 1.0, 4))
+            dg = tuple(rng.normal(0.0, 1.0, 4))
+            reserve = float(rng.uniform(0.0, 6.0))
+            brakes = [(), (1.5,), (-1.5,), (1.5, -1.5)][int(rng.integers(0, 4))]
+            lines = [(f0, df)] + [((g0[0] + o1, g0[1] + o2, *g0[2:]), dg) for o1, o2 in
+                                  [(0.0, reserve), (0.0, -reserve)]
+                                  + [(b, 0.0) for b in brakes]]
+            got = env.window(((df, f0, None, ()), (dg, g0, reserve, brakes)))
+            want = _line_by_line(env, lines)
+            checked += 1
+            if want is None:
+                assert got is None
+                empty += 1
+                continue
+            assert got is not None
+            for x, y in zip(got, want, strict=True):
+                assert x == y or abs(x - y) <= 1e-9 * max(1.0, abs(y)), (got, want)
+    assert checked == 2000 and 0 < empty < checked
