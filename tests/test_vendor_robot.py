@@ -124,6 +124,42 @@ def test_the_vendor_robot_drives_on_its_found_casters(vendor, seed):
         world.close()
 
 
+def test_casters_added_by_hand_beside_the_mesh_feet_roll(vendor):
+    """The issue's fourth trial: sphere casters added under the feet, level with the wheels,
+    and named. The base's hull touches the ground at its feet too: before, it was no
+    support (only the named ones were), kept its friction and held the base still while the
+    wheels spun. Now both nodes name it in one warning and take it as a support too; the
+    base follows 0.5 m/s and the circle (measured 0.50009 m/s; 0.4914 m/s and 0.4967 rad/s)."""
+    text, casters = vr.with_sphere_casters(vendor.read_text())
+    vendor.write_text(text)
+    model = StabilityModel(text, "base_link", WHEELS, casters)
+    assert model.found.unnamed == ("base_link",)
+    values = {s.name: s.default for s in SIM_SPECS}
+    values.update(vr.sim_params(vendor, caster_links=casters))
+    spec, urdf = robot_from_params(values)
+    world = World(WorldConfig(robot=spec, urdf=urdf, urdf_dir=str(vendor.parent)))
+    try:
+        warnings = [t for level, t in world.notes if level == "warning"]
+        assert sum("'base_link' touches the ground at rest (4 points)" in t
+                   for t in warnings) == 1
+        assert model.found.unnamed_lines() == [t for t in warnings if "touches" in t]
+        hold = np.zeros(len(vr.ARM))
+        for _ in range(300):
+            world.step(world.hold_torque(hold))
+        world.set_wheels(0.5, 0.0)
+        for _ in range(1000):
+            world.step(world.hold_torque(hold))
+        assert world.state().twist_body[0] == pytest.approx(0.5, abs=0.02)
+        world.set_wheels(0.5, 0.5)
+        for _ in range(1500):
+            world.step(world.hold_torque(hold))
+        twist = world.state().twist_body
+        assert twist[0] == pytest.approx(0.5, abs=0.03)
+        assert twist[5] == pytest.approx(0.5, abs=0.03)
+    finally:
+        world.close()
+
+
 def test_the_other_joints_are_held_and_published(vendor):
     """Torso, head and fingers: held by position motors at ``initial_positions`` (else the
     URDF's zero within its limits), published with the wheels and the arm."""

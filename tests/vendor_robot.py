@@ -158,6 +158,22 @@ def urdf(mesh_dir: str = "", wheel_lift: float = 0.0) -> str:
     return "\n".join(parts) + "\n"
 
 
+def with_sphere_casters(text: str, radius: float = 0.03) -> tuple[str, list[str]]:
+    """The issue's fourth trial: four sphere casters added by hand under the caster feet,
+    their lowest points level with the wheels', the base's mesh (feet and all) left as it
+    is; the URDF text and the casters' link names."""
+    parts, names = [], []
+    for i, (x, y) in enumerate(CASTERS):
+        name = f"caster_{i}_link"
+        names.append(name)
+        parts.append(f'<link name="{name}">' + inertial(0.5, (0, 0, 0), 1e-4, 1e-4, 1e-4)
+                     + f'<collision><geometry><sphere radius="{radius}"/></geometry>'
+                     '</collision></link>')
+        parts.append(_joint(f"caster_{i}_joint", "fixed", "base_link", name,
+                            f"{x} {y} {radius - WHEEL_RADIUS}"))
+    return text.replace("</robot>", "\n".join(parts) + "\n</robot>"), names
+
+
 def write(directory: Path) -> Path:
     """The URDF and its meshes in ``directory``; returns the URDF's path."""
     directory = Path(directory)

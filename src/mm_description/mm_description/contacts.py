@@ -72,6 +72,7 @@ class Contacts:
     support_loads: dict[str, float]       # (G3) each support link's share
     local: dict[str, tuple[Vec, ...]]     # each support's contact points in its own frame
     meshes: frozenset[str]                # the supports whose contacts are a mesh's vertices
+    unnamed: tuple[str, ...] = ()         # supports found touching beside the named casters
 
     @property
     def points(self) -> list[Vec]:
@@ -85,11 +86,20 @@ class Contacts:
                 "the base cannot be driven; lower it or raise the supports"
                 for j, w in zip(joints, self.loads, strict=True) if w < LIGHT_WHEEL]
 
+    def unnamed_lines(self) -> list[str]:
+        """One line per link the named casters left out that touches the ground at rest."""
+        return [f"{n!r} touches the ground at rest ({len(self.supports[n])} point"
+                f"{'s' if len(self.supports[n]) > 1 else ''}) and is not among the named "
+                "caster_links: taken as a support too (frictionless), else it would drag "
+                "the base; name it there, or leave caster_links empty to find every support"
+                for n in self.unnamed]
+
     def summary(self, joints: Sequence[str]) -> str:
         """One line: the contacts and their loads at rest."""
         wheels = ", ".join(f"{j} {100 * w:.0f} %" for j, w in zip(joints, self.loads,
                                                                      strict=True))
-        how = "found in the collision geometry" if self.found else "named"
+        how = ("found in the collision geometry" if self.found else
+               "named" + (f", and {', '.join(self.unnamed)} touching" if self.unnamed else ""))
         supports = ", ".join(f"{n} ({len(p)} point{'s' if len(p) > 1 else ''}, "
                              f"{100 * self.support_loads[n]:.0f} %)"
                              for n, p in self.supports.items()) or "none"
@@ -300,19 +310,28 @@ def ground_contacts(urdf: str | ET.Element, base_link: str, wheel_joints: Sequen
     base = frames[base_name]
     wheels, wheel_links = _wheel_bottoms(root, frames, base, wheel_joints, resolve)
     ground = sum(w[2] for w in wheels) / len(wheels)
-    candidates = list(caster_links) or [n for n in links if n not in wheel_links]
     shapes: dict[str, tuple[Frame, list[Vec], bool]] = {}
-    for name in candidates:
+    for name in caster_links:
         frame = _relative(base, frames[name])
         pts, mesh = _collision_points(links[name], frame, resolve)
         if not pts:
-            if caster_links:
-                raise ContactError(f"caster link {name!r} has no collision shape (its "
-                                   "ground contact is read from it)")
-            continue
-        if caster_links or min(p[2] for p in pts) <= ground + TOUCH:
-            shapes[name] = (frame, pts, mesh)
+            raise ContactError(f"caster link {name!r} has no collision shape (its ground "
+                               "contact is read from it)")
+        shapes[name] = (frame, pts, mesh)
     # a support reaching below the wheels: the robot stands on it, the wheels above
+    ground = min([ground, *(min(p[2] for p in pts) for _, pts, _ in shapes.values())])
+    # every other link whose collision geometry touches the ground at rest: all of the
+    # supports when none is named (G1), else ones the names left out (the base's hull on
+    # its caster feet beside casters added by hand): supports too, named in `unnamed`
+    touching = []
+    for name in links:
+        if name in wheel_links or name in shapes:
+            continue
+        frame = _relative(base, frames[name])
+        pts, mesh = _collision_points(links[name], frame, resolve)
+        if pts and min(p[2] for p in pts) <= ground + TOUCH:
+            touching.append((name, (frame, pts, mesh)))
+    shapes.update(touching)
     ground = min([ground, *(min(p[2] for p in pts) for _, pts, _ in shapes.values())])
     supports: dict[str, tuple[Vec, ...]] = {}
     local: dict[str, tuple[Vec, ...]] = {}
@@ -335,7 +354,8 @@ def ground_contacts(urdf: str | ET.Element, base_link: str, wheel_joints: Sequen
         support_loads[name] = sum(shares[k:k + len(pts)])
         k += len(pts)
     return Contacts(tuple(wheels), supports, not caster_links, mass, com,
-                    tuple(shares[:n]), support_loads, local, frozenset(meshes))
+                    tuple(shares[:n]), support_loads, local, frozenset(meshes),
+                    tuple(n for n, _ in touching) if caster_links else ())
 
 
 __all__ = ["LIGHT_WHEEL", "TOUCH", "ContactError", "Contacts", "centre_of_mass",

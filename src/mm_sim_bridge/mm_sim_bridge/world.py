@@ -129,6 +129,7 @@ class World:
                     f"{b.wheel_separation:.4f} m"),
                    ("info", self.contacts.summary(r.wheel_joints))]
                 + [("warning", w) for w in self.contacts.light_wheels(r.wheel_joints)]
+                + [("warning", w) for w in self.contacts.unnamed_lines()]
                 + ([("info", f"held at their positions: {held}")] if held else [])
                 + [("info", line) for line in self._stable.lines])
 

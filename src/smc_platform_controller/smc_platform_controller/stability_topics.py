@@ -139,7 +139,7 @@ class StabilityInput:
         log = self._node.get_logger()
         log.info("stability: the robot's margins from /robot_description; "
                  + model.found.summary(v.wheel_joints))
-        for line in model.found.light_wheels(v.wheel_joints):
+        for line in [*model.found.light_wheels(v.wheel_joints), *model.found.unnamed_lines()]:
             log.warning(f"stability: {line}")
 
     def _arm_load(self, urdf: str, gravity: float) -> ArmLoad | None:
