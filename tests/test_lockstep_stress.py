@@ -17,6 +17,11 @@ from sim_helpers import t_of
 
 #: Stressed runs compared with the plain one.
 RUNS = 20
+#: Each run's simulated time [s]: every stall holds the lockstep up, and the last begins
+#: within WITHIN of running time, so all fall inside a run this long (at any speed up to
+#: real time). Shorter runs gained nothing here: a run's wall time is its processes' start
+#: and the stalls.
+DURATION = 1.0
 #: Stalls per run, each of one process, starting within this many seconds of wall time after
 #: the run starts, lasting up to MAX_STALL.
 STALLS, WITHIN, MAX_STALL = 3, 0.8, 0.4
@@ -32,7 +37,9 @@ def stall_plan(seed: int) -> tuple[float, list[tuple[str, float, float]]]:
     return retry, stalls
 
 
-def stalled(probe, plan: list[tuple[str, float, float]]):
+def stalled(probe, plan: list[tuple[str, float, float]], landed: list[bool]):
+    """The stalls of ``plan`` while the run goes on; ``landed`` gets, per stall, whether the
+    run was still going when it ended (a stall after the run's end would test nothing)."""
     def during(sim, arm, joints, pf) -> None:
         procs = {"sim": sim, "arm": arm, "platform": pf}
         t0 = time.monotonic()
@@ -44,6 +51,7 @@ def stalled(probe, plan: list[tuple[str, float, float]]):
                 probe.spin(length)
             finally:
                 proc.signal(signal.SIGCONT)
+            landed.append(sim.alive())
     return during
 
 
@@ -67,7 +75,7 @@ def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, tmp_path, bus
         group = ProcessGroup(tmp_path / f"run{k}")
         try:
             # Stalls of one process may follow each other: the sim waits for them.
-            sim, arm, pf, joints = run_loop(group, probe, 1.0, during=during, sim_params={
+            sim, arm, pf, joints = run_loop(group, probe, DURATION, during=during, sim_params={
                 "lockstep_retry": retry, "lockstep_timeout": 10.0})
             counts = re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1)
             seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
@@ -79,11 +87,13 @@ def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, tmp_path, bus
             probe.unsubscribe_all()
 
     plain, plain_seen, _, _ = one_run(0, 0.01, None)
-    assert len(plain) == 1001
+    assert len(plain) == round(DURATION / 1e-3) + 1
     parted = []
     for seed in range(1, RUNS + 1):
         retry, plan = stall_plan(seed)
-        run, seen, counts, notes = one_run(seed, retry, stalled(probe, plan))
+        landed: list[bool] = []
+        run, seen, counts, notes = one_run(seed, retry, stalled(probe, plan, landed))
+        assert landed == [True] * STALLS, f"run {seed}: a stall came after the run's end"
         first = next((t for t in sorted(plain) if plain[t] != run.get(t)), None)
         shown = [(n, round(s, 3), round(d, 3)) for n, s, d in plan]
         print(f"run {seed}: retry {retry}, stalls {shown}: {counts}; "
