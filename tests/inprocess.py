@@ -148,6 +148,11 @@ class InProcessLoop:
                  + [(a, b) for a in controllers for b in controllers if a is not b])
         self.routes = [(src, dst, {s.topic_name for s in dst.subscriptions()})
                        for src, dst in pairs]
+        for c in controllers:   # ~/state built only where kept: as over DDS, where a state
+            # nobody reads is not built
+            if getattr(c.node, "state_pub", None) is not None and \
+                    c.node.state_pub.topic_name not in keep:
+                c.node.state_wanted = lambda: False
 
     def step(self) -> int | None:
         """One period: state out, answers in, one step; the sim's fault code, if any."""
