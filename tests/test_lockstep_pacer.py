@@ -292,3 +292,52 @@ def test_a_step_on_a_command_of_another_state_is_counted_and_logged(monkeypatch)
     assert [t for t in lines if t.startswith("lockstep:")] == [
         "lockstep: the step of the state stamped (1, 0) applies commands stamped "
         "{'/effort_controller/commands': (0, 0)} (mismatch #1)"]
+
+
+def test_a_state_awaits_only_the_answers_to_the_inputs_it_carries(monkeypatch):
+    """Odometry at 50 Hz, joint states every period: a state without odometry awaits the
+    arm's answer only (the platform answers its odometry, at its rate); no timeout, no wait
+    for /cmd_vel. A state with both awaits both."""
+    from mm_sim_bridge.commands import CMD_VEL
+
+    clock = Clock()
+    monkeypatch.setattr(pacing, "time", clock)
+    inputs = CommandInputs(lambda: None, ["j"], lambda: {"effort_limit": 1e3,
+                                                       "command_timeout": 10.0},
+                           clock.monotonic, lambda: 0.0)
+    ctrl = Controller(clock, inputs, {k: float(k) for k in range(3)}, [0.001] * 3)
+    pacer = LockstepPacer(Node(), inputs, [CMD_VEL, EFFORT], ctrl.publish, lambda: True)
+    for state in range(3):   # the Node's logger fails the test on a timeout warning
+        ctrl.state = state
+        before = pacer.open(ctrl, float(state), due=[EFFORT])
+        ctrl.publish()
+        pacer.wait_for_answers(ctrl, before, 1.0, RETRY, 0.0)
+        pacer.close()
+        assert inputs.commands[EFFORT].value[0] == state
+    assert (pacer.timeouts, pacer.retries) == (0, 0) and clock.t < 0.01
+    ctrl.state = 3
+    ctrl.values[3] = 3.0
+    before = pacer.open(ctrl, 3.0, due=[CMD_VEL, EFFORT])   # no /cmd_vel answer comes
+    ctrl.publish()
+    with pytest.raises(AssertionError, match=r"no answer on \['/cmd_vel'\]"):
+        pacer.wait_for_answers(ctrl, before, 0.05, RETRY, 0.0)
+
+
+def test_between_its_states_a_stamped_topic_takes_only_its_last_states_answers():
+    """Joint states every other step: at a step that awaits no effort, a safe output (its
+    stamp the last state's plus its age) arriving is set aside, not applied; a copy's answer
+    (the last state's stamp) is taken. Realtime (no hold) takes whatever comes."""
+    for hold, applied in ((True, 1.0), (False, 9.0)):
+        inputs = CommandInputs(lambda: None, ["j"], lambda: {"effort_limit": 1e3,
+                                                           "command_timeout": 10.0},
+                               lambda: 0.0, lambda: 0.0)
+        inputs.stamped[EFFORT] = True
+        state = (0, 2_000_000)
+        inputs.open_window([EFFORT], state)
+        inputs.on_effort((1.0,), wire.Header(wire.Time(*state)))
+        inputs.close_window([EFFORT], state, hold=hold)
+        inputs.open_window([], (0, 3_000_000))   # the next step: no joint state, none due
+        inputs.on_effort((1.0,), wire.Header(wire.Time(*state)))            # a copy's answer
+        inputs.on_effort((9.0,), wire.Header(wire.Time(0, 252_000_000)))   # a safe output
+        assert inputs.commands[EFFORT].value == [applied]
+        assert inputs.other_state == (1 if hold else 0)

@@ -27,8 +27,8 @@ def test_a_side_push_that_tips_the_base_is_reported_and_the_base_braked():
     n = TestableNode(SimNode, {"arm_idle": "hold", "initial_arm": list(PAPER_Q0)})
     try:
         world = n.node.world
-        n.node.commands["/cmd_vel"].value = (1.0, 0.0)   # driving when it is pushed
-        n.node.commands["/cmd_vel"].t_received = 0.0
+        n.node.inputs.commands["/cmd_vel"].value = (1.0, 0.0)   # driving when it is pushed
+        n.node.inputs.commands["/cmd_vel"].t_received = 0.0
         code = None
         for k in range(3000):
             if k < 300:
@@ -49,7 +49,7 @@ def test_normal_driving_is_no_tip_over_and_reset_is_the_other_choice():
                                   "initial_arm": list(PAPER_Q0)})
     try:
         world = n.node.world
-        cmd = n.node.commands["/cmd_vel"]
+        cmd = n.node.inputs.commands["/cmd_vel"]
         for _ in range(2000):   # 2 s at the default limits: 1.5 m/s, turning at 2 rad/s
             cmd.value, cmd.t_received = (1.5, 2.0), world.t
             assert n.node.advance() is None
@@ -99,7 +99,7 @@ def test_bad_commands_are_rejected_and_the_last_valid_one_kept():
     n = TestableNode(SimNode, {"effort_limit": 50.0, "command_timeout": 1000.0,
                                "effort_timeout": 1000.0})
     try:
-        eff = n.node.commands["/effort_controller/commands"]
+        eff = n.node.inputs.commands["/effort_controller/commands"]
         n.feed("/effort_controller/commands", _effort(1.0, 2.0, 3.0))
         assert eff.value == [1.0, 2.0, 3.0]
         for bad in (_effort(1.0, 2.0), _effort(float("nan"), 0.0, 0.0),
@@ -112,7 +112,7 @@ def test_bad_commands_are_rejected_and_the_last_valid_one_kept():
         assert n.log.count("malformed Float64MultiArray", "warning") == 1
         n.feed("/effort_controller/commands", _effort(80.0, -90.0, 10.0))
         assert eff.value == [50.0, -50.0, 10.0] and n.log.count("clamped to +-50") == 1
-        vel = n.node.commands["/cmd_vel"]
+        vel = n.node.inputs.commands["/cmd_vel"]
         tw = Twist()
         tw.linear.x, tw.angular.z = 0.5, 0.1
         n.feed("/cmd_vel", tw)
@@ -174,7 +174,7 @@ def test_exploding_physics_resets_the_world_when_asked():
                 break
         assert n.log.count("physics state non-finite or exploding", "error") == 1
         assert n.node.world.t == 0.0 and n.node.world.is_finite()
-        assert n.node.commands["/effort_controller/commands"].value is None   # forgotten
+        assert n.node.inputs.commands["/effort_controller/commands"].value is None   # forgotten
     finally:
         n.close()
 

@@ -40,6 +40,7 @@ from smc_ros.run import init_ros
 SUITE_TOPICS: dict[str, str] = {
     "/clock": "rosgraph_msgs/msg/Clock",
     "/odom": "nav_msgs/msg/Odometry",
+    "/ground_truth/odom": "nav_msgs/msg/Odometry",   # beside odometry from the wheels
     "/joint_states": "sensor_msgs/msg/JointState",
     "/cmd_vel": "geometry_msgs/msg/Twist",
     "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",

@@ -293,6 +293,22 @@ def _wheel_bottoms(root: ET.Element, frames: Mapping[str, Frame], base: Frame,
     return wheels, {child[j] for j in wheel_joints}
 
 
+def _touching(links: Mapping[str, ET.Element], frames: Mapping[str, Frame], base: Frame,
+              skip: set[str], ground: float, resolve: Callable[[str], Path | None]
+              ) -> list[tuple[str, tuple[Frame, list[Vec], bool]]]:
+    """Every link but ``skip`` whose collision geometry reaches ``ground`` (within
+    :data:`TOUCH`) in ``base``'s frame: its frame there, its points, whether a mesh."""
+    out = []
+    for name, link in links.items():
+        if name in skip:
+            continue
+        frame = _relative(base, frames[name])
+        pts, mesh = _collision_points(link, frame, resolve)
+        if pts and min(p[2] for p in pts) <= ground + TOUCH:
+            out.append((name, (frame, pts, mesh)))
+    return out
+
+
 def ground_contacts(urdf: str | ET.Element, base_link: str, wheel_joints: Sequence[str],
                     caster_links: Sequence[str] = (),
                     positions: Mapping[str, float] | None = None,
@@ -323,14 +339,7 @@ def ground_contacts(urdf: str | ET.Element, base_link: str, wheel_joints: Sequen
     # every other link whose collision geometry touches the ground at rest: all of the
     # supports when none is named (G1), else ones the names left out (the base's hull on
     # its caster feet beside casters added by hand): supports too, named in `unnamed`
-    touching = []
-    for name in links:
-        if name in wheel_links or name in shapes:
-            continue
-        frame = _relative(base, frames[name])
-        pts, mesh = _collision_points(links[name], frame, resolve)
-        if pts and min(p[2] for p in pts) <= ground + TOUCH:
-            touching.append((name, (frame, pts, mesh)))
+    touching = _touching(links, frames, base, {*wheel_links, *shapes}, ground, resolve)
     shapes.update(touching)
     ground = min([ground, *(min(p[2] for p in pts) for _, pts, _ in shapes.values())])
     supports: dict[str, tuple[Vec, ...]] = {}

@@ -60,6 +60,18 @@ sim:
     seed: 0
     # std of Gaussian noise on published joint positions [rad] (in [0, 1])
     joint_noise: 0.0
+    # what /odom carries: ground_truth (the base's pose and twist as simulated) or wheels (integrated from the driven wheels' encoders with the URDF's radius and separation, as diff_drive_controller does: slip becomes drift; the ground truth then on /ground_truth/odom) (one of ground_truth, wheels)
+    odom_source: "ground_truth"
+    # rate [Hz] of /odom (a base driver's: diff_drive_controller publishes at 50 Hz); 0 = every control period. A sample every n periods, n the nearest whole number (in [0, 100000])
+    odom_rate: 0.0
+    # rate [Hz] of /joint_states (an arm driver's); 0 = every control period (in [0, 100000])
+    joint_state_rate: 0.0
+    # encoder counts per revolution of every revolute joint (wheels, arm): positions quantised, velocities differenced from them between samples; 0 = exact (in [0, 1.07374e+09])
+    encoder_ticks: 0
+    # time [s, the command clock] from a command's arrival to its effect (a driver's latency) (in [0, 10])
+    command_delay: 0.0
+    # std of Gaussian noise on the odometry's twist (v [m/s], omega [rad/s]) (in [0, 10])
+    odom_noise: 0.0
     # the arm joints (torque mode) in the order of the effort command and /joint_states: own URDF, required; a shipped robot, a permutation of its arm joints; empty: the shipped robot's own order (at least 0 elements)
     arm_joints: []
     # subscribe /cmd_vel as TwistStamped instead of Twist (lockstep: its answer to a state is the command stamped as that state)

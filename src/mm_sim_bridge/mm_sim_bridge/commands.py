@@ -18,6 +18,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 
+from mm_sim_bridge.signals import DelayLine
 from smc_core.timing import LogThrottle
 from smc_ros import wire
 
@@ -39,12 +40,23 @@ class Command:
         self.window_stamp: tuple[int, int] | None = None
         #: The stamp ``(sec, nanosec)`` of the command held (None: unstamped or none).
         self.stamp: tuple[int, int] | None = None
+        #: ``command_delay``: the commands on their way to taking effect (D1).
+        self.line = DelayLine(0.0)
+
+    def effective(self, t: float) -> tuple[Sequence[float] | None, float]:
+        """The command in effect at ``t`` and its arrival time: the latest, or with a
+        delay the newest that arrived at least that long before."""
+        if self.line.delay <= 0.0:
+            return self.value, self.t_received
+        got = self.line.at(t)
+        return (None, -math.inf) if got is None else (got[1], got[0])
 
     def fresh(self, t: float, timeout: float) -> bool:
         return self.value is not None and t - self.t_received <= timeout
 
     def clear(self) -> None:
         self.value, self.t_received, self.stamp = None, -math.inf, None
+        self.line.clear()
 
 
 def lockstep_keys(topics: Sequence[str], resolve: Callable[[str], str]) -> list[str]:
@@ -114,10 +126,14 @@ class CommandInputs:
         return all(self.stamped[t] for t in topics)
 
     def close_window(self, stamped: Sequence[str] = (),
-                     stamp: tuple[int, int] | None = None) -> None:
+                     stamp: tuple[int, int] | None = None, hold: bool = False) -> None:
         """The step is taken: commands are applied as they come until the next state. The
         command of each of ``stamped`` is its answer to the state stamped ``stamp``; one that
-        is not (a rejected answer left the one before in place) is counted and logged."""
+        is not (a rejected answer left the one before in place) is counted and logged.
+        ``hold`` (lockstep): a stamped topic takes, until its next state, only commands
+        stamped as the last state it answered (a copy's answer); others are set aside (a
+        watchdog's output arriving at a step that awaits nothing from it: a controller
+        answering at its input's rate, slower than the steps)."""
         other = {self.names[t]: self.commands[t].stamp for t in stamped
                  if stamp is not None and self.commands[t].stamp != stamp}
         if other:
@@ -125,7 +141,9 @@ class CommandInputs:
             self._logger().warning(f"lockstep: the step of the state stamped {stamp} applies "
                                    f"commands stamped {other} (mismatch #{self.mismatched})")
         for c in self.commands.values():
-            c.window = c.window_stamp = None
+            c.window = None
+            if not hold:
+                c.window_stamp = None
 
     def log_kind(self, key: str, text: str) -> None:
         """One warning per kind of bad input per second."""
@@ -152,6 +170,8 @@ class CommandInputs:
         if header is not None and topic == CMD_VEL and self._is_stale(header):
             return
         cmd.value, cmd.t_received = value, self._clock()
+        if cmd.line.delay > 0.0:
+            cmd.line.push(cmd.t_received, value)
         cmd.stamp = None if header is None else (header.stamp.sec, header.stamp.nanosec)
         if cmd.timed_out_logged:
             self._logger().info(f"{self.names[topic]}: commands resumed")
@@ -166,18 +186,28 @@ class CommandInputs:
         ``effort_timeout`` old; ``None`` once a command is older (the base brakes, the arm
         idles), with one warning per topic until commands resume."""
         limits = {CMD_VEL: timeout, EFFORT: effort_timeout}
+        applied: dict[str, Sequence[float] | None] = {}
         for topic, cmd in self.commands.items():
             limit = limits[topic]
-            if cmd.value is not None and not cmd.fresh(t, limit) and not cmd.timed_out_logged:
+            value, received = cmd.effective(t)
+            fresh = value is not None and t - received <= limit
+            # (with a delay, a command on its way is no timeout)
+            if (value is not None and not fresh and not cmd.timed_out_logged
+                    and t - cmd.t_received > limit):
                 name = "command_timeout" if topic == CMD_VEL else "effort_timeout"
                 self._logger().warning(
-                    f"{self.names[topic]}: last command {t - cmd.t_received:.3f} s old "
+                    f"{self.names[topic]}: last command {t - received:.3f} s old "
                     f"(> {name} {limit} s): "
                     f"{'braking' if topic == CMD_VEL else 'arm idle'}")
                 cmd.timed_out_logged = True
-        vel, eff = self.commands[CMD_VEL], self.commands[EFFORT]
-        wheels = (float(vel.value[0]), float(vel.value[1])) if vel.fresh(t, timeout) else None
-        return wheels, (eff.value if eff.fresh(t, effort_timeout) else None)
+            applied[topic] = value if fresh else None
+        vel = applied[CMD_VEL]
+        return (None if vel is None else (float(vel[0]), float(vel[1]))), applied[EFFORT]
+
+    def set_delay(self, delay: float) -> None:
+        """``command_delay`` (D1): each command takes effect this long after it arrived."""
+        for cmd in self.commands.values():
+            cmd.line = DelayLine(delay)
 
     def undecodable(self, topic: str) -> Callable[[str], None]:
         return lambda reason: self.accept(topic, None, reason, "undecodable")

@@ -65,6 +65,7 @@ class LockstepPacer:
         self._publish_state, self._running = publish_state, running
         self.topics = list(topics)      # lockstep_topics by their default names
         self.awaited = list(topics)
+        self._now = list(topics)   # those awaited of this state's: its inputs' (open)
         self.timeouts = 0
         self.retries = 0                # states published again
         self.absorbed = 0               # answers to those copies taken before the step
@@ -84,16 +85,8 @@ class LockstepPacer:
 
     def wait_for_publishers(self, executor, timeout: float) -> None:
         """Until every awaited topic has a publisher (or ``timeout``)."""
-        node, names = self._node, self._inputs.names
-        end = time.monotonic() + timeout
-        while self._running() and time.monotonic() < end:
-            if all(node.count_publishers(names[t]) > 0 for t in self.awaited):
-                return
-            executor.spin_once(timeout_sec=0.01)
-        missing = [names[t] for t in self.awaited if node.count_publishers(names[t]) == 0]
-        if missing:
-            node.get_logger().warning(f"no publisher on {missing} after {timeout} s: "
-                                      "starting anyway")
+        wait_for_publishers(self._node, self.names(self.awaited), executor, timeout,
+                            self._running)
 
     @property
     def exact(self) -> bool:
@@ -111,14 +104,17 @@ class LockstepPacer:
                         "the next state can be taken for its; stamped commands, "
                         "cmd_vel_stamped and effort_stamped, are matched exactly)")
 
-    def open(self, executor, t: float | None = None) -> dict[str, int]:
+    def open(self, executor, t: float | None = None, due: Sequence[str] | None = None
+             ) -> dict[str, int]:
         """Before the state of time ``t`` goes out: after a slow step (unstamped topics
         awaited), take the commands that queued up meanwhile (they answer no coming state)
-        and have the state sent twice. Then await the answer of every awaited topic (on a
-        stamped one, the answer stamped ``t``). Returns the arrival counts."""
+        and have the state sent twice. Then await the answer of every awaited topic of
+        ``due`` (the command topics whose input goes out with this state; None: all), on a
+        stamped one the answer stamped ``t``. Returns the arrival counts."""
         stamp = None if t is None else split_seconds(t)
+        self._now = [k for k in self.awaited if due is None or k in due]
         slow = time.monotonic() - self._opened_at > SLOW_STEP
-        exact = self.exact
+        exact = self._inputs.exact(self._now)
         if not exact and (slow or self._take_first):
             slow = self._take_queued(executor) or slow   # held up while taking: slow too
         if slow:
@@ -126,7 +122,7 @@ class LockstepPacer:
         self._send_twice, self._take_first = slow and not exact, False
         self._stamp = stamp
         self._opened_at = time.monotonic()
-        return self._inputs.open_window(self.awaited, stamp)
+        return self._inputs.open_window(self._now, stamp)
 
     def _take_queued(self, executor) -> bool:
         """Spin until no command came for :data:`QUIET` seconds, again from the start after
@@ -152,10 +148,13 @@ class LockstepPacer:
             if not held:
                 return held_any
 
-    def close(self) -> None:
+    def close(self, hold: bool = True) -> None:
         """The answers are in (or given up): the step is taken (matched by stamp, each
-        awaited topic's command checked to be stamped as the state)."""
-        self._inputs.close_window(self.awaited if self.exact else (), self._stamp)
+        awaited topic's command checked to be stamped as the state). With ``hold`` the
+        stamps stay until each topic's next state (:meth:`CommandInputs.close_window`);
+        realtime closes without."""
+        self._inputs.close_window(self._now if self._inputs.exact(self._now) else (),
+                                  self._stamp, hold)
 
     def wait_for_answers(self, executor, before: dict[str, int], limit: float, retry: float,
                          sim_time: float) -> None:
@@ -167,9 +166,9 @@ class LockstepPacer:
         next_retry = time.monotonic() + retry
         commands = self._inputs.commands
         copies, resends, sent_at = 1, 0, self._opened_at
-        exact = self.exact
+        exact = self._inputs.exact(self._now)
         while self._running():
-            pending = [t for t in self.awaited if commands[t].arrivals <= before[t]]
+            pending = [t for t in self._now if commands[t].arrivals <= before[t]]
             if not exact and not pending and resends < MAX_RESENDS and (
                     self._send_twice or time.monotonic() - sent_at > SLOW_STEP):
                 # A slow step: every awaited controller has sent something, maybe a watchdog
@@ -181,7 +180,7 @@ class LockstepPacer:
                 self._take_queued(executor)
                 sent_at, resends = time.monotonic(), resends + 1
                 self._publish_state()
-                before = self._inputs.open_window(self.awaited, self._stamp)
+                before = self._inputs.open_window(self._now, self._stamp)
                 copies, interval, next_retry = 1, retry, sent_at + retry
                 continue
             if not pending:
@@ -189,7 +188,7 @@ class LockstepPacer:
                     self._answers_to_copies(executor, before, copies, retry)
                 return
             now = time.monotonic()
-            if now > end:
+            if now >= end:
                 self.timeouts += 1
                 self._node.get_logger().warning(
                     f"lockstep: no answer on {self.names(pending)} within {limit:g} s at "
@@ -197,6 +196,7 @@ class LockstepPacer:
                     "until it delivers again")
                 for t in pending:
                     self.awaited.remove(t)
+                    self._now.remove(t)
                 return
             if now > next_retry:
                 # The state or its answer was lost (best effort: a lossy link, or the state
@@ -220,13 +220,27 @@ class LockstepPacer:
         commands = self._inputs.commands
         end = time.monotonic() + window
         while self._running() and time.monotonic() < end:
-            if all(commands[t].arrivals - before[t] >= copies for t in self.awaited):
+            if all(commands[t].arrivals - before[t] >= copies for t in self._now):
                 break
             executor.spin_once(timeout_sec=min(0.001, max(0.0, end - time.monotonic())))
         else:   # an answer still missing: lost, or late; the next state takes what came first
             self._take_first = True
         self.absorbed += sum(max(0, commands[t].arrivals - before[t] - 1)
-                             for t in self.awaited)
+                             for t in self._now)
+
+
+def wait_for_publishers(node, topics: Sequence[str], executor, timeout: float,
+                        running: Callable[[], bool]) -> None:
+    """Until every one of ``topics`` has a publisher (or ``timeout``: one warning)."""
+    end = time.monotonic() + timeout
+    while running() and time.monotonic() < end:
+        if all(node.count_publishers(t) > 0 for t in topics):
+            return
+        executor.spin_once(timeout_sec=0.01)
+    missing = [t for t in topics if node.count_publishers(t) == 0]
+    if missing:
+        node.get_logger().warning(f"no publisher on {missing} after {timeout} s: starting "
+                                  "anyway")
 
 
 class RealtimePacer:

@@ -33,6 +33,7 @@ from mm_sim_bridge.commands import CMD_VEL, EFFORT, Command, CommandInputs, lock
 from mm_sim_bridge.pacing import LockstepPacer, RealtimePacer, finish_line
 from mm_sim_bridge.realtime import CommandLatency
 from mm_sim_bridge.robot_config import robot_from_params, urdf_directory
+from mm_sim_bridge.signals import Outgoing, RobotSignals, SignalConfig, WheelOdometry
 from mm_sim_bridge.sim_inputs import subscribe_commands
 from mm_sim_bridge.sim_params import HELD_PREFIX, SIM_SPECS, check_values, initial_positions
 from mm_sim_bridge.state_publisher import StatePublisher
@@ -97,6 +98,8 @@ class SimNode(Node):
         self._counter = PublishCounter()
         self.inputs = CommandInputs(self.get_logger, self.arm_joints, lambda: self.p,
                                     self.command_clock, lambda: self.world.t)
+        self.inputs.set_delay(p.command_delay)
+        self.signals = signals_of(self.world, p, self.rng)
         self.lockstep = LockstepPacer(self, self.inputs, self._lockstep_keys(
             p.lockstep_topics), self.publish_state, self.running)
         # Realtime mode: state publication -> arrival of the command answering it.
@@ -105,17 +108,16 @@ class SimNode(Node):
             self.inputs.on_arrival = self.latency.on_answer
         self.pacer = RealtimePacer(p.dt * p.control_substeps)
         self.outputs = StatePublisher(self, self._counter, self.world.urdf, p.publish_tf,
-                                      self.world.body.base_frame)
+                                      self.world.body.base_frame, p.odom_source == "wheels")
+        #: How the signals differ from the ideal ones (the start-up line; "" when ideal).
+        self.signal_line = _signal_line(self.signals, p)
+        _log_notes(self, [("info", self.signal_line)] if self.signal_line else [])
         subscribe_commands(self, self.inputs, p.cmd_vel_stamped, p.effort_stamped)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(Trigger, "~/step", self._on_step)
         self.get_logger().info(f"sim: {p.mode}, dt {p.dt} s x {p.control_substeps}, awaiting "
                                + ("nothing" if self._realtime else self.lockstep.awaiting()))
-
-    @property
-    def commands(self) -> dict[str, Command]:
-        return self.inputs.commands
 
     # -- parameters -----------------------------------------------------------------------------
     def _validate(self, values: NodeValues, previous: NodeValues | None) -> None:
@@ -145,6 +147,7 @@ class SimNode(Node):
     def reset_world(self) -> None:
         self.world.reset()
         self.inputs.clear()
+        self.signals.reset()
         self.get_logger().info("reset: initial state restored, sim time 0")
 
     def _on_pause(self, req, res):
@@ -157,13 +160,10 @@ class SimNode(Node):
 
     # -- outputs --------------------------------------------------------------------------------
     def publish_state(self) -> None:
-        s = self.world.state()
+        s, out = self.world.state(), outgoing(self.world, self.signals)
         if self._realtime:
             self.latency.published(wire.split_seconds(s.t), time.monotonic())
-        q = s.q
-        if self.p.joint_noise > 0.0:
-            q = q + self.rng.normal(0.0, self.p.joint_noise, q.shape)
-        self.outputs.publish(s, q, self.p.publish_tf)
+        self.outputs.publish(out, s.joint_names, s.effort.tolist(), self.p.publish_tf)
 
     # -- stepping -------------------------------------------------------------------------------
     def apply_commands(self) -> None:
@@ -198,7 +198,7 @@ class SimNode(Node):
         before = self.lockstep.open(executor, self.world.t)
         self.publish_state()
         self.wait_for_answers(executor, before)
-        self.lockstep.close()   # from here on every command is applied as it comes
+        self.lockstep.close(hold=False)   # from here on every command applied as it comes
         self.get_logger().info(f"realtime: loop closed on "
                                f"{self.lockstep.names(self.lockstep.awaited)}; stepping at "
                                "wall-clock rate")
@@ -229,7 +229,8 @@ class SimNode(Node):
                 timer.wait_paused(lambda: executor.spin_once(timeout_sec=0.01), self.steps == 0)
                 self.pacer.restart(self.world.t)
                 continue
-            before = self.lockstep.open(executor, self.world.t) if lockstep else {}
+            before = (self.lockstep.open(executor, self.world.t, due(outgoing(
+                self.world, self.signals))) if lockstep else {})
             self.publish_state()
             if duration > 0.0 and self.world.t >= duration - 1e-9:
                 self.get_logger().info(finish_line(
@@ -272,6 +273,49 @@ class SimNode(Node):
             print(f"sim: {line}", flush=True)
         self.world.close()
         super().destroy_node()
+
+
+def outgoing(world: World, signals: RobotSignals) -> Outgoing:
+    """This control period's state as its signals carry it (computed once per period: a
+    copy sent again is the same state)."""
+    s = world.state()
+    return signals.at(s.t, s.q, s.dq, (s.position, s.orientation, s.twist_body[:3],
+                                       s.twist_body[3:]), s.pose[2], world.body.base_height)
+
+
+def due(out: Outgoing) -> list[str]:
+    """The command topics that answer the state ``out``: the platform's where odometry goes
+    out, the arm's where joint states do."""
+    return ([CMD_VEL] if out.odom is not None else []) + (
+        [EFFORT] if out.joints is not None else [])
+
+
+def signals_of(world: World, p: NodeValues, rng: np.random.Generator) -> RobotSignals:
+    """The robot's signals (:mod:`mm_sim_bridge.signals`) from the sim's parameters."""
+    b = world.body
+    config = SignalConfig(period=p.dt * p.control_substeps, odom_source=p.odom_source,
+                          odom_rate=p.odom_rate, joint_state_rate=p.joint_state_rate,
+                          encoder_ticks=p.encoder_ticks, odom_noise=p.odom_noise,
+                          joint_noise=p.joint_noise)
+    wheels = WheelOdometry(b.wheel_radius, b.wheel_separation, b.n_left, b.wheel_signs,
+                           p.encoder_ticks)
+    return RobotSignals(config, world.reader.revolute, wheels, len(b.wheel_ids), rng)
+
+
+def _signal_line(signals: RobotSignals, p: NodeValues) -> str:
+    """The start-up line saying how the signals differ from the ideal ones ("" if not)."""
+    if signals.config.ideal and p.command_delay <= 0.0:
+        return ""
+
+    def rate(sampler) -> str:
+        return "every period" if sampler.n == 1 else (
+            f"{sampler.rate:g} Hz" + ("" if sampler.exact else f" (asked {sampler.asked:g})"))
+    return (f"sim: signals /odom from the {p.odom_source.replace('_', ' ')} at "
+            f"{rate(signals.odom_sampler)}, /joint_states at {rate(signals.joint_sampler)}, "
+            f"encoders {p.encoder_ticks or 'exact'}"
+            f"{' ticks/rev' if p.encoder_ticks else ''}, command delay "
+            f"{p.command_delay * 1e3:g} ms, odometry noise {p.odom_noise:g}, joint noise "
+            f"{p.joint_noise:g}")
 
 
 def _exit_lines(node: SimNode) -> list[str]:

@@ -77,6 +77,23 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec("joint_noise", 0.0, "std of Gaussian noise on published joint positions [rad]",
               lo=0.0, hi=1.0, read_only=True),
+    ParamSpec("odom_source", "ground_truth", "what /odom carries: ground_truth (the base's "
+              "pose and twist as simulated) or wheels (integrated from the driven wheels' "
+              "encoders with the URDF's radius and separation, as diff_drive_controller does: "
+              "slip becomes drift; the ground truth then on /ground_truth/odom)",
+              choices=("ground_truth", "wheels"), read_only=True),
+    ParamSpec("odom_rate", 0.0, "rate [Hz] of /odom (a base driver's: diff_drive_controller "
+              "publishes at 50 Hz); 0 = every control period. A sample every n periods, n the "
+              "nearest whole number", lo=0.0, hi=1e5, read_only=True),
+    ParamSpec("joint_state_rate", 0.0, "rate [Hz] of /joint_states (an arm driver's); 0 = "
+              "every control period", lo=0.0, hi=1e5, read_only=True),
+    ParamSpec("encoder_ticks", 0, "encoder counts per revolution of every revolute joint "
+              "(wheels, arm): positions quantised, velocities differenced from them between "
+              "samples; 0 = exact", lo=0, hi=2**30, read_only=True),
+    ParamSpec("command_delay", 0.0, "time [s, the command clock] from a command's arrival to "
+              "its effect (a driver's latency)", lo=0.0, hi=10.0, read_only=True),
+    ParamSpec("odom_noise", 0.0, "std of Gaussian noise on the odometry's twist (v [m/s], "
+              "omega [rad/s])", lo=0.0, hi=10.0, read_only=True),
     ParamSpec("arm_joints", [], "the arm joints (torque mode) in the order of the effort "
               "command and /joint_states: own URDF, required; a shipped robot, a permutation "
               "of its arm joints; empty: the shipped robot's own order", min_length=0, item=str,

@@ -41,6 +41,8 @@ class StateReader:
         self._ids = body.wheel_ids + body.arm_ids + [h.index for h in body.held.values()]
         n = pb.getNumJoints(r, physicsClientId=c)
         info = [pb.getJointInfo(r, j, physicsClientId=c) for j in range(n)]
+        #: Per published joint (wheels, arm, held): revolute (True) or prismatic.
+        self.revolute = [info[j][2] != pb.JOINT_PRISMATIC for j in self._ids]
         self._axis = {j: info[j][13] for j in body.arm_ids}
         self._prismatic = {j: info[j][2] == pb.JOINT_PRISMATIC for j in body.arm_ids}
         self._mass = [pb.getDynamicsInfo(r, j, physicsClientId=c)[0] for j in range(n)]

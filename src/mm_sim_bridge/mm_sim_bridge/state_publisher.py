@@ -1,19 +1,19 @@
 """The sim's outputs: the robot's URDF on ``/robot_description`` (transient local), and its
-state: ``/joint_states`` and ``/odom`` written as bytes
-(:mod:`smc_ros.wire`), then ``/clock`` (so the controllers' inputs go out first) and
-``/tf`` (odom -> base_link, where tf2_msgs is importable), the last two only with a
-subscriber."""
+state: ``/joint_states`` and ``/odom`` written as bytes (:mod:`smc_ros.wire`), each where
+its sample is due (:mod:`mm_sim_bridge.signals`), ``/ground_truth/odom`` beside odometry from
+the wheels, then ``/clock`` (so the controllers' inputs go out first) and ``/tf`` (odom ->
+base_link, where tf2_msgs is importable), the last two only with a subscriber. A state sent
+again is the same bytes."""
 
 from __future__ import annotations
 
-import numpy as np
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from mm_sim_bridge.state import RobotState
+from mm_sim_bridge.signals import Outgoing
 from smc_ros import wire
 from smc_ros.qos import DESCRIPTION, RELIABLE_PUB
 from smc_ros.topics import PublishCounter, create_matched_publisher
@@ -31,9 +31,10 @@ TF_OFF = ("publish_tf: /tf is off: tf2_msgs is not importable here (the ROS 2 wh
 
 class StatePublisher:
     def __init__(self, node, counter: PublishCounter, urdf: str, tf: bool = False,
-                 base_frame: str = "base_link") -> None:
+                 base_frame: str = "base_link", truth: bool = False) -> None:
         """``tf``: /tf asked for (``publish_tf``): one line at start if it cannot be;
-        ``base_frame``: the link whose pose /odom carries (its child frame)."""
+        ``base_frame``: the link whose pose /odom carries (its child frame); ``truth``:
+        /ground_truth/odom beside odometry that is not (``odom_source: wheels``)."""
         self._counter, self.base_frame = counter, base_frame
         if tf and TFMessage is None:
             node.get_logger().info(TF_OFF)
@@ -47,24 +48,49 @@ class StatePublisher:
         self.odom_pub = create_matched_publisher(node, Odometry, "/odom", RELIABLE_PUB)
         self.tf_pub = (node.create_publisher(TFMessage, "/tf", RELIABLE_PUB)
                        if TFMessage is not None else None)
+        self.truth_pub = (create_matched_publisher(node, Odometry, "/ground_truth/odom",
+                                                   RELIABLE_PUB) if truth else None)
+        self._bytes: tuple[float, list[tuple[object, bytes]]] | None = None
 
-    def publish(self, s: RobotState, q: np.ndarray, tf: bool) -> None:
-        """``s`` with the published joint positions ``q`` (noise added by the caller)."""
-        sec, nanosec = wire.split_seconds(s.t)
-        self._counter.publish(self.js_pub, wire.encode_joint_state(
-            sec, nanosec, "", s.joint_names, q.tolist(), s.dq.tolist(), s.effort.tolist()))
-        self._counter.publish(self.odom_pub, wire.encode_odometry(
-            sec, nanosec, "odom", self.base_frame, s.position, s.orientation, s.twist_body[:3],
-            s.twist_body[3:]))
+    def publish(self, out: Outgoing, names: tuple[str, ...], effort: list[float],
+                tf: bool) -> list[str]:
+        """The state ``out`` (joint ``names``, the applied ``effort``); the state topics
+        that went out."""
+        if self._bytes is None or self._bytes[0] != out.t:
+            self._bytes = (out.t, self._encode(out, names, effort))
+        for pub, data in self._bytes[1]:
+            self._counter.publish(pub, data)
+        sec, nanosec = wire.split_seconds(out.t)
         if self.clock_pub.get_subscription_count() > 0:   # use_sim_time nodes, recorders
             self._counter.publish(self.clock_pub, wire.encode_clock(sec, nanosec))
-        if tf and self.tf_pub is not None and self.tf_pub.get_subscription_count() > 0:
-            msg = TransformStamped()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-            msg.header.frame_id = "odom"
-            msg.child_frame_id = self.base_frame
-            tr = msg.transform
-            tr.translation.x, tr.translation.y, tr.translation.z = s.position
-            r = tr.rotation
-            r.x, r.y, r.z, r.w = s.orientation
-            self._counter.publish(self.tf_pub, TFMessage(transforms=[msg]))
+        if (tf and out.odom is not None and self.tf_pub is not None
+                and self.tf_pub.get_subscription_count() > 0):
+            self._counter.publish(self.tf_pub, self._tf(sec, nanosec, out.odom))
+        return [pub.topic_name for pub, _ in self._bytes[1]]
+
+    def _encode(self, out: Outgoing, names: tuple[str, ...], effort: list[float]
+                ) -> list[tuple[object, bytes]]:
+        sec, nanosec = wire.split_seconds(out.t)
+        msgs = []
+        if out.joints is not None:
+            q, dq = out.joints
+            msgs.append((self.js_pub, wire.encode_joint_state(
+                sec, nanosec, "", names, q.tolist(), dq.tolist(), effort)))
+        if out.odom is not None:
+            msgs.append((self.odom_pub, wire.encode_odometry(
+                sec, nanosec, "odom", self.base_frame, *out.odom)))
+        if out.truth is not None and self.truth_pub is not None:
+            msgs.append((self.truth_pub, wire.encode_odometry(
+                sec, nanosec, "odom", self.base_frame, *out.truth)))
+        return msgs
+
+    def _tf(self, sec: int, nanosec: int, odom) -> object:
+        msg = TransformStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        msg.header.frame_id = "odom"
+        msg.child_frame_id = self.base_frame
+        tr = msg.transform
+        tr.translation.x, tr.translation.y, tr.translation.z = odom[0]
+        r = tr.rotation
+        r.x, r.y, r.z, r.w = odom[1]
+        return TFMessage(transforms=[msg])

@@ -1,0 +1,174 @@
+"""#40 item 1: the sim's signals like a real robot's (in-process, the node as ``ros2 run``
+builds it): odometry from the wheels at its driver's rate beside the ground truth, joint
+states at theirs, encoders, a command delay; the defaults as before."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from inprocess import InProcessLoop, TestableNode
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from mm_bringup import scenario
+from mm_sim_bridge.sim_node import SimNode
+from smc_arm_controller.node import ArmControllerNode
+from smc_platform_controller.node import PlatformControllerNode
+
+#: The issue's realistic signals: a diff-drive driver's odometry, an arm driver's states.
+REAL = {"odom_source": "wheels", "odom_rate": 50.0, "joint_state_rate": 500.0,
+        "encoder_ticks": 4096, "command_delay": 0.002}
+KEEP = ("/odom", "/ground_truth/odom", "/joint_states")
+
+
+def _decoded(loop: InProcessLoop, topic: str, kind: type) -> list:
+    return [deserialize_message(m, kind) if isinstance(m, bytes) else m
+            for m in loop.kept[topic]]
+
+
+def _t(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _paper_run(sim_extra: dict, duration: float):
+    nodes = [TestableNode(SimNode, scenario.sim_params(duration, **sim_extra)),
+             TestableNode(PlatformControllerNode, scenario.platform_params()),
+             TestableNode(ArmControllerNode, scenario.arm_params())]
+    sim = nodes[0]
+    nodes[1].feed("/robot_description", String(data=sim.node.world.urdf))
+    loop = InProcessLoop(*nodes, keep=KEEP)
+    for _ in range(round(duration / 1e-3)):
+        assert loop.step() is None, sim.log.lines[-3:]
+    return nodes, loop
+
+
+def test_real_signals_come_at_their_rates_and_the_wheels_odometry_follows_the_truth():
+    """The paper scenario for 1 s on REAL: /odom at 50 Hz from the wheels, planar, with the
+    ground truth beside it at the same stamps; /joint_states at 500 Hz, positions on the
+    encoders' ticks, velocities their differences; the start line says so. The wheels'
+    odometry stays near the ground truth, its drift the wheels' creep on the hard start
+    (measured 10.6 mm and 0.0037 rad after 1 s; bounds 30 mm, 0.02 rad)."""
+    nodes, loop = _paper_run(REAL, 1.0)
+    try:
+        sim = nodes[0]
+        assert sim.node.signal_line.startswith(
+            "sim: signals /odom from the wheels at 50 Hz, /joint_states at 500 Hz, encoders "
+            "4096 ticks/rev, command delay 2 ms")
+        odom = _decoded(loop, "/odom", Odometry)
+        truth = _decoded(loop, "/ground_truth/odom", Odometry)
+        joints = _decoded(loop, "/joint_states", JointState)
+        assert [round(_t(m), 6) for m in odom] == [round(0.02 * k, 6) for k in range(50)]
+        assert [_t(m) for m in truth] == [_t(m) for m in odom]
+        assert [round(_t(m), 6) for m in joints] == [round(0.002 * k, 6) for k in range(500)]
+        tick = 2 * math.pi / 4096
+        q = np.array([m.position for m in joints])
+        assert np.abs(q / tick - np.round(q / tick)).max() < 1e-6   # on the ticks
+        dq = np.array([m.velocity for m in joints])
+        assert np.allclose(dq[1:], np.diff(q, axis=0) / 0.002, atol=1e-9)
+        o, g = odom[-1].pose.pose, truth[-1].pose.pose
+        assert o.position.z == pytest.approx(sim.node.world.body.base_height)
+        assert (o.orientation.x, o.orientation.y) == (0.0, 0.0)   # planar
+        drift = math.hypot(o.position.x - g.position.x, o.position.y - g.position.y)
+        yaw = 2 * math.atan2(o.orientation.z, o.orientation.w)
+        yaw_t = math.atan2(2 * (g.orientation.w * g.orientation.z + g.orientation.x *
+                                g.orientation.y), 1 - 2 * (g.orientation.y ** 2 +
+                                                           g.orientation.z ** 2))
+        assert drift < 0.03 and abs(math.remainder(yaw - yaw_t, 2 * math.pi)) < 0.02, drift
+    finally:
+        for n in nodes:
+            n.close()
+
+
+def test_slip_becomes_drift_in_the_wheels_odometry_only():
+    """1 m/s commanded from rest for 1 s: on ice (wheel_friction 0.05) the wheels spin and
+    their odometry runs ahead of the base (measured 0.58 m; the base made 0.17 m); on the
+    default friction it rolls (4e-6 m); the ground truth's /odom is the truth itself."""
+    drift = {}
+    for source, friction in (("wheels", 0.05), ("wheels", 1.5), ("ground_truth", 0.05)):
+        sim = TestableNode(SimNode, {"mode": "lockstep", "wheel_friction": friction,
+                                     "odom_source": source, "odom_rate": 50.0})
+        try:
+            world = sim.node.world
+            for _ in range(1000):
+                sim.node.publish_state()
+                world.set_wheels(1.0, 0.0)
+                world.step(world.hold_torque(np.zeros(3)))
+            sim.node.publish_state()
+            last = deserialize_message(sim.out["/odom"][-1], Odometry).pose.pose.position
+            s = world.state()
+            drift[source, friction] = math.hypot(last.x - s.position[0],
+                                                 last.y - s.position[1])
+        finally:
+            sim.close()
+    assert drift["wheels", 0.05] > 0.3 and drift["wheels", 1.5] < 1e-4, drift
+    assert drift["ground_truth", 0.05] == 0.0
+
+
+def test_a_command_takes_effect_command_delay_after_it_came():
+    """2 ms: a velocity command answering the state of t = 10 ms sets the wheels' targets
+    at the step of 12 ms, not before; without the delay at 10 ms."""
+    from mm_sim_bridge.commands import CMD_VEL
+
+    for delay, at in ((0.002, 12), (0.0, 10)):
+        sim = TestableNode(SimNode, {"mode": "lockstep", "command_delay": delay})
+        try:
+            node = sim.node
+            first = None
+            for k in range(20):
+                if k == 10:
+                    node.inputs.accept(CMD_VEL, (0.5, 0.0))
+                node.apply_commands()
+                if first is None and node.world.wheels.targets[0] > 0.0:
+                    first = k
+            assert first == at, (delay, first)
+        finally:
+            sim.close()
+
+
+def test_the_ideal_signals_are_the_default_and_say_nothing():
+    sim = TestableNode(SimNode, {"mode": "lockstep"})
+    try:
+        assert sim.node.signals.config.ideal and sim.node.signal_line == ""
+        sim.node.publish_state()
+        assert sorted(sim.out) == ["/joint_states", "/odom"]
+    finally:
+        sim.close()
+
+
+@pytest.mark.slow
+def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(probe,
+                                                                                tmp_path):
+    """Over DDS, three processes, REAL signals: the sim awaits /cmd_vel at the odometry's
+    50 Hz and the efforts at the joint states' 500 Hz (no timeout: run_loop asserts it),
+    /odom and /ground_truth/odom at the same 51 stamps and /joint_states at 501 in 1 s; a
+    second run with the sim and then the arm controller held up 0.4 s each is the same run
+    bit for bit."""
+    from loop import BIG, by_stamp, held_up, run_loop
+
+    from harness import ProcessGroup
+
+    def stalls(sim, arm, joints, pf):
+        held_up(probe, sim, 0.4)
+        probe.spin(0.02)
+        held_up(probe, arm, 0.4)
+
+    runs = []
+    for k, during in enumerate((None, stalls)):
+        group = ProcessGroup(tmp_path / f"run{k}")
+        try:
+            odom = probe.subscribe("/odom", Odometry, qos=BIG)
+            truth = probe.subscribe("/ground_truth/odom", Odometry, qos=BIG)
+            sim, _, _, joints = run_loop(group, probe, 1.0, during=during, sim_params=REAL)
+            stamps = [sorted({round(_t(m), 6) for m in msgs}) for msgs in (odom, truth)]
+            assert stamps[0] == stamps[1] == [round(0.02 * i, 6) for i in range(51)]
+            assert "lockstep timeouts" in sim.output()   # (0 of them: run_loop asserts)
+            runs.append(by_stamp(list(joints)))
+        finally:
+            group.stop_all()
+        probe.unsubscribe_all()
+    a, b = runs
+    assert len(a) == 501 and a == b
