@@ -20,8 +20,7 @@ from smc_arm_controller.node import ArmControllerNode
 from smc_platform_controller.node import PlatformControllerNode
 
 #: The issue's realistic signals: a diff-drive driver's odometry, an arm driver's states.
-REAL = {"odom_source": "wheels", "odom_rate": 50.0, "joint_state_rate": 500.0,
-        "encoder_ticks": 4096, "command_delay": 0.002}
+REAL = scenario.REAL_SIGNALS
 KEEP = ("/odom", "/ground_truth/odom", "/joint_states")
 
 

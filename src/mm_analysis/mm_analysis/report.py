@@ -16,7 +16,10 @@ Metrics (per axis; computed from the steps with status OK, time from the state s
 1e-3 rad for the arm, 1e-2 for the platform), ``max_after_conv`` (max |e| after t_conv),
 ``effort`` (integral of u^2), ``chattering`` (total variation of u per second),
 ``saturated_fraction`` (share of steps at a limit). With ``/odom`` in the bag: the base's
-largest tilt (``base``: ``max_tilt`` [rad], ``t_max_tilt`` [s]).
+largest tilt (``base``: ``max_tilt`` [rad], ``t_max_tilt`` [s]; from ``/ground_truth/odom``
+where the bag has it: odometry from the wheels is planar) and, with both, how far the odom
+frame drifted from the ground truth (``base.drift``: ``final_m``, ``max_m``, ``final_rad``,
+``max_rad`` at their common stamps).
 """
 
 from __future__ import annotations
@@ -36,14 +39,14 @@ from mm_bag.reader import NotABagError
 from smc_core import metrics
 
 ARM_STATE, PLATFORM_STATE = "/arm_controller/state", "/platform_controller/state"
-ODOM = "/odom"
+ODOM, TRUTH = "/odom", "/ground_truth/odom"
 THRESHOLDS = {"arm": 1e-3, "platform": 1e-2}
 STATUS_OK = 0
 
 
 #: What the report decodes, and with the 3D page (decoding is most of their time: the bag's
 #: /tf, twice as many messages as the joint states, is counted, not decoded).
-REPORT_TOPICS = (ARM_STATE, PLATFORM_STATE, ODOM)
+REPORT_TOPICS = (ARM_STATE, PLATFORM_STATE, ODOM, TRUTH)
 VIEW_TOPICS = (*REPORT_TOPICS, "/joint_states", "/robot_description")
 
 
@@ -131,16 +134,19 @@ def analyse(path: str | Path, msgs: dict[str, list[tuple[int, Any]]] | None = No
     result: dict[str, Any] = {"bag": str(path), "warnings": warnings,
                               "message_counts": dict(sorted(counts.items()))}
     arrays: dict[str, dict[str, np.ndarray]] = {}
-    streams = {t: [m for _, m in msgs.get(t, [])] for t in (ARM_STATE, PLATFORM_STATE, ODOM)}
+    streams = {t: [m for _, m in msgs.get(t, [])] for t in REPORT_TOPICS}
     t0 = result["t0"] = time_origin(msgs)
     for key, topic in (("arm", ARM_STATE), ("platform", PLATFORM_STATE)):
         a = state_arrays(streams[topic], t0)
         if a is not None:
             arrays[key] = a
             result[key] = controller_metrics(a, THRESHOLDS[key])
-    tilt = base_tilt(streams[ODOM], t0)
+    tilt = base_tilt(streams[TRUTH] or streams[ODOM], t0)
     if tilt is not None:
-        result["base"] = tilt
+        result["base"] = {**tilt, "tilt_from": TRUTH if streams[TRUTH] else ODOM}
+        drift = odom_drift(streams[ODOM], streams[TRUTH])
+        if drift is not None:
+            result["base"]["drift"] = drift
     ee = ee_arrays(streams[ARM_STATE], t0)
     if ee is not None:
         arrays["ee"] = ee
@@ -161,6 +167,27 @@ def base_tilt(odoms: list[Any], t0: float = 0.0) -> dict[str, float] | None:
     i = int(np.argmax(tilt))
     return {"max_tilt": float(tilt[i]), "t_max_tilt": _stamp(odoms[i]) - t0,
             "samples": len(odoms)}
+
+
+def _planar(m: Any) -> tuple[float, float, float]:
+    from smc_core.functions import yaw_from_quaternion
+
+    p, q = m.pose.pose.position, m.pose.pose.orientation
+    return p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)
+
+
+def odom_drift(odoms: list[Any], truths: list[Any]) -> dict[str, float] | None:
+    """How far the odometry's pose is from the ground truth's at their common stamps: the
+    distance [m] and the heading difference [rad], at the last and the largest; None without
+    both."""
+    truth = {_stamp(m): m for m in truths}
+    pairs = [(_planar(m), _planar(truth[_stamp(m)])) for m in odoms if _stamp(m) in truth]
+    if not pairs:
+        return None
+    dist = [math.hypot(a[0] - b[0], a[1] - b[1]) for a, b in pairs]
+    head = [abs(math.remainder(a[2] - b[2], 2.0 * math.pi)) for a, b in pairs]
+    return {"final_m": dist[-1], "max_m": max(dist), "final_rad": head[-1],
+            "max_rad": max(head), "samples": len(pairs)}
 
 
 def format_tables(result: dict[str, Any]) -> str:
@@ -189,7 +216,12 @@ def format_tables(result: dict[str, Any]) -> str:
     if "base" in result:
         b = result["base"]
         out.append(f"the base's largest tilt: {b['max_tilt']:.4f} rad at t = "
-                   f"{b['t_max_tilt']:.3f} s (from /odom)")
+                   f"{b['t_max_tilt']:.3f} s (from {b.get('tilt_from', ODOM)})")
+        if "drift" in b:
+            d = b["drift"]
+            out.append(f"the odom frame's drift from the ground truth: final {d['final_m']:.4f}"
+                       f" m, {d['final_rad']:.4f} rad (largest {d['max_m']:.4f} m, "
+                       f"{d['max_rad']:.4f} rad; {d['samples']} samples)")
     if "ee" in result:
         r = result["ee"]
         out.append(f"### the tool in the world ({r['frame']}): {r['steps']} steps, time to "

@@ -73,6 +73,11 @@ def build_parser() -> ArgumentParser:
                     help="joints: the arm tracks joint sinusoids; ee: its tool tracks a target "
                          "in the odom frame fixed to the base's reference path (the arm "
                          "absorbs the base's error)")
+    ap.add_argument("--signals", choices=["ideal", "real"], default="ideal",
+                    help="ideal: ground-truth odometry and exact joint states every period; "
+                         "real: odometry from the wheels at 50 Hz, joint states at 500 Hz, "
+                         "4096 encoder ticks per revolution, 2 ms command delay "
+                         "(docs/signals.md)")
     ap.add_argument("--out", default="runs", help="directory for the bag, plots and logs")
     ap.add_argument("--name", type=run_name, help="run name (default: demo-<date>-<time>)")
     ap.add_argument("--live", action="store_true",
@@ -163,13 +168,14 @@ def node_params(args) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     base = {} if args.base_motion is None else {
         "base_motion.source": args.base_motion,   # the platform's commands are stamped
         "base_motion.cmd_vel_stamped": True}
+    signals = scenario.REAL_SIGNALS if getattr(args, "signals", "ideal") == "real" else {}
     if args.task == "ee":
         return scenario.stamped(
             pf_params(args.platform_law),
             {**scenario.ee_arm_params(args.robot, args.arm_law), **base},
-            scenario.ee_sim_params(args.robot, args.duration, start_paused=True))
+            scenario.ee_sim_params(args.robot, args.duration, start_paused=True, **signals))
     return scenario.stamped(pf_params(args.platform_law), {**arm_params(args.arm_law), **base},
-                            sim_params(args.duration, start_paused=True))
+                            sim_params(args.duration, start_paused=True, **signals))
 
 
 def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:

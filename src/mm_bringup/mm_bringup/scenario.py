@@ -45,6 +45,14 @@ STAMPED = ({"stamped": True}, {"stamped": True},
            {"cmd_vel_stamped": True, "effort_stamped": True})
 
 
+#: The sim's signals as a real robot's drivers give them (docs/signals.md, ``demo --signals
+#: real``): odometry from the wheels' encoders at diff_drive_controller's 50 Hz, joint states
+#: at 500 Hz, 4096 encoder counts per revolution, commands taking effect 2 ms after they came.
+REAL_SIGNALS: dict[str, Any] = {"odom_source": "wheels", "odom_rate": 50.0,
+                                "joint_state_rate": 500.0, "encoder_ticks": 4096,
+                                "command_delay": 0.002}
+
+
 def stamped(platform: dict[str, Any], arm: dict[str, Any], sim: dict[str, Any]
             ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """The three nodes' parameters with :data:`STAMPED` on top."""
