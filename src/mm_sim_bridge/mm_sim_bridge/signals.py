@@ -10,7 +10,7 @@
 
 Equations (docs/signals.md):
 
-    q_e = r floor(q / r),  r = 2 pi / ticks                                            (E1)
+    q_e = r round(q / r),  r = 2 pi / ticks                                            (E1)
     q'_e(t_k) = (q_e(t_k) - q_e(t_k-1)) / (t_k - t_k-1)                                 (E2)
     ds = R (dphi_r + dphi_l) / 2,  dth = R (dphi_r - dphi_l) / b                      (O1)
     x += ds/dth (sin(th + dth) - sin th),  y -= ds/dth (cos(th + dth) - cos th)      (O2)
@@ -55,13 +55,13 @@ class Sampler:
 
 def quantised(q: np.ndarray, ticks: int, revolute: np.ndarray) -> np.ndarray:
     """(E1) each revolute joint's position as an encoder of ``ticks`` counts per revolution
-    reads it (the count below it); prismatic joints (``revolute`` False) as they are."""
+    reads it: the nearest count (an encoder whose zero is calibrated to a count's middle,
+    so that it errs by half a count at most either way, not by up to a count one way);
+    prismatic joints (``revolute`` False) as they are."""
     if ticks <= 0:
         return q
     r = 2.0 * math.pi / ticks
-    # the nearest tick within 1e-9 of one: a joint at rest on a count stays on it
-    counts = np.floor(q / r + 1e-9)
-    return np.where(revolute, counts * r, q)
+    return np.where(revolute, np.round(q / r) * r, q)
 
 
 class EncoderStates:

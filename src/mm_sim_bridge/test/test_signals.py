@@ -28,11 +28,13 @@ def test_a_rate_is_a_sample_every_n_control_periods():
     assert Sampler(0.0, 1e-3).n == 1 and Sampler(5000.0, 1e-3).n == 1
 
 
-def test_an_encoder_counts_the_tick_below_and_leaves_prismatic_joints():
+def test_an_encoder_reads_the_nearest_count_and_leaves_prismatic_joints():
     ticks, r = 4096, 2 * math.pi / 4096
-    q = np.array([0.0, 2.5 * r, -2.5 * r, 3 * r, 0.123])
-    got = quantised(q, ticks, np.array([True, True, True, True, False]))
-    assert got.tolist() == pytest.approx([0.0, 2 * r, -3 * r, 3 * r, 0.123])
+    q = np.array([0.0, 2.4 * r, -2.4 * r, 2.6 * r, 3 * r, 0.123])
+    got = quantised(q, ticks, np.array([True, True, True, True, True, False]))
+    assert got.tolist() == pytest.approx([0.0, 2 * r, -2 * r, 3 * r, 3 * r, 0.123])
+    assert np.abs(quantised(np.linspace(-1, 1, 1001), ticks, np.ones(1001, bool))
+                  - np.linspace(-1, 1, 1001)).max() <= r / 2 + 1e-12
     assert quantised(q, 0, np.ones(5, bool)) is q
 
 
@@ -41,7 +43,7 @@ def test_encoder_velocities_are_the_differences_between_samples():
     enc = EncoderStates(1000, [True])
     q0, dq0 = enc.sample(0.0, np.array([0.0]), np.array([9.0]))
     assert dq0.tolist() == [0.0]            # the first sample: no difference yet
-    q1, dq1 = enc.sample(0.002, np.array([3.7 * r]), np.array([9.0]))
+    q1, dq1 = enc.sample(0.002, np.array([3.3 * r]), np.array([9.0]))
     assert q1.tolist() == pytest.approx([3 * r])
     assert dq1.tolist() == pytest.approx([3 * r / 0.002])   # 9.42 rad/s, not the true 9
     exact = EncoderStates(0, [True])
@@ -79,10 +81,9 @@ def test_wheel_odometry_reads_the_sides_signs_and_encoders():
     odo.sample(0.0, np.zeros(4), (0.0, 0.0, 0.0))
     a = 10.0   # rad: 1 m on every wheel
     pose, twist = odo.sample(1.0, np.array([a, a, -a, -a]), (0.0, 0.0, 0.0))
-    tick = 2 * math.pi / 4096 * 0.1   # [m] of travel: the mirrored side counts its tick
-    # below on the way back, one more: a turn of a tick over the separation
-    assert pose[0] == pytest.approx(1.0, abs=tick) and abs(pose[1]) < tick
-    assert twist[0] == pytest.approx(1.0, abs=tick) and abs(twist[1]) <= tick / 0.5 + 1e-12
+    tick = 2 * math.pi / 4096 * 0.1   # [m] of travel
+    assert pose[0] == pytest.approx(1.0, abs=tick / 2) and abs(pose[1]) < 1e-12
+    assert twist[0] == pytest.approx(1.0, abs=tick / 2) and abs(twist[1]) < 1e-12
 
 
 def test_a_command_takes_effect_its_delay_after_it_arrived():
