@@ -33,13 +33,14 @@ def _t(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def _paper_run(sim_extra: dict, duration: float):
+def _paper_run(sim_extra: dict, duration: float, arm_extra: dict | None = None,
+               keep: tuple[str, ...] = KEEP):
     nodes = [TestableNode(SimNode, scenario.sim_params(duration, **sim_extra)),
              TestableNode(PlatformControllerNode, scenario.platform_params()),
-             TestableNode(ArmControllerNode, scenario.arm_params())]
+             TestableNode(ArmControllerNode, scenario.arm_params(**(arm_extra or {})))]
     sim = nodes[0]
     nodes[1].feed("/robot_description", String(data=sim.node.world.urdf))
-    loop = InProcessLoop(*nodes, keep=KEEP)
+    loop = InProcessLoop(*nodes, keep=keep)
     for _ in range(round(duration / 1e-3)):
         assert loop.step() is None, sim.log.lines[-3:]
     return nodes, loop
@@ -171,3 +172,37 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
         probe.unsubscribe_all()
     a, b = runs
     assert len(a) == 501 and a == b
+
+
+#: The arm controller's observer on REAL (its command delay the sim's).
+OBSERVER = {"velocity.estimate": "observer", "velocity.delay": REAL["command_delay"]}
+
+
+def _arm_figures(loop: InProcessLoop, duration: float) -> tuple[float, float]:
+    from mm_interfaces.msg import SlidingModeState
+
+    states = [s for s in _decoded(loop, "/arm_controller/state", SlidingModeState)
+              if s.status == SlidingModeState.STATUS_OK]
+    u = np.array([s.output for s in states])
+    return (float(np.abs(states[-1].error).max()),
+            float(np.abs(np.diff(u, axis=0)).sum() / duration))
+
+
+@pytest.mark.slow
+def test_the_observer_keeps_quantised_velocities_from_driving_the_arms_law():
+    """The paper scenario on REAL for 5 s: with the joint states' differenced velocities
+    the NTSM chatters (total variation of its torques measured 87111 /s, 11x the ideal
+    signals' 7763) and ends 5.4e-3 rad off; with the observer (V1-V3, 100 rad/s, the 2 ms
+    delay) 8126 /s and 4.0e-4 rad (bounds: within 2x the ideal's chattering, under 1e-3 rad;
+    the raw run's above 5x and 2e-3)."""
+    figures = {}
+    for name, arm in (("measured", {}), ("observer", OBSERVER)):
+        nodes, loop = _paper_run(REAL, 5.0, arm, keep=("/arm_controller/state",))
+        try:
+            figures[name] = _arm_figures(loop, 5.0)
+        finally:
+            for n in nodes:
+                n.close()
+    (e_raw, tv_raw), (e_obs, tv_obs) = figures["measured"], figures["observer"]
+    assert e_obs < 1e-3 and tv_obs < 2 * 7763, figures
+    assert e_raw > 2e-3 and tv_raw > 5 * 7763, figures

@@ -88,6 +88,12 @@ arm_controller:
     rejoin.gap: 0.1
     # the blend's largest acceleration [rad/s^2] on top of the reference's own (it sets the blend's duration) (in [0.001, 10000])
     rejoin.acceleration: 2.0
+    # measured (the joint states' own velocities) or observer (positions and velocities from an observer driven by the arm's model, for quantised or slow joint states: docs/signals.md) (one of measured, observer)
+    velocity.estimate: "measured"
+    # the observer's bandwidth [rad/s] (both poles at it) (in [1, 10000])
+    velocity.bandwidth: 100.0
+    # the observer's command delay [s]: the torque in effect is the command answering a state at least this long before (a driver's latency) (in [0, 1])
+    velocity.delay: 0.0
     # diagonal of the surface gain C of s = e' + C e (eq. 33); one value per joint, or one for all (in [0, 10000]; at least 1 elements)
     paper.C: [15.0]
     # eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38) (in [0, 10000]; 18 elements)

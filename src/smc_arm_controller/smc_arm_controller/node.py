@@ -46,6 +46,7 @@ from smc_arm_controller.reference import REFERENCES, JointTrajectory, Reference
 from smc_arm_controller.rejoin import Rejoin
 from smc_arm_controller.task_reference import TASK_REFERENCES, TASK_SPECS, TaskReport, check_task
 from smc_arm_controller.task_topics import NO_TASK, TaskInput
+from smc_arm_controller.velocity import VelocityInput
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
@@ -124,6 +125,19 @@ BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
               "of Twist", read_only=True),
 )
 
+#: ``velocity.*``: the joint positions and velocities the laws take (eqs. V1-V3).
+VELOCITY_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("estimate", "measured", "measured (the joint states' own velocities) or "
+              "observer (positions and velocities from an observer driven by the arm's "
+              "model, for quantised or slow joint states: docs/signals.md)",
+              choices=("measured", "observer")),
+    ParamSpec("bandwidth", 100.0, "the observer's bandwidth [rad/s] (both poles at it)",
+              lo=1.0, hi=1e4),
+    ParamSpec("delay", 0.0, "the observer's command delay [s]: the torque in effect is the "
+              "command answering a state at least this long before (a driver's latency)",
+              lo=0.0, hi=1.0),
+)
+
 #: ``rejoin.*``: the bounded return to the reference after a gap in the state input (eqs.
 #: R1-R2).
 REJOIN_SPECS: tuple[ParamSpec, ...] = (
@@ -139,7 +153,7 @@ REJOIN_SPECS: tuple[ParamSpec, ...] = (
 PARAM_GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("", NODE_SPECS), ParamGroup("reference", REFERENCE_SPECS),
     ParamGroup("base_motion", BASE_MOTION_SPECS), ParamGroup("task", TASK_SPECS),
-    ParamGroup("rejoin", REJOIN_SPECS),
+    ParamGroup("rejoin", REJOIN_SPECS), ParamGroup("velocity", VELOCITY_SPECS),
     *(cls.group() for cls in LAWS.values()))
 
 
@@ -173,6 +187,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._last_desired: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._latest_names: tuple[str, ...] | None = None
         self.rejoin = Rejoin(REJOIN_SPECS[0].default, REJOIN_SPECS[1].default)
+        self.velocity = VelocityInput()
         start = {s.name: self.start_up_value(s.name, s.default) for s in NODE_SPECS}
         self.source = ModelSource(start["model"], start["robot_description"], start["joints"],
                                   start["gravity"], start["base_link"])
@@ -262,11 +277,13 @@ class ArmControllerNode(SlidingModeControllerNode):
         self._picker = JointPicker(self._joints)
         self.task.configure(v.reference.type, v.task, self._joints)
         self._decimation = int(v.decimation)
+        self.velocity.configure(v.velocity, len(v.joints))
         self.rejoin.gap, self.rejoin.acceleration = v.rejoin.gap, v.rejoin.acceleration
         self._safe_mode = v.safe_effort
 
     def on_time_reset(self) -> None:
         self._trajectory = None
+        self.velocity.reset()
         self.reference = self._last_desired = None
         self.task.stop()
         self.rejoin.cancel()
@@ -289,14 +306,15 @@ class ArmControllerNode(SlidingModeControllerNode):
             if isinstance(parsed, str):
                 self.reject_input(parsed, msg.header)
                 return
-            q, dq = parsed
             t, dt = self.accept_input(msg.header)
+            base, note = (None, "") if self.base is None else self.base.motion(
+                self.step_clock.last, self.model.no_coupling)
+            q, dq = self.velocity.estimate(t, *parsed, self.model, base)
             self._last_q = _others_locked(self.model, names, msg.position, q)
             desired, task = self._desired(t, dt, q)
             q_d, dq_d, ddq_d = self.rejoin.apply(t, dt, q, dq, desired)
-            base, note = (None, "") if self.base is None else self.base.motion(
-                self.step_clock.last, self.model.no_coupling)
             out = self.law.compute(q, dq, q_d, dq_d, ddq_d, dt if dt > 0.0 else 1e-3, base)
+            self.velocity.sent(t, out.tau)
             self.answer(effort_command(out.tau, msg.header, self._joints, self._stamped))
             note = "; ".join(m for m in (note, self.rejoin.message(t)) if m)
             self.publish_state(msg.header, lambda: _state(
@@ -322,24 +340,7 @@ class ArmControllerNode(SlidingModeControllerNode):
         return self._last_desired, NO_TASK
 
     def _on_trajectory(self, msg: JointTrajectoryMsg) -> None:
-        if not msg.points:
-            self.get_logger().info("empty JointTrajectory: back to the parameter reference")
-            self._trajectory = None
-            self.step_clock.restart()
-            return
-        try:
-            traj = trajectory_from_points(msg.joint_names, _points(msg), self._joints,
-                                          self._last_q)
-        except (ValueError, IndexError) as exc:
-            self.get_logger().error(f"JointTrajectory rejected: {exc}")
-            return
-        now = self.step_clock.last
-        now = self.get_clock().now().nanoseconds * 1e-9 if now is None else now
-        self._trajectory, self._traj_start = traj, stamp_seconds(msg.header.stamp) or now
-        self.task.stop()
-        self.rejoin.cancel()
-        self.get_logger().info(f"following a JointTrajectory of {traj.t.size} points "
-                               f"({traj.t[-1]:.2f} s)")
+        follow_trajectory(self, msg)
 
     def safe_effort(self) -> np.ndarray:
         """Gravity compensation at the last valid state (clamped), or zero."""
@@ -359,6 +360,29 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self.watchdog.last_arrival is not None:
             self.publish(self.cmd_pub, effort_command(self.safe_effort(), self.unanswered_header(),
                                                       self._joints, self._stamped))
+
+
+def follow_trajectory(node: ArmControllerNode, msg: JointTrajectoryMsg) -> None:
+    """``~/joint_trajectory``: follow it from its stamp (or now); an empty one: back to the
+    parameter reference."""
+    if not msg.points:
+        node.get_logger().info("empty JointTrajectory: back to the parameter reference")
+        node._trajectory = None
+        node.step_clock.restart()
+        return
+    try:
+        traj = trajectory_from_points(msg.joint_names, _points(msg), node._joints,
+                                      node._last_q)
+    except (ValueError, IndexError) as exc:
+        node.get_logger().error(f"JointTrajectory rejected: {exc}")
+        return
+    now = node.step_clock.last
+    now = node.get_clock().now().nanoseconds * 1e-9 if now is None else now
+    node._trajectory, node._traj_start = traj, stamp_seconds(msg.header.stamp) or now
+    node.task.stop()
+    node.rejoin.cancel()
+    node.get_logger().info(f"following a JointTrajectory of {traj.t.size} points "
+                           f"({traj.t[-1]:.2f} s)")
 
 
 def task_markers(markers: MarkerOutput, task, t: float, header: wire.Header, frame: str
