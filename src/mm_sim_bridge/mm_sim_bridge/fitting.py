@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,6 +35,7 @@ from mm_sim_bridge.description import (
 )
 from mm_sim_bridge.quiet import quiet_stderr
 from mm_sim_bridge.state import GRAVITY
+from smc_core.friction import urdf_friction
 
 with quiet_stderr():
     import pybullet as pb
@@ -68,17 +69,6 @@ class Prepared:
                 for k in range(len(pts))]
 
 
-def _dynamics(root: ET.Element, joints: Sequence[str]) -> np.ndarray:
-    """The ``<dynamics damping friction>`` of ``joints`` (2 x n; zero where not given)."""
-    found = {j.get("name"): j.find("dynamics") for j in root.iter("joint")}
-
-    def value(name: str, key: str) -> float:
-        element = found.get(name)
-        return 0.0 if element is None else float(element.get(key) or 0.0)
-
-    return np.array([[value(n, key) for n in joints] for key in ("damping", "friction")])
-
-
 def prepare(urdf: str, c: Any) -> Prepared:
     """The URDF ``urdf`` fitted for loading with the world config ``c``."""
     resolved, missing = with_meshes_resolved(urdf, Path(c.urdf_dir) if c.urdf_dir else None)
@@ -103,7 +93,7 @@ def prepare(urdf: str, c: Any) -> Prepared:
     if c.payload:
         loaded = with_point_mass(loaded, c.robot.payload_link, c.payload)
     return Prepared(loaded, missing, wheel_lines, rest, contacts, spheres,
-                    _dynamics(parsed, c.robot.arm_joints))
+                    np.array(urdf_friction(parsed, c.robot.arm_joints)))
 
 
 def fit_supports(b: Body, ground: int, p: Prepared, payload: float) -> None:

@@ -30,12 +30,11 @@ from mm_sim_bridge.quiet import quiet_stderr
 from mm_sim_bridge.sim_params import SIM_SPECS
 from mm_sim_bridge.state import RobotState, StateReader
 from mm_sim_bridge.wheels import WheelMotors
+from smc_core.friction import joint_friction
 
 with quiet_stderr():
     import pybullet as pb
 
-#: Velocity over which the arm joints' Coulomb friction is smoothed (tanh) [rad/s].
-COULOMB_VELOCITY = 0.05
 
 _DEFAULT = {s.name: s.default for s in SIM_SPECS}
 
@@ -238,8 +237,8 @@ class World:
             applied = self.tau
             if self._stable.damped:
                 dq = self.reader.arm()[1]
-                applied = (applied - self._stable.damping * dq
-                           - self._stable.coulomb * np.tanh(dq / COULOMB_VELOCITY))
+                applied = applied - joint_friction(dq, self._stable.damping,
+                                                   self._stable.coulomb)   # (F1)
             pb.setJointMotorControlArray(self.robot, self.arm_ids, pb.TORQUE_CONTROL,
                                          forces=applied.tolist(), physicsClientId=self.client)
             self.wheels.apply()

@@ -94,6 +94,12 @@ arm_controller:
     velocity.bandwidth: 100.0
     # the observer's command delay [s]: the torque in effect is the command answering a state at least this long before (a driver's latency) (in [0, 1])
     velocity.delay: 0.0
+    # viscous friction [N m s/rad] of each joint (one value: all) in the model (in [0, 10000]; at least 1 elements)
+    friction.damping: [0.0]
+    # Coulomb friction [N m] of each joint (one value: all) in the model, smoothed over 0.05 rad/s as the simulator's (in [0, 10000]; at least 1 elements)
+    friction.coulomb: [0.0]
+    # model pinocchio: add the URDF's <dynamics damping friction> of the joints (what the simulator adds to its plant)
+    friction.from_urdf: false
     # diagonal of the surface gain C of s = e' + C e (eq. 33); one value per joint, or one for all (in [0, 10000]; at least 1 elements)
     paper.C: [15.0]
     # eta+ of eq. (37), 3x6 row-major; eta- = -eta+ (eq. 38) (in [0, 10000]; 18 elements)

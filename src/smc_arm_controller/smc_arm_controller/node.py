@@ -31,6 +31,7 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from mm_interfaces.msg import SlidingModeState
 from smc_arm_controller.base_topics import subscribe_base_motion
 from smc_arm_controller.dynamics import DynamicsModel
+from smc_arm_controller.friction import with_friction
 from smc_arm_controller.joint_inputs import JointPicker, not_in_latest, trajectory_from_points
 from smc_arm_controller.laws import (
     DEFAULT_TORQUE_LIMITS,
@@ -47,6 +48,7 @@ from smc_arm_controller.rejoin import Rejoin
 from smc_arm_controller.task_reference import TASK_REFERENCES, TASK_SPECS, TaskReport, check_task
 from smc_arm_controller.task_topics import NO_TASK, TaskInput
 from smc_arm_controller.velocity import VelocityInput
+from smc_core.friction import urdf_friction
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
@@ -138,6 +140,18 @@ VELOCITY_SPECS: tuple[ParamSpec, ...] = (
               lo=0.0, hi=1.0),
 )
 
+#: ``friction.*``: the joints' friction in the model (eq. F1), compensated by every
+#: model-based law (not the paper's, whose law has no such term).
+FRICTION_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("damping", [0.0], "viscous friction [N m s/rad] of each joint (one value: all) "
+              "in the model", lo=0.0, hi=1e4, min_length=1),
+    ParamSpec("coulomb", [0.0], "Coulomb friction [N m] of each joint (one value: all) in "
+              "the model, smoothed over 0.05 rad/s as the simulator's", lo=0.0, hi=1e4,
+              min_length=1),
+    ParamSpec("from_urdf", False, "model pinocchio: add the URDF's <dynamics damping "
+              "friction> of the joints (what the simulator adds to its plant)"),
+)
+
 #: ``rejoin.*``: the bounded return to the reference after a gap in the state input (eqs.
 #: R1-R2).
 REJOIN_SPECS: tuple[ParamSpec, ...] = (
@@ -154,6 +168,7 @@ PARAM_GROUPS: tuple[ParamGroup, ...] = (
     ParamGroup("", NODE_SPECS), ParamGroup("reference", REFERENCE_SPECS),
     ParamGroup("base_motion", BASE_MOTION_SPECS), ParamGroup("task", TASK_SPECS),
     ParamGroup("rejoin", REJOIN_SPECS), ParamGroup("velocity", VELOCITY_SPECS),
+    ParamGroup("friction", FRICTION_SPECS),
     *(cls.group() for cls in LAWS.values()))
 
 
@@ -257,7 +272,8 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self.model.n != n:
             raise ValueError(f"the model has {self.model.n} joints, joints has {n}")
         limits = self.source.torque_limits(v.torque_limits, v.joints)
-        return make_law(v.law, self.model, limits, params=v.group(v.law))
+        return make_law(v.law, model_with_friction(self.model, self.source, v), limits,
+                        params=v.group(v.law))
 
     def install_parameters(self, v: NodeValues, previous: NodeValues | None,
                            law: ArmLaw) -> None:
@@ -309,7 +325,7 @@ class ArmControllerNode(SlidingModeControllerNode):
             t, dt = self.accept_input(msg.header)
             base, note = (None, "") if self.base is None else self.base.motion(
                 self.step_clock.last, self.model.no_coupling)
-            q, dq = self.velocity.estimate(t, *parsed, self.model, base)
+            q, dq = self.velocity.estimate(t, *parsed, self.law.model, base)
             self._last_q = _others_locked(self.model, names, msg.position, q)
             desired, task = self._desired(t, dt, q)
             q_d, dq_d, ddq_d = self.rejoin.apply(t, dt, q, dq, desired)
@@ -360,6 +376,18 @@ class ArmControllerNode(SlidingModeControllerNode):
         if self.watchdog.last_arrival is not None:
             self.publish(self.cmd_pub, effort_command(self.safe_effort(), self.unanswered_header(),
                                                       self._joints, self._stamped))
+
+
+def model_with_friction(model: DynamicsModel, source: ModelSource, v: NodeValues):
+    """``model`` with ``friction.*`` (F1): the parameters' damping and Coulomb friction, and
+    with ``friction.from_urdf`` the URDF's (model pinocchio)."""
+    n = len(v.joints)
+    damping = per_joint("friction.damping", v.friction.damping, n)
+    coulomb = per_joint("friction.coulomb", v.friction.coulomb, n)
+    if v.friction.from_urdf and source.kind == "pinocchio" and source.urdf:
+        d, f = urdf_friction(source.urdf, v.joints)
+        damping, coulomb = damping + d, coulomb + f
+    return with_friction(model, damping, coulomb)
 
 
 def follow_trajectory(node: ArmControllerNode, msg: JointTrajectoryMsg) -> None:
