@@ -335,9 +335,43 @@ def test_between_its_states_a_stamped_topic_takes_only_its_last_states_answers()
         state = (0, 2_000_000)
         inputs.open_window([EFFORT], state)
         inputs.on_effort((1.0,), wire.Header(wire.Time(*state)))
-        inputs.close_window([EFFORT], state, hold=hold)
+        inputs.close_window([EFFORT], state, hold=[EFFORT] if hold else [])
         inputs.open_window([], (0, 3_000_000))   # the next step: no joint state, none due
         inputs.on_effort((1.0,), wire.Header(wire.Time(*state)))            # a copy's answer
         inputs.on_effort((9.0,), wire.Header(wire.Time(0, 252_000_000)))   # a safe output
         assert inputs.commands[EFFORT].value == [applied]
         assert inputs.other_state == (1 if hold else 0)
+
+
+
+def test_a_stamped_topic_given_up_takes_what_comes_and_resumes(monkeypatch):
+    """Lockstep gave up on the efforts (a controller stopped answering: timeout): at the
+    steps after, its commands, stamped as newer states, are taken (it resumes and is awaited
+    again), not set aside as answers to another state."""
+    clock = Clock()
+    monkeypatch.setattr(pacing, "time", clock)
+    inputs = CommandInputs(lambda: None, ["j"], lambda: {"effort_limit": 1e3,
+                                                       "command_timeout": 10.0},
+                           clock.monotonic, lambda: 0.0)
+    inputs.stamped[EFFORT] = True
+
+    class Quiet(Node):
+        def get_logger(self):
+            class Log:
+                def warning(self, text: str) -> None:
+                    pass
+            return Log()
+
+    ctrl = Controller(clock, inputs, {0: 1.0}, [0.001], lost=frozenset({0}))
+    pacer = LockstepPacer(Quiet(), inputs, [EFFORT], ctrl.publish, lambda: True)
+    ctrl.state = 0
+    before = pacer.open(ctrl, 0.0)
+    ctrl.publish()
+    pacer.wait_for_answers(ctrl, before, 0.02, 1.0, 0.0)   # no answer: given up
+    pacer.close()
+    assert pacer.timeouts == 1 and pacer.awaited == []
+    pacer.open(ctrl, 0.001)
+    inputs.on_effort((5.0,), wire.Header(wire.Time(0, 1_000_000)))   # the controller is back
+    pacer.close()
+    assert inputs.commands[EFFORT].value == [5.0] and pacer.awaited == [EFFORT]
+    assert inputs.other_state == 0

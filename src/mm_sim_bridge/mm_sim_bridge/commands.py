@@ -126,23 +126,24 @@ class CommandInputs:
         return all(self.stamped[t] for t in topics)
 
     def close_window(self, stamped: Sequence[str] = (),
-                     stamp: tuple[int, int] | None = None, hold: bool = False) -> None:
+                     stamp: tuple[int, int] | None = None, hold: Sequence[str] = ()) -> None:
         """The step is taken: commands are applied as they come until the next state. The
         command of each of ``stamped`` is its answer to the state stamped ``stamp``; one that
         is not (a rejected answer left the one before in place) is counted and logged.
-        ``hold`` (lockstep): a stamped topic takes, until its next state, only commands
-        stamped as the last state it answered (a copy's answer); others are set aside (a
-        watchdog's output arriving at a step that awaits nothing from it: a controller
-        answering at its input's rate, slower than the steps)."""
+        ``hold`` (lockstep, the topics still awaited): each of them, if stamped, takes until
+        its next state only commands stamped as the last state it answered (a copy's
+        answer); others are set aside (a watchdog's output arriving at a step that awaits
+        nothing from it: a controller answering at its input's rate, slower than the
+        steps). A topic given up (timed out) takes what comes, so that it can resume."""
         other = {self.names[t]: self.commands[t].stamp for t in stamped
                  if stamp is not None and self.commands[t].stamp != stamp}
         if other:
             self.mismatched += 1
             self._logger().warning(f"lockstep: the step of the state stamped {stamp} applies "
                                    f"commands stamped {other} (mismatch #{self.mismatched})")
-        for c in self.commands.values():
+        for topic, c in self.commands.items():
             c.window = None
-            if not hold:
+            if topic not in hold:
                 c.window_stamp = None
 
     def log_kind(self, key: str, text: str) -> None:

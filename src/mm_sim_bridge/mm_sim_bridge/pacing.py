@@ -154,7 +154,7 @@ class LockstepPacer:
         stamps stay until each topic's next state (:meth:`CommandInputs.close_window`);
         realtime closes without."""
         self._inputs.close_window(self._now if self._inputs.exact(self._now) else (),
-                                  self._stamp, hold)
+                                  self._stamp, self.awaited if hold else ())
 
     def wait_for_answers(self, executor, before: dict[str, int], limit: float, retry: float,
                          sim_time: float) -> None:
