@@ -50,14 +50,15 @@ class StatePublisher:
                        if TFMessage is not None else None)
         self.truth_pub = (create_matched_publisher(node, Odometry, "/ground_truth/odom",
                                                    RELIABLE_PUB) if truth else None)
-        self._bytes: tuple[float, list[tuple[object, bytes]]] | None = None
+        #: The last state's messages, by its Outgoing (one per period and per reset).
+        self._bytes: tuple[Outgoing, list[tuple[object, bytes]]] | None = None
 
     def publish(self, out: Outgoing, names: tuple[str, ...], effort: list[float],
                 tf: bool) -> list[str]:
         """The state ``out`` (joint ``names``, the applied ``effort``); the state topics
         that went out."""
-        if self._bytes is None or self._bytes[0] != out.t:
-            self._bytes = (out.t, self._encode(out, names, effort))
+        if self._bytes is None or self._bytes[0] is not out:
+            self._bytes = (out, self._encode(out, names, effort))
         for pub, data in self._bytes[1]:
             self._counter.publish(pub, data)
         sec, nanosec = wire.split_seconds(out.t)
