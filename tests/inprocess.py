@@ -6,6 +6,8 @@ steady clock by hand. No middleware, no discovery, no race."""
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import rclpy
@@ -166,3 +168,39 @@ class InProcessLoop:
                 kept.extend(node.out.get(topic, ()))
             node.out.clear()
         return self.sim.node.advance()
+
+
+@contextmanager
+def closed_loop(sim: dict[str, Any], platform: dict[str, Any], arm: dict[str, Any],
+                duration: float, keep: tuple[str, ...] = (),
+                describe: Sequence[str] = ("platform",), withhold: Sequence[str] = ()
+                ) -> Iterator[tuple[TestableNode, TestableNode, TestableNode, InProcessLoop]]:
+    """The sim and both controllers (nodes of these parameters) closed in lockstep for
+    ``duration`` of sim time, the sim's URDF given on /robot_description to those of
+    ``describe`` (``platform``: its stability margins; ``arm``: a Pinocchio model),
+    ``withhold``: topics that never reach the arm. Yields ``(sim, platform, arm, loop)``
+    after the run (``loop.kept``: the messages of ``keep``), then closes the nodes."""
+    from std_msgs.msg import String
+
+    from mm_sim_bridge.sim_node import SimNode
+    from smc_arm_controller.node import ArmControllerNode
+    from smc_platform_controller.node import PlatformControllerNode
+
+    nodes = [TestableNode(SimNode, sim), TestableNode(PlatformControllerNode, platform),
+             TestableNode(ArmControllerNode, arm)]
+    try:
+        s, p, a = nodes
+        urdf = String(data=s.node.world.urdf)
+        for name, node in (("platform", p), ("arm", a)):
+            if name in describe:
+                node.feed("/robot_description", urdf)
+        loop = InProcessLoop(*nodes, keep=keep)
+        for _, dst, wanted in loop.routes:
+            if dst is a:
+                wanted.difference_update(withhold)
+        for _ in range(round(duration / (s.node.p.dt * s.node.p.control_substeps))):
+            assert loop.step() is None, s.log.lines
+        yield s, p, a, loop
+    finally:
+        for n in nodes:
+            n.close()

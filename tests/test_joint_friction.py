@@ -10,18 +10,15 @@ import re
 
 import numpy as np
 import pytest
-from inprocess import InProcessLoop, TestableNode
+from inprocess import closed_loop
 from rclpy.serialization import deserialize_message
-from std_msgs.msg import String
+from sim_helpers import t_of
 
 from mm_bringup import scenario
 from mm_description.robots import PAPER_ROBOT, urdf_path
 from mm_interfaces.msg import SlidingModeState
-from mm_sim_bridge.sim_node import SimNode
-from smc_arm_controller.node import ArmControllerNode
 from smc_core import metrics
 from smc_core.friction import urdf_friction
-from smc_platform_controller.node import PlatformControllerNode
 
 STATE = "/arm_controller/state"
 FRICTION = {"joint_damping": 0.5, "joint_coulomb": 0.1}   # the sim's defaults
@@ -37,27 +34,16 @@ def _with_dynamics(urdf: str, damping: float, friction: float) -> str:
 
 def _t_conv(sim_extra: dict, arm_extra: dict, duration: float = 3.0) -> tuple[float, float]:
     """The arm's time to 1e-3 rad for good and its largest error over the last second."""
-    nodes = [TestableNode(SimNode, scenario.sim_params(duration, **sim_extra)),
-             TestableNode(PlatformControllerNode, scenario.platform_params()),
-             TestableNode(ArmControllerNode, scenario.arm_params(**arm_extra))]
-    sim, platform, arm = nodes
-    try:
-        urdf = String(data=sim.node.world.urdf)
-        platform.feed("/robot_description", urdf)
-        if arm_extra.get("model") == "pinocchio":
-            arm.feed("/robot_description", urdf)
-        loop = InProcessLoop(*nodes, keep=(STATE,))
-        for _ in range(round(duration / 1e-3)):
-            assert loop.step() is None, sim.log.lines[-3:]
+    describe = ("platform", "arm") if arm_extra.get("model") == "pinocchio" else ("platform",)
+    with closed_loop(scenario.sim_params(duration, **sim_extra), scenario.platform_params(),
+                     scenario.arm_params(**arm_extra), duration, keep=(STATE,),
+                     describe=describe) as (*_, loop):
         ok = [m for m in (deserialize_message(b, SlidingModeState) if isinstance(b, bytes)
                           else b for b in loop.kept[STATE])
               if m.status == SlidingModeState.STATUS_OK]
-        t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in ok])
-        e = np.array([m.error for m in ok])
-        return metrics.time_to_below(t, e, 1e-3), float(np.abs(e[t > duration - 1.0]).max())
-    finally:
-        for n in nodes:
-            n.close()
+    t = np.array([t_of(m) for m in ok])
+    e = np.array([m.error for m in ok])
+    return metrics.time_to_below(t, e, 1e-3), float(np.abs(e[t > duration - 1.0]).max())
 
 
 def test_the_urdf_declares_it_and_both_read_the_same_numbers():

@@ -6,15 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from inprocess import InProcessLoop, TestableNode
+from inprocess import closed_loop
 from rclpy.serialization import deserialize_message
-from std_msgs.msg import String
 
 from mm_bringup import scenario
 from mm_interfaces.msg import SlidingModeState
-from mm_sim_bridge.sim_node import SimNode
-from smc_arm_controller.node import ArmControllerNode
-from smc_platform_controller.node import PlatformControllerNode
 
 STATE = "/arm_controller/state"
 
@@ -26,29 +22,15 @@ def states_of_run(arm_params: dict, duration: float, robot: str = "paper",
     ``~/state`` of the arm. ``withhold``: topics that never reach the arm; ``stability``:
     the platform's stability limits (off: the law's own limits only, the hardest path)."""
     sim_params = scenario.iiwa_sim_params if robot == "iiwa" else scenario.sim_params
-    nodes = [TestableNode(SimNode, sim_params(duration)),
-             TestableNode(PlatformControllerNode,
-                          scenario.platform_params(**{"stability.enabled": stability})),
-             TestableNode(ArmControllerNode, arm_params)]
-    try:
-        sim, platform, arm = nodes
-        # the platform's stability margins from the sim's URDF, as /robot_description gives
-        # them (without it the platform keeps to its 1 m/s^2 fallback: a gentler path)
-        if stability:
-            platform.feed("/robot_description", String(data=sim.node.world.urdf))
-        if robot == "iiwa":
-            arm.feed("/robot_description", String(data=sim.node.world.urdf))
-        loop = InProcessLoop(*nodes, keep=(STATE,))
-        for _, dst, wanted in loop.routes:
-            if dst is arm:
-                wanted.difference_update(withhold)
-        for _ in range(round(duration / 1e-3)):
-            assert loop.step() is None, sim.log.lines
+    # the platform's stability margins from the sim's URDF, as /robot_description gives
+    # them (without it the platform keeps to its 1 m/s^2 fallback: a gentler path)
+    describe = (("platform",) if stability else ()) + (("arm",) if robot == "iiwa" else ())
+    with closed_loop(sim_params(duration),
+                     scenario.platform_params(**{"stability.enabled": stability}), arm_params,
+                     duration, keep=(STATE,), describe=describe,
+                     withhold=withhold) as (_, _, _, loop):
         return [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
                 for m in loop.kept[STATE]]
-    finally:
-        for n in nodes:
-            n.close()
 
 
 def run(arm_params: dict, duration: float, robot: str = "paper", stability: bool = True

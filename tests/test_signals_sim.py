@@ -8,16 +8,15 @@ import math
 
 import numpy as np
 import pytest
-from inprocess import InProcessLoop, TestableNode
+from inprocess import InProcessLoop, TestableNode, closed_loop
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from sim_helpers import t_of
 
 from mm_bringup import scenario
 from mm_sim_bridge.sim_node import SimNode
-from smc_arm_controller.node import ArmControllerNode
-from smc_platform_controller.node import PlatformControllerNode
+from smc_core.functions import yaw_from_quaternion
 
 #: The issue's realistic signals: a diff-drive driver's odometry, an arm driver's states.
 REAL = scenario.REAL_SIGNALS
@@ -29,21 +28,11 @@ def _decoded(loop: InProcessLoop, topic: str, kind: type) -> list:
             for m in loop.kept[topic]]
 
 
-def _t(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
 def _paper_run(sim_extra: dict, duration: float, arm_extra: dict | None = None,
                keep: tuple[str, ...] = KEEP):
-    nodes = [TestableNode(SimNode, scenario.sim_params(duration, **sim_extra)),
-             TestableNode(PlatformControllerNode, scenario.platform_params()),
-             TestableNode(ArmControllerNode, scenario.arm_params(**(arm_extra or {})))]
-    sim = nodes[0]
-    nodes[1].feed("/robot_description", String(data=sim.node.world.urdf))
-    loop = InProcessLoop(*nodes, keep=keep)
-    for _ in range(round(duration / 1e-3)):
-        assert loop.step() is None, sim.log.lines[-3:]
-    return nodes, loop
+    """The paper scenario on ``sim_extra`` (:func:`inprocess.closed_loop`)."""
+    return closed_loop(scenario.sim_params(duration, **sim_extra), scenario.platform_params(),
+                       scenario.arm_params(**(arm_extra or {})), duration, keep=keep)
 
 
 def test_real_signals_come_at_their_rates_and_the_wheels_odometry_follows_the_truth():
@@ -52,18 +41,16 @@ def test_real_signals_come_at_their_rates_and_the_wheels_odometry_follows_the_tr
     encoders' ticks, velocities their differences; the start line says so. The wheels'
     odometry stays near the ground truth, its drift the wheels' creep on the hard start
     (measured 10.6 mm and 0.0037 rad after 1 s; bounds 30 mm, 0.02 rad)."""
-    nodes, loop = _paper_run(REAL, 1.0)
-    try:
-        sim = nodes[0]
+    with _paper_run(REAL, 1.0) as (sim, _, _, loop):
         assert sim.node.signal_line.startswith(
             "sim: signals /odom from the wheels at 50 Hz, /joint_states at 500 Hz, encoders "
             "4096 ticks/rev, command delay 2 ms")
         odom = _decoded(loop, "/odom", Odometry)
         truth = _decoded(loop, "/ground_truth/odom", Odometry)
         joints = _decoded(loop, "/joint_states", JointState)
-        assert [round(_t(m), 6) for m in odom] == [round(0.02 * k, 6) for k in range(50)]
-        assert [_t(m) for m in truth] == [_t(m) for m in odom]
-        assert [round(_t(m), 6) for m in joints] == [round(0.002 * k, 6) for k in range(500)]
+        assert [round(t_of(m), 6) for m in odom] == [round(0.02 * k, 6) for k in range(50)]
+        assert [t_of(m) for m in truth] == [t_of(m) for m in odom]
+        assert [round(t_of(m), 6) for m in joints] == [round(0.002 * k, 6) for k in range(500)]
         tick = 2 * math.pi / 4096
         q = np.array([m.position for m in joints])
         assert np.abs(q / tick - np.round(q / tick)).max() < 1e-6   # on the ticks
@@ -73,14 +60,9 @@ def test_real_signals_come_at_their_rates_and_the_wheels_odometry_follows_the_tr
         assert o.position.z == pytest.approx(sim.node.world.body.base_height)
         assert (o.orientation.x, o.orientation.y) == (0.0, 0.0)   # planar
         drift = math.hypot(o.position.x - g.position.x, o.position.y - g.position.y)
-        yaw = 2 * math.atan2(o.orientation.z, o.orientation.w)
-        yaw_t = math.atan2(2 * (g.orientation.w * g.orientation.z + g.orientation.x *
-                                g.orientation.y), 1 - 2 * (g.orientation.y ** 2 +
-                                                           g.orientation.z ** 2))
+        yaw, yaw_t = (yaw_from_quaternion(m.orientation.x, m.orientation.y, m.orientation.z,
+                                          m.orientation.w) for m in (o, g))
         assert drift < 0.03 and abs(math.remainder(yaw - yaw_t, 2 * math.pi)) < 0.02, drift
-    finally:
-        for n in nodes:
-            n.close()
 
 
 def test_slip_becomes_drift_in_the_wheels_odometry_only():
@@ -163,7 +145,7 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
             odom = probe.subscribe("/odom", Odometry, qos=BIG)
             truth = probe.subscribe("/ground_truth/odom", Odometry, qos=BIG)
             sim, _, _, joints = run_loop(group, probe, 1.0, during=during, sim_params=REAL)
-            stamps = [sorted({round(_t(m), 6) for m in msgs}) for msgs in (odom, truth)]
+            stamps = [sorted({round(t_of(m), 6) for m in msgs}) for msgs in (odom, truth)]
             assert stamps[0] == stamps[1] == [round(0.02 * i, 6) for i in range(51)]
             assert "lockstep timeouts" in sim.output()   # (0 of them: run_loop asserts)
             runs.append(by_stamp(list(joints)))
@@ -197,12 +179,8 @@ def test_the_observer_keeps_quantised_velocities_from_driving_the_arms_law():
     the raw run's above 5x and 2e-3)."""
     figures = {}
     for name, arm in (("measured", {}), ("observer", OBSERVER)):
-        nodes, loop = _paper_run(REAL, 5.0, arm, keep=("/arm_controller/state",))
-        try:
+        with _paper_run(REAL, 5.0, arm, keep=("/arm_controller/state",)) as (*_, loop):
             figures[name] = _arm_figures(loop, 5.0)
-        finally:
-            for n in nodes:
-                n.close()
     (e_raw, tv_raw), (e_obs, tv_obs) = figures["measured"], figures["observer"]
     assert e_obs < 1e-3 and tv_obs < 2 * 7763, figures
     assert e_raw > 2e-3 and tv_raw > 5 * 7763, figures

@@ -33,11 +33,30 @@ def vendor(tmp_path, monkeypatch) -> Path:
     return path
 
 
-def _world(path: Path, **config) -> World:
+def _world(path: Path, sim_extra: dict | None = None, **config) -> World:
     values = {s.name: s.default for s in SIM_SPECS}
-    values.update(vr.sim_params(path))
+    values.update(vr.sim_params(path, **(sim_extra or {})))
     spec, text = robot_from_params(values)
     return World(WorldConfig(robot=spec, urdf=text, urdf_dir=str(path.parent), **config))
+
+
+def _drive(world: World, circle_steps: int) -> tuple[float, tuple, float]:
+    """Open loop, the arm held: 0.3 s at rest, 1 s at 0.5 m/s, then ``circle_steps`` ms on
+    the circle of 0.5 m/s and 0.5 rad/s: the speed on the straight, the body twist at the
+    end and the largest tilt on the circle."""
+    hold = np.zeros(len(vr.ARM))
+    for _ in range(300):
+        world.step(world.hold_torque(hold))
+    world.set_wheels(0.5, 0.0)
+    for _ in range(1000):
+        world.step(world.hold_torque(hold))
+    straight = world.state().twist_body[0]
+    world.set_wheels(0.5, 0.5)
+    tilt = 0.0
+    for _ in range(circle_steps):
+        world.step(world.hold_torque(hold))
+        tilt = max(tilt, world.tilt())
+    return straight, world.state().twist_body, tilt
 
 
 def _normal_forces(world: World) -> dict[str, float]:
@@ -104,19 +123,8 @@ def test_the_vendor_robot_drives_on_its_found_casters(vendor, seed):
     0.4905 m/s and 0.50002 rad/s; tilt at most 0.0021 rad)."""
     world = _world(vendor, initial_pose=(seed, 0.0, 0.0))
     try:
-        hold = np.zeros(len(vr.ARM))
-        for _ in range(300):
-            world.step(world.hold_torque(hold))
-        world.set_wheels(0.5, 0.0)
-        for _ in range(1000):
-            world.step(world.hold_torque(hold))
-        assert world.state().twist_body[0] == pytest.approx(0.5, abs=0.02)
-        world.set_wheels(0.5, 0.5)
-        tilt = 0.0
-        for _ in range(2000):
-            world.step(world.hold_torque(hold))
-            tilt = max(tilt, world.tilt())
-        twist = world.state().twist_body
+        straight, twist, tilt = _drive(world, 2000)
+        assert straight == pytest.approx(0.5, abs=0.02)
         assert twist[0] == pytest.approx(0.5, abs=0.02)
         assert twist[5] == pytest.approx(0.5, abs=0.03)
         assert tilt < 0.02   # the largest over the circle (World.max_tilt is the sim node's)
@@ -134,26 +142,14 @@ def test_casters_added_by_hand_beside_the_mesh_feet_roll(vendor):
     vendor.write_text(text)
     model = StabilityModel(text, "base_link", WHEELS, casters)
     assert model.found.unnamed == ("base_link",)
-    values = {s.name: s.default for s in SIM_SPECS}
-    values.update(vr.sim_params(vendor, caster_links=casters))
-    spec, urdf = robot_from_params(values)
-    world = World(WorldConfig(robot=spec, urdf=urdf, urdf_dir=str(vendor.parent)))
+    world = _world(vendor, {"caster_links": casters})
     try:
         warnings = [t for level, t in world.notes if level == "warning"]
         assert sum("'base_link' touches the ground at rest (4 points)" in t
                    for t in warnings) == 1
         assert model.found.unnamed_lines() == [t for t in warnings if "touches" in t]
-        hold = np.zeros(len(vr.ARM))
-        for _ in range(300):
-            world.step(world.hold_torque(hold))
-        world.set_wheels(0.5, 0.0)
-        for _ in range(1000):
-            world.step(world.hold_torque(hold))
-        assert world.state().twist_body[0] == pytest.approx(0.5, abs=0.02)
-        world.set_wheels(0.5, 0.5)
-        for _ in range(1500):
-            world.step(world.hold_torque(hold))
-        twist = world.state().twist_body
+        straight, twist, _ = _drive(world, 1500)
+        assert straight == pytest.approx(0.5, abs=0.02)
         assert twist[0] == pytest.approx(0.5, abs=0.03)
         assert twist[5] == pytest.approx(0.5, abs=0.03)
     finally:
