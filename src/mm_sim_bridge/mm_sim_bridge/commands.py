@@ -51,9 +51,6 @@ class Command:
         got = self.line.at(t)
         return (None, -math.inf) if got is None else (got[1], got[0])
 
-    def fresh(self, t: float, timeout: float) -> bool:
-        return self.value is not None and t - self.t_received <= timeout
-
     def clear(self) -> None:
         self.value, self.t_received, self.stamp = None, -math.inf, None
         self.line.clear()

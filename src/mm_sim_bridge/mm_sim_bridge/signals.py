@@ -14,12 +14,14 @@ Equations (docs/signals.md):
     q'_e(t_k) = (q_e(t_k) - q_e(t_k-1)) / (t_k - t_k-1)                                 (E2)
     ds = R (dphi_r + dphi_l) / 2,  dth = R (dphi_r - dphi_l) / b                      (O1)
     x += ds/dth (sin(th + dth) - sin th),  y -= ds/dth (cos(th + dth) - cos th)      (O2)
-    (|dth| < 1e-6: x += ds cos(th + dth/2),  y += ds sin(th + dth/2)),  th += dth
+    (|dth| < 1e-9: x += ds cos(th + dth/2),  y += ds sin(th + dth/2)),  th += dth
     v = ds / dt_k,  omega = dth / dt_k                                                 (O3)
 
 with ``R`` the wheel radius, ``b`` the wheels' separation, ``dphi`` each side's wheel angle
 change (the mean over a side's wheels, each signed to roll forward) between odometry samples
-(O2 is diff_drive_controller's exact arc, its second-order Runge-Kutta step on a straight).
+(O2 is diff_drive_controller's exact arc, its second-order Runge-Kutta step on a straight:
+the unicycle's exact step, :func:`smc_core.functions.integrate_pose`, with ``v = ds / dt_k``
+and ``omega = dth / dt_k``).
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from smc_core.functions import integrate_pose, quaternion_from_yaw
 
 
 class Sampler:
@@ -99,7 +103,6 @@ class WheelOdometry:
         self.n_left, self.signs = int(n_left), np.asarray(signs, dtype=float)
         self.ticks = int(ticks)
         self.pose = (0.0, 0.0, 0.0)
-        self.twist = (0.0, 0.0)
         self._last: tuple[float, float, float] | None = None   # t, left angle, right angle
 
     def reset(self) -> None:
@@ -115,23 +118,16 @@ class WheelOdometry:
         """The pose ``(x, y, yaw)`` and twist ``(v, omega)`` at the sample of time ``t``."""
         left, right = self._sides(wheel_angles)
         if self._last is None or t <= self._last[0]:
-            self.pose, self.twist = tuple(float(v) for v in start), (0.0, 0.0)
+            self.pose = tuple(float(v) for v in start)
             self._last = (t, left, right)
-            return self.pose, self.twist
+            return self.pose, (0.0, 0.0)
         t0, left0, right0 = self._last
+        h = t - t0
         dl, dr = self.radius * (left - left0), self.radius * (right - right0)
-        ds, dth = 0.5 * (dr + dl), (dr - dl) / self.separation                    # (O1)
-        x, y, th = self.pose
-        if abs(dth) < 1e-6:                                                          # (O2)
-            x, y = x + ds * math.cos(th + 0.5 * dth), y + ds * math.sin(th + 0.5 * dth)
-        else:
-            r = ds / dth
-            x, y = x + r * (math.sin(th + dth) - math.sin(th)), y - r * (math.cos(th + dth)
-                                                                         - math.cos(th))
-        self.pose = (x, y, math.atan2(math.sin(th + dth), math.cos(th + dth)))
-        self.twist = (ds / (t - t0), dth / (t - t0))                               # (O3)
+        v, w = 0.5 * (dr + dl) / h, (dr - dl) / (self.separation * h)          # (O1, O3)
+        self.pose = tuple(float(c) for c in integrate_pose(*self.pose, v, w, h))   # (O2)
         self._last = (t, left, right)
-        return self.pose, self.twist
+        return self.pose, (v, w)
 
 
 class DelayLine:
@@ -236,8 +232,7 @@ class RobotSignals:
             if c.odom_source == "wheels":
                 (x, y, th), (v, w) = self.wheels.sample(t, q[:self._n_wheels],
                                                         (truth[0][0], truth[0][1], yaw))
-                odom = ((x, y, height), (0.0, 0.0, math.sin(0.5 * th), math.cos(0.5 * th)),
-                        (v, 0.0, 0.0), (0.0, 0.0, w))
+                odom = ((x, y, height), quaternion_from_yaw(th), (v, 0.0, 0.0), (0.0, 0.0, w))
                 ground = truth
             else:
                 odom = truth

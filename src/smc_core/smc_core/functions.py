@@ -113,6 +113,30 @@ def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def integrate_pose(x, y, theta, v, omega, dt: float):
+    """Exact integration of the unicycle (eqs. 5-8) over ``dt`` with constant ``(v, omega)``
+    (an arc; a straight where ``|omega dt| < 1e-9``): the platform's references and rollouts
+    and the simulator's wheel odometry."""
+    if all(isinstance(a, float) for a in (x, y, theta, v, omega)):
+        th1 = theta + omega * dt
+        if abs(omega * dt) < 1e-9:
+            mid = theta + 0.5 * omega * dt
+            return x + v * dt * math.cos(mid), y + v * dt * math.sin(mid), wrap_angle(th1)
+        r = v / omega
+        return (x + r * (math.sin(th1) - math.sin(theta)),
+                y - r * (math.cos(th1) - math.cos(theta)), wrap_angle(th1))
+    omega = np.asarray(omega, dtype=float)
+    small = np.abs(omega * dt) < 1e-9
+    w_safe = np.where(small, 1.0, omega)
+    th1 = theta + omega * dt
+    x_arc = x + v / w_safe * (np.sin(th1) - np.sin(theta))
+    y_arc = y - v / w_safe * (np.cos(th1) - np.cos(theta))
+    mid = theta + 0.5 * omega * dt
+    x_lin = x + v * dt * np.cos(mid)
+    y_lin = y + v * dt * np.sin(mid)
+    return np.where(small, x_lin, x_arc), np.where(small, y_lin, y_arc), wrap_angle(th1)
+
+
 def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:
     """Quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` about z."""
     return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)

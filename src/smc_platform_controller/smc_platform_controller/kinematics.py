@@ -13,6 +13,9 @@ import numpy as np
 
 from smc_core.functions import cos, sin, wrap_angle
 
+# the unicycle's exact step (eqs. 5-8), shared with the simulator's wheel odometry
+from smc_core.functions import integrate_pose as integrate_pose
+
 
 @dataclass(frozen=True)
 class PlatformGeometry:
@@ -42,28 +45,6 @@ def wheel_speeds(v, omega, geometry: PlatformGeometry = GEOMETRY):
 def pose_rate(theta, v, omega):
     """Eqs. (5)-(8): ``(x', y', theta') = (v cos theta, v sin theta, omega)``."""
     return v * np.cos(theta), v * np.sin(theta), omega
-
-
-def integrate_pose(x, y, theta, v, omega, dt: float):
-    """Exact integration of the unicycle over ``dt`` with constant ``(v, omega)`` (an arc)."""
-    if all(isinstance(a, float) for a in (x, y, theta, v, omega)):
-        th1 = theta + omega * dt
-        if abs(omega * dt) < 1e-9:
-            mid = theta + 0.5 * omega * dt
-            return x + v * dt * math.cos(mid), y + v * dt * math.sin(mid), wrap_angle(th1)
-        r = v / omega
-        return (x + r * (math.sin(th1) - math.sin(theta)),
-                y - r * (math.cos(th1) - math.cos(theta)), wrap_angle(th1))
-    omega = np.asarray(omega, dtype=float)
-    small = np.abs(omega * dt) < 1e-9
-    w_safe = np.where(small, 1.0, omega)
-    th1 = theta + omega * dt
-    x_arc = x + v / w_safe * (np.sin(th1) - np.sin(theta))
-    y_arc = y - v / w_safe * (np.cos(th1) - np.cos(theta))
-    mid = theta + 0.5 * omega * dt
-    x_lin = x + v * dt * np.cos(mid)
-    y_lin = y + v * dt * np.sin(mid)
-    return np.where(small, x_lin, x_arc), np.where(small, y_lin, y_arc), wrap_angle(th1)
 
 
 def kanayama_error(x_r, y_r, th_r, x, y, th):

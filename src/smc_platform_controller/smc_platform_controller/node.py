@@ -19,7 +19,7 @@ from nav_msgs.msg import Odometry
 
 from mm_interfaces.msg import PlatformReference as PlatformReferenceMsg
 from mm_interfaces.msg import SlidingModeState
-from smc_core.functions import yaw_from_quaternion
+from smc_core.functions import quaternion_from_yaw, yaw_from_quaternion
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_platform_controller.kinematics import error_rate, kanayama_error, reference_from_error
 from smc_platform_controller.laws import LAWS, LIMITS, PlatformLaw, make_law
@@ -244,7 +244,7 @@ def reference_markers(reference: PlatformReference, t: float, header: wire.Heade
              for k in range(int((PATH_BEHIND + PATH_AHEAD) / PATH_STEP) + 1)]
     path = [(*reference.sample(s)[:2], 0.0) for s in times]
     x_r, y_r, th_r = pose
-    heading = (0.0, 0.0, math.sin(th_r / 2.0), math.cos(th_r / 2.0))
+    heading = quaternion_from_yaw(th_r)
     return [marker(Marker.LINE_STRIP, "reference_path", header, path, (0.1, 0.6, 1.0, 0.8),
                    0.02),
             marker(Marker.ARROW, "reference_pose", header, [(x_r, y_r, 0.0)],
