@@ -174,8 +174,8 @@ class Outgoing:
 
 @dataclass(frozen=True)
 class SignalConfig:
-    """The sim's signal parameters (``odom_source`` ... ``odom_noise``, ``joint_noise``) and
-    the control period [s]."""
+    """The sim's signal parameters (``odom_source`` ... ``odom_noise``, ``joint_noise``,
+    ``command_delay``) and the control period [s]."""
 
     period: float                       # [s]
     odom_source: str = "ground_truth"   # or "wheels"
@@ -184,13 +184,16 @@ class SignalConfig:
     encoder_ticks: int = 0              # per revolution; 0: exact
     odom_noise: float = 0.0             # std on the twist [m/s, rad/s]
     joint_noise: float = 0.0            # std on the positions [rad]
+    command_delay: float = 0.0          # [s] (taken by the command inputs, D1)
 
     @property
     def ideal(self) -> bool:
-        """Every state exact and at every control period (the default)."""
+        """Every state exact and at every control period, every command at once (the
+        default)."""
         return (self.odom_source == "ground_truth" and self.odom_rate <= 0.0
                 and self.joint_state_rate <= 0.0 and self.encoder_ticks <= 0
-                and self.odom_noise <= 0.0 and self.joint_noise <= 0.0)
+                and self.odom_noise <= 0.0 and self.joint_noise <= 0.0
+                and self.command_delay <= 0.0)
 
 
 class RobotSignals:

@@ -98,8 +98,8 @@ class SimNode(Node):
         self._counter = PublishCounter()
         self.inputs = CommandInputs(self.get_logger, self.arm_joints, lambda: self.p,
                                     self.command_clock, lambda: self.world.t)
-        self.inputs.set_delay(p.command_delay)
         self.signals = signals_of(self.world, p, self.rng)
+        self.inputs.set_delay(self.signals.config.command_delay)
         self.lockstep = LockstepPacer(self, self.inputs, self._lockstep_keys(
             p.lockstep_topics), self.publish_state, self.running)
         # Realtime mode: state publication -> arrival of the command answering it.
@@ -296,7 +296,7 @@ def signals_of(world: World, p: NodeValues, rng: np.random.Generator) -> RobotSi
     config = SignalConfig(period=p.dt * p.control_substeps, odom_source=p.odom_source,
                           odom_rate=p.odom_rate, joint_state_rate=p.joint_state_rate,
                           encoder_ticks=p.encoder_ticks, odom_noise=p.odom_noise,
-                          joint_noise=p.joint_noise)
+                          joint_noise=p.joint_noise, command_delay=p.command_delay)
     wheels = WheelOdometry(b.wheel_radius, b.wheel_separation, b.n_left, b.wheel_signs,
                            p.encoder_ticks)
     return RobotSignals(config, world.reader.revolute, wheels, len(b.wheel_ids), rng)
@@ -304,7 +304,7 @@ def signals_of(world: World, p: NodeValues, rng: np.random.Generator) -> RobotSi
 
 def _signal_line(signals: RobotSignals, p: NodeValues) -> str:
     """The start-up line saying how the signals differ from the ideal ones ("" if not)."""
-    if signals.config.ideal and p.command_delay <= 0.0:
+    if signals.config.ideal:
         return ""
 
     def rate(sampler) -> str:
