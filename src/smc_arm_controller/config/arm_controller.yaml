@@ -42,8 +42,14 @@ arm_controller:
     base_motion.timeout: 0.1
     # time constant [s] of the low-pass on the base's acceleration (0: none; raise it for noisy odometry) (in [0, 10])
     base_motion.filter: 0.0
-    # source cmd_vel: geometry_msgs/TwistStamped instead of Twist
+    # /cmd_vel (source cmd_vel, or the drive's): geometry_msgs/TwistStamped instead of Twist
     base_motion.cmd_vel_stamped: false
+    # the base driver's wheel acceleration limit [m/s^2] at the rim: > 0 takes the base's acceleration from the commands on /cmd_vel ramped at it (eqs. B1-B4, for odometry slower than the joint states); 0: from the twist's derivative (in [0, 1000])
+    base_motion.drive_acceleration: 0.0
+    # the driven wheels' separation [m] (the drive's model; the default robot's) (in [0.001, 100])
+    base_motion.drive_separation: 0.5
+    # the base driver's latency [s]: a command acts this long after the state it answers (the drive's model) (in [0, 1])
+    base_motion.drive_delay: 0.0
     # the URDF link (or frame) tracked in the world; empty: the last arm joint's child link, down its fixed joints (the paper robot: arm_tip)
     task.tool_frame: ""
     # the frame of task-space targets: the odometry's frame (a target in another frame is refused)
@@ -94,6 +100,8 @@ arm_controller:
     velocity.bandwidth: 100.0
     # the observer's command delay [s]: the torque in effect is the command answering a state at least this long before (a driver's latency) (in [0, 1])
     velocity.delay: 0.0
+    # the joint encoders' counts per revolution (revolute joints, read to the nearest count): the observer then trusts its prediction within half a count of the reading (eq. V4); 0: unknown, every residual corrects (in [0, 1.07374e+09])
+    velocity.encoder_ticks: 0
     # viscous friction [N m s/rad] of each joint (one value: all) in the model (in [0, 10000]; at least 1 elements)
     friction.damping: [0.0]
     # Coulomb friction [N m] of each joint (one value: all) in the model, smoothed over 0.05 rad/s as the simulator's (in [0, 10000]; at least 1 elements)

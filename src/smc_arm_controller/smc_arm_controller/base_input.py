@@ -12,7 +12,10 @@ base motion (the arm is controlled as on a fixed base) and the reason.
 
 The acceleration is the derivative of the twist's components between consecutive samples,
 low-passed with time constant ``filter_tau`` (``dv/dt`` of a 1 kHz odometry is mostly
-noise; a commanded velocity has none).
+noise; a commanded velocity has none). With a :class:`~smc_arm_controller.drive.BaseDrive`
+(the driver's ramps of the commanded velocity, B1-B4) the acceleration is the drive's over
+the coming interval instead, and the twist the sample's plus the drive's change since the
+sample's time (odometry gives the level, the commands its change between samples).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import math
 from collections import deque
 
 from smc_arm_controller.coupling import BaseMotion
+from smc_arm_controller.drive import BaseDrive
 from smc_arm_controller.task import BasePose
 
 #: Samples kept: enough for the state of a step to find the step before's.
@@ -28,9 +32,18 @@ HISTORY = 8
 
 
 class BaseMotionInput:
-    def __init__(self, source: str, timeout: float, filter_tau: float) -> None:
+    def __init__(self, source: str, timeout: float, filter_tau: float,
+                 drive: BaseDrive | None = None, commanded: bool = False) -> None:
         self.source, self.timeout, self.filter_tau = source, timeout, filter_tau
-        self._samples: deque[tuple[float, BaseMotion, BasePose | None]] = deque(maxlen=HISTORY)
+        #: The driver's model, fed the commands (:meth:`command`); None: the twist's derivative.
+        self.drive = drive
+        #: The samples are the commands themselves (the twist then the drive's own).
+        self.commanded = commanded
+        #: Why the latest motion's acceleration is the twist's derivative, not the drive's.
+        self.drive_reason = ""
+        # Each sample: its time, its motion, its pose, the drive's twist at its time.
+        self._samples: deque[tuple[float, BaseMotion, BasePose | None,
+                                   tuple[float, float] | None]] = deque(maxlen=HISTORY)
         self._last: tuple[float, float, float, float] | None = None   # t, vx, vy, omega
         self._before: tuple[float, float, float, float] | None = None  # the one before it
         self._accel = self._accel_before = (0.0, 0.0, 0.0)
@@ -57,6 +70,8 @@ class BaseMotionInput:
         if last is None or t < last[0]:
             if last is not None:
                 self._samples.clear()
+                if self.drive is not None and not self.commanded:
+                    self.drive.reset()   # the time went back: the odometry restarts it
             self._accel = (0.0, 0.0, 0.0)
         else:
             dt = t - last[0]
@@ -65,14 +80,52 @@ class BaseMotionInput:
             self._accel = tuple(a + k * (r - a) for a, r in zip(self._accel, raw, strict=True))
         self._before, self._last = last, (t, vx, vy, omega)
         ax, ay, alpha = self._accel
-        self._samples.append((t, BaseMotion(vx, vy, omega, ax, ay, alpha), pose))
+        self._samples.append((t, BaseMotion(vx, vy, omega, ax, ay, alpha), pose,
+                              self._drive_twist(t, vx, omega)))
         return ""
 
-    def motion(self, t: float) -> BaseMotion | None:
-        """The base's motion for the state of time ``t``: the newest sample older than ``t``
-        and at most :attr:`timeout` old, or None (:attr:`reason` says why)."""
+    def command(self, t: float, v: float, omega: float) -> str:
+        """A velocity command of time ``t`` for the drive; returns why it is refused."""
+        if not all(map(math.isfinite, (t, v, omega))):
+            return f"non-finite command {[v, omega]}"
+        if self.drive is not None:
+            self.drive.command(t, v, omega)
+            if self.commanded:   # no odometry: the drive starts from rest
+                self.drive.start(t, 0.0, 0.0)
+        return ""
+
+    def _drive_twist(self, t: float, v: float, omega: float) -> tuple[float, float] | None:
+        """The drive's twist at a sample's time (the model started on the first sample); of
+        a command, the command (the state's twist is then the drive's)."""
+        if self.drive is None:
+            return None
+        if self.commanded:
+            return v, omega
+        self.drive.start(t, v, omega)
+        return self.drive.twist_at(t, t)
+
+    def motion(self, t: float, h: float = 0.0) -> BaseMotion | None:
+        """The base's motion for the state of time ``t`` (``h`` after the state before): the
+        newest sample older than ``t`` and at most :attr:`timeout` old, or None
+        (:attr:`reason` says why); with the drive (its commands fresh) its acceleration over
+        ``[t, t + h]`` and its twist's change since the sample."""
         sample = self._pick(t)
-        return None if sample is None else sample[1]
+        if sample is None:
+            return None
+        stamp, m, _, at_sample = sample
+        self.drive_reason = ""
+        if self.drive is None or at_sample is None:
+            return m
+        newest = self.drive.newest()
+        d = None if newest is None or t - newest > self.timeout else self.drive.motion(t, h)
+        if d is None:
+            self.drive_reason = ("no /cmd_vel for the drive yet" if newest is None else
+                                 f"/cmd_vel {t - newest:.3f} s old (base_motion.timeout "
+                                 f"{self.timeout} s)")
+            return m
+        v, omega, a, alpha = d
+        return BaseMotion(m.vx + v - at_sample[0], m.vy, m.omega + omega - at_sample[1],
+                          a, 0.0, alpha)
 
     def pose(self, t: float) -> BasePose | None:
         """The base's pose at ``t``: the sample :meth:`motion` picks, advanced from its time
@@ -81,13 +134,13 @@ class BaseMotionInput:
         sample = self._pick(t)
         if sample is None:
             return None
-        stamp, motion, pose = sample
+        stamp, motion, pose, _ = sample
         if pose is None:
             self.reason = f"{self.source} carries no pose"
             return None
         return pose.advanced(motion, t - stamp)
 
-    def _pick(self, t: float) -> tuple[float, BaseMotion, BasePose | None] | None:
+    def _pick(self, t: float) -> tuple | None:
         older = [s for s in self._samples if s[0] < t]
         if not older:
             newest = self._samples[-1][0] if self._samples else None
@@ -108,4 +161,6 @@ class BaseMotionInput:
         self._samples.clear()
         self._last = self._before = None
         self._accel = self._accel_before = (0.0, 0.0, 0.0)
+        if self.drive is not None:
+            self.drive.reset()
         self.reason = f"no {self.source} yet"

@@ -13,6 +13,7 @@ from rclpy.node import Node
 
 from smc_arm_controller.base_input import BaseMotionInput
 from smc_arm_controller.coupling import BaseMotion
+from smc_arm_controller.drive import BaseDrive
 from smc_arm_controller.task import BasePose
 from smc_core.functions import yaw_from_quaternion
 from smc_ros import wire
@@ -28,15 +29,14 @@ class BaseMotionSubscriber:
     every sample with ``time_source: clock``)."""
 
     def __init__(self, node: Node, source: str, stamped: bool, timeout: float,
-                 filter_tau: float, state_time: Callable[[], float], by_stamp: bool) -> None:
+                 filter_tau: float, state_time: Callable[[], float], by_stamp: bool,
+                 drive: BaseDrive | None = None) -> None:
         self._node, self._state_time, self._by_stamp = node, state_time, by_stamp
         topic = TOPICS[source]
-        self.input = BaseMotionInput(topic, timeout, filter_tau)
-        if source == "odom":
-            msg_type, decode = Odometry, wire.decode_odometry
-        else:
-            msg_type = TwistStamped if stamped else Twist
-            decode = wire.decode_twist_stamped if stamped else wire.decode_twist
+        self.input = BaseMotionInput(topic, timeout, filter_tau, drive, source == "cmd_vel")
+        command = ((TwistStamped, wire.decode_twist_stamped) if stamped
+                   else (Twist, wire.decode_twist))
+        msg_type, decode = (Odometry, wire.decode_odometry) if source == "odom" else command
         # Taken at each state (polled), not dispatched: a state of time t takes the newest
         # sample older than t, the step before's, and the executor may run the next state
         # before that sample's callback (seen under load: the state of 8 ms answered with the
@@ -46,6 +46,10 @@ class BaseMotionSubscriber:
         # push the step before's sample out.
         self._sub = node.create_polled_input(msg_type, topic, decode, self._on_twist,
                                              BASE_MOTION_IN, self._refused)
+        # With the driver's model and odometry: the commands too, taken the same way.
+        self._commands = None if drive is None or source != "odom" else (
+            node.create_polled_input(command[0], TOPICS["cmd_vel"], command[1],
+                                     self._on_command, BASE_MOTION_IN, self._refused))
         # The state whose time is the latest (_state_t) and the one before it (_label_t):
         # what a take finds waiting came before the state being answered, so an unstamped
         # sample (every sample with time_source: clock) gets the time of the state before,
@@ -62,11 +66,22 @@ class BaseMotionSubscriber:
         self._node.get_logger().warning(f"{self.input.source}: {reason}; not used",
                                         throttle_duration_sec=1.0)
 
+    def _time_of(self, msg) -> float:
+        header = getattr(msg, "header", None)
+        return (stamp_seconds(header.stamp) if header is not None and self._by_stamp
+                else self._label_t if self._taking and self._label_t is not None
+                else self._state_time())
+
+    def _on_command(self, msg) -> None:
+        err = self.input.command(self._time_of(msg), msg.linear[0], msg.angular[2])
+        if err:
+            self._refused(err)
+
     def _on_twist(self, msg) -> None:
         header = getattr(msg, "header", None)
-        t = (stamp_seconds(header.stamp) if header is not None and self._by_stamp
-             else self._label_t if self._taking and self._label_t is not None
-             else self._state_time())
+        t = self._time_of(msg)
+        if self.input.commanded:
+            self._on_command(msg)
         pose = None
         position = getattr(msg, "position", None)
         if position is not None:   # odometry: the base's pose too (the tool in the world)
@@ -77,20 +92,27 @@ class BaseMotionSubscriber:
         if err:
             self._refused(err)
 
-    def motion(self, t: float, no_coupling: str = "") -> tuple[BaseMotion | None, str]:
-        """The base's motion for the state of time ``t`` and what ``~/state`` says of it
-        ("" with a motion). A fallback that lasts ``base_motion.timeout`` is one warning
-        (a run's first state, whose step has no older sample, is none); its end one line.
+    def motion(self, t: float, no_coupling: str = "", h: float = 0.0
+               ) -> tuple[BaseMotion | None, str]:
+        """The base's motion for the state of time ``t`` (``h`` after the one before) and
+        what ``~/state`` says of it ("" with a motion). A fallback that lasts
+        ``base_motion.timeout`` is one warning (a run's first state, whose step has no older
+        sample, is none); its end one line.
         ``no_coupling``: why the model cannot use it (then never a motion)."""
         if no_coupling:
             return None, f"fixed-base model: {no_coupling}"
         self._take(t)
-        motion = self.input.motion(t)
+        motion = self.input.motion(t, h)
         if motion is not None:
             if self._warned:
                 self._node.get_logger().info(f"{self.input.source}: base motion back: "
                                              "coupling feed-forward resumed")
             self._since, self._warned = None, False
+            if self.input.drive_reason:
+                note = (f"drive model unused ({self.input.drive_reason}): the base's "
+                        f"acceleration from the {self.input.source} twist")
+                self._node.get_logger().warning(note, throttle_duration_sec=5.0)
+                return motion, note
             return motion, ""
         if self._since is None:
             self._since = t
@@ -114,6 +136,8 @@ class BaseMotionSubscriber:
         self._taking = True
         try:
             self._sub.take()
+            if self._commands is not None:
+                self._commands.take()
         finally:
             self._taking = False
 
@@ -128,5 +152,7 @@ def subscribe_base_motion(node: Node, b, by_stamp: bool, state_time: Callable[[]
     """The input ``b`` (the node's ``base_motion`` parameters) asks for; None for ``off``."""
     if b.source == "off":
         return None
+    drive = (BaseDrive(b.drive_acceleration, b.drive_separation, b.drive_delay)
+             if b.drive_acceleration > 0.0 else None)
     return BaseMotionSubscriber(node, b.source, b.cmd_vel_stamped, b.timeout, b.filter,
-                                state_time, by_stamp)
+                                state_time, by_stamp, drive)

@@ -49,6 +49,7 @@ from smc_arm_controller.task_reference import TASK_REFERENCES, TASK_SPECS, TaskR
 from smc_arm_controller.task_topics import NO_TASK, TaskInput
 from smc_arm_controller.velocity import VelocityInput
 from smc_core.friction import urdf_friction
+from smc_core.functions import GEOMETRY
 from smc_core.params import NodeValues, ParamGroup, ParamSpec
 from smc_ros import wire
 from smc_ros.controller_node import SlidingModeControllerNode, bools, floats
@@ -123,8 +124,16 @@ BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("filter", 0.0, "time constant [s] of the low-pass on the base's acceleration "
               "(0: none; raise it for noisy odometry)",
               lo=0.0, hi=10.0),
-    ParamSpec("cmd_vel_stamped", False, "source cmd_vel: geometry_msgs/TwistStamped instead "
-              "of Twist", read_only=True),
+    ParamSpec("cmd_vel_stamped", False, "/cmd_vel (source cmd_vel, or the drive's): "
+              "geometry_msgs/TwistStamped instead of Twist", read_only=True),
+    ParamSpec("drive_acceleration", 0.0, "the base driver's wheel acceleration limit [m/s^2] at "
+              "the rim: > 0 takes the base's acceleration from the commands on /cmd_vel ramped "
+              "at it (eqs. B1-B4, for odometry slower than the joint states); 0: from the "
+              "twist's derivative", lo=0.0, hi=1e3, read_only=True),
+    ParamSpec("drive_separation", GEOMETRY.Ld, "the driven wheels' separation [m] (the drive's "
+              "model; the default robot's)", lo=1e-3, hi=100.0, read_only=True),
+    ParamSpec("drive_delay", 0.0, "the base driver's latency [s]: a command acts this long after "
+              "the state it answers (the drive's model)", lo=0.0, hi=1.0, read_only=True),
 )
 
 #: ``velocity.*``: the joint positions and velocities the laws take (eqs. V1-V3).
@@ -138,6 +147,10 @@ VELOCITY_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("delay", 0.0, "the observer's command delay [s]: the torque in effect is the "
               "command answering a state at least this long before (a driver's latency)",
               lo=0.0, hi=1.0),
+    ParamSpec("encoder_ticks", 0, "the joint encoders' counts per revolution (revolute joints, "
+              "read to the nearest count): the observer then trusts its prediction within half "
+              "a count of the reading (eq. V4); 0: unknown, every residual corrects",
+              lo=0, hi=1 << 30),
 )
 
 #: ``friction.*``: the joints' friction in the model (eq. F1), compensated by every
@@ -324,7 +337,7 @@ class ArmControllerNode(SlidingModeControllerNode):
                 return
             t, dt = self.accept_input(msg.header)
             base, note = (None, "") if self.base is None else self.base.motion(
-                self.step_clock.last, self.model.no_coupling)
+                self.step_clock.last, self.model.no_coupling, dt)
             q, dq = self.velocity.estimate(t, *parsed, self.law.model, base)
             self._last_q = _others_locked(self.model, names, msg.position, q)
             desired, task = self._desired(t, dt, q)

@@ -13,6 +13,19 @@ position:
     r = q_m - q_p,   q^ = q_p + alpha r,   q'^ = q'_p + (beta / h) r                    (V2)
     alpha = 1 - p^2,   beta = (1 - p)^2,   p = exp(-omega h)                             (V3)
 
+With encoders of known resolution ``c`` (``2 pi / ticks``, read to the nearest count, so the
+true position is within ``c / 2`` of the reading) the residual inside that interval is no
+evidence against the prediction, and only what lies beyond it corrects (a set-membership
+correction):
+
+    r  <-  r - clip(r, -c / 2, c / 2)                                                  (V4)
+
+With the model right it is finer than the count (a joint swinging 0.5 rad at 2 rad/s, 4096
+counts at 500 Hz: 0.036 of a count RMS from the truth, against 0.135 with every residual
+correcting); the price is a model error's: the estimate then rides the count's edge (that
+swing, its model 10 rad/s^2 wrong: 1.03 counts RMS against 0.54). The paper scenario's
+REAL signals: docs/signals.md.
+
 V3 puts both poles of the error's dynamics at ``p``, the discrete image of a double pole at
 ``-omega`` (``bandwidth``): the estimate follows the measurement within about ``3/omega``,
 and the quantisation's noise reaches the velocity scaled by about ``omega`` instead of
@@ -40,8 +53,11 @@ class JointObserver:
     """(V1-V3) for ``n`` joints at ``bandwidth`` [rad/s]; the commands take effect ``delay``
     [s] after the state they answer."""
 
-    def __init__(self, n: int, bandwidth: float, delay: float = 0.0) -> None:
+    def __init__(self, n: int, bandwidth: float, delay: float = 0.0,
+                 encoder_ticks: int = 0) -> None:
         self.n, self.bandwidth, self.delay = n, float(bandwidth), float(delay)
+        #: Half a count [rad] (V4); 0: every residual corrects.
+        self.half_count = math.pi / encoder_ticks if encoder_ticks > 0 else 0.0
         self._t: float | None = None
         self._q = np.zeros(n)
         self._v = np.zeros(n)
@@ -83,6 +99,8 @@ class JointObserver:
         v_p = self._v + a * h
         p = math.exp(-self.bandwidth * h)                                          # (V3)
         r = q_m - q_p                                                              # (V2)
+        if self.half_count > 0.0:
+            r = r - np.clip(r, -self.half_count, self.half_count)                  # (V4)
         self._q = q_p + (1.0 - p * p) * r
         self._v = v_p + ((1.0 - p) ** 2 / h) * r
         self._t = t
@@ -98,10 +116,10 @@ class VelocityInput:
         self._key: tuple | None = None
 
     def configure(self, v: Any, n: int) -> None:
-        key = (v.estimate, v.bandwidth, v.delay, n)
+        key = (v.estimate, v.bandwidth, v.delay, v.encoder_ticks, n)
         if key != self._key:
             self._key = key
-            self.observer = (JointObserver(n, v.bandwidth, v.delay)
+            self.observer = (JointObserver(n, v.bandwidth, v.delay, v.encoder_ticks)
                              if v.estimate == "observer" else None)
 
     def reset(self) -> None:

@@ -1,4 +1,4 @@
-"""The joint observer (eqs. V1-V3, no rclpy): velocities from quantised positions, its poles,
+"""The joint observer (eqs. V1-V4, no rclpy): velocities from quantised positions, its poles,
 the command delay, restarts."""
 
 from __future__ import annotations
@@ -80,3 +80,31 @@ def test_a_gap_or_time_going_back_restarts_from_the_measurement(gap):
     q, v = obs.update(9 * H + gap, np.array([3.0, 4.0]), np.array([0.5, np.nan]),
                       lambda *a: np.zeros(2))
     assert q.tolist() == [3.0, 4.0] and v.tolist() == [0.5, 0.0]
+
+
+def _swing_errors(ticks: int, model_error: float) -> tuple[float, float]:
+    """The observer's position error over 4 s of the swing read by 4096 counts, its model's
+    acceleration off by ``model_error`` [rad/s^2]: RMS and largest, in counts."""
+    obs = JointObserver(1, 100.0, encoder_ticks=ticks)
+    err = []
+    for k in range(2000):
+        t = k * H
+        q, _, a = _motion(t)
+        obs.sent(t, np.array([a + model_error]))
+        qh, _ = obs.update(t, np.array([round(q / TICK) * TICK]), np.zeros(1),
+                           lambda q_, v_, tau: tau)
+        if k > 200:
+            err.append(qh[0] - q)
+    return float(np.sqrt(np.mean(np.square(err)))) / TICK, float(np.abs(err).max()) / TICK
+
+
+def test_known_counts_leave_the_prediction_alone_within_half_a_count():
+    """(V4) The encoders' resolution known: with the model right the positions come 0.036 of
+    a count RMS from the truth (0.10 at most) where every residual correcting leaves 0.135
+    (0.52); the price, a model 10 rad/s^2 wrong: the estimate rides the count's edge, 1.03
+    counts RMS (1.51 at most) against 0.54 (1.01). Bounds: 0.1 and 0.25; within 2 counts."""
+    exact, exact_max = _swing_errors(4096, 0.0)
+    plain, _ = _swing_errors(0, 0.0)
+    assert exact < 0.1 < plain and exact_max < 0.25, (exact, exact_max, plain)
+    _, wrong_max = _swing_errors(4096, 10.0)
+    assert wrong_max < 2.0, wrong_max

@@ -9,6 +9,7 @@ an order of magnitude cheaper per call, which is what a controller node calls at
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -111,6 +112,19 @@ def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
         return math.nan
     x, y, z, w = x / n, y / n, z / n, w / n
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@dataclass(frozen=True)
+class PlatformGeometry:
+    """Wheel radius ``rw`` and driven-wheel separation ``Ld`` [m] of the default robot (the
+    paper gives none: these are the suite's documented choices, used by the platform
+    controller, the simulator's URDF and the arm's model of the base's drive)."""
+
+    rw: float = 0.1
+    Ld: float = 0.5
+
+
+GEOMETRY = PlatformGeometry()
 
 
 def integrate_pose(x, y, theta, v, omega, dt: float):

@@ -7,26 +7,16 @@ broadcast over numpy arrays so a batch of robots can be simulated at once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+# the default robot's wheels, shared with the simulator's URDF and the arm's drive model
+from smc_core.functions import GEOMETRY as GEOMETRY
+from smc_core.functions import PlatformGeometry as PlatformGeometry
 from smc_core.functions import cos, sin, wrap_angle
 
 # the unicycle's exact step (eqs. 5-8), shared with the simulator's wheel odometry
 from smc_core.functions import integrate_pose as integrate_pose
-
-
-@dataclass(frozen=True)
-class PlatformGeometry:
-    """Wheel radius ``rw`` and driven-wheel separation ``Ld`` [m] (the paper gives none:
-    these are the suite's documented choices, used by the controller and the simulator)."""
-
-    rw: float = 0.1
-    Ld: float = 0.5
-
-
-GEOMETRY = PlatformGeometry()
 
 
 def body_velocity(w1, w2, geometry: PlatformGeometry = GEOMETRY):
