@@ -1,5 +1,6 @@
 """#40 item 3: beside odometry from the wheels the report takes the base's tilt from the
-ground truth (wheel odometry is planar) and says how far the odom frame drifted from it."""
+ground truth (wheel odometry is planar) and says how far the odom frame drifted from it;
+beside encoders' joint states, the arm's error against the true joint positions."""
 
 from __future__ import annotations
 
@@ -9,9 +10,11 @@ from pathlib import Path
 import pytest
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
 
 from mm_analysis.report import analyse, format_tables
 from mm_bag.writer import BagWriter, QosOffer, TopicInfo
+from mm_interfaces.msg import SlidingModeState
 
 
 def _odom(t: float, x: float, y: float, yaw: float, tilt: float = 0.0) -> bytes:
@@ -48,12 +51,53 @@ def test_the_drift_at_common_stamps_and_the_tilt_from_the_ground_truth(tmp_path:
             in format_tables(result))
 
 
-def test_demo_signals_real_gives_the_sim_the_real_signals():
+def test_demo_signals_real_gives_the_sim_the_real_signals_and_tells_the_arm():
     from mm_bringup import scenario
     from mm_bringup.demo import node_params, parse_args
 
+    told = scenario.real_arm_params()
+    assert told["base_motion.drive_acceleration"] == pytest.approx(2.0)   # 20 rad/s^2 x 0.1 m
     for task in ("joints", "ee"):
-        _, _, sim = node_params(parse_args(["--signals", "real", "--task", task]))
+        _, arm, sim = node_params(parse_args(["--signals", "real", "--task", task]))
         assert {k: sim[k] for k in scenario.REAL_SIGNALS} == scenario.REAL_SIGNALS
-        _, _, ideal = node_params(parse_args(["--task", task]))
+        assert {k: arm[k] for k in told} == told
+        _, arm_ideal, ideal = node_params(parse_args(["--task", task]))
         assert not set(scenario.REAL_SIGNALS) & set(ideal)
+        assert not set(told) & set(arm_ideal)
+
+
+def _stamped(msg, t: float):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(round(t * 1e9), 1_000_000_000)
+    return msg
+
+
+def test_the_arms_error_against_the_ground_truth(tmp_path: Path):
+    """The controller reports 0 error (its estimate on the reference) while the truth is
+    2e-3 rad off until 0.5 s, then 4e-4: against the truth it converges at 0.5 s, final
+    4e-4; states without a true sample at their stamp are left out."""
+    bag = tmp_path / "real.mcap"
+    w = BagWriter(bag)
+    w.add_topic(TopicInfo("/arm_controller/state", "mm_interfaces/msg/SlidingModeState",
+                          [QosOffer()]))
+    w.add_topic(TopicInfo("/ground_truth/joint_states", "sensor_msgs/msg/JointState",
+                          [QosOffer()]))
+    for k in range(101):
+        t = 0.01 * k
+        ref = [0.1 * t, -0.2]
+        s = _stamped(SlidingModeState(law="ntsm", axis_names=["j1", "j2"], reference=ref,
+                                      feedback=ref, error=[0.0, 0.0], output=[0.0, 0.0],
+                                      output_names=["j1", "j2"], saturated=[False, False]), t)
+        w.write("/arm_controller/state", serialize_message(s), round(t * 1e9))
+        if k % 10 == 5:
+            continue   # no truth at this stamp
+        off = 2e-3 if t < 0.5 - 1e-9 else 4e-4
+        j = _stamped(JointState(name=["wheel", "j2", "j1"], position=[7.0, ref[1], ref[0] - off]),
+                     t)
+        w.write("/ground_truth/joint_states", serialize_message(j), round(t * 1e9) + 1)
+    w.close()
+    result, _ = analyse(bag)
+    g = result["arm"]["truth"]
+    assert g["samples"] == 91 and g["t_conv"] == pytest.approx(0.5)
+    assert g["final_abs"] == pytest.approx(4e-4) and g["max_after_conv"] == pytest.approx(4e-4)
+    assert "against the ground truth (/ground_truth/joint_states): time to |e| < 0.001: " \
+        "0.500 s" in format_tables(result)

@@ -20,7 +20,7 @@ from smc_core.functions import yaw_from_quaternion
 
 #: The issue's realistic signals: a diff-drive driver's odometry, an arm driver's states.
 REAL = scenario.REAL_SIGNALS
-KEEP = ("/odom", "/ground_truth/odom", "/joint_states")
+KEEP = ("/odom", "/ground_truth/odom", "/joint_states", "/ground_truth/joint_states")
 
 
 def _decoded(loop: InProcessLoop, topic: str, kind: type) -> list:
@@ -38,7 +38,8 @@ def _paper_run(sim_extra: dict, duration: float, arm_extra: dict | None = None,
 def test_real_signals_come_at_their_rates_and_the_wheels_odometry_follows_the_truth():
     """The paper scenario for 1 s on REAL: /odom at 50 Hz from the wheels, planar, with the
     ground truth beside it at the same stamps; /joint_states at 500 Hz, positions on the
-    encoders' ticks, velocities their differences; the start line says so. The wheels'
+    encoders' ticks, velocities their differences, the true ones beside them at the same
+    stamps (within half a count of the reading); the start line says so. The wheels'
     odometry stays near the ground truth, its drift the wheels' creep on the hard start
     (measured 10.6 mm and 0.0037 rad after 1 s; bounds 30 mm, 0.02 rad)."""
     with _paper_run(REAL, 1.0) as (sim, _, _, loop):
@@ -56,6 +57,11 @@ def test_real_signals_come_at_their_rates_and_the_wheels_odometry_follows_the_tr
         assert np.abs(q / tick - np.round(q / tick)).max() < 1e-6   # on the ticks
         dq = np.array([m.velocity for m in joints])
         assert np.allclose(dq[1:], np.diff(q, axis=0) / 0.002, atol=1e-9)
+        true = _decoded(loop, "/ground_truth/joint_states", JointState)
+        assert [t_of(m) for m in true] == [t_of(m) for m in joints]
+        assert true[-1].name == joints[-1].name
+        q_true = np.array([m.position for m in true])
+        assert 0.0 < np.abs(q_true - q).max() <= tick / 2 + 1e-12
         o, g = odom[-1].pose.pose, truth[-1].pose.pose
         assert o.position.z == pytest.approx(sim.node.world.body.base_height)
         assert (o.orientation.x, o.orientation.y) == (0.0, 0.0)   # planar

@@ -19,7 +19,10 @@ Metrics (per axis; computed from the steps with status OK, time from the state s
 largest tilt (``base``: ``max_tilt`` [rad], ``t_max_tilt`` [s]; from ``/ground_truth/odom``
 where the bag has it: odometry from the wheels is planar) and, with both, how far the odom
 frame drifted from the ground truth (``base.drift``: ``final_m``, ``max_m``, ``final_rad``,
-``max_rad`` at their common stamps).
+``max_rad`` at their common stamps). With ``/ground_truth/joint_states`` (beside quantised or
+noisy joint states) the arm's error against the truth, the reference less the true position
+at the state's stamp (``arm.truth``: ``t_conv``, ``max_after_conv``, ``final_abs``): what the
+controller reports is its estimate's error, which an encoder's count hides.
 """
 
 from __future__ import annotations
@@ -40,13 +43,14 @@ from smc_core import metrics
 
 ARM_STATE, PLATFORM_STATE = "/arm_controller/state", "/platform_controller/state"
 ODOM, TRUTH = "/odom", "/ground_truth/odom"
+JOINT_TRUTH = "/ground_truth/joint_states"
 THRESHOLDS = {"arm": 1e-3, "platform": 1e-2}
 STATUS_OK = 0
 
 
 #: What the report decodes, and with the 3D page (decoding is most of their time: the bag's
 #: /tf, twice as many messages as the joint states, is counted, not decoded).
-REPORT_TOPICS = (ARM_STATE, PLATFORM_STATE, ODOM, TRUTH)
+REPORT_TOPICS = (ARM_STATE, PLATFORM_STATE, ODOM, TRUTH, JOINT_TRUTH)
 VIEW_TOPICS = (*REPORT_TOPICS, "/joint_states", "/robot_description")
 
 
@@ -141,6 +145,9 @@ def analyse(path: str | Path, msgs: dict[str, list[tuple[int, Any]]] | None = No
         if a is not None:
             arrays[key] = a
             result[key] = controller_metrics(a, THRESHOLDS[key])
+    truth = true_error(streams[ARM_STATE], streams[JOINT_TRUTH], t0)
+    if truth is not None and "arm" in result:
+        result["arm"]["truth"] = truth
     tilt = base_tilt(streams[TRUTH] or streams[ODOM], t0)
     if tilt is not None:
         result["base"] = {**tilt, "tilt_from": TRUTH if streams[TRUTH] else ODOM}
@@ -152,6 +159,33 @@ def analyse(path: str | Path, msgs: dict[str, list[tuple[int, Any]]] | None = No
         arrays["ee"] = ee
         result["ee"] = ee_metrics(ee)
     return result, arrays
+
+
+def true_error(states: list[Any], truths: list[Any], t0: float = 0.0
+               ) -> dict[str, Any] | None:
+    """The arm's error against the ground truth: each OK state's reference less the true
+    positions of its axes at its stamp; None without both (or no common stamp)."""
+    if not truths:
+        return None
+    truth = {_stamp(m): m for m in truths}
+    t, e = [], []
+    for m in states:
+        j = truth.get(_stamp(m)) if m.status == STATUS_OK else None
+        if j is None:
+            continue
+        where = {n: i for i, n in enumerate(j.name)}
+        if not all(n in where for n in m.axis_names):
+            continue
+        t.append(_stamp(m) - t0)
+        e.append([r - j.position[where[n]] for r, n in zip(m.reference, m.axis_names,
+                                                             strict=True)])
+    if not t:
+        return None
+    ta, ea = np.array(t), np.array(e)
+    t_conv = metrics.time_to_below(ta, ea, THRESHOLDS["arm"])
+    after = np.abs(ea[ta >= t_conv]) if math.isfinite(t_conv) else np.abs(ea)
+    return {"t_conv": t_conv, "max_after_conv": float(after.max()) if after.size else 0.0,
+            "final_abs": float(np.abs(ea[-1]).max()), "samples": int(ta.size)}
 
 
 def base_tilt(odoms: list[Any], t0: float = 0.0) -> dict[str, float] | None:
@@ -213,6 +247,12 @@ def format_tables(result: dict[str, Any]) -> str:
              "time at saturation"],
             [[n, v["effort"], v["chattering"], v["peak_abs"], v["saturated_fraction"]]
              for n, v in r["outputs"].items()]))
+        if "truth" in r:
+            g = r["truth"]
+            out.append(f"against the ground truth ({JOINT_TRUTH}): time to |e| < "
+                       f"{r['threshold']:g}: {g['t_conv']:.3f} s, max |e| after it "
+                       f"{g['max_after_conv']:.2e}, final {g['final_abs']:.2e} "
+                       f"({g['samples']} states)")
     if "base" in result:
         b = result["base"]
         out.append(f"the base's largest tilt: {b['max_tilt']:.4f} rad at t = "

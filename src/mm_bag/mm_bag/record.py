@@ -42,6 +42,7 @@ SUITE_TOPICS: dict[str, str] = {
     "/odom": "nav_msgs/msg/Odometry",
     "/ground_truth/odom": "nav_msgs/msg/Odometry",   # beside odometry from the wheels
     "/joint_states": "sensor_msgs/msg/JointState",
+    "/ground_truth/joint_states": "sensor_msgs/msg/JointState",   # beside encoders, noise
     "/cmd_vel": "geometry_msgs/msg/Twist",
     "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
     "/arm_controller/state": "mm_interfaces/msg/SlidingModeState",

@@ -168,7 +168,10 @@ def node_params(args) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     base = {} if args.base_motion is None else {
         "base_motion.source": args.base_motion,   # the platform's commands are stamped
         "base_motion.cmd_vel_stamped": True}
-    signals = scenario.REAL_SIGNALS if getattr(args, "signals", "ideal") == "real" else {}
+    real = getattr(args, "signals", "ideal") == "real"
+    signals = scenario.REAL_SIGNALS if real else {}
+    if real:   # the arm told of the drivers, as a user would for a robot's
+        base = {**scenario.real_arm_params(), **base}
     if args.task == "ee":
         return scenario.stamped(
             pf_params(args.platform_law),

@@ -53,6 +53,22 @@ REAL_SIGNALS: dict[str, Any] = {"odom_source": "wheels", "odom_rate": 50.0,
                                 "command_delay": 0.002}
 
 
+def real_arm_params() -> dict[str, Any]:
+    """The arm controller told what :data:`REAL_SIGNALS`' drivers do, as a user configures it
+    for a robot's: the joints' encoders and latency for its observer (V1-V4), the base
+    driver's wheel acceleration (the sim's ``wheel_accel_limit`` at the default wheels' rim)
+    and latency for its model of the drive (B1-B4), the commands stamped (the demo's)."""
+    from mm_sim_bridge.sim_params import SIM_SPECS
+    from smc_core.functions import GEOMETRY
+
+    wheel_accel = next(s.default for s in SIM_SPECS if s.name == "wheel_accel_limit")
+    return {"velocity.estimate": "observer", "velocity.delay": REAL_SIGNALS["command_delay"],
+            "velocity.encoder_ticks": REAL_SIGNALS["encoder_ticks"],
+            "base_motion.drive_acceleration": wheel_accel * GEOMETRY.rw,
+            "base_motion.drive_delay": REAL_SIGNALS["command_delay"],
+            "base_motion.cmd_vel_stamped": True}
+
+
 def stamped(platform: dict[str, Any], arm: dict[str, Any], sim: dict[str, Any]
             ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """The three nodes' parameters with :data:`STAMPED` on top."""

@@ -163,13 +163,15 @@ OdomFields = tuple[tuple[float, float, float], tuple[float, float, float, float]
 @dataclass
 class Outgoing:
     """What one control period's state carries: the joint states ``(q, dq)`` and the
-    odometry where a sample is due (None otherwise), and the ground truth beside odometry
-    from the wheels."""
+    odometry where a sample is due (None otherwise), the ground truth beside odometry from
+    the wheels, and the joints' true ``(q, dq)`` beside joint states that are not
+    (:attr:`SignalConfig.joint_truth`)."""
 
     t: float
     joints: tuple[np.ndarray, np.ndarray] | None
     odom: OdomFields | None
     truth: OdomFields | None
+    joint_truth: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -185,6 +187,17 @@ class SignalConfig:
     odom_noise: float = 0.0             # std on the twist [m/s, rad/s]
     joint_noise: float = 0.0            # std on the positions [rad]
     command_delay: float = 0.0          # [s] (taken by the command inputs, D1)
+
+    @property
+    def odom_truth(self) -> bool:
+        """The odometry is not the ground truth: that goes out beside it."""
+        return self.odom_source == "wheels"
+
+    @property
+    def joint_truth(self) -> bool:
+        """The joint states' positions are not the truth (encoders, noise): it goes out beside
+        them."""
+        return self.encoder_ticks > 0 or self.joint_noise > 0.0
 
     @property
     def ideal(self) -> bool:
@@ -227,10 +240,12 @@ class RobotSignals:
             return self._out
         c = self.config
         step = round(t / c.period)
-        joints = odom = ground = None
+        joints = odom = ground = joint_truth = None
         if self.joint_sampler.due(step):
             noisy = q + self._rng.normal(0.0, c.joint_noise, q.shape) if c.joint_noise else q
             joints = self.encoders.sample(t, noisy, dq)
+            if c.joint_truth:
+                joint_truth = (q.copy(), dq.copy())
         if self.odom_sampler.due(step):
             if c.odom_source == "wheels":
                 (x, y, th), (v, w) = self.wheels.sample(t, q[:self._n_wheels],
@@ -244,7 +259,7 @@ class RobotSignals:
                 lin, ang = odom[2], odom[3]
                 odom = (odom[0], odom[1], (lin[0] + float(dv), lin[1], lin[2]),
                         (ang[0], ang[1], ang[2] + float(dw)))
-        self._out = Outgoing(t, joints, odom, ground)
+        self._out = Outgoing(t, joints, odom, ground, joint_truth)
         return self._out
 
 

@@ -108,7 +108,7 @@ class SimNode(Node):
             self.inputs.on_arrival = self.latency.on_answer
         self.pacer = RealtimePacer(p.dt * p.control_substeps)
         self.outputs = StatePublisher(self, self._counter, self.world.urdf, p.publish_tf,
-                                      self.world.body.base_frame, p.odom_source == "wheels")
+                                      self.world.body.base_frame, self.signals.config)
         #: How the signals differ from the ideal ones (the start-up line; "" when ideal).
         self.signal_line = _signal_line(self.signals, p)
         _log_notes(self, [("info", self.signal_line)] if self.signal_line else [])

@@ -1,7 +1,8 @@
 """The sim's outputs: the robot's URDF on ``/robot_description`` (transient local), and its
 state: ``/joint_states`` and ``/odom`` written as bytes (:mod:`smc_ros.wire`), each where
 its sample is due (:mod:`mm_sim_bridge.signals`), ``/ground_truth/odom`` beside odometry from
-the wheels, then ``/clock`` (so the controllers' inputs go out first) and ``/tf`` (odom ->
+the wheels and ``/ground_truth/joint_states`` beside quantised or noisy joint states, then
+``/clock`` (so the controllers' inputs go out first) and ``/tf`` (odom ->
 base_link, where tf2_msgs is importable), the last two only with a subscriber. A state sent
 again is the same bytes."""
 
@@ -13,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from mm_sim_bridge.signals import Outgoing
+from mm_sim_bridge.signals import Outgoing, SignalConfig
 from smc_ros import wire
 from smc_ros.qos import DESCRIPTION, RELIABLE_PUB
 from smc_ros.topics import PublishCounter, create_matched_publisher
@@ -31,10 +32,11 @@ TF_OFF = ("publish_tf: /tf is off: tf2_msgs is not importable here (the ROS 2 wh
 
 class StatePublisher:
     def __init__(self, node, counter: PublishCounter, urdf: str, tf: bool = False,
-                 base_frame: str = "base_link", truth: bool = False) -> None:
+                 base_frame: str = "base_link", signals: SignalConfig | None = None) -> None:
         """``tf``: /tf asked for (``publish_tf``): one line at start if it cannot be;
-        ``base_frame``: the link whose pose /odom carries (its child frame); ``truth``:
-        /ground_truth/odom beside odometry that is not (``odom_source: wheels``)."""
+        ``base_frame``: the link whose pose /odom carries (its child frame); ``signals``: the
+        ground truth's topics beside signals that are not (``odom_source: wheels``, encoders
+        or noise on the joints)."""
         self._counter, self.base_frame = counter, base_frame
         if tf and TFMessage is None:
             node.get_logger().info(TF_OFF)
@@ -49,7 +51,12 @@ class StatePublisher:
         self.tf_pub = (node.create_publisher(TFMessage, "/tf", RELIABLE_PUB)
                        if TFMessage is not None else None)
         self.truth_pub = (create_matched_publisher(node, Odometry, "/ground_truth/odom",
-                                                   RELIABLE_PUB) if truth else None)
+                                                   RELIABLE_PUB)
+                          if signals is not None and signals.odom_truth else None)
+        self.joint_truth_pub = (
+            create_matched_publisher(node, JointState, "/ground_truth/joint_states",
+                                     RELIABLE_PUB)
+            if signals is not None and signals.joint_truth else None)
         #: The last state's messages, by its Outgoing (one per period and per reset).
         self._bytes: tuple[Outgoing, list[tuple[object, bytes]]] | None = None
 
@@ -83,6 +90,10 @@ class StatePublisher:
         if out.truth is not None and self.truth_pub is not None:
             msgs.append((self.truth_pub, wire.encode_odometry(
                 sec, nanosec, "odom", self.base_frame, *out.truth)))
+        if out.joint_truth is not None and self.joint_truth_pub is not None:
+            q, dq = out.joint_truth
+            msgs.append((self.joint_truth_pub, wire.encode_joint_state(
+                sec, nanosec, "", names, q.tolist(), dq.tolist(), effort)))
         return msgs
 
     def _tf(self, sec: int, nanosec: int, odom) -> object:
