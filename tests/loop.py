@@ -28,16 +28,17 @@ def last_ok(states):
 
 
 def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
-             sim_params: dict | None = None, during=None, platform: dict | None = None):
+             sim_params: dict | None = None, during=None, platform: dict | None = None,
+             arm: dict | None = None):
     """The three processes in lockstep for ``duration``, their commands stamped (as the
-    demo's); ``during(sim, arm, joints, pf)`` runs while they do; ``platform``: more
-    parameters of the platform controller."""
+    demo's); ``during(sim, arm, joints, pf)`` runs while they do; ``platform``, ``arm``: more
+    parameters of the controllers."""
     arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
     pf_params, arm_params, sim_params = scenario.stamped(   # as the demo runs them
         scenario.platform_params(platform_law, **(platform or {})),
-        scenario.arm_params(arm_law),
+        scenario.arm_params(arm_law, **(arm or {})),
         scenario.sim_params(duration, start_paused=True, **(sim_params or {})))
     pf = procs.start("smc_platform_controller", "platform_controller", params=pf_params)
     arm = procs.start("smc_arm_controller", "arm_controller", params=arm_params)
@@ -54,6 +55,15 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     if readers == 3:
         probe.wait_until(lambda: "stability: the robot's margins" in pf.output(), 30.0,
                          "the platform controller's margins from the sim's URDF")
+    # Every writer matched the arm controller's base-motion inputs (the demo's connections).
+    from mm_bringup.demo import connections
+
+    _, writers = connections(pf_params, arm_params, sim_params)
+    wanted = {"sim": ("/odom", writers["sim"]["/odom"] - 1),   # no recorder here
+              "pf": ("/cmd_vel", writers["platform"]["/cmd_vel"] - 1)}
+    probe.wait_until(lambda: all(matched_subscribers(p.output()).get(t, 0) >= n for p, (t, n) in
+                                 ((sim, wanted["sim"]), (pf, wanted["pf"]))), 30.0,
+                     "the base-motion inputs matched")
     resume(probe)
     if during is not None:
         during(sim, arm, joints, pf)

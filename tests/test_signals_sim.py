@@ -130,11 +130,12 @@ def test_the_ideal_signals_are_the_default_and_say_nothing():
 @pytest.mark.slow
 def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(probe,
                                                                                 tmp_path):
-    """Over DDS, three processes, REAL signals: the sim awaits /cmd_vel at the odometry's
-    50 Hz and the efforts at the joint states' 500 Hz (no timeout: run_loop asserts it),
-    /odom and /ground_truth/odom at the same 51 stamps and /joint_states at 501 in 1 s; a
-    second run with the sim and then the arm controller held up 0.4 s each is the same run
-    bit for bit."""
+    """Over DDS, three processes, REAL signals, the arm controller told of the drivers (its
+    observer, its model of the drive on /cmd_vel: scenario.real_arm_params): the sim awaits
+    /cmd_vel at the odometry's 50 Hz and the efforts at the joint states' 500 Hz (no
+    timeout: run_loop asserts it), /odom and /ground_truth/odom at the same 51 stamps and
+    /joint_states at 501 in 1 s; a second run with the sim and then the arm controller held
+    up 0.4 s each is the same run bit for bit."""
     from loop import BIG, by_stamp, held_up, run_loop
 
     from harness import ProcessGroup
@@ -150,10 +151,12 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
         try:
             odom = probe.subscribe("/odom", Odometry, qos=BIG)
             truth = probe.subscribe("/ground_truth/odom", Odometry, qos=BIG)
-            sim, _, _, joints = run_loop(group, probe, 1.0, during=during, sim_params=REAL)
+            sim, arm_ok, _, joints = run_loop(group, probe, 1.0, during=during, sim_params=REAL,
+                                              arm=scenario.real_arm_params())
             stamps = [sorted({round(t_of(m), 6) for m in msgs}) for msgs in (odom, truth)]
             assert stamps[0] == stamps[1] == [round(0.02 * i, 6) for i in range(51)]
             assert "lockstep timeouts" in sim.output()   # (0 of them: run_loop asserts)
+            assert not [m.message for m in arm_ok if "drive model unused" in m.message]
             runs.append(by_stamp(list(joints)))
         finally:
             group.stop_all()

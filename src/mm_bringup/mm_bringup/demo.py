@@ -49,6 +49,33 @@ URDF_TAKEN = "URDF from /robot_description"
 MARGINS_TAKEN = "stability: the robot's margins from /robot_description"
 
 
+def connections(pf: dict[str, Any], arm: dict[str, Any], sim: dict[str, Any]
+                ) -> tuple[dict[str, int], dict[str, dict[str, int]]]:
+    """:data:`READY_SUBSCRIBERS` and :data:`WRITER_MATCHES` with the readers these
+    parameters add: the arm controller's /odom (``base_motion.source`` odom, its default) and
+    /cmd_vel (source cmd_vel, or the drive's model), the platform's /joint_states (its
+    stability limiter's arm pose), the recorder's ground truth beside real signals."""
+    from dataclasses import fields
+
+    from mm_sim_bridge.signals import SignalConfig
+
+    source = arm.get("base_motion.source", "odom")
+    more = {"/odom": source == "odom",
+            "/cmd_vel": source == "cmd_vel"
+            or float(arm.get("base_motion.drive_acceleration", 0.0)) > 0.0,
+            "/joint_states": bool(pf.get("stability.enabled", True))}
+    ready = {t: n + int(more.get(t, False)) for t, n in READY_SUBSCRIBERS.items()}
+    writers = {w: {t: n + int(more.get(t, False)) for t, n in topics.items()}
+               for w, topics in WRITER_MATCHES.items()}
+    signals = SignalConfig(1.0, **{f.name: sim[f.name] for f in fields(SignalConfig)
+                                   if f.name in sim})
+    for topic, shown in (("/ground_truth/odom", signals.odom_truth),
+                         ("/ground_truth/joint_states", signals.joint_truth)):
+        if shown:
+            writers["sim"][topic] = 1
+    return ready, writers
+
+
 def matched_subscribers(output: str) -> dict[str, int]:
     """Each topic's latest logged count of matched subscribers in a node's output."""
     return {m.group(1): int(m.group(2))
@@ -196,7 +223,9 @@ def start_processes(group: ProcessGroup, args) -> dict[str, NodeProcess]:
 
 
 def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: float,
-                         urdf_needed: bool = False) -> None:
+                         urdf_needed: bool = False,
+                         expected: tuple[dict[str, int], dict[str, dict[str, int]]] = (
+                             READY_SUBSCRIBERS, WRITER_MATCHES)) -> None:
     """Step 2: every topic has its readers (the graph), the recorder has matched every
     publisher, and every writer has matched its readers (its own log): only then does a run
     lose none of its first messages. ``urdf_needed``: and the arm controller has the URDF
@@ -216,16 +245,17 @@ def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: f
             raise StartUpError(f"start-up failed (exited: {dead})")
 
     node = probe.node
-    wait(lambda: all(node.count_subscribers(t) >= n for t, n in READY_SUBSCRIBERS.items()),
+    ready, writers = expected
+    wait(lambda: all(node.count_subscribers(t) >= n for t, n in ready.items()),
          lambda: "start-up failed (subscribers: "
-                 f"{ {t: node.count_subscribers(t) for t in READY_SUBSCRIBERS} })")
+                 f"{ {t: node.count_subscribers(t) for t in ready} })")
     recorder = procs["record"]
-    wait(lambda: all(f"record: matched {t} " in recorder.output() for t in READY_SUBSCRIBERS),
+    wait(lambda: all(f"record: matched {t} " in recorder.output() for t in ready),
          lambda: "the recorder never matched every publisher")
     wait(lambda: all(matched_subscribers(procs[w].output()).get(t, 0) >= n
-                     for w, topics in WRITER_MATCHES.items() for t, n in topics.items()),
+                     for w, topics in writers.items() for t, n in topics.items()),
          lambda: "not every writer matched its readers: "
-                 + str({w: matched_subscribers(procs[w].output()) for w in WRITER_MATCHES}))
+                 + str({w: matched_subscribers(procs[w].output()) for w in writers}))
     if urdf_needed:
         wait(lambda: URDF_TAKEN in procs["arm"].output(),
              lambda: "the arm controller never got the URDF on /robot_description")
@@ -366,7 +396,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         procs = start_processes(group, args)
         wait_until_connected(probe, procs, args.startup_timeout,
-                             args.task == "ee" or args.robot != "paper")
+                             args.task == "ee" or args.robot != "paper",
+                             connections(*node_params(args)))
         resume_sim(probe, procs["sim"], sim_t, args.startup_timeout)
         follow(probe, procs["sim"], sim_t, args.duration)
         if procs["sim"].wait(5.0) != 0:

@@ -85,9 +85,17 @@ class BaseMotionInput:
         return ""
 
     def command(self, t: float, v: float, omega: float) -> str:
-        """A velocity command of time ``t`` for the drive; returns why it is refused."""
+        """A velocity command of time ``t`` for the drive; returns why it is refused. Beside
+        odometry a command answers an odometry sample, so one stamped after the newest is
+        none (a platform watchdog's safe output, stamped by its clock while its input was
+        silent: a lockstep sim sets it aside, and the driver stops the base only once the
+        odometry too is stale here)."""
         if not all(map(math.isfinite, (t, v, omega))):
             return f"non-finite command {[v, omega]}"
+        if not self.commanded and (self._last is None or t > self._last[0]):
+            newest = "none" if self._last is None else f"{self._last[0]:.3f} s"
+            return (f"a /cmd_vel stamped {t:.3f} s answers no odometry (the newest: "
+                    f"{newest}) (a safe output?)")
         if self.drive is not None:
             self.drive.command(t, v, omega)
             if self.commanded:   # no odometry: the drive starts from rest

@@ -102,3 +102,17 @@ def test_commands_as_the_source_are_the_drives_twist():
     b.add(0.0, 1.0, 0.0, 0.0)
     m = b.motion(0.05, 0.002)
     assert (m.vx, m.ax) == pytest.approx((0.1, 2.0))
+
+
+def test_a_command_stamped_after_the_newest_odometry_answers_none():
+    """A platform watchdog's safe output while its odometry was silent (a lockstep sim held
+    up) is stamped by its clock, ahead of every odometry sample: not the drive's (the sim
+    sets it aside too); the answers after it are taken as before."""
+    b = BaseMotionInput("/odom", timeout=0.1, filter_tau=0.0, drive=BaseDrive(A, D))
+    b.add(0.0, 0.0, 0.0, 0.0)
+    b.command(0.0, 1.0, 0.0)
+    assert "answers no odometry" in b.command(0.42, 0.0, 0.0)
+    b.add(0.02, 0.04, 0.0, 0.0)
+    assert b.command(0.02, 1.0, 0.0) == ""
+    m = b.motion(0.022, 0.002)
+    assert m.ax == pytest.approx(2.0) and b.drive_reason == ""
