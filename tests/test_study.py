@@ -151,3 +151,48 @@ def test_study_rejects_bad_arguments():
         r = subprocess.run([sys.executable, exe, *bad], capture_output=True, text=True,
                            timeout=60)
         assert r.returncode == 2 and "study:" in r.stderr
+
+
+def test_the_robot_suites_signal_conditions_span_their_ranges_beside_the_rest():
+    """odom_rate U(20, 100) Hz from the wheels, encoders 2^10 to 2^14 counts, delay U(1, 5)
+    ms, real_signals the demo's set; none of them in "all"."""
+    from mm_sim_bridge.signals import REAL_SIGNALS
+
+    rates = [d["signals"]["odom_rate"] for d in conditions.draws("robot", "odom_rate", 50, 3)]
+    assert 20.0 <= min(rates) < 30.0 and 90.0 < max(rates) <= 100.0
+    ticks = {d["signals"]["encoder_ticks"] for d in conditions.draws("robot", "encoders", 50, 3)}
+    assert ticks == {1024, 2048, 4096, 8192, 16384}
+    delays = [d["signals"]["command_delay"] for d in conditions.draws("robot", "delay", 50, 3)]
+    assert 1e-3 <= min(delays) < 1.5e-3 and 4.5e-3 < max(delays) <= 5e-3
+    assert conditions.draws("robot", "real_signals", 1, 3)[0] == {"signals": REAL_SIGNALS}
+    assert "signals" not in conditions.draws("robot", "all", 1, 3)[0]
+
+
+def test_the_robot_trials_laws_answer_at_their_inputs_rates_on_what_they_carry():
+    """Odometry at 20 Hz, joint states at 500 Hz: in 1 s the platform law runs 20 times, the
+    arm law 500; on 4096 counts (differenced velocities, no observer: the laws themselves)
+    the arm law's torques chatter at 16x the exact signals' over 2 s (measured 336 against
+    21.6 kN m/s: bound 5x) and the arm never stays within 1e-2 rad."""
+    from mm_analysis.trials import RobotTrial, robot_trial
+
+    trial = RobotTrial("smc+ntsm", {"signals": {"odom_source": "wheels", "odom_rate": 20.0,
+                                                "joint_state_rate": 500.0}}, 1e-3)
+    calls = {"platform": 0, "arm": 0}
+
+    def counted(name, compute):
+        def call(*args, **kwargs):
+            calls[name] += 1
+            return compute(*args, **kwargs)
+        return call
+    trial.pf_law.compute = counted("platform", trial.pf_law.compute)
+    trial.arm_law.compute = counted("arm", trial.arm_law.compute)
+    try:
+        for k in range(1000):
+            trial.step(k * 1e-3)
+    finally:
+        trial.world.close()
+    assert calls == {"platform": 20, "arm": 500}
+    exact = robot_trial("smc+ntsm", {}, 2.0, 1e-3)
+    counts = robot_trial("smc+ntsm", {"signals": {"encoder_ticks": 4096}}, 2.0, 1e-3)
+    assert counts["chattering"] > 5 * exact["chattering"], (counts, exact)
+    assert np.isnan(counts["t_conv"]) and exact["t_conv"] < 1.0

@@ -59,7 +59,20 @@ def _robot_draws() -> dict[str, Draw]:
         "noise": lambda r: {"noise": [1e-3, 1e-2, 2e-3, 5e-3],
                             "noise_seed": int(r.integers(2**31))},
     }
-    return {"nominal": lambda r: {}, **parts, "all": _combined(parts)}
+    # A real robot's signals (docs/signals.md), beside the others, not in "all": odometry
+    # from the wheels at U(20, 100) Hz, encoders of 2^10 to 2^14 counts per revolution (at
+    # every period), a command delay U(1, 5) ms, and the realistic set of all three with
+    # joint states at 500 Hz (demo --signals real).
+    from mm_sim_bridge.signals import REAL_SIGNALS
+
+    signals: dict[str, Draw] = {
+        "odom_rate": lambda r: {"signals": {"odom_source": "wheels",
+                                            "odom_rate": _u(r, 20.0, 100.0)}},
+        "encoders": lambda r: {"signals": {"encoder_ticks": int(2 ** r.integers(10, 15))}},
+        "delay": lambda r: {"signals": {"command_delay": _u(r, 1e-3, 5e-3)}},
+        "real_signals": lambda r: {"signals": dict(REAL_SIGNALS)},
+    }
+    return {"nominal": lambda r: {}, **parts, "all": _combined(parts), **signals}
 
 
 def _combined(parts: dict[str, Draw]) -> Draw:

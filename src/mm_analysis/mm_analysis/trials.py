@@ -69,7 +69,12 @@ def platform_batch(law: str, batch: list[dict[str, Any]], duration: float, dt: f
 
 class RobotTrial:
     """The PyBullet robot with both laws called in-process every ``dt`` (no nodes, no DDS):
-    the paper's references and initial state, the draw's plant, measurement noise and push."""
+    the paper's references and initial state, the draw's plant, measurement noise and push.
+    With the draw's ``signals`` (:class:`~mm_sim_bridge.signals.SignalConfig` fields: a
+    real robot's, docs/signals.md) each law answers its input at the input's rate, on what
+    it carries (odometry from the wheels, encoders' positions and differenced velocities), its
+    command acting after the delay; the laws themselves, without the arm controller's
+    observer or its model of the drive."""
 
     def __init__(self, pair: str, draw: dict[str, Any], dt: float) -> None:
         from mm_sim_bridge.world import World, WorldConfig
@@ -98,6 +103,19 @@ class RobotTrial:
         angle = draw.get("push_angle", 0.0)
         self.force = draw.get("push_force", 0.0) * np.array([math.cos(angle), math.sin(angle),
                                                              0.0])
+        self.signals = self._signals(draw.get("signals"))
+
+    def _signals(self, fields: dict[str, Any] | None):
+        """The draw's signals and the laws' commands through its delay (None: ideal)."""
+        if not fields:
+            return None
+        from mm_sim_bridge.signals import DelayLine, SignalConfig
+        from mm_sim_bridge.world_signals import world_signals
+
+        config = SignalConfig(period=self.dt, **fields)
+        self.lines = {k: DelayLine(config.command_delay) for k in ("arm", "platform")}
+        self._last: dict[str, float | None] = {"arm": None, "platform": None}
+        return world_signals(self.world, config, self.rng)
 
     def _measured(self, q, dq, pose, ref) -> tuple[Any, Any, Any]:
         """What the laws see: the state with the draw's noise (the true error without)."""
@@ -126,18 +144,50 @@ class RobotTrial:
         q_d, dq_d, ddq_d = self.arm_ref.sample(t)
         x_r, y_r, th_r, v_r, w_r, v_dot = self.pf_ref.sample(t)
         error = kanayama_error(x_r, y_r, th_r, *st.pose)   # the true one, recorded
-        q_m, dq_m, measured = self._measured(q, dq, st.pose, (x_r, y_r, th_r))
-        a = self.arm_law.compute(q_m, dq_m, q_d, dq_d, ddq_d, self.dt)
-        p = self.pf_law.compute(*(error if measured is None else measured), v_r, w_r, v_dot,
-                                self.dt)
-        world.set_wheels(float(p.v), float(p.omega))
+        if self.signals is None:
+            q_m, dq_m, measured = self._measured(q, dq, st.pose, (x_r, y_r, th_r))
+            tau = self.arm_law.compute(q_m, dq_m, q_d, dq_d, ddq_d, self.dt).tau
+            p = self.pf_law.compute(*(error if measured is None else measured), v_r, w_r,
+                                    v_dot, self.dt)
+            v, omega = float(p.v), float(p.omega)
+        else:
+            tau, (v, omega) = self._on_signals(t, (q_d, dq_d, ddq_d), (x_r, y_r, th_r, v_r,
+                                                                        w_r, v_dot))
+        world.set_wheels(v, omega)
         if self.t_push <= t < self.t_push + 0.1:
             pb.applyExternalForce(world.robot, -1, self.force.tolist(), [0.0, 0.0, 0.0],
                                   pb.LINK_FRAME, physicsClientId=world.client)
-        world.step(a.tau)
+        world.step(tau)
         if not world.is_finite():
             return None
-        return q - q_d, error[:2], a.tau, float(p.omega)
+        return q - q_d, error[:2], tau, omega
+
+    def _on_signals(self, t: float, arm_ref: tuple, pf_ref: tuple
+                    ) -> tuple[np.ndarray, tuple[float, float]]:
+        """Each law on its input where one goes out (its period the time since its last),
+        the commands in effect at ``t`` after the delay; before the first, rest."""
+        from mm_sim_bridge.world_signals import outgoing
+        from smc_core.functions import yaw_from_quaternion
+        from smc_platform_controller.kinematics import kanayama_error
+
+        out = outgoing(self.world, self.signals)
+        if out.joints is not None:
+            tau = self.arm_law.compute(out.joints[0][2:], out.joints[1][2:], *arm_ref,
+                                       self._period("arm", t)).tau
+            self.lines["arm"].push(t, tau)
+        if out.odom is not None:
+            (x, y, _), quat = out.odom[0], out.odom[1]
+            x_r, y_r, th_r, v_r, w_r, v_dot = pf_ref
+            e = kanayama_error(x_r, y_r, th_r, x, y, yaw_from_quaternion(*quat))
+            p = self.pf_law.compute(*e, v_r, w_r, v_dot, self._period("platform", t))
+            self.lines["platform"].push(t, (float(p.v), float(p.omega)))
+        arm, pf = self.lines["arm"].at(t), self.lines["platform"].at(t)
+        return (np.zeros(3) if arm is None else arm[1]), ((0.0, 0.0) if pf is None else pf[1])
+
+    def _period(self, law: str, t: float) -> float:
+        """The time since the law's last input (one control period at the first)."""
+        last, self._last[law] = self._last[law], t
+        return self.dt if last is None else t - last
 
 
 def robot_trial(pair: str, draw: dict[str, Any], duration: float, dt: float

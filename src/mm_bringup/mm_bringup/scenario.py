@@ -13,6 +13,7 @@ import math
 from typing import Any
 
 from mm_description.robots import IIWA_ROBOT
+from mm_sim_bridge.signals import REAL_SIGNALS
 from smc_arm_controller.rollout import PAPER_Q0
 from smc_platform_controller.kinematics import reference_from_error
 from smc_platform_controller.rollout import PAPER_INITIAL_ERROR
@@ -45,12 +46,8 @@ STAMPED = ({"stamped": True}, {"stamped": True},
            {"cmd_vel_stamped": True, "effort_stamped": True})
 
 
-#: The sim's signals as a real robot's drivers give them (docs/signals.md, ``demo --signals
-#: real``): odometry from the wheels' encoders at diff_drive_controller's 50 Hz, joint states
-#: at 500 Hz, 4096 encoder counts per revolution, commands taking effect 2 ms after they came.
-REAL_SIGNALS: dict[str, Any] = {"odom_source": "wheels", "odom_rate": 50.0,
-                                "joint_state_rate": 500.0, "encoder_ticks": 4096,
-                                "command_delay": 0.002}
+# REAL_SIGNALS (imported above): the sim's signals as a real robot's drivers give them
+# (``demo --signals real``, the study's ``real_signals``).
 
 
 def real_arm_params() -> dict[str, Any]:

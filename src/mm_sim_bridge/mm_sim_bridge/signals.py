@@ -174,6 +174,15 @@ class Outgoing:
     joint_truth: tuple[np.ndarray, np.ndarray] | None = None
 
 
+#: A real robot's signals as its drivers give them (docs/signals.md, ``demo --signals real``,
+#: the study's ``real_signals``): odometry from the wheels' encoders at diff_drive_controller's
+#: 50 Hz, joint states at 500 Hz, 4096 encoder counts per revolution, commands taking effect
+#: 2 ms after they came (the :class:`SignalConfig` fields).
+REAL_SIGNALS: dict[str, Any] = {"odom_source": "wheels", "odom_rate": 50.0,
+                                "joint_state_rate": 500.0, "encoder_ticks": 4096,
+                                "command_delay": 0.002}
+
+
 @dataclass(frozen=True)
 class SignalConfig:
     """The sim's signal parameters (``odom_source`` ... ``odom_noise``, ``joint_noise``,
@@ -263,5 +272,5 @@ class RobotSignals:
         return self._out
 
 
-__all__ = ["DelayLine", "EncoderStates", "OdomFields", "Outgoing", "RobotSignals", "Sampler",
-           "SignalConfig", "WheelOdometry", "quantised"]
+__all__ = ["REAL_SIGNALS", "DelayLine", "EncoderStates", "OdomFields", "Outgoing",
+           "RobotSignals", "Sampler", "SignalConfig", "WheelOdometry", "quantised"]

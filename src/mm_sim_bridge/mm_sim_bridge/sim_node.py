@@ -33,12 +33,13 @@ from mm_sim_bridge.commands import CMD_VEL, EFFORT, Command, CommandInputs, lock
 from mm_sim_bridge.pacing import LockstepPacer, RealtimePacer, finish_line
 from mm_sim_bridge.realtime import CommandLatency
 from mm_sim_bridge.robot_config import robot_from_params, urdf_directory
-from mm_sim_bridge.signals import Outgoing, RobotSignals, SignalConfig, WheelOdometry
+from mm_sim_bridge.signals import Outgoing, RobotSignals, SignalConfig
 from mm_sim_bridge.sim_inputs import subscribe_commands
 from mm_sim_bridge.sim_params import HELD_PREFIX, SIM_SPECS, check_values, initial_positions
 from mm_sim_bridge.state_publisher import StatePublisher
 from mm_sim_bridge.stepping import RunTimer, StepGate
 from mm_sim_bridge.world import World, WorldConfig
+from mm_sim_bridge.world_signals import outgoing, world_signals
 from smc_core.params import NodeValues, ParamGroup
 from smc_ros import wire
 from smc_ros.node_params import ParameterBinder
@@ -275,14 +276,6 @@ class SimNode(Node):
         super().destroy_node()
 
 
-def outgoing(world: World, signals: RobotSignals) -> Outgoing:
-    """This control period's state as its signals carry it (computed once per period: a
-    copy sent again is the same state)."""
-    s = world.state()
-    return signals.at(s.t, s.q, s.dq, (s.position, s.orientation, s.twist_body[:3],
-                                       s.twist_body[3:]), s.pose[2], world.body.base_height)
-
-
 def due(out: Outgoing) -> list[str]:
     """The command topics that answer the state ``out``: the platform's where odometry goes
     out, the arm's where joint states do."""
@@ -292,14 +285,11 @@ def due(out: Outgoing) -> list[str]:
 
 def signals_of(world: World, p: NodeValues, rng: np.random.Generator) -> RobotSignals:
     """The robot's signals (:mod:`mm_sim_bridge.signals`) from the sim's parameters."""
-    b = world.body
-    config = SignalConfig(period=p.dt * p.control_substeps, odom_source=p.odom_source,
-                          odom_rate=p.odom_rate, joint_state_rate=p.joint_state_rate,
-                          encoder_ticks=p.encoder_ticks, odom_noise=p.odom_noise,
-                          joint_noise=p.joint_noise, command_delay=p.command_delay)
-    wheels = WheelOdometry(b.wheel_radius, b.wheel_separation, b.n_left, b.wheel_signs,
-                           p.encoder_ticks)
-    return RobotSignals(config, world.reader.revolute, wheels, len(b.wheel_ids), rng)
+    return world_signals(world, SignalConfig(
+        period=p.dt * p.control_substeps, odom_source=p.odom_source, odom_rate=p.odom_rate,
+        joint_state_rate=p.joint_state_rate, encoder_ticks=p.encoder_ticks,
+        odom_noise=p.odom_noise, joint_noise=p.joint_noise, command_delay=p.command_delay),
+        rng)
 
 
 def _signal_line(signals: RobotSignals, p: NodeValues) -> str:
