@@ -55,15 +55,19 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     if readers == 3:
         probe.wait_until(lambda: "stability: the robot's margins" in pf.output(), 30.0,
                          "the platform controller's margins from the sim's URDF")
-    # Every writer matched the arm controller's base-motion inputs (the demo's connections).
-    from mm_bringup.demo import connections
+    # Every writer matched the arm controller's base-motion inputs (the demo's connections),
+    # and a model from the URDF built before the first state (the demo's wait too).
+    from mm_bringup.demo import URDF_TAKEN, connections
+
+    if arm_params.get("model") == "pinocchio":
+        probe.wait_until(lambda: URDF_TAKEN in arm.output(), 30.0, "the arm's URDF model")
 
     _, writers = connections(pf_params, arm_params, sim_params)
-    wanted = {"sim": ("/odom", writers["sim"]["/odom"] - 1),   # no recorder here
-              "pf": ("/cmd_vel", writers["platform"]["/cmd_vel"] - 1)}
-    probe.wait_until(lambda: all(matched_subscribers(p.output()).get(t, 0) >= n for p, (t, n) in
-                                 ((sim, wanted["sim"]), (pf, wanted["pf"]))), 30.0,
-                     "the base-motion inputs matched")
+    wanted = [(p, t, writers[w][t] - 1)   # no recorder here
+              for p, w, t in ((sim, "sim", "/odom"), (pf, "platform", "/cmd_vel"),
+                              (sim, "sim", "/cmd_vel_out")) if t in writers[w]]
+    probe.wait_until(lambda: all(matched_subscribers(p.output()).get(t, 0) >= n
+                                 for p, t, n in wanted), 30.0, "the base-motion inputs matched")
     resume(probe)
     if during is not None:
         during(sim, arm, joints, pf)

@@ -49,7 +49,7 @@ def _real_run(robot: str, task: str, duration: float, start: float = 0.0) -> dic
     else:
         arm, sim = arm_params(), sim_params(duration)
     pf, arm, sim = scenario.stamped(pf, {**arm, **scenario.real_arm_params()},
-                                    {**sim, **scenario.REAL_SIGNALS})
+                                    {**sim, **scenario.REAL_SIM})
     describe = ("platform",) if robot == "paper" and task != "ee" else ("platform", "arm")
     with closed_loop(sim, pf, arm, duration, keep=(ARM, PLATFORM, TRUTH),
                      describe=describe) as (s, _, _, loop):

@@ -127,6 +127,36 @@ def test_the_ideal_signals_are_the_default_and_say_nothing():
         sim.close()
 
 
+def test_the_driver_says_which_command_it_took_and_when():
+    """publish_limited_velocity: /cmd_vel_out (TwistStamped) once per command the sim took,
+    stamped with the sim time it took it at (the period it first ran on), so the arm's model
+    of the drive sees the commands a step ran on with the next state; nothing without."""
+    from geometry_msgs.msg import Twist, TwistStamped, Vector3
+
+    sim = TestableNode(SimNode, {"mode": "lockstep", "publish_limited_velocity": True})
+    try:
+        sim.node.publish_state()
+        assert "/cmd_vel_out" not in sim.out   # no command yet
+        for v in (0.3, 0.3, -0.1):
+            sim.feed("/cmd_vel", Twist(linear=Vector3(x=v)))
+            sim.node.advance()
+            sim.node.publish_state()
+        sim.node.publish_state()   # the same state again: no new command
+        out = [deserialize_message(m, TwistStamped) for m in sim.out["/cmd_vel_out"]]
+        assert [(round(t_of(m), 6), m.twist.linear.x) for m in out] == [
+            (0.0, 0.3), (0.001, 0.3), (0.002, -0.1)]
+    finally:
+        sim.close()
+    plain = TestableNode(SimNode, {"mode": "lockstep"})
+    try:
+        plain.feed("/cmd_vel", Twist())
+        plain.node.advance()
+        plain.node.publish_state()
+        assert "/cmd_vel_out" not in plain.out
+    finally:
+        plain.close()
+
+
 @pytest.mark.slow
 def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(probe,
                                                                                 tmp_path):
@@ -151,7 +181,8 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
         try:
             odom = probe.subscribe("/odom", Odometry, qos=BIG)
             truth = probe.subscribe("/ground_truth/odom", Odometry, qos=BIG)
-            sim, arm_ok, _, joints = run_loop(group, probe, 1.0, during=during, sim_params=REAL,
+            sim, arm_ok, _, joints = run_loop(group, probe, 1.0, during=during,
+                                              sim_params=scenario.REAL_SIM,
                                               arm=scenario.real_arm_params())
             stamps = [sorted({round(t_of(m), 6) for m in msgs}) for msgs in (odom, truth)]
             assert stamps[0] == stamps[1] == [round(0.02 * i, 6) for i in range(51)]

@@ -133,6 +133,15 @@ def test_the_kinematics_wait_for_the_urdf(make_node, paper_urdf):
     assert states(n)[-1].task_status in (S.TASK_OUT_OF_REACH, S.TASK_APPROACHING)
 
 
+def test_the_drives_model_needs_the_odometry(arm):
+    with pytest.raises(ValueError, match=r"base_motion\.drive_acceleration models the drive "
+                                         r"beside odometry .*base_motion\.source odom"):
+        arm(**{"reference.type": "hold", "base_motion.drive_acceleration": 2.0,
+               "base_motion.source": "cmd_vel"})
+    assert arm(**{"reference.type": "hold", "base_motion.drive_acceleration": 2.0}
+               ).node.base.input.drive is not None
+
+
 def test_a_task_reference_needs_the_odometry(arm):
     with pytest.raises(ValueError, match=r"reference\.type ee_circle needs the base's pose: "
                                          r"base_motion\.source odom"):

@@ -44,6 +44,7 @@ SUITE_TOPICS: dict[str, str] = {
     "/joint_states": "sensor_msgs/msg/JointState",
     "/ground_truth/joint_states": "sensor_msgs/msg/JointState",   # beside encoders, noise
     "/cmd_vel": "geometry_msgs/msg/Twist",
+    "/cmd_vel_out": "geometry_msgs/msg/TwistStamped",   # the driver's, when it publishes it
     "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
     "/arm_controller/state": "mm_interfaces/msg/SlidingModeState",
     "/platform_controller/state": "mm_interfaces/msg/SlidingModeState",

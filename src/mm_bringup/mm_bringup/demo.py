@@ -53,20 +53,22 @@ def connections(pf: dict[str, Any], arm: dict[str, Any], sim: dict[str, Any]
                 ) -> tuple[dict[str, int], dict[str, dict[str, int]]]:
     """:data:`READY_SUBSCRIBERS` and :data:`WRITER_MATCHES` with the readers these
     parameters add: the arm controller's /odom (``base_motion.source`` odom, its default) and
-    /cmd_vel (source cmd_vel, or the drive's model), the platform's /joint_states (its
-    stability limiter's arm pose), the recorder's ground truth beside real signals."""
+    /cmd_vel (source cmd_vel), the platform's /joint_states (its stability limiter's arm
+    pose), the recorder's ground truth beside real signals and /cmd_vel_out with the sim's
+    publish_limited_velocity (and the arm's model of the drive)."""
     from dataclasses import fields
 
     from mm_sim_bridge.signals import SignalConfig
 
     source = arm.get("base_motion.source", "odom")
-    more = {"/odom": source == "odom",
-            "/cmd_vel": source == "cmd_vel"
-            or float(arm.get("base_motion.drive_acceleration", 0.0)) > 0.0,
+    more = {"/odom": source == "odom", "/cmd_vel": source == "cmd_vel",
             "/joint_states": bool(pf.get("stability.enabled", True))}
     ready = {t: n + int(more.get(t, False)) for t, n in READY_SUBSCRIBERS.items()}
     writers = {w: {t: n + int(more.get(t, False)) for t, n in topics.items()}
                for w, topics in WRITER_MATCHES.items()}
+    if sim.get("publish_limited_velocity", False):   # the recorder, and the arm's drive
+        writers["sim"]["/cmd_vel_out"] = 1 + int(
+            float(arm.get("base_motion.drive_acceleration", 0.0)) > 0.0)
     signals = SignalConfig(1.0, **{f.name: sim[f.name] for f in fields(SignalConfig)
                                    if f.name in sim})
     for topic, shown in (("/ground_truth/odom", signals.odom_truth),
@@ -196,7 +198,7 @@ def node_params(args) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
         "base_motion.source": args.base_motion,   # the platform's commands are stamped
         "base_motion.cmd_vel_stamped": True}
     real = getattr(args, "signals", "ideal") == "real"
-    signals = scenario.REAL_SIGNALS if real else {}
+    signals = scenario.REAL_SIM if real else {}
     if real:   # the arm told of the drivers, as a user would for a robot's
         base = {**scenario.real_arm_params(), **base}
     if args.task == "ee":

@@ -54,7 +54,7 @@ def real_arm_params() -> dict[str, Any]:
     """The arm controller told what :data:`REAL_SIGNALS`' drivers do, as a user configures it
     for a robot's: the joints' encoders and latency for its observer (V1-V4), the base
     driver's wheel acceleration (the sim's ``wheel_accel_limit`` at the default wheels' rim)
-    and latency for its model of the drive (B1-B4), the commands stamped (the demo's)."""
+    and latency for its model of the drive (B1-B4, on the sim's /cmd_vel_out: :data:`REAL_SIM`)."""
     from mm_sim_bridge.sim_params import SIM_SPECS
     from smc_core.functions import GEOMETRY
 
@@ -62,8 +62,13 @@ def real_arm_params() -> dict[str, Any]:
     return {"velocity.estimate": "observer", "velocity.delay": REAL_SIGNALS["command_delay"],
             "velocity.encoder_ticks": REAL_SIGNALS["encoder_ticks"],
             "base_motion.drive_acceleration": wheel_accel * GEOMETRY.rw,
-            "base_motion.drive_delay": REAL_SIGNALS["command_delay"],
-            "base_motion.cmd_vel_stamped": True}
+            "base_motion.drive_delay": REAL_SIGNALS["command_delay"]}
+
+
+#: The sim's parameters on a real robot's signals: :data:`REAL_SIGNALS`, and its driver
+#: publishing the commands it took on /cmd_vel_out (diff_drive_controller's
+#: ``publish_limited_velocity``), which the arm's model of the drive reads.
+REAL_SIM: dict[str, Any] = {**REAL_SIGNALS, "publish_limited_velocity": True}
 
 
 def stamped(platform: dict[str, Any], arm: dict[str, Any], sim: dict[str, Any]

@@ -98,5 +98,7 @@ sim:
     on_divergence: "stop"
     # start paused (resume with ~/pause false, or ~/step)
     start_paused: false
+    # publish the velocity command the base's driver took on /cmd_vel_out (TwistStamped, stamped with the sim time it was taken at), as diff_drive_controller does with its publish_limited_velocity: the arm controller's model of the drive reads it
+    publish_limited_velocity: false
     # publish odom->base_link on /tf when tf2_msgs is importable
     publish_tf: true

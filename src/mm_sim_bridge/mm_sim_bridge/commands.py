@@ -42,6 +42,8 @@ class Command:
         self.stamp: tuple[int, int] | None = None
         #: ``command_delay``: the commands on their way to taking effect (D1).
         self.line = DelayLine(0.0)
+        #: Commands taken (a new one each time) and the sim time the latest was taken at.
+        self.taken, self.t_sim = 0, -math.inf
 
     def effective(self, t: float) -> tuple[Sequence[float] | None, float]:
         """The command in effect at ``t`` and its arrival time: the latest, or with a
@@ -168,6 +170,7 @@ class CommandInputs:
         if header is not None and topic == CMD_VEL and self._is_stale(header):
             return
         cmd.value, cmd.t_received = value, self._clock()
+        cmd.taken, cmd.t_sim = cmd.taken + 1, self._sim_time()
         if cmd.line.delay > 0.0:
             cmd.line.push(cmd.t_received, value)
         cmd.stamp = None if header is None else (header.stamp.sec, header.stamp.nanosec)

@@ -109,7 +109,8 @@ class SimNode(Node):
             self.inputs.on_arrival = self.latency.on_answer
         self.pacer = RealtimePacer(p.dt * p.control_substeps)
         self.outputs = StatePublisher(self, self._counter, self.world.urdf, p.publish_tf,
-                                      self.world.body.base_frame, self.signals.config)
+                                      self.world.body.base_frame, self.signals.config,
+                                      p.publish_limited_velocity)
         #: How the signals differ from the ideal ones (the start-up line; "" when ideal).
         self.signal_line = _signal_line(self.signals, p)
         _log_notes(self, [("info", self.signal_line)] if self.signal_line else [])
@@ -165,6 +166,8 @@ class SimNode(Node):
         if self._realtime:
             self.latency.published(wire.split_seconds(s.t), time.monotonic())
         self.outputs.publish(out, s.joint_names, s.effort.tolist(), self.p.publish_tf)
+        vel = self.inputs[CMD_VEL]
+        self.outputs.limited_velocity(vel.taken, vel.t_sim, vel.value)
 
     # -- stepping -------------------------------------------------------------------------------
     def apply_commands(self) -> None:

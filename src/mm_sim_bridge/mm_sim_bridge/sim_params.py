@@ -137,6 +137,10 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
               choices=("stop", "reset")),
     ParamSpec("start_paused", False, "start paused (resume with ~/pause false, or ~/step)",
               read_only=True),
+    ParamSpec("publish_limited_velocity", False, "publish the velocity command the base's "
+              "driver took on /cmd_vel_out (TwistStamped, stamped with the sim time it was "
+              "taken at), as diff_drive_controller does with its publish_limited_velocity: the "
+              "arm controller's model of the drive reads it", read_only=True),
     ParamSpec("publish_tf", True, "publish odom->base_link on /tf when tf2_msgs is "
               "importable"),
 )

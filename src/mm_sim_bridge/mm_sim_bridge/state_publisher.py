@@ -4,11 +4,13 @@ its sample is due (:mod:`mm_sim_bridge.signals`), ``/ground_truth/odom`` beside 
 the wheels and ``/ground_truth/joint_states`` beside quantised or noisy joint states, then
 ``/clock`` (so the controllers' inputs go out first) and ``/tf`` (odom ->
 base_link, where tf2_msgs is importable), the last two only with a subscriber. A state sent
-again is the same bytes."""
+again is the same bytes. With ``publish_limited_velocity`` the velocity command the base's
+driver took, on ``/cmd_vel_out`` (TwistStamped, as diff_drive_controller publishes it),
+stamped with the sim time it was taken at, once per command taken."""
 
 from __future__ import annotations
 
-from geometry_msgs.msg import TransformStamped
+from geometry_msgs.msg import TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -32,11 +34,12 @@ TF_OFF = ("publish_tf: /tf is off: tf2_msgs is not importable here (the ROS 2 wh
 
 class StatePublisher:
     def __init__(self, node, counter: PublishCounter, urdf: str, tf: bool = False,
-                 base_frame: str = "base_link", signals: SignalConfig | None = None) -> None:
+                 base_frame: str = "base_link", signals: SignalConfig | None = None,
+                 limited: bool = False) -> None:
         """``tf``: /tf asked for (``publish_tf``): one line at start if it cannot be;
         ``base_frame``: the link whose pose /odom carries (its child frame); ``signals``: the
         ground truth's topics beside signals that are not (``odom_source: wheels``, encoders
-        or noise on the joints)."""
+        or noise on the joints); ``limited``: ``/cmd_vel_out``."""
         self._counter, self.base_frame = counter, base_frame
         if tf and TFMessage is None:
             node.get_logger().info(TF_OFF)
@@ -57,6 +60,9 @@ class StatePublisher:
             create_matched_publisher(node, JointState, "/ground_truth/joint_states",
                                      RELIABLE_PUB)
             if signals is not None and signals.joint_truth else None)
+        self.limited_pub = (create_matched_publisher(node, TwistStamped, "/cmd_vel_out",
+                                                     RELIABLE_PUB) if limited else None)
+        self._limited_sent = 0
         #: The last state's messages, by its Outgoing (one per period and per reset).
         self._bytes: tuple[Outgoing, list[tuple[object, bytes]]] | None = None
 
@@ -75,6 +81,16 @@ class StatePublisher:
                 and self.tf_pub.get_subscription_count() > 0):
             self._counter.publish(self.tf_pub, self._tf(sec, nanosec, out.odom))
         return [pub.topic_name for pub, _ in self._bytes[1]]
+
+    def limited_velocity(self, taken: int, t: float, value) -> None:
+        """``/cmd_vel_out``: the velocity command ``value`` the driver took at sim time
+        ``t``, once per command taken (``taken`` counts them)."""
+        if self.limited_pub is None or taken == self._limited_sent or value is None:
+            return
+        self._limited_sent = taken
+        sec, nanosec = wire.split_seconds(t)
+        self._counter.publish(self.limited_pub, wire.encode_twist_stamped(
+            sec, nanosec, self.base_frame, float(value[0]), float(value[1])))
 
     def _encode(self, out: Outgoing, names: tuple[str, ...], effort: list[float]
                 ) -> list[tuple[object, bytes]]:

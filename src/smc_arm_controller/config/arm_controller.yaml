@@ -42,13 +42,13 @@ arm_controller:
     base_motion.timeout: 0.1
     # time constant [s] of the low-pass on the base's acceleration (0: none; raise it for noisy odometry) (in [0, 10])
     base_motion.filter: 0.0
-    # /cmd_vel (source cmd_vel, or the drive's): geometry_msgs/TwistStamped instead of Twist
+    # source cmd_vel: geometry_msgs/TwistStamped instead of Twist
     base_motion.cmd_vel_stamped: false
-    # the base driver's wheel acceleration limit [m/s^2] at the rim: > 0 takes the base's acceleration from the commands on /cmd_vel ramped at it (eqs. B1-B4, for odometry slower than the joint states); 0: from the twist's derivative (in [0, 1000])
+    # the base driver's wheel acceleration limit [m/s^2] at the rim: > 0 takes the base's acceleration from the commands the driver took (/cmd_vel_out, diff_drive_controller's publish_limited_velocity) ramped at it (eqs. B1-B4, for odometry slower than the joint states; source odom); 0: from the twist's derivative (in [0, 1000])
     base_motion.drive_acceleration: 0.0
     # the driven wheels' separation [m] (the drive's model; the default robot's) (in [0.001, 100])
     base_motion.drive_separation: 0.5
-    # the base driver's latency [s]: a command acts this long after the state it answers (the drive's model) (in [0, 1])
+    # the base driver's latency [s]: a command acts this long after the driver took it (the drive's model) (in [0, 1])
     base_motion.drive_delay: 0.0
     # the URDF link (or frame) tracked in the world; empty: the last arm joint's child link, down its fixed joints (the paper robot: arm_tip)
     task.tool_frame: ""

@@ -33,12 +33,11 @@ HISTORY = 8
 
 class BaseMotionInput:
     def __init__(self, source: str, timeout: float, filter_tau: float,
-                 drive: BaseDrive | None = None, commanded: bool = False) -> None:
+                 drive: BaseDrive | None = None) -> None:
         self.source, self.timeout, self.filter_tau = source, timeout, filter_tau
-        #: The driver's model, fed the commands (:meth:`command`); None: the twist's derivative.
+        #: The driver's model beside odometry, fed the commands the driver took
+        #: (:meth:`command`); None: the acceleration is the twist's derivative.
         self.drive = drive
-        #: The samples are the commands themselves (the twist then the drive's own).
-        self.commanded = commanded
         #: Why the latest motion's acceleration is the twist's derivative, not the drive's.
         self.drive_reason = ""
         # Each sample: its time, its motion, its pose, the drive's twist at its time.
@@ -70,7 +69,7 @@ class BaseMotionInput:
         if last is None or t < last[0]:
             if last is not None:
                 self._samples.clear()
-                if self.drive is not None and not self.commanded:
+                if self.drive is not None:
                     self.drive.reset()   # the time went back: the odometry restarts it
             self._accel = (0.0, 0.0, 0.0)
         else:
@@ -85,30 +84,18 @@ class BaseMotionInput:
         return ""
 
     def command(self, t: float, v: float, omega: float) -> str:
-        """A velocity command of time ``t`` for the drive; returns why it is refused. Beside
-        odometry a command answers an odometry sample, so one stamped after the newest is
-        none (a platform watchdog's safe output, stamped by its clock while its input was
-        silent: a lockstep sim sets it aside, and the driver stops the base only once the
-        odometry too is stale here)."""
+        """The velocity command the driver took at ``t`` (its ``cmd_vel_out``), for the
+        drive; returns why it is refused."""
         if not all(map(math.isfinite, (t, v, omega))):
             return f"non-finite command {[v, omega]}"
-        if not self.commanded and (self._last is None or t > self._last[0]):
-            newest = "none" if self._last is None else f"{self._last[0]:.3f} s"
-            return (f"a /cmd_vel stamped {t:.3f} s answers no odometry (the newest: "
-                    f"{newest}) (a safe output?)")
         if self.drive is not None:
             self.drive.command(t, v, omega)
-            if self.commanded:   # no odometry: the drive starts from rest
-                self.drive.start(t, 0.0, 0.0)
         return ""
 
     def _drive_twist(self, t: float, v: float, omega: float) -> tuple[float, float] | None:
-        """The drive's twist at a sample's time (the model started on the first sample); of
-        a command, the command (the state's twist is then the drive's)."""
+        """The drive's twist at a sample's time (the model started on the first sample)."""
         if self.drive is None:
             return None
-        if self.commanded:
-            return v, omega
         self.drive.start(t, v, omega)
         return self.drive.twist_at(t, t)
 
@@ -127,8 +114,8 @@ class BaseMotionInput:
         newest = self.drive.newest()
         d = None if newest is None or t - newest > self.timeout else self.drive.motion(t, h)
         if d is None:
-            self.drive_reason = ("no /cmd_vel for the drive yet" if newest is None else
-                                 f"/cmd_vel {t - newest:.3f} s old (base_motion.timeout "
+            self.drive_reason = ("no /cmd_vel_out for the drive yet" if newest is None else
+                                 f"/cmd_vel_out {t - newest:.3f} s old (base_motion.timeout "
                                  f"{self.timeout} s)")
             return m
         v, omega, a, alpha = d

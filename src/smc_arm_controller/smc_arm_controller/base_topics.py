@@ -21,6 +21,9 @@ from smc_ros.qos import BASE_MOTION_IN
 from smc_ros.topics import stamp_seconds
 
 TOPICS = {"odom": "/odom", "cmd_vel": "/cmd_vel"}
+#: The velocity commands the base's driver took (diff_drive_controller's ``~/cmd_vel_out``
+#: with ``publish_limited_velocity``; the sim's with its own): the drive's model's input.
+DRIVE_TOPIC = "/cmd_vel_out"
 
 
 class BaseMotionSubscriber:
@@ -33,10 +36,10 @@ class BaseMotionSubscriber:
                  drive: BaseDrive | None = None) -> None:
         self._node, self._state_time, self._by_stamp = node, state_time, by_stamp
         topic = TOPICS[source]
-        self.input = BaseMotionInput(topic, timeout, filter_tau, drive, source == "cmd_vel")
-        command = ((TwistStamped, wire.decode_twist_stamped) if stamped
-                   else (Twist, wire.decode_twist))
-        msg_type, decode = (Odometry, wire.decode_odometry) if source == "odom" else command
+        self.input = BaseMotionInput(topic, timeout, filter_tau, drive)
+        msg_type, decode = ((Odometry, wire.decode_odometry) if source == "odom" else
+                            (TwistStamped, wire.decode_twist_stamped) if stamped
+                            else (Twist, wire.decode_twist))
         # Taken at each state (polled), not dispatched: a state of time t takes the newest
         # sample older than t, the step before's, and the executor may run the next state
         # before that sample's callback (seen under load: the state of 8 ms answered with the
@@ -46,10 +49,15 @@ class BaseMotionSubscriber:
         # push the step before's sample out.
         self._sub = node.create_polled_input(msg_type, topic, decode, self._on_twist,
                                              BASE_MOTION_IN, self._refused)
-        # With the driver's model and odometry: the commands too, taken the same way.
-        self._commands = None if drive is None or source != "odom" else (
-            node.create_polled_input(command[0], TOPICS["cmd_vel"], command[1],
-                                     self._on_command, BASE_MOTION_IN, self._refused))
+        # With the driver's model: the commands it took (diff_drive_controller's
+        # ~/cmd_vel_out), taken the same way. The driver's, not the platform's /cmd_vel: in
+        # lockstep the sim takes each answer before it steps and says so with the next state,
+        # so a state finds the commands its step ran on; the platform's own copy may come
+        # after it (a writer preempted between its two readers), and a watchdog's safe output
+        # the sim sets aside never shows.
+        self._commands = None if drive is None else node.create_polled_input(
+            TwistStamped, DRIVE_TOPIC, wire.decode_twist_stamped, self._on_command,
+            BASE_MOTION_IN, self._refused)
         # The state whose time is the latest (_state_t) and the one before it (_label_t):
         # what a take finds waiting came before the state being answered, so an unstamped
         # sample (every sample with time_source: clock) gets the time of the state before,
@@ -80,8 +88,6 @@ class BaseMotionSubscriber:
     def _on_twist(self, msg) -> None:
         header = getattr(msg, "header", None)
         t = self._time_of(msg)
-        if self.input.commanded:
-            self._on_command(msg)
         pose = None
         position = getattr(msg, "position", None)
         if position is not None:   # odometry: the base's pose too (the tool in the world)

@@ -10,17 +10,19 @@ commands and the driver's limit the pulses are known ahead:
 
     s_L = v - omega d / 2,   s_R = v + omega d / 2          (each side's rim speed)      (B1)
     s'  = clip((s* - s) / dt, -A, A)                  (s* the command acting then)       (B2)
-    a command answering the state of time t_c acts from t_c + delay                      (B3)
+    a command the driver took at t_c acts from t_c + delay                               (B3)
     (v, omega) = ((s_L + s_R) / 2, (s_R - s_L) / d),   a = mean of (v', omega') over the
     coming interval [t, t + h]                                                           (B4)
 
 B2 in continuous time (the ramp is exact between command times). ``A`` is the driver's rim
 acceleration (the simulator's ``wheel_accel_limit`` times the wheel radius), ``d`` the
-wheels' separation. A state of time ``t`` takes only commands stamped before ``t`` (the rule
-of :mod:`~smc_arm_controller.base_input`: a command of the same state's time may or may not
-have arrived), and a command arriving after a newer state was answered acts from then on (the
-past is not rewritten). The driver's own stop on a command timeout is not modelled: a command
-older than the base-motion timeout leaves the drive unused.
+wheels' separation. The commands are those the driver took, stamped with when
+(diff_drive_controller's ``~/cmd_vel_out``). A state of time ``t`` takes only commands
+stamped before ``t`` (the rule of :mod:`~smc_arm_controller.base_input`: one of the same
+state's time may or may not have arrived), and a command arriving after a newer state was
+answered acts from then on (the past is not rewritten). The driver's own stop on a command
+timeout shows as the zero command it takes; a command older than the base-motion timeout
+leaves the drive unused.
 """
 
 from __future__ import annotations

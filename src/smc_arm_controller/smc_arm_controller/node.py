@@ -124,16 +124,17 @@ BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("filter", 0.0, "time constant [s] of the low-pass on the base's acceleration "
               "(0: none; raise it for noisy odometry)",
               lo=0.0, hi=10.0),
-    ParamSpec("cmd_vel_stamped", False, "/cmd_vel (source cmd_vel, or the drive's): "
-              "geometry_msgs/TwistStamped instead of Twist", read_only=True),
+    ParamSpec("cmd_vel_stamped", False, "source cmd_vel: geometry_msgs/TwistStamped instead "
+              "of Twist", read_only=True),
     ParamSpec("drive_acceleration", 0.0, "the base driver's wheel acceleration limit [m/s^2] at "
-              "the rim: > 0 takes the base's acceleration from the commands on /cmd_vel ramped "
-              "at it (eqs. B1-B4, for odometry slower than the joint states); 0: from the "
-              "twist's derivative", lo=0.0, hi=1e3, read_only=True),
+              "the rim: > 0 takes the base's acceleration from the commands the driver took "
+              "(/cmd_vel_out, diff_drive_controller's publish_limited_velocity) ramped at it "
+              "(eqs. B1-B4, for odometry slower than the joint states; source odom); 0: from "
+              "the twist's derivative", lo=0.0, hi=1e3, read_only=True),
     ParamSpec("drive_separation", GEOMETRY.Ld, "the driven wheels' separation [m] (the drive's "
               "model; the default robot's)", lo=1e-3, hi=100.0, read_only=True),
     ParamSpec("drive_delay", 0.0, "the base driver's latency [s]: a command acts this long after "
-              "the state it answers (the drive's model)", lo=0.0, hi=1.0, read_only=True),
+              "the driver took it (the drive's model)", lo=0.0, hi=1.0, read_only=True),
 )
 
 #: ``velocity.*``: the joint positions and velocities the laws take (eqs. V1-V3).
@@ -466,6 +467,9 @@ def check_values(v: NodeValues, model: str) -> None:
     if v.reference.type in TASK_REFERENCES and v.base_motion.source != "odom":
         raise ValueError(f"reference.type {v.reference.type} needs the base's pose: "
                          "base_motion.source odom")
+    if v.base_motion.drive_acceleration > 0.0 and v.base_motion.source != "odom":
+        raise ValueError("base_motion.drive_acceleration models the drive beside odometry "
+                         "(its twist's level): base_motion.source odom")
 
 
 def _reference_vectors(r, n: int) -> dict[str, np.ndarray]:

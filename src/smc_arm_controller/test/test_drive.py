@@ -91,28 +91,3 @@ def test_without_fresh_commands_the_acceleration_is_the_odometrys():
     m = b.motion(0.21, 0.002)   # the command 0.19 s old: stale
     assert m.ax == pytest.approx((0.3 - 0.02) / 0.18) and "0.190 s old" in b.drive_reason
     assert b.command(0.2, float("nan"), 0.0).startswith("non-finite")
-
-
-def test_commands_as_the_source_are_the_drives_twist():
-    """``source: cmd_vel`` with the drive: the state's twist is the ramp's, not the command
-    (the drive starts from rest at the first command)."""
-    b = BaseMotionInput("/cmd_vel", timeout=0.1, filter_tau=0.0, drive=BaseDrive(A, D),
-                        commanded=True)
-    b.command(0.0, 1.0, 0.0)
-    b.add(0.0, 1.0, 0.0, 0.0)
-    m = b.motion(0.05, 0.002)
-    assert (m.vx, m.ax) == pytest.approx((0.1, 2.0))
-
-
-def test_a_command_stamped_after_the_newest_odometry_answers_none():
-    """A platform watchdog's safe output while its odometry was silent (a lockstep sim held
-    up) is stamped by its clock, ahead of every odometry sample: not the drive's (the sim
-    sets it aside too); the answers after it are taken as before."""
-    b = BaseMotionInput("/odom", timeout=0.1, filter_tau=0.0, drive=BaseDrive(A, D))
-    b.add(0.0, 0.0, 0.0, 0.0)
-    b.command(0.0, 1.0, 0.0)
-    assert "answers no odometry" in b.command(0.42, 0.0, 0.0)
-    b.add(0.02, 0.04, 0.0, 0.0)
-    assert b.command(0.02, 1.0, 0.0) == ""
-    m = b.motion(0.022, 0.002)
-    assert m.ax == pytest.approx(2.0) and b.drive_reason == ""
