@@ -166,8 +166,7 @@ class SimNode(Node):
         if self._realtime:
             self.latency.published(wire.split_seconds(s.t), time.monotonic())
         self.outputs.publish(out, s.joint_names, s.effort.tolist(), self.p.publish_tf)
-        vel = self.inputs[CMD_VEL]
-        self.outputs.limited_velocity(vel.taken, vel.t_sim, vel.value)
+        self.outputs.limited_velocity(self.inputs[CMD_VEL])
 
     # -- stepping -------------------------------------------------------------------------------
     def apply_commands(self) -> None:

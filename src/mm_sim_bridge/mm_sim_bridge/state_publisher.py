@@ -82,13 +82,15 @@ class StatePublisher:
             self._counter.publish(self.tf_pub, self._tf(sec, nanosec, out.odom))
         return [pub.topic_name for pub, _ in self._bytes[1]]
 
-    def limited_velocity(self, taken: int, t: float, value) -> None:
-        """``/cmd_vel_out``: the velocity command ``value`` the driver took at sim time
-        ``t``, once per command taken (``taken`` counts them)."""
-        if self.limited_pub is None or taken == self._limited_sent or value is None:
+    def limited_velocity(self, cmd) -> None:
+        """``/cmd_vel_out``: the velocity command the driver took (a
+        :class:`~mm_sim_bridge.commands.Command`: its value, the sim time it took it at),
+        once per command taken."""
+        value = cmd.value
+        if self.limited_pub is None or cmd.taken == self._limited_sent or value is None:
             return
-        self._limited_sent = taken
-        sec, nanosec = wire.split_seconds(t)
+        self._limited_sent = cmd.taken
+        sec, nanosec = wire.split_seconds(cmd.t_sim)
         self._counter.publish(self.limited_pub, wire.encode_twist_stamped(
             sec, nanosec, self.base_frame, float(value[0]), float(value[1])))
 
