@@ -1,7 +1,9 @@
 """The arm controller's base-motion input (rclpy side): ``/odom`` (nav_msgs/Odometry, the
 twist of ``base_link`` in its own frame) or ``/cmd_vel`` (Twist or TwistStamped: the motion the
-base is asked for), read as bytes into :class:`~smc_arm_controller.base_input.BaseMotionInput`,
-and the log lines of the fixed-base fallback."""
+base is asked for), and with the model of the base's drive ``/cmd_vel_out`` (TwistStamped: the
+commands its driver took), read as bytes into
+:class:`~smc_arm_controller.base_input.BaseMotionInput`, and the log lines of the fixed-base
+fallback."""
 
 from __future__ import annotations
 

@@ -20,9 +20,10 @@ wheels' separation. The commands are those the driver took, stamped with when
 (diff_drive_controller's ``~/cmd_vel_out``). A state of time ``t`` takes only commands
 stamped before ``t`` (the rule of :mod:`~smc_arm_controller.base_input`: one of the same
 state's time may or may not have arrived), and a command arriving after a newer state was
-answered acts from then on (the past is not rewritten). The driver's own stop on a command
-timeout shows as the zero command it takes; a command older than the base-motion timeout
-leaves the drive unused.
+answered acts from then on (the past is not rewritten). diff_drive_controller's stop on a
+command timeout shows as the zero command it then publishes; a driver that stops without
+saying so (the sim brakes) leaves its newest command older than the base-motion timeout, and
+the drive unused (the odometry's derivative again).
 """
 
 from __future__ import annotations
