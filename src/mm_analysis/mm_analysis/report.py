@@ -183,8 +183,9 @@ def true_error(states: list[Any], truths: list[Any], t0: float = 0.0
         return None
     ta, ea = np.array(t), np.array(e)
     t_conv = metrics.time_to_below(ta, ea, THRESHOLDS["arm"])
-    after = np.abs(ea[ta >= t_conv]) if math.isfinite(t_conv) else np.abs(ea)
-    return {"t_conv": t_conv, "max_after_conv": float(after.max()) if after.size else 0.0,
+    after = (float(metrics.max_after(ta, ea, t_conv).max()) if math.isfinite(t_conv)
+             else math.nan)   # as the per-axis tables (metrics.error_table)
+    return {"t_conv": t_conv, "max_after_conv": after,
             "final_abs": float(np.abs(ea[-1]).max()), "samples": int(ta.size)}
 
 

@@ -56,8 +56,6 @@ def connections(pf: dict[str, Any], arm: dict[str, Any], sim: dict[str, Any]
     /cmd_vel (source cmd_vel), the platform's /joint_states (its stability limiter's arm
     pose), the recorder's ground truth beside real signals and /cmd_vel_out with the sim's
     publish_limited_velocity (and the arm's model of the drive)."""
-    from dataclasses import fields
-
     from mm_sim_bridge.signals import SignalConfig
 
     source = arm.get("base_motion.source", "odom")
@@ -69,8 +67,7 @@ def connections(pf: dict[str, Any], arm: dict[str, Any], sim: dict[str, Any]
     if sim.get("publish_limited_velocity", False):   # the recorder, and the arm's drive
         writers["sim"]["/cmd_vel_out"] = 1 + int(
             float(arm.get("base_motion.drive_acceleration", 0.0)) > 0.0)
-    signals = SignalConfig(1.0, **{f.name: sim[f.name] for f in fields(SignalConfig)
-                                   if f.name in sim})
+    signals = SignalConfig.of(1.0, sim)
     for topic, shown in (("/ground_truth/odom", signals.odom_truth),
                          ("/ground_truth/joint_states", signals.joint_truth)):
         if shown:

@@ -46,10 +46,6 @@ STAMPED = ({"stamped": True}, {"stamped": True},
            {"cmd_vel_stamped": True, "effort_stamped": True})
 
 
-# REAL_SIGNALS (imported above): the sim's signals as a real robot's drivers give them
-# (``demo --signals real``, the study's ``real_signals``).
-
-
 def real_arm_params() -> dict[str, Any]:
     """The arm controller told what :data:`REAL_SIGNALS`' drivers do, as a user configures it
     for a robot's: the joints' encoders and latency for its observer (V1-V4), the base

@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -196,6 +196,13 @@ class SignalConfig:
     odom_noise: float = 0.0             # std on the twist [m/s, rad/s]
     joint_noise: float = 0.0            # std on the positions [rad]
     command_delay: float = 0.0          # [s] (taken by the command inputs, D1)
+
+    @classmethod
+    def of(cls, period: float, values: Mapping[str, Any]) -> SignalConfig:
+        """From parameters (the sim node's, or a dict of them): the fields they name, the
+        rest at their defaults; every other parameter ignored."""
+        return cls(period, **{f.name: values[f.name] for f in fields(cls)
+                              if f.name != "period" and f.name in values})
 
     @property
     def odom_truth(self) -> bool:

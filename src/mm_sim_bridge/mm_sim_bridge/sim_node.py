@@ -112,7 +112,7 @@ class SimNode(Node):
                                       self.world.body.base_frame, self.signals.config,
                                       p.publish_limited_velocity)
         #: How the signals differ from the ideal ones (the start-up line; "" when ideal).
-        self.signal_line = _signal_line(self.signals, p)
+        self.signal_line = _signal_line(self.signals)
         _log_notes(self, [("info", self.signal_line)] if self.signal_line else [])
         subscribe_commands(self, self.inputs, p.cmd_vel_stamped, p.effort_stamped)
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -287,27 +287,24 @@ def due(out: Outgoing) -> list[str]:
 
 def signals_of(world: World, p: NodeValues, rng: np.random.Generator) -> RobotSignals:
     """The robot's signals (:mod:`mm_sim_bridge.signals`) from the sim's parameters."""
-    return world_signals(world, SignalConfig(
-        period=p.dt * p.control_substeps, odom_source=p.odom_source, odom_rate=p.odom_rate,
-        joint_state_rate=p.joint_state_rate, encoder_ticks=p.encoder_ticks,
-        odom_noise=p.odom_noise, joint_noise=p.joint_noise, command_delay=p.command_delay),
-        rng)
+    return world_signals(world, SignalConfig.of(p.dt * p.control_substeps, p), rng)
 
 
-def _signal_line(signals: RobotSignals, p: NodeValues) -> str:
+def _signal_line(signals: RobotSignals) -> str:
     """The start-up line saying how the signals differ from the ideal ones ("" if not)."""
-    if signals.config.ideal:
+    c = signals.config
+    if c.ideal:
         return ""
 
     def rate(sampler) -> str:
         return "every period" if sampler.n == 1 else (
             f"{sampler.rate:g} Hz" + ("" if sampler.exact else f" (asked {sampler.asked:g})"))
-    return (f"sim: signals /odom from the {p.odom_source.replace('_', ' ')} at "
+    return (f"sim: signals /odom from the {c.odom_source.replace('_', ' ')} at "
             f"{rate(signals.odom_sampler)}, /joint_states at {rate(signals.joint_sampler)}, "
-            f"encoders {p.encoder_ticks or 'exact'}"
-            f"{' ticks/rev' if p.encoder_ticks else ''}, command delay "
-            f"{p.command_delay * 1e3:g} ms, odometry noise {p.odom_noise:g}, joint noise "
-            f"{p.joint_noise:g}")
+            f"encoders {c.encoder_ticks or 'exact'}"
+            f"{' ticks/rev' if c.encoder_ticks else ''}, command delay "
+            f"{c.command_delay * 1e3:g} ms, odometry noise {c.odom_noise:g}, joint noise "
+            f"{c.joint_noise:g}")
 
 
 def _exit_lines(node: SimNode) -> list[str]:

@@ -137,7 +137,7 @@ BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
               "the driver took it (the drive's model)", lo=0.0, hi=1.0, read_only=True),
 )
 
-#: ``velocity.*``: the joint positions and velocities the laws take (eqs. V1-V3).
+#: ``velocity.*``: the joint positions and velocities the laws take (eqs. V1-V4).
 VELOCITY_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("estimate", "measured", "measured (the joint states' own velocities) or "
               "observer (positions and velocities from an observer driven by the arm's "
