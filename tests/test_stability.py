@@ -24,6 +24,7 @@ from smc_platform_controller.stability import (
     StabilityModel,
     traction_polygon,
 )
+from smc_ros import wire
 
 G = 9.8
 #: The sweep of the slope [rad/s] (slow: quasi-static) and the tilt that counts as tipped.
@@ -176,6 +177,52 @@ def test_commands_stay_in_the_margins_and_the_watchdog_ramps_to_rest(make_node):
     brake = 2.03 / 1.5
     assert steps.max() <= brake * 0.02 * 1.01 and steps.max() > 0.5 * brake * 0.02
     assert speeds[0] > 1.4 and speeds[-1] == 0.0
+
+
+def test_the_command_starts_from_where_the_driven_wheels_are(make_node, paper_urdf):
+    """(S9) A driver that lags (its wheels held at rest while the commands rise) is not asked
+    more than ``driver_lead`` beyond where its wheels are, whatever the last command was; a
+    driver that keeps up is not held back (the same ramp as with no wheel speeds at all).
+    Joint states without the wheels: one warning, the commands from the last one sent. The
+    paper robot's margins bear the turn-rate jump of a 2 m/s^2 driver (4 rad/s^2 against
+    the 15 its margins bear at rest): by default its lagging driver is left to catch up."""
+    from std_msgs.msg import String
+
+    from smc_platform_controller.node import PlatformControllerNode
+
+    drive = StabilityModel(paper_urdf, "base_link", list(PAPER_ROBOT.wheel_joints), []).drive
+    assert drive.separation == pytest.approx(0.5) and drive.left == (True, False)
+    names = [*PAPER_ROBOT.arm_joints, *drive.joints]
+
+    def run(wheels: str, accel: float = 100.0) -> list[tuple[float, float]]:
+        n = make_node(PlatformControllerNode, **{"law": "smc", "reference.type": "line",
+                                                 "reference.v_r": 1.5,
+                                                 "stability.driver_acceleration": accel})
+        n.feed("/robot_description", String(data=paper_urdf))
+        v = 0.0
+        for k in range(1, 300):
+            t = k * 1e-3
+            rim = {"rest": 0.0, "follow": v}.get(wheels)
+            qd = [0.0] * 3 + ([rim / r for r in drive.rims] if rim is not None else [])
+            sec, nanosec = wire.split_seconds(t - 5e-4)
+            n.feed("/joint_states", wire.encode_joint_state(
+                sec, nanosec, "", names if rim is not None else names[:3],
+                [0.0] * len(qd), qd, [0.0] * len(qd)))
+            n.feed("/odom", _odom_bytes(t, 0.0, 0.0))
+            v = _cmds(n)[-1][0]
+        warned = n.log.count("stability: /joint_states carries no finite velocity of every "
+                             "wheel in left_wheel_joint, right_wheel_joint: commands are "
+                             "limited from the last one sent, not from where the wheels are "
+                             "(eq. S9)")
+        assert (warned == 1) == (wheels == "none" and accel == 100.0), n.log
+        return _cmds(n)
+
+    lead = 0.05
+    held, followed, unknown = run("rest"), run("follow"), run("none")
+    # the anchor within the lead, and one step of the envelope (the 1 kHz step's share)
+    assert max(v for v, _ in held) <= lead + 0.005 and held[-1][0] > lead
+    assert followed[-1][0] > 0.2 and followed == unknown
+    assert run("rest", accel=2.0) == unknown
 
 
 def test_copies_of_a_state_never_push_the_step_befores_joint_state_out(make_node):

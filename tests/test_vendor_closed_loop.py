@@ -74,23 +74,17 @@ def run_vendor(procs, probe, prefix, v_r: float, omega_r: float, duration: float
     return figures
 
 
-#: The arm's feed-forward from the commanded base velocity (what the platform planned within
-#: S8), not from odometry: the acceleration of the measured twist is mostly noise at 1 kHz,
-#: and it carries the base's reaction to the arm's own torque back into that torque (measured
-#: with odom: the shoulder pan saturated 5.3 % of the time at 0.5 rad/s; with cmd_vel 0 %).
-FEED_FORWARD = {"base_motion.source": "cmd_vel", "base_motion.cmd_vel_stamped": True}
-
-
 @pytest.mark.parametrize(("rate", "start"), [(0.5, 0.0), (0.5, 1e-9), (1.0, 0.0)])
 def test_the_vendor_robot_drives_its_circle_with_its_arm_held(procs, probe, tmp_path, rate,
                                                               start):
     """(a) the circle v_r = omega_r = 0.5 (also with the start perturbed by 1e-9 m: the
     margin rule) and (b) the paper's v_r = omega_r = 1 from the initial error (0.3, 0, 0.3).
-    Measured: largest tilt 0.0030 / 0.0036 rad, the arm's max |e| after 2 s 3.2e-4 / 6.8e-4
-    rad, no arm joint saturated, the platform's max |e| at the end 0.0027 / 0.022 (within
-    0.05 for good from 4.37 s / 4.17 s); the perturbed start the same to 1e-9 (beside two
-    busy loops too)."""
-    f = run_vendor(procs, probe, tmp_path, rate, rate, arm=FEED_FORWARD, start=start)
+    Nothing of the driver named, the arm on its defaults (its feed-forward from odometry).
+    Measured: largest tilt 0.0036 / 0.0039 rad, the arm's max |e| after 2 s 3.3e-3 / 9.5e-4
+    rad, the shoulder pan saturated 1.6 % / 0.4 % of the steps (the others never), the
+    platform's max |e| at the end 0.0057 / 0.021 (within 0.05 for good from 5.66 s /
+    3.63 s); the perturbed start 3.3e-3 rad, 1.6 %, 0.0058."""
+    f = run_vendor(procs, probe, tmp_path, rate, rate, start=start)
     assert f["tilt"] < 0.05
     assert f["arm_after_2s"] < 1e-2
     assert max(f["saturated"].values()) < 0.05

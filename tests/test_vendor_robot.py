@@ -115,6 +115,30 @@ def test_the_stability_model_reads_the_same_contacts_from_the_topic_urdf(vendor)
     assert np.allclose(named.polygon, m.polygon)
 
 
+def test_the_drive_reads_each_wheels_rim_as_the_simulator_rolls_it(vendor):
+    """(G4) the platform's model of the drive (its S9 anchor) and the simulator agree on
+    each mesh wheel's radius, spin sign and the separation, also with one wheel's axis
+    flipped in the URDF."""
+    text = vendor.read_text()
+    flipped = vendor.with_name("flipped.urdf")
+    joint = text.index('<joint name="l_wheel_joint"')
+    end = text.index("</joint>", joint)
+    flipped.write_text(text[:joint] + text[joint:end].replace('xyz="0 1 0"', 'xyz="0 -1 0"')
+                       + text[end:])
+    for path, signs in ((vendor, (1.0, 1.0)), (flipped, (-1.0, 1.0))):
+        drive = StabilityModel(path.read_text(), "base_link", WHEELS, []).drive
+        world = _world(path)
+        try:
+            b = world.body
+            assert tuple(b.wheel_signs) == signs
+            # (PyBullet's frames in single precision)
+            assert drive.rims == pytest.approx([s * b.wheel_radius for s in signs], abs=1e-6)
+            assert drive.separation == pytest.approx(b.wheel_separation, abs=1e-6)
+            assert drive.left == (True, False)
+        finally:
+            world.close()
+
+
 @pytest.mark.parametrize("seed", [0.0, 1e-9])
 def test_the_vendor_robot_drives_on_its_found_casters(vendor, seed):
     """Open loop: 0.5 m/s, then a circle at 0.5 rad/s: the base follows (the issue's fourth

@@ -213,12 +213,11 @@ def sim_params(path: str, **extra) -> dict:
 
 def platform_params(**extra) -> dict:
     """The platform controller's: the wheel joints, no casters (found from the URDF), the
-    robot's own speed and acceleration limits (its driver's: the simulator's wheel motors
-    change speed at up to 20 rad/s^2, 1.52 m/s^2 at this radius, shared by v' and
-    alpha * separation / 2: 0.75 + 4 * 0.18 = 1.47)."""
+    robot's own speed limits, nothing of its driver (whose wheel motors change speed at up to
+    20 rad/s^2, 1.52 m/s^2 at this radius: the lead, S9, keeps the commands where the wheels
+    are, the shoulder pan bearing 3.9 rad/s^2 of yaw at rest)."""
     return {"stability.wheel_joints": [*LEFT, *RIGHT], "stability.caster_links": [],
-            "limits.v_max": 1.0, "limits.omega_max": 1.5, "limits.a_max": 0.75,
-            "limits.alpha_max": 4.0, **extra}
+            "limits.v_max": 1.0, "limits.omega_max": 1.5, **extra}
 
 
 def arm_params(**extra) -> dict:

@@ -21,6 +21,13 @@ that of springs under a rigid base: the driven wheels stiff (:data:`WHEEL_STIFFN
 supports sprung alike (as the simulator has them: a caster's spring, a base's suspension),
 the weight and its moments balanced, a support that would pull lifted off           (G3)
 
+Each driven wheel rolls its rim forward (base_link's +x) at
+
+    r_i s_i qdot_i,    s_i = sign(a_i . y)                                             (G4)
+
+per unit of its joint's speed ``qdot_i``: its radius (W1) and the sign of its spin axis ``a_i``
+(in base_link's frame) along base_link's y (a wheel spinning about +y rolls forward).
+
 Standard library only (the package is a leaf of the project).
 """
 
@@ -73,6 +80,7 @@ class Contacts:
     local: dict[str, tuple[Vec, ...]]     # each support's contact points in its own frame
     meshes: frozenset[str]                # the supports whose contacts are a mesh's vertices
     unnamed: tuple[str, ...] = ()         # supports found touching beside the named casters
+    rims: tuple[float, ...] = ()          # (G4) each wheel's forward rim speed per rad/s
 
     @property
     def points(self) -> list[Vec]:
@@ -274,12 +282,13 @@ def _loads(points: Sequence[Vec], stiffness: Sequence[float], com: Vec) -> list[
 
 def _wheel_bottoms(root: ET.Element, frames: Mapping[str, Frame], base: Frame,
                    wheel_joints: Sequence[str], resolve: Callable[[str], Path | None]
-                   ) -> tuple[list[Vec], set[str]]:
+                   ) -> tuple[list[Vec], set[str], list[float]]:
     """Each driven wheel's lowest point in ``base``'s frame (its centre less its radius,
-    W1-W3), and the wheels' links."""
+    W1-W3), the wheels' links, and each wheel's rim speed per unit joint speed (G4)."""
     child = {j.get("name"): j.find("child").get("link") for j in root.iter("joint")
              if j.find("child") is not None}
     wheels: list[Vec] = []
+    rims: list[float] = []
     for joint in wheel_joints:
         if joint not in child:
             raise ContactError(f"wheel joint {joint!r} is not in the URDF")
@@ -290,7 +299,9 @@ def _wheel_bottoms(root: ET.Element, frames: Mapping[str, Frame], base: Frame,
         R, t = _relative(base, frames[child[joint]])
         c = _apply(R, list(t), size.centre)
         wheels.append((c[0], c[1], c[2] - size.radius))
-    return wheels, {child[j] for j in wheel_joints}
+        lateral = _apply(R, [0.0, 0.0, 0.0], size.axis)[1]
+        rims.append(math.copysign(size.radius, lateral))
+    return wheels, {child[j] for j in wheel_joints}, rims
 
 
 def _touching(links: Mapping[str, ET.Element], frames: Mapping[str, Frame], base: Frame,
@@ -324,7 +335,7 @@ def ground_contacts(urdf: str | ET.Element, base_link: str, wheel_joints: Sequen
     if missing:
         raise ContactError(f"not in the URDF: {', '.join(missing)}")
     base = frames[base_name]
-    wheels, wheel_links = _wheel_bottoms(root, frames, base, wheel_joints, resolve)
+    wheels, wheel_links, rims = _wheel_bottoms(root, frames, base, wheel_joints, resolve)
     ground = sum(w[2] for w in wheels) / len(wheels)
     shapes: dict[str, tuple[Frame, list[Vec], bool]] = {}
     for name in caster_links:
@@ -364,7 +375,7 @@ def ground_contacts(urdf: str | ET.Element, base_link: str, wheel_joints: Sequen
         k += len(pts)
     return Contacts(tuple(wheels), supports, not caster_links, mass, com,
                     tuple(shares[:n]), support_loads, local, frozenset(meshes),
-                    tuple(n for n, _ in touching) if caster_links else ())
+                    tuple(n for n, _ in touching) if caster_links else (), tuple(rims))
 
 
 __all__ = ["LIGHT_WHEEL", "TOUCH", "ContactError", "Contacts", "centre_of_mass",

@@ -42,6 +42,8 @@ arm_controller:
     base_motion.timeout: 0.1
     # time constant [s] of the low-pass on the base's acceleration (0: none; raise it for noisy odometry) (in [0, 10])
     base_motion.filter: 0.0
+    # the base's acceleration fed forward is what the last this many derivatives of its twist agree on (eq. B5: the least of them when all have one sign, else 0): a contact's kick or a bump of fewer samples is not fed forward as if it lasted; 1: the derivative as it is (in [1, 100])
+    base_motion.agree: 3
     # source cmd_vel: geometry_msgs/TwistStamped instead of Twist
     base_motion.cmd_vel_stamped: false
     # the base driver's wheel acceleration limit [m/s^2] at the rim: > 0 takes the base's acceleration from the commands the driver took (/cmd_vel_out, diff_drive_controller's publish_limited_velocity) ramped at it (eqs. B1-B4, for odometry slower than the joint states; source odom); 0: from the twist's derivative (in [0, 1000])

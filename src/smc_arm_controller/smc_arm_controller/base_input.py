@@ -11,8 +11,14 @@ every time. A sample older than ``timeout`` at ``t``, none at all, or a non-fini
 base motion (the arm is controlled as on a fixed base) and the reason.
 
 The acceleration is the derivative of the twist's components between consecutive samples,
-low-passed with time constant ``filter_tau`` (``dv/dt`` of a 1 kHz odometry is mostly
-noise; a commanded velocity has none). With a :class:`~smc_arm_controller.drive.BaseDrive`
+of the last ``agree`` derivatives the part they all agree on,
+
+    a = s min(|r_1|, ..., |r_n|)  when every r_i has the sign s, else 0                (B5)
+
+(a minmod: a steady acceleration passes, a jolt of fewer than ``n`` samples, a contact's
+kick or a bump, is not fed forward as if it lasted), low-passed with time constant
+``filter_tau`` (``dv/dt`` of a 1 kHz odometry is mostly noise; a commanded velocity has
+none). With a :class:`~smc_arm_controller.drive.BaseDrive`
 (the driver's ramps of the commanded velocity, B1-B4) the acceleration is the drive's over
 the coming interval instead, and the twist the sample's plus the drive's change since the
 sample's time (odometry gives the level, the commands its change between samples).
@@ -22,6 +28,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 
 from smc_arm_controller.coupling import BaseMotion
 from smc_arm_controller.drive import BaseDrive
@@ -31,10 +38,23 @@ from smc_arm_controller.task import BasePose
 HISTORY = 8
 
 
+def agreed(raws: Sequence[float]) -> float:
+    """(B5) the part of the derivatives ``raws`` they all agree on."""
+    if all(r > 0.0 for r in raws):
+        return min(raws)
+    if all(r < 0.0 for r in raws):
+        return max(raws)
+    return 0.0
+
+
 class BaseMotionInput:
     def __init__(self, source: str, timeout: float, filter_tau: float,
-                 drive: BaseDrive | None = None) -> None:
+                 drive: BaseDrive | None = None, agree: int = 1) -> None:
         self.source, self.timeout, self.filter_tau = source, timeout, filter_tau
+        self.agree = agree
+        #: The last ``agree`` raw derivatives, newest last (B5); and as before the last.
+        self._raws: tuple[tuple[float, float, float], ...] = ()
+        self._raws_before = self._raws
         #: The driver's model beside odometry, fed the commands the driver took
         #: (:meth:`command`); None: the acceleration is the twist's derivative.
         self.drive = drive
@@ -65,17 +85,20 @@ class BaseMotionInput:
             # time): it replaces that one, its derivative taken against the one before.
             self._samples.pop()
             last, self._accel = self._before, self._accel_before
-        self._accel_before = self._accel
+            self._raws = self._raws_before
+        self._accel_before, self._raws_before = self._accel, self._raws
         if last is None or t < last[0]:
             if last is not None:
                 self._samples.clear()
                 if self.drive is not None:
                     self.drive.reset()   # the time went back: the odometry restarts it
-            self._accel = (0.0, 0.0, 0.0)
+            self._accel, self._raws = (0.0, 0.0, 0.0), ()
         else:
             dt = t - last[0]
             k = dt / (self.filter_tau + dt)
-            raw = ((vx - last[1]) / dt, (vy - last[2]) / dt, (omega - last[3]) / dt)
+            self._raws = (*self._raws, ((vx - last[1]) / dt, (vy - last[2]) / dt,
+                                        (omega - last[3]) / dt))[-self.agree:]
+            raw = tuple(agreed(c) for c in zip(*self._raws, strict=True))
             self._accel = tuple(a + k * (r - a) for a, r in zip(self._accel, raw, strict=True))
         self._before, self._last = last, (t, vx, vy, omega)
         ax, ay, alpha = self._accel

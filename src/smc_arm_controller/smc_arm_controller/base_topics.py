@@ -35,10 +35,10 @@ class BaseMotionSubscriber:
 
     def __init__(self, node: Node, source: str, stamped: bool, timeout: float,
                  filter_tau: float, state_time: Callable[[], float], by_stamp: bool,
-                 drive: BaseDrive | None = None) -> None:
+                 drive: BaseDrive | None = None, agree: int = 1) -> None:
         self._node, self._state_time, self._by_stamp = node, state_time, by_stamp
         topic = TOPICS[source]
-        self.input = BaseMotionInput(topic, timeout, filter_tau, drive)
+        self.input = BaseMotionInput(topic, timeout, filter_tau, drive, agree)
         msg_type, decode = ((Odometry, wire.decode_odometry) if source == "odom" else
                             (TwistStamped, wire.decode_twist_stamped) if stamped
                             else (Twist, wire.decode_twist))
@@ -163,4 +163,4 @@ def subscribe_base_motion(node: Node, b, by_stamp: bool, state_time: Callable[[]
     drive = (BaseDrive(b.drive_acceleration, b.drive_separation, b.drive_delay)
              if b.drive_acceleration > 0.0 else None)
     return BaseMotionSubscriber(node, b.source, b.cmd_vel_stamped, b.timeout, b.filter,
-                                state_time, by_stamp, drive)
+                                state_time, by_stamp, drive, b.agree)

@@ -124,6 +124,11 @@ BASE_MOTION_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("filter", 0.0, "time constant [s] of the low-pass on the base's acceleration "
               "(0: none; raise it for noisy odometry)",
               lo=0.0, hi=10.0),
+    ParamSpec("agree", 3, "the base's acceleration fed forward is what the last this many "
+              "derivatives of its twist agree on (eq. B5: the least of them when all have "
+              "one sign, else 0): a contact's kick or a bump of fewer samples is not fed "
+              "forward as if it lasted; 1: the derivative as it is", lo=1, hi=100,
+              read_only=True),
     ParamSpec("cmd_vel_stamped", False, "source cmd_vel: geometry_msgs/TwistStamped instead "
               "of Twist", read_only=True),
     ParamSpec("drive_acceleration", 0.0, "the base driver's wheel acceleration limit [m/s^2] at "

@@ -78,3 +78,27 @@ def test_the_pose_is_the_sample_older_than_the_state_advanced_to_it():
     twist = BaseMotionInput("/cmd_vel", timeout=0.1, filter_tau=0.0)
     twist.add(1.0, 1.0, 0.0, 0.0)
     assert twist.pose(1.001) is None and twist.reason == "/cmd_vel carries no pose"
+
+
+def test_what_the_last_derivatives_agree_on_is_fed_forward():
+    """(B5) a steady acceleration passes (after ``agree`` samples); a kick of fewer samples
+    (a contact's jolt: +20 m/s^2 for 1 ms, then back) is not fed forward; ``agree`` 1 is
+    the derivative itself."""
+    from smc_arm_controller.base_input import agreed
+
+    assert agreed([2.0, 3.0, 2.5]) == 2.0 and agreed([-2.0, -3.0]) == -2.0
+    assert agreed([2.0, -1.0, 3.0]) == 0.0 and agreed([0.0, 1.0]) == 0.0
+
+    def fed(agree: int, v: list[float]) -> list[float]:
+        b = BaseMotionInput("/odom", timeout=1.0, filter_tau=0.0, agree=agree)
+        out = []
+        for k, x in enumerate(v):
+            b.add(k * 1e-3, x, 0.0, 0.0)
+            out.append(b.motion(k * 1e-3 + 5e-4).ax)
+        return out
+
+    ramp = [k * 1e-3 for k in range(8)]            # 1 m/s^2
+    assert fed(3, ramp)[3:] == pytest.approx([1.0] * 5)
+    kick = [1.0, 1.0, 1.0, 1.02, 1.0, 1.0, 1.0]    # +20 then -20 m/s^2 for 1 ms each
+    assert fed(1, kick)[3:5] == pytest.approx([20.0, -20.0])
+    assert fed(3, kick) == [0.0] * 7

@@ -30,6 +30,18 @@ line of accelerations through convex regions, an interval; ``omega^2`` is linear
 omega0 within a step, and the turn rate found is then checked with the spin as it is. A
 stop is a ramp: toward zero at the largest deceleration S5 allows, the curvature
 ``omega / v`` kept (the base stays on its path)                                          (S7)
+
+The command a step starts from is where the driver is, not only what it was told: a driver
+that ramps each wheel at its own limit lags a command that asks more, and then catches up at
+its own rate, which the envelope never saw (with both sides ramping alike the turn rate
+stays where it was, then jumps when one side arrives). So each side's rim speed in the
+command ``(v0, omega0)``, ``u = v0 -+ omega0 b / 2`` (separation ``b``), is first kept within
+``lead`` of that side's measured rim speed ``m`` (the driven wheels' joint speeds, G4):
+
+    u'  =  min(max(u, m - lead), m + lead)                                             (S9)
+
+and the step starts from the ``(v0, omega0)`` of ``u'``. A driver that keeps up is never
+more than a sample's worth behind (``lead`` covers that): S9 leaves its command as it was.
 """
 
 from __future__ import annotations
@@ -266,6 +278,18 @@ def _turn_rate(env: Envelope, v0: float, w0: float, w: float, dt: float, brakes:
             return w_new
         w_new = w0 + 0.5 * (w_new - w0)
     return w0
+
+
+def driver_anchor(v0: float, w0: float, rims: tuple[float, float], separation: float,
+                  lead: float) -> tuple[float, float]:
+    """(S9): the command ``(v0, w0)`` with each side's rim speed kept within ``lead`` [m/s]
+    of that side's measured one, ``rims`` (left, right)."""
+    half = 0.5 * separation
+    u = (v0 - w0 * half, v0 + w0 * half)
+    left, right = (min(max(x, m - lead), m + lead) for x, m in zip(u, rims, strict=True))
+    if (left, right) == u:
+        return v0, w0   # as it was, to the last bit
+    return 0.5 * (left + right), (right - left) / separation
 
 
 def limit(env: Envelope, v0: float, w0: float, v: float, w: float, dt: float,

@@ -135,6 +135,38 @@ class Margins:
         return self.gravity * max(self.distance[opposite[direction]], 0.0) / self.height
 
 
+@dataclass(frozen=True)
+class Drive:
+    """The driven wheels as a differential drive (G4 of mm_description.contacts): each
+    wheel's rim speed per rad/s, its side (left: +y in base_link), the sides' separation."""
+
+    joints: tuple[str, ...]
+    rims: tuple[float, ...]
+    left: tuple[bool, ...]
+    separation: float
+
+    @classmethod
+    def of(cls, joints: Sequence[str], wheels: Sequence[Sequence[float]],
+           rims: Sequence[float]) -> Drive | None:
+        """From the wheels' contact points and rim factors; None without a wheel on each
+        side."""
+        left = tuple(w[1] > 0.0 for w in wheels)
+        if all(left) or not any(left):
+            return None
+        ys = [[w[1] for w, s in zip(wheels, left, strict=True) if s is side]
+              for side in (True, False)]
+        return cls(tuple(joints), tuple(rims), left,
+                   sum(ys[0]) / len(ys[0]) - sum(ys[1]) / len(ys[1]))
+
+    def rim_speeds(self, speed: Mapping[str, float]) -> tuple[float, float]:
+        """The left and the right side's mean forward rim speed [m/s] at the wheels' joint
+        speeds ``speed`` [rad/s]."""
+        sides: tuple[list[float], list[float]] = ([], [])
+        for joint, rim, left in zip(self.joints, self.rims, self.left, strict=True):
+            sides[0 if left else 1].append(rim * speed[joint])
+        return sum(sides[0]) / len(sides[0]), sum(sides[1]) / len(sides[1])
+
+
 class StabilityModel:
     """The robot of ``urdf`` standing on its contacts: the wheels (the child links of
     ``wheel_joints``) and the casters (``caster_links``), in ``base_link``'s frame."""
@@ -169,6 +201,8 @@ class StabilityModel:
         #: commands' second region (motion_limits, ``stability.traction``)
         self.traction = traction_polygon(self.polygon, self.contacts[:len(wheel_joints)])
         self.mass = float(sum(inertia.mass for inertia in self.model.inertias))
+        #: The driven wheels as a differential drive (None: not one wheel on each side).
+        self.drive = Drive.of(wheel_joints, found.wheels, found.rims)
 
     def configuration(self, joints: Mapping[str, float]) -> np.ndarray:
         """Pinocchio's configuration with the named joints at their angles, the rest at

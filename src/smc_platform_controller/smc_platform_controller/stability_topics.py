@@ -25,8 +25,14 @@ from std_msgs.msg import String
 from mm_description.robots import PAPER_ROBOT
 from smc_core.params import ParamSpec, ParamValues
 from smc_platform_controller.arm_load import ArmLoad, ArmLoadError
-from smc_platform_controller.motion_limits import Envelope, TorqueBounds, brake_step, limit
-from smc_platform_controller.stability import StabilityError, StabilityModel
+from smc_platform_controller.motion_limits import (
+    Envelope,
+    TorqueBounds,
+    brake_step,
+    driver_anchor,
+    limit,
+)
+from smc_platform_controller.stability import Drive, StabilityError, StabilityModel
 from smc_ros import wire
 from smc_ros.qos import DESCRIPTION, POLLED_IN
 from smc_ros.topics import stamp_seconds
@@ -48,6 +54,18 @@ STABILITY_SPECS: tuple[ParamSpec, ...] = (
               "turn rate changes)", lo=0.0, hi=1000.0),
     ParamSpec("driver_brake", 1.0, "the deceleration [m/s^2] the robot's driver brakes at "
               "when commands stop: braking from any command sent must be safe",
+              lo=0.0, hi=100.0),
+    ParamSpec("driver_lead", 0.05, "how far [m/s] each side's rim speed in the command a "
+              "step starts from may run ahead of the driven wheels' measured speeds "
+              "(/joint_states' velocities, eq. S9): a driver slower than the commands is "
+              "then never asked more than the margins from where it is; 0.05 covers a "
+              "50 Hz joint state's age at 2 m/s^2; 100: the last command alone",
+              lo=0.0, hi=100.0),
+    ParamSpec("driver_acceleration", 2.0, "the acceleration [m/s^2] at the rim a wheel's "
+              "driver may ramp at (the simulator's default, 20 rad/s^2 at 0.1 m): the lead "
+              "(S9) holds only where the turn rate's jump when a ramping wheel arrives, "
+              "2 x this / the wheels' separation, exceeds the yaw acceleration the margins "
+              "bear at rest (a weak arm); elsewhere a lagging driver is left to catch up",
               lo=0.0, hi=100.0),
     ParamSpec("fallback_accel", 1.0, "the acceleration limit [m/s^2] in every direction "
               "until the URDF and the joint states have come (of the centre of mass, taken "
@@ -90,6 +108,45 @@ def box(accel: float) -> Envelope:
     return Envelope(square + c, c, 1.0 / accel)
 
 
+class WheelRims:
+    """(S9) the driven wheels' rim speeds in a joint state (G4): each sample read once, the
+    wheels' places in the names found once per name layout (messages alike share their
+    names)."""
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._read: tuple[Any, tuple[float, float] | None] = (None, None)
+        self._index: tuple[Any, list[int] | None] = (None, None)
+        self._warned = False
+
+    def of(self, sample: Any, drive: Drive, view: Callable[[], wire.JointStateView | None]
+           ) -> tuple[float, float] | None:
+        """The rims of the joint state ``sample`` (``view()`` decodes it; None: malformed)."""
+        if self._read[0] is not sample:
+            decoded = view()
+            self._read = (sample, None if decoded is None else self._rims(decoded, drive))
+        return self._read[1]
+
+    def _rims(self, view: wire.JointStateView, drive: Drive) -> tuple[float, float] | None:
+        if self._index[0] is not view.name:
+            index = {n: i for i, n in enumerate(view.name)}
+            found = [index.get(j) for j in drive.joints]
+            self._index = (view.name, None if None in found else found)
+        found = self._index[1]
+        speeds = (None if found is None or len(view.velocity) != len(view.name)
+                  else [view.velocity[i] for i in found])
+        if speeds is None or not all(math.isfinite(x) for x in speeds):
+            if not self._warned:   # once, until the wheels' speeds come again
+                self._node.get_logger().warning(
+                    "stability: /joint_states carries no finite velocity of every wheel in "
+                    f"{', '.join(drive.joints)}: commands are limited from the last one "
+                    "sent, not from where the wheels are (eq. S9)")
+            self._warned = True
+            return None
+        self._warned = False
+        return drive.rim_speeds(dict(zip(drive.joints, speeds, strict=True)))
+
+
 class StabilityInput:
     def __init__(self, node: Node, v: ParamValues, by_stamp: bool = True,
                  state_time: Callable[[], float] = lambda: 0.0) -> None:
@@ -110,6 +167,8 @@ class StabilityInput:
         self.last: tuple[float, float, float] | None = None
         #: The safe output's ramp to rest: its last command.
         self._ramp: tuple[float, float] | None = None
+        #: (S9) the driven wheels' rim speeds, read from the joint states.
+        self._rims = WheelRims(node)
         node.create_subscription(String, "/robot_description", self._on_description,
                                  DESCRIPTION)
         # Taken at each update only (every UPDATE_PERIOD), never dispatched: the samples it
@@ -141,6 +200,10 @@ class StabilityInput:
                  + model.found.summary(v.wheel_joints))
         for line in [*model.found.light_wheels(v.wheel_joints), *model.found.unnamed_lines()]:
             log.warning(f"stability: {line}")
+        if model.drive is None:
+            log.warning("stability: the driven wheels are not on both sides of "
+                        f"{v.base_link}: commands are limited from the last one sent, not "
+                        "from where the wheels are (eq. S9)")
 
     def _arm_load(self, urdf: str, gravity: float) -> ArmLoad | None:
         v, log = self.values, self._node.get_logger()
@@ -232,10 +295,30 @@ class StabilityInput:
             v0, w0, dt = measured[0], measured[1], 1e-3
         else:
             v0, w0, dt = self.last[1], self.last[2], t - self.last[0]
+            rims = self._wheel_rims(t, gap) if self._lead_holds() else None
+            if rims is not None:
+                v0, w0 = driver_anchor(v0, w0, rims, self.model.drive.separation,
+                                       self.values.driver_lead)
         out = limit(self.envelope, v0, w0, v, w, dt, self.values.driver_brake,
                     self.values.yaw_reserve)
         self.last, self._ramp = (t, out[0], out[1]), None
         return out
+
+    def _lead_holds(self) -> bool:
+        """(S9) where the driver's catch-up can leave the envelope: a ramping wheel's
+        arrival jumps the turn rate at 2 a / b, beyond the yaw room at rest (2 alpha_room)."""
+        drive = None if self.model is None else self.model.drive
+        return (drive is not None and self.values.driver_acceleration / drive.separation
+                > self.envelope.alpha_room)
+
+    def _wheel_rims(self, t: float, gap: float) -> tuple[float, float] | None:
+        """(S9) the driven wheels' rim speeds, left and right, in the newest joint state
+        older than ``t`` (None: none within ``gap``, or it lacks them)."""
+        self._joint_input.take()
+        newest = next((j for j in reversed(self._joints) if j[0] < t), None)
+        if newest is None or t - newest[0] > gap:
+            return None
+        return self._rims.of(newest[1], self.model.drive, lambda: self._newest_before(t))
 
     def brake(self, t: float, dt: float) -> tuple[float, float]:
         """One step of a ramp to rest from the last command (the watchdog's output, a
