@@ -50,7 +50,7 @@ platform_controller:
     stability.driver_brake: 1.0
     # how far [m/s] each side's rim speed in the command a step starts from may run ahead of the driven wheels' measured speeds (/joint_states' velocities, eq. S9): a driver slower than the commands is then never asked more than the margins from where it is; 0.05 covers a 50 Hz joint state's age at 2 m/s^2; 100: the last command alone (in [0, 100])
     stability.driver_lead: 0.05
-    # the acceleration [m/s^2] at the rim a wheel's driver may ramp at (the simulator's default, 20 rad/s^2 at 0.1 m): the lead (S9) holds only where the turn rate's jump when a ramping wheel arrives, 2 x this / the wheels' separation, exceeds the yaw acceleration the margins bear at rest (a weak arm); elsewhere a lagging driver is left to catch up (in [0, 100])
+    # the acceleration [m/s^2] at the rim a wheel's driver may ramp at (the simulator's default, 20 rad/s^2 at 0.1 m): the lead (S9) holds only where the turn rate's jump when a ramping wheel arrives, 2 x this / the wheels' separation, exceeds the yaw acceleration the margins bear at rest (a weak arm); elsewhere a lagging driver is left to catch up; 0: nowhere (in [0, 100])
     stability.driver_acceleration: 2.0
     # the acceleration limit [m/s^2] in every direction until the URDF and the joint states have come (of the centre of mass, taken 0.1 m behind the axle: at 1 m/s^2 the turn rate's change within 10 rad/s^2, a turn held at up to 0.4 m/s^2 with the default yaw_reserve) (in [0.001, 100])
     stability.fallback_accel: 1.0

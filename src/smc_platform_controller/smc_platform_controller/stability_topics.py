@@ -65,8 +65,8 @@ STABILITY_SPECS: tuple[ParamSpec, ...] = (
               "driver may ramp at (the simulator's default, 20 rad/s^2 at 0.1 m): the lead "
               "(S9) holds only where the turn rate's jump when a ramping wheel arrives, "
               "2 x this / the wheels' separation, exceeds the yaw acceleration the margins "
-              "bear at rest (a weak arm); elsewhere a lagging driver is left to catch up",
-              lo=0.0, hi=100.0),
+              "bear at rest (a weak arm); elsewhere a lagging driver is left to catch up; "
+              "0: nowhere", lo=0.0, hi=100.0),
     ParamSpec("fallback_accel", 1.0, "the acceleration limit [m/s^2] in every direction "
               "until the URDF and the joint states have come (of the centre of mass, taken "
               "0.1 m behind the axle: at 1 m/s^2 the turn rate's change within 10 rad/s^2, "
