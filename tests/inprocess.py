@@ -78,6 +78,12 @@ class TestableNode:
         return [deserialize_message(m, msg_type) if isinstance(m, bytes) else m
                 for m in self.out[topic]]
 
+    def last(self, topic: str, msg_type: type) -> Any:
+        """The last captured message of ``topic`` as an rclpy message (only it decoded: a
+        loop that reads each step's command stays linear in its steps)."""
+        m = self.out[topic][-1]
+        return deserialize_message(m, msg_type) if isinstance(m, bytes) else m
+
     def subscriptions(self) -> list[Any]:
         """The node's subscriptions: the executor's and the polled inputs'."""
         polled = [p.sub for p in getattr(self.node, "polled_inputs", [])]

@@ -143,6 +143,13 @@ def _cmds(n) -> list[tuple[float, float]]:
     return [(m.linear.x, m.angular.z) for m in n.decoded("/cmd_vel", Twist)]
 
 
+def _last_v(n) -> float:
+    """The speed of the last command sent."""
+    from geometry_msgs.msg import Twist
+
+    return n.last("/cmd_vel", Twist).linear.x
+
+
 @pytest.mark.slow
 def test_commands_stay_in_the_margins_and_the_watchdog_ramps_to_rest(make_node):
     """Without the URDF yet, the fallback: the first command from rest rises at 1 m/s^2.
@@ -165,14 +172,14 @@ def test_commands_stay_in_the_margins_and_the_watchdog_ramps_to_rest(make_node):
         t = k * 1e-3
         n.feed("/joint_states", _joint_bytes(t, (1.0, 0.9, 0.4)))
         n.feed("/odom", _odom_bytes(t, x, v))
-        v = _cmds(n)[-1][0]
+        v = _last_v(n)
         x += v * 1e-3
     assert v == pytest.approx(1.5)
     n.watchdog(after=0.12)   # stale from 0.1 s: tripped, the first step of the ramp sent
-    speeds = [_cmds(n)[-1][0]]
+    speeds = [_last_v(n)]
     for _ in range(80):
         n.watchdog(after=0.02)
-        speeds.append(_cmds(n)[-1][0])
+        speeds.append(_last_v(n))
     steps = -np.diff([1.5, *speeds])
     brake = 2.03 / 1.5
     assert steps.max() <= brake * 0.02 * 1.01 and steps.max() > 0.5 * brake * 0.02
@@ -209,7 +216,7 @@ def test_the_command_starts_from_where_the_driven_wheels_are(make_node, paper_ur
                 sec, nanosec, "", names if rim is not None else names[:3],
                 [0.0] * len(qd), qd, [0.0] * len(qd)))
             n.feed("/odom", _odom_bytes(t, 0.0, 0.0))
-            v = _cmds(n)[-1][0]
+            v = _last_v(n)
         warned = n.log.count("stability: /joint_states carries no finite velocity of every "
                              "wheel in left_wheel_joint, right_wheel_joint: commands are "
                              "limited from the last one sent, not from where the wheels are "
