@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from mm_sim_bridge.body import Body
 from mm_sim_bridge.quiet import quiet_stderr
-from smc_core.functions import clamp, rate_limit
+from smc_core.functions import PlatformGeometry, clamp, rate_limit, wheel_speeds
 
 with quiet_stderr():
     import pybullet as pb
@@ -21,15 +21,14 @@ class WheelMotors:
         self.targets = [0.0, 0.0]     # commanded wheel speeds, left and right side [rad/s]
         self.speeds = [0.0, 0.0]      # the sides' set-points after the acceleration limit
         self._limit = accel_limit
+        self._geometry = PlatformGeometry(body.wheel_radius, body.wheel_separation)
 
     def set_velocity(self, v: float, omega: float) -> None:
         """Targets ``(v -+ omega d/2) / r`` (left, right), clamped to ``max_speed``; the
         motors reach them within ``accel_limit``."""
         self._limit = self.accel_limit
-        half = 0.5 * self.body.wheel_separation * float(omega)
-        r = self.body.wheel_radius
-        self.targets = [clamp((float(v) - half) / r, self.max_speed)[0],
-                        clamp((float(v) + half) / r, self.max_speed)[0]]
+        self.targets = [clamp(w, self.max_speed)[0]   # (eq. 7 at the URDF's wheels)
+                        for w in wheel_speeds(float(v), float(omega), self._geometry)]
 
     def brake(self) -> None:
         """To rest within ``brake_accel_limit`` (no command, a fault): gentler than a

@@ -8,11 +8,14 @@ ms, cannot show. The coupling feed-forward differencing the odometry then feeds 
 last interval, up to 20 ms late, and the arm carries the pulses by feedback alone. Knowing the
 commands and the driver's limit the pulses are known ahead:
 
-    s_L = v - omega d / 2,   s_R = v + omega d / 2          (each side's rim speed)      (B1)
+    s_L = v - omega d / 2,   s_R = v + omega d / 2   (each side's rim speed, eq. 7)      (B1)
     s'  = clip((s* - s) / dt, -A, A)                  (s* the command acting then)       (B2)
     a command the driver took at t_c acts from t_c + delay                               (B3)
-    (v, omega) = ((s_L + s_R) / 2, (s_R - s_L) / d),   a = mean of (v', omega') over the
+    (v, omega) = ((s_L + s_R) / 2, (s_R - s_L) / d) (eqs. 3-4),   a = mean of (v', omega')
+    over the
     coming interval [t, t + h]                                                           (B4)
+
+(eqs. 1-7 by :func:`smc_core.functions.wheel_speeds` and ``body_velocity`` at a unit radius).
 
 B2 in continuous time (the ramp is exact between command times). ``A`` is the driver's rim
 acceleration (the simulator's ``wheel_accel_limit`` times the wheel radius), ``d`` the
@@ -30,6 +33,8 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+
+from smc_core.functions import PlatformGeometry, body_velocity, wheel_speeds
 
 #: Commands kept that have not yet taken effect (a delay of this many command periods).
 PENDING = 64
@@ -61,6 +66,8 @@ class BaseDrive:
 
     def __init__(self, acceleration: float, separation: float, delay: float = 0.0) -> None:
         self.a, self.d, self.delay = float(acceleration), float(separation), float(delay)
+        #: The wheels as rims (unit radius): eqs. 1-7 between rim and body speeds.
+        self._rims = PlatformGeometry(1.0, self.d)
         self._pending: deque[tuple[float, float, float]] = deque(maxlen=PENDING)
         self._sides: _Sides | None = None
         self._newest: float | None = None   # the newest command's stamp
@@ -73,7 +80,7 @@ class BaseDrive:
         """The driver's state at ``t`` when nothing is known yet (the base's measured twist,
         or rest): its ramps start from there."""
         if self._sides is None:
-            left, right = self._split(v, omega)
+            left, right = wheel_speeds(float(v), float(omega), self._rims)
             self._sides = _Sides(t, left, right, left, right)
 
     def command(self, t: float, v: float, omega: float) -> None:
@@ -98,8 +105,9 @@ class BaseDrive:
         now = self._at(t, t)
         later = self._at(t + max(h, 1e-6), t)
         self._commit(now, t)
-        v, omega = self._join(now.left, now.right)
-        dv, domega = self._join(later.left - now.left, later.right - now.right)
+        v, omega = body_velocity(now.left, now.right, self._rims)
+        dv, domega = body_velocity(later.left - now.left, later.right - now.right,
+                                   self._rims)
         dt = later.t - now.t
         return v, omega, dv / dt, domega / dt
 
@@ -109,7 +117,7 @@ class BaseDrive:
         if self._sides is None:
             return None
         s = self._at(max(t, self._sides.t), cutoff)
-        return self._join(s.left, s.right)
+        return body_velocity(s.left, s.right, self._rims)
 
     def _at(self, t: float, cutoff: float) -> _Sides:
         """The sides at ``t`` from the model's state, the commands stamped before ``cutoff``
@@ -122,7 +130,7 @@ class BaseDrive:
             if acts > t:
                 break
             s = s.advanced(max(acts, s.t), self.a)
-            s.target_left, s.target_right = self._split(v, omega)
+            s.target_left, s.target_right = wheel_speeds(v, omega, self._rims)
         return s.advanced(t, self.a)
 
     def _commit(self, state: _Sides, cutoff: float) -> None:
@@ -131,13 +139,6 @@ class BaseDrive:
                 self._pending[0][0] + self.delay <= state.t):
             self._pending.popleft()
         self._sides = state
-
-    def _split(self, v: float, omega: float) -> tuple[float, float]:
-        half = 0.5 * self.d * omega                                                # (B1)
-        return v - half, v + half
-
-    def _join(self, left: float, right: float) -> tuple[float, float]:
-        return 0.5 * (left + right), (right - left) / self.d
 
 
 __all__ = ["BaseDrive"]

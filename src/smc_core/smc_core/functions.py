@@ -127,6 +127,26 @@ class PlatformGeometry:
 GEOMETRY = PlatformGeometry()
 
 
+def body_velocity(w1, w2, geometry: PlatformGeometry = GEOMETRY):
+    """Eqs. (1)-(6): wheel angular speeds (left ``w1``, right ``w2``) -> ``(v, omega)``
+    (with ``rw = 1`` the wheels' rim speeds in)."""
+    if isinstance(w1, float) and isinstance(w2, float):   # a controller's step: plain floats
+        v1, v2 = geometry.rw * w1, geometry.rw * w2
+        return 0.5 * (v1 + v2), (v2 - v1) / geometry.Ld
+    v1, v2 = geometry.rw * np.asarray(w1), geometry.rw * np.asarray(w2)   # (1)-(2)
+    return 0.5 * (v1 + v2), (v2 - v1) / geometry.Ld                       # (3)-(4)
+
+
+def wheel_speeds(v, omega, geometry: PlatformGeometry = GEOMETRY):
+    """Inverse of :func:`body_velocity` (eq. 7):
+    ``w1 = (v - omega Ld/2)/rw``, ``w2 = (v + omega Ld/2)/rw`` (with ``rw = 1`` the rims')."""
+    if isinstance(v, float) and isinstance(omega, float):
+        half = 0.5 * geometry.Ld * omega
+        return (v - half) / geometry.rw, (v + half) / geometry.rw
+    half = 0.5 * geometry.Ld * np.asarray(omega)
+    return (np.asarray(v) - half) / geometry.rw, (np.asarray(v) + half) / geometry.rw
+
+
 def integrate_pose(x, y, theta, v, omega, dt: float):
     """Exact integration of the unicycle (eqs. 5-8) over ``dt`` with constant ``(v, omega)``
     (an arc; a straight where ``|omega dt| < 1e-9``): the platform's references and rollouts

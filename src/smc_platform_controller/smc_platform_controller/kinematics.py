@@ -10,26 +10,15 @@ import math
 
 import numpy as np
 
-# the default robot's wheels, shared with the simulator's URDF and the arm's drive model
+# re-exported from smc_core: the default robot's wheels (shared with the simulator's URDF and
+# the arm's drive model), eqs. (1)-(7) between wheel and body speeds (also the arm's drive
+# model and S9) and the unicycle's exact step (eqs. 5-8, also the simulator's wheel odometry)
 from smc_core.functions import GEOMETRY as GEOMETRY
 from smc_core.functions import PlatformGeometry as PlatformGeometry
+from smc_core.functions import body_velocity as body_velocity
 from smc_core.functions import cos, sin, wrap_angle
-
-# the unicycle's exact step (eqs. 5-8), shared with the simulator's wheel odometry
 from smc_core.functions import integrate_pose as integrate_pose
-
-
-def body_velocity(w1, w2, geometry: PlatformGeometry = GEOMETRY):
-    """Eqs. (1)-(6): wheel angular speeds (left ``w1``, right ``w2``) -> ``(v, omega)``."""
-    v1, v2 = geometry.rw * np.asarray(w1), geometry.rw * np.asarray(w2)   # (1)-(2)
-    return 0.5 * (v1 + v2), (v2 - v1) / geometry.Ld                       # (3)-(4)
-
-
-def wheel_speeds(v, omega, geometry: PlatformGeometry = GEOMETRY):
-    """Inverse of :func:`body_velocity` (eq. 7):
-    ``w1 = (v - omega Ld/2)/rw``, ``w2 = (v + omega Ld/2)/rw``."""
-    half = 0.5 * geometry.Ld * np.asarray(omega)
-    return (np.asarray(v) - half) / geometry.rw, (np.asarray(v) + half) / geometry.rw
+from smc_core.functions import wheel_speeds as wheel_speeds
 
 
 def pose_rate(theta, v, omega):

@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from smc_core.functions import PlatformGeometry, body_velocity, wheel_speeds
 from smc_platform_controller.stability import Margins
 
 #: A point this close [m] outside a region still counts as inside: an acceleration at the
@@ -280,16 +281,16 @@ def _turn_rate(env: Envelope, v0: float, w0: float, w: float, dt: float, brakes:
     return w0
 
 
-def driver_anchor(v0: float, w0: float, rims: tuple[float, float], separation: float,
+def driver_anchor(v0: float, w0: float, rims: tuple[float, float], geometry: PlatformGeometry,
                   lead: float) -> tuple[float, float]:
     """(S9): the command ``(v0, w0)`` with each side's rim speed kept within ``lead`` [m/s]
-    of that side's measured one, ``rims`` (left, right)."""
-    half = 0.5 * separation
-    u = (v0 - w0 * half, v0 + w0 * half)
+    of that side's measured one, ``rims`` (left, right); ``geometry`` the wheels as rims
+    (unit radius, their separation: eqs. 1-7 between rim and body speeds)."""
+    u = wheel_speeds(v0, w0, geometry)
     left, right = (min(max(x, m - lead), m + lead) for x, m in zip(u, rims, strict=True))
     if (left, right) == u:
         return v0, w0   # as it was, to the last bit
-    return 0.5 * (left + right), (right - left) / separation
+    return body_velocity(left, right, geometry)
 
 
 def limit(env: Envelope, v0: float, w0: float, v: float, w: float, dt: float,

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mm_description.contacts import ContactError, ground_contacts, rest_positions
+from smc_core.functions import PlatformGeometry
 
 GRAVITY = 9.8
 
@@ -143,7 +144,12 @@ class Drive:
     joints: tuple[str, ...]
     rims: tuple[float, ...]
     left: tuple[bool, ...]
-    separation: float
+    #: The sides as rims: a unit radius, their separation (eqs. 1-7 at the rim, S9).
+    geometry: PlatformGeometry
+
+    @property
+    def separation(self) -> float:
+        return self.geometry.Ld
 
     @classmethod
     def of(cls, joints: Sequence[str], wheels: Sequence[Sequence[float]],
@@ -156,7 +162,7 @@ class Drive:
         ys = [[w[1] for w, s in zip(wheels, left, strict=True) if s is side]
               for side in (True, False)]
         return cls(tuple(joints), tuple(rims), left,
-                   sum(ys[0]) / len(ys[0]) - sum(ys[1]) / len(ys[1]))
+                   PlatformGeometry(1.0, sum(ys[0]) / len(ys[0]) - sum(ys[1]) / len(ys[1])))
 
     def rim_speeds(self, speed: Mapping[str, float]) -> tuple[float, float]:
         """The left and the right side's mean forward rim speed [m/s] at the wheels' joint

@@ -297,7 +297,7 @@ class StabilityInput:
             v0, w0, dt = self.last[1], self.last[2], t - self.last[0]
             rims = self._wheel_rims(t, gap) if self._lead_holds() else None
             if rims is not None:
-                v0, w0 = driver_anchor(v0, w0, rims, self.model.drive.separation,
+                v0, w0 = driver_anchor(v0, w0, rims, self.model.drive.geometry,
                                        self.values.driver_lead)
         out = limit(self.envelope, v0, w0, v, w, dt, self.values.driver_brake,
                     self.values.yaw_reserve)

@@ -24,6 +24,17 @@ def test_wheel_speed_round_trip(v, omega):
     assert v2 == pytest.approx(v) and omega2 == pytest.approx(omega)
 
 
+def test_a_controllers_floats_get_the_arrays_bits():
+    """The scalar path (a controller's step, the sim's wheels) is the broadcast one's, to the
+    last bit."""
+    for v, omega in ((1.0, 2.0), (-0.37, 0.123456789), (1e-9, -3.0)):
+        w = wheel_speeds(v, omega)
+        assert all(isinstance(x, float) for x in w)
+        assert w == tuple(float(x) for x in wheel_speeds(np.array(v), np.array(omega)))
+        b = body_velocity(*w)
+        assert b == tuple(float(x) for x in body_velocity(np.array(w[0]), np.array(w[1])))
+
+
 def test_wheel_speeds_hand_worked():
     # rw = 0.1, Ld = 0.5: v = 1, omega = 2 -> rims 1 -/+ 0.5 -> 5 and 15 rad/s.
     assert GEOMETRY.rw == 0.1 and GEOMETRY.Ld == 0.5

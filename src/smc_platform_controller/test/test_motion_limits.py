@@ -291,16 +291,19 @@ def test_the_command_a_step_starts_from_is_kept_within_the_lead_of_the_wheels():
     """(S9) each side's rim speed in (v0, omega0) within ``lead`` of the measured one: a
     driver within the lead leaves the command as it was (to the last bit); one side lagging
     pulls only that side."""
+    from smc_core.functions import PlatformGeometry
     from smc_platform_controller.motion_limits import driver_anchor
 
+    axle = PlatformGeometry(1.0, 0.5)   # the rims of a 0.5 m axle
+
     # v0 = 1, omega0 = 0.4 on a 0.5 m axle: the sides at 0.9 and 1.1 m/s
-    assert driver_anchor(1.0, 0.4, (0.88, 1.13), 0.5, 0.05) == (1.0, 0.4)
+    assert driver_anchor(1.0, 0.4, (0.88, 1.13), axle, 0.05) == (1.0, 0.4)
     # the right side at 0.6 m/s (its driver ramping): the command's right side at 0.65
-    v, w = driver_anchor(1.0, 0.4, (0.9, 0.6), 0.5, 0.05)
+    v, w = driver_anchor(1.0, 0.4, (0.9, 0.6), axle, 0.05)
     assert (v - w * 0.25, v + w * 0.25) == pytest.approx((0.9, 0.65), abs=1e-12)
     # the wheels at rest, the command's left side at -2 m/s, its right at 0: the left
     # side at its lead, the right as it was
-    v, w = driver_anchor(-1.0, 4.0, (0.0, 0.0), 0.5, 0.05)
+    v, w = driver_anchor(-1.0, 4.0, (0.0, 0.0), axle, 0.05)
     assert (v, w) == pytest.approx((-0.025, 0.1), abs=1e-12)
     # lead 0: the wheels themselves
-    assert driver_anchor(1.0, 0.4, (0.3, 0.5), 0.5, 0.0) == pytest.approx((0.4, 0.4))
+    assert driver_anchor(1.0, 0.4, (0.3, 0.5), axle, 0.0) == pytest.approx((0.4, 0.4))
