@@ -111,7 +111,7 @@ def procs(tmp_path):
     try:
         yield group
     finally:
-        group.stop_all()
+        group.stop_all(at_once=True)
 
 
 @pytest.hookimpl(hookwrapper=True)

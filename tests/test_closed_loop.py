@@ -85,7 +85,7 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
             logs.append(sim.output())
             counts.append(re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1))
         finally:
-            group.stop_all()
+            group.stop_all(at_once=True)
         probe.unsubscribe_all()
     a, b = runs
     print(f"lockstep: {counts}; first differing stamps: "
@@ -118,7 +118,7 @@ def test_lockstep_runs_with_the_stability_limits_are_deterministic(probe, tmp_pa
             limited.append(sum(1 for m in pf_states if m.status == 0 and m.saturated[0]
                                and abs(m.output[0]) < 1.49))
         finally:
-            group.stop_all()
+            group.stop_all(at_once=True)
         probe.unsubscribe_all()
     a, b = runs
     assert len(a) == 501 and a == b

@@ -83,7 +83,7 @@ def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, tmp_path, bus
             notes = [line for line in sim.output().splitlines() if "lockstep:" in line]
             return by_stamp(list(joints)), seen, counts, notes
         finally:
-            group.stop_all()
+            group.stop_all(at_once=True)
             probe.unsubscribe_all()
 
     plain, plain_seen, _, _ = one_run(0, 0.01, None)

@@ -190,7 +190,7 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
             assert not [m.message for m in arm_ok if "drive model unused" in m.message]
             runs.append(by_stamp(list(joints)))
         finally:
-            group.stop_all()
+            group.stop_all(at_once=True)
         probe.unsubscribe_all()
     a, b = runs
     assert len(a) == 501 and a == b

@@ -1,6 +1,11 @@
-"""#37 "Done when": the vendor-style robot (tests/vendor_robot.py) closed over DDS in
-lockstep, 10 s, only its wheel and arm joints named: the platform on a circle (smc,
-v_max 1, omega_max 1.5), the arm holding its zero pose (pinocchio, ntsm)."""
+"""#37 "Done when": the vendor-style robot (tests/vendor_robot.py) closed in lockstep, 10 s,
+only its wheel and arm joints named: the platform on a circle (smc, v_max 1, omega_max 1.5),
+the arm holding its zero pose (pinocchio, ntsm).
+
+The three processes over DDS give the in-process loop's run bit for bit (the first test: the
+sim's states, both controllers' commands, every step of a second, the URDF reaching both
+controllers over the wire); the 10-s runs are then run in-process, where the same run costs
+no process starts and no middleware."""
 
 from __future__ import annotations
 
@@ -10,73 +15,132 @@ import os
 import numpy as np
 import pytest
 import vendor_robot as vr
-from loop import BIG, ok
-from rclpy.qos import QoSProfile
+from geometry_msgs.msg import TwistStamped
+from inprocess import closed_loop
+from loop import BIG, by_stamp, ok
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from sim_helpers import resume, t_of
 
 from mm_bringup import scenario
-from mm_bringup.demo import matched_subscribers
+from mm_bringup.demo import URDF_TAKEN, connections, matched_subscribers
 from mm_interfaces.msg import SlidingModeState
 
 pytestmark = pytest.mark.slow
 
+#: What the DDS run and the in-process run must agree on, every step: the sim's states, the
+#: base commands, the efforts.
+STREAMS = {"/joint_states": JointState, "/cmd_vel": TwistStamped,
+           "/effort_controller/commands": JointState}
 
-def run_vendor(procs, probe, prefix, v_r: float, omega_r: float, duration: float = 10.0,
-               platform: dict | None = None, arm: dict | None = None, start: float = 0.0
-               ) -> dict:
-    """The run's figures: the base's largest tilt, the platform's final max |e|, the arm's
-    max |e| after 2 s, each arm joint's saturated share."""
-    urdf = vr.install(prefix)
-    env = {"AMENT_PREFIX_PATH": f"{prefix}{os.pathsep}{os.environ.get('AMENT_PREFIX_PATH', '')}"}
-    arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
-    pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
-    probe.subscribe("/joint_states", JointState, qos=QoSProfile(depth=10))
-    pf_params, arm_params, sim_params = scenario.stamped(
+
+def vendor_params(urdf, rate: float, duration: float, start: float = 0.0, **sim) -> tuple:
+    """(platform, arm, sim) parameters: the circle v_r = omega_r = ``rate`` from the initial
+    error (0.3, 0, 0.3), the arm holding its zero pose, the start moved by ``start`` [m]."""
+    return scenario.stamped(
         vr.platform_params(**{"law": "smc", "reference.type": "circle",
-                              "reference.v_r": v_r, "reference.omega_r": omega_r,
+                              "reference.v_r": rate, "reference.omega_r": rate,
                               "initial_error": [0.3, 0.0, 0.3],
-                              "stability.arm_joints": list(vr.ARM), **(platform or {})}),
-        vr.arm_params(**{"reference.type": "hold", **(arm or {})}),
-        vr.sim_params(urdf, mode="lockstep", duration=duration, start_paused=True,
-                      initial_pose=[start, 0.0, 0.0]))
-    pf = procs.start("smc_platform_controller", "platform_controller", params=pf_params,
-                     env=env)
-    arm = procs.start("smc_arm_controller", "arm_controller", params=arm_params, env=env)
+                              "stability.arm_joints": list(vr.ARM)}),
+        vr.arm_params(**{"reference.type": "hold"}),
+        vr.sim_params(urdf, mode="lockstep", duration=duration,
+                      initial_pose=[start, 0.0, 0.0], **sim))
+
+
+def streams(messages: dict) -> dict:
+    """Each stream by stamp: joint positions and velocities, the base command, the efforts."""
+    def values(topic: str, m) -> tuple:
+        if topic == "/cmd_vel":
+            return (m.twist.linear.x, m.twist.angular.z)
+        if topic == "/joint_states":
+            return by_stamp([m])[round(t_of(m), 6)]
+        return tuple(m.effort)
+
+    out = {}
+    for topic, msgs in messages.items():
+        seen: dict[float, tuple] = {}
+        for m in msgs:
+            seen.setdefault(round(t_of(m), 6), values(topic, m))
+        out[topic] = seen
+    return out
+
+
+@pytest.fixture
+def vendor(tmp_path, monkeypatch):
+    """The robot installed as a vendor's description package (its meshes found through
+    AMENT_PREFIX_PATH, in this process and in the processes it starts)."""
+    urdf = vr.install(tmp_path)
+    monkeypatch.setenv("AMENT_PREFIX_PATH",
+                       f"{tmp_path}{os.pathsep}{os.environ.get('AMENT_PREFIX_PATH', '')}")
+    return urdf
+
+
+def in_process(urdf, rate: float, duration: float, start: float = 0.0) -> tuple[dict, dict]:
+    """The run in-process: its figures (the base's largest tilt, the platform's final max
+    |e| and when it came within 0.05 for good, the arm's max |e| after 2 s, each arm joint's
+    saturated share) and its streams (:func:`streams`)."""
+    topics = ("/arm_controller/state", "/platform_controller/state", *STREAMS)
+    pf_params, arm_params, sim_params = vendor_params(urdf, rate, duration, start)
+    with closed_loop(sim_params, pf_params, arm_params, duration, keep=topics,
+                     describe=("platform", "arm")) as (sim, _, _, loop):
+        tilt = sim.node.world.max_tilt[0]
+        kept = {t: [deserialize_message(m, STREAMS.get(t, SlidingModeState))
+                    if isinstance(m, bytes) else m for m in loop.kept[t]] for t in topics}
+    arm_ok, pf_ok = ok(kept["/arm_controller/state"]), ok(kept["/platform_controller/state"])
+    late = [s for s in arm_ok if t_of(s) >= 2.0]
+    sat = np.array([s.saturated for s in arm_ok], dtype=float).mean(axis=0)
+    converged = next((t_of(s) for s in pf_ok if max(abs(e) for e in s.error) < 0.05
+                      and all(max(abs(e) for e in r.error) < 0.05 for r in pf_ok
+                              if t_of(r) >= t_of(s))), math.inf)
+    figures = {"tilt": tilt, "platform_final": max(abs(e) for e in pf_ok[-1].error),
+               "platform_converged": converged,
+               "arm_after_2s": max((max(abs(e) for e in s.error) for s in late),
+                                   default=math.nan),
+               "saturated": dict(zip(vr.ARM, sat.round(4).tolist(), strict=True))}
+    print(figures)
+    return figures, streams({t: kept[t] for t in STREAMS})
+
+
+def test_over_dds_the_vendor_robots_loop_is_the_in_process_loop_bit_for_bit(procs, probe,
+                                                                            vendor):
+    """The sim and both controllers as processes (the URDF to both over /robot_description,
+    the wheels' speeds to the platform's S9 in /joint_states) for 1 s at rate 1: every state,
+    base command and effort the in-process loop's, bit for bit."""
+    duration = 1.0
+    got = {t: probe.subscribe(t, m, qos=BIG) for t, m in STREAMS.items()}
+    pf_params, arm_params, sim_params = vendor_params(vendor, 1.0, duration,
+                                                      start_paused=True)
+    pf = procs.start("smc_platform_controller", "platform_controller", params=pf_params)
+    arm = procs.start("smc_arm_controller", "arm_controller", params=arm_params)
     probe.wait_for_publishers("/cmd_vel", timeout=30.0)
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
-    sim = procs.start("mm_sim_bridge", "sim", params=sim_params, env=env)
+    sim = procs.start("mm_sim_bridge", "sim", params=sim_params)
     probe.wait_for_publishers("/joint_states", timeout=30.0)
     probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0) >= 3,
                      30.0, "the sim's /joint_states matched to its readers")
     probe.wait_until(lambda: "stability: the base's motion kept within" in pf.output(), 30.0,
                      "the platform controller's arm-torque bound")
+    probe.wait_until(lambda: URDF_TAKEN in arm.output(), 30.0, "the arm's URDF model")
+    _, writers = connections(pf_params, arm_params, sim_params)   # the probe: the recorder's
+    wanted = ((sim, "sim", "/joint_states"), (pf, "platform", "/cmd_vel"),   # place
+              (arm, "arm", "/effort_controller/commands"))
+    probe.wait_until(lambda: all(matched_subscribers(p.output()).get(t, 0) >= writers[w][t]
+                                 for p, w, t in wanted), 30.0, "every stream's writer matched")
     resume(probe)
-    probe.wait_until(lambda: not sim.alive(), 400.0, "the end of the run")
+    probe.wait_until(lambda: not sim.alive(), 120.0, "the end of the run")
     assert sim.wait(timeout=5.0) == 0, sim.output()
-    probe.wait_until(lambda: any(t_of(s) >= duration - 1e-6 for s in ok(arm_states)), 30.0,
-                     "final arm state")
-    out = sim.output()
-    tilt = float(out.split("maximum tilt of the base ")[1].split(" rad")[0])
-    arm_ok = ok(arm_states)
-    late = [s for s in arm_ok if t_of(s) >= 2.0]
-    sat = np.array([s.saturated for s in arm_ok], dtype=float).mean(axis=0)
-    pf_ok = ok(pf_states)
-    final = max(abs(e) for e in pf_ok[-1].error)
-    converged = next((t_of(s) for s in pf_ok if max(abs(e) for e in s.error) < 0.05
-                      and all(max(abs(e) for e in r.error) < 0.05 for r in pf_ok
-                              if t_of(r) >= t_of(s))), math.inf)
-    figures = {"tilt": tilt, "platform_final": final, "platform_converged": converged,
-               "arm_after_2s": max(max(abs(e) for e in s.error) for s in late),
-               "saturated": dict(zip(vr.ARM, sat.round(4).tolist(), strict=True)),
-               "arm_log": arm.output()[-2000:], "pf_log": pf.output()[-2000:]}
-    print({k: v for k, v in figures.items() if not k.endswith("_log")})
-    return figures
+    probe.wait_until(lambda: all(m and t_of(m[-1]) >= duration - 1e-3 for m in got.values()),
+                     30.0, "the last step's messages")
+    dds = streams(got)
+    _, local = in_process(vendor, 1.0, duration)
+    for topic, seen in local.items():
+        assert len(seen) == 1000, topic   # every step (the final state, t = 1, comes after)
+        parted = [t for t in sorted(seen) if dds[topic].get(t) != seen[t]]
+        assert not parted, (topic, parted[:3], dds[topic].get(parted[0]), seen[parted[0]])
 
 
 @pytest.mark.parametrize(("rate", "start"), [(0.5, 0.0), (0.5, 1e-9), (1.0, 0.0)])
-def test_the_vendor_robot_drives_its_circle_with_its_arm_held(procs, probe, tmp_path, rate,
-                                                              start):
+def test_the_vendor_robot_drives_its_circle_with_its_arm_held(vendor, rate, start):
     """(a) the circle v_r = omega_r = 0.5 (also with the start perturbed by 1e-9 m: the
     margin rule) and (b) the paper's v_r = omega_r = 1 from the initial error (0.3, 0, 0.3).
     Nothing of the driver named, the arm on its defaults (its feed-forward from odometry).
@@ -84,7 +148,7 @@ def test_the_vendor_robot_drives_its_circle_with_its_arm_held(procs, probe, tmp_
     rad, the shoulder pan saturated 1.6 % / 0.4 % of the steps (the others never), the
     platform's max |e| at the end 0.0057 / 0.021 (within 0.05 for good from 5.66 s /
     3.63 s); the perturbed start 3.3e-3 rad, 1.6 %, 0.0058."""
-    f = run_vendor(procs, probe, tmp_path, rate, rate, start=start)
+    f, _ = in_process(vendor, rate, 10.0, start)
     assert f["tilt"] < 0.05
     assert f["arm_after_2s"] < 1e-2
     assert max(f["saturated"].values()) < 0.05

@@ -137,7 +137,14 @@ class ProcessGroup:
         self.processes.append(proc)
         return proc
 
-    def stop_all(self) -> dict[str, int]:
+    def stop_all(self, at_once: bool = False) -> dict[str, int]:
+        """Stop every process still running, the last started first, each one's stop awaited
+        before the next (a recorder started first records the others' last messages);
+        ``at_once``: the stop requested of all together, then awaited (a run's end, where no
+        process waits for another's messages: the stops overlap)."""
+        if at_once:
+            for p in self.processes:
+                p.signal(signal.SIGINT)
         codes = {}
         for p in reversed(self.processes):
             codes[p.log_path.stem] = p.stop() if p.alive() else p.popen.wait(5.0)
