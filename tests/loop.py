@@ -100,3 +100,28 @@ def held_up(probe, proc, seconds: float) -> None:
         probe.spin(seconds)
     finally:
         proc.signal(signal.SIGCONT)
+
+
+def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
+               sim_params: dict | None = None, platform: dict | None = None,
+               arm: dict | None = None) -> tuple[list, list, dict[float, tuple]]:
+    """:func:`run_loop`'s run without processes or middleware (the nodes closed in lockstep
+    in this process, :func:`inprocess.closed_loop`): the OK states of the arm and platform
+    controllers, and the sim's states by stamp (up to the last step's, before the final
+    state). The DDS run gives the same run bit for bit (test_closed_loop's determinism
+    test checks it), so a test of the physics alone runs here."""
+    from inprocess import closed_loop
+    from rclpy.serialization import deserialize_message
+
+    pf_params, arm_params, sim_params = scenario.stamped(
+        scenario.platform_params(platform_law, **(platform or {})),
+        scenario.arm_params(arm_law, **(arm or {})),
+        scenario.sim_params(duration, **(sim_params or {})))
+    types = {"/arm_controller/state": SlidingModeState,
+             "/platform_controller/state": SlidingModeState, "/joint_states": JointState}
+    with closed_loop(sim_params, pf_params, arm_params, duration, keep=tuple(types)) as (
+            *_, loop):
+        kept = {t: [deserialize_message(m, types[t]) if isinstance(m, bytes) else m
+                    for m in loop.kept[t]] for t in types}
+    return (ok(kept["/arm_controller/state"]), ok(kept["/platform_controller/state"]),
+            by_stamp(kept["/joint_states"]))

@@ -1,4 +1,6 @@
-"""sim + platform_controller + arm_controller as three processes, lockstep over DDS."""
+"""sim + platform_controller + arm_controller as three processes, lockstep over DDS; where
+only the physics is judged, the same run in-process (tests/loop.in_process, the DDS run's
+bits: the determinism test checks it)."""
 
 from __future__ import annotations
 
@@ -6,7 +8,7 @@ import re
 
 import numpy as np
 import pytest
-from loop import BIG, by_stamp, held_up, last_ok, ok, run_loop
+from loop import BIG, by_stamp, held_up, in_process, last_ok, ok, run_loop
 from sim_helpers import resume, t_of
 
 from mm_bringup import scenario
@@ -43,13 +45,13 @@ HOLDING = {"ntsm": (0.60, 7.9e-5), "linear": (0.71, 2.8e-5), "ctc": (0.83, 5.2e-
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law", list(HOLDING))
-def test_on_the_moving_base_each_model_based_law_tracks_as_on_a_still_one(procs, probe, law):
-    """Over DDS, the base on the paper's circle from its initial error: with the coupling
-    feed-forward (the default, from /odom) each law reaches max |e| < 1e-3 within 1.2x of
-    its base-holding time and ends within 2x of its base-holding error (measured here:
-    ntsm 0.605 s / 7.9e-5, linear 0.436 s / 3.2e-5, ctc 0.697 s / 5.6e-5; without it
-    2.10 s, 2.17 s, never)."""
-    _, arm_states, _, _ = run_loop(procs, probe, 5.0, arm_law=law)
+def test_on_the_moving_base_each_model_based_law_tracks_as_on_a_still_one(law):
+    """The base on the paper's circle from its initial error: with the coupling feed-forward
+    (the default, from /odom) each law reaches max |e| < 1e-3 within 1.2x of its
+    base-holding time and ends within 2x of its base-holding error (measured: ntsm 0.604 s /
+    7.9e-5, linear 0.441 s / 3.3e-5, ctc 0.686 s / 5.4e-5; without it 2.10 s, 2.17 s,
+    never). In-process: the DDS run is the same run (the determinism test below)."""
+    arm_states, _, _ = in_process(5.0, arm_law=law)
     t = np.array([t_of(s) for s in arm_states])
     e = np.array([np.abs(s.error).max() for s in arm_states])
     above = np.flatnonzero(e >= 1e-3)
@@ -61,11 +63,12 @@ def test_on_the_moving_base_each_model_based_law_tracks_as_on_a_still_one(procs,
 
 @pytest.mark.slow
 def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
-    """Two runs of the same inputs give the same run bit for bit, although the second
-    publishes a state again whenever its answers take over 3 ms (the controllers answer
-    those twice), and stops the sim and then the arm controller for 0.4 s each: longer than
-    the controllers' state_timeout, so their watchdogs send safe outputs the sim must not
-    take for answers."""
+    """Two runs of the same inputs give the same run bit for bit, and the in-process loop's
+    (tests/loop.in_process: the physics tests that need no middleware run there), although
+    the second publishes a state again whenever its answers take over 3 ms (the controllers
+    answer those twice), and stops the sim and then the arm controller for 0.4 s each:
+    longer than the controllers' state_timeout, so their watchdogs send safe outputs the sim
+    must not take for answers."""
     from harness import ProcessGroup
 
     def stalls(sim, arm, joints, pf):   # both within the first 0.1 s of the run's 1 s
@@ -88,6 +91,8 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
             group.stop_all(at_once=True)
         probe.unsubscribe_all()
     a, b = runs
+    _, _, local = in_process(1.0)   # the same run without processes or middleware
+    assert len(local) == 1000 and all(a[t] == local[t] for t in local)
     print(f"lockstep: {counts}; first differing stamps: "
           f"{[t for t in sorted(a) if a[t] != b.get(t)][:5]}")
     if a != b:   # what each controller saw and answered first where the runs part
