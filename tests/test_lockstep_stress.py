@@ -1,7 +1,8 @@
 """Lockstep determinism under stress: runs of the paper scenario, each with random stalls
 (SIGSTOP of the sim or a controller, for up to 0.4 s: longer than the controllers'
 state_timeout, so their watchdogs send safe outputs), states sent again every 1-3 ms while an
-answer is late, two busy loops beside them, are the plain run bit for bit."""
+answer is late, two busy loops beside them, are the plain run bit for bit (the in-process
+loop's, which a plain DDS run is: tests/test_closed_loop.py)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import subprocess
 import time
 
 import pytest
-from loop import by_stamp, run_loop
+from loop import by_stamp, in_process, run_loop
 from sim_helpers import t_of
 
 #: Stressed runs compared with the plain one.
@@ -86,14 +87,19 @@ def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, tmp_path, bus
             group.stop_all(at_once=True)
             probe.unsubscribe_all()
 
-    plain, plain_seen, _, _ = one_run(0, 0.01, None)
-    assert len(plain) == round(DURATION / 1e-3) + 1
+    # The plain run: the in-process loop's (the DDS run's bits, tests/test_closed_loop.py), up
+    # to the last step's state; each DDS run has the final state too.
+    arm_ok, pf_ok, plain = in_process(DURATION)
+    plain_seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
+                         for m in states} for name, states in (("arm", arm_ok), ("pf", pf_ok))}
+    assert len(plain) == round(DURATION / 1e-3)
     parted = []
     for seed in range(1, RUNS + 1):
         retry, plan = stall_plan(seed)
         landed: list[bool] = []
         run, seen, counts, notes = one_run(seed, retry, stalled(probe, plan, landed))
         assert landed == [True] * STALLS, f"run {seed}: a stall came after the run's end"
+        assert len(run) == len(plain) + 1, f"run {seed}: {len(run)} states"
         first = next((t for t in sorted(plain) if plain[t] != run.get(t)), None)
         shown = [(n, round(s, 3), round(d, 3)) for n, s, d in plan]
         print(f"run {seed}: retry {retry}, stalls {shown}: {counts}; "
