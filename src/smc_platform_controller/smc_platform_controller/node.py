@@ -123,6 +123,8 @@ class PlatformControllerNode(SlidingModeControllerNode):
         self.reference = None
         self._streamed = None
         self.law.reset()
+        if self.stability is not None:
+            self.stability.reset()
 
     # -- inputs ---------------------------------------------------------------------------------
     def _parse(self, msg: wire.OdometryView) -> tuple[float, float, float] | str:

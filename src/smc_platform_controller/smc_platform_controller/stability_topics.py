@@ -178,6 +178,17 @@ class StabilityInput:
             JointState, "/joint_states", wire.decode_joint_state_header, self._on_joints,
             POLLED_IN, self._refused)
 
+    def reset(self) -> None:
+        """A time reset (a simulator reset, a bag replayed again): the limits start over as
+        at start-up, from the fallback box until the first joint state of the new run, with
+        no last command and no ramp (the model and the arm's bound stay: the same robot; the
+        joint states drop the old run's samples themselves, when their time goes back, and
+        the new run's first may have come already). Without it the first command after a
+        reset was limited by the old run's last envelope, where the arm's pose had been."""
+        self.envelope = box(self.values.fallback_accel)
+        self._updated = -math.inf
+        self.last = self._ramp = None
+
     def _refused(self, reason: str) -> None:
         self._node.get_logger().warning(f"/joint_states: {reason}; not used",
                                         throttle_duration_sec=5.0)
