@@ -1,11 +1,12 @@
-"""Fault injection over real DDS: exploding physics, killed and restarted controllers, and a
-fuzz of 10,000 random and malformed messages at each node."""
+"""Fault injection: over real DDS, exploding physics, killed and restarted controllers and a
+fuzz of 10,000 random and malformed commands at the sim (realtime); in-process, the same
+fuzz of states at each controller (each message through the node's subscription and wire
+decode path, as DDS delivers it)."""
 
 from __future__ import annotations
 
 import math
 import re
-import time
 
 import numpy as np
 import pytest
@@ -178,76 +179,47 @@ def _odometry(rng) -> Odometry:
     return m
 
 
-def _pump(probe, pub, make, box, n: int, answers: bool = True) -> None:
-    """Publish n messages; with ``answers``, each after the answer to the previous one (the
-    controllers act on the latest state only, best effort, so a burst would be thinned
-    out)."""
+def _pump(probe, pub, make, n: int) -> None:
+    """Publish n messages, spinning the probe between bursts of 100."""
     for k in range(n):
-        before = len(box)
-        msg = make()
-        pub.publish(msg)
-        if answers:
-            deadline = time.monotonic() + 10.0
-            again = time.monotonic() + 1.0
-            while len(box) == before:
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f"no answer to fuzz message {k}")
-                if time.monotonic() > again:   # best-effort input: a sample may be lost,
-                    pub.publish(msg)           # the sim would send its state again too
-                    again = time.monotonic() + 1.0
-                probe.executor.spin_once(timeout_sec=0.05)
-        elif k % 100 == 0:
+        pub.publish(make())
+        if k % 100 == 0:
             probe.spin(0.005)
 
 
-def test_fuzz_arm_controller(procs, probe):
-    rng = np.random.default_rng(1)
-    cmds = probe.subscribe("/effort_controller/commands", Float64MultiArray, qos=BIG)
-    arm = procs.start("smc_arm_controller", "arm_controller", params={"law": "linear"})
-    pub = probe.publisher("/joint_states", JointState, qos=BIG)
-    tpub = probe.publisher("/arm_controller/joint_trajectory", JointTrajectory)
-    probe.wait_for_subscribers("/joint_states", timeout=30.0)
-    probe.wait_for_subscribers("/arm_controller/joint_trajectory", timeout=30.0)
-    probe.wait_for_output_match(arm, ["/effort_controller/commands"])   # else answer 0 is lost
-    k = [0]
+def test_fuzz_arm_controller(make_node):
+    """In-process: each message through the node's own subscription (its wire decode path,
+    as DDS delivers the bytes), every one answered at once."""
+    from smc_arm_controller.node import ArmControllerNode
 
-    def make():
-        k[0] += 1
-        if k[0] % 100 == 0:
+    rng = np.random.default_rng(1)
+    arm = make_node(ArmControllerNode, law="linear")
+    for k in range(1, N_FUZZ + 1):
+        if k % 100 == 0:
             bad = JointTrajectory(joint_names=list(JOINTS[:int(rng.integers(4))]))
             bad.points = [JointTrajectoryPoint(positions=[_fuzz_value(rng)] * 3)]
-            tpub.publish(bad)
-        return _joint_state(rng, k[0])
-
-    _pump(probe, pub, make, cmds, N_FUZZ)
-    assert arm.alive(), arm.output()
+            arm.feed("/arm_controller/joint_trajectory", bad)
+        arm.feed("/joint_states", _joint_state(rng, k))
+    cmds = arm.decoded("/effort_controller/commands", Float64MultiArray)
     assert len(cmds) >= N_FUZZ
     data = np.array([c.data for c in cmds])
     assert np.all(np.isfinite(data))
     assert np.all(np.abs(data) <= np.array([200.0, 200.0, 100.0]))
 
 
-def test_fuzz_platform_controller(procs, probe):
+def test_fuzz_platform_controller(make_node):
+    """In-process, as the arm controller's fuzz."""
+    from smc_platform_controller.node import PlatformControllerNode
+
     rng = np.random.default_rng(2)
-    cmds = probe.subscribe("/cmd_vel", Twist, qos=BIG)
-    platform = procs.start("smc_platform_controller", "platform_controller",
-                           params={"law": "paper"})
-    pub = probe.publisher("/odom", Odometry, qos=BIG)
-    rpub = probe.publisher("/platform_controller/reference", PlatformReference)
-    probe.wait_for_subscribers("/odom", timeout=30.0)
-    probe.wait_for_subscribers("/platform_controller/reference", timeout=30.0)
-    probe.wait_for_output_match(platform, ["/cmd_vel"])   # else answer 0 can go to nobody
-    k = [0]
-
-    def make():
-        k[0] += 1
-        if k[0] % 50 == 0:
-            rpub.publish(PlatformReference(x=_fuzz_value(rng), y=float(rng.normal()),
-                                           theta=_fuzz_value(rng), v=_fuzz_value(rng)))
-        return _odometry(rng)
-
-    _pump(probe, pub, make, cmds, N_FUZZ)
-    assert platform.alive(), platform.output()
+    platform = make_node(PlatformControllerNode, law="paper")
+    for k in range(1, N_FUZZ + 1):
+        if k % 50 == 0:
+            platform.feed("/platform_controller/reference", PlatformReference(
+                x=_fuzz_value(rng), y=float(rng.normal()), theta=_fuzz_value(rng),
+                v=_fuzz_value(rng)))
+        platform.feed("/odom", _odometry(rng))
+    cmds = platform.decoded("/cmd_vel", Twist)
     assert len(cmds) >= N_FUZZ
     v = np.array([c.linear.x for c in cmds])
     w = np.array([c.angular.z for c in cmds])
@@ -275,8 +247,8 @@ def test_fuzz_sim(procs, probe):
         n = int(rng.choice([0, 2, 3, 3, 3, 4]))
         return Float64MultiArray(data=[_fuzz_value(rng) for _ in range(n)])
 
-    _pump(probe, vel, twist, states, N_FUZZ, answers=False)
-    _pump(probe, eff, effort, states, N_FUZZ, answers=False)
+    _pump(probe, vel, twist, N_FUZZ)
+    _pump(probe, eff, effort, N_FUZZ)
     n = len(states)
     probe.wait_until(lambda: len(states) > n + 50, 30.0, "the sim still stepping")
     assert sim.alive(), sim.output()
