@@ -27,21 +27,37 @@ def last_ok(states):
     return next((s for s in reversed(states) if s.status == SlidingModeState.STATUS_OK), None)
 
 
+def controller_params(platform_law: str = "smc", arm_law: str = "ntsm",
+                      platform: dict | None = None, arm: dict | None = None
+                      ) -> tuple[dict, dict]:
+    """The controllers' parameters of :func:`run_loop` (stamped, as the demo's)."""
+    pf_params, arm_params, _ = scenario.stamped(
+        scenario.platform_params(platform_law, **(platform or {})),
+        scenario.arm_params(arm_law, **(arm or {})), {})
+    return pf_params, arm_params
+
+
+def start_controllers(procs, pf_params: dict, arm_params: dict) -> tuple:
+    """The platform and arm controller processes, started in ``procs``."""
+    return (procs.start("smc_platform_controller", "platform_controller", params=pf_params),
+            procs.start("smc_arm_controller", "arm_controller", params=arm_params))
+
+
 def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
              sim_params: dict | None = None, during=None, platform: dict | None = None,
-             arm: dict | None = None):
+             arm: dict | None = None, controllers: tuple | None = None):
     """The three processes in lockstep for ``duration``, their commands stamped (as the
     demo's); ``during(sim, arm, joints, pf)`` runs while they do; ``platform``, ``arm``: more
-    parameters of the controllers."""
+    parameters of the controllers. ``controllers``: the ``(platform, arm)`` processes of an
+    earlier run of the same parameters, kept (the sim restarts; the controllers start over on
+    its clock going back, as a fresh start would), else both are started in ``procs``."""
     arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
-    pf_params, arm_params, sim_params = scenario.stamped(   # as the demo runs them
-        scenario.platform_params(platform_law, **(platform or {})),
-        scenario.arm_params(arm_law, **(arm or {})),
-        scenario.sim_params(duration, start_paused=True, **(sim_params or {})))
-    pf = procs.start("smc_platform_controller", "platform_controller", params=pf_params)
-    arm = procs.start("smc_arm_controller", "arm_controller", params=arm_params)
+    pf_params, arm_params = controller_params(platform_law, arm_law, platform, arm)
+    *_, sim_params = scenario.stamped({}, {}, scenario.sim_params(
+        duration, start_paused=True, **(sim_params or {})))
+    pf, arm = controllers or start_controllers(procs, pf_params, arm_params)
     probe.wait_for_publishers("/cmd_vel", timeout=30.0)
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     sim = procs.start("mm_sim_bridge", "sim", params=sim_params)

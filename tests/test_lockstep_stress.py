@@ -13,7 +13,7 @@ import subprocess
 import time
 
 import pytest
-from loop import by_stamp, in_process, run_loop
+from loop import by_stamp, controller_params, in_process, run_loop, start_controllers
 from sim_helpers import t_of
 
 #: Stressed runs compared with the plain one.
@@ -69,15 +69,21 @@ def busy_loops():
 
 @pytest.mark.slow
 @pytest.mark.serial
-def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, tmp_path, busy_loops):
+def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, procs, tmp_path,
+                                                           busy_loops):
+    """The controllers are started once and kept (``procs``): each run starts a sim of its
+    own, and they start over on its clock going back, as a fresh start would
+    (test_sim_inprocess.py checks that in-process)."""
     from harness import ProcessGroup
+
+    controllers = start_controllers(procs, *controller_params())
 
     def one_run(k: int, retry: float, during) -> tuple[dict, dict, str, list[str]]:
         group = ProcessGroup(tmp_path / f"run{k}")
         try:
             # Stalls of one process may follow each other: the sim waits for them.
             sim, arm, pf, joints = run_loop(group, probe, DURATION, during=during, sim_params={
-                "lockstep_retry": retry, "lockstep_timeout": 10.0})
+                "lockstep_retry": retry, "lockstep_timeout": 10.0}, controllers=controllers)
             counts = re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1)
             seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
                            for m in states} for name, states in (("arm", arm), ("pf", pf))}
