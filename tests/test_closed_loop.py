@@ -8,7 +8,17 @@ import re
 
 import numpy as np
 import pytest
-from loop import BIG, by_stamp, held_up, in_process, last_ok, ok, run_loop
+from loop import (
+    BIG,
+    by_stamp,
+    controller_params,
+    held_up,
+    in_process,
+    last_ok,
+    ok,
+    run_loop,
+    start_controllers,
+)
 from sim_helpers import resume, t_of
 
 from mm_bringup import scenario
@@ -68,8 +78,11 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     the second publishes a state again whenever its answers take over 3 ms (the controllers
     answer those twice), and stops the sim and then the arm controller for 0.4 s each:
     longer than the controllers' state_timeout, so their watchdogs send safe outputs the sim
-    must not take for answers."""
+    must not take for answers. The controllers are the same processes in both runs (each run
+    a sim of its own): they start over on its clock going back, as fresh ones would."""
     from harness import ProcessGroup
+
+    controllers = start_controllers(procs, *controller_params())
 
     def stalls(sim, arm, joints, pf):   # both within the first 0.1 s of the run's 1 s
         held_up(probe, sim, 0.4)
@@ -81,7 +94,8 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
         group = ProcessGroup(tmp_path / f"run{k}")
         try:
             sim, arm, pf, joints = run_loop(group, probe, 1.0, during=during,
-                                            sim_params={"lockstep_retry": retry})
+                                            sim_params={"lockstep_retry": retry},
+                                            controllers=controllers)
             runs.append(by_stamp(list(joints)))
             outputs.append([{round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
                              for m in reversed(states)} for states in (arm, pf)])
@@ -107,18 +121,21 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     assert int(re.search(r"(\d+) steps over", counts[1]).group(1)) >= 2, counts[1]
 
 
-def test_lockstep_runs_with_the_stability_limits_are_deterministic(probe, tmp_path):
+def test_lockstep_runs_with_the_stability_limits_are_deterministic(procs, probe, tmp_path):
     """stability.enabled: the envelope follows the joint state older than each odometry, so
-    two runs are the same run bit for bit while the limits bind (the start from rest is a
-    ramp inside the margins)."""
+    two runs (the same controllers, a sim each) are the same run bit for bit while the limits
+    bind (the start from rest is a ramp inside the margins)."""
     from harness import ProcessGroup
 
+    limits = {"stability.enabled": True}
+    controllers = start_controllers(procs, *controller_params(platform=limits))
     runs, limited = [], []
     for k in range(2):
         group = ProcessGroup(tmp_path / f"run{k}")
         pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
         try:
-            *_, joints = run_loop(group, probe, 0.5, platform={"stability.enabled": True})
+            *_, joints = run_loop(group, probe, 0.5, platform=limits,
+                                  controllers=controllers)
             runs.append(by_stamp(list(joints)))
             limited.append(sum(1 for m in pf_states if m.status == 0 and m.saturated[0]
                                and abs(m.output[0]) < 1.49))

@@ -158,15 +158,15 @@ def test_the_driver_says_which_command_it_took_and_when():
 
 
 @pytest.mark.slow
-def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(probe,
+def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(procs, probe,
                                                                                 tmp_path):
     """Over DDS, three processes, REAL signals, the arm controller told of the drivers (its
     observer, its model of the drive on /cmd_vel: scenario.real_arm_params): the sim awaits
     /cmd_vel at the odometry's 50 Hz and the efforts at the joint states' 500 Hz (no
     timeout: run_loop asserts it), /odom and /ground_truth/odom at the same 51 stamps and
     /joint_states at 501 in 1 s; a second run with the sim and then the arm controller held
-    up 0.4 s each is the same run bit for bit."""
-    from loop import BIG, by_stamp, held_up, run_loop
+    up 0.4 s each (the same controllers, a sim of its own) is the same run bit for bit."""
+    from loop import BIG, by_stamp, controller_params, held_up, run_loop, start_controllers
 
     from harness import ProcessGroup
 
@@ -175,6 +175,7 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
         probe.spin(0.02)
         held_up(probe, arm, 0.4)
 
+    controllers = start_controllers(procs, *controller_params(arm=scenario.real_arm_params()))
     runs = []
     for k, during in enumerate((None, stalls)):
         group = ProcessGroup(tmp_path / f"run{k}")
@@ -183,7 +184,8 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
             truth = probe.subscribe("/ground_truth/odom", Odometry, qos=BIG)
             sim, arm_ok, _, joints = run_loop(group, probe, 1.0, during=during,
                                               sim_params=scenario.REAL_SIM,
-                                              arm=scenario.real_arm_params())
+                                              arm=scenario.real_arm_params(),
+                                              controllers=controllers)
             stamps = [sorted({round(t_of(m), 6) for m in msgs}) for msgs in (odom, truth)]
             assert stamps[0] == stamps[1] == [round(0.02 * i, 6) for i in range(51)]
             assert "lockstep timeouts" in sim.output()   # (0 of them: run_loop asserts)
