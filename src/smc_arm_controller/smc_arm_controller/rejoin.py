@@ -40,17 +40,18 @@ def blend_duration(h0: np.ndarray, v0: np.ndarray, acceleration: float,
                    shortest: float = 0.0) -> float:
     """The smallest ``T >= shortest`` whose R2 bound is within ``acceleration`` for every
     joint: the positive root of ``G2_MAX |h0| x^2 + F2_MAX |v0| x = acceleration``,
-    ``x = 1/T``, taken over the joints."""
-    a, b = G2_MAX * np.abs(h0), F2_MAX * np.abs(v0)
+    ``x = 1/T``, taken over the joints, as ``2 acceleration / (b + sqrt(b^2 + 4 a
+    acceleration))`` (the same root, without the cancellation of ``-b + sqrt(...)`` and, with
+    ``hypot``, without overflow for any finite state: a fuzzed 1e300 rad gives a long blend,
+    not an infinite one)."""
     T = shortest
-    for ai, bi in zip(a, b, strict=True):
-        if ai > 0.0:
-            x = (-bi + math.sqrt(bi * bi + 4.0 * ai * acceleration)) / (2.0 * ai)
-        elif bi > 0.0:
-            x = acceleration / bi
-        else:
+    for hi, vi in zip(h0.tolist(), v0.tolist(), strict=True):
+        a, b = G2_MAX * abs(hi), F2_MAX * abs(vi)
+        if a == 0.0 and b == 0.0:
             continue
-        T = max(T, 1.0 / x)
+        x = 2.0 * acceleration / (b + math.hypot(b, 2.0 * math.sqrt(a * acceleration)))
+        if x > 0.0:
+            T = max(T, 1.0 / x)
     return T
 
 
@@ -96,7 +97,7 @@ class Rejoin:
         s, T = tau / self.T, self.T
         g = (1.0 - 10.0 * s**3 + 15.0 * s**4 - 6.0 * s**5,
              (-30.0 * s**2 + 60.0 * s**3 - 30.0 * s**4) / T,
-             (-60.0 * s + 180.0 * s**2 - 120.0 * s**3) / T**2)
+             (-60.0 * s + 180.0 * s**2 - 120.0 * s**3) / T / T)
         f = ((s - 6.0 * s**3 + 8.0 * s**4 - 3.0 * s**5) * T,
              1.0 - 18.0 * s**2 + 32.0 * s**3 - 15.0 * s**4,
              (-36.0 * s + 96.0 * s**2 - 60.0 * s**3) / T)

@@ -1,5 +1,7 @@
 """The bounded return to the reference after a gap (eqs. R1-R2)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -85,3 +87,24 @@ def test_no_gap_no_blend_and_a_new_reference_cancels_it():
     never = Rejoin(gap=0.0, acceleration=2.0)
     d = ref.sample(5.0)
     assert never.apply(5.0, 10.0, q, q, d) is d and never.count == 0
+
+
+def test_a_finite_state_however_far_gives_a_finite_blend_without_overflow():
+    """A fuzzed state (1e300 rad, 1e300 rad/s) far from the reference: a long blend, its
+    reference finite, no floating-point overflow (numpy warned of one on each of two lines,
+    and ``-b + sqrt(b^2 + ...)`` lost every digit well before that)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        T = blend_duration(np.array([1e300, 0.1]), np.array([0.0, 1e300]), 2.0)
+        assert math.isfinite(T) and T > 1e100
+        r = Rejoin(gap=0.05, acceleration=2.0)
+        desired = (np.zeros(2), np.zeros(2), np.zeros(2))
+        r.start(0.0, np.array([1e300, 0.1]), np.array([0.0, 1e300]), desired)
+        out = r.apply(1.0, 0.001, np.zeros(2), np.zeros(2), desired)
+        assert all(np.all(np.isfinite(v)) for v in out)
+    # where -b + sqrt(b^2 + 4 a c) cancels: the root to 1e-12 relative
+    a, b = G2_MAX * 1e-9, F2_MAX * 1e3
+    x = 1.0 / blend_duration(np.array([1e-9]), np.array([1e3]), 2.0)
+    assert abs(a * x * x + b * x - 2.0) < 1e-12 * 2.0
