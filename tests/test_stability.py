@@ -284,6 +284,7 @@ def test_a_malformed_joint_state_is_named_and_the_one_before_it_used(make_node):
         assert np.array_equal(*centres)
 
 
+@pytest.mark.slow
 def test_a_hard_stop_with_the_arm_leaning_forward(make_node):
     """The base on a line at 1.5 m/s with the arm leaning forward (braking margin 1.71 m/s^2),
     told to stop at 3 s (the reference switched to hold): without the margins it brakes at

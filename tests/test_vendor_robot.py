@@ -139,6 +139,7 @@ def test_the_drive_reads_each_wheels_rim_as_the_simulator_rolls_it(vendor):
             world.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0.0, 1e-9])
 def test_the_vendor_robot_drives_on_its_found_casters(vendor, seed):
     """Open loop: 0.5 m/s, then a circle at 0.5 rad/s: the base follows (the issue's fourth
@@ -156,6 +157,7 @@ def test_the_vendor_robot_drives_on_its_found_casters(vendor, seed):
         world.close()
 
 
+@pytest.mark.slow
 def test_casters_added_by_hand_beside_the_mesh_feet_roll(vendor):
     """The issue's fourth trial: sphere casters added under the feet, level with the wheels,
     and named. The base's hull touches the ground at its feet too: before, it was no
