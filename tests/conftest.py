@@ -103,6 +103,19 @@ def iiwa_urdf(iiwa_source) -> str:
 
 
 @pytest.fixture
+def vendor(tmp_path, monkeypatch) -> Path:
+    """The vendor-style robot (tests/vendor_robot.py) installed as a vendor's description
+    package, its meshes found by ``package://vendor_mm_description/...`` through
+    AMENT_PREFIX_PATH (in this process and in the processes it starts): its URDF's path."""
+    import vendor_robot as vr
+
+    path = vr.install(tmp_path)
+    monkeypatch.setenv("AMENT_PREFIX_PATH",
+                       f"{tmp_path}{os.pathsep}{os.environ.get('AMENT_PREFIX_PATH', '')}")
+    return path
+
+
+@pytest.fixture
 def procs(tmp_path):
     """Start installed executables; every one still running is stopped at teardown."""
     from harness import ProcessGroup

@@ -129,10 +129,9 @@ def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm"
     from inprocess import closed_loop
     from rclpy.serialization import deserialize_message
 
-    pf_params, arm_params, sim_params = scenario.stamped(
-        scenario.platform_params(platform_law, **(platform or {})),
-        scenario.arm_params(arm_law, **(arm or {})),
-        scenario.sim_params(duration, **(sim_params or {})))
+    pf_params, arm_params = controller_params(platform_law, arm_law, platform, arm)
+    *_, sim_params = scenario.stamped({}, {}, scenario.sim_params(duration,
+                                                                  **(sim_params or {})))
     types = {"/arm_controller/state": SlidingModeState,
              "/platform_controller/state": SlidingModeState, "/joint_states": JointState}
     with closed_loop(sim_params, pf_params, arm_params, duration, keep=tuple(types)) as (

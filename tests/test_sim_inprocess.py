@@ -239,7 +239,7 @@ def test_the_sim_says_when_it_is_paused_and_resumed(make_node):
     assert n.log.count("sim: paused at t = 0.000 s (~/pause)", "info") == 1
 
 
-def _robot_params(robot: str, tmp_path, monkeypatch) -> tuple[dict, dict, dict, tuple]:
+def _robot_params(robot: str, request) -> tuple[dict, dict, dict, tuple]:
     """(sim, platform, arm) parameters of the paper scenario or the vendor-style robot's
     circle (tests/vendor_robot.py, its URDF to both controllers), and who gets the URDF."""
     from mm_bringup import scenario
@@ -248,23 +248,18 @@ def _robot_params(robot: str, tmp_path, monkeypatch) -> tuple[dict, dict, dict, 
         pf, arm, sim = scenario.stamped(scenario.platform_params(), scenario.arm_params(),
                                         scenario.sim_params(0.0))
         return sim, pf, arm, ("platform",)
-    import os
-
     import vendor_robot as vr
 
-    urdf = vr.install(tmp_path)
-    monkeypatch.setenv("AMENT_PREFIX_PATH",
-                       f"{tmp_path}{os.pathsep}{os.environ.get('AMENT_PREFIX_PATH', '')}")
     pf, arm, sim = scenario.stamped(
         vr.platform_params(**{"reference.type": "circle", "initial_error": [0.3, 0.0, 0.3],
                               "stability.arm_joints": list(vr.ARM)}),
-        vr.arm_params(**{"reference.type": "hold"}), vr.sim_params(urdf, mode="lockstep"))
+        vr.arm_params(**{"reference.type": "hold"}),
+        vr.sim_params(request.getfixturevalue("vendor"), mode="lockstep"))
     return sim, pf, arm, ("platform", "arm")
 
 
 @pytest.mark.parametrize("robot", ["paper", "vendor"])
-def test_after_a_sim_reset_the_same_nodes_run_the_fresh_run_bit_for_bit(robot, tmp_path,
-                                                                        monkeypatch):
+def test_after_a_sim_reset_the_same_nodes_run_the_fresh_run_bit_for_bit(robot, request):
     """The sim reset (``~/reset``) 0.4 s into a run, the controllers going on: each sees its
     input time go back (one warning) and starts over, and the 0.3 s after the reset are the
     first 0.3 s bit for bit (every state of the sim), as if all three had been started anew:
@@ -278,7 +273,7 @@ def test_after_a_sim_reset_the_same_nodes_run_the_fresh_run_bit_for_bit(robot, t
     from smc_arm_controller.node import ArmControllerNode
     from smc_platform_controller.node import PlatformControllerNode
 
-    sim_p, pf_p, arm_p, describe = _robot_params(robot, tmp_path, monkeypatch)
+    sim_p, pf_p, arm_p, describe = _robot_params(robot, request)
     nodes = [TestableNode(SimNode, sim_p), TestableNode(PlatformControllerNode, pf_p),
              TestableNode(ArmControllerNode, arm_p)]
     try:

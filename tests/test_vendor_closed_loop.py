@@ -10,7 +10,6 @@ no process starts and no middleware."""
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -63,16 +62,6 @@ def streams(messages: dict) -> dict:
             seen.setdefault(round(t_of(m), 6), values(topic, m))
         out[topic] = seen
     return out
-
-
-@pytest.fixture
-def vendor(tmp_path, monkeypatch):
-    """The robot installed as a vendor's description package (its meshes found through
-    AMENT_PREFIX_PATH, in this process and in the processes it starts)."""
-    urdf = vr.install(tmp_path)
-    monkeypatch.setenv("AMENT_PREFIX_PATH",
-                       f"{tmp_path}{os.pathsep}{os.environ.get('AMENT_PREFIX_PATH', '')}")
-    return urdf
 
 
 def in_process(urdf, rate: float, duration: float, start: float = 0.0) -> tuple[dict, dict]:

@@ -5,7 +5,6 @@ the same contacts in the simulator and in the stability model."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -21,16 +20,6 @@ from mm_sim_bridge.world import World, WorldConfig
 from smc_platform_controller.stability import StabilityModel
 
 WHEELS = [*vr.LEFT, *vr.RIGHT]
-
-
-@pytest.fixture
-def vendor(tmp_path, monkeypatch) -> Path:
-    """The robot installed as a vendor's description package (its meshes found by
-    ``package://vendor_mm_description/...`` through AMENT_PREFIX_PATH)."""
-    path = vr.install(tmp_path)
-    monkeypatch.setenv("AMENT_PREFIX_PATH",
-                       f"{tmp_path}{os.pathsep}{os.environ.get('AMENT_PREFIX_PATH', '')}")
-    return path
 
 
 def _world(path: Path, sim_extra: dict | None = None, **config) -> World:
