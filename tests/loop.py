@@ -1,9 +1,11 @@
-"""The paper scenario closed over DDS in lockstep (sim, platform_controller, arm_controller as
-three processes), shared by the closed-loop tests and the lockstep stress test."""
+"""The paper scenario (or another robot's, by its parameters) closed over DDS in lockstep (sim,
+platform_controller, arm_controller as three processes) and in-process, shared by the
+closed-loop tests and the lockstep stress test."""
 
 from __future__ import annotations
 
 import signal
+from collections.abc import Sequence
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -27,14 +29,14 @@ def last_ok(states):
     return next((s for s in reversed(states) if s.status == SlidingModeState.STATUS_OK), None)
 
 
-def controller_params(platform_law: str = "smc", arm_law: str = "ntsm",
-                      platform: dict | None = None, arm: dict | None = None
-                      ) -> tuple[dict, dict]:
-    """The controllers' parameters of :func:`run_loop` (stamped, as the demo's)."""
-    pf_params, arm_params, _ = scenario.stamped(
-        scenario.platform_params(platform_law, **(platform or {})),
-        scenario.arm_params(arm_law, **(arm or {})), {})
-    return pf_params, arm_params
+def paper_params(duration: float = 0.0, platform_law: str = "smc", arm_law: str = "ntsm",
+                 sim: dict | None = None, platform: dict | None = None,
+                 arm: dict | None = None) -> tuple[dict, dict, dict]:
+    """The paper scenario's (platform, arm, sim) parameters, the commands stamped (as the demo
+    runs them); ``sim``, ``platform``, ``arm``: more parameters of each."""
+    return scenario.stamped(scenario.platform_params(platform_law, **(platform or {})),
+                            scenario.arm_params(arm_law, **(arm or {})),
+                            scenario.sim_params(duration, **(sim or {})))
 
 
 def start_controllers(procs, pf_params: dict, arm_params: dict) -> tuple:
@@ -45,18 +47,22 @@ def start_controllers(procs, pf_params: dict, arm_params: dict) -> tuple:
 
 def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
              sim_params: dict | None = None, during=None, platform: dict | None = None,
-             arm: dict | None = None, controllers: tuple | None = None):
+             arm: dict | None = None, controllers: tuple | None = None,
+             params: tuple | None = None, recorded: Sequence[str] = ()):
     """The three processes in lockstep for ``duration``, their commands stamped (as the
     demo's); ``during(sim, arm, joints, pf)`` runs while they do; ``platform``, ``arm``: more
     parameters of the controllers. ``controllers``: the ``(platform, arm)`` processes of an
     earlier run of the same parameters, kept (the sim restarts; the controllers start over on
-    its clock going back, as a fresh start would), else both are started in ``procs``."""
+    its clock going back, as a fresh start would), else both are started in ``procs``.
+    ``params``: the three nodes' parameters (:func:`paper_params`' order) instead of the
+    paper scenario's; ``recorded``: the command topics this probe subscribed to already,
+    their writers then matched to it too before the run starts (it records every step)."""
     arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
-    pf_params, arm_params = controller_params(platform_law, arm_law, platform, arm)
-    *_, sim_params = scenario.stamped({}, {}, scenario.sim_params(
-        duration, start_paused=True, **(sim_params or {})))
+    pf_params, arm_params, sim_params = params or paper_params(
+        duration, platform_law, arm_law, sim_params, platform, arm)
+    sim_params = {**sim_params, "start_paused": True}
     pf, arm = controllers or start_controllers(procs, pf_params, arm_params)
     probe.wait_for_publishers("/cmd_vel", timeout=30.0)
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
@@ -65,7 +71,7 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     # matched this probe and the arm controller, so the probe records every step.
     probe.wait_for_publishers("/joint_states", timeout=30.0)
     probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
-    readers = 3 if (platform or {}).get("stability.enabled", True) else 2
+    readers = 3 if pf_params.get("stability.enabled", True) else 2
     probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0)
                      >= readers, 30.0, "the sim's /joint_states matched to its readers")
     if readers == 3:
@@ -79,11 +85,14 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
         probe.wait_until(lambda: URDF_TAKEN in arm.output(), 30.0, "the arm's URDF model")
 
     _, writers = connections(pf_params, arm_params, sim_params)
-    wanted = [(p, t, writers[w][t] - 1)   # no recorder here
+    wanted = [(p, t, writers[w][t] - (t not in recorded))   # this probe: the recorder's place
               for p, w, t in ((sim, "sim", "/odom"), (pf, "platform", "/cmd_vel"),
-                              (sim, "sim", "/cmd_vel_out")) if t in writers[w]]
+                              (sim, "sim", "/cmd_vel_out"),
+                              (arm, "arm", "/effort_controller/commands"))
+              if t in writers[w]]
     probe.wait_until(lambda: all(matched_subscribers(p.output()).get(t, 0) >= n
-                                 for p, t, n in wanted), 30.0, "the base-motion inputs matched")
+                                 for p, t, n in wanted), 30.0,
+                     "the base-motion inputs and the recorded commands matched")
     resume(probe)
     if during is not None:
         during(sim, arm, joints, pf)
@@ -129,9 +138,8 @@ def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm"
     from inprocess import closed_loop
     from rclpy.serialization import deserialize_message
 
-    pf_params, arm_params = controller_params(platform_law, arm_law, platform, arm)
-    *_, sim_params = scenario.stamped({}, {}, scenario.sim_params(duration,
-                                                                  **(sim_params or {})))
+    pf_params, arm_params, sim_params = paper_params(duration, platform_law, arm_law,
+                                                     sim_params, platform, arm)
     types = {"/arm_controller/state": SlidingModeState,
              "/platform_controller/state": SlidingModeState, "/joint_states": JointState}
     with closed_loop(sim_params, pf_params, arm_params, duration, keep=tuple(types)) as (

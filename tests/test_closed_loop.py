@@ -11,11 +11,11 @@ import pytest
 from loop import (
     BIG,
     by_stamp,
-    controller_params,
     held_up,
     in_process,
     last_ok,
     ok,
+    paper_params,
     run_loop,
     start_controllers,
 )
@@ -82,7 +82,7 @@ def test_lockstep_runs_are_deterministic(procs, probe, tmp_path):
     a sim of its own): they start over on its clock going back, as fresh ones would."""
     from harness import ProcessGroup
 
-    controllers = start_controllers(procs, *controller_params())
+    controllers = start_controllers(procs, *paper_params()[:2])
 
     def stalls(sim, arm, joints, pf):   # both within the first 0.1 s of the run's 1 s
         held_up(probe, sim, 0.4)
@@ -128,7 +128,7 @@ def test_lockstep_runs_with_the_stability_limits_are_deterministic(procs, probe,
     from harness import ProcessGroup
 
     limits = {"stability.enabled": True}
-    controllers = start_controllers(procs, *controller_params(platform=limits))
+    controllers = start_controllers(procs, *paper_params(platform=limits)[:2])
     runs, limited = [], []
     for k in range(2):
         group = ProcessGroup(tmp_path / f"run{k}")

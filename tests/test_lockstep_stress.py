@@ -13,7 +13,7 @@ import subprocess
 import time
 
 import pytest
-from loop import by_stamp, controller_params, in_process, run_loop, start_controllers
+from loop import by_stamp, in_process, paper_params, run_loop, start_controllers
 from sim_helpers import t_of
 
 #: Stressed runs compared with the plain one.
@@ -76,7 +76,7 @@ def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, procs, tmp_pa
     (test_sim_inprocess.py checks that in-process)."""
     from harness import ProcessGroup
 
-    controllers = start_controllers(procs, *controller_params())
+    controllers = start_controllers(procs, *paper_params()[:2])
 
     def one_run(k: int, retry: float, during) -> tuple[dict, dict, str, list[str]]:
         group = ProcessGroup(tmp_path / f"run{k}")

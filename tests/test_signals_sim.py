@@ -166,7 +166,7 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
     timeout: run_loop asserts it), /odom and /ground_truth/odom at the same 51 stamps and
     /joint_states at 501 in 1 s; a second run with the sim and then the arm controller held
     up 0.4 s each (the same controllers, a sim of its own) is the same run bit for bit."""
-    from loop import BIG, by_stamp, controller_params, held_up, run_loop, start_controllers
+    from loop import BIG, by_stamp, held_up, paper_params, run_loop, start_controllers
 
     from harness import ProcessGroup
 
@@ -175,7 +175,7 @@ def test_lockstep_on_real_signals_awaits_each_answer_at_its_rate_and_is_one_run(
         probe.spin(0.02)
         held_up(probe, arm, 0.4)
 
-    controllers = start_controllers(procs, *controller_params(arm=scenario.real_arm_params()))
+    controllers = start_controllers(procs, *paper_params(arm=scenario.real_arm_params())[:2])
     runs = []
     for k, during in enumerate((None, stalls)):
         group = ProcessGroup(tmp_path / f"run{k}")

@@ -239,25 +239,6 @@ def test_the_sim_says_when_it_is_paused_and_resumed(make_node):
     assert n.log.count("sim: paused at t = 0.000 s (~/pause)", "info") == 1
 
 
-def _robot_params(robot: str, request) -> tuple[dict, dict, dict, tuple]:
-    """(sim, platform, arm) parameters of the paper scenario or the vendor-style robot's
-    circle (tests/vendor_robot.py, its URDF to both controllers), and who gets the URDF."""
-    from mm_bringup import scenario
-
-    if robot == "paper":
-        pf, arm, sim = scenario.stamped(scenario.platform_params(), scenario.arm_params(),
-                                        scenario.sim_params(0.0))
-        return sim, pf, arm, ("platform",)
-    import vendor_robot as vr
-
-    pf, arm, sim = scenario.stamped(
-        vr.platform_params(**{"reference.type": "circle", "initial_error": [0.3, 0.0, 0.3],
-                              "stability.arm_joints": list(vr.ARM)}),
-        vr.arm_params(**{"reference.type": "hold"}),
-        vr.sim_params(request.getfixturevalue("vendor"), mode="lockstep"))
-    return sim, pf, arm, ("platform", "arm")
-
-
 @pytest.mark.parametrize("robot", ["paper", "vendor"])
 def test_after_a_sim_reset_the_same_nodes_run_the_fresh_run_bit_for_bit(robot, request):
     """The sim reset (``~/reset``) 0.4 s into a run, the controllers going on: each sees its
@@ -265,38 +246,34 @@ def test_after_a_sim_reset_the_same_nodes_run_the_fresh_run_bit_for_bit(robot, r
     first 0.3 s bit for bit (every state of the sim), as if all three had been started anew:
     trials can run on the same processes. Before the platform's limits started over too, the
     first command after a reset was limited by the old run's last envelope (the arm's pose
-    then) and the runs parted at the second step."""
+    then) and the runs parted at the second step. The paper scenario, and the vendor-style
+    robot's circle (its URDF to both controllers)."""
+    from inprocess import closed_loop
+    from loop import paper_params
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import String
 
-    from smc_arm_controller.node import ArmControllerNode
-    from smc_platform_controller.node import PlatformControllerNode
+    if robot == "paper":
+        (pf, arm, sim), describe = paper_params(), ("platform",)
+    else:
+        import vendor_robot as vr
 
-    sim_p, pf_p, arm_p, describe = _robot_params(robot, request)
-    nodes = [TestableNode(SimNode, sim_p), TestableNode(PlatformControllerNode, pf_p),
-             TestableNode(ArmControllerNode, arm_p)]
-    try:
-        sim, pf, arm = nodes
-        for name, node in (("platform", pf), ("arm", arm)):
-            if name in describe:
-                node.feed("/robot_description", String(data=sim.node.world.urdf))
+        (pf, arm, sim), describe = (vr.circle_params(request.getfixturevalue("vendor")),
+                                    ("platform", "arm"))
 
-        def states(steps: int) -> list[tuple]:
-            loop = InProcessLoop(*nodes, keep=("/joint_states",))
-            for _ in range(steps):
-                assert loop.step() is None, sim.log.lines
-            msgs = [deserialize_message(m, JointState) if isinstance(m, bytes) else m
-                    for m in loop.kept["/joint_states"]]
-            return [(m.header.stamp.sec, m.header.stamp.nanosec, tuple(m.position),
-                     tuple(m.velocity)) for m in msgs]
+    def states(kept: list) -> list[tuple]:
+        msgs = [deserialize_message(m, JointState) if isinstance(m, bytes) else m
+                for m in kept]
+        kept.clear()
+        return [(m.header.stamp.sec, m.header.stamp.nanosec, tuple(m.position),
+                 tuple(m.velocity)) for m in msgs]
 
-        first = states(400)[:300]
-        sim.node.reset_world()
-        again = states(300)
-        assert again == first
-        for node in (pf, arm):
+    with closed_loop(sim, pf, arm, 0.4, keep=("/joint_states",), describe=describe) as (
+            s, p, a, loop):
+        first = states(loop.kept["/joint_states"])[:300]
+        s.node.reset_world()
+        for _ in range(300):
+            assert loop.step() is None, s.log.lines
+        assert states(loop.kept["/joint_states"]) == first
+        for node in (p, a):
             assert node.log.count("input time went backwards", "warning") == 1
-    finally:
-        for n in nodes:
-            n.close()

@@ -16,13 +16,11 @@ import pytest
 import vendor_robot as vr
 from geometry_msgs.msg import TwistStamped
 from inprocess import closed_loop
-from loop import BIG, by_stamp, ok
+from loop import BIG, by_stamp, ok, run_loop
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from sim_helpers import resume, t_of
+from sim_helpers import t_of
 
-from mm_bringup import scenario
-from mm_bringup.demo import URDF_TAKEN, connections, matched_subscribers
 from mm_interfaces.msg import SlidingModeState
 
 pytestmark = pytest.mark.slow
@@ -31,19 +29,6 @@ pytestmark = pytest.mark.slow
 #: base commands, the efforts.
 STREAMS = {"/joint_states": JointState, "/cmd_vel": TwistStamped,
            "/effort_controller/commands": JointState}
-
-
-def vendor_params(urdf, rate: float, duration: float, start: float = 0.0, **sim) -> tuple:
-    """(platform, arm, sim) parameters: the circle v_r = omega_r = ``rate`` from the initial
-    error (0.3, 0, 0.3), the arm holding its zero pose, the start moved by ``start`` [m]."""
-    return scenario.stamped(
-        vr.platform_params(**{"law": "smc", "reference.type": "circle",
-                              "reference.v_r": rate, "reference.omega_r": rate,
-                              "initial_error": [0.3, 0.0, 0.3],
-                              "stability.arm_joints": list(vr.ARM)}),
-        vr.arm_params(**{"reference.type": "hold"}),
-        vr.sim_params(urdf, mode="lockstep", duration=duration,
-                      initial_pose=[start, 0.0, 0.0], **sim))
 
 
 def streams(messages: dict) -> dict:
@@ -69,7 +54,7 @@ def in_process(urdf, rate: float, duration: float, start: float = 0.0) -> tuple[
     |e| and when it came within 0.05 for good, the arm's max |e| after 2 s, each arm joint's
     saturated share) and its streams (:func:`streams`)."""
     topics = ("/arm_controller/state", "/platform_controller/state", *STREAMS)
-    pf_params, arm_params, sim_params = vendor_params(urdf, rate, duration, start)
+    pf_params, arm_params, sim_params = vr.circle_params(urdf, rate, duration, start)
     with closed_loop(sim_params, pf_params, arm_params, duration, keep=topics,
                      describe=("platform", "arm")) as (sim, _, _, loop):
         tilt = sim.node.world.max_tilt[0]
@@ -96,28 +81,10 @@ def test_over_dds_the_vendor_robots_loop_is_the_in_process_loop_bit_for_bit(proc
     the wheels' speeds to the platform's S9 in /joint_states) for 1 s at rate 1: every state,
     base command and effort the in-process loop's, bit for bit."""
     duration = 1.0
-    got = {t: probe.subscribe(t, m, qos=BIG) for t, m in STREAMS.items()}
-    pf_params, arm_params, sim_params = vendor_params(vendor, 1.0, duration,
-                                                      start_paused=True)
-    pf = procs.start("smc_platform_controller", "platform_controller", params=pf_params)
-    arm = procs.start("smc_arm_controller", "arm_controller", params=arm_params)
-    probe.wait_for_publishers("/cmd_vel", timeout=30.0)
-    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
-    sim = procs.start("mm_sim_bridge", "sim", params=sim_params)
-    probe.wait_for_publishers("/joint_states", timeout=30.0)
-    probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0) >= 3,
-                     30.0, "the sim's /joint_states matched to its readers")
-    probe.wait_until(lambda: "stability: the base's motion kept within" in pf.output(), 30.0,
-                     "the platform controller's arm-torque bound")
-    probe.wait_until(lambda: URDF_TAKEN in arm.output(), 30.0, "the arm's URDF model")
-    _, writers = connections(pf_params, arm_params, sim_params)   # the probe: the recorder's
-    wanted = ((sim, "sim", "/joint_states"), (pf, "platform", "/cmd_vel"),   # place
-              (arm, "arm", "/effort_controller/commands"))
-    probe.wait_until(lambda: all(matched_subscribers(p.output()).get(t, 0) >= writers[w][t]
-                                 for p, w, t in wanted), 30.0, "every stream's writer matched")
-    resume(probe)
-    probe.wait_until(lambda: not sim.alive(), 120.0, "the end of the run")
-    assert sim.wait(timeout=5.0) == 0, sim.output()
+    got = {t: probe.subscribe(t, m, qos=BIG) for t, m in STREAMS.items()
+           if t != "/joint_states"}   # (run_loop records the states)
+    *_, got["/joint_states"] = run_loop(procs, probe, duration, recorded=tuple(got),
+                                        params=vr.circle_params(vendor, 1.0, duration))
     probe.wait_until(lambda: all(m and t_of(m[-1]) >= duration - 1e-3 for m in got.values()),
                      30.0, "the last step's messages")
     dds = streams(got)

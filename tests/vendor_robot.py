@@ -223,3 +223,20 @@ def platform_params(**extra) -> dict:
 def arm_params(**extra) -> dict:
     """The arm controller's: the arm joints, the URDF's model, NTSM holding the zero pose."""
     return {"joints": list(ARM), "model": "pinocchio", "law": "ntsm", **extra}
+
+
+def circle_params(path, rate: float = 1.0, duration: float = 0.0, start: float = 0.0,
+                  **sim) -> tuple[dict, dict, dict]:
+    """The (platform, arm, sim) parameters of a lockstep run, the commands stamped (as the
+    demo runs them): the platform on the circle v_r = omega_r = ``rate`` from the initial
+    error (0.3, 0, 0.3), smc, the arm holding its zero pose, the start moved by ``start``
+    [m]; ``sim``: more of the sim's."""
+    from mm_bringup import scenario
+
+    return scenario.stamped(
+        platform_params(**{"law": "smc", "reference.type": "circle", "reference.v_r": rate,
+                           "reference.omega_r": rate, "initial_error": [0.3, 0.0, 0.3],
+                           "stability.arm_joints": list(ARM)}),
+        arm_params(**{"reference.type": "hold"}),
+        sim_params(path, mode="lockstep", duration=duration, initial_pose=[start, 0.0, 0.0],
+                   **sim))

@@ -11,9 +11,8 @@ commands and the driver's limit the pulses are known ahead:
     s_L = v - omega d / 2,   s_R = v + omega d / 2   (each side's rim speed, eq. 7)      (B1)
     s'  = clip((s* - s) / dt, -A, A)                  (s* the command acting then)       (B2)
     a command the driver took at t_c acts from t_c + delay                               (B3)
-    (v, omega) = ((s_L + s_R) / 2, (s_R - s_L) / d) (eqs. 3-4),   a = mean of (v', omega')
-    over the
-    coming interval [t, t + h]                                                           (B4)
+    (v, omega) = ((s_L + s_R) / 2, (s_R - s_L) / d)   (eqs. 3-4),
+    a = mean of (v', omega') over the coming interval [t, t + h]                         (B4)
 
 (eqs. 1-7 by :func:`smc_core.functions.wheel_speeds` and ``body_velocity`` at a unit radius).
 

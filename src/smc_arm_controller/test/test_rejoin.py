@@ -91,8 +91,9 @@ def test_no_gap_no_blend_and_a_new_reference_cancels_it():
 
 def test_a_finite_state_however_far_gives_a_finite_blend_without_overflow():
     """A fuzzed state (1e300 rad, 1e300 rad/s) far from the reference: a long blend, its
-    reference finite, no floating-point overflow (numpy warned of one on each of two lines,
-    and ``-b + sqrt(b^2 + ...)`` lost every digit well before that)."""
+    reference finite, no floating-point overflow (numpy warned of one on each of two lines).
+    And where ``-b + sqrt(b^2 + 4 a c)`` cancels (a = G2 1e-9, b = F2 1e3) the root is exact:
+    that form's residual was 0.017 of c = 2, two digits kept of sixteen."""
     import warnings
 
     with warnings.catch_warnings():
