@@ -21,7 +21,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray
 
-from harness import ProcessGroup
+from harness import ProcessGroup, udp_only
 from mm_bag.record import import_type
 from mm_bag.writer import SEPARATOR, BagWriter, QosOffer, TopicInfo
 from smc_core import metrics
@@ -244,9 +244,10 @@ def test_signal_during_recording_leaves_a_valid_summarized_file(procs, probe, tm
 
 
 def _recording(procs, probe, bag: Path, *args: str):
-    """A recorder of /rec_test into ``bag``, subscribed and matched to the probe's publisher."""
+    """A recorder of /rec_test into ``bag``, subscribed and matched to the probe's publisher
+    (over UDP: the tests kill it, :func:`harness.udp_only`)."""
     rec = procs.start("mm_bag", "record", ros_args=False,
-                      args=["-o", str(bag), *args, "/rec_test"])
+                      args=["-o", str(bag), *args, "/rec_test"], env=udp_only(procs.workdir))
     pub = probe.publisher("/rec_test", Float64MultiArray)
     probe.wait_until(lambda: "recording /rec_test" in rec.output(), 30.0, "recorder subscribed")
     probe.wait_for_subscribers("/rec_test", timeout=30.0)

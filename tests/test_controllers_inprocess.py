@@ -262,6 +262,20 @@ def test_no_state_input_at_all_is_one_warning_naming_the_topic(make_node, cls, t
                        "name and the remappings", "warning") == 1
 
 
+def test_publishers_whose_messages_never_arrive_are_one_warning_naming_the_cases(make_node):
+    """Matched publishers but no message after 5 s: a QoS or type mismatch (logged above it),
+    or a node restarted after a crash that Fast DDS's shared memory leaves unserved."""
+    n = make_node(PlatformControllerNode)
+    n.node.count_publishers = lambda topic: 1   # (no middleware in-process: the graph's answer)
+    n.watchdog(5.1)
+    n.watchdog(10.0)
+    assert n.log.count("no state input after 5 s: 1 publisher(s) on /odom but no message "
+                       "arrived (see the QoS and type lines above, if any; a node restarted "
+                       "after a crash can match its publishers and get nothing over Fast "
+                       "DDS's shared memory until they restart too: docs/safety.md); nothing "
+                       "is commanded until it comes", "warning") == 1
+
+
 def test_an_integer_for_a_float_parameter_is_taken_at_run_time_as_at_start(make_node):
     """``ros2 param set /platform_controller limits.v_max 1`` sends an integer: taken as 1.0,
     as ``-p limits.v_max:=1`` is at start-up; so is an integer array for a float list. An

@@ -18,6 +18,7 @@ from sim_helpers import publish_until, resume, t_of
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from harness import udp_only
 from mm_bringup import scenario
 from mm_interfaces.msg import PlatformReference, SlidingModeState
 from smc_arm_controller.rollout import PAPER_Q0
@@ -48,8 +49,9 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     odoms = probe.subscribe("/odom", Odometry, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
+    udp = udp_only(procs.workdir)   # the killed controller and its restart (harness.udp_only)
     platform = procs.start("smc_platform_controller", "platform_controller",
-                           params=scenario.platform_params())
+                           params=scenario.platform_params(), env=udp)
     # The arm holds a set-point: the paper's arm reference (t cos t on joint 3) swings link 3
     # ever wider, and from t ~ 4 s its reaction makes the wheels slip (README, known
     # limitations); this test is about the platform controller's kill and restart.
@@ -88,7 +90,8 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     resume(probe, paused=True)
     n_states = len(pf_states)
     restarted = procs.start("smc_platform_controller", "platform_controller",
-                            params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]))
+                            params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]),
+                            env=udp)
     probe.wait_for_output_match(restarted, ["/platform_controller/state"])
     resume(probe)
     probe.wait_until(lambda: len(pf_states) > n_states + 5000, 120.0, "new controller steps")
@@ -111,7 +114,9 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
 def test_killed_arm_controller_zeroes_the_torque_and_a_restart_resumes(procs, probe):
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
     states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
-    arm = procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params())
+    udp = udp_only(procs.workdir)   # the killed controller and its restart (harness.udp_only)
+    arm = procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params(),
+                      env=udp)
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
     sim = procs.start("mm_sim_bridge", "sim", params=scenario.sim_params(
         0.0, fixed_base=True, lockstep_topics=["/effort_controller/commands"],
@@ -127,7 +132,7 @@ def test_killed_arm_controller_zeroes_the_torque_and_a_restart_resumes(procs, pr
     resume(probe, paused=True)
     n = len(states)
     restarted = procs.start("smc_arm_controller", "arm_controller",
-                            params=scenario.arm_params())
+                            params=scenario.arm_params(), env=udp)
     probe.wait_for_output_match(restarted, ["/effort_controller/commands", "/arm_controller/state"])
     resume(probe)
     probe.wait_until(lambda: len(states) > n + 200 and

@@ -15,6 +15,7 @@ import time
 import rclpy
 from std_msgs.msg import Float64MultiArray
 
+from harness import udp_only
 from smc_ros.qos import COMMAND_PUB
 from smc_ros.topics import FLUSH_TIMEOUT, flush_publishers
 
@@ -40,11 +41,11 @@ class Warnings:
         self.lines.append(line)
 
 
-def test_the_flush_waits_for_a_live_reader_and_bounds_a_frozen_one(probe):
+def test_the_flush_waits_for_a_live_reader_and_bounds_a_frozen_one(probe, tmp_path):
     assert FLUSH_TIMEOUT < 5.0   # inside ros2 launch's sigterm_timeout
     node = rclpy.create_node("flush_writer", context=probe.context)   # only its publisher
     reader = subprocess.Popen([sys.executable, "-c", READER], stdout=subprocess.PIPE,
-                              text=True, env=os.environ.copy())
+                              text=True, env=os.environ | udp_only(tmp_path))   # it is killed
     try:
         assert reader.stdout.readline().strip() == "ready"
         pub = node.create_publisher(Float64MultiArray, "/flush_test", COMMAND_PUB)

@@ -6,7 +6,7 @@ import signal
 import sys
 import time
 
-from harness import wait_until
+from harness import udp_only, wait_until
 from mm_bringup.procs import NodeProcess
 
 # Counts the SIGINTs it gets during a 0.5 s graceful stop, then exits 0.
@@ -51,3 +51,32 @@ def test_stop_alone_sends_sigint_and_escalates_after_the_timeout(procs):
     t0 = time.monotonic()
     assert q.stop(timeout=0.2) == -signal.SIGTERM   # still stopping after 0.2 s: SIGTERM
     assert 0.2 <= time.monotonic() - t0 < 5.0
+
+
+# A node that says when its participant is up, then waits to be stopped.
+NODE = """
+import rclpy, time
+rclpy.init()
+node = rclpy.create_node("udp_only_check")
+print("up", flush=True)
+time.sleep(30)
+"""
+
+
+def _shm_ports(pid: int) -> set[str]:
+    """The Fast DDS shared-memory ports a process has mapped (its own, alone in the domain)."""
+    with open(f"/proc/{pid}/maps") as f:
+        return {line.split()[-1] for line in f if "/dev/shm/fastrtps_port" in line}
+
+
+def test_a_process_started_udp_only_reads_from_no_shared_memory_port(procs):
+    """The processes the tests kill run with :func:`harness.udp_only`: with the default
+    profile a node alone in the domain opens its own port (the check can fail), with
+    ``udp_only`` none."""
+    seen = {}
+    for label, env in (("default", None), ("udp_only", udp_only(procs.workdir))):
+        p = procs.start_command([sys.executable, "-c", NODE], label, env=env)
+        _wait_for(p, "up")
+        seen[label] = _shm_ports(p.pid)
+        p.stop()
+    assert seen["default"] and not seen["udp_only"], seen

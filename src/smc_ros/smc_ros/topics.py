@@ -285,7 +285,9 @@ class SilentInput:
         n = self._node.count_publishers(self.topic)
         why = (f"no publisher on {self.topic}: check the topic name and the remappings"
                if n == 0 else f"{n} publisher(s) on {self.topic} but no message arrived "
-               "(see the QoS and type lines above, if any)")
+               "(see the QoS and type lines above, if any; a node restarted after a crash "
+               "can match its publishers and get nothing over Fast DDS's shared memory "
+               "until they restart too: docs/safety.md)")
         self._node.get_logger().warning(f"no state input after {self._after:g} s: {why}; "
                                         "nothing is commanded until it comes")
         self.warned = True
