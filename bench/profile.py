@@ -54,7 +54,15 @@ ORDER = ("executor", "decode", "law", "node", "encode", "publish", "~/state", "p
          "other")
 
 
+#: Frames whose whole subtree is one part (the wire helpers they call are theirs, not the
+#: per-step codec's): ``~/state`` is written straight to the wire.
+WHOLE: tuple[tuple[str, str], ...] = (("~/state", r"encode_sliding_mode_state \(smc_ros/wire"),)
+
+
 def part_of(stack: list[str]) -> str:
+    for name, pattern in WHOLE:
+        if any(re.search(pattern, frame) for frame in stack):
+            return name
     for frame in reversed(stack):
         for name, patterns in PARTS:
             if any(re.search(p, frame) for p in patterns):

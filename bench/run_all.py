@@ -255,6 +255,36 @@ def bench_laws() -> None:
         print(f"   platform {name:8s} median {med:6.1f} us  p99 {p99:6.1f} us  ratio to raw "
               f"numpy {med / rawp_np[0]:.2f}, to plain math {med / rawp[0]:.1f}  "
               "(target <= 10 us)")
+    bench_state()
+
+
+def bench_state() -> None:
+    """1, last line: a controller's ``~/state`` (the arm's, 3 joints) as the bytes it
+    publishes, built as an rclpy message and serialized, against written straight to the
+    wire (what the nodes do)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from mm_interfaces.msg import SlidingModeState
+    from smc_ros import wire
+
+    joints, v = ["arm_joint_1", "arm_joint_2", "arm_joint_3"], [0.1, -0.2, 0.3]
+    fields = dict(law="ntsm", axis_names=joints, reference=v, feedback=v, error=v,
+                  error_dot=v, sliding_names=["s1", "s2", "s3"], sliding_variable=v,
+                  output_names=joints, output=v, output_raw=v, saturated=[False] * 3)
+
+    def as_message() -> bytes:
+        msg = SlidingModeState(**fields)
+        msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 1, 2, ""
+        return serialize_message(msg)
+
+    def on_the_wire() -> bytes:
+        return wire.encode_sliding_mode_state(1, 2, "", **fields)
+
+    assert deserialize_message(on_the_wire(), SlidingModeState) == deserialize_message(
+        as_message(), SlidingModeState)
+    msg, raw = timeit(as_message), timeit(on_the_wire)
+    print(f"   ~/state (arm, 3 joints) to bytes: as an rclpy message median {msg[0]:.1f} us, "
+          f"written to the wire {raw[0]:.1f} us, ratio {msg[0] / raw[0]:.2f}")
 
 
 def bench_offline() -> float:

@@ -32,7 +32,7 @@ def joint_state(t: float) -> bytes:
 
 
 def states(n) -> list[SlidingModeState]:
-    return n.out[STATE]
+    return n.decoded(STATE, SlidingModeState)
 
 
 def test_the_odometry_before_the_state_is_the_coupling_feed_forward(make_node):

@@ -20,6 +20,8 @@ def test_every_part_of_the_benchmark_runs():
                  "3. closed loop over DDS", "4. realtime mode"):
         assert part in out, part
     assert len(re.findall(r"arm \w+ +median +[0-9.]+ us", out)) == 4
+    assert re.search(r"~/state \(arm, 3 joints\) to bytes: as an rclpy message median [0-9.]+ us, "
+                     r"written to the wire [0-9.]+ us, ratio [0-9.]+", out)
     assert re.search(r"run 1: real-time factor [0-9.]+;", out)
     assert "no latency line" not in out
     assert re.search(r"1000 Hz, echo: command latency", out)   # the floor at each rate run
@@ -73,3 +75,22 @@ def test_make_profile_writes_flame_graphs_and_the_per_step_breakdown(tmp_path):
         assert "executor" in parts and "publish" in parts
         assert abs(sum(map(int, parts.values())) - int(m.group(1))) <= len(parts)
     assert "physics" in re.search(r"  sim: .*", r.stdout).group(0)
+
+
+def test_the_profile_counts_the_state_written_to_the_wire_as_state():
+    """``make profile``'s parts: a sample inside ``~/state``'s encoder is ``~/state`` (not the
+    codec of the inputs and commands), a sample in a decoder is ``decode``."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_profile", ROOT / "bench" / "profile.py")
+    bench_profile = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_profile)   # (not ``import profile``: the standard library's)
+    part_of = bench_profile.part_of
+
+    assert part_of(["_on_odom (smc_platform_controller/node.py:175)",
+                    "publish_state (smc_ros/outputs.py:63)",
+                    "encode_sliding_mode_state (smc_ros/wire.py:470)",
+                    "doubles (smc_ros/wire.py:355)"]) == "~/state"
+    assert part_of(["_on_odom (smc_platform_controller/node.py:175)",
+                    "decode_odometry (smc_ros/wire.py:230)",
+                    "_header (smc_ros/wire.py:205)"]) == "decode"

@@ -15,6 +15,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
+from mm_interfaces.msg import SlidingModeState
 from smc_ros import wire
 
 N = 200
@@ -155,6 +156,37 @@ def _float64_multi_array_both_ways(rng: random.Random) -> None:
     msg.layout.data_offset = rng.randint(0, 5)
     assert _same(wire.decode_float64_multi_array(serialize_message(msg)), data)
     assert _same(wire.view_of(msg), data)
+
+
+def test_sliding_mode_state_both_ways():
+    """A controller's ``~/state`` written straight to the wire reads back, through rclpy's
+    deserializer, as the message with the same fields (numpy arrays among the numbers,
+    every alignment)."""
+    import numpy as np
+
+    names = ("axis_names", "sliding_names", "output_names", "task_names")
+    numbers = ("reference", "feedback", "error", "error_dot", "sliding_variable", "output",
+               "output_raw", "task_reference", "task_feedback", "task_error")
+    for seed in range(N):
+        rng = random.Random(seed)
+        sec, nsec = _stamp(rng)
+        frame = _name(rng)
+        fields = {k: [_name(rng) for _ in range(rng.randint(0, 4))] for k in names}
+        fields |= {k: _floats(rng) for k in numbers}
+        fields |= {"law": _name(rng), "message": _name(rng), "task_frame": _name(rng),
+                   "saturated": [rng.random() < 0.5 for _ in range(rng.randint(0, 4))],
+                   "status": rng.randint(0, 3), "task_status": rng.randint(0, 255)}
+        arrays = {k: np.array(v, dtype=float) for k, v in fields.items()
+                  if k in numbers and rng.random() < 0.5}
+        back = deserialize_message(
+            wire.encode_sliding_mode_state(sec, nsec, frame, **(fields | arrays)),
+            SlidingModeState)
+        assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == (
+            sec, nsec, frame)
+        for k, v in fields.items():
+            got = getattr(back, k)
+            assert _same(got, v) if k in numbers else list(got) == v if isinstance(
+                v, list) else got == v, (seed, k, got, v)
 
 
 def test_repeated_names_are_reused_only_when_their_bytes_repeat():

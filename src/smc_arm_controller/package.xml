@@ -7,7 +7,6 @@
   <maintainer email="maintainers@mm-smc.dev">mm-smc maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>mm_interfaces</exec_depend>
   <exec_depend>smc_ros</exec_depend>
   <exec_depend>smc_core</exec_depend>
   <exec_depend>mm_tools</exec_depend>

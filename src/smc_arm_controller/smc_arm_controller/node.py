@@ -28,7 +28,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 
-from mm_interfaces.msg import SlidingModeState
 from smc_arm_controller.base_topics import subscribe_base_motion
 from smc_arm_controller.dynamics import DynamicsModel
 from smc_arm_controller.friction import with_friction
@@ -491,10 +490,10 @@ def _sliding_names(joints: list[str]) -> list[str]:
 
 
 def _state(law: str, joints: list[str], q_d, q, out, note: str, task: TaskReport,
-           frame: str) -> SlidingModeState:
-    """A control step's ``~/state``; the task-space fields empty while the reference is in
-    joint space."""
-    return SlidingModeState(
+           frame: str) -> dict[str, Any]:
+    """A control step's ``~/state`` fields; the task-space ones empty while the reference is
+    in joint space."""
+    return dict(
         law=law, axis_names=joints, reference=floats(q_d), feedback=floats(q),
         error=floats(out.e), error_dot=floats(out.e_dot), sliding_names=_sliding_names(joints),
         sliding_variable=floats(out.s), output_names=joints, output=floats(out.tau),
@@ -506,10 +505,10 @@ def _state(law: str, joints: list[str], q_d, q, out, note: str, task: TaskReport
 
 
 def _safe_state(law: str, joints: list[str], tau: np.ndarray, status: int, reason: str
-                ) -> SlidingModeState:
-    """``~/state`` of a step that sent the safe effort: no reference, no error."""
+                ) -> dict[str, Any]:
+    """``~/state`` fields of a step that sent the safe effort: no reference, no error."""
     nan = [math.nan] * len(joints)
-    return SlidingModeState(
+    return dict(
         law=law, axis_names=joints, reference=nan, feedback=nan, error=nan, error_dot=nan,
         sliding_names=_sliding_names(joints), sliding_variable=nan, output_names=joints,
         output=floats(tau), output_raw=floats(tau), saturated=[False] * len(tau),

@@ -172,7 +172,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
             self.answer(self._command(v, w, msg.header))
             singular = bool(out.singular)
             status = SlidingModeState.STATUS_SINGULAR if singular else SlidingModeState.STATUS_OK
-            self.publish_state(msg.header, lambda: SlidingModeState(
+            self.publish_state(msg.header, lambda: dict(
                 law=self.law.name, axis_names=AXES, reference=floats((x_r, y_r, th_r)),
                 feedback=[x, y, th], error=floats((xe, ye, the)),
                 error_dot=floats(error_rate(xe, ye, the, v, w, v_r, w_r)),
@@ -217,7 +217,7 @@ class PlatformControllerNode(SlidingModeControllerNode):
             v, w = self.stability.brake(self.step_clock.last or 0.0, WATCHDOG_PERIOD)
         self._send(v, w, header)
         nan = [math.nan] * 3
-        self.publish_state(header, lambda: SlidingModeState(
+        self.publish_state(header, lambda: dict(
             law=self.params.law, axis_names=AXES, reference=nan, feedback=nan, error=nan,
             error_dot=nan, sliding_names=self.law.SLIDING_NAMES,
             sliding_variable=[math.nan] * len(self.law.SLIDING_NAMES), output_names=OUTPUTS,

@@ -53,19 +53,18 @@ class ControllerOutputs:
         self._answer = msg
         self._counter.publish(self.cmd_pub, msg)
 
-    def publish_state(self, header: wire.Header, build: Callable[[], SlidingModeState]
+    def publish_state(self, header: wire.Header, build: Callable[[], dict[str, Any]]
                       ) -> None:
-        """``build()`` published on ``~/state`` with the input's stamp and frame, when enabled
-        and a reader is matched (:meth:`state_wanted`)."""
+        """``~/state`` with the input's stamp and frame and the fields ``build()`` gives
+        (:func:`wire.encode_sliding_mode_state`'s keywords), written straight to the wire,
+        when enabled and a reader is matched (:meth:`state_wanted`)."""
         if not self.state_wanted():
             return
-        state = build()
-        state.header.stamp.sec, state.header.stamp.nanosec = header.stamp.sec, header.stamp.nanosec
-        state.header.frame_id = header.frame_id
-        self._counter.publish(self.state_pub, state)
+        self._counter.publish(self.state_pub, wire.encode_sliding_mode_state(
+            header.stamp.sec, header.stamp.nanosec, header.frame_id, **build()))
 
     def state_wanted(self) -> bool:
         """The publisher's own matched count is what the middleware delivers to: a reader gets
         what it would if every step published; a step nobody reads skips building and
-        publishing the message (60-80 us here)."""
+        publishing the message (20-30 us here)."""
         return self.publish_state_enabled and self.state_pub.get_subscription_count() > 0

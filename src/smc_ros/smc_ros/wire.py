@@ -3,8 +3,8 @@
 Why: rclpy converts every message between its C and Python forms field by field, which is
 most of what a Python node spends per message here (an ``Odometry`` carries two 36-element
 covariances that become numpy arrays). So the per-step topics (``/joint_states``, ``/odom``,
-``/cmd_vel`` and the effort commands) are read and written here, straight from and to the
-bytes; ``make bench`` measures what that saves.
+``/cmd_vel``, the effort commands and the controllers' ``~/state``) are read or written
+here, straight from and to the bytes; ``make bench`` measures what that saves.
 
 Format: the ROS 2 default, plain CDR (XCDR1) little endian: a 4-byte encapsulation header
 ``00 01 00 00``, then the fields in declaration order, each primitive aligned to its size
@@ -41,6 +41,8 @@ _D4 = struct.Struct("<4d")
 _D6 = struct.Struct("<6d")
 _ZERO_COV = bytes(36 * 8)
 _PAD = bytes(8)
+_U8 = [bytes((n,)) for n in range(256)]
+_DOUBLES: dict[int, struct.Struct] = {}   # "<nd" by n
 
 
 class WireError(ValueError):
@@ -349,9 +351,34 @@ class _Writer:
 
     def doubles(self, values: Sequence[float]) -> None:
         n = len(values)
-        self.u32(n)
+        parts, pos = self.parts, self.pos
+        k = (_PAYLOAD - pos) & 3
+        if k:
+            parts.append(_PAD[:k])
+            pos += k
+        parts.append(_U32.pack(n))
+        pos += 4
         if n:
-            self.raw(struct.pack(f"<{n}d", *values), 8)
+            if pos & 7 != _PAYLOAD & 7:   # the count left it 4-aligned
+                parts.append(_PAD[:4])
+                pos += 4
+            fmt = _DOUBLES.get(n)
+            if fmt is None:
+                if len(_DOUBLES) >= 256:
+                    _DOUBLES.clear()
+                fmt = _DOUBLES[n] = struct.Struct(f"<{n}d")
+            parts.append(fmt.pack(*values))
+            pos += 8 * n
+        self.pos = pos
+
+    def bools(self, values: Sequence[bool]) -> None:
+        self.u32(len(values))
+        self.parts.append(bytes(map(bool, values)))
+        self.pos += len(values)
+
+    def u8(self, n: int) -> None:
+        self.parts.append(_U8[n])
+        self.pos += 1
 
     def header(self, sec: int, nanosec: int, frame_id: str) -> None:
         self.time(sec, nanosec)
@@ -427,4 +454,39 @@ def encode_float64_multi_array(data: Sequence[float]) -> bytes:
     w.u32(0)   # layout.dim: empty
     w.u32(0)   # layout.data_offset
     w.doubles(data)
+    return w.bytes()
+
+
+def encode_sliding_mode_state(
+        sec: int, nanosec: int, frame_id: str, *, law: str, axis_names: Sequence[str],
+        reference: Sequence[float], feedback: Sequence[float], error: Sequence[float],
+        error_dot: Sequence[float], sliding_names: Sequence[str],
+        sliding_variable: Sequence[float], output_names: Sequence[str],
+        output: Sequence[float], output_raw: Sequence[float], saturated: Sequence[bool],
+        status: int = 0, message: str = "", task_frame: str = "",
+        task_names: Sequence[str] = (), task_reference: Sequence[float] = (),
+        task_feedback: Sequence[float] = (), task_error: Sequence[float] = (),
+        task_status: int = 0) -> bytes:
+    """mm_interfaces/SlidingModeState, a controller's ``~/state`` every step (built as a
+    message it cost 40-65 us here, twice a step). The keywords are the message's fields;
+    the numbers may be numpy arrays."""
+    w = _Writer()
+    w.header(sec, nanosec, frame_id)
+    w.string(law)
+    w.strings(axis_names)
+    for values in (reference, feedback, error, error_dot):
+        w.doubles(values)
+    w.strings(sliding_names)
+    w.doubles(sliding_variable)
+    w.strings(output_names)
+    w.doubles(output)
+    w.doubles(output_raw)
+    w.bools(saturated)
+    w.u8(status)
+    w.string(message)
+    w.string(task_frame)
+    w.strings(task_names)
+    for values in (task_reference, task_feedback, task_error):
+        w.doubles(values)
+    w.u8(task_status)
     return w.bytes()
