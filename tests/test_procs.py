@@ -53,13 +53,22 @@ def test_stop_alone_sends_sigint_and_escalates_after_the_timeout(procs):
     assert 0.2 <= time.monotonic() - t0 < 5.0
 
 
-# A node that says when its participant is up, then waits to be stopped.
+# A node that says when its participant is up, then runs until SIGINT: a KeyboardInterrupt, or
+# rclpy's signal handler ending its context where SIGINT was ignored at start (a test run
+# started in the background); a plain sleep would then take the SIGKILL, and a killed
+# default node leaves its shared-memory port behind.
 NODE = """
 import rclpy, time
 rclpy.init()
 node = rclpy.create_node("udp_only_check")
 print("up", flush=True)
-time.sleep(30)
+try:
+    while rclpy.ok():
+        time.sleep(0.02)
+except KeyboardInterrupt:
+    pass
+node.destroy_node()
+print("stopped", flush=True)
 """
 
 
@@ -78,5 +87,5 @@ def test_a_process_started_udp_only_reads_from_no_shared_memory_port(procs):
         p = procs.start_command([sys.executable, "-c", NODE], label, env=env)
         _wait_for(p, "up")
         seen[label] = _shm_ports(p.pid)
-        p.stop()
+        assert p.stop() == 0 and "stopped" in p.output(), p.output()
     assert seen["default"] and not seen["udp_only"], seen
