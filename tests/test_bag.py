@@ -815,3 +815,42 @@ def test_the_demo_runs_3d_page_shows_the_robot_moving(demo_run, tmp_path):
     a, b = (np.asarray(shots[t]).astype(int) for t in (0.0, DURATION))
     changed = np.any(a != b, axis=2).mean()
     assert changed > 0.02, changed   # another pose (and the slider moved)
+
+
+def test_the_recorder_subscribes_the_urdf_once_its_latched_publisher_is_known(tmp_path):
+    """/robot_description is published once, transient local. A subscription made before its
+    publisher was known (its type given, or the topic in the graph through its subscribers)
+    was volatile (no offer to adapt to) and missed that message when it had gone out before
+    the two matched: a demo's bag without the URDF, once in a fresh run.
+    The recorder now waits for the publisher, then subscribes transient local; a topic of
+    no such convention is subscribed at once, as before."""
+    from types import SimpleNamespace
+
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    from mm_bag.record import Recorder
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    offers: list = []
+    try:
+        rec = Recorder.__new__(Recorder)
+        rec.get_publishers_info_by_topic = lambda topic: (
+            [SimpleNamespace(qos_profile=q) for q in offers]
+            if topic == "/robot_description" else [])
+        rec.get_topic_names_and_types = lambda: []
+        Recorder.__init__(rec, BagWriter(tmp_path / "b.mcap"), {
+            "/robot_description": "std_msgs/msg/String", "/odom": "nav_msgs/msg/Odometry"},
+            1.0, context=ctx)
+        assert set(rec.subscriptions_by_topic) == {"/odom"}
+        rec._try_subscribe()
+        assert set(rec.subscriptions_by_topic) == {"/odom"}   # still no publisher
+        offers.append(QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        rec._try_subscribe()
+        sub = rec.subscriptions_by_topic["/robot_description"]
+        assert sub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        rec.destroy_node()
+        rec.writer.close()
+    finally:
+        rclpy.shutdown(context=ctx)

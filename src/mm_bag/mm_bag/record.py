@@ -57,6 +57,10 @@ SUITE_TOPICS: dict[str, str] = {
     tf.TF_STATIC: tf.TF_TYPE,
 }
 
+#: Topics latched by convention (robot_state_publisher's, the sim's): subscribed once a
+#: publisher is known, so as transient local as it is (:func:`record_qos`).
+LATCHED = frozenset({tf.DESCRIPTION})
+
 RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
@@ -108,8 +112,8 @@ def free_mib(path) -> float:
 
 class Recorder(Node):
     def __init__(self, writer: BagWriter, topics: dict[str, str | None], flush_period: float,
-                 min_free: float = 0.0):
-        super().__init__("recorder")
+                 min_free: float = 0.0, context=None):
+        super().__init__("recorder", context=context)
         self.writer = writer
         #: /tf and /tf_static asked for: derived from the URDF, joint states and odometry,
         #: which are recorded with them.
@@ -152,8 +156,14 @@ class Recorder(Node):
                 self.get_logger().error(f"cannot record {topic}: type {type_name}: {exc}")
                 self.subscribed.add(topic)
                 continue
+            offers = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
+            if topic in LATCHED and not offers:
+                # Subscribed now it would be volatile (no offer to adapt to) and miss the one
+                # message published before the two matched; once its transient-local
+                # publisher is known, the subscription gets that message whenever it comes.
+                continue
             self.types[topic] = type_name
-            qos = record_qos([i.qos_profile for i in self.get_publishers_info_by_topic(topic)])
+            qos = record_qos(offers)
             self.subscriptions_by_topic[topic] = self.create_subscription(
                 msg_type, topic, lambda data, info, t=topic: self._on_message(t, data, info),
                 qos, raw=True)
