@@ -172,9 +172,26 @@ if ((need_build)); then
   # colcon's ament_python build runs `setup.py` with colcon's own interpreter: the venv's.
   # Byte-compiled at install as any install is (with PYTHONDONTWRITEBYTECODE set, setuptools
   # skips it with two warnings per package, and colcon lists every package as "had stderr").
-  env -u PYTHONDONTWRITEBYTECODE "${COLCON[@]}" --log-base log build --base-paths src --build-base build --install-base install \
-    --event-handlers console_cohesion- summary+ status- \
-    --cmake-args -DPython3_EXECUTABLE="$VPY" -DBUILD_TESTING=OFF
+  # The interfaces (rosidl: CMake and generated C/C++, about 30 s, most of the build) and the
+  # Python packages (2-4 s each; none needs the generated code to install, only to run) build
+  # at the same time, as two colcon runs into the one install tree: colcon would otherwise
+  # order the Python packages after the interfaces they import at run time.
+  build() {
+    env -u PYTHONDONTWRITEBYTECODE "${COLCON[@]}" --log-base "$1" build --base-paths src \
+      --build-base build --install-base install \
+      --event-handlers console_cohesion- summary+ status- \
+      --cmake-args -DPython3_EXECUTABLE="$VPY" -DBUILD_TESTING=OFF "${@:2}"
+  }
+  build log/interfaces --packages-select mm_interfaces &
+  interfaces=$!
+  python_rc=0
+  build log/python --packages-ignore mm_interfaces || python_rc=$?
+  interfaces_rc=0
+  wait "$interfaces" || interfaces_rc=$?
+  if ((python_rc || interfaces_rc)); then
+    log "colcon build failed (the Python packages: exit $python_rc; mm_interfaces: exit $interfaces_rc; logs in log/python, log/interfaces)"
+    exit 1
+  fi
   touch "$STAMPS/build"
 else
   log "build up to date"
