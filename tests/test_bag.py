@@ -817,40 +817,53 @@ def test_the_demo_runs_3d_page_shows_the_robot_moving(demo_run, tmp_path):
     assert changed > 0.02, changed   # another pose (and the slider moved)
 
 
-def test_the_recorder_subscribes_the_urdf_once_its_latched_publisher_is_known(tmp_path):
+def test_the_recorder_subscribes_the_urdf_transient_local_before_its_publisher_is_known(
+        tmp_path, capsys, paper_urdf):
     """/robot_description is published once, transient local. A subscription made before its
     publisher was known (its type given, or the topic in the graph through its subscribers)
     was volatile (no offer to adapt to) and missed that message when it had gone out before
-    the two matched: a demo's bag without the URDF, once in a fresh run.
-    The recorder now waits for the publisher, then subscribes transient local; a topic of
-    no such convention is subscribed at once, as before."""
+    the two matched: a demo's bag without the URDF, once in a fresh run. Waiting for the
+    publisher instead let joint states in before the URDF (no /tf for them, in the next).
+    Now the convention stands in for the offer: transient local; a known publisher's offer
+    is followed as before (volatile here), and other topics are volatile."""
     from types import SimpleNamespace
 
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile
 
+    from mm_bag import tf as tf_mod
     from mm_bag.record import Recorder
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
-    offers: list = []
+    topics = {"/robot_description": "std_msgs/msg/String", "/odom": "nav_msgs/msg/Odometry"}
     try:
-        rec = Recorder.__new__(Recorder)
-        rec.get_publishers_info_by_topic = lambda topic: (
-            [SimpleNamespace(qos_profile=q) for q in offers]
-            if topic == "/robot_description" else [])
-        rec.get_topic_names_and_types = lambda: []
-        Recorder.__init__(rec, BagWriter(tmp_path / "b.mcap"), {
-            "/robot_description": "std_msgs/msg/String", "/odom": "nav_msgs/msg/Odometry"},
-            1.0, context=ctx)
-        assert set(rec.subscriptions_by_topic) == {"/odom"}
-        rec._try_subscribe()
-        assert set(rec.subscriptions_by_topic) == {"/odom"}   # still no publisher
-        offers.append(QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        rec._try_subscribe()
-        sub = rec.subscriptions_by_topic["/robot_description"]
-        assert sub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-        rec.destroy_node()
-        rec.writer.close()
+        durability = {}
+        for offers in ([], [QoSProfile(depth=1)]):
+            rec = Recorder.__new__(Recorder)
+            rec.get_publishers_info_by_topic = lambda topic, o=offers: (
+                [SimpleNamespace(qos_profile=q) for q in o]
+                if topic == "/robot_description" else [])
+            rec.get_topic_names_and_types = lambda: []
+            Recorder.__init__(rec, BagWriter(tmp_path / f"b{len(offers)}.mcap"), topics, 1.0,
+                              context=ctx)
+            durability[len(offers)] = {t: sub.qos_profile.durability
+                                       for t, sub in rec.subscriptions_by_topic.items()}
+            if not offers:   # it says when it has the URDF (the demo starts the run then), once
+                from rclpy.serialization import serialize_message
+                from std_msgs.msg import String
+
+                from mm_bag.record import DESCRIPTION_TAKEN
+                rec.tf = tf_mod.TfDeriver()
+                capsys.readouterr()
+                for _ in range(2):
+                    rec._derive("/robot_description", serialize_message(String(data=paper_urdf)),
+                                0, 0)
+                assert capsys.readouterr().out.count(DESCRIPTION_TAKEN) == 1
+            rec.destroy_node()
+            rec.writer.close()
+        v, tl = DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL
+        assert durability == {0: {"/robot_description": tl, "/odom": v},
+                              1: {"/robot_description": v, "/odom": v}}
     finally:
         rclpy.shutdown(context=ctx)

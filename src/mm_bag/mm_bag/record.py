@@ -57,22 +57,28 @@ SUITE_TOPICS: dict[str, str] = {
     tf.TF_STATIC: tf.TF_TYPE,
 }
 
-#: Topics latched by convention (robot_state_publisher's, the sim's): subscribed once a
-#: publisher is known, so as transient local as it is (:func:`record_qos`).
+#: The recorder's line once it has the URDF (the /tf of every joint state after it is derived):
+#: a supervisor that records /tf (demo) starts the run after it.
+DESCRIPTION_TAKEN = "record: /robot_description received"
+
+#: Topics latched by convention (robot_state_publisher's, the sim's): subscribed transient
+#: local before any publisher is known (:func:`record_qos`).
 LATCHED = frozenset({tf.DESCRIPTION})
 
 RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
 
-def record_qos(offers: list) -> QoSProfile:
+def record_qos(offers: list, latched: bool = False) -> QoSProfile:
     """The subscription's QoS for publishers offering ``offers`` (rclpy QoS profiles), as
     rosbag2 adapts it: transient local when every publisher is (a latched topic, as
     /robot_description: its message published before the recorder started arrives too),
     best effort when every publisher is (a reliable reader matches no best-effort writer);
-    otherwise :data:`RECORD_QOS` (reliable, volatile)."""
-    latched = bool(offers) and all(
-        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
+    otherwise :data:`RECORD_QOS` (reliable, volatile). With no offer yet, a topic latched by
+    convention (``latched``) is subscribed transient local: volatile, it would miss the one
+    message its publisher sent before the two matched."""
+    if offers:
+        latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
     best_effort = bool(offers) and all(
         q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offers)
     return QoSProfile(
@@ -157,13 +163,8 @@ class Recorder(Node):
                 self.subscribed.add(topic)
                 continue
             offers = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
-            if topic in LATCHED and not offers:
-                # Subscribed now it would be volatile (no offer to adapt to) and miss the one
-                # message published before the two matched; once its transient-local
-                # publisher is known, the subscription gets that message whenever it comes.
-                continue
             self.types[topic] = type_name
-            qos = record_qos(offers)
+            qos = record_qos(offers, latched=topic in LATCHED)
             self.subscriptions_by_topic[topic] = self.create_subscription(
                 msg_type, topic, lambda data, info, t=topic: self._on_message(t, data, info),
                 qos, raw=True)
@@ -252,6 +253,9 @@ class Recorder(Node):
             return
         if derived and tf.TF not in self.writer.topics:
             tf.add_topics(self.writer)
+        if derived and topic == tf.DESCRIPTION:
+            print(f"{DESCRIPTION_TAKEN}: /tf derived from the joint states from here on",
+                  flush=True)
         for name, payload in derived:   # logged as received, sent when their source was
             self.writer.write(name, payload, received, sent)
 

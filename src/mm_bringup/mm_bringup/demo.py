@@ -24,7 +24,7 @@ from typing import Any
 
 from mm_tools.cli import ArgumentParser, fail, positive_float
 
-from mm_bag.record import SUITE_TOPICS
+from mm_bag.record import DESCRIPTION_TAKEN, SUITE_TOPICS
 from mm_bringup import scenario
 from mm_bringup.probe import Probe
 from mm_bringup.procs import NodeProcess, ProcessGroup, executable
@@ -227,7 +227,8 @@ def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: f
                              READY_SUBSCRIBERS, WRITER_MATCHES)) -> None:
     """Step 2: every topic has its readers (the graph), the recorder has matched every
     publisher, and every writer has matched its readers (its own log): only then does a run
-    lose none of its first messages. ``urdf_needed``: and the arm controller has the URDF
+    lose none of its first messages; the recorder has the URDF too (the /tf it derives from
+    every joint state needs it). ``urdf_needed``: and the arm controller has the URDF
     (its kinematics for the tool in the world). And the platform controller has its
     stability margins (before them it limits to the fallback: a run would hang on when the
     URDF came)."""
@@ -251,6 +252,10 @@ def wait_until_connected(probe: Probe, procs: dict[str, NodeProcess], timeout: f
     recorder = procs["record"]
     wait(lambda: all(f"record: matched {t} " in recorder.output() for t in ready),
          lambda: "the recorder never matched every publisher")
+    # (matched is not received: /robot_description's one message can come after the match,
+    # and a joint state before it would get no /tf in the bag)
+    wait(lambda: DESCRIPTION_TAKEN in recorder.output(),
+         lambda: "the recorder never got the URDF on /robot_description")
     wait(lambda: all(matched_subscribers(procs[w].output()).get(t, 0) >= n
                      for w, topics in writers.items() for t, n in topics.items()),
          lambda: "not every writer matched its readers: "
