@@ -54,9 +54,9 @@ _UDP_TRANSPORT = """
 
 
 def udp_only(workdir: Path) -> dict[str, str]:
-    """The environment of a process a test kills with SIGKILL, and of its restart: the tests'
-    Fast DDS profile (``FASTRTPS_DEFAULT_PROFILES_FILE``) with UDP locators on 127.0.0.1
-    only, so that the process never reads from a shared-memory port.
+    """The environment of a process a test kills with SIGKILL: the tests' Fast DDS profile
+    (``FASTRTPS_DEFAULT_PROFILES_FILE``) with UDP locators on 127.0.0.1 only, so that the
+    process never reads from a shared-memory port and leaves none behind.
 
     Fast DDS 2.14 (Jazzy's) does not recover such a port when its reader is killed: a
     process started later on the same participant id finds the port unhealthy and replaces
@@ -64,8 +64,9 @@ def udp_only(workdir: Path) -> dict[str, str]:
     (eProsima/Fast-DDS#5053, #4728). The new process then matches every publisher and
     receives nothing from those writers, not even transient-local data. CI saw it once: a
     platform controller restarted after SIGKILL got no message from the sim in 120 s. The
-    processes a test kills and restarts therefore talk over UDP; every other one keeps the
-    transports a user's nodes have (shared memory on one host)."""
+    processes a test kills therefore talk over UDP; their restarts, and every other
+    process, keep the transports a user's nodes have (shared memory on one host): with no
+    port left behind, a restart on the same participant id opens a fresh one."""
     base = Path(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"])
     text = base.read_text()
     for anchor in ("<profiles>", "<rtps>", "</discovery_config>"):

@@ -49,7 +49,7 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     odoms = probe.subscribe("/odom", Odometry, qos=BIG)
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
     pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
-    udp = udp_only(procs.workdir)   # the killed controller and its restart (harness.udp_only)
+    udp = udp_only(procs.workdir)   # for the controller it kills (harness.udp_only)
     platform = procs.start("smc_platform_controller", "platform_controller",
                            params=scenario.platform_params(), env=udp)
     # The arm holds a set-point: the paper's arm reference (t cos t on joint 3) swings link 3
@@ -90,8 +90,7 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
     resume(probe, paused=True)
     n_states = len(pf_states)
     restarted = procs.start("smc_platform_controller", "platform_controller",
-                            params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]),
-                            env=udp)
+                            params=scenario.platform_params(initial_error=[0.0, 0.0, 0.0]))
     probe.wait_for_output_match(restarted, ["/platform_controller/state"])
     resume(probe)
     probe.wait_until(lambda: len(pf_states) > n_states + 5000, 120.0, "new controller steps")
@@ -114,7 +113,7 @@ def test_killed_controllers_brake_the_base_and_restarts_resume(procs, probe):
 def test_killed_arm_controller_zeroes_the_torque_and_a_restart_resumes(procs, probe):
     joints = probe.subscribe("/joint_states", JointState, qos=BIG)
     states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
-    udp = udp_only(procs.workdir)   # the killed controller and its restart (harness.udp_only)
+    udp = udp_only(procs.workdir)   # for the controller it kills (harness.udp_only)
     arm = procs.start("smc_arm_controller", "arm_controller", params=scenario.arm_params(),
                       env=udp)
     probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
@@ -132,7 +131,7 @@ def test_killed_arm_controller_zeroes_the_torque_and_a_restart_resumes(procs, pr
     resume(probe, paused=True)
     n = len(states)
     restarted = procs.start("smc_arm_controller", "arm_controller",
-                            params=scenario.arm_params(), env=udp)
+                            params=scenario.arm_params())
     probe.wait_for_output_match(restarted, ["/effort_controller/commands", "/arm_controller/state"])
     resume(probe)
     probe.wait_until(lambda: len(states) > n + 200 and
