@@ -523,6 +523,27 @@ def test_the_demo_fails_loudly_when_the_bag_misses_messages():
     assert missing_from_bag("record: crashed", nodes)["/odom"] == (0, 5)
 
 
+def test_a_teardown_stuck_after_everything_was_published_is_a_warning_not_a_failure(tmp_path):
+    """A node that printed its counts (everything flushed) and then hung in the middleware's
+    teardown ends itself after TEARDOWN_LIMIT with exit 1 and its stacks: the demo warns and
+    the run stands (its bag is checked against the counts anyway). An exit 1 without the
+    counts, or a hang before them, is still a failure."""
+    from mm_bringup.demo import stop_all, stuck_teardown
+
+    counts = "arm_controller: published {'/effort_controller/commands': 5}\n"
+    stuck = counts + "Timeout (0:00:06)!\nThread 0x1 (most recent call first):\n  File x\n"
+    assert stuck_teardown(stuck)
+    assert not stuck_teardown(counts) and not stuck_teardown("Timeout (0:00:06)!\n" + counts)
+    group = ProcessGroup(tmp_path)
+    script = "import sys; sys.stdout.write(sys.argv[1]); sys.exit(1)"
+    group.start_command([sys.executable, "-c", "pass"], "record")
+    group.start_command([sys.executable, "-c", script, stuck], "arm_controller")
+    group.start_command([sys.executable, "-c", script, counts], "platform_controller")
+    for p in group.processes:
+        p.popen.wait(30)
+    assert stop_all(group) == ["platform_controller_2 (exit 1)"]
+
+
 # -- damaged and foreign files -------------------------------------------------------------------
 def _run(module: str, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", module, *args], capture_output=True,

@@ -312,6 +312,17 @@ def follow(probe: Probe, sim: NodeProcess, sim_t: list[float], duration: float) 
           f"{time.monotonic() - t_start:.1f} s wall", flush=True)
 
 
+def stuck_teardown(output: str) -> bool:
+    """A node that published and flushed everything (its exit line, ``NAME: published
+    {...}``), then had its middleware teardown outlive ``smc_ros.run.TEARDOWN_LIMIT``
+    (faulthandler's ``Timeout (`` and the stacks after that line; exit 1). Seen about once
+    in 40 demo runs: an arm controller's node destruction spinning in Fast DDS after the sim
+    had exited. Its messages are all delivered (the bag is checked against its counts), so
+    the run stands, with a warning."""
+    i = output.rfind(": published {")
+    return i >= 0 and "Timeout (" in output[i:]
+
+
 def stop_all(group: ProcessGroup) -> list[str]:
     """Step 5: publishers first, all at once (a controller stopped after the other would send
     watchdog commands meanwhile), the recorder last: it drains, then finishes the file.
@@ -322,7 +333,11 @@ def stop_all(group: ProcessGroup) -> list[str]:
             p.signal(signal.SIGINT)
     for p in group.processes[1:][::-1]:
         rc = p.stop() if p.alive() else p.popen.wait(5.0)
-        if rc != 0 and p.log_path.stem.split("_")[0] != "sim":
+        if rc == 1 and stuck_teardown(p.output()):
+            print(f"demo: warning: {p.log_path.stem}: its middleware teardown hung after it "
+                  "had published and flushed everything; it ended itself (exit 1, the stacks "
+                  f"in {p.log_path})", flush=True)
+        elif rc != 0 and p.log_path.stem.split("_")[0] != "sim":
             failed.append(f"{p.log_path.stem} (exit {rc})")
     rc = group.processes[0].stop() if group.processes else 0
     if rc != 0:
