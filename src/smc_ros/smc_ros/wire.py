@@ -351,25 +351,16 @@ class _Writer:
 
     def doubles(self, values: Sequence[float]) -> None:
         n = len(values)
-        parts, pos = self.parts, self.pos
-        k = (_PAYLOAD - pos) & 3
-        if k:
-            parts.append(_PAD[:k])
-            pos += k
-        parts.append(_U32.pack(n))
-        pos += 4
+        self.u32(n)
         if n:
-            if pos & 7 != _PAYLOAD & 7:   # the count left it 4-aligned
-                parts.append(_PAD[:4])
-                pos += 4
+            self._pad(8)
             fmt = _DOUBLES.get(n)
             if fmt is None:
                 if len(_DOUBLES) >= 256:
                     _DOUBLES.clear()
                 fmt = _DOUBLES[n] = struct.Struct(f"<{n}d")
-            parts.append(fmt.pack(*values))
-            pos += 8 * n
-        self.pos = pos
+            self.parts.append(fmt.pack(*values))
+            self.pos += 8 * n
 
     def bools(self, values: Sequence[bool]) -> None:
         self.u32(len(values))
