@@ -17,6 +17,12 @@ from rclpy.serialization import deserialize_message, serialize_message
 from smc_ros import wire
 
 
+def decode_all(msgs: Sequence[Any], msg_type: type) -> list[Any]:
+    """Captured messages as rclpy messages: the bytes (what the nodes publish per step)
+    deserialized, messages as they are."""
+    return [deserialize_message(m, msg_type) if isinstance(m, bytes) else m for m in msgs]
+
+
 class LogRecorder:
     """Stands in for a node's logger: keeps ``(level, text)`` lines."""
 
@@ -75,8 +81,7 @@ class TestableNode:
 
     def decoded(self, topic: str, msg_type: type) -> list[Any]:
         """The captured messages of ``topic`` as rclpy messages."""
-        return [deserialize_message(m, msg_type) if isinstance(m, bytes) else m
-                for m in self.out[topic]]
+        return decode_all(self.out[topic], msg_type)
 
     def last(self, topic: str, msg_type: type) -> Any:
         """The last captured message of ``topic`` as an rclpy message (only it decoded: a
@@ -161,6 +166,10 @@ class InProcessLoop:
             if getattr(c.node, "state_pub", None) is not None and \
                     c.node.state_pub.topic_name not in keep:
                 c.node.state_wanted = lambda: False
+
+    def decoded(self, topic: str, msg_type: type) -> list[Any]:
+        """The kept messages of ``topic`` as rclpy messages."""
+        return decode_all(self.kept[topic], msg_type)
 
     def step(self) -> int | None:
         """One period: state out, answers in, one step; the sim's fault code, if any."""

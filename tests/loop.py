@@ -136,7 +136,6 @@ def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm"
     state). The DDS run gives the same run bit for bit (test_closed_loop's determinism
     test checks it), so a test of the physics alone runs here."""
     from inprocess import closed_loop
-    from rclpy.serialization import deserialize_message
 
     pf_params, arm_params, sim_params = paper_params(duration, platform_law, arm_law,
                                                      sim_params, platform, arm)
@@ -144,7 +143,6 @@ def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm"
              "/platform_controller/state": SlidingModeState, "/joint_states": JointState}
     with closed_loop(sim_params, pf_params, arm_params, duration, keep=tuple(types)) as (
             *_, loop):
-        kept = {t: [deserialize_message(m, types[t]) if isinstance(m, bytes) else m
-                    for m in loop.kept[t]] for t in types}
+        kept = {t: loop.decoded(t, types[t]) for t in types}
     return (ok(kept["/arm_controller/state"]), ok(kept["/platform_controller/state"]),
             by_stamp(kept["/joint_states"]))

@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from inprocess import closed_loop
-from rclpy.serialization import deserialize_message
 
 from mm_bringup import scenario
 from mm_interfaces.msg import SlidingModeState
@@ -29,8 +28,7 @@ def states_of_run(arm_params: dict, duration: float, robot: str = "paper",
                      scenario.platform_params(**{"stability.enabled": stability}), arm_params,
                      duration, keep=(STATE,), describe=describe,
                      withhold=withhold) as (_, _, _, loop):
-        return [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
-                for m in loop.kept[STATE]]
+        return loop.decoded(STATE, SlidingModeState)
 
 
 def run(arm_params: dict, duration: float, robot: str = "paper", stability: bool = True

@@ -14,7 +14,6 @@ import math
 import numpy as np
 import pytest
 from inprocess import closed_loop
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from mm_analysis.ee import ee_arrays, ee_metrics
@@ -26,10 +25,6 @@ from smc_core import metrics
 ARM, PLATFORM, TRUTH = ("/arm_controller/state", "/platform_controller/state",
                         "/ground_truth/joint_states")
 
-
-def _decoded(loop, topic: str, kind: type) -> list:
-    return [deserialize_message(m, kind) if isinstance(m, bytes) else m
-            for m in loop.kept[topic]]
 
 
 def _chattering(states: list, duration: float) -> float:
@@ -53,12 +48,12 @@ def _real_run(robot: str, task: str, duration: float, start: float = 0.0) -> dic
     describe = ("platform",) if robot == "paper" and task != "ee" else ("platform", "arm")
     with closed_loop(sim, pf, arm, duration, keep=(ARM, PLATFORM, TRUTH),
                      describe=describe) as (s, _, _, loop):
-        arm_states = _decoded(loop, ARM, SlidingModeState)
-        pf_states = [m for m in _decoded(loop, PLATFORM, SlidingModeState)
+        arm_states = loop.decoded(ARM, SlidingModeState)
+        pf_states = [m for m in loop.decoded(PLATFORM, SlidingModeState)
                      if m.status == SlidingModeState.STATUS_OK]
         t_pf = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
                          for m in pf_states])
-        out = {"truth": true_error(arm_states, _decoded(loop, TRUTH, JointState)),
+        out = {"truth": true_error(arm_states, loop.decoded(TRUTH, JointState)),
                "chattering": _chattering(arm_states, duration),
                "platform": metrics.time_to_below(t_pf, [m.error for m in pf_states], 1e-2),
                "platform_chattering": _chattering(pf_states, duration),

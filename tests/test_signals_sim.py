@@ -23,10 +23,6 @@ REAL = scenario.REAL_SIGNALS
 KEEP = ("/odom", "/ground_truth/odom", "/joint_states", "/ground_truth/joint_states")
 
 
-def _decoded(loop: InProcessLoop, topic: str, kind: type) -> list:
-    return [deserialize_message(m, kind) if isinstance(m, bytes) else m
-            for m in loop.kept[topic]]
-
 
 def _paper_run(sim_extra: dict, duration: float, arm_extra: dict | None = None,
                keep: tuple[str, ...] = KEEP):
@@ -46,9 +42,9 @@ def test_real_signals_come_at_their_rates_and_the_wheels_odometry_follows_the_tr
         assert sim.node.signal_line.startswith(
             "sim: signals /odom from the wheels at 50 Hz, /joint_states at 500 Hz, encoders "
             "4096 ticks/rev, command delay 2 ms")
-        odom = _decoded(loop, "/odom", Odometry)
-        truth = _decoded(loop, "/ground_truth/odom", Odometry)
-        joints = _decoded(loop, "/joint_states", JointState)
+        odom = loop.decoded("/odom", Odometry)
+        truth = loop.decoded("/ground_truth/odom", Odometry)
+        joints = loop.decoded("/joint_states", JointState)
         assert [round(t_of(m), 6) for m in odom] == [round(0.02 * k, 6) for k in range(50)]
         assert [t_of(m) for m in truth] == [t_of(m) for m in odom]
         assert [round(t_of(m), 6) for m in joints] == [round(0.002 * k, 6) for k in range(500)]
@@ -57,7 +53,7 @@ def test_real_signals_come_at_their_rates_and_the_wheels_odometry_follows_the_tr
         assert np.abs(q / tick - np.round(q / tick)).max() < 1e-6   # on the ticks
         dq = np.array([m.velocity for m in joints])
         assert np.allclose(dq[1:], np.diff(q, axis=0) / 0.002, atol=1e-9)
-        true = _decoded(loop, "/ground_truth/joint_states", JointState)
+        true = loop.decoded("/ground_truth/joint_states", JointState)
         assert [t_of(m) for m in true] == [t_of(m) for m in joints]
         assert true[-1].name == joints[-1].name
         q_true = np.array([m.position for m in true])
@@ -205,7 +201,7 @@ OBSERVER = {"velocity.estimate": "observer", "velocity.delay": REAL["command_del
 def _arm_figures(loop: InProcessLoop, duration: float) -> tuple[float, float]:
     from mm_interfaces.msg import SlidingModeState
 
-    states = [s for s in _decoded(loop, "/arm_controller/state", SlidingModeState)
+    states = [s for s in loop.decoded("/arm_controller/state", SlidingModeState)
               if s.status == SlidingModeState.STATUS_OK]
     u = np.array([s.output for s in states])
     return (float(np.abs(states[-1].error).max()),

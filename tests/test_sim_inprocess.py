@@ -248,9 +248,8 @@ def test_after_a_sim_reset_the_same_nodes_run_the_fresh_run_bit_for_bit(robot, r
     first command after a reset was limited by the old run's last envelope (the arm's pose
     then) and the runs parted at the second step. The paper scenario, and the vendor-style
     robot's circle (its URDF to both controllers)."""
-    from inprocess import closed_loop
+    from inprocess import closed_loop, decode_all
     from loop import paper_params
-    from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
     if robot == "paper":
@@ -262,8 +261,7 @@ def test_after_a_sim_reset_the_same_nodes_run_the_fresh_run_bit_for_bit(robot, r
                                     ("platform", "arm"))
 
     def states(kept: list) -> list[tuple]:
-        msgs = [deserialize_message(m, JointState) if isinstance(m, bytes) else m
-                for m in kept]
+        msgs = decode_all(kept, JointState)
         kept.clear()
         return [(m.header.stamp.sec, m.header.stamp.nanosec, tuple(m.position),
                  tuple(m.velocity)) for m in msgs]

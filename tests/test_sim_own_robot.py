@@ -14,7 +14,6 @@ import own_robot
 import pytest
 from geometry_msgs.msg import Twist
 from inprocess import InProcessLoop, TestableNode
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from sim_helpers import assert_gravity_torques_match, t_of
 from std_msgs.msg import String
@@ -148,9 +147,9 @@ def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(
         for _ in range(5000):
             assert loop.step() is None, sim.log.lines
         ok = SlidingModeState.STATUS_OK
-        arm_e = [(t_of(m), m.error) for m in _decoded(loop.kept["/arm_controller/state"])
+        arm_e = [(t_of(m), m.error) for m in loop.decoded("/arm_controller/state", SlidingModeState)
                  if m.status == ok]
-        pf_e = [m.error for m in _decoded(loop.kept["/platform_controller/state"])
+        pf_e = [m.error for m in loop.decoded("/platform_controller/state", SlidingModeState)
                 if m.status == ok]
         assert arm_e[-1][0] == pytest.approx(5.0, abs=2e-3)
         late = np.abs([e for t, e in arm_e if t >= 2.0])
@@ -176,9 +175,6 @@ def test_both_controllers_close_the_loop_on_it_with_the_arm_model_from_its_urdf(
             n.close()
 
 
-def _decoded(msgs: list) -> list[SlidingModeState]:
-    return [deserialize_message(m, SlidingModeState) if isinstance(m, bytes) else m
-            for m in msgs]
 
 
 def _modified(text: str, old: str, new: str) -> str:

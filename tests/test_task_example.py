@@ -73,8 +73,7 @@ def test_the_task_pages_target_example_runs_as_written_on_the_default_robot():
         assert last.task_status == SlidingModeState.TASK_TRACKING
         assert distance < 5e-3 and drift < 1e-2
         # ~/markers (#38): the target and the tool, in odom, every 0.1 s
-        arrays = [deserialize_message(m, MarkerArray) if isinstance(m, bytes) else m
-                  for m in loop.kept[MARKERS]]
+        arrays = loop.decoded(MARKERS, MarkerArray)
         assert 30 <= len(arrays) <= 36
         target, tool = arrays[-1].markers
         assert target.header.frame_id == "odom" == tool.header.frame_id

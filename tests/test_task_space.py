@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
 from inprocess import InProcessLoop, TestableNode
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from mm_bringup import scenario
@@ -168,10 +167,8 @@ def test_the_iiwa_tracks_a_full_pose_in_the_world_while_its_base_converges():
         loop = InProcessLoop(*nodes, keep=(STATE, "/platform_controller/state"))
         for _ in range(round(duration / 1e-3)):
             assert loop.step() is None, sim.log.lines
-        got = [deserialize_message(m, S) if isinstance(m, bytes) else m
-               for m in loop.kept[STATE]]
-        plat = [deserialize_message(m, S) if isinstance(m, bytes) else m
-                for m in loop.kept["/platform_controller/state"]]
+        got = loop.decoded(STATE, S)
+        plat = loop.decoded("/platform_controller/state", S)
     finally:
         for n in nodes:
             n.close()

@@ -17,7 +17,6 @@ import vendor_robot as vr
 from geometry_msgs.msg import TwistStamped
 from inprocess import closed_loop
 from loop import BIG, by_stamp, ok, run_loop
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from sim_helpers import t_of
 
@@ -58,8 +57,7 @@ def in_process(urdf, rate: float, duration: float, start: float = 0.0) -> tuple[
     with closed_loop(sim_params, pf_params, arm_params, duration, keep=topics,
                      describe=("platform", "arm")) as (sim, _, _, loop):
         tilt = sim.node.world.max_tilt[0]
-        kept = {t: [deserialize_message(m, STREAMS.get(t, SlidingModeState))
-                    if isinstance(m, bytes) else m for m in loop.kept[t]] for t in topics}
+        kept = {t: loop.decoded(t, STREAMS.get(t, SlidingModeState)) for t in topics}
     arm_ok, pf_ok = ok(kept["/arm_controller/state"]), ok(kept["/platform_controller/state"])
     late = [s for s in arm_ok if t_of(s) >= 2.0]
     sat = np.array([s.saturated for s in arm_ok], dtype=float).mean(axis=0)
