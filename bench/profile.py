@@ -18,6 +18,7 @@ import argparse
 import os
 import random
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -80,17 +81,25 @@ def breakdown(collapsed: Path) -> Counter:
     return counts
 
 
-def spy(pid: int, out: Path, fmt: str, duration: float) -> subprocess.Popen:
+def spy(pid: int, out: Path, fmt: str) -> subprocess.Popen:
+    """py-spy sampling ``pid`` until it is stopped with SIGINT (then it writes ``out``)."""
     return subprocess.Popen(
         ["py-spy", "record", "--pid", str(pid), "--rate", "500", "--nonblocking",
-         "--duration", str(max(1, round(duration))), "--format", fmt, "--output", str(out)],
+         "--format", fmt, "--output", str(out)],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+#: The sim's start-up line, printed once its world is built, just before its first step.
+SIM_READY = re.compile(r"sim: lockstep, dt ")
 
 
 def profiled_run(out: Path, fmt: str, duration: float, echo: bool, warmup: float = 3.0
                  ) -> tuple[dict, str]:
-    """One lockstep run with every process sampled; CPU seconds per process during it."""
+    """One lockstep run with every process sampled from the sim's start-up line to its end
+    (not for a fixed wall time: on a loaded machine the start-up alone can take seconds);
+    CPU seconds per process during it."""
     from mm_bringup import scenario
+    from mm_bringup.probe import wait_until
     from mm_bringup.procs import ProcessGroup
 
     ext = "svg" if fmt == "flamegraph" else "txt"
@@ -101,14 +110,18 @@ def profiled_run(out: Path, fmt: str, duration: float, echo: bool, warmup: float
         procs["sim"] = g.start("mm_sim_bridge", "sim",
                                params={**scenario.sim_params(duration),
                                                 **scenario.STAMPED[2]})
-        time.sleep(1.0)   # past the sim's start-up
+        wait_until(lambda: bool(SIM_READY.search(procs["sim"].output()))
+                   or not procs["sim"].alive(), 120.0, time.sleep, "the sim's start-up line")
         cpu0 = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
-        spies = [spy(p.pid, out / f"{n}.{ext}", fmt, duration) for n, p in procs.items()]
+        spies = [spy(p.pid, out / f"{n}.{ext}", fmt) for n, p in procs.items()]
         procs["sim"].wait(600)
         cpu = {n: _cpu_seconds(p.pid) - cpu0[n] for n, p in procs.items() if p.alive()}
         sim_out = procs["sim"].output()
         for s in spies:
-            s.wait(60)
+            s.send_signal(signal.SIGINT)
+        for s in spies:
+            if s.wait(60) != 0:
+                raise RuntimeError(f"py-spy: exit {s.returncode}: {s.stderr.read()[-500:]}")
         g.stop_all()
     return cpu, sim_out
 
