@@ -154,6 +154,26 @@ PROCESS_MODULES = {"test_bag", "test_bench", "test_cli_errors", "test_demo_ee", 
                    "test_study", "test_workspace"}
 
 
+#: The modules that take longest (worker-seconds in a fresh ``make test``), longest first. Their
+#: tests are collected before all others, so pytest-xdist (``--dist loadfile`` hands out whole
+#: modules in collection order) starts the long modules first and ends on short ones: both
+#: workers finish together, where alphabetical order left one core idle for the last ~30 s
+#: while the other ran the last long module.
+LONGEST_FIRST = ("test_bag", "test_stability", "test_vendor_closed_loop", "test_network",
+                 "test_closed_loop", "test_sim_inprocess", "test_study", "test_bench",
+                 "test_faults", "test_demo_ee", "test_safe_defaults", "test_vendor_robot",
+                 "test_sim_own_robot", "test_moving_base", "test_joint_friction",
+                 "test_task_space", "test_signals_sim", "test_sim_physics")
+
+
+def longest_first(items: list) -> None:
+    """``items`` reordered in place: the :data:`LONGEST_FIRST` modules' tests first, in that
+    order, then the rest as collected (each module's tests keep their order)."""
+    rank = {stem: i for i, stem in enumerate(LONGEST_FIRST)}
+    order = {id(item): k for k, item in enumerate(items)}
+    items.sort(key=lambda i: (rank.get(i.path.stem, len(rank)), order[id(i)]))
+
+
 def pytest_collection_modifyitems(config, items):
     """Every test using :data:`PROCESS_FIXTURES` is marked ``process`` (what ``make check``
     leaves out). Tests marked ``netns`` (two network namespaces) need root: where they cannot
@@ -161,6 +181,7 @@ def pytest_collection_modifyitems(config, items):
     silent pass)."""
     from netns import available
 
+    longest_first(items)
     for item in items:
         if (PROCESS_FIXTURES & set(getattr(item, "fixturenames", ()))
                 or item.path.stem in PROCESS_MODULES):
