@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from sim_helpers import resume, t_of
+from sim_helpers import resume, t_of, trigger
 
 from mm_bringup import scenario
 from mm_bringup.demo import matched_subscribers
@@ -57,57 +57,109 @@ def run_loop(procs, probe, duration: float, platform_law: str = "smc", arm_law: 
     ``params``: the three nodes' parameters (:func:`paper_params`' order) instead of the
     paper scenario's; ``recorded``: the command topics this probe subscribed to already,
     their writers then matched to it too before the run starts (it records every step)."""
-    arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
-    pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
-    joints = probe.subscribe("/joint_states", JointState, qos=BIG)
-    pf_params, arm_params, sim_params = params or paper_params(
-        duration, platform_law, arm_law, sim_params, platform, arm)
-    sim_params = {**sim_params, "start_paused": True}
-    pf, arm = controllers or start_controllers(procs, pf_params, arm_params)
-    probe.wait_for_publishers("/cmd_vel", timeout=30.0)
-    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
-    sim = procs.start("mm_sim_bridge", "sim", params=sim_params)
-    # Start once this probe sees the sim's publishers and the sim's /joint_states writer has
-    # matched this probe and the arm controller, so the probe records every step.
-    probe.wait_for_publishers("/joint_states", timeout=30.0)
-    probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
-    readers = 3 if pf_params.get("stability.enabled", True) else 2
-    probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0)
-                     >= readers, 30.0, "the sim's /joint_states matched to its readers")
-    if readers == 3:
-        probe.wait_until(lambda: "stability: the robot's margins" in pf.output(), 30.0,
-                         "the platform controller's margins from the sim's URDF")
-    # Every writer matched the arm controller's base-motion inputs (the demo's connections),
-    # and a model from the URDF built before the first state (the demo's wait too).
-    from mm_bringup.demo import URDF_TAKEN, connections
+    rig = KeptLoop(procs, probe, duration, platform_law, arm_law, sim_params, platform, arm,
+                   controllers, params, recorded, kept=False)
+    return rig.run(during)
 
-    if arm_params.get("model") == "pinocchio":
-        probe.wait_until(lambda: URDF_TAKEN in arm.output(), 30.0, "the arm's URDF model")
 
-    _, writers = connections(pf_params, arm_params, sim_params)
-    wanted = [(p, t, writers[w][t] - (t not in recorded))   # this probe: the recorder's place
-              for p, w, t in ((sim, "sim", "/odom"), (pf, "platform", "/cmd_vel"),
-                              (sim, "sim", "/cmd_vel_out"),
-                              (arm, "arm", "/effort_controller/commands"))
-              if t in writers[w]]
-    probe.wait_until(lambda: all(matched_subscribers(p.output()).get(t, 0) >= n
-                                 for p, t, n in wanted), 30.0,
-                     "the base-motion inputs and the recorded commands matched")
-    resume(probe)
-    if during is not None:
-        during(sim, arm, joints, pf)
-    probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")   # keeps spinning
-    rc = sim.wait(timeout=5.0)
-    assert rc == 0, sim.output()
-    probe.wait_until(lambda: all(s is not None and t_of(s) >= duration - 1e-6
-                                 for s in (last_ok(pf_states), last_ok(arm_states))), 30.0,
-                     "final controller states")
-    assert "(0 lockstep timeouts," in sim.output()
-    assert " 0 on a command of another state)" in sim.output()   # each step on its answer
-    # After the sim stopped, both controllers' watchdogs trip (stale state input).
-    probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG
-                                 for s in pf_states + arm_states), 10.0, "watchdog states")
-    return sim, ok(arm_states), ok(pf_states), joints
+class KeptLoop:
+    """:func:`run_loop`'s processes; with ``kept``, the sim is kept after the run
+    (``on_duration: pause``) and :meth:`run` runs again on the same three processes: the sim
+    reset (``~/reset``), the probe's lists emptied (its readers stay matched)."""
+
+    def __init__(self, procs, probe, duration: float, platform_law: str = "smc",
+                 arm_law: str = "ntsm", sim_params: dict | None = None,
+                 platform: dict | None = None, arm: dict | None = None,
+                 controllers: tuple | None = None, params: tuple | None = None,
+                 recorded: Sequence[str] = (), kept: bool = True) -> None:
+        self.probe, self.duration, self.kept, self.runs = probe, duration, kept, 0
+        self.arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
+        self.pf_states = probe.subscribe("/platform_controller/state", SlidingModeState,
+                                         qos=BIG)
+        self.joints = probe.subscribe("/joint_states", JointState, qos=BIG)
+        pf_params, arm_params, sim_params = params or paper_params(
+            duration, platform_law, arm_law, sim_params, platform, arm)
+        sim_params = {**sim_params, "start_paused": True,
+                      **({"on_duration": "pause"} if kept else {})}
+        self.pf, self.arm = controllers or start_controllers(procs, pf_params, arm_params)
+        probe.wait_for_publishers("/cmd_vel", timeout=30.0)
+        probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
+        self.sim = procs.start("mm_sim_bridge", "sim", params=sim_params)
+        self._matched(pf_params, arm_params, sim_params, recorded)
+
+    def _matched(self, pf_params: dict, arm_params: dict, sim_params: dict,
+                 recorded: Sequence[str]) -> None:
+        """Until this probe sees the sim's publishers and the sim's /joint_states writer has
+        matched this probe and the arm controller, so the probe records every step."""
+        probe, sim, pf, arm = self.probe, self.sim, self.pf, self.arm
+        probe.wait_for_publishers("/joint_states", timeout=30.0)
+        probe.wait_for_subscribers("/cmd_vel", timeout=30.0)
+        readers = 3 if pf_params.get("stability.enabled", True) else 2
+        probe.wait_until(lambda: matched_subscribers(sim.output()).get("/joint_states", 0)
+                         >= readers, 30.0, "the sim's /joint_states matched to its readers")
+        if readers == 3:
+            probe.wait_until(lambda: "stability: the robot's margins" in pf.output(), 30.0,
+                             "the platform controller's margins from the sim's URDF")
+        # Every writer matched the arm controller's base-motion inputs (the demo's
+        # connections), and a model from the URDF built before the first state (the demo's
+        # wait too).
+        from mm_bringup.demo import URDF_TAKEN, connections
+
+        if arm_params.get("model") == "pinocchio":
+            probe.wait_until(lambda: URDF_TAKEN in arm.output(), 30.0, "the arm's URDF model")
+
+        _, writers = connections(pf_params, arm_params, sim_params)
+        wanted = [(p, t, writers[w][t] - (t not in recorded))   # this probe: the recorder's
+                  for p, w, t in ((sim, "sim", "/odom"), (pf, "platform", "/cmd_vel"),
+                                  (sim, "sim", "/cmd_vel_out"),
+                                  (arm, "arm", "/effort_controller/commands"))
+                  if t in writers[w]]
+        probe.wait_until(lambda: all(matched_subscribers(p.output()).get(t, 0) >= n
+                                     for p, t, n in wanted), 30.0,
+                         "the base-motion inputs and the recorded commands matched")
+
+    def run(self, during=None, sim_set: dict | None = None):
+        """One run (after the first, on the kept processes: the sim reset, ``sim_set``
+        parameters set on it); returns :func:`run_loop`'s ``(sim, arm OK states, platform OK
+        states, joint states)``, the sim's output of this run in :attr:`output`."""
+        probe, sim = self.probe, self.sim
+        if self.runs:
+            for box in (self.arm_states, self.pf_states, self.joints):
+                box.clear()
+            assert trigger(probe, "/sim/reset").success
+        if sim_set:
+            probe.set_parameters("/sim", sim_set)
+        self._start = len(sim.output())
+        resume(probe)
+        if during is not None:
+            during(sim, self.arm, self.joints, self.pf)
+        probe.wait_until(self.ended, 240.0, "the end of the run")
+        if self.kept:
+            assert sim.alive(), sim.output()
+        else:
+            rc = sim.wait(timeout=5.0)
+            assert rc == 0, sim.output()
+        self.runs += 1
+        self.output = sim.output()[self._start:]
+        self._finished()
+        return sim, ok(self.arm_states), ok(self.pf_states), self.joints
+
+    def ended(self) -> bool:
+        """Has the run begun by :meth:`run` ended (the sim's line of its end, or its exit)?"""
+        return not self.sim.alive() or (
+            self.kept and "reached after" in self.sim.output()[self._start:])
+
+    def _finished(self) -> None:
+        arm_states, pf_states, duration = self.arm_states, self.pf_states, self.duration
+        self.probe.wait_until(lambda: all(s is not None and t_of(s) >= duration - 1e-6
+                                          for s in (last_ok(pf_states), last_ok(arm_states))),
+                              30.0, "final controller states")
+        assert "(0 lockstep timeouts," in self.output
+        assert " 0 on a command of another state)" in self.output   # each step on its answer
+        # After the sim stopped, both controllers' watchdogs trip (stale state input).
+        self.probe.wait_until(lambda: any(s.status == SlidingModeState.STATUS_WATCHDOG
+                                          for s in pf_states + arm_states), 10.0,
+                              "watchdog states")
 
 
 def by_stamp(joints) -> dict[float, tuple]:

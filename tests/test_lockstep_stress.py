@@ -11,9 +11,10 @@ import re
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 
 import pytest
-from loop import by_stamp, in_process, paper_params, run_loop, start_controllers
+from loop import KeptLoop, by_stamp, in_process
 from sim_helpers import t_of
 
 #: Stressed runs compared with the plain one.
@@ -38,9 +39,11 @@ def stall_plan(seed: int) -> tuple[float, list[tuple[str, float, float]]]:
     return retry, stalls
 
 
-def stalled(probe, plan: list[tuple[str, float, float]], landed: list[bool]):
+def stalled(probe, plan: list[tuple[str, float, float]], landed: list[bool],
+            ended: Callable[[], bool]):
     """The stalls of ``plan`` while the run goes on; ``landed`` gets, per stall, whether the
-    run was still going when it ended (a stall after the run's end would test nothing)."""
+    run was still going when it ended (``not ended()``: a stall after the run's end would
+    test nothing)."""
     def during(sim, arm, joints, pf) -> None:
         procs = {"sim": sim, "arm": arm, "platform": pf}
         t0 = time.monotonic()
@@ -52,7 +55,7 @@ def stalled(probe, plan: list[tuple[str, float, float]], landed: list[bool]):
                 probe.spin(length)
             finally:
                 proc.signal(signal.SIGCONT)
-            landed.append(sim.alive())
+            landed.append(not ended())
     return during
 
 
@@ -69,29 +72,25 @@ def busy_loops():
 
 @pytest.mark.slow
 @pytest.mark.serial
-def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, procs, tmp_path,
-                                                           busy_loops):
-    """The controllers are started once and kept (``procs``): each run starts a sim of its
-    own, and they start over on its clock going back, as a fresh start would
-    (test_sim_inprocess.py checks that in-process)."""
-    from harness import ProcessGroup
+def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, procs, busy_loops):
+    """The three processes are started once and kept: each run after the first resets the
+    sim (``~/reset``; it holds at each run's end, ``on_duration: pause``), and the
+    controllers start over on its clock going back, as a fresh start would
+    (test_sim_inprocess.py checks both in-process)."""
+    # The first run's retry period is the sim's start-up parameter, every later one is set
+    # on the kept sim before its run.
+    retries = {seed: stall_plan(seed)[0] for seed in range(1, RUNS + 1)}
+    rig = KeptLoop(procs, probe, DURATION, sim_params={"lockstep_retry": retries[1],
+                                                       "lockstep_timeout": 10.0})
 
-    controllers = start_controllers(procs, *paper_params()[:2])
-
-    def one_run(k: int, retry: float, during) -> tuple[dict, dict, str, list[str]]:
-        group = ProcessGroup(tmp_path / f"run{k}")
-        try:
-            # Stalls of one process may follow each other: the sim waits for them.
-            sim, arm, pf, joints = run_loop(group, probe, DURATION, during=during, sim_params={
-                "lockstep_retry": retry, "lockstep_timeout": 10.0}, controllers=controllers)
-            counts = re.search(r"\((.*)\) in [0-9.]+ s wall", sim.output()).group(1)
-            seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
-                           for m in states} for name, states in (("arm", arm), ("pf", pf))}
-            notes = [line for line in sim.output().splitlines() if "lockstep:" in line]
-            return by_stamp(list(joints)), seen, counts, notes
-        finally:
-            group.stop_all(at_once=True)
-            probe.unsubscribe_all()
+    def one_run(k: int, during) -> tuple[dict, dict, str, list[str]]:
+        # Stalls of one process may follow each other: the sim waits for them.
+        _, arm, pf, joints = rig.run(during, None if k == 1 else {"lockstep_retry": retries[k]})
+        counts = re.search(r"\((.*)\) in [0-9.]+ s wall", rig.output).group(1)
+        seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
+                       for m in states} for name, states in (("arm", arm), ("pf", pf))}
+        notes = [line for line in rig.output.splitlines() if "lockstep:" in line]
+        return by_stamp(list(joints)), seen, counts, notes
 
     # The plain run: the in-process loop's (the DDS run's bits, tests/test_closed_loop.py), up
     # to the last step's state; each DDS run has the final state too.
@@ -103,7 +102,7 @@ def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, procs, tmp_pa
     for seed in range(1, RUNS + 1):
         retry, plan = stall_plan(seed)
         landed: list[bool] = []
-        run, seen, counts, notes = one_run(seed, retry, stalled(probe, plan, landed))
+        run, seen, counts, notes = one_run(seed, stalled(probe, plan, landed, rig.ended))
         assert landed == [True] * STALLS, f"run {seed}: a stall came after the run's end"
         assert len(run) == len(plain) + 1, f"run {seed}: {len(run)} states"
         first = next((t for t in sorted(plain) if plain[t] != run.get(t)), None)

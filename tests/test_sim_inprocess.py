@@ -230,10 +230,11 @@ def test_the_sim_says_when_it_is_paused_and_resumed(make_node):
     from std_srvs.srv import SetBool
 
     from mm_sim_bridge.sim_node import SimNode
+    from mm_sim_bridge.sim_services import on_pause
 
     n = make_node(SimNode, mode="lockstep", start_paused=True)
     for on in (True, False, False, True):
-        res = n.node._on_pause(SetBool.Request(data=on), SetBool.Response())
+        res = on_pause(n.node, SetBool.Request(data=on), SetBool.Response())
         assert res.success and res.message == ("paused" if on else "running")
     assert n.log.count("sim: resumed at t = 0.000 s (~/pause)", "info") == 1
     assert n.log.count("sim: paused at t = 0.000 s (~/pause)", "info") == 1
@@ -275,3 +276,43 @@ def test_after_a_sim_reset_the_same_nodes_run_the_fresh_run_bit_for_bit(robot, r
         assert states(loop.kept["/joint_states"]) == first
         for node in (p, a):
             assert node.log.count("input time went backwards", "warning") == 1
+
+
+def test_on_duration_pause_holds_the_run_at_its_end_and_a_reset_runs_it_again(make_node):
+    """``on_duration: pause``: at ``duration`` the last state goes out, the run's line is
+    logged, and the sim holds (``~/step`` and ``~/pause false`` say why) until ``~/reset``,
+    which starts a new run: ``~/pause false`` then runs it, the same run bit for bit, its
+    steps counted from zero. The sim's own loop (``run``), served by an executor that answers
+    the services once the run has ended, as ``rclpy`` would serve a request then."""
+    from std_srvs.srv import SetBool, Trigger
+
+    from mm_sim_bridge.sim_services import ENDED, on_pause, on_reset, on_step
+
+    sim = make_node(SimNode, lockstep_topics=[], duration=0.05, on_duration="pause")
+    node, runs, stop = sim.node, [], type("Stop", (), {"requested": False})()
+
+    class Executor:
+        def spin_once(self, timeout_sec: float = 0.0) -> None:
+            if not node.ended or stop.requested:
+                return
+            runs.append((node.world.t, node.steps, list(sim.out["/joint_states"])))
+            sim.out["/joint_states"].clear()
+            if len(runs) == 2:
+                stop.requested = True
+                return
+            assert on_step(node, Trigger.Response()).message == ENDED
+            assert ENDED in on_pause(node, SetBool.Request(data=False),
+                                     SetBool.Response()).message
+            assert node.ended and node.gate.paused is False
+            assert on_reset(node, Trigger.Response()).success
+            assert node.world.t == 0.0 and node.steps == 0 and not node.ended
+            on_pause(node, SetBool.Request(data=True), SetBool.Response())
+            on_pause(node, SetBool.Request(data=False), SetBool.Response())
+
+    assert node.run(Executor(), stop) == 0
+    (t1, steps1, first), (t2, steps2, second) = runs
+    assert t1 == pytest.approx(0.05) and t2 == pytest.approx(0.05)
+    assert steps1 == steps2 == 50 and len(first) == 51
+    assert second == first
+    lines = [t for lv, t in sim.log.lines if "duration 0.05 s reached after 50 steps" in t]
+    assert len(lines) == 2 and sim.log.count(f"sim: {ENDED}", "info") == 2

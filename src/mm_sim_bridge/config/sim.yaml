@@ -32,6 +32,8 @@ sim:
     gui: false
     # stop by itself after this much sim time [s]; 0 = run until stopped (in [0, 1e+06])
     duration: 0.0
+    # once duration has run (its last state published, the run's line logged): exit, or pause, serving ~/reset to start the next run on the same process (then ~/pause false; the run counts start over) (one of exit, pause)
+    on_duration: "exit"
     # initial base_link pose x [m], y [m], yaw [rad] in odom (in [-10000, 10000]; 3 elements)
     initial_pose: [0.0, 0.0, 0.0]
     # initial arm configuration [rad], one per arm joint in the order of arm_joints; empty: all zero (the paper's arm upright) (in [-100, 100]; at least 0 elements)

@@ -92,12 +92,16 @@ class CommandInputs:
         self._logger, self._params = logger, params
         self._clock, self._sim_time, self.on_arrival = clock, sim_time, on_arrival
         self._throttle = LogThrottle(1.0)
+        self.restart_counts()
+        #: Called with a topic when it delivers after having been given up (lockstep).
+        self.on_resumed: Callable[[str], None] = lambda topic: None
+
+    def restart_counts(self) -> None:
+        """The counts of a run at zero (start-up, a new run)."""
         self.stale = 0           # stamped commands rejected as stale
         self.not_applied = 0     # lockstep: commands after a state's answer, before the step
         self.other_state = 0     # lockstep, stamped: commands stamped as another state
         self.mismatched = 0      # lockstep, stamped: steps on a command of another state
-        #: Called with a topic when it delivers after having been given up (lockstep).
-        self.on_resumed: Callable[[str], None] = lambda topic: None
 
     def __getitem__(self, topic: str) -> Command:
         return self.commands[topic]

@@ -64,17 +64,19 @@ class LockstepPacer:
         self._node, self._inputs = node, inputs
         self._publish_state, self._running = publish_state, running
         self.topics = list(topics)      # lockstep_topics by their default names
-        self.awaited = list(topics)
-        self._now = list(topics)   # those awaited of this state's: its inputs' (open)
-        self.timeouts = 0
-        self.retries = 0                # states published again
-        self.absorbed = 0               # answers to those copies taken before the step
-        self.slow_steps = 0             # steps longer than SLOW_STEP
-        self._opened_at = time.monotonic()   # the last state out
-        self._send_twice = False        # this state: apply the answers to its copy
-        self._take_first = False        # the next state: take what came before it
-        self._stamp: tuple[int, int] | None = None   # the stamp of the state awaiting answers
+        self.restart()
         inputs.on_resumed = self._resumed
+
+    def restart(self) -> None:
+        """As at start-up: every topic awaited again, the counts at zero (a new run)."""
+        self.awaited, self._now = list(self.topics), list(self.topics)   # _now: this state's
+        # Counts: timeouts, states published again, answers to those copies taken before the
+        # step, steps longer than SLOW_STEP.
+        self.timeouts = self.retries = self.absorbed = self.slow_steps = 0
+        self._opened_at = time.monotonic()   # the last state out
+        # This state: apply the answers to its copy; the next: take what came before it.
+        self._send_twice = self._take_first = False
+        self._stamp: tuple[int, int] | None = None   # the stamp of the state awaiting answers
 
     def _resumed(self, topic: str) -> None:
         if topic not in self.awaited and topic in self.topics:
@@ -162,8 +164,7 @@ class LockstepPacer:
         to ``limit`` seconds, publishing the state again after ``retry`` seconds, then after
         twice as long each time (up to :data:`MAX_RETRY_INTERVAL`)."""
         end = time.monotonic() + limit
-        interval = retry
-        next_retry = time.monotonic() + retry
+        interval, next_retry = retry, time.monotonic() + retry
         commands = self._inputs.commands
         copies, resends, sent_at = 1, 0, self._opened_at
         exact = self._inputs.exact(self._now)
@@ -210,7 +211,6 @@ class LockstepPacer:
             # spin_once returns as soon as it has run a callback: the timeout only bounds how
             # late the deadline and stop checks above come.
             executor.spin_once(timeout_sec=min(0.01, max(0.0, end - now)))
-
 
     def _answers_to_copies(self, executor, before: dict[str, int], copies: int,
                            window: float) -> None:

@@ -26,7 +26,6 @@ from typing import Any
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from std_srvs.srv import SetBool, Trigger
 
 from mm_description.robots import RobotSpec
 from mm_sim_bridge.commands import CMD_VEL, EFFORT, Command, CommandInputs, lockstep_keys
@@ -36,6 +35,7 @@ from mm_sim_bridge.robot_config import robot_from_params, urdf_directory
 from mm_sim_bridge.signals import Outgoing, RobotSignals, SignalConfig
 from mm_sim_bridge.sim_inputs import subscribe_commands
 from mm_sim_bridge.sim_params import HELD_PREFIX, SIM_SPECS, check_values, initial_positions
+from mm_sim_bridge.sim_services import ENDED, serve
 from mm_sim_bridge.state_publisher import StatePublisher
 from mm_sim_bridge.stepping import RunTimer, StepGate
 from mm_sim_bridge.world import World, WorldConfig
@@ -56,16 +56,6 @@ def _declare_held(node: Node, positions: dict[str, float]) -> None:
     for name, q in positions.items():
         node.declare_parameter(f"{HELD_PREFIX}{name}", q, ParameterDescriptor(
             description=f"the position [m or rad] the sim holds {name} at", read_only=True))
-
-
-def _pause(node: SimNode, on: bool) -> str:
-    """``~/pause``: the gate set, and one line when that changed it, with the world's time."""
-    was = node.gate.paused
-    message = node.gate.pause(on)
-    if was != node.gate.paused:
-        node.get_logger().info(f"sim: {'resumed' if was else 'paused'} at t = "
-                               f"{node.world.t:.3f} s (~/pause)")
-    return message
 
 
 def _log_notes(node: Node, notes: list[tuple[str, str]]) -> None:
@@ -93,7 +83,10 @@ class SimNode(Node):
         self.rng = np.random.default_rng(p.seed)
         self._realtime = p.mode == "realtime"   # read-only parameter
         self.steps = 0
+        #: The run reached ``duration`` and is held there until ``~/reset`` (on_duration pause).
+        self.ended = False
         self.gate = StepGate(bool(p.start_paused))
+        self.timer = RunTimer()   # the run's wall and CPU time
         self.stop: StopFlag | None = None
         self._rcl_ok = ContextWatch(context=self.context)
         self._counter = PublishCounter()
@@ -115,9 +108,7 @@ class SimNode(Node):
         self.signal_line = _signal_line(self.signals)
         _log_notes(self, [("info", self.signal_line)] if self.signal_line else [])
         subscribe_commands(self, self.inputs, p.cmd_vel_stamped, p.effort_stamped)
-        self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_service(SetBool, "~/pause", self._on_pause)
-        self.create_service(Trigger, "~/step", self._on_step)
+        serve(self)
         self.get_logger().info(f"sim: {p.mode}, dt {p.dt} s x {p.control_substeps}, awaiting "
                                + ("nothing" if self._realtime else self.lockstep.awaiting()))
 
@@ -141,24 +132,11 @@ class SimNode(Node):
         return time.monotonic() if self._realtime else self.world.t
 
     # -- services -------------------------------------------------------------------------------
-    def _on_reset(self, req, res):
-        self.reset_world()
-        res.success, res.message = True, "world reset to the initial state (t = 0)"
-        return res
-
     def reset_world(self) -> None:
         self.world.reset()
         self.inputs.clear()
         self.signals.reset()
         self.get_logger().info("reset: initial state restored, sim time 0")
-
-    def _on_pause(self, req, res):
-        res.success, res.message = True, _pause(self, bool(req.data))
-        return res
-
-    def _on_step(self, req, res):
-        res.success, res.message = self.gate.request_step()
-        return res
 
     # -- outputs --------------------------------------------------------------------------------
     def publish_state(self) -> None:
@@ -220,7 +198,8 @@ class SimNode(Node):
             if not lockstep and self.running():
                 self.close_the_loop(executor)
         self.pacer.restart(self.world.t)
-        timer = RunTimer()
+        timer = self.timer
+        timer.restart()
         duration = self.p.duration
         while self.running():
             # Services and parameters are served while waiting for the commands (lockstep) or
@@ -228,7 +207,7 @@ class SimNode(Node):
             # period overruns (every 50 steps: an idle spin_once is not free).
             if self.steps % 50 == 0:
                 executor.spin_once(timeout_sec=0.0)
-            if not self.gate.take():
+            if self.ended or not self.gate.take():
                 timer.wait_paused(lambda: executor.spin_once(timeout_sec=0.01), self.steps == 0)
                 self.pacer.restart(self.world.t)
                 continue
@@ -238,7 +217,12 @@ class SimNode(Node):
             if duration > 0.0 and self.world.t >= duration - 1e-9:
                 self.get_logger().info(finish_line(
                     self.steps, self.lockstep, self.inputs, duration, timer))
-                return 0
+                if self.p.on_duration == "exit":
+                    return 0
+                self.ended = True   # held, paused, until ~/reset (on_duration: pause)
+                self.gate.pause(True)
+                self.get_logger().info(f"sim: {ENDED}")
+                continue
             if lockstep:
                 self.wait_for_answers(executor, before)
                 self.lockstep.close()

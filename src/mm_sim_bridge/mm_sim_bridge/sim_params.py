@@ -43,6 +43,10 @@ SIM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("gui", False, "open the PyBullet GUI (needs a display)", read_only=True),
     ParamSpec("duration", 0.0, "stop by itself after this much sim time [s]; 0 = run until "
               "stopped", lo=0.0, hi=1e6, read_only=True),
+    ParamSpec("on_duration", "exit", "once duration has run (its last state published, the "
+              "run's line logged): exit, or pause, serving ~/reset to start the next run on "
+              "the same process (then ~/pause false; the run counts start over)",
+              choices=("exit", "pause"), read_only=True),
     ParamSpec("initial_pose", [0.0, 0.0, 0.0], "initial base_link pose x [m], y [m], yaw "
               "[rad] in odom", lo=-1e4, hi=1e4, length=3, read_only=True),
     ParamSpec("initial_arm", [], "initial arm configuration [rad], one per arm joint in the "
