@@ -223,3 +223,96 @@ def test_joint_states_before_the_urdf_get_no_transforms_and_are_counted():
                                        serialize_message(String(data=urdf)), 2)] == [tf.TF_STATIC]
     assert [t for t, _ in deriver.take("/joint_states", js, 3)] == [tf.TF]
     assert deriver.before_description == 1
+
+
+def _joint_state_be(sec: int, nanosec: int, frame: str, names: list[str],
+                    position: list[float]) -> bytes:
+    """A sensor_msgs/JointState in big-endian CDR (as a big-endian host would publish it)."""
+    import struct
+
+    buf = bytearray(b"\x00\x00\x00\x00")
+
+    def align(n: int) -> None:
+        buf.extend(b"\x00" * (-(len(buf) - 4) % n))
+
+    def u32(v: int, fmt: str = ">I") -> None:
+        align(4)
+        buf.extend(struct.pack(fmt, v))
+
+    def string(s: str) -> None:
+        u32(len(s) + 1)
+        buf.extend(s.encode() + b"\x00")
+
+    u32(sec, ">i")
+    u32(nanosec)
+    string(frame)
+    u32(len(names))
+    for n in names:
+        string(n)
+    for values in (position, [], []):
+        u32(len(values))
+        if values:
+            align(8)
+            buf.extend(struct.pack(f">{len(values)}d", *values))
+    return bytes(buf)
+
+
+def test_the_transforms_are_read_straight_from_the_cdr_and_through_rclpy_alike(monkeypatch):
+    """The recorder derives /tf from every joint state and odometry with the suite's CDR
+    reader (rclpy's deserializer cost most of its CPU); a big-endian message, which that
+    reader does not take, goes through rclpy: the transforms are the same bytes either way."""
+    import random
+
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from mm_description.robots import PAPER_ROBOT, share_directory
+    from smc_ros import wire
+
+    urdf = (share_directory() / "urdf" / PAPER_ROBOT.urdf).read_text()
+    rng = random.Random(5)
+    names = ["arm_joint_1", "arm_joint_2", "arm_joint_3", "left_wheel_joint"]
+    msgs = []
+    for k in range(20):
+        js = JointState(name=names, position=[rng.uniform(-3, 3) for _ in names])
+        js.header.stamp.sec, js.header.frame_id = k, "base_link"
+        o = Odometry(child_frame_id="base_link")
+        o.header.frame_id = "odom"
+        p, q = o.pose.pose.position, o.pose.pose.orientation
+        p.x, p.y, p.z = (rng.uniform(-5, 5) for _ in range(3))
+        q.z, q.w = math.sin(k / 7), math.cos(k / 7)
+        msgs += [("/joint_states", serialize_message(js)), ("/odom", serialize_message(o))]
+
+    def derived() -> list:
+        deriver = tf.TfDeriver()
+        deriver.take("/robot_description", serialize_message(String(data=urdf)), 0)
+        return [deriver.take(topic, data, k) for k, (topic, data) in enumerate(msgs)]
+
+    import rclpy.serialization
+
+    calls = []
+    rclpy_deserialize = rclpy.serialization.deserialize_message
+    monkeypatch.setattr(rclpy.serialization, "deserialize_message",
+                        lambda data, t: calls.append(t) or rclpy_deserialize(data, t))
+    direct = derived()
+    assert all(d and d[0][0] == tf.TF for d in direct)
+    assert calls == [String]   # the URDF's message only: the 40 others read straight
+
+    def refuse(buf: bytes):
+        raise wire.UnsupportedEncodingError("as for big-endian CDR")
+
+    monkeypatch.setattr(wire, "decode_joint_state", refuse)
+    monkeypatch.setattr(wire, "decode_odometry", refuse)
+    assert derived() == direct
+    monkeypatch.undo()
+
+    be = _joint_state_be(3, 7, "base_link", names, [0.1, -0.2, 0.3, 1.5])
+    with pytest.raises(wire.UnsupportedEncodingError):
+        wire.decode_joint_state(be)
+    back = deserialize_message(be, JointState)
+    assert list(back.name) == names and list(back.position) == [0.1, -0.2, 0.3, 1.5]
+    le = serialize_message(back)
+    deriver = tf.TfDeriver(urdf)
+    assert deriver.take("/joint_states", be, 9) == deriver.take("/joint_states", le, 9) != []

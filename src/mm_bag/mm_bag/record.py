@@ -65,6 +65,14 @@ DESCRIPTION_TAKEN = "record: /robot_description received"
 #: local before any publisher is known (:func:`record_qos`).
 LATCHED = frozenset({tf.DESCRIPTION})
 
+#: Seconds the recorder lets messages gather after each pass, so that one executor wake-up and
+#: one :meth:`Recorder.drain` take many (a lockstep step's nine messages come a few at a time,
+#: and every wake-up cost one rclpy wait set over all subscriptions). With the transforms read
+#: straight from the CDR (:mod:`mm_bag.tf`), the recorder of a ``demo --task ee`` run (8000
+#: steps, 72191 messages) took 3.8-5.3 CPU seconds, 16.1 before. A recorder is no control
+#: loop: what it writes is only this much later; the queues (RECORD_QOS.depth) hold far more.
+GATHER = 0.005
+
 RECORD_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
@@ -350,6 +358,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         while not stop.requested and node.failure is None:
             executor.spin_once(timeout_sec=0.1)
             node.drain()
+            time.sleep(GATHER)
         drain_delivered(executor, node, args.drain_timeout)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
