@@ -45,34 +45,43 @@ if [[ ! -x "$VENV/bin/python" ]]; then
   if [[ "$MODE" == system ]]; then
     "$PY" -m venv --system-site-packages "$VENV"
   else
-    "$PY" -m venv "$VENV"
+    "$PY" -m venv --without-pip "$VENV"   # uv installs everything (step 2)
   fi
   echo "$MODE" > "$VENV/.mode"
 fi
 VPY="$VENV/bin/python"
 
 # --- 2. pinned requirements --------------------------------------------------------------------
-# uv (pinned in requirements/tools.txt) fetches and unpacks the wheels in parallel: about 12 s
-# here against pip's 60 s for the same set (the same versions: both take the pins and the
-# constraints). If uv cannot install them (say, an index only pip is configured for), pip does;
-# SETUP_INSTALLER=pip skips uv.
+# uv (pinned in requirements/tools.txt; into a venv without pip by the interpreter's own pip)
+# fetches and unpacks the wheels in parallel and hard-links them from its cache (same file
+# system; it copies where it cannot): about 4 s here, 12 s copying, pip 60 s for the same set
+# (the same versions: both take the pins and the constraints). If uv cannot install them (say,
+# an index only pip is configured for), pip does; SETUP_INSTALLER=pip skips uv.
 if [[ "$MODE" == wheels ]]; then
   REQ_FILES=(requirements/ros-wheels.txt requirements/python.txt requirements/study.txt
-             requirements/constraints.txt requirements/tools.txt)
+             requirements/venv.txt requirements/constraints.txt requirements/tools.txt)
   REQ_ARGS=(-r requirements/ros-wheels.txt -r requirements/python.txt -r requirements/study.txt
-            -c requirements/constraints.txt)
+            -r requirements/venv.txt -c requirements/constraints.txt)
 else
   REQ_FILES=(requirements/python.txt requirements/study.txt requirements/tools.txt)
   REQ_ARGS=(-r requirements/python.txt -r requirements/study.txt)
 fi
+venv_pip() {   # pip for the venv: its own, or the interpreter's pointed at it (no pip in it)
+  if "$VPY" -m pip --version >/dev/null 2>&1; then
+    "$VPY" -m pip "$@"
+  else
+    "$PY" -m pip --python "$VPY" "$@"
+  fi
+}
 install_pins() {
   export PIP_DISABLE_PIP_VERSION_CHECK=1
   if [[ "${SETUP_INSTALLER:-uv}" == uv ]] \
-      && "$VPY" -m pip install -q -r requirements/tools.txt \
-      && UV_LINK_MODE="${UV_LINK_MODE:-copy}" "$VPY" -m uv pip install -q --python "$VPY" "$@"; then
+      && venv_pip install -q -r requirements/tools.txt \
+      && "$VPY" -m uv pip install -q --python "$VPY" "$@"; then
     return 0
   fi
   [[ "${SETUP_INSTALLER:-uv}" == uv ]] && log "uv could not install the pins: pip installs them"
+  "$VPY" -m pip --version >/dev/null 2>&1 || "$VPY" -m ensurepip -q
   # pip compiles every installed module on one core; all cores do it in a third of the time.
   "$VPY" -m pip install -q --no-compile "$@"
 }
@@ -86,9 +95,10 @@ if [[ "${SETUP_FORCE:-0}" == 1 || ! -f "$STAMPS/requirements" || "$(cat "$STAMPS
     install_pins colcon-common-extensions==0.3.0
   fi
   # Byte-compiled on all cores while the build runs (step 4 waits for it, then stamps the
-  # pins); a few modules that do not compile, as pip would skip them, are left as they are.
-  "$VPY" -m compileall -q -j 0 "$("$VPY" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
-    >/dev/null 2>&1 &
+  # pins); a few modules that do not compile, as pip would skip them, are left as they are, and
+  # pybullet's gym environments (350 modules nothing here imports) are not compiled.
+  "$VPY" -m compileall -q -j 0 -x '/pybullet_envs/' \
+    "$("$VPY" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" >/dev/null 2>&1 &
   COMPILE_PID=$!
   rm -f "$STAMPS/build"
 else
