@@ -7,8 +7,9 @@ STUDY_ARGS ?=
 PROFILE_ARGS ?=
 # pytest-xdist workers (each on a DDS domain of its own: tests/conftest.py)
 TEST_JOBS ?= 2
-# the tests on both cores; the ones that load the machine on purpose (marked serial) after,
-# alone
+# the tests on both cores (--dist loadscope: tests/conftest.py's scheduler hands out whole
+# modules, or single tests of the modules that allow it, longest first); the ones that load
+# the machine on purpose (marked serial) after, alone
 PYTEST := python -m pytest --durations=15
 
 .PHONY: setup build demo test check unit lint bench profile study clean
@@ -26,7 +27,7 @@ lint: setup
 
 test: setup
 	@$(ENV) && ruff check src tests bench scripts \
-	  && $(PYTEST) -n $(TEST_JOBS) --dist loadfile -m "not serial" $(PYTEST_ARGS) \
+	  && $(PYTEST) -n $(TEST_JOBS) --dist loadscope -m "not serial" $(PYTEST_ARGS) \
 	  && $(PYTEST) -m serial $(PYTEST_ARGS)
 
 # The inner loop: ruff, the packages' unit tests and the in-process tests (no processes, no DDS),

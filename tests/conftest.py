@@ -166,12 +166,48 @@ LONGEST_FIRST = ("test_bag", "test_stability", "test_vendor_closed_loop", "test_
                  "test_task_space", "test_signals_sim", "test_sim_physics")
 
 
+#: Modules whose tests may run on both workers at once (:class:`ModuleOrTestScheduling` hands
+#: out their tests one by one): each test builds what it uses (in-process nodes, its own
+#: processes on its worker's DDS domain) and touches nothing another test of the module does.
+#: Every other module is one unit, run on one worker (module fixtures, network namespaces,
+#: a Ray instance, fixed ports).
+SPLIT = frozenset({"test_stability", "test_vendor_closed_loop", "test_closed_loop",
+                   "test_sim_inprocess", "test_vendor_robot", "test_sim_own_robot",
+                   "test_moving_base", "test_joint_friction", "test_task_space",
+                   "test_signals_sim", "test_real_signals_control"})
+
+
 def longest_first(items: list) -> None:
     """``items`` reordered in place: the :data:`LONGEST_FIRST` modules' tests first, in that
     order, then the rest as collected (each module's tests keep their order)."""
     rank = {stem: i for i, stem in enumerate(LONGEST_FIRST)}
     order = {id(item): k for k, item in enumerate(items)}
     items.sort(key=lambda i: (rank.get(i.path.stem, len(rank)), order[id(i)]))
+
+
+def work_unit(nodeid: str) -> str:
+    """The unit of work of a test for ``make test``'s workers: the test itself in the
+    :data:`SPLIT` modules, else its module."""
+    module = nodeid.split("::", 1)[0]
+    return nodeid if Path(module).stem in SPLIT else module
+
+
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadscope`` (``make test``) with :func:`work_unit` as the scope, the units in
+    collection order (:data:`LONGEST_FIRST`; xdist would sort them by their number of tests).
+    xdist's own ``loadgroup`` cannot say this here: it marks groups by rewriting a test's
+    ``_nodeid``, which pytest 9 no longer reads (``nodeid`` comes from ``_id``), so every test
+    went out alone and a module's fixtures were set up on both workers."""
+    if config.getvalue("dist") != "loadscope":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class ModuleOrTestScheduling(LoadScopeScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            return work_unit(nodeid)
+
+    config.option.loadscopereorder = False
+    return ModuleOrTestScheduling(config, log)
 
 
 def pytest_collection_modifyitems(config, items):
