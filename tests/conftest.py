@@ -155,10 +155,9 @@ PROCESS_MODULES = {"test_bag", "test_bench", "test_cli_errors", "test_demo_ee", 
 
 
 #: The modules that take longest (worker-seconds in a fresh ``make test``), longest first. Their
-#: tests are collected before all others, so pytest-xdist (``--dist loadfile`` hands out whole
-#: modules in collection order) starts the long modules first and ends on short ones: both
-#: workers finish together, where alphabetical order left one core idle for the last ~30 s
-#: while the other ran the last long module.
+#: tests are collected before all others, and :func:`pytest_xdist_make_scheduler` hands out
+#: the units in collection order: the workers start on the long ones and end on short ones,
+#: so they finish together.
 LONGEST_FIRST = ("test_bag", "test_stability", "test_vendor_closed_loop", "test_network",
                  "test_closed_loop", "test_sim_inprocess", "test_study", "test_bench",
                  "test_faults", "test_demo_ee", "test_safe_defaults", "test_vendor_robot",
