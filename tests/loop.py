@@ -128,7 +128,8 @@ class KeptLoop:
                 box.clear()
             assert trigger(probe, "/sim/reset").success
         if sim_set:
-            probe.set_parameters("/sim", sim_set)
+            results = probe.set_parameters("/sim", sim_set)
+            assert all(r.successful for r in results), [r.reason for r in results]
         self._start = len(sim.output())
         resume(probe)
         if during is not None:
