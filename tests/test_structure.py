@@ -23,7 +23,7 @@ NODE_MODULES = {
                 "topics"},
     "smc_platform_controller": {"node", "stability_topics"},
     "smc_arm_controller": {"node", "base_topics", "task_topics"},
-    "mm_sim_bridge": {"sim_node", "sim_inputs", "state_publisher"},
+    "mm_sim_bridge": {"sim_node", "sim_inputs", "sim_services", "state_publisher"},
     "mm_bag": {"record", "play"},
     "mm_bringup": {"demo", "live", "probe"},
 }

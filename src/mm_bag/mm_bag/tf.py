@@ -70,34 +70,6 @@ def encode_tf(frames: Sequence[Frame], stamp_ns: int) -> bytes:
     return bytes(buf)
 
 
-def _joint_positions(data: bytes) -> tuple[Sequence[str], Sequence[float]]:
-    """A JointState's names and positions: read straight from the CDR (the recorder does this
-    for every joint state), through rclpy where the codec cannot (big-endian CDR)."""
-    try:
-        js = wire.decode_joint_state(data)
-    except wire.UnsupportedEncodingError:
-        from rclpy.serialization import deserialize_message
-        from sensor_msgs.msg import JointState
-
-        js = deserialize_message(data, JointState)
-    return js.name, js.position
-
-
-def _odom_pose(data: bytes) -> tuple[str, str, Sequence[float], Sequence[float]]:
-    """An Odometry's frame, child frame, position and orientation (as :func:`_joint_positions`
-    reads them)."""
-    try:
-        o = wire.decode_odometry(data)
-        return o.header.frame_id, o.child_frame_id, o.position, o.orientation
-    except wire.UnsupportedEncodingError:
-        from nav_msgs.msg import Odometry
-        from rclpy.serialization import deserialize_message
-
-        m = deserialize_message(data, Odometry)
-        p, q = m.pose.pose.position, m.pose.pose.orientation
-        return m.header.frame_id, m.child_frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)
-
-
 class TfDeriver:
     """Turns a bag's messages into its transforms: :meth:`take` each message (topic, CDR bytes,
     log time) and write what it returns."""
@@ -120,15 +92,24 @@ class TfDeriver:
             if self.tree is None:
                 self.before_description += 1
                 return []
-            name, position = _joint_positions(data)
-            frames = self.tree.moving(dict(zip(name, position, strict=False)))
+            from sensor_msgs.msg import JointState
+
+            from smc_ros.topics import decode_view
+
+            # read straight from the CDR: the recorder does this for every joint state
+            js = decode_view(data, wire.decode_joint_state, JointState)
+            frames = self.tree.moving(dict(zip(js.name, js.position, strict=False)))
             return [(TF, encode_tf(frames, log_ns))] if frames else []
         if topic == ODOM:
-            frame_id, child, t, r = _odom_pose(data)
-            child = child or "base_link"
+            from nav_msgs.msg import Odometry
+
+            from smc_ros.topics import decode_view
+
+            o = decode_view(data, wire.decode_odometry, Odometry)
+            child, t, r = o.child_frame_id or "base_link", tuple(o.position), tuple(o.orientation)
             if self.tree is not None:   # odom -> the root where base_link hangs below it
                 child, (t, r) = self.tree.root_pose(child, (t, r))
-            frame = Frame(frame_id or "odom", child, tuple(t), tuple(r))
+            frame = Frame(o.header.frame_id or "odom", child, t, r)
             return [(TF, encode_tf([frame], log_ns))]
         return []
 

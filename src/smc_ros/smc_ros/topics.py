@@ -139,6 +139,21 @@ def input_events(node: Node, topic: str, msg_type: type,
     return SubscriptionEventCallbacks(incompatible_qos=qos, incompatible_type=wrong_type)
 
 
+def decode_view(data: bytes, decode: Callable[[bytes], Any], msg_type: type) -> Any:
+    """The :mod:`smc_ros.wire` view of a serialized ``msg_type``: ``decode(data)``, or for an
+    encapsulation the codec does not read (big-endian CDR, XCDR2) rclpy's deserializer, to the
+    same view. Bytes that are no valid message raise :class:`~smc_ros.wire.WireError` (the
+    codec) or rclpy's error."""
+    from smc_ros.wire import UnsupportedEncodingError, view_of
+
+    try:
+        return decode(data)
+    except UnsupportedEncodingError:
+        from rclpy.serialization import deserialize_message
+
+        return view_of(deserialize_message(data, msg_type))
+
+
 def create_wire_subscription(node: Node, msg_type: type, topic: str,
                              decode: Callable[[bytes], Any], callback: Callable[[Any], None],
                              qos: QoSProfile, on_error: Callable[[str], None],
@@ -153,9 +168,8 @@ def create_wire_subscription(node: Node, msg_type: type, topic: str,
     The QoS can be overridden by parameters (``qos_overrides.<topic>.subscription.*``);
     an unmatched publisher (QoS or type) is reported by :func:`input_events`."""
     from rclpy.qos_overriding_options import QoSOverridingOptions
-    from rclpy.serialization import deserialize_message
 
-    from smc_ros.wire import UnsupportedEncodingError, WireError, view_of
+    from smc_ros.wire import WireError
 
     last = [b""]
 
@@ -165,15 +179,12 @@ def create_wire_subscription(node: Node, msg_type: type, topic: str,
                 return
             last[0] = data
         try:
-            view = decode(data)
-        except UnsupportedEncodingError:
-            try:
-                view = view_of(deserialize_message(data, msg_type))
-            except Exception as exc:
-                on_error(f"undecodable {msg_type.__name__} ({len(data)} bytes): {exc}")
-                return
+            view = decode_view(data, decode, msg_type)
         except WireError as exc:
             on_error(f"malformed {msg_type.__name__} ({len(data)} bytes): {exc}")
+            return
+        except Exception as exc:   # rclpy's deserializer (another encapsulation)
+            on_error(f"undecodable {msg_type.__name__} ({len(data)} bytes): {exc}")
             return
         callback(view)
 
