@@ -59,6 +59,12 @@ def stalled(probe, plan: list[tuple[str, float, float]], landed: list[bool],
     return during
 
 
+def inputs_outputs(arm: list, pf: list) -> dict[str, dict[float, tuple]]:
+    """Each controller's input (feedback) and output by stamp, from its OK states."""
+    return {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output)) for m in states}
+            for name, states in (("arm", arm), ("pf", pf))}
+
+
 @pytest.fixture
 def busy_loops():
     loops = [subprocess.Popen(["yes"], stdout=subprocess.DEVNULL) for _ in range(2)]
@@ -87,16 +93,14 @@ def test_lockstep_runs_are_the_same_run_under_random_stalls(probe, procs, busy_l
         # Stalls of one process may follow each other: the sim waits for them.
         _, arm, pf, joints = rig.run(during, None if k == 1 else {"lockstep_retry": retries[k]})
         counts = re.search(r"\((.*)\) in [0-9.]+ s wall", rig.output).group(1)
-        seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
-                       for m in states} for name, states in (("arm", arm), ("pf", pf))}
+        seen = inputs_outputs(arm, pf)
         notes = [line for line in rig.output.splitlines() if "lockstep:" in line]
         return by_stamp(list(joints)), seen, counts, notes
 
     # The plain run: the in-process loop's (the DDS run's bits, tests/test_closed_loop.py), up
     # to the last step's state; each DDS run has the final state too.
     arm_ok, pf_ok, plain = in_process(DURATION)
-    plain_seen = {name: {round(t_of(m), 6): (tuple(m.feedback), tuple(m.output))
-                         for m in states} for name, states in (("arm", arm_ok), ("pf", pf_ok))}
+    plain_seen = inputs_outputs(arm_ok, pf_ok)
     assert len(plain) == round(DURATION / 1e-3)
     parted = []
     for seed in range(1, RUNS + 1):
