@@ -192,6 +192,16 @@ if ((need_build)); then
       --event-handlers console_cohesion- summary+ status- \
       --cmake-args -DPython3_EXECUTABLE="$VPY" -DBUILD_TESTING=OFF "${@:2}"
   }
+  # Each colcon run marks the build and install trees as its own (a file it truncates, then
+  # writes): the other run, reading it in between, read '' and refused the tree (a CI run did).
+  # One run with no package marks both trees first; the two runs then only read the marks.
+  if [[ ! -d build || ! -d install ]]; then
+    if ! marks=$(build log/marks --packages-select-regex '^$' 2>&1); then
+      printf '%s\n' "$marks" >&2
+      log "colcon could not set up build/ and install/"
+      exit 1
+    fi
+  fi
   build log/interfaces --packages-select mm_interfaces &
   interfaces=$!
   python_rc=0
