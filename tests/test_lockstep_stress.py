@@ -21,12 +21,12 @@ from sim_helpers import t_of
 RUNS = 20
 #: Each run's simulated time [s]: every stall holds the lockstep up, and the last begins
 #: within WITHIN of running time, so all fall inside a run this long (at any speed up to
-#: real time). Shorter runs gained nothing here: a run's wall time is its processes' start
-#: and the stalls.
-DURATION = 1.0
+#: real time). The processes are kept from run to run, so a run's wall time is its steps and
+#: its stalls: 0.5 s instead of 1 s took 16 s off the test.
+DURATION = 0.5
 #: Stalls per run, each of one process, starting within this many seconds of wall time after
 #: the run starts, lasting up to MAX_STALL.
-STALLS, WITHIN, MAX_STALL = 3, 0.8, 0.4
+STALLS, WITHIN, MAX_STALL = 3, 0.4, 0.4
 
 
 def stall_plan(seed: int) -> tuple[float, list[tuple[str, float, float]]]:
