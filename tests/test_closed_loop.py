@@ -13,23 +13,25 @@ from loop import (
     by_stamp,
     held_up,
     in_process,
-    last_ok,
     ok,
     paper_params,
     run_loop,
     start_controllers,
 )
-from sim_helpers import resume, t_of
+from sensor_msgs.msg import JointState
+from sim_helpers import t_of
 
 from mm_bringup import scenario
-from mm_bringup.demo import matched_subscribers
 from mm_interfaces.msg import SlidingModeState
 
 
 @pytest.mark.slow
-def test_closed_loop_tracks_the_paper_references(procs, probe):
+def test_closed_loop_tracks_the_paper_references():
+    """The paper scenario for 5 s, in-process: the DDS run is the same run bit for bit
+    (:func:`test_lockstep_runs_are_deterministic`; the demo's runs are DDS runs of 2 and 8 s,
+    tests/test_bag.py, tests/test_demo_ee.py)."""
     duration = 5.0
-    sim, arm_states, pf_states, joints = run_loop(procs, probe, duration)
+    arm_states, pf_states, _ = in_process(duration)
     arm_last, pf_last = arm_states[-1], pf_states[-1]
     assert arm_last.status == SlidingModeState.STATUS_OK == pf_last.status
     e_arm = np.abs(np.array(arm_last.error))
@@ -147,49 +149,49 @@ def test_lockstep_runs_with_the_stability_limits_are_deterministic(procs, probe,
     assert limited[0] == limited[1] > 50
 
 
-def run_iiwa(procs, probe, law: str, duration: float):
-    """The worked example over DDS: sim (robot iiwa), platform_controller, arm_controller
-    (model pinocchio, the URDF from the sim's /robot_description), lockstep."""
-    arm_states = probe.subscribe("/arm_controller/state", SlidingModeState, qos=BIG)
-    pf_states = probe.subscribe("/platform_controller/state", SlidingModeState, qos=BIG)
-    sim = procs.start("mm_sim_bridge", "sim", params=scenario.iiwa_sim_params(
-        duration, start_paused=True))
-    arm = procs.start("smc_arm_controller", "arm_controller",
-                      params=scenario.iiwa_arm_params(law))
-    pf = procs.start("smc_platform_controller", "platform_controller",
-                     params=scenario.platform_params())
-    probe.wait_until(lambda: "model pinocchio: 7 joints, the URDF from /robot_description"
-                     in arm.output(), 30.0, "the arm's model from the sim's URDF")
-    probe.wait_for_publishers("/effort_controller/commands", timeout=30.0)
-    probe.wait_for_publishers("/arm_controller/state", timeout=30.0)
-    probe.wait_for_publishers("/platform_controller/state", timeout=30.0)
-    # This probe's readers matching the writers is half of it: each writer must also have
-    # matched this probe (seen 0.4 s into a run once on a loaded machine), else the first
-    # states, whose platform error the test compares against, go to nobody.
-    probe.wait_until(lambda: matched_subscribers(arm.output()).get("/arm_controller/state", 0)
-                     >= 1 and matched_subscribers(pf.output()).get(
-                         "/platform_controller/state", 0) >= 1, 30.0,
-                     "the controllers' state writers matched to this probe")
-    resume(probe)
-    probe.wait_until(lambda: not sim.alive(), 240.0, "the end of the run")
-    assert sim.wait(timeout=5.0) == 0, sim.output()
-    assert "(0 lockstep timeouts," in sim.output()
-    try:
-        probe.wait_until(lambda: last_ok(arm_states) is not None
-                         and t_of(last_ok(arm_states)) >= duration - 1e-6, 30.0,
-                         "the final arm states")
-    except TimeoutError as exc:
-        last = last_ok(arm_states)
-        raise TimeoutError(f"{exc}: {len(arm_states)} arm states received, the last OK one at "
-                           f"{None if last is None else t_of(last)}; {len(pf_states)} platform "
-                           "states") from exc
-    return ok(arm_states), ok(pf_states)
+def iiwa_params(law: str, duration: float) -> tuple[dict, dict, dict]:
+    """The worked example's (platform, arm, sim) parameters: sim robot iiwa, arm_controller on
+    a Pinocchio model of the sim's URDF (from /robot_description), lockstep; the commands
+    stamped for the DDS run that is compared bit for bit."""
+    return scenario.stamped(scenario.platform_params(), scenario.iiwa_arm_params(law),
+                            scenario.iiwa_sim_params(duration))
+
+
+def iiwa_in_process(law: str, duration: float, keep: tuple[str, ...] = ()):
+    """The worked example in-process: the OK arm and platform states and the loop's kept
+    messages of ``keep``."""
+    from inprocess import closed_loop
+
+    pf, arm, sim = iiwa_params(law, duration)
+    topics = ("/arm_controller/state", "/platform_controller/state", *keep)
+    with closed_loop(sim, pf, arm, duration, keep=topics, describe=("platform", "arm")) as (
+            _, _, a, loop):
+        assert "model pinocchio: 7 joints, the URDF from /robot_description" in " ".join(
+            line for _, line in a.log.lines)
+        kept = {t: loop.decoded(t, JointState if t == "/joint_states" else SlidingModeState)
+                for t in topics}
+    return ok(kept["/arm_controller/state"]), ok(kept["/platform_controller/state"]), kept
+
+
+def test_over_dds_the_7_dof_loop_is_the_in_process_loop_bit_for_bit(procs, probe):
+    """The worked example as three processes (the arm's Pinocchio model from the sim's
+    /robot_description over DDS) for 0.5 s: every joint state the in-process loop's, bit for
+    bit, so the 7-DOF tracking below is judged in-process."""
+    duration = 0.5
+    *_, joints = run_loop(procs, probe, duration, params=iiwa_params("ntsm", duration))
+    dds = by_stamp(list(joints))
+    *_, kept = iiwa_in_process("ntsm", duration, keep=("/joint_states",))
+    local = by_stamp(kept["/joint_states"])
+    assert len(local) == 500 and len(dds) == 501
+    parted = [t for t in sorted(local) if dds.get(t) != local[t]]
+    assert not parted, (parted[:3], dds.get(parted[0]), local[parted[0]])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("law", "duration"), [("ntsm", 5.0), ("linear", 3.0)])
-def test_a_7_dof_arm_on_the_base_tracks_its_sinusoids(procs, probe, law, duration):
-    arm_states, pf_states = run_iiwa(procs, probe, law, duration)
+def test_a_7_dof_arm_on_the_base_tracks_its_sinusoids(law, duration):
+    """In-process (the DDS run is the same run: the test above)."""
+    arm_states, pf_states, _ = iiwa_in_process(law, duration)
     assert len(arm_states[-1].error) == 7
     e = np.abs(np.array([s.error for s in arm_states if t_of(s) >= 2.0]))
     print(f"{law}: 7-DOF arm max |e| after 2 s per joint {e.max(axis=0)}")
