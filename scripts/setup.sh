@@ -108,8 +108,10 @@ if [[ "${SETUP_FORCE:-0}" == 1 || ! -f "$STAMPS/requirements" || "$(cat "$STAMPS
   fi
   # Byte-compiled on all cores while the build runs (step 4 waits for it, then stamps the
   # pins); a few modules that do not compile, as pip would skip them, are left as they are, and
-  # pybullet's gym environments (350 modules nothing here imports) are not compiled.
-  "$VPY" -m compileall -q -j 0 -x '/pybullet_envs/' \
+  # what nothing here imports is not compiled: pybullet's gym environments (350 modules) and
+  # Ray's libraries above its core (RLlib, Data, Train, Tune, Serve, LLM, AIR: 1750 of its 2580
+  # modules; the study runs plain tasks).
+  "$VPY" -m compileall -q -j 0 -x '/pybullet_envs/|/ray/(rllib|data|train|tune|serve|llm|air)/' \
     "$("$VPY" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" >/dev/null 2>&1 &
   COMPILE_PID=$!
   rm -f "$STAMPS/build"
