@@ -5,9 +5,13 @@ DEMO_ARGS ?=
 PYTEST_ARGS ?=
 STUDY_ARGS ?=
 PROFILE_ARGS ?=
-# pytest-xdist workers (each on a DDS domain of its own: tests/conftest.py)
-TEST_JOBS ?= 2
-# the tests on both cores (--dist loadscope: tests/conftest.py's scheduler hands out whole
+# pytest-xdist workers (each on a DDS domain of its own: tests/conftest.py). make test: three
+# on two cores, as a worker waiting on its processes or on discovery leaves its core to the
+# others (the tier 339 s against 391 s with two, back to back); make check (no processes):
+# one per core
+TEST_JOBS ?= 3
+CHECK_JOBS ?= 2
+# the tests on all workers (--dist loadscope: tests/conftest.py's scheduler hands out whole
 # modules, or single tests of the modules that allow it, longest first); the ones that load
 # the machine on purpose (marked serial) after, alone
 PYTEST := python -m pytest --durations=15
@@ -34,7 +38,7 @@ test: setup
 # but those that run the closed loop for more than a few seconds (slow)
 check: setup
 	@$(ENV) && ruff check src tests bench scripts \
-	  && $(PYTEST) -n $(TEST_JOBS) -m "not process and not serial and not slow" $(PYTEST_ARGS)
+	  && $(PYTEST) -n $(CHECK_JOBS) -m "not process and not serial and not slow" $(PYTEST_ARGS)
 
 unit: setup
 	@$(ENV) && python -m pytest src $(PYTEST_ARGS)

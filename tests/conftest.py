@@ -2,7 +2,7 @@
 
 Runs before any test module imports rclpy: each pytest session gets its own ROS_DOMAIN_ID
 (unless one is set) and discovery stays on localhost, so parallel sessions (and other ROS
-users on the machine) never see each other's topics; with pytest-xdist (``-n 2``: ``make
+users on the machine) never see each other's topics; with pytest-xdist (``-n 3``: ``make
 test``) every worker is a session of its own, on the session's domain plus its worker number,
 so the DDS tests of two workers never meet either. Participants announce themselves more
 often and reliable writers send heartbeats sooner than Fast DDS's defaults
@@ -165,7 +165,7 @@ LONGEST_FIRST = ("test_bag", "test_stability", "test_vendor_closed_loop", "test_
                  "test_task_space", "test_signals_sim", "test_sim_physics")
 
 
-#: Modules whose tests may run on both workers at once (:class:`ModuleOrTestScheduling` hands
+#: Modules whose tests may run on several workers at once (:class:`ModuleOrTestScheduling` hands
 #: out their tests one by one): each test builds what it uses (in-process nodes, its own
 #: processes on its worker's DDS domain) and touches nothing another test of the module does.
 #: Every other module is one unit, run on one worker (module fixtures, network namespaces,
@@ -196,7 +196,7 @@ def pytest_xdist_make_scheduler(config, log):
     collection order (:data:`LONGEST_FIRST`; xdist would sort them by their number of tests).
     xdist's own ``loadgroup`` cannot say this here: it marks groups by rewriting a test's
     ``_nodeid``, which pytest 9 no longer reads (``nodeid`` comes from ``_id``), so every test
-    went out alone and a module's fixtures were set up on both workers."""
+    went out alone and a module's fixtures were set up on two workers."""
     if config.getvalue("dist") != "loadscope":
         return None
     from xdist.scheduler import LoadScopeScheduling

@@ -1,4 +1,4 @@
-"""How the suite is collected for ``make test``'s two workers (tests/conftest.py)."""
+"""How the suite is collected for ``make test``'s workers (tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def test_the_longest_modules_come_first_in_their_order_and_each_keeps_its_own(re
 def test_a_split_modules_tests_are_units_of_their_own_and_every_other_module_is_one():
     """Under ``make test`` (``--dist loadscope`` with conftest's scheduler) a module's
     fixtures are set up once, its network namespaces and ports never used twice at once; the
-    split modules' tests spread over both workers."""
+    split modules' tests spread over the workers."""
     stems = {p.stem for p in Path(__file__).parent.glob("test_*.py")}
     assert SPLIT <= stems, SPLIT - stems
     assert work_unit("tests/test_bag.py::test_a[x]") == "tests/test_bag.py"
