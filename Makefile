@@ -15,6 +15,9 @@ CHECK_JOBS ?= 2
 # modules, or single tests of the modules that allow it, longest first); the ones that load
 # the machine on purpose (marked serial) after, alone
 PYTEST := python -m pytest --durations=15
+# the modules holding serial tests: the serial tier collects only them (collecting the whole
+# suite to deselect all but one test took 3 s more)
+SERIAL_MODULES = $(shell grep -l 'mark\.serial' tests/*.py src/*/test/*.py)
 
 .PHONY: setup build demo test check unit lint bench profile study clean
 
@@ -32,7 +35,7 @@ lint: setup
 test: setup
 	@$(ENV) && ruff check src tests bench scripts \
 	  && $(PYTEST) -n $(TEST_JOBS) --dist loadscope -m "not serial" $(PYTEST_ARGS) \
-	  && $(PYTEST) -m serial $(PYTEST_ARGS)
+	  && $(PYTEST) -m serial $(PYTEST_ARGS) $(SERIAL_MODULES)
 
 # The inner loop: ruff, the packages' unit tests and the in-process tests (no processes, no DDS),
 # but those that run the closed loop for more than a few seconds (slow)
