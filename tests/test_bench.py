@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -55,10 +57,13 @@ def test_every_part_of_the_benchmark_runs():
                      r"\(target <= 1.5\)", out), out[-600:]
 
 
+@pytest.mark.serial
 def test_make_profile_writes_flame_graphs_and_the_per_step_breakdown(tmp_path):
     """``make profile``, short: py-spy attached to the three processes of a lockstep run, a
     flame graph and the collapsed stacks of each, and each one's CPU per step split into the
-    parts of a step (the parts adding up to the whole)."""
+    parts of a step (the parts adding up to the whole). Alone (``serial``): a loaded machine
+    starves the samplers (beside three workers and a busy loop the sim got 75 samples, none
+    in its physics)."""
     r = subprocess.run([sys.executable, str(ROOT / "bench" / "profile.py"), "--out",
                         str(tmp_path), "--duration", "1.0", "--warmup", "1.5"],
                        capture_output=True, text=True, timeout=300)
