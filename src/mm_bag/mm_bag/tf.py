@@ -83,6 +83,8 @@ class TfDeriver:
     def take(self, topic: str, data: bytes, log_ns: int) -> list[tuple[str, bytes]]:
         from rclpy.serialization import deserialize_message
 
+        from smc_ros.topics import decode_view  # straight from the CDR (every message)
+
         if topic == DESCRIPTION and self.tree is None:
             from std_msgs.msg import String
 
@@ -94,16 +96,11 @@ class TfDeriver:
                 return []
             from sensor_msgs.msg import JointState
 
-            from smc_ros.topics import decode_view
-
-            # read straight from the CDR: the recorder does this for every joint state
             js = decode_view(data, wire.decode_joint_state, JointState)
             frames = self.tree.moving(dict(zip(js.name, js.position, strict=False)))
             return [(TF, encode_tf(frames, log_ns))] if frames else []
         if topic == ODOM:
             from nav_msgs.msg import Odometry
-
-            from smc_ros.topics import decode_view
 
             o = decode_view(data, wire.decode_odometry, Odometry)
             child, t, r = o.child_frame_id or "base_link", tuple(o.position), tuple(o.orientation)
