@@ -182,20 +182,29 @@ def held_up(probe, proc, seconds: float) -> None:
 
 def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
                sim_params: dict | None = None, platform: dict | None = None,
-               arm: dict | None = None) -> tuple[list, list, dict[float, tuple]]:
+               arm: dict | None = None, params: tuple | None = None
+               ) -> tuple[list, list, dict[float, tuple]]:
     """:func:`run_loop`'s run without processes or middleware (the nodes closed in lockstep
     in this process, :func:`inprocess.closed_loop`): the OK states of the arm and platform
     controllers, and the sim's states by stamp (up to the last step's, before the final
-    state). The DDS run gives the same run bit for bit (test_closed_loop's determinism
-    test checks it), so a test of the physics alone runs here."""
+    state). ``params``: the three nodes' parameters instead of the paper scenario's, as
+    :func:`run_loop`'s; an arm on ``model: pinocchio`` gets the sim's URDF too, and its model
+    from it is checked. The DDS run gives the same run bit for bit (test_closed_loop's
+    determinism tests check it), so a test of the physics alone runs here."""
     from inprocess import closed_loop
 
-    pf_params, arm_params, sim_params = paper_params(duration, platform_law, arm_law,
-                                                     sim_params, platform, arm)
+    pf_params, arm_params, sim_params = params or paper_params(
+        duration, platform_law, arm_law, sim_params, platform, arm)
+    urdf_model = arm_params.get("model") == "pinocchio"
     types = {"/arm_controller/state": SlidingModeState,
              "/platform_controller/state": SlidingModeState, "/joint_states": JointState}
-    with closed_loop(sim_params, pf_params, arm_params, duration, keep=tuple(types)) as (
-            *_, loop):
+    with closed_loop(sim_params, pf_params, arm_params, duration, keep=tuple(types),
+                     describe=("platform", "arm") if urdf_model else ("platform",)) as (
+            _, _, a, loop):
+        if urdf_model:
+            taken = f"model pinocchio: {len(arm_params['joints'])} joints, the URDF from " \
+                    "/robot_description"
+            assert any(taken in line for _, line in a.log.lines), a.log.lines
         kept = {t: loop.decoded(t, types[t]) for t in types}
     return (ok(kept["/arm_controller/state"]), ok(kept["/platform_controller/state"]),
             by_stamp(kept["/joint_states"]))

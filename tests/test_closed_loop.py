@@ -13,12 +13,10 @@ from loop import (
     by_stamp,
     held_up,
     in_process,
-    ok,
     paper_params,
     run_loop,
     start_controllers,
 )
-from sensor_msgs.msg import JointState
 from sim_helpers import t_of
 
 from mm_bringup import scenario
@@ -157,22 +155,6 @@ def iiwa_params(law: str, duration: float) -> tuple[dict, dict, dict]:
                             scenario.iiwa_sim_params(duration))
 
 
-def iiwa_in_process(law: str, duration: float, keep: tuple[str, ...] = ()):
-    """The worked example in-process: the OK arm and platform states and the loop's kept
-    messages of ``keep``."""
-    from inprocess import closed_loop
-
-    pf, arm, sim = iiwa_params(law, duration)
-    topics = ("/arm_controller/state", "/platform_controller/state", *keep)
-    with closed_loop(sim, pf, arm, duration, keep=topics, describe=("platform", "arm")) as (
-            _, _, a, loop):
-        assert "model pinocchio: 7 joints, the URDF from /robot_description" in " ".join(
-            line for _, line in a.log.lines)
-        kept = {t: loop.decoded(t, JointState if t == "/joint_states" else SlidingModeState)
-                for t in topics}
-    return ok(kept["/arm_controller/state"]), ok(kept["/platform_controller/state"]), kept
-
-
 def test_over_dds_the_7_dof_loop_is_the_in_process_loop_bit_for_bit(procs, probe):
     """The worked example as three processes (the arm's Pinocchio model from the sim's
     /robot_description over DDS) for 0.5 s: every joint state the in-process loop's, bit for
@@ -180,8 +162,7 @@ def test_over_dds_the_7_dof_loop_is_the_in_process_loop_bit_for_bit(procs, probe
     duration = 0.5
     *_, joints = run_loop(procs, probe, duration, params=iiwa_params("ntsm", duration))
     dds = by_stamp(list(joints))
-    *_, kept = iiwa_in_process("ntsm", duration, keep=("/joint_states",))
-    local = by_stamp(kept["/joint_states"])
+    *_, local = in_process(duration, params=iiwa_params("ntsm", duration))
     assert len(local) == 500 and len(dds) == 501
     parted = [t for t in sorted(local) if dds.get(t) != local[t]]
     assert not parted, (parted[:3], dds.get(parted[0]), local[parted[0]])
@@ -191,7 +172,7 @@ def test_over_dds_the_7_dof_loop_is_the_in_process_loop_bit_for_bit(procs, probe
 @pytest.mark.parametrize(("law", "duration"), [("ntsm", 5.0), ("linear", 3.0)])
 def test_a_7_dof_arm_on_the_base_tracks_its_sinusoids(law, duration):
     """In-process (the DDS run is the same run: the test above)."""
-    arm_states, pf_states, _ = iiwa_in_process(law, duration)
+    arm_states, pf_states, _ = in_process(duration, params=iiwa_params(law, duration))
     assert len(arm_states[-1].error) == 7
     e = np.abs(np.array([s.error for s in arm_states if t_of(s) >= 2.0]))
     print(f"{law}: 7-DOF arm max |e| after 2 s per joint {e.max(axis=0)}")
