@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One idempotent setup step for the workspace (used by `make demo`, `make test`, the Dockerfile).
 #
+#   0. installs iptables and chromium with apt where it can (root), beside the steps below;
 #   1. creates .venv (Python 3.11 with the ROS 2 Jazzy wheels from PyPI, or, when a ROS 2 Jazzy
 #      installation is already sourced, the system Python with --system-site-packages);
 #   2. installs the pinned requirements (skipped when the pins did not change);
@@ -50,6 +51,29 @@ if [[ -x "$VENV/bin/python" ]]; then
   SHOWN="$VENV/bin/python"   # an existing .venv keeps the interpreter it was made with
 fi
 log "mode: $MODE ($("$SHOWN" --version))"
+
+# --- 0. system tools the tests use, from apt where we may (root): iptables for the two-host
+# network tests (tests/test_network.py), chromium for the 3D page's test (software WebGL).
+# Downloading and unpacking them (about 35 s on a fresh machine) runs beside steps 1-4, which
+# do not need them; the setup waits for it at its end.
+apt_tools() {
+  local tool why
+  for tool in "iptables:the two-host network tests" "chromium:the 3D page's test"; do
+    why="${tool#*:}" tool="${tool%%:*}"
+    command -v "$tool" >/dev/null && continue
+    log "installing $tool ($why)"
+    if ! { apt-get install -y -qq "$tool" >/dev/null 2>&1 \
+           || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq "$tool" >/dev/null 2>&1; }; }; then
+      log "could not install $tool: $why cannot run here"
+    fi
+  done
+}
+APT_PID=
+if [[ "$(id -u)" == 0 ]] && command -v apt-get >/dev/null \
+    && ! { command -v iptables && command -v chromium; } >/dev/null; then
+  apt_tools &
+  APT_PID=$!
+fi
 
 # --- 1. virtual environment -------------------------------------------------------------------
 if [[ -f "$VENV/.mode" && "$(cat "$VENV/.mode")" != "$MODE" ]]; then
@@ -143,15 +167,6 @@ if [[ "$MODE" == wheels ]]; then
   fi
 fi
 
-# --- 3b. the two-host network tests (tests/test_network.py) need iptables, and root ------------
-if [[ "$(id -u)" == 0 ]] && ! command -v iptables >/dev/null && command -v apt-get >/dev/null; then
-  log "installing iptables (two-host network tests)"
-  if ! { apt-get install -y -qq iptables >/dev/null 2>&1 \
-         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq iptables >/dev/null 2>&1; }; }; then
-    log "could not install iptables: the two-host network tests will not run"
-  fi
-fi
-
 # colcon warns on every build about a prefix without local_setup.* (the venv holding the
 # wheels): the venv's environment is what scripts/env.sh sets up; say so where colcon looks.
 if [[ "$MODE" == wheels && ! -e "$VENV/local_setup.sh" ]]; then
@@ -174,15 +189,6 @@ if command -v npm >/dev/null; then
 else
   log "no npm: no 3D page (report --html says so); the rest is unaffected"
 fi
-# Chromium renders the 3D page in its test (software WebGL), where it can be installed.
-if [[ "$(id -u)" == 0 ]] && ! command -v chromium >/dev/null && command -v apt-get >/dev/null; then
-  log "installing chromium (the 3D page's test)"
-  if ! { apt-get install -y -qq chromium >/dev/null 2>&1 \
-         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq chromium >/dev/null 2>&1; }; }; then
-    log "could not install chromium: the 3D page's test will say so"
-  fi
-fi
-
 # --- 4. colcon build --------------------------------------------------------------------------
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh" --no-install
@@ -238,6 +244,9 @@ fi
 if [[ -n "$COMPILE_PID" ]]; then
   wait "$COMPILE_PID" || true
   echo "$REQ_HASH" > "$STAMPS/requirements"
+fi
+if [[ -n "$APT_PID" ]]; then
+  wait "$APT_PID" || true
 fi
 # --- 5. `ros2 run` where ros2cli is missing (the wheels have none) ------------------------------
 SHIM="$VENV/bin/ros2"
