@@ -13,12 +13,18 @@ import sys
 
 import numpy as np
 import pytest
-from harness import ProcessGroup
 from inprocess import closed_loop
 
+from harness import ProcessGroup
 from mm_analysis.ee import ee_arrays, ee_metrics
-from mm_analysis.report import (ARM_STATE, PLATFORM_STATE, THRESHOLDS, controller_metrics,
-                                read_messages, state_arrays)
+from mm_analysis.report import (
+    ARM_STATE,
+    PLATFORM_STATE,
+    THRESHOLDS,
+    controller_metrics,
+    read_messages,
+    state_arrays,
+)
 from mm_bringup.demo import node_params, parse_args
 from mm_interfaces.msg import SlidingModeState
 
