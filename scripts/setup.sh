@@ -73,6 +73,8 @@ if [[ "$(id -u)" == 0 ]] && command -v apt-get >/dev/null \
     && ! { command -v iptables && command -v chromium; } >/dev/null; then
   apt_tools &
   APT_PID=$!
+  # a step failing ends the setup: not before apt has (no dpkg run left behind, holding its lock)
+  trap 'wait "$APT_PID" 2>/dev/null || true' EXIT
 fi
 
 # --- 1. virtual environment -------------------------------------------------------------------
