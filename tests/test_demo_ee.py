@@ -14,6 +14,7 @@ import sys
 import numpy as np
 import pytest
 from inprocess import closed_loop
+from sim_helpers import t_of
 
 from harness import ProcessGroup
 from mm_analysis.ee import ee_arrays, ee_metrics
@@ -42,12 +43,11 @@ def default_run() -> dict[str, list]:
         return {t: loop.decoded(t, SlidingModeState) for t in (ARM_STATE, PLATFORM_STATE)}
 
 
-def by_stamp(states) -> dict[float, tuple]:
+def ok_by_stamp(states) -> dict[float, tuple]:
     """Each OK state's feedback, output and task error by stamp (as exact text: the task
     error is nan before the kinematics have the base's pose)."""
-    return {round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, 6):
-            tuple(map(repr, (*m.feedback, *m.output, *m.task_error))) for m in states
-            if m.status == SlidingModeState.STATUS_OK}
+    return {round(t_of(m), 6): tuple(map(repr, (*m.feedback, *m.output, *m.task_error)))
+            for m in states if m.status == SlidingModeState.STATUS_OK}
 
 
 @pytest.mark.slow
@@ -97,8 +97,8 @@ def test_the_demo_reports_the_tool_in_the_world_and_is_the_in_process_run(tmp_pa
     assert platform["t_conv"] is None, platform   # not within 1e-2 yet (JSON has no nan)
     msgs = read_messages(bag, [ARM_STATE, PLATFORM_STATE])
     for topic in (ARM_STATE, PLATFORM_STATE):
-        dds = by_stamp(m for _, m in msgs[topic])
-        here = {t: v for t, v in by_stamp(default_run[topic]).items() if t <= DDS_DURATION}
+        dds = ok_by_stamp(m for _, m in msgs[topic])
+        here = {t: v for t, v in ok_by_stamp(default_run[topic]).items() if t <= DDS_DURATION}
         # every step's state from 0 to DDS_DURATION (the last, the sim's final state's)
         assert len(dds) == len(here) == round(DDS_DURATION / 1e-3) + 1, (topic, len(dds))
         first = next((t for t in sorted(here) if here[t] != dds.get(t)), None)

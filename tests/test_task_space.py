@@ -243,4 +243,3 @@ def test_a_stamped_stream_gives_the_target_its_velocity(arm):
     n.feed("/joint_states", joint_bytes(0.25 + 1e-4))
     assert np.allclose(states(n)[-1].task_reference, [0.45 + 0.5 * (0.25 + 1e-4 - 0.2),
                                                       -0.3, 0.9])
-
