@@ -100,25 +100,35 @@ class StateReader:
     def gravity_torque(self) -> np.ndarray:
         """The arm joint torques that balance gravity now, base attitude included:
         ``tau_j = -a_j . sum_l (c_l - p_j) x m_l g`` over the links ``l`` joint ``j`` moves
-        (``a_j . sum_l m_l g`` for a prismatic joint), with the world gravity ``g``."""
+        (``a_j . sum_l m_l g`` for a prismatic joint), with the world gravity ``g``.
+
+        The sums and cross products in plain floats, in numpy's order of operations (the
+        same bits as ``np.cross`` and ``sum`` of arrays, at a fraction of their cost: the
+        sim's hold holds a 7-joint arm at every step)."""
         b = self.body
         c = b.client
         links = self._moved
         states = dict(zip(links, pb.getLinkStates(b.robot, links, computeForwardKinematics=True,
                                                   physicsClientId=c), strict=True))
-        g = self._g
+        gx, gy, gz = (float(v) for v in self._g)
         tau = np.zeros(len(b.arm_ids))
         for i, j in enumerate(b.arm_ids):
             frame = states[j]
-            p_j = np.array(frame[4])
             a_j = np.array(pb.getMatrixFromQuaternion(frame[5])).reshape(3, 3) @ self._axis[j]
-            force = sum((self._mass[k] * g for k in self._subtree[j]), np.zeros(3))
-            if self._prismatic[j]:
-                tau[i] = -a_j @ force
-                continue
-            moment = sum((np.cross(np.array(states[k][0]) - p_j, self._mass[k] * g)
-                          for k in self._subtree[j]), np.zeros(3))
-            tau[i] = -a_j @ moment
+            sx = sy = sz = 0.0
+            if self._prismatic[j]:   # the weight of what the joint lifts
+                for k in self._subtree[j]:
+                    m = self._mass[k]
+                    sx, sy, sz = sx + m * gx, sy + m * gy, sz + m * gz
+            else:   # the moment of that weight about the joint
+                px, py, pz = frame[4]
+                for k in self._subtree[j]:
+                    m, ck = self._mass[k], states[k][0]
+                    rx, ry, rz = ck[0] - px, ck[1] - py, ck[2] - pz
+                    fx, fy, fz = m * gx, m * gy, m * gz
+                    sx, sy, sz = (sx + (ry * fz - rz * fy), sy + (rz * fx - rx * fz),
+                                  sz + (rx * fy - ry * fx))
+            tau[i] = -a_j @ np.array((sx, sy, sz))
         return tau
 
     def tilt(self, state: RobotState) -> float:
