@@ -44,6 +44,11 @@ if not (os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")
     os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(
         Path(__file__).with_name("fastdds_discovery.xml"))
 os.environ["PYTHONUNBUFFERED"] = "1"
+# Every Python process of the suite (the workers, the nodes, the tools: several hundred per
+# run) imports numpy, whose OpenBLAS starts a thread per core at import: 70-90 ms of CPU each
+# here, and none of them multiplies matrices big enough to use a second thread. One thread;
+# a setting the user made is honoured.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 @pytest.fixture(scope="session")
