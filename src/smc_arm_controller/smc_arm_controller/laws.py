@@ -165,6 +165,12 @@ class PaperLaw(ArmLaw):
         return tau, s
 
 
+def _floats(x: Any, n: int) -> list[float]:
+    """``x`` (``n`` values, or one for every joint, as arrays broadcast) as ``n`` floats."""
+    x = np.asarray(x, dtype=float)
+    return (x if x.shape == (n,) else np.broadcast_to(x, (n,))).tolist()
+
+
 def _check_pq(values: dict[str, Any]) -> None:
     p, q = values["p"], values["q"]
     if not 1.0 < p / q < 2.0:
@@ -212,20 +218,44 @@ class NtsmLaw(ArmLaw):
         self.K = self.vector("K", K)
         self.Ks = self.vector("Ks", Ks)
         self.phi = float(phi)
+        #: Per joint: beta, -beta / (p/q), K, Ks as floats (the float path's constants).
+        self._gains = (self.beta.tolist(), (-self.beta / self.pq).tolist(), self.K.tolist(),
+                       self.Ks.tolist())
 
-    def surface(self, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
-        return e + sig(e_dot, self.pq) / self.beta
+    def reaching(self, e: np.ndarray, e_dot: np.ndarray) -> tuple[list[float], list[float]]:
+        """The surface ``s = e + sig(e')^(p/q) / beta`` and the reaching acceleration
+        ``e''* = -beta/(p/q) sig(e')^(2 - p/q) - K sw(s) - Ks s`` (the class docstring).
+
+        The two signed powers on arrays (numpy's power: a float power, the C library's,
+        differs from it in the last bit on CPUs where numpy vectorises it), the rest joint
+        by joint in plain floats, in the order of operations of the formulas on arrays: their
+        bits on any CPU (a test holds them to it), at a fraction of the cost of a dozen numpy
+        calls on a few values (this runs at every control step)."""
+        pq, phi = self.pq, self.phi
+        d = np.array(_floats(e_dot, self.n))
+        s, dde = [], []
+        for ei, a, b, beta, gain, K, Ks in zip(_floats(e, self.n), sig(d, pq).tolist(),
+                                               sig(d, 2.0 - pq).tolist(), *self._gains,
+                                               strict=True):
+            si = ei + a / beta
+            s.append(si)
+            dde.append(gain * b - K * switching(si, phi) - Ks * si)
+        return s, dde
 
     def raw(self, q, dq, e, e_dot, ddq_d, dt):
-        s = self.surface(e, e_dot)
-        dde = (-self.beta / self.pq * sig(e_dot, 2.0 - self.pq)
-               - self.K * switching(s, self.phi) - self.Ks * s)
+        s, dde = self.reaching(e, e_dot)
         m = self.model
-        tau = m.inverse_dynamics(q, dq, ddq_d + dde)
-        limit = self.AUTHORITY * self.torque_limits
-        ff = getattr(self, "feed_forward", 0.0)
-        if not self.bounded or np.all(np.abs(tau + ff) <= limit):
-            return tau, s   # within the actuators (the common case): the law as published
+        tau = m.inverse_dynamics(q, dq, np.array([a + d for a, d in zip(
+            _floats(ddq_d, self.n), dde, strict=True)]))
+        limit = (self.AUTHORITY * self.torque_limits).tolist()
+        ff = getattr(self, "feed_forward", None)
+        ff = [0.0] * self.n if ff is None else ff.tolist()
+        if not self.bounded or all(abs(t + f) <= lim for t, f, lim in zip(
+                tau.tolist(), ff, limit, strict=True)):
+            return tau, np.array(s)   # within the actuators (the common case): as published
+        s, dde = np.array(s), np.array(dde)
+        ddq_d = np.array(_floats(ddq_d, self.n))
+        limit, ff = np.array(limit), np.array(ff)
         # (N1) tau0 = R q_d'' + C q' + g (+ the coupling added by compute): what the
         # reference needs; each joint's e''* within (+-a L - tau0 - ff) / R_ii, a side
         # already past its limit held at zero (the law may only ease that joint)

@@ -11,6 +11,7 @@ from smc_arm_controller.model import ArmModel
 from smc_arm_controller.reference import PaperReference
 from smc_arm_controller.rollout import Plant, simulate
 from smc_core import metrics
+from smc_core.functions import sig, switching
 
 RNG = np.random.default_rng(11)
 
@@ -86,6 +87,42 @@ def test_ntsm_reaches_surface_in_finite_time_and_is_nan_free_through_zero_veloci
                       np.zeros(3))
     np.testing.assert_allclose(out.s, [0.1, 0.2, 0.3])
     assert np.all(np.isfinite(out.tau)) and np.all(out.tau != 0)
+
+
+def _ntsm_by_arrays(law, e: np.ndarray, e_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """NTSM's surface and reaching acceleration as the class docstring writes them, on
+    arrays (the shared ``sig`` and ``switching`` on their array paths)."""
+    s = e + sig(e_dot, law.pq) / law.beta
+    return s, (-law.beta / law.pq * sig(e_dot, 2.0 - law.pq) - law.K * switching(s, law.phi)
+               - law.Ks * s)
+
+
+@pytest.mark.parametrize("params", [{}, {"phi": 0.0}, {"p": 7, "q": 5, "phi": 0.3},
+                                    {"beta": [5.0, 10.0, 20.0], "K": [30.0, 60.0, 90.0]}])
+def test_ntsm_step_in_floats_is_the_array_formula_bit_for_bit(params):
+    """The control rate computes NTSM joint by joint in plain floats (its two powers on
+    arrays): the same bits as the formulas on arrays, on any CPU, for errors from 1e-14 to
+    1e3, exact zeros (either sign) and beyond what a power holds (inf)."""
+    law = make_law("ntsm", **params)
+    rng = np.random.default_rng(3)
+    with np.errstate(over="ignore"):
+        for _ in range(2000):
+            e, e_dot = (rng.normal(0.0, 1.0, 3) * 10.0 ** rng.integers(-14, 4, 3)
+                        for _ in range(2))
+            e_dot[rng.random(3) < 0.2] = 0.0
+            e[rng.random(3) < 0.1] = -0.0
+            s, dde = law.reaching(e, e_dot)
+            s_a, dde_a = _ntsm_by_arrays(law, e, e_dot)
+            assert np.array(s).tobytes() == s_a.tobytes()
+            assert np.array(dde).tobytes() == dde_a.tobytes()
+        # One value for every joint broadcasts, as on arrays (a reference of one value).
+        q, dq = rng.uniform(-1.0, 1.0, 3), rng.uniform(-1.0, 1.0, 3)
+        one, each = (make_law("ntsm", **params).compute(q, dq, [0.2] * k, [0.1] * k, [0.5] * k)
+                     for k in (1, 3))
+        assert one.tau.tobytes() == each.tau.tobytes() and one.s.tobytes() == each.s.tobytes()
+        huge = np.array([1e200, -1e250, 0.0])
+        assert np.array(law.reaching(huge, huge)[1]).tobytes() == \
+            _ntsm_by_arrays(law, huge, huge)[1].tobytes()
 
 
 def test_ntsm_rejects_invalid_exponents():
