@@ -182,7 +182,8 @@ def held_up(probe, proc, seconds: float) -> None:
 
 def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm",
                sim_params: dict | None = None, platform: dict | None = None,
-               arm: dict | None = None, params: tuple | None = None
+               arm: dict | None = None, params: tuple | None = None,
+               wanted: tuple[str, ...] = ("arm", "platform", "joints")
                ) -> tuple[list, list, dict[float, tuple]]:
     """:func:`run_loop`'s run without processes or middleware (the nodes closed in lockstep
     in this process, :func:`inprocess.closed_loop`): the OK states of the arm and platform
@@ -190,14 +191,18 @@ def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm"
     state). ``params``: the three nodes' parameters instead of the paper scenario's, as
     :func:`run_loop`'s; an arm on ``model: pinocchio`` gets the sim's URDF too, and its model
     from it is checked. The DDS run gives the same run bit for bit (test_closed_loop's
-    determinism tests check it), so a test of the physics alone runs here."""
+    determinism tests check it), so a test of the physics alone runs here. ``wanted``: the
+    streams to return (the others come back empty: not kept, not decoded; decoding is a good
+    part of a run's cost, 50-100 us a message)."""
     from inprocess import closed_loop
 
     pf_params, arm_params, sim_params = params or paper_params(
         duration, platform_law, arm_law, sim_params, platform, arm)
     urdf_model = arm_params.get("model") == "pinocchio"
-    types = {"/arm_controller/state": SlidingModeState,
-             "/platform_controller/state": SlidingModeState, "/joint_states": JointState}
+    streams = {"arm": ("/arm_controller/state", SlidingModeState),
+               "platform": ("/platform_controller/state", SlidingModeState),
+               "joints": ("/joint_states", JointState)}
+    types = dict(streams[w] for w in wanted)
     with closed_loop(sim_params, pf_params, arm_params, duration, keep=tuple(types),
                      describe=("platform", "arm") if urdf_model else ("platform",)) as (
             _, _, a, loop):
@@ -206,5 +211,5 @@ def in_process(duration: float, platform_law: str = "smc", arm_law: str = "ntsm"
                     "/robot_description"
             assert any(taken in line for _, line in a.log.lines), a.log.lines
         kept = {t: loop.decoded(t, types[t]) for t in types}
-    return (ok(kept["/arm_controller/state"]), ok(kept["/platform_controller/state"]),
-            by_stamp(kept["/joint_states"]))
+    arm_ok, pf_ok, joints = (kept.get(streams[w][0], []) for w in ("arm", "platform", "joints"))
+    return ok(arm_ok), ok(pf_ok), by_stamp(joints)

@@ -29,7 +29,7 @@ def test_closed_loop_tracks_the_paper_references():
     (:func:`test_lockstep_runs_are_deterministic`; the demo's runs are DDS runs of 2 and 8 s,
     tests/test_bag.py, tests/test_demo_ee.py)."""
     duration = 5.0
-    arm_states, pf_states, _ = in_process(duration)
+    arm_states, pf_states, _ = in_process(duration, wanted=("arm", "platform"))
     arm_last, pf_last = arm_states[-1], pf_states[-1]
     assert arm_last.status == SlidingModeState.STATUS_OK == pf_last.status
     e_arm = np.abs(np.array(arm_last.error))
@@ -61,7 +61,7 @@ def test_on_the_moving_base_each_model_based_law_tracks_as_on_a_still_one(law):
     base-holding time and ends within 2x of its base-holding error (measured: ntsm 0.604 s /
     7.9e-5, linear 0.441 s / 3.3e-5, ctc 0.686 s / 5.4e-5; without it 2.10 s, 2.17 s,
     never). In-process: the DDS run is the same run (the determinism test below)."""
-    arm_states, _, _ = in_process(5.0, arm_law=law)
+    arm_states, _, _ = in_process(5.0, arm_law=law, wanted=("arm",))
     t = np.array([t_of(s) for s in arm_states])
     e = np.array([np.abs(s.error).max() for s in arm_states])
     above = np.flatnonzero(e >= 1e-3)
@@ -172,7 +172,8 @@ def test_over_dds_the_7_dof_loop_is_the_in_process_loop_bit_for_bit(procs, probe
 @pytest.mark.parametrize(("law", "duration"), [("ntsm", 5.0), ("linear", 3.0)])
 def test_a_7_dof_arm_on_the_base_tracks_its_sinusoids(law, duration):
     """In-process (the DDS run is the same run: the test above)."""
-    arm_states, pf_states, _ = in_process(duration, params=iiwa_params(law, duration))
+    arm_states, pf_states, _ = in_process(duration, params=iiwa_params(law, duration),
+                                          wanted=("arm", "platform"))
     assert len(arm_states[-1].error) == 7
     e = np.abs(np.array([s.error for s in arm_states if t_of(s) >= 2.0]))
     print(f"{law}: 7-DOF arm max |e| after 2 s per joint {e.max(axis=0)}")

@@ -48,11 +48,14 @@ def streams(messages: dict) -> dict:
     return out
 
 
-def in_process(urdf, rate: float, duration: float, start: float = 0.0) -> tuple[dict, dict]:
+def in_process(urdf, rate: float, duration: float, start: float = 0.0,
+               with_streams: bool = True) -> tuple[dict, dict]:
     """The run in-process: its figures (the base's largest tilt, the platform's final max
     |e| and when it came within 0.05 for good, the arm's max |e| after 2 s, each arm joint's
-    saturated share) and its streams (:func:`streams`)."""
-    topics = ("/arm_controller/state", "/platform_controller/state", *STREAMS)
+    saturated share) and its streams (:func:`streams`; ``with_streams`` false: none, not
+    kept nor decoded, 30000 messages fewer in a 10-s run)."""
+    topics = ("/arm_controller/state", "/platform_controller/state",
+              *(STREAMS if with_streams else ()))
     pf_params, arm_params, sim_params = vr.circle_params(urdf, rate, duration, start)
     with closed_loop(sim_params, pf_params, arm_params, duration, keep=topics,
                      describe=("platform", "arm")) as (sim, _, _, loop):
@@ -70,7 +73,7 @@ def in_process(urdf, rate: float, duration: float, start: float = 0.0) -> tuple[
                                    default=math.nan),
                "saturated": dict(zip(vr.ARM, sat.round(4).tolist(), strict=True))}
     print(figures)
-    return figures, streams({t: kept[t] for t in STREAMS})
+    return figures, streams({t: kept[t] for t in STREAMS if t in kept})
 
 
 def test_over_dds_the_vendor_robots_loop_is_the_in_process_loop_bit_for_bit(procs, probe,
@@ -102,7 +105,7 @@ def test_the_vendor_robot_drives_its_circle_with_its_arm_held(vendor, rate, star
     rad, the shoulder pan saturated 1.6 % / 0.4 % of the steps (the others never), the
     platform's max |e| at the end 0.0057 / 0.021 (within 0.05 for good from 5.66 s /
     3.63 s); the perturbed start 3.3e-3 rad, 1.6 %, 0.0058."""
-    f, _ = in_process(vendor, rate, 10.0, start)
+    f, _ = in_process(vendor, rate, 10.0, start, with_streams=False)
     assert f["tilt"] < 0.05
     assert f["arm_after_2s"] < 1e-2
     assert max(f["saturated"].values()) < 0.05
