@@ -327,11 +327,9 @@ def test_a_hard_stop_with_the_arm_leaning_forward(make_node):
 
 
 def _largest_yaw_rate(odometry: list) -> float:
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import deserialize_message
-
-    return max((abs(deserialize_message(m, Odometry).twist.twist.angular.z) for m in odometry),
-               default=0.0)
+    """The largest |yaw rate| of the sim's odometry (bytes, read by the suite's own decoder:
+    a tenth of rclpy's cost a message, over thousands of them)."""
+    return max((abs(wire.decode_odometry(m).angular[2]) for m in odometry), default=0.0)
 
 
 def _partitioned(cut: set[str] | None, at: float = 0.2, down: float = 2.0,

@@ -83,7 +83,7 @@ def test_without_odometry_the_arm_holds_and_says_why_then_holds_the_tool(arm):
     for k in range(60, 560):   # the base drives on; the joint states follow the reference
         x += 0.3e-3
         n.feed("/odom", odom_bytes(k * 1e-3, x=x, vx=0.3))
-        n.feed("/joint_states", joint_bytes(k * 1e-3 + 1e-4, states(n)[-1].reference))
+        n.feed("/joint_states", joint_bytes(k * 1e-3 + 1e-4, n.last(STATE, S).reference))
     last = states(n)[-1]
     assert np.allclose(last.task_reference, target)
     assert last.task_status == S.TASK_TRACKING and np.abs(last.task_error).max() < 1e-3
