@@ -6,7 +6,7 @@ steady clock by hand. No middleware, no discovery, no race."""
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
@@ -17,10 +17,22 @@ from rclpy.serialization import deserialize_message, serialize_message
 from smc_ros import wire
 
 
+def decoder(msg_type: type) -> Callable[[bytes], Any]:
+    """How the suite reads ``msg_type``'s bytes: a controller's ``~/state`` with its own
+    decoder (every field by its name, 1/10 of rclpy's cost: hundreds of thousands of them a
+    run of the suite), anything else with rclpy's deserializer."""
+    from mm_interfaces.msg import SlidingModeState
+
+    if msg_type is SlidingModeState:
+        return wire.decode_sliding_mode_state
+    return lambda data: deserialize_message(data, msg_type)
+
+
 def decode_all(msgs: Sequence[Any], msg_type: type) -> list[Any]:
-    """Captured messages as rclpy messages: the bytes (what the nodes publish per step)
-    deserialized, messages as they are."""
-    return [deserialize_message(m, msg_type) if isinstance(m, bytes) else m for m in msgs]
+    """Captured messages decoded (:func:`decoder`): the bytes (what the nodes publish per
+    step) read, messages as they are."""
+    decode = decoder(msg_type)
+    return [decode(m) if isinstance(m, bytes) else m for m in msgs]
 
 
 class LogRecorder:
@@ -80,14 +92,14 @@ class TestableNode:
         self.out[name].append(msg)
 
     def decoded(self, topic: str, msg_type: type) -> list[Any]:
-        """The captured messages of ``topic`` as rclpy messages."""
+        """The captured messages of ``topic``, decoded (:func:`decode_all`)."""
         return decode_all(self.out[topic], msg_type)
 
     def last(self, topic: str, msg_type: type) -> Any:
-        """The last captured message of ``topic`` as an rclpy message (only it decoded: a
-        loop that reads each step's command stays linear in its steps)."""
+        """The last captured message of ``topic``, decoded (only it: a loop that reads each
+        step's command stays linear in its steps)."""
         m = self.out[topic][-1]
-        return deserialize_message(m, msg_type) if isinstance(m, bytes) else m
+        return decoder(msg_type)(m) if isinstance(m, bytes) else m
 
     def subscriptions(self) -> list[Any]:
         """The node's subscriptions: the executor's and the polled inputs'."""
@@ -168,7 +180,7 @@ class InProcessLoop:
                 c.node.state_wanted = lambda: False
 
     def decoded(self, topic: str, msg_type: type) -> list[Any]:
-        """The kept messages of ``topic`` as rclpy messages."""
+        """The kept messages of ``topic``, decoded (:func:`decode_all`)."""
         return decode_all(self.kept[topic], msg_type)
 
     def step(self) -> int | None:

@@ -189,6 +189,42 @@ def test_sliding_mode_state_both_ways():
                 v, list) else got == v, (seed, k, got, v)
 
 
+def _sliding_mode_state(rng: random.Random) -> SlidingModeState:
+    msg = SlidingModeState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = _stamp(rng)
+    msg.header.frame_id = _name(rng)
+    for field, kind in msg.get_fields_and_field_types().items():
+        if kind == "sequence<string>":
+            setattr(msg, field, [_name(rng) for _ in range(rng.randint(0, 4))])
+        elif kind == "sequence<double>":
+            setattr(msg, field, _floats(rng))
+        elif kind == "sequence<boolean>":
+            setattr(msg, field, [rng.random() < 0.5 for _ in range(rng.randint(0, 4))])
+        elif kind == "string":
+            setattr(msg, field, _name(rng))
+        elif kind == "uint8":
+            setattr(msg, field, rng.randint(0, 255))
+    return msg
+
+
+def test_sliding_mode_state_reads_every_field_of_rclpys_bytes():
+    """What the tests and the bag tools read: every field of the message (the view has them
+    all: a field added to the message fails here), at every alignment."""
+    for seed in range(N):
+        msg = _sliding_mode_state(random.Random(seed))
+        view = wire.decode_sliding_mode_state(serialize_message(msg))
+        assert (view.header.stamp.sec, view.header.stamp.nanosec, view.header.frame_id) == (
+            msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id)
+        for field, kind in msg.get_fields_and_field_types().items():
+            if field == "header":
+                continue
+            got, want = getattr(view, field), getattr(msg, field)
+            if kind == "sequence<double>":
+                assert isinstance(got, tuple) and _same(got, want), (seed, field)
+            else:
+                assert got == want and type(got) is type(want), (seed, field, got, want)
+
+
 def test_repeated_names_are_reused_only_when_their_bytes_repeat():
     def js(names, x, frame=""):
         m = JointState(name=names, position=[x] * len(names), velocity=[x] * len(names))
@@ -259,6 +295,8 @@ VALID = {
     "float64_multi_array": (wire.decode_float64_multi_array, serialize_message(
         Float64MultiArray(data=[1.0, 2.0], layout=MultiArrayLayout(
             dim=[MultiArrayDimension(label="x")])))),
+    "sliding_mode_state": (wire.decode_sliding_mode_state,
+                           serialize_message(_sliding_mode_state(random.Random(7)))),
 }
 
 

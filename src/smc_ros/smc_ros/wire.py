@@ -119,6 +119,16 @@ class TwistView:
         self.header, self.linear, self.angular = header, linear, angular
 
 
+class SlidingModeStateView:
+    """mm_interfaces/SlidingModeState, every field by its name (numbers as tuples, names and
+    flags as lists: rclpy's types but for its ``array('d')``)."""
+
+    __slots__ = ("axis_names", "error", "error_dot", "feedback", "header", "law", "message",
+                 "output", "output_names", "output_raw", "reference", "saturated",
+                 "sliding_names", "sliding_variable", "status", "task_error", "task_feedback",
+                 "task_frame", "task_names", "task_reference", "task_status")
+
+
 # -- reading ------------------------------------------------------------------------------------
 def _start(buf: bytes) -> None:
     if len(buf) < 4:
@@ -265,6 +275,46 @@ def decode_float64_multi_array(buf: bytes) -> tuple[float, ...]:
     off = _align(off, 4) + 4   # data_offset
     data, _ = _doubles(buf, off)
     return data
+
+
+def _u8(buf: bytes, off: int) -> tuple[int, int]:
+    if off >= len(buf):
+        raise WireError("message truncated")
+    return buf[off], off + 1
+
+
+def _bools(buf: bytes, off: int) -> tuple[list[bool], int]:
+    n, off = _count(buf, off, 1)
+    return [b != 0 for b in buf[off:off + n]], off + n
+
+
+def decode_sliding_mode_state(buf: bytes) -> SlidingModeStateView:
+    """A controller's ``~/state`` (what the tests and the bag tools read by the thousand:
+    rclpy's deserializer took 64 us a message here)."""
+    _start(buf)
+    v = SlidingModeStateView()
+    v.header, off = _header(buf, _PAYLOAD)
+    v.law, off = _string(buf, off)
+    v.axis_names, off = _strings(buf, off)
+    v.reference, off = _doubles(buf, off)
+    v.feedback, off = _doubles(buf, off)
+    v.error, off = _doubles(buf, off)
+    v.error_dot, off = _doubles(buf, off)
+    v.sliding_names, off = _strings(buf, off)
+    v.sliding_variable, off = _doubles(buf, off)
+    v.output_names, off = _strings(buf, off)
+    v.output, off = _doubles(buf, off)
+    v.output_raw, off = _doubles(buf, off)
+    v.saturated, off = _bools(buf, off)
+    v.status, off = _u8(buf, off)
+    v.message, off = _string(buf, off)
+    v.task_frame, off = _string(buf, off)
+    v.task_names, off = _strings(buf, off)
+    v.task_reference, off = _doubles(buf, off)
+    v.task_feedback, off = _doubles(buf, off)
+    v.task_error, off = _doubles(buf, off)
+    v.task_status, off = _u8(buf, off)
+    return v
 
 
 # -- views of rclpy messages (the fallback path) ----------------------------------------------
