@@ -160,8 +160,8 @@ def _float64_multi_array_both_ways(rng: random.Random) -> None:
 
 def test_sliding_mode_state_both_ways():
     """A controller's ``~/state`` written straight to the wire reads back, through rclpy's
-    deserializer, as the message with the same fields (numpy arrays among the numbers,
-    every alignment)."""
+    deserializer, as the message with the same fields (numpy arrays among the numbers, their
+    bytes taken as they are, strided views among them; every alignment)."""
     import numpy as np
 
     names = ("axis_names", "sliding_names", "output_names", "task_names")
@@ -176,8 +176,9 @@ def test_sliding_mode_state_both_ways():
         fields |= {"law": _name(rng), "message": _name(rng), "task_frame": _name(rng),
                    "saturated": [rng.random() < 0.5 for _ in range(rng.randint(0, 4))],
                    "status": rng.randint(0, 3), "task_status": rng.randint(0, 255)}
-        arrays = {k: np.array(v, dtype=float) for k, v in fields.items()
-                  if k in numbers and rng.random() < 0.5}
+        arrays = {k: np.array(v, dtype=float) if rng.random() < 0.5 else   # or a strided view
+                  np.repeat(np.array(v, dtype=float), 2)[::2]
+                  for k, v in fields.items() if k in numbers and rng.random() < 0.5}
         back = deserialize_message(
             wire.encode_sliding_mode_state(sec, nsec, frame, **(fields | arrays)),
             SlidingModeState)

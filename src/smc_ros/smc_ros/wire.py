@@ -27,6 +27,7 @@ simulator's and the tools' cores read the same bytes with rclpy hidden.
 from __future__ import annotations
 
 import struct
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -42,7 +43,10 @@ _D6 = struct.Struct("<6d")
 _ZERO_COV = bytes(36 * 8)
 _PAD = bytes(8)
 _U8 = [bytes((n,)) for n in range(256)]
-_DOUBLES: dict[int, struct.Struct] = {}   # "<nd" by n
+#: A float64 sequence's layout by (n, offset % 8): the whole of it, and its head (count, pads).
+_DOUBLES: dict[tuple[int, int], tuple[struct.Struct, struct.Struct]] = {}
+#: numpy's name of a float64 in this machine's byte order, where that is CDR's (little endian).
+_NATIVE_F8 = "<f8" if sys.byteorder == "little" else None
 
 
 class WireError(ValueError):
@@ -400,17 +404,28 @@ class _Writer:
         self.pos += len(chunk)
 
     def doubles(self, values: Sequence[float]) -> None:
+        """A float64 sequence: the padding to its count, the count, the padding to its
+        values and the values (a sequence's layout depends only on its length and the
+        offset modulo 8; several a message, every step). A numpy float64 array's own bytes
+        are the values' (little endian here); anything else is packed."""
         n = len(values)
-        self.u32(n)
-        if n:
-            self._pad(8)
-            fmt = _DOUBLES.get(n)
-            if fmt is None:
-                if len(_DOUBLES) >= 256:
-                    _DOUBLES.clear()
-                fmt = _DOUBLES[n] = struct.Struct(f"<{n}d")
-            self.parts.append(fmt.pack(*values))
-            self.pos += 8 * n
+        key = (n, (self.pos - _PAYLOAD) & 7)
+        layout = _DOUBLES.get(key)
+        if layout is None:
+            k1 = -key[1] & 3
+            k2 = -(key[1] + k1 + 4) & 7 if n else 0
+            if len(_DOUBLES) >= 256:
+                _DOUBLES.clear()
+            layout = _DOUBLES[key] = (struct.Struct(f"<{k1}xI{k2}x{n}d"),
+                                      struct.Struct(f"<{k1}xI{k2}x"))
+        dtype = getattr(values, "dtype", None)
+        if dtype is not None and dtype.str == _NATIVE_F8 and values.ndim == 1:
+            head = layout[1]
+            self.parts += (head.pack(n), values.tobytes())
+            self.pos += head.size + 8 * n
+        else:
+            self.parts.append(layout[0].pack(n, *values))
+            self.pos += layout[0].size
 
     def bools(self, values: Sequence[bool]) -> None:
         self.u32(len(values))
