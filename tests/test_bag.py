@@ -690,6 +690,61 @@ def test_a_damaged_chunk_is_skipped_with_a_warning_and_the_rest_is_read(tmp_path
     assert "Traceback" not in r.stderr
 
 
+def _state_bytes(k: int) -> bytes:
+    from smc_ros import wire
+
+    return wire.encode_sliding_mode_state(
+        k, 1000 * k, "odom", law="ntsm", axis_names=["a", "b"], reference=[0.1 * k, -1.0],
+        feedback=[2.0, k / 3], error=[1e-9 * k, 5e-324], error_dot=[-0.0, 7.0],
+        sliding_names=["s_a", "s_b"], sliding_variable=[k / 7, 1.5], output_names=["a", "b"],
+        output=[3.0, -3.0], output_raw=[4.0, -4.0], saturated=[k % 2 == 0, True],
+        status=k % 4, message="m" * (k % 3), task_frame="odom" if k % 2 else "",
+        task_names=["x", "y", "z"][:k % 4], task_reference=[0.5] * (k % 4),
+        task_feedback=[0.25] * (k % 4), task_error=[k * 1e-3] * (k % 4), task_status=k % 8)
+
+
+def test_the_bag_reader_reads_a_state_of_its_own_schema_with_the_wire_decoder(tmp_path):
+    """``~/state`` of the schema this suite writes: every field as mcap_ros2 decodes it, read
+    by the suite's wire decoder (its view's types); a bag whose schema declares other fields
+    (an older message: no task_status) is read by mcap_ros2, as that schema says."""
+    from mm_bag.reader import decoder, read_bag, schema_fields
+    from smc_ros import wire
+
+    bag = tmp_path / "states.mcap"
+    w = BagWriter(bag)
+    topic = "/arm_controller/state"
+    w.add_topic(TopicInfo(topic, "mm_interfaces/msg/SlidingModeState", [QosOffer()]))
+    for k in range(40):
+        w.write(topic, _state_bytes(k), 1_000_000_000 + k)
+    w.close()
+    contents = read_bag(bag)
+    name = contents.types[topic]
+    assert schema_fields(contents.schemas[name]) == wire.SLIDING_MODE_STATE_FIELDS
+    slow = DecoderFactory().decoder_for("cdr", _schema(contents, name))
+    read = decoder(contents, topic)
+    for m in contents.messages:
+        got, want = read(m.data), slow(m.data)
+        assert isinstance(got, wire.SlidingModeStateView)
+        assert (got.header.stamp.sec, got.header.stamp.nanosec, got.header.frame_id) == (
+            want.header.stamp.sec, want.header.stamp.nanosec, want.header.frame_id)
+        for _, field in wire.SLIDING_MODE_STATE_FIELDS[1:]:
+            a, b = getattr(got, field), getattr(want, field)
+            assert (list(a) == list(b)) if isinstance(a, tuple) else a == b, field
+    # An older schema, without the last field: its decoder, not the wire one.
+    text = contents.schemas[name].decode()
+    contents.schemas[name] = text.replace("uint8 task_status\n", "", 1).encode()
+    assert schema_fields(contents.schemas[name]) == wire.SLIDING_MODE_STATE_FIELDS[:-1]
+    old = decoder(contents, topic)(_state_bytes(5)[:-1])
+    assert not isinstance(old, wire.SlidingModeStateView)
+    assert not hasattr(old, "task_status") and list(old.error) == [5e-9, 5e-324]
+
+
+def _schema(contents, name: str):
+    from mcap.records import Schema
+
+    return Schema(id=1, name=name, encoding="ros2msg", data=contents.schemas[name])
+
+
 def test_a_second_ctrl_c_on_the_demo_still_stops_every_process_and_closes_the_bag(tmp_path):
     """Ctrl-C twice on ``demo`` (as a terminal sends it to its foreground process): exit
     130, no traceback, every child stopped, the bag finished (metadata.yaml) and reported."""

@@ -123,6 +123,19 @@ class TwistView:
         self.header, self.linear, self.angular = header, linear, angular
 
 
+#: mm_interfaces/SlidingModeState's fields as its .msg declares them, in order: the layout
+#: :func:`decode_sliding_mode_state` reads (a bag whose schema declares other fields is read
+#: by a decoder of that schema instead: mm_bag.reader).
+SLIDING_MODE_STATE_FIELDS = (
+    ("std_msgs/Header", "header"), ("string", "law"), ("string[]", "axis_names"),
+    ("float64[]", "reference"), ("float64[]", "feedback"), ("float64[]", "error"),
+    ("float64[]", "error_dot"), ("string[]", "sliding_names"), ("float64[]", "sliding_variable"),
+    ("string[]", "output_names"), ("float64[]", "output"), ("float64[]", "output_raw"),
+    ("bool[]", "saturated"), ("uint8", "status"), ("string", "message"),
+    ("string", "task_frame"), ("string[]", "task_names"), ("float64[]", "task_reference"),
+    ("float64[]", "task_feedback"), ("float64[]", "task_error"), ("uint8", "task_status"))
+
+
 class SlidingModeStateView:
     """mm_interfaces/SlidingModeState, every field by its name (numbers as tuples, names and
     flags as lists: rclpy's types but for its ``array('d')``)."""
@@ -293,8 +306,9 @@ def _bools(buf: bytes, off: int) -> tuple[list[bool], int]:
 
 
 def decode_sliding_mode_state(buf: bytes) -> SlidingModeStateView:
-    """A controller's ``~/state`` (what the tests and the bag tools read by the thousand:
-    rclpy's deserializer took 64 us a message here)."""
+    """A controller's ``~/state`` (:data:`SLIDING_MODE_STATE_FIELDS`; what the tests and the
+    bag tools read by the thousand: rclpy's deserializer took 64 us a message here, the
+    bags' mcap_ros2 decoder 33 us)."""
     _start(buf)
     v = SlidingModeStateView()
     v.header, off = _header(buf, _PAYLOAD)
