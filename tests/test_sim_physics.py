@@ -266,9 +266,13 @@ def test_topics_stamps_bad_commands_timeout_and_reset(procs, probe):
     assert sim.alive()
 
 
+@pytest.mark.serial
 def test_realtime_accounting_matches_stamped_answers_to_their_state(procs, probe):
     """A stamped cmd_vel answering the state of two periods ago: every period missed, with
-    its true latency (about two periods); the unstamped effort answered at once: on time."""
+    its true latency (about two periods); the unstamped effort answered at once: on time.
+    Alone (``serial``): the answers come from this process's callbacks, and beside three
+    workers it was descheduled past a 10 ms period in 53 of 198 periods once (the sim counted
+    them missed, rightly)."""
     import re
 
     from geometry_msgs.msg import TwistStamped
