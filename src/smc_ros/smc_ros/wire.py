@@ -140,10 +140,7 @@ class SlidingModeStateView:
     """mm_interfaces/SlidingModeState, every field by its name (numbers as tuples, names and
     flags as lists: rclpy's types but for its ``array('d')``)."""
 
-    __slots__ = ("axis_names", "error", "error_dot", "feedback", "header", "law", "message",
-                 "output", "output_names", "output_raw", "reference", "saturated",
-                 "sliding_names", "sliding_variable", "status", "task_error", "task_feedback",
-                 "task_frame", "task_names", "task_reference", "task_status")
+    __slots__ = tuple(name for _, name in SLIDING_MODE_STATE_FIELDS)
 
 
 # -- reading ------------------------------------------------------------------------------------
@@ -305,33 +302,23 @@ def _bools(buf: bytes, off: int) -> tuple[list[bool], int]:
     return [b != 0 for b in buf[off:off + n]], off + n
 
 
+#: How each field of :data:`SLIDING_MODE_STATE_FIELDS` is read, by its type.
+_STATE_READERS = tuple((name, {"std_msgs/Header": _header, "string": _string,
+                               "string[]": _strings, "float64[]": _doubles, "bool[]": _bools,
+                               "uint8": _u8}[kind])
+                       for kind, name in SLIDING_MODE_STATE_FIELDS)
+
+
 def decode_sliding_mode_state(buf: bytes) -> SlidingModeStateView:
     """A controller's ``~/state`` (:data:`SLIDING_MODE_STATE_FIELDS`; what the tests and the
     bag tools read by the thousand: rclpy's deserializer took 64 us a message here, the
     bags' mcap_ros2 decoder 33 us)."""
     _start(buf)
     v = SlidingModeStateView()
-    v.header, off = _header(buf, _PAYLOAD)
-    v.law, off = _string(buf, off)
-    v.axis_names, off = _strings(buf, off)
-    v.reference, off = _doubles(buf, off)
-    v.feedback, off = _doubles(buf, off)
-    v.error, off = _doubles(buf, off)
-    v.error_dot, off = _doubles(buf, off)
-    v.sliding_names, off = _strings(buf, off)
-    v.sliding_variable, off = _doubles(buf, off)
-    v.output_names, off = _strings(buf, off)
-    v.output, off = _doubles(buf, off)
-    v.output_raw, off = _doubles(buf, off)
-    v.saturated, off = _bools(buf, off)
-    v.status, off = _u8(buf, off)
-    v.message, off = _string(buf, off)
-    v.task_frame, off = _string(buf, off)
-    v.task_names, off = _strings(buf, off)
-    v.task_reference, off = _doubles(buf, off)
-    v.task_feedback, off = _doubles(buf, off)
-    v.task_error, off = _doubles(buf, off)
-    v.task_status, off = _u8(buf, off)
+    off = _PAYLOAD
+    for name, read in _STATE_READERS:
+        value, off = read(buf, off)
+        setattr(v, name, value)
     return v
 
 
