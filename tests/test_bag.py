@@ -707,7 +707,7 @@ def test_the_bag_reader_reads_a_state_of_its_own_schema_with_the_wire_decoder(tm
     """``~/state`` of the schema this suite writes: every field as mcap_ros2 decodes it, read
     by the suite's wire decoder (its view's types); a bag whose schema declares other fields
     (an older message: no task_status) is read by mcap_ros2, as that schema says."""
-    from mm_bag.reader import decoder, read_bag, schema_fields
+    from mm_bag.reader import decoder, mcap_decoder, read_bag, schema_fields
     from smc_ros import wire
 
     bag = tmp_path / "states.mcap"
@@ -720,7 +720,7 @@ def test_the_bag_reader_reads_a_state_of_its_own_schema_with_the_wire_decoder(tm
     contents = read_bag(bag)
     name = contents.types[topic]
     assert schema_fields(contents.schemas[name]) == wire.SLIDING_MODE_STATE_FIELDS
-    slow = DecoderFactory().decoder_for("cdr", _schema(contents, name))
+    slow = mcap_decoder(contents, topic)
     read = decoder(contents, topic)
     for m in contents.messages:
         got, want = read(m.data), slow(m.data)
@@ -737,12 +737,6 @@ def test_the_bag_reader_reads_a_state_of_its_own_schema_with_the_wire_decoder(tm
     old = decoder(contents, topic)(_state_bytes(5)[:-1])
     assert not isinstance(old, wire.SlidingModeStateView)
     assert not hasattr(old, "task_status") and list(old.error) == [5e-9, 5e-324]
-
-
-def _schema(contents, name: str):
-    from mcap.records import Schema
-
-    return Schema(id=1, name=name, encoding="ros2msg", data=contents.schemas[name])
 
 
 def test_a_second_ctrl_c_on_the_demo_still_stops_every_process_and_closes_the_bag(tmp_path):

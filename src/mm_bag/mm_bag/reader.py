@@ -199,19 +199,25 @@ def schema_fields(text: bytes | str) -> tuple[tuple[str, str], ...]:
     return tuple(fields)
 
 
-def decoder(contents: BagContents, topic: str):
-    """A function decoding ``topic``'s bytes to a message object: mcap_ros2's decoder of the
-    bag's schema, or, for a controller's ``~/state`` whose schema declares the fields this
-    suite's wire decoder reads, that decoder (2.4x faster; bytes it does not read, another
-    encapsulation, go to mcap_ros2)."""
+def mcap_decoder(contents: BagContents, topic: str):
+    """mcap_ros2's decoder of ``topic``'s schema as the bag holds it."""
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
 
+    name = contents.types[topic]
+    schema = Schema(id=1, name=name, encoding="ros2msg", data=contents.schemas[name])
+    return DecoderFactory().decoder_for("cdr", schema)
+
+
+def decoder(contents: BagContents, topic: str):
+    """A function decoding ``topic``'s bytes to a message object: :func:`mcap_decoder`, or,
+    for a controller's ``~/state`` whose schema declares the fields this suite's wire
+    decoder reads, that decoder (2.4x faster; bytes it does not read, another
+    encapsulation, go to mcap_ros2)."""
     from smc_ros import wire
 
     name = contents.types[topic]
-    schema = Schema(id=1, name=name, encoding="ros2msg", data=contents.schemas[name])
-    slow = DecoderFactory().decoder_for("cdr", schema)
+    slow = mcap_decoder(contents, topic)
     if name not in ("mm_interfaces/msg/SlidingModeState", "mm_interfaces/SlidingModeState") \
             or schema_fields(contents.schemas[name]) != wire.SLIDING_MODE_STATE_FIELDS:
         return slow
